@@ -1,0 +1,143 @@
+cmake_minimum_required(VERSION 3.24)
+
+# AUTO builds the CUDA backend where nvcc is found; OFF compiles every kernel with the host
+# compiler and runs everything on the CPU backend.
+set(AEROBATCH_CUDA "AUTO" CACHE STRING "Build the CUDA backend: AUTO, ON or OFF")
+set_property(CACHE AEROBATCH_CUDA PROPERTY STRINGS AUTO ON OFF)
+option(AEROBATCH_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
+option(AEROBATCH_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(AEROBATCH_BUILD_BENCH "Build the benchmark programs" ON)
+
+project(aerobatch VERSION 0.1.0 LANGUAGES CXX)
+
+if(AEROBATCH_CUDA STREQUAL "AUTO")
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    set(AEROBATCH_WITH_CUDA ON)
+  else()
+    set(AEROBATCH_WITH_CUDA OFF)
+  endif()
+elseif(AEROBATCH_CUDA)
+  set(AEROBATCH_WITH_CUDA ON)
+else()
+  set(AEROBATCH_WITH_CUDA OFF)
+endif()
+
+if(AEROBATCH_WITH_CUDA)
+  # Hopper by default (sm_90 machine code, so Hopper's own instructions are used); a user's
+  # CMAKE_CUDA_ARCHITECTURES or CUDAARCHS wins.
+  if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES AND NOT DEFINED ENV{CUDAARCHS})
+    set(CMAKE_CUDA_ARCHITECTURES 90)
+  endif()
+  enable_language(CUDA)
+  find_package(CUDAToolkit REQUIRED)
+  set(AEROBATCH_KERNEL_LANGUAGE CUDA)
+else()
+  set(AEROBATCH_KERNEL_LANGUAGE CXX)
+endif()
+message(STATUS "aerobatch: CUDA backend ${AEROBATCH_WITH_CUDA}")
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_CUDA_STANDARD 17)
+set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(OpenMP REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 2.1 REQUIRED)
+
+# ---- shared compile settings ---------------------------------------------------------------
+# Reproducibility: no contraction of a*b+c into FMA on either side (CPU and GPU must agree bit
+# for bit), IEEE division and square root on the device (the nvcc defaults, stated).
+add_library(aerobatch_flags INTERFACE)
+target_compile_features(aerobatch_flags INTERFACE cxx_std_17)
+target_compile_definitions(aerobatch_flags INTERFACE
+  AEROBATCH_WITH_CUDA=$<BOOL:${AEROBATCH_WITH_CUDA}>)
+target_compile_options(aerobatch_flags INTERFACE
+  "$<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off;-Wall;-Wextra;-Wshadow>"
+  "$<$<COMPILE_LANGUAGE:CUDA>:--fmad=false;-prec-div=true;-prec-sqrt=true;-ftz=false>"
+  "$<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-ffp-contract=off,-Wall,-Wextra,-fopenmp>"
+  # extended lambdas are not used; relaxed constexpr lets device code call constexpr std helpers
+  "$<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr>")
+if(AEROBATCH_WERROR)
+  target_compile_options(aerobatch_flags INTERFACE
+    "$<$<COMPILE_LANGUAGE:CXX>:-Werror>"
+    "$<$<COMPILE_LANGUAGE:CUDA>:-Werror=all-warnings;-Xcompiler=-Werror>")
+endif()
+target_link_libraries(aerobatch_flags INTERFACE OpenMP::OpenMP_CXX)
+
+# ---- libraries --------------------------------------------------------------------------------
+# kernels/: header-only, device-portable math
+add_library(aerobatch_kernels INTERFACE)
+target_include_directories(aerobatch_kernels INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/aerobatch>)
+target_link_libraries(aerobatch_kernels INTERFACE aerobatch_flags)
+
+# host/: the runtime (backends, buffers, checks, memory, timers, file formats)
+add_library(aerobatch_host STATIC
+  host/atomic_file.cpp host/backend.cpp host/buffer.cpp host/device_info.cpp host/memory.cpp
+  host/npy.cpp host/timer.cpp)
+target_link_libraries(aerobatch_host PUBLIC aerobatch_kernels)
+if(AEROBATCH_WITH_CUDA)
+  target_link_libraries(aerobatch_host PUBLIC CUDA::cudart)
+endif()
+
+# envs/: worlds, the batched EDT and field queries. Sources that launch kernels compile as CUDA.
+set(AEROBATCH_ENVS_KERNEL_SOURCES envs/esdf.cpp envs/field_query.cpp envs/world_batch.cpp)
+set(AEROBATCH_ENVS_SOURCES ${AEROBATCH_ENVS_KERNEL_SOURCES} envs/families/params.cpp
+  envs/world_export.cpp)
+if(AEROBATCH_WITH_CUDA)
+  list(APPEND AEROBATCH_ENVS_SOURCES envs/esdf_fused.cu)
+endif()
+set_source_files_properties(${AEROBATCH_ENVS_KERNEL_SOURCES} PROPERTIES
+  LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
+add_library(aerobatch_envs STATIC ${AEROBATCH_ENVS_SOURCES})
+target_link_libraries(aerobatch_envs PUBLIC aerobatch_host PRIVATE nlohmann_json::nlohmann_json)
+
+# the one target downstream projects link
+add_library(aerobatch_all INTERFACE)
+target_link_libraries(aerobatch_all INTERFACE aerobatch_envs aerobatch_host aerobatch_kernels)
+set_target_properties(aerobatch_all PROPERTIES EXPORT_NAME aerobatch)
+add_library(aerobatch::aerobatch ALIAS aerobatch_all)
+
+# ---- the command-line program -------------------------------------------------------------------
+add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/cmd_worlds.cpp
+  tools/cli/cmd_esdf.cpp)
+set_target_properties(aerobatch_cli PROPERTIES OUTPUT_NAME aerobatch)
+target_link_libraries(aerobatch_cli PRIVATE aerobatch::aerobatch CLI11::CLI11
+  nlohmann_json::nlohmann_json)
+
+# ---- tests and benchmarks -----------------------------------------------------------------------
+if(AEROBATCH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(AEROBATCH_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# ---- install and the exported package -----------------------------------------------------------
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS aerobatch_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS aerobatch_all aerobatch_envs aerobatch_host aerobatch_kernels aerobatch_flags
+  EXPORT aerobatchTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION include/aerobatch)
+install(DIRECTORY kernels host envs DESTINATION include/aerobatch
+  FILES_MATCHING PATTERN "*.h")
+install(EXPORT aerobatchTargets NAMESPACE aerobatch::
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/aerobatch)
+configure_package_config_file(tools/cmake/aerobatchConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/aerobatchConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/aerobatch)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/aerobatchConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/aerobatchConfig.cmake
+  ${PROJECT_BINARY_DIR}/aerobatchConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/aerobatch)

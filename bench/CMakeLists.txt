@@ -1,0 +1,2 @@
+add_executable(bench_esdf bench_esdf.cpp)
+target_link_libraries(bench_esdf PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json)

@@ -1,0 +1,169 @@
+#include "envs/esdf.h"
+
+#include <stdexcept>
+#include <string>
+
+#include "host/error.h"
+#include "host/parallel_for.h"
+#include "kernels/esdf/edt_line.h"
+
+namespace aerobatch {
+
+namespace {
+
+// Scratch slots for the envelope passes: enough threads to fill a GPU, few enough that the
+// per-slot workspace (two int32 per line position) stays small.
+constexpr int64_t kMaxEnvelopeSlots = int64_t(1) << 17;
+
+// Pass 1, along x: one row (env, k, j) per item. Writes the class-relevant squared distance.
+struct FirstPassX {
+  const uint8_t* occ;
+  int32_t* out;  // (n_envs, nz, ny, nx)
+  GridShape s;
+
+  struct Occ {
+    const uint8_t* row;
+    AB_HD_INLINE bool operator()(int32_t u) const { return row[u] != 0; }
+  };
+  struct Put {
+    int32_t* row;
+    AB_HD_INLINE void operator()(int32_t u, int32_t v) const { row[u] = v; }
+    AB_HD_INLINE void min_with(int32_t u, int32_t v) const { row[u] = v < row[u] ? v : row[u]; }
+  };
+
+  AB_HD void operator()(int64_t row) const {
+    const int64_t base = row * s.nx;
+    edt_first_pass(s.nx, s.no_seed_squared(), Occ{occ + base}, Put{out + base});
+  }
+};
+
+// Passes 2 and 3: one line per item, along an axis of `len` positions `stride` apart. Runs the
+// outside and the inside envelope and keeps each where its class is read.
+struct EnvelopePass {
+  const uint8_t* occ;
+  const int32_t* in;
+  int32_t* out_int;    // pass 2 writes squared distances here, or
+  float* out_metres;   // pass 3 writes the final signed metres here
+  int32_t* workspace;  // (slots, 2 * len)
+  GridShape s;
+  int32_t len;
+  int64_t stride;
+  int32_t lines_per_plane;  // lines that share one outer index (the plane across the axis)
+  int64_t plane_stride;     // elements between consecutive outer indices
+  int64_t inner_stride;     // elements between consecutive lines inside one plane
+  float resolution_m;
+  float cap_m;
+
+  struct F {
+    const uint8_t* occ;
+    const int32_t* in;
+    int64_t stride;
+    bool want_occupied;  // the field of this class: other-class positions read 0
+    AB_HD_INLINE int32_t operator()(int32_t p) const {
+      const bool o = occ[p * stride] != 0;
+      return o == want_occupied ? in[p * stride] : 0;
+    }
+  };
+  struct Put {
+    const uint8_t* occ;
+    int32_t* out_int;
+    float* out_metres;
+    int64_t stride;
+    bool want_occupied;
+    int32_t no_seed;
+    float resolution_m, cap_m;
+    AB_HD_INLINE void operator()(int32_t u, int32_t v) const {
+      const bool o = occ[u * stride] != 0;
+      if (o != want_occupied) return;
+      if (out_int)
+        out_int[u * stride] = v;
+      else
+        out_metres[u * stride] = signed_distance_m(v, o, no_seed, resolution_m, cap_m);
+    }
+  };
+
+  AB_HD void operator()(int64_t line, int64_t slot) const {
+    const int64_t outer = line / lines_per_plane;
+    const int64_t inner = line - outer * lines_per_plane;
+    const int64_t base = outer * plane_stride + inner * inner_stride;
+    int32_t* sp = workspace + slot * 2 * int64_t(len);
+    int32_t* tp = sp + len;
+    const int32_t no_seed = s.no_seed_squared();
+    for (int cls = 0; cls < 2; ++cls) {
+      const bool want_occupied = cls == 1;
+      edt_envelope_pass(len, no_seed, F{occ + base, in + base, stride, want_occupied}, sp, tp,
+                        Put{occ + base, out_int ? out_int + base : nullptr,
+                            out_metres ? out_metres + base : nullptr, stride, want_occupied,
+                            no_seed, resolution_m, cap_m});
+    }
+  }
+};
+
+void check_shape(GridShape shape, float resolution_m) {
+  const auto edge_ok = [](int32_t n) { return n >= 1 && n <= kMaxGridEdge; };
+  if (!edge_ok(shape.nx) || !edge_ok(shape.ny) || !edge_ok(shape.nz)) {
+    throw InputError("dims",
+                     std::to_string(shape.nx) + "," + std::to_string(shape.ny) + "," +
+                         std::to_string(shape.nz),
+                     "1.." + std::to_string(kMaxGridEdge) + " voxels per axis");
+  }
+  if (!(resolution_m > 0.0f) || !(resolution_m < 1e30f)) {
+    throw InputError("resolution", std::to_string(resolution_m), "a finite number > 0 (metres)");
+  }
+}
+
+void signed_edt_portable(Backend backend, const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                         GridShape s, float resolution_m) {
+  const int64_t voxels = n_envs * s.voxels();
+  // pass 1 writes into the output tensor's memory as int32 (same size), pass 2 into one scratch
+  // tensor, pass 3 back into the output as metres: one scratch tensor in all.
+  int32_t* pass1 = reinterpret_cast<int32_t*>(esdf);
+  Buffer<int32_t> pass2(backend, voxels);
+  const float cap_m = esdf_cap_m(s, resolution_m);
+
+  parallel_for(backend, n_envs * s.nz * s.ny, FirstPassX{occupancy, pass1, s});
+
+  const int32_t max_len = s.ny > s.nz ? s.ny : s.nz;
+  const int64_t lines_y = n_envs * s.nz * s.nx, lines_z = n_envs * s.ny * s.nx;
+  const int64_t slots = slot_count(backend, lines_y > lines_z ? lines_y : lines_z,
+                                   kMaxEnvelopeSlots);
+  Buffer<int32_t> workspace(backend, slots * 2 * max_len);
+
+  // pass 2, along y: lines indexed by (env, k) planes of nx lines
+  EnvelopePass along_y{occupancy, pass1, pass2.data(), nullptr, workspace.data(), s, s.ny,
+                       s.nx, s.nx, int64_t(s.ny) * s.nx, 1, resolution_m, cap_m};
+  parallel_for_slots(backend, lines_y, kMaxEnvelopeSlots, along_y);
+
+  // pass 3, along z: lines indexed by env planes of ny * nx lines
+  EnvelopePass along_z{occupancy, pass2.data(), nullptr, esdf, workspace.data(), s, s.nz,
+                       int64_t(s.ny) * s.nx, s.ny * s.nx, s.voxels(), 1, resolution_m, cap_m};
+  parallel_for_slots(backend, lines_z, kMaxEnvelopeSlots, along_z);
+  detail::backend_synchronize(backend);
+}
+
+}  // namespace
+
+#if !AEROBATCH_WITH_CUDA
+bool fused_edt_supported(GridShape) { return false; }
+#endif
+
+void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                GridShape shape, float resolution_m, EdtMethod method) {
+  check_shape(shape, resolution_m);
+  if (n_envs <= 0) return;
+  if (method == EdtMethod::kFused && backend != Backend::kCuda)
+    throw std::invalid_argument("signed_edt: the fused method needs the cuda backend");
+  const bool fused = backend == Backend::kCuda && method != EdtMethod::kPortable &&
+                     fused_edt_supported(shape);
+  if (method == EdtMethod::kFused && !fused)
+    throw std::invalid_argument("signed_edt: the fused method does not support this grid");
+#if AEROBATCH_WITH_CUDA
+  if (fused) {
+    detail::signed_edt_fused_cuda(occupancy, esdf, n_envs, shape, resolution_m);
+    return;
+  }
+#endif
+  signed_edt_portable(backend, occupancy, esdf, n_envs, shape, resolution_m);
+}
+
+}  // namespace aerobatch

@@ -1,0 +1,42 @@
+// The batched exact signed Euclidean distance transform: occupancy in, signed ESDF in metres out,
+// for every env of a batch in one call, on either backend.
+//
+// Conventions (README "Conventions"): voxel (i, j, k) is a cube of side resolution_m centred at
+// origin + resolution_m * (i, j, k); the value is the distance to the obstacle surface (voxel
+// faces), positive in free space, negative inside; nothing outside the grid is an obstacle; a
+// world with no obstacle (or no free voxel) reads +cap (or -cap), cap = esdf_cap_m(shape, res).
+#pragma once
+
+#include <cstdint>
+
+#include "host/backend.h"
+#include "host/buffer.h"
+#include "kernels/esdf/grid.h"
+
+namespace aerobatch {
+
+enum class EdtMethod {
+  kAuto,      // the fused CUDA kernel where the grid fits it, else the portable passes
+  kPortable,  // three 1-D passes through device memory: the reference, on both backends
+  kFused,     // CUDA only: one kernel, each world's slab resident in shared memory
+};
+
+// The largest grid edge accepted: squared distances stay far inside int32.
+constexpr int32_t kMaxGridEdge = 4096;
+
+// occupancy: (n_envs, nz, ny, nx), nonzero = occupied; esdf: the same shape, written entirely.
+// Both live in `backend`'s memory. Throws InputError for a shape or resolution out of range.
+void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                GridShape shape, float resolution_m, EdtMethod method = EdtMethod::kAuto);
+
+// True when the fused CUDA kernel handles this grid shape on the present device.
+bool fused_edt_supported(GridShape shape);
+
+#if AEROBATCH_WITH_CUDA
+namespace detail {
+void signed_edt_fused_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                           GridShape shape, float resolution_m);
+}
+#endif
+
+}  // namespace aerobatch

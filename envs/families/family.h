@@ -1,0 +1,96 @@
+// One entry point over the families: each world's scenario (start and goal) and whether a voxel
+// is occupied. Start and goal are kept clear by construction: no voxel centre within
+// clearance + 1.5 voxels of them is occupied, which leaves the interpolated field there at least
+// `clearance_m` (trilinear reads mix centres up to sqrt(3)/2 voxel away, and the surface lies half
+// a voxel before a centre).
+#pragma once
+
+#include "envs/families/boxes.h"
+#include "envs/families/forest.h"
+#include "envs/families/maze.h"
+#include "envs/families/window.h"
+#include "envs/families/world_spec.h"
+
+namespace aerobatch {
+
+struct Scenario {
+  Vec3 start_m, goal_m;
+};
+
+AB_HD_INLINE float clamp_between(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+// Start and goal of world k. Offsets are the prototype's where it had one (empty: (2,2,4) to
+// (36,36,8), forest: (2,2,5) to (36,36,5), window: (4,15,6) to (34,15,6) on its grids).
+AB_HD_INLINE Scenario family_scenario(const WorldSpec& w, uint64_t /*world*/) {
+  const Vec3 lo = w.low_m(), hi = w.high_m();
+  const float mid_y = grid_middle_m(w.origin_m.y, w.shape.ny, w.resolution_m);
+  const float mid_z = grid_middle_m(w.origin_m.z, w.shape.nz, w.resolution_m);
+  Scenario s;
+  switch (w.family) {
+    case Family::kEmpty:
+      s.start_m = lo + make_vec3(2.0f, 2.0f, 4.0f);
+      s.goal_m = hi - make_vec3(3.5f, 3.5f, 3.5f);
+      break;
+    case Family::kForest:
+      s.start_m = make_vec3(lo.x + 2.0f, lo.y + 2.0f, lo.z + 5.0f);
+      s.goal_m = make_vec3(hi.x - 3.5f, hi.y - 3.5f, lo.z + 5.0f);
+      break;
+    case Family::kWindow:
+      s.start_m = make_vec3(lo.x + 4.0f, mid_y, mid_z);
+      s.goal_m = make_vec3(hi.x - 5.5f, mid_y, mid_z);
+      break;
+    case Family::kBoxes: {
+      const float street = 0.5f * w.boxes.street_m;
+      const float period = w.boxes.block_m + w.boxes.street_m;
+      // the farthest street crossing inside the grid
+      const float gx = lo.x + street + period * floorf((hi.x - lo.x - street) / period);
+      const float gy = lo.y + street + period * floorf((hi.y - lo.y - street) / period);
+      s.start_m = make_vec3(lo.x + street, lo.y + street, lo.z + 2.0f);
+      s.goal_m = make_vec3(gx, gy, lo.z + 2.0f);
+      break;
+    }
+    case Family::kMaze: {
+      const float c = w.maze.cell_m;
+      const int32_t nx = maze_cells(hi.x - lo.x, w.maze), ny = maze_cells(hi.y - lo.y, w.maze);
+      s.start_m = make_vec3(lo.x + 0.5f * c, lo.y + 0.5f * c, mid_z);
+      s.goal_m = make_vec3(lo.x + (float(nx) - 0.5f) * c, lo.y + (float(ny) - 0.5f) * c, mid_z);
+      break;
+    }
+  }
+  // never closer to the grid's faces than the clearance
+  const float m = w.clearance_m;
+  s.start_m = make_vec3(clamp_between(s.start_m.x, lo.x + m, hi.x - m),
+                        clamp_between(s.start_m.y, lo.y + m, hi.y - m),
+                        clamp_between(s.start_m.z, lo.z + m, hi.z - m));
+  s.goal_m = make_vec3(clamp_between(s.goal_m.x, lo.x + m, hi.x - m),
+                       clamp_between(s.goal_m.y, lo.y + m, hi.y - m),
+                       clamp_between(s.goal_m.z, lo.z + m, hi.z - m));
+  return s;
+}
+
+AB_HD_INLINE bool family_geometry_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
+  switch (w.family) {
+    case Family::kEmpty: return false;
+    case Family::kForest: return forest_occupied(w, world, p);
+    case Family::kWindow: return window_occupied(w, world, p);
+    case Family::kBoxes: return boxes_occupied(w, world, p);
+    case Family::kMaze: return maze_occupied(w, world, p);
+  }
+  return false;
+}
+
+// Keep-out radius around start and goal (see the file comment).
+AB_HD_INLINE float scenario_keep_out_m(const WorldSpec& w) {
+  return w.clearance_m + 1.5f * w.resolution_m;
+}
+
+AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s,
+                                  int32_t i, int32_t j, int32_t k) {
+  const Vec3 p = w.voxel_centre_m(i, j, k);
+  const float r = scenario_keep_out_m(w);
+  const Vec3 ds = p - s.start_m, dg = p - s.goal_m;
+  if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) return false;
+  return family_geometry_occupied(w, world, p);
+}
+
+}  // namespace aerobatch

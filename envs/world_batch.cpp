@@ -1,0 +1,152 @@
+#include "envs/world_batch.h"
+
+#include <cmath>
+#include <string>
+
+#include "envs/esdf.h"
+#include "host/error.h"
+#include "host/memory.h"
+#include "host/parallel_for.h"
+#include "host/timer.h"
+
+namespace aerobatch {
+
+namespace {
+
+struct OccupancyBody {
+  WorldSpec spec;
+  uint64_t first;
+  uint8_t* occupancy;
+
+  AB_HD void operator()(int64_t env, int32_t plane, int32_t i) const {
+    const int32_t k = plane / spec.shape.ny, j = plane - k * spec.shape.ny;
+    const uint64_t world = first + uint64_t(env);
+    const Scenario s = family_scenario(spec, world);
+    occupancy[env * spec.shape.voxels() + int64_t(plane) * spec.shape.nx + i] =
+        family_occupied(spec, world, s, i, j, k) ? 1 : 0;
+  }
+};
+
+struct CountRowBody {
+  const uint8_t* occupancy;
+  int32_t nx;
+  int32_t* row_free;  // (rows)
+  AB_HD void operator()(int64_t row) const {
+    const uint8_t* r = occupancy + row * nx;
+    int32_t n = 0;
+    for (int32_t i = 0; i < nx; ++i) n += r[i] == 0 ? 1 : 0;
+    row_free[row] = n;
+  }
+};
+
+struct SumRowsBody {
+  const int32_t* row_free;
+  int32_t rows_per_env;
+  int64_t* env_free;
+  AB_HD void operator()(int64_t env) const {
+    int64_t n = 0;
+    for (int32_t r = 0; r < rows_per_env; ++r) n += row_free[env * rows_per_env + r];
+    env_free[env] = n;
+  }
+};
+
+std::string dims_text(GridShape s) {
+  return std::to_string(s.nx) + "," + std::to_string(s.ny) + "," + std::to_string(s.nz);
+}
+
+bool finite_positive(float v) { return std::isfinite(v) && v > 0.0f; }
+
+}  // namespace
+
+void validate_world_spec(const WorldSpec& spec) {
+  const GridShape s = spec.shape;
+  const auto edge_ok = [](int32_t n) { return n >= 2 && n <= kMaxGridEdge; };
+  if (!edge_ok(s.nx) || !edge_ok(s.ny) || !edge_ok(s.nz))
+    throw InputError("--dims", dims_text(s), "2.." + std::to_string(kMaxGridEdge) + " voxels per axis");
+  if (!finite_positive(spec.resolution_m))
+    throw InputError("--resolution", std::to_string(spec.resolution_m), "a finite number > 0 (metres)");
+  if (!(std::isfinite(spec.clearance_m) && spec.clearance_m >= 0.0f))
+    throw InputError("clearance", std::to_string(spec.clearance_m), "a finite number >= 0 (metres)");
+  // the scenario needs room for its clearance on every axis
+  const Vec3 extent = spec.high_m() - spec.low_m();
+  const float need = 2.0f * spec.clearance_m;
+  if (extent.x < need || extent.y < need || extent.z < need) {
+    throw InputError("--dims", dims_text(s) + " at " + std::to_string(spec.resolution_m) + " m",
+                     "a grid at least 2 x clearance (" + std::to_string(need) + " m) wide on every axis");
+  }
+}
+
+uint64_t WorldBatch::bytes_per_world(GridShape shape) {
+  // occupancy (1 B) + ESDF (4 B) + the portable EDT's int32 scratch (4 B), per voxel
+  return uint64_t(shape.voxels()) * 9u;
+}
+
+void generate_occupancy(Backend backend, const WorldSpec& spec, uint64_t first, int64_t count,
+                        uint8_t* occupancy) {
+  parallel_for_rows(backend, count, spec.shape.nz * spec.shape.ny, spec.shape.nx,
+                    OccupancyBody{spec, first, occupancy});
+}
+
+std::vector<int64_t> count_free_voxels(Backend backend, const uint8_t* occupancy, int64_t n_envs,
+                                       GridShape shape) {
+  const int32_t rows_per_env = shape.nz * shape.ny;
+  Buffer<int32_t> row_free(backend, n_envs * rows_per_env);
+  Buffer<int64_t> env_free(backend, n_envs);
+  parallel_for(backend, n_envs * rows_per_env, CountRowBody{occupancy, shape.nx, row_free.data()});
+  parallel_for(backend, n_envs, SumRowsBody{row_free.data(), rows_per_env, env_free.data()});
+  return env_free.to_host();
+}
+
+WorldBatch WorldBatch::generate(Backend backend, const WorldSpec& spec, uint64_t first,
+                                int64_t count, GenerateTiming* timing) {
+  validate_world_spec(spec);
+  if (count < 1) throw InputError("--count", std::to_string(count), "an integer >= 1");
+  const std::string request = "--count " + std::to_string(count) + " --dims " + dims_text(spec.shape);
+  require_memory(backend, checked_mul(uint64_t(count), bytes_per_world(spec.shape), "--count", request),
+                 "--count", request);
+
+  WorldBatch batch;
+  batch.backend_ = backend;
+  batch.spec_ = spec;
+  const int64_t voxels = count * spec.shape.voxels();
+  batch.occupancy_ = Buffer<uint8_t>(backend, voxels);
+  batch.esdf_ = Buffer<float>(backend, voxels);
+
+  Timer timer(backend);
+  timer.start();
+  generate_occupancy(backend, spec, first, count, batch.occupancy_.data());
+  const double occupancy_ms = timer.stop_ms();
+
+  timer.start();
+  signed_edt(backend, batch.occupancy_.data(), batch.esdf_.data(), count, spec.shape,
+             spec.resolution_m);
+  const double edt_ms = timer.stop_ms();
+
+  timer.start();
+  const std::vector<int64_t> free_voxels =
+      count_free_voxels(backend, batch.occupancy_.data(), count, spec.shape);
+  const double voxel_m3 = double(spec.resolution_m) * spec.resolution_m * spec.resolution_m;
+  batch.info_.resize(size_t(count));
+  for (int64_t e = 0; e < count; ++e) {
+    WorldInfo& w = batch.info_[size_t(e)];
+    w.index = first + uint64_t(e);
+    w.scenario = family_scenario(spec, w.index);
+    w.free_voxels = free_voxels[size_t(e)];
+    w.free_volume_m3 = double(w.free_voxels) * voxel_m3;
+  }
+  const double metadata_ms = timer.stop_ms();
+  if (timing) *timing = {occupancy_ms, edt_ms, metadata_ms};
+  return batch;
+}
+
+EsdfBatchView WorldBatch::view() const {
+  EsdfBatchView v;
+  v.distance_m = esdf_.data();
+  v.n_envs = size();
+  v.shape = spec_.shape;
+  v.resolution_m = spec_.resolution_m;
+  v.origin_m = spec_.origin_m;
+  return v;
+}
+
+}  // namespace aerobatch

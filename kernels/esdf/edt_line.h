@@ -1,0 +1,105 @@
+// The two kinds of 1-D pass of the exact separable Euclidean distance transform, on one line.
+//
+// Everything is integer: squared distances in voxel units. The transform is therefore exact and
+// any implementation (CPU, GPU, fused or not) gives the same integers, hence the same floats.
+//
+// Signed fields need two transforms: outside (seeds = occupied voxels, read at free voxels) and
+// inside (seeds = free voxels, read at occupied voxels). A voxel only ever needs the one of its
+// own class, and the other is zero there at every stage, so one value per voxel is stored: the
+// squared distance "to the other class", with the class taken from the occupancy.
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/core/host_device.h"
+
+namespace aerobatch {
+
+// First pass, on a line of occupancy: for every position, the squared distance along the line to
+// the nearest position of the other class, or `no_seed` where the line has none. Two sweeps.
+// `occ(u)` returns true for occupied; `put(u, value)` stores the result.
+template <class Occ, class Put>
+AB_HD_INLINE void edt_first_pass(int32_t m, int32_t no_seed, const Occ& occ, const Put& put) {
+  // forward sweep: distance to the nearest other-class position at or before u
+  int32_t last_occupied = -1, last_free = -1;
+  for (int32_t u = 0; u < m; ++u) {
+    const bool o = occ(u);
+    if (o) last_occupied = u; else last_free = u;
+    const int32_t other = o ? last_free : last_occupied;
+    const int32_t d = other < 0 ? -1 : u - other;
+    put(u, d < 0 ? no_seed : d * d);
+  }
+  // backward sweep: keep the nearer of the two sides
+  int32_t next_occupied = -1, next_free = -1;
+  for (int32_t u = m - 1; u >= 0; --u) {
+    const bool o = occ(u);
+    if (o) next_occupied = u; else next_free = u;
+    const int32_t other = o ? next_free : next_occupied;
+    if (other >= 0) {
+      const int32_t d = other - u;
+      put.min_with(u, d * d);
+    }
+  }
+}
+
+// floor(a / b) for b > 0 (C++ division truncates toward zero).
+AB_HD_INLINE int32_t floor_div(int32_t a, int32_t b) {
+  const int32_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+// Later passes, on one line: out(u) = min_p f(p) + (u - p)^2 over 0 <= p < m, by Meijster's
+// integer lower envelope (Meijster, Roerdink and Hesselink 2000), linear in m. `s` and `t` are
+// workspace of m entries each. Results are clamped to `no_seed` so no-seed values stay bounded.
+// `f(p)` reads the previous pass, `put(u, value)` writes this one (only where the caller wants).
+template <class F, class Put>
+AB_HD_INLINE void edt_envelope_pass(int32_t m, int32_t no_seed, const F& f, int32_t* s,
+                                    int32_t* t, const Put& put) {
+  // scan: build the lower envelope; s[q] is a parabola's apex, t[q] where it starts to be lowest
+  int32_t q = 0;
+  s[0] = 0;
+  t[0] = 0;
+  for (int32_t u = 1; u < m; ++u) {
+    const int32_t fu = f(u);
+    // pop parabolas that u's parabola is below at their own starting point
+    while (q >= 0) {
+      const int32_t a = s[q], x = t[q];
+      const int32_t fa = f(a);
+      if ((x - a) * (x - a) + fa <= (x - u) * (x - u) + fu) break;
+      --q;
+    }
+    if (q < 0) {
+      q = 0;
+      s[0] = u;
+      t[0] = 0;
+    } else {
+      // first integer position where u's parabola is strictly lowest
+      const int32_t a = s[q];
+      const int32_t w = 1 + floor_div(u * u - a * a + fu - f(a), 2 * (u - a));
+      if (w < m) {
+        ++q;
+        s[q] = u;
+        t[q] = w;
+      }
+    }
+  }
+  // fill, right to left
+  for (int32_t u = m - 1; u >= 0; --u) {
+    const int32_t a = s[q];
+    const int32_t v = (u - a) * (u - a) + f(a);
+    put(u, v < no_seed ? v : no_seed);
+    if (u == t[q]) --q;
+  }
+}
+
+// A squared distance in voxels^2 and the class of its voxel to signed metres, with the half-voxel
+// surface correction: obstacles are cubes, so the surface is half a voxel nearer than the nearest
+// other-class centre, on both sides. Voxels of a world with no other-class voxel read the cap.
+AB_HD_INLINE float signed_distance_m(int32_t squared, bool occupied, int32_t no_seed,
+                                     float resolution_m, float cap_m) {
+  if (squared >= no_seed) return occupied ? -cap_m : cap_m;
+  const float d = (sqrtf(float(squared)) - 0.5f) * resolution_m;
+  return occupied ? -d : d;
+}
+
+}  // namespace aerobatch

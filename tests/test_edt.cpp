@@ -1,0 +1,95 @@
+// The batched signed EDT equals a brute-force search on every voxel, for odd non-cubic grids at
+// densities from empty to full, on every backend this build has.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "envs/esdf.h"
+#include "host/buffer.h"
+#include "tests/support/backends.h"
+#include "tests/support/brute_force_edt.h"
+
+namespace aerobatch {
+namespace {
+
+struct Case {
+  int nx, ny, nz;
+  double density;
+};
+
+std::vector<uint8_t> random_occupancy(const Case& c, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<uint8_t> occ(size_t(c.nx) * c.ny * c.nz);
+  for (auto& o : occ) o = u(rng) < c.density ? 1 : 0;
+  if (c.density >= 1.0) std::fill(occ.begin(), occ.end(), 1);
+  if (c.density <= 0.0) std::fill(occ.begin(), occ.end(), 0);
+  return occ;
+}
+
+std::vector<float> run_edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_envs,
+                           GridShape s, float res, EdtMethod method = EdtMethod::kAuto) {
+  Buffer<uint8_t> d_occ = buffer_from_host(b, occ);
+  Buffer<float> d_out(b, int64_t(occ.size()));
+  d_out.fill_bytes(0xFF);  // NaN: an unwritten voxel fails the comparison
+  signed_edt(b, d_occ.data(), d_out.data(), n_envs, s, res, method);
+  return d_out.to_host();
+}
+
+class EdtBruteForce : public ::testing::TestWithParam<Case> {};
+
+TEST_P(EdtBruteForce, EqualsBruteForceOnEveryVoxel) {
+  const Case c = GetParam();
+  const float res = 0.25f;
+  const GridShape s{c.nx, c.ny, c.nz};
+  const std::vector<uint8_t> occ = random_occupancy(c, 1234u + uint32_t(c.nx * 7 + c.ny));
+  const double cap = double(esdf_cap_m(s, res));
+  const std::vector<double> ref = testing::brute_force_signed_m(occ, c.nx, c.ny, c.nz, res, cap);
+  for (Backend b : testing::backends_under_test()) {
+    const std::vector<float> got = run_edt(b, occ, 1, s, res);
+    for (size_t v = 0; v < got.size(); ++v) {
+      ASSERT_TRUE(std::isfinite(got[v])) << backend_name(b) << " voxel " << v;
+      ASSERT_NEAR(got[v], ref[v], 1e-6 * std::fabs(ref[v]) + 1e-7)
+          << backend_name(b) << " voxel " << v << " occ " << int(occ[v]);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Grids, EdtBruteForce,
+    ::testing::Values(Case{1, 1, 1, 0.0}, Case{1, 1, 1, 1.0}, Case{1, 9, 1, 0.5},
+                      Case{1, 31, 1, 0.01}, Case{17, 5, 9, 0.0}, Case{17, 5, 9, 0.01},
+                      Case{17, 5, 9, 0.5}, Case{17, 5, 9, 0.99}, Case{17, 5, 9, 1.0},
+                      Case{37, 53, 29, 0.01}, Case{37, 53, 29, 0.5}, Case{37, 53, 29, 0.99},
+                      Case{37, 53, 29, 0.0}, Case{37, 53, 29, 1.0}, Case{3, 2, 40, 0.3},
+                      Case{64, 1, 3, 0.05}),
+    [](const ::testing::TestParamInfo<Case>& param_info) {
+      const Case& c = param_info.param;
+      return std::to_string(c.nx) + "x" + std::to_string(c.ny) + "x" + std::to_string(c.nz) +
+             "_d" + std::to_string(int(c.density * 100));
+    });
+
+TEST(Edt, BatchedEqualsOneAtATime) {
+  const GridShape s{11, 7, 5};
+  const int n = 6;
+  std::vector<uint8_t> all;
+  for (int e = 0; e < n; ++e) {
+    const std::vector<uint8_t> one = random_occupancy({11, 7, 5, 0.1 * e}, 99u + e);
+    all.insert(all.end(), one.begin(), one.end());
+  }
+  for (Backend b : testing::backends_under_test()) {
+    const std::vector<float> batched = run_edt(b, all, n, s, 0.5f);
+    for (int e = 0; e < n; ++e) {
+      const std::vector<uint8_t> one(all.begin() + e * s.voxels(), all.begin() + (e + 1) * s.voxels());
+      const std::vector<float> alone = run_edt(b, one, 1, s, 0.5f);
+      for (int64_t v = 0; v < s.voxels(); ++v)
+        ASSERT_EQ(batched[size_t(e * s.voxels() + v)], alone[size_t(v)]) << "env " << e;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace aerobatch

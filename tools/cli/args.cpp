@@ -1,0 +1,66 @@
+#include "tools/cli/args.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <vector>
+
+#include "envs/esdf.h"
+#include "host/error.h"
+
+namespace aerobatch::cli {
+
+int64_t parse_int(const std::string& flag, const std::string& text, int64_t min_value,
+                  int64_t max_value) {
+  const std::string allowed =
+      "an integer in [" + std::to_string(min_value) + ", " + std::to_string(max_value) + "]";
+  errno = 0;
+  char* end = nullptr;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || v < min_value ||
+      v > max_value)
+    throw InputError(flag, quoted(text), allowed);
+  return v;
+}
+
+uint64_t parse_uint64(const std::string& flag, const std::string& text) {
+  errno = 0;
+  char* end = nullptr;
+  const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
+  if (text.empty() || text[0] == '-' || end != text.c_str() + text.size() || errno == ERANGE)
+    throw InputError(flag, quoted(text), "an integer in [0, 18446744073709551615]");
+  return v;
+}
+
+float parse_positive_float(const std::string& flag, const std::string& text) {
+  char* end = nullptr;
+  const float v = std::strtof(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) || !(v > 0.0f))
+    throw InputError(flag, quoted(text), "a finite number > 0");
+  return v;
+}
+
+GridShape parse_dims(const std::string& flag, const std::string& text) {
+  std::vector<int64_t> parts;
+  size_t start = 0;
+  const std::string allowed =
+      "NX,NY,NZ with each in [2, " + std::to_string(kMaxGridEdge) + "] (voxels)";
+  while (start <= text.size()) {
+    const size_t comma = text.find(',', start);
+    const std::string part =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    errno = 0;
+    char* end = nullptr;
+    const long long v = std::strtoll(part.c_str(), &end, 10);
+    if (part.empty() || end != part.c_str() + part.size() || errno == ERANGE || v < 2 ||
+        v > kMaxGridEdge)
+      throw InputError(flag, quoted(text), allowed);
+    parts.push_back(v);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (parts.size() != 3) throw InputError(flag, quoted(text), allowed);
+  return GridShape{int32_t(parts[0]), int32_t(parts[1]), int32_t(parts[2])};
+}
+
+}  // namespace aerobatch::cli

@@ -1,0 +1,103 @@
+// aerobatch worlds: generate a batch of seeded worlds of one family, build their signed ESDFs in
+// one batched pass, write them as .npy with the metadata as JSON beside it.
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "envs/families/params.h"
+#include "envs/world_batch.h"
+#include "envs/world_export.h"
+#include "host/atomic_file.h"
+#include "host/device_info.h"
+#include "host/memory.h"
+#include "tools/cli/args.h"
+#include "tools/cli/commands.h"
+
+namespace aerobatch::cli {
+
+namespace {
+
+struct WorldsArgs {
+  std::string family, count = "1", seed = "0", first = "0", dims = "80,80,24",
+                      resolution = "0.5", backend = "auto", out;
+  std::vector<std::string> params;
+  bool quiet = false;
+};
+
+std::string params_help() {
+  std::string text = "family parameters, NAME=VALUE (repeatable). Defaults:";
+  for (Family f : {Family::kForest, Family::kWindow, Family::kBoxes, Family::kMaze}) {
+    text += std::string("\n  ") + family_name(f) + ":";
+    for (const ParamInfo& p : family_params(f)) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, " %s=%g", p.name.c_str(), double(p.default_value));
+      text += buf;
+    }
+  }
+  return text;
+}
+
+void run_worlds(const WorldsArgs& a) {
+  // validate everything before any expensive work
+  WorldSpec spec;
+  spec.family = parse_family(a.family);
+  const int64_t count = parse_int("--count", a.count, 1, int64_t(1) << 40);
+  spec.seed = parse_uint64("--seed", a.seed);
+  const uint64_t first = parse_uint64("--first", a.first);
+  spec.shape = parse_dims("--dims", a.dims);
+  spec.resolution_m = parse_positive_float("--resolution", a.resolution);
+  for (const std::string& p : a.params) set_family_param(spec, p);
+  validate_world_spec(spec);
+  const Backend backend = parse_backend(a.backend);
+  check_writable_output("--out", a.out);
+  check_writable_output("--out", metadata_path_for(a.out));
+  // the host copy of the ESDF for the .npy
+  require_memory(Backend::kCpu, uint64_t(count) * uint64_t(spec.shape.voxels()) * 4u, "--count",
+                 std::to_string(count));
+
+  GenerateTiming t;
+  const WorldBatch batch = WorldBatch::generate(backend, spec, first, count, &t);
+  export_worlds(batch, a.out);
+
+  if (!a.quiet) {
+    const double voxels = double(count) * double(spec.shape.voxels());
+    std::printf("built %lld %s world%s (%d x %d x %d voxels at %g m, seed %llu, first %llu) on %s\n",
+                static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
+                spec.shape.nx, spec.shape.ny, spec.shape.nz, double(spec.resolution_m),
+                static_cast<unsigned long long>(spec.seed), static_cast<unsigned long long>(first),
+                describe_backend_location(backend == Backend::kCuda).c_str());
+    std::printf("  occupancy %.3f ms (%.2f G voxels/s), signed EDT %.3f ms (%.2f G voxels/s), "
+                "metadata %.3f ms (single run, includes first-call costs; bench/ has medians)\n",
+                t.occupancy_ms, voxels / (t.occupancy_ms * 1e6), t.edt_ms,
+                voxels / (t.edt_ms * 1e6), t.metadata_ms);
+    const WorldInfo& w0 = batch.info().front();
+    std::printf("  world %llu: start (%.2f, %.2f, %.2f) goal (%.2f, %.2f, %.2f), free %.1f m^3\n",
+                static_cast<unsigned long long>(w0.index), double(w0.scenario.start_m.x),
+                double(w0.scenario.start_m.y), double(w0.scenario.start_m.z),
+                double(w0.scenario.goal_m.x), double(w0.scenario.goal_m.y),
+                double(w0.scenario.goal_m.z), w0.free_volume_m3);
+    std::printf("  wrote %s (%s float32) and %s\n", a.out.c_str(),
+                format_bytes(uint64_t(voxels) * 4u).c_str(), metadata_path_for(a.out).c_str());
+  }
+}
+
+}  // namespace
+
+void add_worlds_command(CLI::App& app) {
+  auto args = std::make_shared<WorldsArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "worlds", "generate seeded worlds of a family and their signed ESDFs (.npy + .json)");
+  cmd->add_option("--family", args->family, "empty, forest, window, boxes or maze")->required();
+  cmd->add_option("--count", args->count, "number of worlds (default 1)");
+  cmd->add_option("--seed", args->seed, "family seed, 64-bit (default 0)");
+  cmd->add_option("--first", args->first, "index of the first world: worlds K..K+N-1 (default 0)");
+  cmd->add_option("--dims", args->dims, "grid NX,NY,NZ in voxels (default 80,80,24)");
+  cmd->add_option("--resolution", args->resolution, "voxel side in metres (default 0.5)");
+  cmd->add_option("--param", args->params, params_help());
+  cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
+  cmd->add_option("--out", args->out, "output FILE.npy; FILE.json is written beside it")->required();
+  cmd->add_flag("--quiet", args->quiet, "print nothing on success");
+  cmd->callback([args] { run_worlds(*args); });
+}
+
+}  // namespace aerobatch::cli

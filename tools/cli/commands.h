@@ -1,0 +1,12 @@
+// The subcommands of the aerobatch program. Each add_* registers its options on `app` and sets
+// the callback that runs it.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace aerobatch::cli {
+
+void add_worlds_command(CLI::App& app);
+void add_esdf_command(CLI::App& app);
+
+}  // namespace aerobatch::cli
