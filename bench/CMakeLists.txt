@@ -1,2 +1,2 @@
 add_executable(bench_esdf bench_esdf.cpp)
-target_link_libraries(bench_esdf PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json)
+target_link_libraries(bench_esdf PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json CLI11::CLI11)

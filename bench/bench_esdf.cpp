@@ -1,1 +1,187 @@
-int main() { return 0; }
+// Benchmark: world generation and the batched signed EDT (occupancy in, float32 ESDF out).
+//
+// Times each stage with CUDA events (median, min and max of --reps runs after a warm-up), counts
+// the bytes the stage must move, measures the device's copy bandwidth in the same process and
+// reports the floor those bytes imply and the ratio to it. Baselines in the same run: the portable
+// three-pass EDT on the GPU, and the CPU backend on a sub-batch (per-voxel rates compared). The
+// fused kernel's output is checked bit for bit against the portable passes and the CPU backend.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "envs/esdf.h"
+#include "envs/families/params.h"
+#include "envs/world_batch.h"
+#include "host/buffer.h"
+#include "host/cuda_check.h"
+#include "host/device_info.h"
+#include "host/timer.h"
+
+using namespace aerobatch;
+
+namespace {
+
+struct Stats {
+  double median_ms = 0, min_ms = 0, max_ms = 0;
+};
+
+template <class F>
+Stats time_reps(Backend b, int reps, const F& work) {
+  work();  // warm-up: module load, first-touch, caches
+  std::vector<double> ms;
+  Timer timer(b);
+  for (int r = 0; r < reps; ++r) {
+    timer.start();
+    work();
+    ms.push_back(timer.stop_ms());
+  }
+  std::sort(ms.begin(), ms.end());
+  return {ms[ms.size() / 2], ms.front(), ms.back()};
+}
+
+// Device-to-device copy bandwidth, counting bytes read plus bytes written.
+double copy_bandwidth_gbps(int reps) {
+#if AEROBATCH_WITH_CUDA
+  const size_t bytes = size_t(1) << 30;
+  Buffer<uint8_t> a(Backend::kCuda, int64_t(bytes)), b(Backend::kCuda, int64_t(bytes));
+  a.fill_bytes(1);
+  const Stats s = time_reps(Backend::kCuda, reps, [&] {
+    AEROBATCH_CUDA_CHECK(cudaMemcpyAsync(b.data(), a.data(), bytes, cudaMemcpyDeviceToDevice));
+  });
+  return 2.0 * double(bytes) / (s.median_ms * 1e6);
+#else
+  (void)reps;
+  return 0.0;
+#endif
+}
+
+size_t first_mismatch(const std::vector<float>& a, const std::vector<float>& b) {
+  for (size_t i = 0; i < a.size(); ++i)
+    if (std::memcmp(&a[i], &b[i], sizeof(float)) != 0) return i;
+  return a.size();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_esdf: batched world generation and signed EDT"};
+  int64_t count = 4096, cpu_count = 64;
+  int reps = 20;
+  std::string family = "forest", json_path = "bench_esdf.json";
+  std::vector<std::string> params;
+  std::vector<int> dims{80, 80, 24};
+  app.add_option("--count", count, "worlds on the GPU");
+  app.add_option("--cpu-count", cpu_count, "worlds for the CPU baseline");
+  app.add_option("--reps", reps, "timed repetitions per stage");
+  app.add_option("--family", family, "world family");
+  app.add_option("--param", params, "family parameters NAME=VALUE");
+  app.add_option("--dims", dims, "NX NY NZ")->expected(3);
+  app.add_option("--json", json_path, "JSON output");
+  CLI11_PARSE(app, argc, argv);
+
+  WorldSpec spec;
+  spec.family = parse_family(family);
+  spec.seed = 1;
+  spec.shape = GridShape{dims[0], dims[1], dims[2]};
+  for (const std::string& p : params) set_family_param(spec, p);
+  validate_world_spec(spec);
+  const GridShape s = spec.shape;
+  nlohmann::json out;
+  const DeviceInfo dev = device_info();
+  out["device"] = dev.present ? dev.name : "none";
+  out["workload"] = {{"family", family}, {"count", count}, {"dims", dims}, {"params", params}};
+  std::printf("bench_esdf: %lld %s worlds of %d x %d x %d, %d reps, device: %s\n",
+              static_cast<long long>(count), family.c_str(), s.nx, s.ny, s.nz, reps,
+              dev.present ? dev.name.c_str() : "none");
+  std::printf("%-34s %10s %10s %10s %12s %10s %8s\n", "stage", "median ms", "min ms", "max ms",
+              "G voxels/s", "floor ms", "x floor");
+  const auto row = [&](const char* name, const Stats& st, double voxels, double floor_ms) {
+    std::printf("%-34s %10.3f %10.3f %10.3f %12.2f %10.3f %8.2f\n", name, st.median_ms, st.min_ms,
+                st.max_ms, voxels / (st.median_ms * 1e6), floor_ms,
+                floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
+    out["stages"][name] = {{"median_ms", st.median_ms}, {"min_ms", st.min_ms},
+                           {"max_ms", st.max_ms}, {"gvoxels_per_s", voxels / (st.median_ms * 1e6)},
+                           {"floor_ms", floor_ms}, {"ratio_to_floor", floor_ms > 0 ? st.median_ms / floor_ms : 0.0}};
+  };
+
+  int rc = 0;
+  std::vector<float> gpu_fused;
+  if (dev.present) {
+    const double bw = copy_bandwidth_gbps(reps);
+    out["copy_bandwidth_gbps"] = bw;
+    std::printf("copy bandwidth (read + write): %.0f GB/s\n", bw);
+    const double voxels = double(count) * double(s.voxels());
+    Buffer<uint8_t> occ(Backend::kCuda, int64_t(voxels));
+    Buffer<float> esdf(Backend::kCuda, int64_t(voxels));
+    const Stats gen = time_reps(Backend::kCuda, reps, [&] {
+      generate_occupancy(Backend::kCuda, spec, 0, count, occ.data());
+    });
+    row("gpu occupancy generation", gen, voxels, voxels * 1.0 / (bw * 1e6));
+    out["fused_supported"] = fused_edt_supported(s);
+    if (fused_edt_supported(s)) {
+      esdf.fill_bytes(0xFF);
+      const Stats fused = time_reps(Backend::kCuda, reps, [&] {
+        signed_edt(Backend::kCuda, occ.data(), esdf.data(), count, s, spec.resolution_m,
+                   EdtMethod::kFused);
+      });
+      row("gpu signed EDT, fused", fused, voxels, voxels * 5.0 / (bw * 1e6));
+      gpu_fused = esdf.to_host();
+    }
+    esdf.fill_bytes(0xFF);
+    const Stats portable = time_reps(Backend::kCuda, reps, [&] {
+      signed_edt(Backend::kCuda, occ.data(), esdf.data(), count, s, spec.resolution_m,
+                 EdtMethod::kPortable);
+    });
+    // portable: occupancy read 3x, int32 pass 1 write + read, scratch write + read, float write
+    row("gpu signed EDT, portable 3-pass", portable, voxels, voxels * 5.0 / (bw * 1e6));
+    const std::vector<float> gpu_portable = esdf.to_host();
+    if (!gpu_fused.empty()) {
+      const size_t m = first_mismatch(gpu_fused, gpu_portable);
+      out["fused_equals_portable"] = m == gpu_fused.size();
+      std::printf("fused == portable bitwise on all %.0f voxels: %s\n", voxels,
+                  m == gpu_fused.size() ? "yes" : "NO");
+      if (m != gpu_fused.size()) {
+        std::printf("  first mismatch at %zu: %.9g vs %.9g\n", m, double(gpu_fused[m]),
+                    double(gpu_portable[m]));
+        rc = 1;
+      }
+    } else {
+      gpu_fused = gpu_portable;
+    }
+  }
+
+  // CPU baseline on a sub-batch (the same worlds 0 .. cpu_count-1)
+  {
+    const double voxels = double(cpu_count) * double(s.voxels());
+    Buffer<uint8_t> occ(Backend::kCpu, int64_t(voxels));
+    Buffer<float> esdf(Backend::kCpu, int64_t(voxels));
+    const int cpu_reps = std::max(3, reps / 4);
+    const Stats gen = time_reps(Backend::kCpu, cpu_reps, [&] {
+      generate_occupancy(Backend::kCpu, spec, 0, cpu_count, occ.data());
+    });
+    row("cpu occupancy generation", gen, voxels, 0.0);
+    esdf.fill_bytes(0xFF);
+    const Stats edt = time_reps(Backend::kCpu, cpu_reps, [&] {
+      signed_edt(Backend::kCpu, occ.data(), esdf.data(), cpu_count, s, spec.resolution_m);
+    });
+    row("cpu signed EDT", edt, voxels, 0.0);
+    out["cpu_threads"] = describe_backend_location(false);
+    std::printf("cpu backend: %s\n", describe_backend_location(false).c_str());
+    if (!gpu_fused.empty()) {
+      const std::vector<float> cpu = esdf.to_host();
+      std::vector<float> gpu_head(gpu_fused.begin(), gpu_fused.begin() + cpu.size());
+      const size_t m = first_mismatch(cpu, gpu_head);
+      out["gpu_equals_cpu"] = m == cpu.size();
+      std::printf("gpu == cpu bitwise on the first %lld worlds: %s\n",
+                  static_cast<long long>(cpu_count), m == cpu.size() ? "yes" : "NO");
+      if (m != cpu.size()) rc = 1;
+    }
+  }
+  std::ofstream(json_path) << out.dump(2) << "\n";
+  return rc;
+}

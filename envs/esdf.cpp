@@ -44,7 +44,7 @@ struct EnvelopePass {
   const int32_t* in;
   int32_t* out_int;    // pass 2 writes squared distances here, or
   float* out_metres;   // pass 3 writes the final signed metres here
-  int32_t* workspace;  // (slots, 2 * len)
+  uint32_t* workspace;  // (slots, len): the envelope stack
   GridShape s;
   int32_t len;
   int64_t stride;
@@ -86,12 +86,11 @@ struct EnvelopePass {
     const int64_t outer = line / lines_per_plane;
     const int64_t inner = line - outer * lines_per_plane;
     const int64_t base = outer * plane_stride + inner * inner_stride;
-    int32_t* sp = workspace + slot * 2 * int64_t(len);
-    int32_t* tp = sp + len;
+    uint32_t* stack = workspace + slot * int64_t(len);
     const int32_t no_seed = s.no_seed_squared();
     for (int cls = 0; cls < 2; ++cls) {
       const bool want_occupied = cls == 1;
-      edt_envelope_pass(len, no_seed, F{occ + base, in + base, stride, want_occupied}, sp, tp,
+      edt_envelope_pass(len, no_seed, F{occ + base, in + base, stride, want_occupied}, stack, 1,
                         Put{occ + base, out_int ? out_int + base : nullptr,
                             out_metres ? out_metres + base : nullptr, stride, want_occupied,
                             no_seed, resolution_m, cap_m});
@@ -127,7 +126,7 @@ void signed_edt_portable(Backend backend, const uint8_t* occupancy, float* esdf,
   const int64_t lines_y = n_envs * s.nz * s.nx, lines_z = n_envs * s.ny * s.nx;
   const int64_t slots = slot_count(backend, lines_y > lines_z ? lines_y : lines_z,
                                    kMaxEnvelopeSlots);
-  Buffer<int32_t> workspace(backend, slots * 2 * max_len);
+  Buffer<uint32_t> workspace(backend, slots * max_len);
 
   // pass 2, along y: lines indexed by (env, k) planes of nx lines
   EnvelopePass along_y{occupancy, pass1, pass2.data(), nullptr, workspace.data(), s, s.ny,

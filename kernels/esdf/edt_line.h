@@ -49,46 +49,48 @@ AB_HD_INLINE int32_t floor_div(int32_t a, int32_t b) {
 }
 
 // Later passes, on one line: out(u) = min_p f(p) + (u - p)^2 over 0 <= p < m, by Meijster's
-// integer lower envelope (Meijster, Roerdink and Hesselink 2000), linear in m. `s` and `t` are
-// workspace of m entries each. Results are clamped to `no_seed` so no-seed values stay bounded.
-// `f(p)` reads the previous pass, `put(u, value)` writes this one (only where the caller wants).
+// integer lower envelope (Meijster, Roerdink and Hesselink 2000), linear in m. The envelope stack
+// holds, per entry q, a parabola's apex and the first position where it is lowest, packed as
+// apex | start << 16 at stack[q * stack_stride] (m <= 65535). Results are clamped to `no_seed` so
+// no-seed values stay bounded. `f(p)` reads the previous pass; `put(u, value)` writes this one.
 template <class F, class Put>
-AB_HD_INLINE void edt_envelope_pass(int32_t m, int32_t no_seed, const F& f, int32_t* s,
-                                    int32_t* t, const Put& put) {
-  // scan: build the lower envelope; s[q] is a parabola's apex, t[q] where it starts to be lowest
+AB_HD_INLINE void edt_envelope_pass(int32_t m, int32_t no_seed, const F& f, uint32_t* stack,
+                                    int32_t stack_stride, const Put& put) {
+  const auto apex = [&](int32_t q) { return int32_t(stack[q * stack_stride] & 0xFFFFu); };
+  const auto start = [&](int32_t q) { return int32_t(stack[q * stack_stride] >> 16); };
+  const auto push = [&](int32_t q, int32_t a, int32_t x) {
+    stack[q * stack_stride] = uint32_t(a) | (uint32_t(x) << 16);
+  };
+  // scan: build the lower envelope left to right
   int32_t q = 0;
-  s[0] = 0;
-  t[0] = 0;
+  push(0, 0, 0);
   for (int32_t u = 1; u < m; ++u) {
     const int32_t fu = f(u);
     // pop parabolas that u's parabola is below at their own starting point
     while (q >= 0) {
-      const int32_t a = s[q], x = t[q];
-      const int32_t fa = f(a);
-      if ((x - a) * (x - a) + fa <= (x - u) * (x - u) + fu) break;
+      const int32_t a = apex(q), x = start(q);
+      if ((x - a) * (x - a) + f(a) <= (x - u) * (x - u) + fu) break;
       --q;
     }
     if (q < 0) {
       q = 0;
-      s[0] = u;
-      t[0] = 0;
+      push(0, u, 0);
     } else {
       // first integer position where u's parabola is strictly lowest
-      const int32_t a = s[q];
+      const int32_t a = apex(q);
       const int32_t w = 1 + floor_div(u * u - a * a + fu - f(a), 2 * (u - a));
       if (w < m) {
         ++q;
-        s[q] = u;
-        t[q] = w;
+        push(q, u, w);
       }
     }
   }
   // fill, right to left
   for (int32_t u = m - 1; u >= 0; --u) {
-    const int32_t a = s[q];
+    const int32_t a = apex(q);
     const int32_t v = (u - a) * (u - a) + f(a);
     put(u, v < no_seed ? v : no_seed);
-    if (u == t[q]) --q;
+    if (u == start(q)) --q;
   }
 }
 
