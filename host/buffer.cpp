@@ -14,9 +14,11 @@ namespace aerobatch::detail {
 namespace {
 constexpr size_t kHostAlignment = 64;  // a cache line: OpenMP threads never share one at edges
 
+#if !AEROBATCH_WITH_CUDA
 [[noreturn]] void throw_no_cuda() {
   throw std::runtime_error("this build has no CUDA backend");
 }
+#endif
 }  // namespace
 
 void* backend_alloc(Backend b, size_t bytes) {

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# One full pass on a GPU machine: configure and build the CUDA configuration, run the whole test
+# suite (the gpu label checks GPU == CPU), compute-sanitizer on the GPU tests, then the benchmarks.
+# Logs and JSON go to $OUT (or ./device-out). Header-only dependencies that machine lacks can be
+# unpacked under .deps/root (see README "Developing").
+set -uo pipefail
+out=${OUT:-device-out}
+mkdir -p "$out"
+prefix=""
+[ -d .deps/root/usr ] && prefix="-DCMAKE_PREFIX_PATH=$PWD/.deps/root/usr"
+stage() { echo "== $* ($(date +%T))"; }
+
+stage configure
+cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release $prefix \
+  >"$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
+stage build
+cmake --build build-dev -j"$(nproc)" >"$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
+nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$out/gpu.txt"
+
+stage tests
+ctest --test-dir build-dev -j8 --output-on-failure ${AEROBATCH_CTEST_ARGS:-} >"$out/ctest.log" 2>&1
+echo "ctest rc=$?"; tail -5 "$out/ctest.log"
+
+if [ -z "${AEROBATCH_SKIP_SANITIZER:-}" ] && command -v compute-sanitizer >/dev/null; then
+  for t in build-dev/tests/test_gpu_equivalence build-dev/tests/test_edt; do
+    [ -x "$t" ] || continue
+    for tool in memcheck racecheck; do
+      stage "compute-sanitizer $tool $(basename "$t")"
+      compute-sanitizer --tool $tool --error-exitcode 9 "$t" --gtest_brief=1 \
+        >"$out/sanitizer_${tool}_$(basename "$t").log" 2>&1
+      echo "rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitizer_${tool}_$(basename "$t").log" | tail -1)"
+    done
+  done
+fi
+
+stage bench
+for b in ${AEROBATCH_BENCHES:-bench_esdf}; do
+  build-dev/bench/$b --json "$out/$b.json" ${AEROBATCH_BENCH_ARGS:-} 2>&1 | tee "$out/$b.txt"
+done
