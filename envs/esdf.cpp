@@ -37,8 +37,7 @@ struct FirstPassX {
   }
 };
 
-// Passes 2 and 3: one line per item, along an axis of `len` positions `stride` apart. Runs the
-// outside and the inside envelope and keeps each where its class is read.
+// Passes 2 and 3: one line per item, along an axis of `len` positions `stride` apart.
 struct EnvelopePass {
   const uint8_t* occ;
   const int32_t* in;
@@ -54,47 +53,26 @@ struct EnvelopePass {
   float resolution_m;
   float cap_m;
 
-  struct F {
-    const uint8_t* occ;
-    const int32_t* in;
-    int64_t stride;
-    bool want_occupied;  // the field of this class: other-class positions read 0
-    AB_HD_INLINE int32_t operator()(int32_t p) const {
-      const bool o = occ[p * stride] != 0;
-      return o == want_occupied ? in[p * stride] : 0;
-    }
-  };
-  struct Put {
-    const uint8_t* occ;
-    int32_t* out_int;
-    float* out_metres;
-    int64_t stride;
-    bool want_occupied;
-    int32_t no_seed;
-    float resolution_m, cap_m;
-    AB_HD_INLINE void operator()(int32_t u, int32_t v) const {
-      const bool o = occ[u * stride] != 0;
-      if (o != want_occupied) return;
-      if (out_int)
-        out_int[u * stride] = v;
-      else
-        out_metres[u * stride] = signed_distance_m(v, o, no_seed, resolution_m, cap_m);
-    }
-  };
-
   AB_HD void operator()(int64_t line, int64_t slot) const {
     const int64_t outer = line / lines_per_plane;
     const int64_t inner = line - outer * lines_per_plane;
     const int64_t base = outer * plane_stride + inner * inner_stride;
-    uint32_t* stack = workspace + slot * int64_t(len);
+    const uint8_t* o = occ + base;
+    const int32_t* v = in + base;
+    const int64_t st = stride;
     const int32_t no_seed = s.no_seed_squared();
-    for (int cls = 0; cls < 2; ++cls) {
-      const bool want_occupied = cls == 1;
-      edt_envelope_pass(len, no_seed, F{occ + base, in + base, stride, want_occupied}, stack, 1,
-                        Put{occ + base, out_int ? out_int + base : nullptr,
-                            out_metres ? out_metres + base : nullptr, stride, want_occupied,
-                            no_seed, resolution_m, cap_m});
-    }
+    const float res = resolution_m, cap = cap_m;
+    int32_t* oi = out_int ? out_int + base : nullptr;
+    float* om = out_metres ? out_metres + base : nullptr;
+    edt_envelope_pass_by_runs(
+        len, no_seed, [&](int32_t p) { return o[p * st] != 0; },
+        [&](int32_t p) { return v[p * st]; }, workspace + slot * int64_t(len), 1,
+        [&](int32_t u, bool occupied, int32_t value) {
+          if (oi)
+            oi[u * st] = value;
+          else
+            om[u * st] = signed_distance_m(value, occupied, no_seed, res, cap);
+        });
   }
 };
 

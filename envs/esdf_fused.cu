@@ -94,7 +94,10 @@ __global__ void __launch_bounds__(kThreads, 1)
     }
     for (int xi = lane; xi < w; xi += 32) {
       const int x = x0 + xi;
-      const bool o = (occ_bits[x >> 5] >> (x & 31)) & 1u;
+      uint32_t word = 0;  // occ_bits[x >> 5] with a compile-time index: no local-memory array
+#pragma unroll
+      for (int c = 0; c < kMaxRowWords; ++c) word = c == (x >> 5) ? occ_bits[c] : word;
+      const bool o = (word >> (x & 31)) & 1u;
       int left = -1, right = -1;
 #pragma unroll
       for (int c = 0; c < kMaxRowWords; ++c) {
@@ -121,26 +124,13 @@ __global__ void __launch_bounds__(kThreads, 1)
   for (int line = threadIdx.x; line < s.nz * w; line += kThreads) {
     const int z = line / w, xi = line - z * w;
     const int base = z * s.ny * W + xi;
-    bool has_occ = false, has_free = false;
-    for (int y = 0; y < s.ny; ++y) {
-      const bool o = pass1[base + y * W] & 0x80;
-      has_occ |= o;
-      has_free |= !o;
-    }
-    for (int cls = 0; cls < 2; ++cls) {
-      const bool want = cls == 1;
-      if (want ? !has_occ : !has_free) continue;
-      const auto f = [&](int32_t p) -> int32_t {
-        const uint8_t v = pass1[base + p * W];
-        if (bool(v & 0x80) != want) return 0;
-        const int32_t g = v & 0x7F;
-        return g == kNoSeed1 ? no_seed : g * g;
-      };
-      const auto put = [&](int32_t u, int32_t v) {
-        if (bool(pass1[base + u * W] & 0x80) == want) pass2[base + u * W] = uint16_t(v);
-      };
-      edt_envelope_pass(s.ny, no_seed, f, my_stack, kThreads, put);
-    }
+    edt_envelope_pass_by_runs(
+        s.ny, no_seed, [&](int32_t p) { return bool(pass1[base + p * W] & 0x80); },
+        [&](int32_t p) {
+          const int32_t g = pass1[base + p * W] & 0x7F;
+          return g == kNoSeed1 ? no_seed : g * g;
+        },
+        my_stack, kThreads, [&](int32_t u, bool, int32_t v) { pass2[base + u * W] = uint16_t(v); });
   }
   __syncthreads();
 
@@ -150,26 +140,15 @@ __global__ void __launch_bounds__(kThreads, 1)
   for (int line = threadIdx.x; line < s.ny * w; line += kThreads) {
     const int y = line / w, xi = line - y * w;
     const int base = y * W + xi;
-    bool has_occ = false, has_free = false;
-    for (int z = 0; z < s.nz; ++z) {
-      const bool o = pass1[base + z * plane] & 0x80;
-      has_occ |= o;
-      has_free |= !o;
-    }
     const int64_t out_base = int64_t(y) * s.nx + x0 + xi;
-    for (int cls = 0; cls < 2; ++cls) {
-      const bool want = cls == 1;
-      if (want ? !has_occ : !has_free) continue;
-      const auto f = [&](int32_t p) -> int32_t {
-        return bool(pass1[base + p * plane] & 0x80) == want ? int32_t(pass2[base + p * plane]) : 0;
-      };
-      const auto put = [&](int32_t u, int32_t v) {
-        if (bool(pass1[base + u * plane] & 0x80) == want)
-          out[out_base + int64_t(u) * s.ny * s.nx] =
-              signed_distance_m(v, want, no_seed, resolution_m, cap_m);
-      };
-      edt_envelope_pass(s.nz, no_seed, f, my_stack, kThreads, put);
-    }
+    const int64_t out_stride = int64_t(s.ny) * s.nx;
+    edt_envelope_pass_by_runs(
+        s.nz, no_seed, [&](int32_t p) { return bool(pass1[base + p * plane] & 0x80); },
+        [&](int32_t p) { return int32_t(pass2[base + p * plane]); }, my_stack, kThreads,
+        [&](int32_t u, bool occupied, int32_t v) {
+          out[out_base + u * out_stride] =
+              signed_distance_m(v, occupied, no_seed, resolution_m, cap_m);
+        });
   }
 }
 

@@ -94,6 +94,37 @@ AB_HD_INLINE void edt_envelope_pass(int32_t m, int32_t no_seed, const F& f, uint
   }
 }
 
+// Both classes' later pass on one line, run by run. For a position inside a maximal run of one
+// class, no position beyond the run's bounding voxels can be nearer than those voxels, which are
+// of the other class and so read 0 in this class's field. Each run's envelope therefore needs only
+// the run and its two neighbours: about m positions in all instead of one envelope per class
+// over the whole line (2m). `occupied(p)` gives the class, `value(p)` the previous pass's value
+// (read only inside runs), `put(u, occupied, value)` stores the result.
+template <class Occ, class Val, class Put>
+AB_HD_INLINE void edt_envelope_pass_by_runs(int32_t m, int32_t no_seed, const Occ& occupied,
+                                            const Val& value, uint32_t* stack,
+                                            int32_t stack_stride, const Put& put) {
+  int32_t a = 0;
+  while (a < m) {
+    const bool cls = occupied(a);
+    int32_t b = a;
+    while (b + 1 < m && occupied(b + 1) == cls) ++b;
+    const int32_t lo = a > 0 ? a - 1 : a, hi = b + 1 < m ? b + 1 : b;
+    edt_envelope_pass(
+        hi - lo + 1, no_seed,
+        [&](int32_t p) {
+          const int32_t x = lo + p;
+          return (x < a || x > b) ? 0 : value(x);
+        },
+        stack, stack_stride,
+        [&](int32_t u, int32_t v) {
+          const int32_t x = lo + u;
+          if (x >= a && x <= b) put(x, cls, v);
+        });
+    a = b + 1;
+  }
+}
+
 // A squared distance in voxels^2 and the class of its voxel to signed metres, with the half-voxel
 // surface correction: obstacles are cubes, so the surface is half a voxel nearer than the nearest
 // other-class centre, on both sides. Voxels of a world with no other-class voxel read the cap.
