@@ -94,10 +94,8 @@ __global__ void __launch_bounds__(kThreads, 1)
     }
     for (int xi = lane; xi < w; xi += 32) {
       const int x = x0 + xi;
-      uint32_t word = 0;  // occ_bits[x >> 5] with a compile-time index: no local-memory array
-#pragma unroll
-      for (int c = 0; c < kMaxRowWords; ++c) word = c == (x >> 5) ? occ_bits[c] : word;
-      const bool o = (word >> (x & 31)) & 1u;
+      // the byte itself (an L1 hit): indexing occ_bits at run time would put it in local memory
+      const bool o = r[x] != 0;
       int left = -1, right = -1;
 #pragma unroll
       for (int c = 0; c < kMaxRowWords; ++c) {

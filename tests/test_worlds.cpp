@@ -245,7 +245,6 @@ TEST_P(WorldsPerFamily, ObstacleFractionInRange) {
     const auto begin = h.occupancy.begin() + e * h.voxels;
     const double frac =
         double(std::count(begin, begin + h.voxels, uint8_t(1))) / double(h.voxels);
-    printf("FRAC %s %d %f\n", family_name(f), int(e), frac);
     EXPECT_GE(frac, r.lo) << family_name(f) << " world " << e;
     EXPECT_LE(frac, r.hi) << family_name(f) << " world " << e;
   }
@@ -333,11 +332,12 @@ TEST(Worlds, BoxesAreStreetsAndGroundedBoxes) {
         for (int k = bx.k0; k <= bx.k1; ++k)
           for (int j = bx.j0; j <= bx.j1; ++j)
             for (int i = bx.i0; i <= bx.i1; ++i)
-              if (keep_out_state(i, j, k) == 0)
+              if (keep_out_state(i, j, k) == 0) {
                 ASSERT_TRUE(occ[s.index(i, j, k)] != 0)
                     << "boxes world " << e << ": hole at (" << i << "," << j << "," << k
                     << ") in the building spanning i " << bx.i0 << ".." << bx.i1 << ", j "
                     << bx.j0 << ".." << bx.j1 << ", k " << bx.k0 << ".." << bx.k1;
+              }
       }
       EXPECT_GT(buildings, 2) << "boxes world " << e;
     }
