@@ -34,6 +34,12 @@ if [ -z "${AEROBATCH_SKIP_SANITIZER:-}" ] && command -v compute-sanitizer >/dev/
 fi
 
 stage bench
-for b in ${AEROBATCH_BENCHES:-bench_esdf}; do
-  build-dev/bench/$b --json "$out/$b.json" ${AEROBATCH_BENCH_ARGS:-} 2>&1 | tee "$out/$b.txt"
+# the headline workload (4096 dense-forest worlds of 80x80x24), then other families for contrast
+build-dev/bench/bench_esdf --json "$out/bench_esdf.json" 2>&1 | tee "$out/bench_esdf.txt"
+for fam in empty maze boxes; do
+  build-dev/bench/bench_esdf --family $fam --reps 10 --cpu-count 16 --json "$out/bench_esdf_$fam.json" \
+    2>&1 | grep -E "gpu|==" | sed "s/^/$fam: /"
+done
+for b in ${AEROBATCH_EXTRA_BENCHES:-}; do
+  build-dev/bench/$b --json "$out/$b.json" 2>&1 | tee "$out/$b.txt"
 done
