@@ -4,8 +4,11 @@
 # Logs and JSON go to $OUT (or ./device-out). Header-only dependencies that machine lacks can be
 # unpacked under .deps/root (see README "Developing").
 set -uo pipefail
-out=${OUT:-device-out}
-mkdir -p "$out"
+# everything is logged to a scratch folder and packed into one archive under $OUT at the end
+final_out=${OUT:-device-out}
+out=$(mktemp -d)
+mkdir -p "$final_out"
+trap 'tar -czf "$final_out/device_logs.tar.gz" -C "$out" . ; cp "$out"/bench_esdf.json "$final_out"/ 2>/dev/null' EXIT
 prefix=""
 [ -d .deps/root/usr ] && prefix="-DCMAKE_PREFIX_PATH=$PWD/.deps/root/usr"
 stage() { echo "== $* ($(date +%T))"; }
