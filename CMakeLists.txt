@@ -58,16 +58,20 @@ add_library(aerobatch_flags INTERFACE)
 target_compile_features(aerobatch_flags INTERFACE cxx_std_17)
 target_compile_definitions(aerobatch_flags INTERFACE
   AEROBATCH_WITH_CUDA=$<BOOL:${AEROBATCH_WITH_CUDA}>)
+# The floating-point flags travel to downstream users (kernels compile in their code too); the
+# warning flags stay inside this build.
 target_compile_options(aerobatch_flags INTERFACE
-  "$<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off;-Wall;-Wextra;-Wshadow>"
+  "$<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>"
   "$<$<COMPILE_LANGUAGE:CUDA>:--fmad=false;-prec-div=true;-prec-sqrt=true;-ftz=false>"
-  "$<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-ffp-contract=off,-Wall,-Wextra,-fopenmp>"
-  # extended lambdas are not used; relaxed constexpr lets device code call constexpr std helpers
-  "$<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr>")
+  "$<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-ffp-contract=off,-fopenmp>"
+  # relaxed constexpr lets device code call constexpr std helpers (std::min on ints)
+  "$<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr>"
+  "$<BUILD_INTERFACE:$<$<COMPILE_LANGUAGE:CXX>:-Wall;-Wextra;-Wshadow>>"
+  "$<BUILD_INTERFACE:$<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-Wall,-Wextra>>")
 if(AEROBATCH_WERROR)
   target_compile_options(aerobatch_flags INTERFACE
-    "$<$<COMPILE_LANGUAGE:CXX>:-Werror>"
-    "$<$<COMPILE_LANGUAGE:CUDA>:-Werror=all-warnings;-Xcompiler=-Werror>")
+    "$<BUILD_INTERFACE:$<$<COMPILE_LANGUAGE:CXX>:-Werror>>"
+    "$<BUILD_INTERFACE:$<$<COMPILE_LANGUAGE:CUDA>:-Werror=all-warnings;-Xcompiler=-Werror>>")
 endif()
 target_link_libraries(aerobatch_flags INTERFACE OpenMP::OpenMP_CXX)
 
@@ -81,18 +85,19 @@ target_link_libraries(aerobatch_kernels INTERFACE aerobatch_flags)
 # host/: the runtime (backends, buffers, checks, memory, timers, file formats)
 add_library(aerobatch_host STATIC
   host/atomic_file.cpp host/backend.cpp host/buffer.cpp host/device_info.cpp host/memory.cpp
-  host/npy.cpp host/timer.cpp)
+  host/npy.cpp host/png.cpp host/timer.cpp)
 target_link_libraries(aerobatch_host PUBLIC aerobatch_kernels)
 if(AEROBATCH_WITH_CUDA)
   target_link_libraries(aerobatch_host PUBLIC CUDA::cudart)
 endif()
 
 # envs/: worlds, the batched EDT and field queries. Sources that launch kernels compile as CUDA.
-set(AEROBATCH_ENVS_KERNEL_SOURCES envs/esdf.cpp envs/field_query.cpp envs/world_batch.cpp)
+set(AEROBATCH_ENVS_KERNEL_SOURCES envs/esdf.cpp envs/field_query.cpp envs/world_batch.cpp
+  envs/sensors/depth_camera.cpp)
 set(AEROBATCH_ENVS_SOURCES ${AEROBATCH_ENVS_KERNEL_SOURCES} envs/families/params.cpp
-  envs/world_export.cpp)
+  envs/world_export.cpp envs/sensors/camera_pose.cpp)
 if(AEROBATCH_WITH_CUDA)
-  list(APPEND AEROBATCH_ENVS_SOURCES envs/esdf_fused.cu)
+  list(APPEND AEROBATCH_ENVS_SOURCES envs/esdf_fused.cu envs/sensors/depth_camera_tiled.cu)
 endif()
 set_source_files_properties(${AEROBATCH_ENVS_KERNEL_SOURCES} PROPERTIES
   LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
@@ -107,7 +112,7 @@ add_library(aerobatch::aerobatch ALIAS aerobatch_all)
 
 # ---- the command-line program -------------------------------------------------------------------
 add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/cmd_worlds.cpp
-  tools/cli/cmd_esdf.cpp)
+  tools/cli/cmd_esdf.cpp tools/cli/cmd_render.cpp)
 set_target_properties(aerobatch_cli PROPERTIES OUTPUT_NAME aerobatch)
 target_link_libraries(aerobatch_cli PRIVATE aerobatch::aerobatch CLI11::CLI11
   nlohmann_json::nlohmann_json)

@@ -1,16 +1,22 @@
-// The fused CUDA signed EDT: one kernel, each block owns one x-slab of one world in shared memory
-// and runs all three 1-D passes there; device memory sees one read of the occupancy (served from
-// L2 for the world's other slabs) and one write of the float ESDF.
+// The fused CUDA signed EDT: one thread-block cluster per world. Each block of the cluster owns a
+// few z-planes in shared memory; passes 1 (x) and 2 (y) stay inside a plane, and pass 3 (z) reads
+// the other blocks' planes through distributed shared memory. Device memory sees the occupancy
+// read once and the float ESDF written once: the single-pass memory floor.
 //
-// Per block, shared memory holds
-//   pass1 (uint8,  [z][y][w]): bit 7 = occupied, bits 0-6 = distance along x to the nearest
-//                              voxel of the other class (kNoSeed1 where the row has none);
-//   pass2 (uint16, [z][y][w]): squared distance in the (x, y) plane, clamped to no_seed;
-//   workspace (uint32, [position][thread]): Meijster's envelope stack, apex | start << 16,
-//                              thread-fastest so lanes never share a bank.
-// Pass 3 (along z) writes float metres straight to device memory: consecutive threads take
-// consecutive x, so the stores coalesce. The integers are the same as the portable passes', so
-// the floats are bit-identical (tests/test_gpu_equivalence.cpp).
+// Why not Meijster's envelope here (as the portable passes use): a line's envelope is a serial
+// chain of dependent shared-memory operations, and a block of threads that each own a line hides
+// none of that latency (the first version of this kernel ran at 72x the memory floor). Here every
+// voxel is its own thread of work: the exact minimum over the line, f(p) + (u - p)^2, searched
+// outward from u and stopped once (u - p)^2 alone reaches the best value found. The result is the
+// same integer as the envelope's, so the floats are bit-identical to the portable passes
+// (tests/test_gpu_equivalence.cpp). The cost grows with the distances: an empty world scans
+// whole lines.
+//
+// Shared memory per block, uint16 per voxel, bit 15 = occupied, bits 0-14 = the squared distance
+// (voxels^2) to the nearest voxel of the other class so far, clamped to no_seed:
+//   line1  [plane][y][x]: after pass 1 (along x)
+//   plane2 [plane][y][x]: after pass 2 (along y); read by the whole cluster in pass 3
+#include <cooperative_groups.h>
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -24,36 +30,30 @@ namespace aerobatch {
 
 namespace {
 
-constexpr int kThreads = 256;
-constexpr int kMaxRowWords = 4;         // rows of up to 128 voxels as a 128-bit mask
-constexpr int32_t kNoSeed1 = 127;       // pass-1 "no other class in this row"
-constexpr int32_t kMaxFusedNx = 126;    // distances along x stay below kNoSeed1
+namespace cg = cooperative_groups;
 
-struct FusedLayout {
-  int slab_width = 0;   // W: x positions per block
-  int slabs = 0;        // blocks per world
-  size_t pass1_bytes = 0, pass2_bytes = 0, workspace_bytes = 0;
-  size_t total() const { return pass1_bytes + pass2_bytes + workspace_bytes; }
+constexpr int kThreads = 384;
+constexpr int kMaxCluster = 8;        // the portable cluster size limit
+constexpr int kMaxRowWords = 4;       // rows of up to 128 voxels as a 128-bit mask
+constexpr uint16_t kOccupiedBit = 0x8000;
+constexpr int32_t kMaxNoSeed = 0x7FFF;
+
+struct ClusterLayout {
+  int cluster = 0;         // blocks per world
+  int planes_per_block = 0;
+  size_t bytes = 0;        // dynamic shared memory per block
 };
 
-size_t align16(size_t n) { return (n + 15) / 16 * 16; }
-
-FusedLayout fused_layout(GridShape s, size_t smem_limit) {
-  FusedLayout best;
-  const int max_len = std::max(s.ny, s.nz);
-  for (int w = std::min(s.nx, 64); w >= 1; --w) {
-    FusedLayout l;
-    l.slab_width = w;
-    l.slabs = (s.nx + w - 1) / w;
-    // equal slabs: spread the remainder instead of one thin last slab
-    l.slab_width = (s.nx + l.slabs - 1) / l.slabs;
-    const size_t plane = size_t(s.ny) * s.nz * size_t(l.slab_width);
-    l.pass1_bytes = align16(plane);
-    l.pass2_bytes = align16(plane * 2);
-    l.workspace_bytes = size_t(max_len) * kThreads * 4;
-    if (l.total() <= smem_limit) return l;
-  }
-  return best;  // slab_width 0: does not fit
+ClusterLayout cluster_layout(GridShape s, size_t smem_limit) {
+  ClusterLayout l;
+  if (s.nx > 32 * kMaxRowWords || s.no_seed_squared() > kMaxNoSeed) return l;
+  const int ppb = (s.nz + kMaxCluster - 1) / kMaxCluster;
+  const size_t bytes = size_t(2) * ppb * size_t(s.nx) * s.ny * sizeof(uint16_t);
+  if (bytes > smem_limit) return l;
+  l.planes_per_block = ppb;
+  l.cluster = (s.nz + ppb - 1) / ppb;  // no block without a plane
+  l.bytes = bytes;
+  return l;
 }
 
 // Bits of a 32-bit word strictly below / above position k of that word (k may lie outside it).
@@ -64,90 +64,107 @@ __device__ __forceinline__ uint32_t bits_above(int k) {
   return k < 0 ? ~0u : (k >= 31 ? 0u : ~((2u << k) - 1u));
 }
 
-__global__ void __launch_bounds__(kThreads, 1)
-    fused_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
-                            GridShape s, int slab_width, int slabs, FusedLayout layout,
-                            float resolution_m, float cap_m) {
-  extern __shared__ __align__(16) unsigned char smem[];
-  uint8_t* pass1 = smem;
-  uint16_t* pass2 = reinterpret_cast<uint16_t*>(smem + layout.pass1_bytes);
-  uint32_t* stack = reinterpret_cast<uint32_t*>(smem + layout.pass1_bytes + layout.pass2_bytes);
+// The value voxel entry `e` contributes to the field of class `cls`: other-class voxels are seeds.
+__device__ __forceinline__ int32_t field_value(uint16_t e, uint16_t cls) {
+  return (e & kOccupiedBit) == cls ? int32_t(e & kMaxNoSeed) : 0;
+}
 
-  const int64_t env = blockIdx.x / slabs;
-  const int x0 = int(blockIdx.x % slabs) * slab_width;
-  const int W = slab_width;
-  const int w = min(W, s.nx - x0);  // this slab's width
+__global__ void __launch_bounds__(kThreads)
+    cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
+                              GridShape s, int planes_per_block, float resolution_m, float cap_m) {
+  extern __shared__ __align__(16) uint16_t smem[];
+  cg::cluster_group cluster = cg::this_cluster();
+  const int rank = int(cluster.block_rank());
+  const int64_t env = blockIdx.x / cluster.num_blocks();
+  const int plane = s.nx * s.ny;
+  const int z0 = rank * planes_per_block;
+  const int planes = max(0, min(planes_per_block, s.nz - z0));
+  uint16_t* line1 = smem;
+  uint16_t* plane2 = smem + planes_per_block * plane;
   const int32_t no_seed = s.no_seed_squared();
-  const uint8_t* occ = occupancy + env * s.voxels();
+  const uint8_t* occ = occupancy + env * s.voxels() + int64_t(z0) * plane;
   const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
-  const int rows = s.ny * s.nz;
 
-  // pass 1, along x: a warp per row; the row's occupancy as a bit mask from coalesced loads
-  for (int row = warp; row < rows; row += kThreads / 32) {
+  // pass 1, along x: a warp per row, the row's occupancy as a 128-bit mask from coalesced loads
+  for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
     const uint8_t* r = occ + int64_t(row) * s.nx;
-    uint32_t occ_bits[kMaxRowWords], valid[kMaxRowWords];
+    uint32_t bits[kMaxRowWords];
+    bool mine[kMaxRowWords];
 #pragma unroll
     for (int c = 0; c < kMaxRowWords; ++c) {
       const int x = c * 32 + lane;
-      occ_bits[c] = __ballot_sync(0xFFFFFFFFu, x < s.nx && r[x] != 0);
-      valid[c] = bits_below(s.nx - c * 32);
+      mine[c] = x < s.nx && r[x] != 0;
+      bits[c] = __ballot_sync(0xFFFFFFFFu, mine[c]);
     }
-    for (int xi = lane; xi < w; xi += 32) {
-      const int x = x0 + xi;
-      // the byte itself (an L1 hit): indexing occ_bits at run time would put it in local memory
-      const bool o = r[x] != 0;
+#pragma unroll
+    for (int c = 0; c < kMaxRowWords; ++c) {
+      const int x = c * 32 + lane;
+      if (x >= s.nx) continue;
       int left = -1, right = -1;
 #pragma unroll
-      for (int c = 0; c < kMaxRowWords; ++c) {
-        const uint32_t other = (o ? ~occ_bits[c] : occ_bits[c]) & valid[c];
-        const uint32_t below = other & bits_below(x - c * 32);
-        if (below) left = c * 32 + 31 - __clz(below);
+      for (int w = 0; w < kMaxRowWords; ++w) {
+        const uint32_t other = (mine[c] ? ~bits[w] : bits[w]) & bits_below(s.nx - w * 32);
+        const uint32_t below = other & bits_below(x - w * 32);
+        if (below) left = w * 32 + 31 - __clz(below);
       }
 #pragma unroll
-      for (int c = kMaxRowWords - 1; c >= 0; --c) {
-        const uint32_t other = (o ? ~occ_bits[c] : occ_bits[c]) & valid[c];
-        const uint32_t above = other & bits_above(x - c * 32);
-        if (above) right = c * 32 + __ffs(above) - 1;
+      for (int w = kMaxRowWords - 1; w >= 0; --w) {
+        const uint32_t other = (mine[c] ? ~bits[w] : bits[w]) & bits_below(s.nx - w * 32);
+        const uint32_t above = other & bits_above(x - w * 32);
+        if (above) right = w * 32 + __ffs(above) - 1;
       }
-      int d = kNoSeed1;
-      if (left >= 0) d = x - left;
-      if (right >= 0 && right - x < d) d = right - x;
-      pass1[row * W + xi] = uint8_t((o ? 0x80 : 0) | d);
+      int32_t d2 = no_seed;
+      if (left >= 0) d2 = (x - left) * (x - left);
+      if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
+      line1[row * s.nx + x] = uint16_t((mine[c] ? kOccupiedBit : 0) | d2);
     }
   }
   __syncthreads();
 
-  uint32_t* my_stack = stack + threadIdx.x;
-  // pass 2, along y: a thread per (z, x) line; stride W between y positions
-  for (int line = threadIdx.x; line < s.nz * w; line += kThreads) {
-    const int z = line / w, xi = line - z * w;
-    const int base = z * s.ny * W + xi;
-    edt_envelope_pass_by_runs(
-        s.ny, no_seed, [&](int32_t p) { return bool(pass1[base + p * W] & 0x80); },
-        [&](int32_t p) {
-          const int32_t g = pass1[base + p * W] & 0x7F;
-          return g == kNoSeed1 ? no_seed : g * g;
-        },
-        my_stack, kThreads, [&](int32_t u, bool, int32_t v) { pass2[base + u * W] = uint16_t(v); });
+  // pass 2, along y: each voxel searches its y-line outward from itself
+  for (int v = threadIdx.x; v < planes * plane; v += kThreads) {
+    const int pz = v / plane, in_plane = v - pz * plane;
+    const int y = in_plane / s.nx, x = in_plane - y * s.nx;
+    const uint16_t* column = line1 + pz * plane + x;
+    const uint16_t own = column[y * s.nx];
+    const uint16_t cls = own & kOccupiedBit;
+    int32_t best = own & kMaxNoSeed;
+    for (int k = 1; k * k < best; ++k) {
+      const bool lo = y - k >= 0, hi = y + k < s.ny;
+      if (!lo && !hi) break;
+      if (lo) best = min(best, field_value(column[(y - k) * s.nx], cls) + k * k);
+      if (hi) best = min(best, field_value(column[(y + k) * s.nx], cls) + k * k);
+    }
+    plane2[v] = uint16_t(cls | best);
   }
-  __syncthreads();
+  cluster.sync();  // every block's plane2 is complete and visible to the cluster
 
-  // pass 3, along z: a thread per (y, x) line, straight to device memory in signed metres
+  // pass 3, along z: each voxel searches its z-line across the cluster's planes
   float* out = esdf + env * s.voxels();
-  const int plane = s.ny * W;
-  for (int line = threadIdx.x; line < s.ny * w; line += kThreads) {
-    const int y = line / w, xi = line - y * w;
-    const int base = y * W + xi;
-    const int64_t out_base = int64_t(y) * s.nx + x0 + xi;
-    const int64_t out_stride = int64_t(s.ny) * s.nx;
-    edt_envelope_pass_by_runs(
-        s.nz, no_seed, [&](int32_t p) { return bool(pass1[base + p * plane] & 0x80); },
-        [&](int32_t p) { return int32_t(pass2[base + p * plane]); }, my_stack, kThreads,
-        [&](int32_t u, bool occupied, int32_t v) {
-          out[out_base + u * out_stride] =
-              signed_distance_m(v, occupied, no_seed, resolution_m, cap_m);
-        });
+  for (int v = threadIdx.x; v < planes * plane; v += kThreads) {
+    const int pz = v / plane, in_plane = v - pz * plane;
+    const int z = z0 + pz;
+    const uint16_t own = plane2[v];
+    const uint16_t cls = own & kOccupiedBit;
+    int32_t best = own & kMaxNoSeed;
+    for (int k = 1; k * k < best; ++k) {
+      const bool lo = z - k >= 0, hi = z + k < s.nz;
+      if (!lo && !hi) break;
+      if (lo) {
+        const int zz = z - k, owner = zz / planes_per_block;
+        const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
+        best = min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) + k * k);
+      }
+      if (hi) {
+        const int zz = z + k, owner = zz / planes_per_block;
+        const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
+        best = min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) + k * k);
+      }
+    }
+    out[int64_t(z) * plane + in_plane] =
+        signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
   }
+  cluster.sync();  // keep this block's shared memory alive until the cluster has read it
 }
 
 size_t smem_limit() { return size_t(device_info().max_shared_per_block_optin); }
@@ -155,25 +172,35 @@ size_t smem_limit() { return size_t(device_info().max_shared_per_block_optin); }
 }  // namespace
 
 bool fused_edt_supported(GridShape s) {
-  if (!device_info().present) return false;
-  if (s.nx > kMaxFusedNx || s.no_seed_squared() > 65535) return false;
-  return fused_layout(s, smem_limit()).slab_width > 0;
+  if (!device_info().present || device_info().compute_major < 9) return false;  // clusters: sm_90+
+  return cluster_layout(s, smem_limit()).cluster > 0;
 }
 
 namespace detail {
 
 void signed_edt_fused_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                            GridShape shape, float resolution_m) {
-  const FusedLayout layout = fused_layout(shape, smem_limit());
-  const int64_t blocks = n_envs * layout.slabs;
-  if (layout.slab_width <= 0 || blocks > int64_t(INT32_MAX))
+  const ClusterLayout layout = cluster_layout(shape, smem_limit());
+  const int64_t blocks = n_envs * layout.cluster;
+  if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument("signed_edt_fused_cuda: grid or batch outside the fused kernel");
-  AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(fused_signed_edt_kernel,
+  AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(cluster_signed_edt_kernel,
                                             cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                            int(layout.total())));
-  fused_signed_edt_kernel<<<unsigned(blocks), kThreads, layout.total()>>>(
-      occupancy, esdf, shape, layout.slab_width, layout.slabs, layout, resolution_m,
-      esdf_cap_m(shape, resolution_m));
+                                            int(layout.bytes)));
+  cudaLaunchConfig_t config = {};
+  config.gridDim = dim3(unsigned(blocks));
+  config.blockDim = dim3(kThreads);
+  config.dynamicSmemBytes = layout.bytes;
+  cudaLaunchAttribute attribute[1];
+  attribute[0].id = cudaLaunchAttributeClusterDimension;
+  attribute[0].val.clusterDim.x = unsigned(layout.cluster);
+  attribute[0].val.clusterDim.y = 1;
+  attribute[0].val.clusterDim.z = 1;
+  config.attrs = attribute;
+  config.numAttrs = 1;
+  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(&config, cluster_signed_edt_kernel, occupancy, esdf,
+                                          shape, layout.planes_per_block, resolution_m,
+                                          esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

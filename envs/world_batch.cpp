@@ -101,6 +101,10 @@ WorldBatch WorldBatch::generate(Backend backend, const WorldSpec& spec, uint64_t
                                 int64_t count, GenerateTiming* timing) {
   validate_world_spec(spec);
   if (count < 1) throw InputError("--count", std::to_string(count), "an integer >= 1");
+  // worlds first .. first + count - 1: the last index must not wrap past 2^64 - 1
+  if (first > UINT64_MAX - uint64_t(count - 1))
+    throw InputError("--first", std::to_string(first) + " with --count " + std::to_string(count),
+                     "first + count - 1 <= 18446744073709551615");
   const std::string request = "--count " + std::to_string(count) + " --dims " + dims_text(spec.shape);
   require_memory(backend, checked_mul(uint64_t(count), bytes_per_world(spec.shape), "--count", request),
                  "--count", request);

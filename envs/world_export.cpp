@@ -58,6 +58,8 @@ std::string world_metadata_json(const WorldBatch& batch) {
 }
 
 void export_worlds(const WorldBatch& batch, const std::string& npy_path) {
+  if (metadata_path_for(npy_path) == npy_path)
+    throw std::invalid_argument("export_worlds: " + npy_path + " is also its metadata path");
   const GridShape s = batch.shape();
   AtomicFileSet files;
   const std::string npy_tmp = files.temp_path_for(npy_path);

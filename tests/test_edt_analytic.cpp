@@ -103,14 +103,14 @@ TEST_P(EdtAxisHalfSpace, ConstantOffsetFromTheVoxelFace) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Planes, EdtAxisHalfSpace,
-    ::testing::Values(AxisCase{0.25f, 10.5}, AxisCase{0.3f, 7.5}, AxisCase{0.3f, 7.1},
-                      AxisCase{0.3f, 7.9}, AxisCase{0.5f, 3.0}, AxisCase{0.5f, 3.999},
-                      AxisCase{0.1f, 15.5}),
-    [](const ::testing::TestParamInfo<AxisCase>& param_info) {
-      return "case" + std::to_string(param_info.index);
-    });
+INSTANTIATE_TEST_SUITE_P(Planes, EdtAxisHalfSpace,
+                         ::testing::Values(AxisCase{0.25f, 10.5}, AxisCase{0.3f, 7.5},
+                                           AxisCase{0.3f, 7.1}, AxisCase{0.3f, 7.9},
+                                           AxisCase{0.5f, 3.0}, AxisCase{0.5f, 3.999},
+                                           AxisCase{0.1f, 15.5}),
+                         [](const ::testing::TestParamInfo<AxisCase>& param_info) {
+                           return "case" + std::to_string(param_info.index);
+                         });
 
 // ---- shapes with the general bound -------------------------------------------------------------
 
@@ -191,13 +191,14 @@ TEST_P(EdtTiltedHalfSpace, WithinTheDerivedBound) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Planes, EdtTiltedHalfSpace,
-    ::testing::Values(TiltCase{0.3, -0.2, 1.0, 11.37}, TiltCase{1.0, 1.0, 1.0, 24.61},
-                      TiltCase{-0.45, 0.9, 0.2, 6.02}, TiltCase{0.05, 0.03, 1.0, 12.5}),
-    [](const ::testing::TestParamInfo<TiltCase>& param_info) {
-      return "case" + std::to_string(param_info.index);
-    });
+INSTANTIATE_TEST_SUITE_P(Planes, EdtTiltedHalfSpace,
+                         ::testing::Values(TiltCase{0.3, -0.2, 1.0, 11.37},
+                                           TiltCase{1.0, 1.0, 1.0, 24.61},
+                                           TiltCase{-0.45, 0.9, 0.2, 6.02},
+                                           TiltCase{0.05, 0.03, 1.0, 12.5}),
+                         [](const ::testing::TestParamInfo<TiltCase>& param_info) {
+                           return "case" + std::to_string(param_info.index);
+                         });
 
 TEST(EdtSphere, WithinTheDerivedBound) {
   // R = 6 voxels about an off-grid centre; the grid keeps R + sqrt(3) voxels (the farthest

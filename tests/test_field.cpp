@@ -134,9 +134,8 @@ TEST(Field, NeighboursDifferByAtMostOneVoxel) {
                 const float w = f.at(e, n[0], n[1], n[2]);
                 ++pairs;
                 ASSERT_LE(std::fabs(double(v) - double(w)), limit)
-                    << f.name << " env " << e << " voxel (" << i << "," << j << "," << k
-                    << ") " << v << " next to (" << n[0] << "," << n[1] << "," << n[2] << ") "
-                    << w;
+                    << f.name << " env " << e << " voxel (" << i << "," << j << "," << k << ") "
+                    << v << " next to (" << n[0] << "," << n[1] << "," << n[2] << ") " << w;
               }
             }
       EXPECT_GT(pairs, 0) << f.name;
@@ -144,7 +143,8 @@ TEST(Field, NeighboursDifferByAtMostOneVoxel) {
   }
 }
 
-// ---- (b) gradient norm bound ----------------------------------------------------------------------
+// ---- (b) gradient norm bound
+// ----------------------------------------------------------------------
 
 TEST(Field, GradientNormAtMostSqrt3) {
   for (Backend b : testing::backends_under_test()) {
@@ -183,7 +183,8 @@ TEST(Field, GradientNormAtMostSqrt3) {
   }
 }
 
-// ---- (c) the analytic gradient is the interpolant's derivative -------------------------------------
+// ---- (c) the analytic gradient is the interpolant's derivative
+// -------------------------------------
 
 // The trilinear interpolant of env e and its gradient in double, from the eight corners of the
 // cell that holds grid coordinate g (each coordinate strictly inside a cell), by the product form
@@ -287,7 +288,8 @@ TEST(Field, GradientMatchesFiniteDifferencesAndTheInterpolant) {
   }
 }
 
-// ---- (d) exact at voxel centres ---------------------------------------------------------------------
+// ---- (d) exact at voxel centres
+// ---------------------------------------------------------------------
 
 TEST(Field, SampleAtAVoxelCentreIsTheVoxelValue) {
   for (Backend b : testing::backends_under_test()) {
@@ -301,14 +303,13 @@ TEST(Field, SampleAtAVoxelCentreIsTheVoxelValue) {
         for (int k = 0; k < s.nz; ++k)
           for (int j = 0; j < s.ny; ++j)
             for (int i = 0; i < s.nx; ++i)
-              pts.insert(pts.end(), {o.x + float(i) * res, o.y + float(j) * res,
-                                     o.z + float(k) * res});
+              pts.insert(pts.end(),
+                         {o.x + float(i) * res, o.y + float(j) * res, o.z + float(k) * res});
       const Samples out = query(f, pts);
       for (size_t v = 0; v < out.distance.size(); ++v) {
         ASSERT_TRUE(same_bits(out.distance[v], f.host[v]))
-            << f.name << " voxel " << v << " sampled " << out.distance[v] << " stored "
-            << f.host[v] << " at (" << pts[3 * v] << ", " << pts[3 * v + 1] << ", "
-            << pts[3 * v + 2] << ")";
+            << f.name << " voxel " << v << " sampled " << out.distance[v] << " stored " << f.host[v]
+            << " at (" << pts[3 * v] << ", " << pts[3 * v + 1] << ", " << pts[3 * v + 2] << ")";
         for (int a = 0; a < 3; ++a)
           ASSERT_TRUE(std::isfinite(out.gradient[3 * v + a])) << f.name << " voxel " << v;
       }
@@ -316,7 +317,8 @@ TEST(Field, SampleAtAVoxelCentreIsTheVoxelValue) {
   }
 }
 
-// ---- (e) outside the grid ----------------------------------------------------------------------------
+// ---- (e) outside the grid
+// ----------------------------------------------------------------------------
 
 TEST(Field, OutsideSamplesAsTheClampedPoint) {
   for (Backend b : testing::backends_under_test()) {
@@ -338,9 +340,12 @@ TEST(Field, OutsideSamplesAsTheClampedPoint) {
           for (int a = 0; a < 3; ++a) {
             const int where = side(rng);
             const double beyond = (0.001 + 5.0 * unit(rng)) * res;
-            if (where == 0) p[a] = float(l[a] - beyond);
-            else if (where == 2) p[a] = float(u[a] + beyond);
-            else p[a] = float(l[a] + unit(rng) * (u[a] - l[a]));
+            if (where == 0)
+              p[a] = float(l[a] - beyond);
+            else if (where == 2)
+              p[a] = float(u[a] + beyond);
+            else
+              p[a] = float(l[a] + unit(rng) * (u[a] - l[a]));
             c[a] = std::min(std::max(p[a], l[a]), u[a]);
             if (c[a] != p[a]) mask |= 1 << a;
           }
@@ -371,7 +376,8 @@ TEST(Field, OutsideSamplesAsTheClampedPoint) {
   }
 }
 
-// ---- (f) empty and full grids --------------------------------------------------------------------------
+// ---- (f) empty and full grids
+// --------------------------------------------------------------------------
 
 TEST(Field, EmptyAndFullGridsReadTheCap) {
   const GridShape s{23, 9, 14};

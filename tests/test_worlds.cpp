@@ -69,7 +69,8 @@ std::string label(Family f, Backend b) {
 
 class WorldsPerFamily : public ::testing::TestWithParam<Family> {};
 
-// ---- determinism ---------------------------------------------------------------------------------
+// ---- determinism
+// ---------------------------------------------------------------------------------
 
 TEST_P(WorldsPerFamily, BatchMemberEqualsWorldAloneAndRunsRepeat) {
   const Family f = GetParam();
@@ -101,7 +102,8 @@ TEST_P(WorldsPerFamily, SeedsAndIndicesGiveDifferentWorlds) {
     const HostWorlds s1 = generate_host(b, spec_of(f, 1), 0, 4);
     const int64_t v = s0.voxels;
     for (int64_t k = 0; k < 4; ++k) {
-      const int64_t diff = first_mismatch(s0.occupancy.data() + k * v, s1.occupancy.data() + k * v, v);
+      const int64_t diff =
+          first_mismatch(s0.occupancy.data() + k * v, s1.occupancy.data() + k * v, v);
       if (f == Family::kEmpty)
         EXPECT_EQ(diff, -1) << label(f, b) << " world " << k;
       else
@@ -117,7 +119,8 @@ TEST_P(WorldsPerFamily, SeedsAndIndicesGiveDifferentWorlds) {
   }
 }
 
-// ---- scenario and metadata -----------------------------------------------------------------------------
+// ---- scenario and metadata
+// -----------------------------------------------------------------------------
 
 TEST_P(WorldsPerFamily, StartAndGoalInsideWithClearance) {
   const Family f = GetParam();
@@ -204,7 +207,8 @@ TEST_P(WorldsPerFamily, MetadataJsonHasEveryEnv) {
   }
 }
 
-// ---- geometry ---------------------------------------------------------------------------------------------
+// ---- geometry
+// ---------------------------------------------------------------------------------------------
 
 double obstacle_fraction(const HostWorlds& h) {
   const int64_t occupied = std::count(h.occupancy.begin(), h.occupancy.end(), uint8_t(1));
@@ -243,8 +247,7 @@ TEST_P(WorldsPerFamily, ObstacleFractionInRange) {
   const FractionRange r = expected_fraction(f);
   for (int64_t e = 0; e < 8; ++e) {
     const auto begin = h.occupancy.begin() + e * h.voxels;
-    const double frac =
-        double(std::count(begin, begin + h.voxels, uint8_t(1))) / double(h.voxels);
+    const double frac = double(std::count(begin, begin + h.voxels, uint8_t(1))) / double(h.voxels);
     EXPECT_GE(frac, r.lo) << family_name(f) << " world " << e;
     EXPECT_LE(frac, r.hi) << family_name(f) << " world " << e;
   }
@@ -335,8 +338,8 @@ TEST(Worlds, BoxesAreStreetsAndGroundedBoxes) {
               if (keep_out_state(i, j, k) == 0) {
                 ASSERT_TRUE(occ[s.index(i, j, k)] != 0)
                     << "boxes world " << e << ": hole at (" << i << "," << j << "," << k
-                    << ") in the building spanning i " << bx.i0 << ".." << bx.i1 << ", j "
-                    << bx.j0 << ".." << bx.j1 << ", k " << bx.k0 << ".." << bx.k1;
+                    << ") in the building spanning i " << bx.i0 << ".." << bx.i1 << ", j " << bx.j0
+                    << ".." << bx.j1 << ", k " << bx.k0 << ".." << bx.k1;
               }
       }
       EXPECT_GT(buildings, 2) << "boxes world " << e;
@@ -404,7 +407,8 @@ TEST(Worlds, MazeStartAndGoalAreConnected) {
   }
 }
 
-// ---- validation ---------------------------------------------------------------------------------------------
+// ---- validation
+// ---------------------------------------------------------------------------------------------
 
 // Runs `fn`, expecting an InputError whose field is `field` and whose message names it.
 template <class Fn>
@@ -427,55 +431,70 @@ TEST(WorldsValidation, BadSpecsNameTheField) {
                         GridShape{5000, 80, 24}, GridShape{80, 80, 4097}}) {
     WorldSpec spec = spec_of(Family::kForest);
     spec.shape = bad;
-    expect_input_error("--dims", [&] { validate_world_spec(spec); },
-                       "dims " + std::to_string(bad.nx) + "," + std::to_string(bad.ny) + "," +
-                           std::to_string(bad.nz));
+    expect_input_error(
+        "--dims", [&] { validate_world_spec(spec); },
+        "dims " + std::to_string(bad.nx) + "," + std::to_string(bad.ny) + "," +
+            std::to_string(bad.nz));
   }
   for (float res : {0.0f, -1.0f, nan, inf, -inf}) {
     WorldSpec spec = spec_of(Family::kMaze);
     spec.resolution_m = res;
-    expect_input_error("--resolution", [&] { validate_world_spec(spec); },
-                       "resolution " + std::to_string(res));
+    expect_input_error(
+        "--resolution", [&] { validate_world_spec(spec); }, "resolution " + std::to_string(res));
   }
   for (float clearance : {nan, -0.5f, inf}) {
     WorldSpec spec = spec_of(Family::kEmpty);
     spec.clearance_m = clearance;
-    expect_input_error("clearance", [&] { validate_world_spec(spec); },
-                       "clearance " + std::to_string(clearance));
+    expect_input_error(
+        "clearance", [&] { validate_world_spec(spec); }, "clearance " + std::to_string(clearance));
   }
   {
     // 4 voxels of 0.5 m span 1.5 m: too narrow for 2 x the 1 m clearance
     WorldSpec spec = spec_of(Family::kEmpty);
     spec.shape = GridShape{80, 80, 4};
-    expect_input_error("--dims", [&] { validate_world_spec(spec); }, "grid too thin");
+    expect_input_error(
+        "--dims", [&] { validate_world_spec(spec); }, "grid too thin");
   }
   // generate validates too, and refuses an empty batch
-  expect_input_error("--count", [] { WorldBatch::generate(Backend::kCpu, spec_of(Family::kEmpty), 0, 0); },
-                     "count 0");
+  expect_input_error(
+      "--count", [] { WorldBatch::generate(Backend::kCpu, spec_of(Family::kEmpty), 0, 0); },
+      "count 0");
   {
     WorldSpec spec = spec_of(Family::kForest);
     spec.resolution_m = nan;
-    expect_input_error("--resolution", [&] { WorldBatch::generate(Backend::kCpu, spec, 0, 1); },
-                       "generate with NaN resolution");
+    expect_input_error(
+        "--resolution", [&] { WorldBatch::generate(Backend::kCpu, spec, 0, 1); },
+        "generate with NaN resolution");
   }
+  // the last world's index must fit in 64 bits
+  expect_input_error(
+      "--first",
+      [] { WorldBatch::generate(Backend::kCpu, spec_of(Family::kEmpty), UINT64_MAX, 2); },
+      "first 2^64 - 1, count 2");
+  EXPECT_NO_THROW(WorldBatch::generate(Backend::kCpu, spec_of(Family::kEmpty), UINT64_MAX, 1));
   // a good spec passes
   EXPECT_NO_THROW(validate_world_spec(spec_of(Family::kBoxes)));
 }
 
 TEST(WorldsValidation, BadParamsNameTheField) {
   WorldSpec spec = spec_of(Family::kForest);
-  expect_input_error("--param", [&] { set_family_param(spec, "nope", "1"); }, "unknown name");
-  expect_input_error("--param", [&] { set_family_param(spec, "nope=1"); }, "unknown assignment");
+  expect_input_error(
+      "--param", [&] { set_family_param(spec, "nope", "1"); }, "unknown name");
+  expect_input_error(
+      "--param", [&] { set_family_param(spec, "nope=1"); }, "unknown assignment");
   // a parameter of another family is unknown to this one
-  expect_input_error("--param", [&] { set_family_param(spec, "cell=4"); }, "maze param on forest");
+  expect_input_error(
+      "--param", [&] { set_family_param(spec, "cell=4"); }, "maze param on forest");
   for (const char* value : {"-3", "0.1", "1e9", "abc", "", "nan", "inf", "3.5x"})
-    expect_input_error("--param spacing", [&] { set_family_param(spec, "spacing", value); },
-                       std::string("spacing value '") + value + "'");
+    expect_input_error(
+        "--param spacing", [&] { set_family_param(spec, "spacing", value); },
+        std::string("spacing value '") + value + "'");
   for (const char* text : {"spacing", "=3", ""})
-    expect_input_error("--param", [&] { set_family_param(spec, std::string(text)); },
-                       std::string("assignment '") + text + "'");
-  expect_input_error("--param spacing", [&] { set_family_param(spec, "spacing="); },
-                     "empty value");
+    expect_input_error(
+        "--param", [&] { set_family_param(spec, std::string(text)); },
+        std::string("assignment '") + text + "'");
+  expect_input_error(
+      "--param spacing", [&] { set_family_param(spec, "spacing="); }, "empty value");
   // none of the refusals changed the spec
   EXPECT_EQ(spec.forest.spacing_m, WorldSpec().forest.spacing_m);
   // good values are set, at the range's ends too
@@ -486,7 +505,8 @@ TEST(WorldsValidation, BadParamsNameTheField) {
   WorldSpec boxes = spec_of(Family::kBoxes);
   set_family_param(boxes, "fill=1");
   EXPECT_EQ(boxes.boxes.fill, 1.0f);
-  expect_input_error("--param fill", [&] { set_family_param(boxes, "fill=1.01"); }, "fill > 1");
+  expect_input_error(
+      "--param fill", [&] { set_family_param(boxes, "fill=1.01"); }, "fill > 1");
 }
 
 }  // namespace

@@ -25,7 +25,7 @@ ctest --test-dir build-dev -j8 --output-on-failure ${AEROBATCH_CTEST_ARGS:-} >"$
 echo "ctest rc=$?"; tail -5 "$out/ctest.log"
 
 if [ -z "${AEROBATCH_SKIP_SANITIZER:-}" ] && command -v compute-sanitizer >/dev/null; then
-  for t in build-dev/tests/test_gpu_equivalence build-dev/tests/test_edt; do
+  for t in ${AEROBATCH_SANITIZE:-build-dev/tests/test_gpu_equivalence build-dev/tests/test_edt}; do
     [ -x "$t" ] || continue
     for tool in memcheck racecheck; do
       stage "compute-sanitizer $tool $(basename "$t")"

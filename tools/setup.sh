@@ -67,7 +67,15 @@ else
   say "running: apt-get update"
   "${as_root[@]}" apt-get update
   say "running: apt-get install -y --no-install-recommends ${missing[*]}"
-  "${as_root[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+  if ! "${as_root[@]}" apt-get install -y --no-install-recommends "${missing[@]}"; then
+    echo "setup: error: apt-get install failed." >&2
+    if grep -qi '^ID=ubuntu' /etc/os-release 2>/dev/null; then
+      echo "  On Ubuntu, libgtest-dev, libcli11-dev and nlohmann-json3-dev are in 'universe'; enable it" >&2
+      echo "  with: sudo apt-get install -y software-properties-common && sudo add-apt-repository -y universe" >&2
+      echo "  and run this script again." >&2
+    fi
+    exit 1
+  fi
   for p in "${missing[@]}"; do
     pkg_installed "$p" || die "package $p still not installed after apt-get install"
   done

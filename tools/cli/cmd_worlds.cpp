@@ -9,6 +9,7 @@
 #include "envs/world_export.h"
 #include "host/atomic_file.h"
 #include "host/device_info.h"
+#include "host/error.h"
 #include "host/memory.h"
 #include "tools/cli/args.h"
 #include "tools/cli/commands.h"
@@ -50,6 +51,10 @@ void run_worlds(const WorldsArgs& a) {
   validate_world_spec(spec);
   const Backend backend = parse_backend(a.backend);
   check_writable_output("--out", a.out);
+  // FILE.json would be both outputs: the metadata would overwrite the tensor
+  if (metadata_path_for(a.out) == a.out)
+    throw InputError("--out", quoted(a.out),
+                     "a path not ending in .json (FILE.npy; FILE.json is written beside it)");
   check_writable_output("--out", metadata_path_for(a.out));
   // the host copy of the ESDF for the .npy
   require_memory(Backend::kCpu, uint64_t(count) * uint64_t(spec.shape.voxels()) * 4u, "--count",

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   aerobatch::cli::add_worlds_command(app);
   aerobatch::cli::add_esdf_command(app);
+  aerobatch::cli::add_render_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,97 @@
+// The batched depth camera: every camera of every env rendered in one launch by sphere tracing
+// each env's ESDF, into a (n_envs, cameras, height, width) float32 tensor on the field's backend.
+//
+// Conventions (kernels/render/depth_pixel.h has the full list):
+//  * camera frame = body frame axes (x forward, y left, z up); the identity body-to-camera
+//    transform looks along body +x with image up along body +z; pixel (u, v) looks through its
+//    centre, (1, -(u + 0.5 - cx) / fx, -(v + 0.5 - cy) / fy) in the camera frame;
+//  * poses: float32 (n_envs, 7) = x, y, z, qw, qx, qy, qz, body to world (Hamilton quaternions);
+//  * values: metres along the optical axis (or along the ray); 0 (kDepthNoReturn) = no valid
+//    return: nothing within range inside the grid, camera inside an obstacle, out of
+//    [min_range, max_range], dropout, steps exhausted, unusable pose. Never NaN or inf;
+//  * the grid is the world: rays end where they leave the box of voxel centres;
+//  * trace: stride = field / sqrt(3) (never past the interpolant's first zero crossing), hit when
+//    the field reads below hit_threshold_voxels, then a probe probe_voxels ahead and refine_steps
+//    bisections plus a secant step onto the zero crossing; at most max_steps march samples.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "envs/world_batch.h"
+#include "host/backend.h"
+#include "host/buffer.h"
+#include "kernels/esdf/grid.h"
+#include "kernels/render/depth_pixel.h"
+
+namespace aerobatch {
+
+// fx = fy = (width / 2) / tan(hfov / 2), cx = width / 2, cy = height / 2 (square pixels). tan is
+// taken here, on the host, in double. Throws InputError("--hfov", ...) unless 0 < hfov < 180 and
+// InputError("--width" / "--height", ...) for a size outside [1, 16384].
+PinholeIntrinsics pinhole_from_hfov(int32_t width, int32_t height, double hfov_deg);
+
+struct DepthCamera {
+  PinholeIntrinsics intrinsics;
+  RigidTransform T_body_camera;  // default: identity
+  float min_range_m = 0.0f;
+  float max_range_m = 20.0f;
+};
+
+struct DepthRenderConfig {
+  std::vector<DepthCamera> cameras;  // 1..kMaxCamerasPerRig, all of one width and height
+  DepthMeasure measure = DepthMeasure::kAlongAxis;
+  DepthNoiseParams noise;  // all zero: off
+  // the trace, in voxels of the field (the interpolant's natural scale)
+  float hit_threshold_voxels = 1.0f / 128.0f;
+  float probe_voxels = 1.0f / 8.0f;
+  int32_t max_steps = 256;
+  int32_t refine_steps = 6;
+};
+
+// A config with one camera of `intrinsics` (identity mount) and the given range.
+DepthRenderConfig single_camera_config(const PinholeIntrinsics& intrinsics, float min_range_m,
+                                       float max_range_m);
+
+// Throws InputError naming the field ("cameras", "--width", "--max-range", "noise.dropout", ...)
+// for a config that cannot be rendered.
+void validate_depth_config(const DepthRenderConfig& config);
+
+// The kernel parameters for a field of resolution `resolution_m` (validates the config).
+DepthRenderParams depth_render_params(const DepthRenderConfig& config, float resolution_m,
+                                      uint64_t first_env_index, uint32_t frame);
+
+// Where the outputs go, on the field's backend. depth_m: (n_envs, cameras, H, W), required;
+// status (DepthStatus codes) and samples (field evaluations per ray) of the same shape, optional.
+struct DepthOutputs {
+  float* depth_m = nullptr;
+  uint8_t* status = nullptr;
+  uint16_t* samples = nullptr;
+};
+
+enum class DepthKernel {
+  kAuto,      // the CUDA tiled kernel on the CUDA backend, the portable body on the CPU
+  kPortable,  // one thread per ray through parallel_for: the reference, on both backends
+  kTiled,     // CUDA only: a warp per 8 x 4 pixel tile, read-only-cache loads; bit-identical
+};
+
+// Renders every camera of every env of `field` (poses_world_body: (field.n_envs, 7) on
+// `backend`) in one launch and waits for it. Env e keys its noise as env first_env_index + e, so
+// an env's image depends on its index, never on the batch it is rendered in.
+void render_depth(Backend backend, const EsdfBatchView& field, const float* poses_world_body,
+                  const DepthRenderConfig& config, uint64_t first_env_index, uint32_t frame,
+                  const DepthOutputs& out, DepthKernel kernel = DepthKernel::kAuto);
+
+// The same for a WorldBatch: allocates the (N, cameras, H, W) tensor on the batch's backend
+// (poses on that backend too, N * 7 floats) and keys the noise by each world's index.
+Buffer<float> render_depth(const WorldBatch& batch, const Buffer<float>& poses_world_body,
+                           const DepthRenderConfig& config, uint32_t frame = 0);
+
+#if AEROBATCH_WITH_CUDA
+namespace detail {
+void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
+                             const DepthRenderParams& params, const DepthOutputs& out);
+}
+#endif
+
+}  // namespace aerobatch

@@ -1,0 +1,162 @@
+// One depth pixel: the ray of pixel (u, v) of camera `cam` on env `env`, traced through that env's
+// field, turned into a depth (or range) reading with the sensor model applied. The portable kernel
+// and the CUDA tiled kernel both call this, so they give the same floats.
+//
+// Conventions (README "Depth images"):
+//  * value: metres along the optical axis (DepthMeasure::kAlongAxis, the default) or along the ray
+//    (kAlongRay); kDepthNoReturn = 0 where there is no valid return, never NaN or inf;
+//  * the ray starts at the camera centre; obstacles nearer than min_range still block it, and a
+//    reading below min_range (or beyond max_range) is "no return" (kDepthOutOfRange);
+//  * the grid is the world: a ray is traced only inside the box of voxel centres and ends as
+//    kDepthNoHit where it leaves it; a camera outside the box sees the box from outside (a ray
+//    entering where the field is <= 0 hits at the box face);
+//  * a camera inside an obstacle (field <= 0 at its centre) gives kDepthCameraInside on every
+//    pixel: value 0 (the hit is at distance 0, below any range);
+//  * a ray that takes max_steps march samples without a result: kDepthMaxSteps, value 0;
+//  * a pose with a non-finite component or a zero quaternion: kDepthBadPose, value 0.
+// Order of the sensor model: true value -> noise -> quantisation -> range check -> dropout.
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/core/host_device.h"
+#include "kernels/core/vec3.h"
+#include "kernels/render/depth_noise.h"
+#include "kernels/render/pinhole.h"
+#include "kernels/render/rigid_transform.h"
+#include "kernels/trace/ray_box.h"
+#include "kernels/trace/sphere_trace.h"
+
+namespace aerobatch {
+
+constexpr int32_t kMaxCamerasPerRig = 8;
+constexpr float kDepthNoReturn = 0.0f;
+
+// Per-pixel result codes (the optional status tensor). Only kDepthValid carries a nonzero value.
+enum DepthStatus : uint8_t {
+  kDepthValid = 0,         // a return within [min_range, max_range]
+  kDepthNoHit = 1,         // nothing within max range inside the grid
+  kDepthCameraInside = 2,  // the camera centre is inside an obstacle (field <= 0)
+  kDepthMaxSteps = 3,      // the march ran out of steps
+  kDepthOutOfRange = 4,    // a surface was found, but the reading lies outside [min, max] range
+  kDepthDropout = 5,       // a valid return dropped by the noise model
+  kDepthBadPose = 6,       // non-finite pose or zero quaternion
+};
+
+enum class DepthMeasure : int32_t { kAlongAxis = 0, kAlongRay = 1 };
+
+struct DepthCameraModel {
+  PinholeIntrinsics intrinsics;
+  RigidTransform T_body_camera;  // identity: looking along body +x, image up along body +z
+  float min_range_m = 0.0f, max_range_m = 20.0f;
+};
+
+// Everything a render launch needs besides the field and the poses. Trivially copyable: it goes
+// to the device as a kernel argument (about 600 bytes).
+struct DepthRenderParams {
+  int32_t cameras = 1;
+  int32_t width = 0, height = 0;  // shared by the rig: the output is (n_envs, cameras, H, W)
+  DepthCameraModel camera[kMaxCamerasPerRig];
+  DepthMeasure measure = DepthMeasure::kAlongAxis;
+  DepthNoiseParams noise;
+  SphereTraceParams trace;     // in metres (the host converts from voxels)
+  uint64_t first_env_index = 0;  // env e of the launch keys its noise as env first + e
+  uint32_t frame = 0;
+};
+
+struct DepthPixel {
+  float value_m = kDepthNoReturn;
+  uint8_t status = kDepthNoHit;
+  uint16_t samples = 0;  // field evaluations spent on this ray
+};
+
+AB_HD_INLINE bool finite_float(float x) { return x - x == 0.0f; }  // false for inf and NaN
+
+AB_HD_INLINE bool pose_usable(const RigidTransform& T) {
+  const Quat q = T.rotation;
+  return finite_float(T.translation_m.x) && finite_float(T.translation_m.y) &&
+         finite_float(T.translation_m.z) && finite_float(q.w) && finite_float(q.x) &&
+         finite_float(q.y) && finite_float(q.z) &&
+         (q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z) > 0.0f;
+}
+
+// Pose layout in memory: x, y, z, qw, qx, qy, qz (body to world).
+AB_HD_INLINE RigidTransform pose_from_floats(float x, float y, float z, float qw, float qx,
+                                             float qy, float qz) {
+  RigidTransform T;
+  T.translation_m = make_vec3(x, y, z);
+  T.rotation = Quat{qw, qx, qy, qz};
+  return T;
+}
+
+template <class Field>
+AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Vec3 box_hi_m,
+                                           const RigidTransform& T_world_body,
+                                           const DepthRenderParams& p, int64_t env, int32_t cam,
+                                           int32_t u, int32_t v) {
+  DepthPixel out;
+  if (!pose_usable(T_world_body)) {
+    out.status = kDepthBadPose;
+    return out;
+  }
+  const DepthCameraModel& c = p.camera[cam];
+  const RigidTransform T_world_camera = compose(T_world_body, c.T_body_camera);
+
+  // the pixel's unit direction; its optical-axis component 1 / |dir| converts range to depth
+  const Vec3 dir_camera = pixel_direction_camera(c.intrinsics, u, v);
+  const float dir_norm = sqrtf(dot(dir_camera, dir_camera));
+  const float axis_cos = 1.0f / dir_norm;
+  const Vec3 dir_world = mat_mul(rotation_matrix(T_world_camera.rotation), dir_camera * axis_cos);
+  const Vec3 origin_world = T_world_camera.translation_m;
+  const bool along_axis = p.measure == DepthMeasure::kAlongAxis;
+  const float t_max = along_axis ? c.max_range_m * dir_norm : c.max_range_m;
+
+  float t_begin = 0.0f, t_end = 0.0f;
+  if (!clip_ray_to_box(origin_world, dir_world, box_lo_m, box_hi_m, t_max, &t_begin, &t_end)) {
+    out.status = kDepthNoHit;
+    return out;
+  }
+  const TraceResult hit = sphere_trace(field, origin_world, dir_world, t_begin, t_end, p.trace);
+  out.samples = uint16_t(hit.samples < 65535 ? hit.samples : 65535);
+  if (hit.status == TraceStatus::kMiss) {
+    out.status = kDepthNoHit;
+    return out;
+  }
+  if (hit.status == TraceStatus::kMaxSteps) {
+    out.status = kDepthMaxSteps;
+    return out;
+  }
+  if (hit.status == TraceStatus::kStartInside && t_begin == 0.0f) {
+    out.status = kDepthCameraInside;
+    return out;
+  }
+  // a hit, or a ray from outside the grid entering where the field is <= 0: a hit at the face
+  const float true_value = along_axis ? hit.t_m * axis_cos : hit.t_m;
+
+  float value = true_value, dropout_u = 1.0f;
+  if (p.noise.random()) {
+    const RandomStream pixels =
+        depth_pixel_stream(p.noise.seed, p.first_env_index + uint64_t(env), p.frame);
+    const uint64_t pixel = (uint64_t(cam) * uint64_t(p.height) + uint64_t(v)) *
+                               uint64_t(p.width) + uint64_t(u);
+    const DepthPixelNoise n = depth_pixel_noise(pixels, pixel);
+    value = apply_depth_noise(p.noise, true_value, n.normal);
+    dropout_u = n.dropout_u;
+  } else {
+    value = apply_depth_noise(p.noise, true_value, 0.0f);  // quantisation only
+  }
+  // NaN fails every comparison, so only a finite reading in range is ever reported
+  if (!(value > 0.0f && value >= c.min_range_m && value <= c.max_range_m)) {
+    out.status = kDepthOutOfRange;
+    return out;
+  }
+  if (dropout_u < p.noise.dropout_probability) {
+    out.status = kDepthDropout;
+    return out;
+  }
+  out.value_m = value;
+  out.status = kDepthValid;
+  return out;
+}
+
+}  // namespace aerobatch

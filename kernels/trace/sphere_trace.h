@@ -1,0 +1,130 @@
+// Sphere tracing of one ray through a Lipschitz field, with a final refinement onto its first
+// zero crossing. Generic in the field: the depth renderer traces the trilinear ESDF with it, and
+// the planner's edge checks can trace a field minus a clearance the same way.
+//
+// The march. A field with |gradient| <= L is positive on the whole ball of radius phi(p) / L about
+// a point p with phi(p) > 0, so stepping t += phi * (1 / L) can never step over the first zero
+// crossing of phi along the ray. The trilinear ESDF interpolant has L = sqrt(3)
+// (kernels/esdf/trilinear.h); kInvSqrt3 is 1 / sqrt(3) rounded down.
+//
+// The hit. The march stops at the first sample with phi = d < hit_threshold_m. The crossing is
+// then looked for just ahead, by up to three probes at t + 2d, t + 8d and t + probe_m (clamped to
+// t_end; skipped where not beyond the previous one). Short probes first: a head-on crossing (slope
+// of phi along the ray <= -1/2) is met by the first, an oblique one (slope <= -1/8) by the second,
+// and a thin sliver of obstacle is less likely to be stepped over whole than by one long probe.
+// The first probe reading <= 0 closes a bracket with the last positive point: refine_steps
+// bisections shrink it (keeping phi > 0 at the low end), and one secant step between its ends puts
+// the hit on the zero crossing, within the final bracket (at most probe_m / 2^refine_steps). If
+// every probe reads > 0 (a grazing ray, or one passing within the threshold of a surface without
+// touching it) the hit stays at t, where phi < hit_threshold_m: never past the first crossing.
+//
+// Results (TraceStatus):
+//   kHit          t_m on (or, for a threshold hit, just before) the first zero crossing;
+//   kMiss         the march passed t_end without coming within the threshold of a surface;
+//   kStartInside  phi(origin + t_begin dir) <= 0: t_m = t_begin, nothing traced;
+//   kMaxSteps     max_steps march samples were taken without a hit or a miss: t_m = where the
+//                 march stopped (a lower bound on the first crossing).
+// `samples` counts every field evaluation (march, probes and bisection), for cost accounting: at
+// most max_steps + 3 + refine_steps.
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/core/host_device.h"
+#include "kernels/core/vec3.h"
+
+namespace aerobatch {
+
+// 1 / sqrt(3) = 0.5773502691896..., rounded down to float (0.57735025882720947...), so a step is
+// never longer than the gradient bound allows.
+constexpr float kInvSqrt3 = 0.57735025882720947265625f;
+
+struct SphereTraceParams {
+  float inv_lipschitz = kInvSqrt3;  // stride per unit of field value: 1 / (gradient bound)
+  float hit_threshold_m = 0.0f;     // the march stops where the field reads less than this
+  float probe_m = 0.0f;             // how far past a threshold hit the crossing is looked for
+  int32_t max_steps = 256;          // march samples, at most
+  int32_t refine_steps = 6;         // bisection steps on a found bracket
+};
+
+enum class TraceStatus : uint8_t { kHit = 0, kMiss = 1, kStartInside = 2, kMaxSteps = 3 };
+
+struct TraceResult {
+  float t_m = 0.0f;
+  TraceStatus status = TraceStatus::kMiss;
+  int32_t samples = 0;
+};
+
+AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + dir * t; }
+
+// Traces origin + t * dir for t in [t_begin, t_end]; dir should be unit length (the stride
+// assumes the field's Lipschitz bound per metre of t). Field: `float operator()(Vec3) const`.
+template <class Field>
+AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
+                                      float t_end, const SphereTraceParams& p) {
+  TraceResult r;
+  float t = t_begin;
+  for (int32_t step = 0; step < p.max_steps; ++step) {
+    const float d = field(ray_point(origin, dir, t));
+    ++r.samples;
+    if (!(d > 0.0f)) {
+      // at the start: inside (or on) a surface; later only when a stride lands exactly on the
+      // crossing (rounding), which is the crossing itself
+      r.t_m = t;
+      r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
+      return r;
+    }
+    if (d < p.hit_threshold_m) {
+      r.status = TraceStatus::kHit;
+      r.t_m = t;
+      // probe ahead for a sign change; t_lo is the last point known to read > 0
+      float t_lo = t, d_lo = d, t_hi = t, d_hi = d;
+      bool bracket = false;
+      for (int32_t k = 0; k < 3 && !bracket; ++k) {
+        float ahead = k == 0 ? 2.0f * d : (k == 1 ? 8.0f * d : p.probe_m);
+        if (ahead > p.probe_m) ahead = p.probe_m;
+        float t_probe = t + ahead;
+        if (t_probe > t_end) t_probe = t_end;
+        if (!(t_probe > t_lo)) continue;
+        const float d_probe = field(ray_point(origin, dir, t_probe));
+        ++r.samples;
+        if (d_probe > 0.0f) {
+          t_lo = t_probe;
+          d_lo = d_probe;
+        } else {
+          t_hi = t_probe;
+          d_hi = d_probe;
+          bracket = true;
+        }
+      }
+      if (!bracket) return r;  // no crossing within the probes: a threshold hit at t
+      for (int32_t k = 0; k < p.refine_steps; ++k) {
+        const float t_mid = 0.5f * (t_lo + t_hi);
+        const float d_mid = field(ray_point(origin, dir, t_mid));
+        ++r.samples;
+        if (d_mid > 0.0f) {
+          t_lo = t_mid;
+          d_lo = d_mid;
+        } else {
+          t_hi = t_mid;
+          d_hi = d_mid;
+        }
+      }
+      // secant between the ends: d_lo > 0 >= d_hi, so the fraction lies in (0, 1]
+      r.t_m = t_lo + (t_hi - t_lo) * (d_lo / (d_lo - d_hi));
+      return r;
+    }
+    const float t_next = t + d * p.inv_lipschitz;
+    if (t_next > t_end) {
+      r.t_m = t_end;
+      r.status = TraceStatus::kMiss;
+      return r;
+    }
+    t = t_next;
+  }
+  r.t_m = t;
+  r.status = TraceStatus::kMaxSteps;
+  return r;
+}
+
+}  // namespace aerobatch

@@ -1,0 +1,216 @@
+// GPU == CPU, bit for bit: world generation (occupancy, ESDF, metadata) for every family, the
+// signed EDT by every method on odd grids from empty to full, and field queries (distance and
+// gradient) at random points inside and outside the grid. The CPU backend is the reference. Skips
+// where this build or machine has no CUDA.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "envs/esdf.h"
+#include "envs/families/params.h"
+#include "envs/field_query.h"
+#include "envs/world_batch.h"
+#include "host/backend.h"
+#include "host/buffer.h"
+
+namespace aerobatch {
+namespace {
+
+// The first element where two arrays differ bitwise, or -1.
+template <class T>
+int64_t first_mismatch(const std::vector<T>& a, const std::vector<T>& b) {
+  if (a.size() != b.size()) return 0;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (std::memcmp(&a[i], &b[i], sizeof(T)) != 0) return int64_t(i);
+  return -1;
+}
+
+#define EXPECT_SAME_BITS(cpu, gpu, what)                                                \
+  do {                                                                                  \
+    const int64_t at_ = first_mismatch(cpu, gpu);                                       \
+    EXPECT_EQ(at_, -1) << (what) << ": first mismatch at element " << at_ << " of "     \
+                       << (cpu).size() << " (cpu " << +(cpu)[size_t(at_ < 0 ? 0 : at_)] \
+                       << ", cuda " << +(gpu)[size_t(at_ < 0 ? 0 : at_)] << ")";        \
+  } while (0)
+
+class GpuEquivalence : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!cuda_available()) GTEST_SKIP() << "no CUDA backend or device";
+  }
+};
+
+// ---- world generation
+// ------------------------------------------------------------------------------
+
+TEST_F(GpuEquivalence, WorldsOfEveryFamily) {
+  for (Family f :
+       {Family::kEmpty, Family::kForest, Family::kWindow, Family::kBoxes, Family::kMaze}) {
+    WorldSpec spec;
+    spec.family = f;
+    spec.seed = 1234;
+    const std::string name = family_name(f);
+    // the occupancy kernel alone, into poisoned buffers
+    const int64_t n = 64;
+    Buffer<uint8_t> occ_cpu(Backend::kCpu, n * spec.shape.voxels());
+    Buffer<uint8_t> occ_gpu(Backend::kCuda, n * spec.shape.voxels());
+    occ_cpu.fill_bytes(0xAB);
+    occ_gpu.fill_bytes(0xAB);
+    generate_occupancy(Backend::kCpu, spec, 3, n, occ_cpu.data());
+    generate_occupancy(Backend::kCuda, spec, 3, n, occ_gpu.data());
+    EXPECT_SAME_BITS(occ_cpu.to_host(), occ_gpu.to_host(), name + " occupancy");
+    EXPECT_EQ(count_free_voxels(Backend::kCpu, occ_cpu.data(), n, spec.shape),
+              count_free_voxels(Backend::kCuda, occ_gpu.data(), n, spec.shape))
+        << name;
+
+    // the whole batch: occupancy, ESDF and metadata
+    const WorldBatch cpu = WorldBatch::generate(Backend::kCpu, spec, 3, n);
+    const WorldBatch gpu = WorldBatch::generate(Backend::kCuda, spec, 3, n);
+    EXPECT_SAME_BITS(cpu.occupancy().to_host(), gpu.occupancy().to_host(),
+                     name + " batch occupancy");
+    EXPECT_SAME_BITS(cpu.esdf().to_host(), gpu.esdf().to_host(), name + " batch esdf");
+    ASSERT_EQ(cpu.info().size(), gpu.info().size());
+    for (size_t e = 0; e < cpu.info().size(); ++e) {
+      const WorldInfo &a = cpu.info()[e], &b = gpu.info()[e];
+      EXPECT_EQ(a.index, b.index);
+      EXPECT_EQ(a.free_voxels, b.free_voxels) << name << " env " << e;
+      EXPECT_EQ(a.free_volume_m3, b.free_volume_m3) << name << " env " << e;
+      EXPECT_EQ(std::memcmp(&a.scenario, &b.scenario, sizeof a.scenario), 0)
+          << name << " env " << e;
+    }
+  }
+}
+
+// ---- the signed EDT
+// ------------------------------------------------------------------------------------
+
+struct EdtCase {
+  GridShape shape;
+  double density;
+};
+
+std::vector<uint8_t> random_occupancy(int64_t n, double density, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<uint8_t> occ(static_cast<size_t>(n));
+  for (auto& o : occ) o = density >= 1.0 ? 1 : (density <= 0.0 ? 0 : (u(rng) < density ? 1 : 0));
+  return occ;
+}
+
+std::vector<float> edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_envs, GridShape s,
+                       float res, EdtMethod method) {
+  Buffer<uint8_t> d_occ = buffer_from_host(b, occ);
+  Buffer<float> d_out(b, int64_t(occ.size()));
+  d_out.fill_bytes(0xFF);  // NaN
+  signed_edt(b, d_occ.data(), d_out.data(), n_envs, s, res, method);
+  return d_out.to_host();
+}
+
+TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
+  const int64_t n_envs = 32;
+  const float res = 0.3f;
+  int fused_cases = 0;
+  for (GridShape s :
+       {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{80, 80, 24}, GridShape{1, 1, 1}}) {
+    for (double density : {0.0, 0.01, 0.5, 0.99, 1.0}) {
+      const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
+                               std::to_string(s.nz) + " density " + std::to_string(density);
+      const std::vector<uint8_t> occ =
+          random_occupancy(n_envs * s.voxels(), density, uint32_t(s.nx * 131 + s.ny * 7 + s.nz));
+      const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, res, EdtMethod::kPortable);
+      for (float v : ref) ASSERT_TRUE(v == v) << name << ": CPU left a NaN";
+      EXPECT_SAME_BITS(ref, edt(Backend::kCpu, occ, n_envs, s, res, EdtMethod::kAuto),
+                       name + " cpu auto");
+      EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kPortable),
+                       name + " cuda portable");
+      EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kAuto),
+                       name + " cuda auto");
+      if (fused_edt_supported(s)) {
+        ++fused_cases;
+        EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFused),
+                         name + " cuda fused");
+      } else {
+        EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFused),
+                     std::invalid_argument)
+            << name;
+      }
+    }
+  }
+  // the default world grid is what the fused kernel is for
+  EXPECT_TRUE(fused_edt_supported(GridShape{80, 80, 24}));
+  EXPECT_GT(fused_cases, 0);
+}
+
+TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
+  // one batch whose envs run from empty to full, so neighbouring envs of a launch differ
+  const GridShape s{37, 53, 29};
+  const int64_t n_envs = 11;
+  std::vector<uint8_t> occ;
+  for (int64_t e = 0; e < n_envs; ++e) {
+    const std::vector<uint8_t> one =
+        random_occupancy(s.voxels(), 0.1 * double(e), 40u + uint32_t(e));
+    occ.insert(occ.end(), one.begin(), one.end());
+  }
+  const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.25f, EdtMethod::kPortable);
+  EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kPortable),
+                   std::string("mixed portable"));
+  EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kAuto),
+                   std::string("mixed auto"));
+}
+
+// ---- field queries
+// ------------------------------------------------------------------------------------------
+
+TEST_F(GpuEquivalence, FieldQueries) {
+  WorldSpec spec;
+  spec.family = Family::kForest;
+  spec.seed = 99;
+  spec.origin_m = make_vec3(-7.3f, 2.1f, -0.4f);  // not dyadic: rounding in the grid coordinate
+  const int64_t n_envs = 8, per_env = 50000;
+  const WorldBatch batch = WorldBatch::generate(Backend::kCpu, spec, 0, n_envs);
+  Buffer<float> esdf_gpu(Backend::kCuda, batch.esdf().size());
+  esdf_gpu.copy_from(batch.esdf());
+  EsdfBatchView view_gpu = batch.view();
+  view_gpu.distance_m = esdf_gpu.data();
+
+  const Vec3 lo = spec.low_m(), hi = spec.high_m();
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> ux(lo.x - 3.0, hi.x + 3.0), uy(lo.y - 3.0, hi.y + 3.0),
+      uz(lo.z - 3.0, hi.z + 3.0);
+  std::vector<float> pts;
+  for (int64_t q = 0; q < n_envs * per_env; ++q)
+    pts.insert(pts.end(), {float(ux(rng)), float(uy(rng)), float(uz(rng))});
+  // a few exact voxel centres and grid corners too
+  for (int a = 0; a < 3 * 64; ++a) pts[size_t(a)] = float(int(a % 7)) * spec.resolution_m;
+
+  const auto run = [&](Backend b, const EsdfBatchView& view, std::vector<float>* grad) {
+    Buffer<float> d_pts = buffer_from_host(b, pts);
+    Buffer<float> d_dist(b, n_envs * per_env), d_grad(b, n_envs * per_env * 3);
+    d_dist.fill_bytes(0xFF);
+    d_grad.fill_bytes(0xFF);
+    query_field(b, view, d_pts.data(), per_env, d_dist.data(), d_grad.data());
+    *grad = d_grad.to_host();
+    return d_dist.to_host();
+  };
+  std::vector<float> grad_cpu, grad_gpu;
+  const std::vector<float> dist_cpu = run(Backend::kCpu, batch.view(), &grad_cpu);
+  const std::vector<float> dist_gpu = run(Backend::kCuda, view_gpu, &grad_gpu);
+  for (float v : dist_cpu) ASSERT_TRUE(v == v) << "CPU left a NaN";
+  for (float v : grad_cpu) ASSERT_TRUE(v == v) << "CPU left a NaN";
+  EXPECT_SAME_BITS(dist_cpu, dist_gpu, std::string("query distance"));
+  EXPECT_SAME_BITS(grad_cpu, grad_gpu, std::string("query gradient"));
+
+  // distance only (null gradient) gives the same distances
+  Buffer<float> d_pts = buffer_from_host(Backend::kCuda, pts);
+  Buffer<float> d_dist(Backend::kCuda, n_envs * per_env);
+  d_dist.fill_bytes(0xFF);
+  query_field(Backend::kCuda, view_gpu, d_pts.data(), per_env, d_dist.data(), nullptr);
+  EXPECT_SAME_BITS(dist_cpu, d_dist.to_host(), std::string("query distance without gradient"));
+}
+
+}  // namespace
+}  // namespace aerobatch

@@ -1,0 +1,351 @@
+// The render kernels' building blocks, called directly on the host:
+//  * EsdfEnvField (the renderer's sampler) equals sample_distance of kernels/esdf/trilinear.h bit
+//    for bit, inside the grid and outside it;
+//  * kInvSqrt3 does not exceed 1 / sqrt(3), so a stride never exceeds the gradient bound;
+//  * clip_ray_to_box against a double-precision slab reference;
+//  * sphere_trace on real (random-occupancy) ESDFs never passes the interpolant's first zero
+//    crossing (a dense double-precision march of an independent interpolant is the reference),
+//    finds it to within the refinement's bracket, reports a start inside an obstacle, and stops
+//    within its step budget;
+//  * rigid transforms (rotation matrices orthonormal for unnormalised quaternions, composition),
+//    the pinhole directions and pose_looking_at.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "envs/esdf.h"
+#include "envs/sensors/camera_pose.h"
+#include "host/buffer.h"
+#include "kernels/esdf/trilinear.h"
+#include "kernels/render/pinhole.h"
+#include "kernels/render/rigid_transform.h"
+#include "kernels/trace/esdf_field.h"
+#include "kernels/trace/ray_box.h"
+#include "kernels/trace/sphere_trace.h"
+#include "tests/support/analytic_scenes.h"
+
+namespace aerobatch {
+namespace {
+
+using testing::Vec3d;
+
+Vec3d to_d(Vec3 v) { return {v.x, v.y, v.z}; }
+
+struct RandomWorld {
+  GridShape shape{33, 27, 19};
+  float resolution_m = 0.25f;
+  Vec3 origin_m = make_vec3(-2.0f, 0.5f, -1.25f);
+  std::vector<float> field;  // n_envs fields
+  int64_t n_envs = 2;
+
+  EsdfBatchView view() const {
+    EsdfBatchView v;
+    v.distance_m = field.data();
+    v.n_envs = n_envs;
+    v.shape = shape;
+    v.resolution_m = resolution_m;
+    v.origin_m = origin_m;
+    return v;
+  }
+  testing::GridFrame frame() const {
+    return {shape.nx, shape.ny, shape.nz, double(resolution_m), to_d(origin_m)};
+  }
+};
+
+// Random blobs of occupancy through the library's own signed EDT (the ESDF the renderer sees).
+RandomWorld random_world(double density, uint32_t seed) {
+  RandomWorld w;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<uint8_t> occ(size_t(w.n_envs * w.shape.voxels()));
+  for (auto& o : occ) o = u(rng) < density ? 1 : 0;
+  Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCpu, occ);
+  Buffer<float> d_esdf(Backend::kCpu, int64_t(occ.size()));
+  signed_edt(Backend::kCpu, d_occ.data(), d_esdf.data(), w.n_envs, w.shape, w.resolution_m);
+  w.field = d_esdf.to_host();
+  return w;
+}
+
+TEST(RenderTrace, InvSqrt3NeverExceedsTheGradientBound) {
+  EXPECT_LE(double(kInvSqrt3), 1.0 / std::sqrt(3.0));
+  EXPECT_GT(double(kInvSqrt3), 1.0 / std::sqrt(3.0) - 1e-7);
+}
+
+TEST(RenderTrace, EsdfFieldEqualsTrilinearSampleBitForBit) {
+  const RandomWorld w = random_world(0.08, 5);
+  const EsdfBatchView v = w.view();
+  std::mt19937 rng(11);
+  const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
+  std::uniform_real_distribution<float> ux(lo.x - 2.0f, hi.x + 2.0f), uy(lo.y - 2.0f, hi.y + 2.0f),
+      uz(lo.z - 2.0f, hi.z + 2.0f);
+  int64_t outside = 0;
+  for (int64_t env = 0; env < w.n_envs; ++env) {
+    const EsdfEnvField<> f = esdf_env_field(v, env);
+    for (int i = 0; i < 100000; ++i) {
+      Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
+      if (i % 10 == 0) p = lo + make_vec3(float(i % 7), float(i % 5), float(i % 3)) * 0.25f;
+      const float a = f(p), b = sample_distance(v, env, p);
+      ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "env " << env << " point " << p.x << ", "
+                                                   << p.y << ", " << p.z;
+      outside += (p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y || p.z < lo.z || p.z > hi.z);
+    }
+  }
+  EXPECT_GT(outside, 10000);  // the clamped region was exercised
+}
+
+TEST(RenderTrace, ClipRayToBoxMatchesDoubleSlabs) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
+  const Vec3 lo = make_vec3(-1.0f, -0.5f, 0.0f), hi = make_vec3(1.0f, 2.0f, 0.75f);
+  int64_t hits = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Vec3 o = make_vec3(u(rng), u(rng), u(rng));
+    Vec3 d = make_vec3(u(rng), u(rng), u(rng));
+    if (i % 4 == 0) d.x = 0.0f;  // exact zero components take the no-division branch
+    if (i % 8 == 0) d.z = 0.0f;
+    const float n = norm(d);
+    if (!(n > 0.0f)) continue;
+    d = d * (1.0f / n);
+    float t0 = -1.0f, t1 = -1.0f;
+    const bool got = clip_ray_to_box(o, d, lo, hi, 10.0f, &t0, &t1);
+    double r0 = 0.0, r1 = 0.0;
+    const bool want = testing::ray_box_span(to_d(o), to_d(d), to_d(lo), to_d(hi), 10.0, &r0, &r1);
+    if (want && r1 - r0 > 1e-4) {
+      ASSERT_TRUE(got) << i;
+      EXPECT_NEAR(t0, r0, 1e-5 * (1.0 + r0)) << i;
+      EXPECT_NEAR(t1, r1, 1e-5 * (1.0 + r1)) << i;
+      ++hits;
+    } else if (!want) {
+      // a span that does not exist in double may exist in float only by a rounding hair
+      if (got) {
+        EXPECT_LE(t1 - t0, 1e-5f) << i;
+      }
+    }
+    if (got && o.x >= lo.x && o.x <= hi.x && o.y >= lo.y && o.y <= hi.y && o.z >= lo.z &&
+        o.z <= hi.z) {
+      EXPECT_EQ(t0, 0.0f) << "an origin inside the box starts at exactly 0";
+    }
+  }
+  EXPECT_GT(hits, 1000);
+}
+
+SphereTraceParams trace_params(float res) {
+  SphereTraceParams p;
+  p.hit_threshold_m = res / 128.0f;
+  p.probe_m = res / 8.0f;
+  p.max_steps = 256;
+  p.refine_steps = 6;
+  return p;
+}
+
+// Random rays from free points of random worlds: the trace never goes past the first point where
+// the (double) interpolant reads below -1e-5 m, and matches its first zero crossing.
+TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
+  const float kDeep = 1e-5f;
+  int64_t rays = 0, hits = 0, exact = 0, threshold_hits = 0, max_steps = 0;
+  for (double density : {0.01, 0.05, 0.2}) {
+    const RandomWorld w = random_world(density, uint32_t(100 * density) + 1);
+    const EsdfBatchView v = w.view();
+    const testing::GridFrame g = w.frame();
+    const SphereTraceParams p = trace_params(w.resolution_m);
+    const double tol = p.probe_m / 64.0 + 2e-5;  // the last bracket, plus float evaluation
+    const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
+    std::mt19937 rng(uint32_t(density * 1000));
+    std::uniform_real_distribution<float> ux(lo.x, hi.x), uy(lo.y, hi.y), uz(lo.z, hi.z),
+        un(-1.0f, 1.0f);
+    for (int64_t env = 0; env < w.n_envs; ++env) {
+      const EsdfEnvField<> f = esdf_env_field(v, env);
+      const float* field = w.field.data() + env * w.shape.voxels();
+      for (int i = 0; i < 6000; ++i) {
+        const Vec3 o = make_vec3(ux(rng), uy(rng), uz(rng));
+        Vec3 d = make_vec3(un(rng), un(rng), un(rng));
+        if (!(norm(d) > 0.1f)) continue;
+        d = d * (1.0f / norm(d));
+        float t_begin = 0.0f, t_end = 0.0f;
+        ASSERT_TRUE(clip_ray_to_box(o, d, lo, hi, 30.0f, &t_begin, &t_end));
+        const TraceResult r = sphere_trace(f, o, d, t_begin, t_end, p);
+        const testing::DenseMarch ref = testing::dense_march(
+            field, g, to_d(o), to_d(d), t_begin, t_end, w.resolution_m / 16.0, kDeep);
+        ++rays;
+        ASSERT_LE(r.samples, p.max_steps + 3 + p.refine_steps);
+        if (r.status == TraceStatus::kStartInside) {
+          EXPECT_LE(ref.value_at_start, 1e-5) << "inside, but the reference reads free";
+          continue;
+        }
+        ASSERT_GT(ref.value_at_start, -1e-5) << "free start, reference inside";
+        if (r.status == TraceStatus::kMaxSteps) {
+          ++max_steps;
+          continue;
+        }
+        const double t_stop = r.status == TraceStatus::kHit ? r.t_m : t_end;
+        if (ref.t_deep >= 0.0) {
+          ASSERT_LE(t_stop, ref.t_deep + tol)
+              << "passed the first crossing: density " << density << " ray " << i;
+        }
+        if (r.status == TraceStatus::kMiss) {
+          EXPECT_TRUE(ref.t_zero < 0.0 || ref.t_zero > t_end - tol || ref.t_deep < 0.0)
+              << "missed a crossing at " << ref.t_zero << ", ray " << i;
+          continue;
+        }
+        ++hits;
+        if (ref.t_zero >= 0.0 && std::fabs(r.t_m - ref.t_zero) <= tol) {
+          ++exact;
+        } else {
+          // a threshold hit: short of the crossing, the interpolant within the threshold there
+          const double at_hit = testing::trilinear_reference(field, g, to_d(o) + to_d(d) * r.t_m);
+          EXPECT_LT(at_hit, p.hit_threshold_m + 1e-5) << "ray " << i;
+          EXPECT_GT(at_hit, -1e-5) << "ray " << i;
+          ++threshold_hits;
+        }
+      }
+    }
+  }
+  std::printf("rays %lld, hits %lld: on the crossing %lld, threshold hits %lld, max steps %lld\n",
+              static_cast<long long>(rays), static_cast<long long>(hits),
+              static_cast<long long>(exact), static_cast<long long>(threshold_hits),
+              static_cast<long long>(max_steps));
+  EXPECT_GT(hits, rays / 2);
+  EXPECT_GT(exact, hits * 95 / 100);
+  EXPECT_LT(max_steps, rays / 1000 + 1);
+}
+
+// An exact analytic field (a sphere's signed distance, Lipschitz 1 <= sqrt(3)) through the same
+// generic trace: hits within the refinement bracket of the closed form away from grazing, a start
+// inside is reported, an unreachable surface is a miss, and a budget of 1 step stops the march.
+struct SphereSdf {
+  Vec3 c;
+  float r;
+  AB_HD float operator()(Vec3 p) const { return norm(p - c) - r; }
+};
+
+TEST(RenderTrace, AnalyticSphereFieldThroughTheGenericTrace) {
+  const SphereSdf s{make_vec3(0.0f, 0.0f, 0.0f), 1.0f};
+  SphereTraceParams p = trace_params(0.1f);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const testing::AnalyticShape ref = testing::AnalyticShape::sphere({0, 0, 0}, 1.0);
+  int64_t checked = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Vec3 o = make_vec3(3.0f, 2.0f * u(rng), 2.0f * u(rng));
+    Vec3 d = make_vec3(-1.0f, 0.6f * u(rng), 0.6f * u(rng));
+    d = d * (1.0f / norm(d));
+    const TraceResult r = sphere_trace(s, o, d, 0.0f, 10.0f, p);
+    const double t_ref = ref.ray_entry(to_d(o), to_d(d));
+    if (t_ref < 0.0) {
+      if (r.status == TraceStatus::kHit) {  // only a grazing threshold hit
+        EXPECT_LT(s(o + d * r.t_m), p.hit_threshold_m + 1e-6f);
+      }
+      continue;
+    }
+    ASSERT_EQ(r.status, TraceStatus::kHit) << i;
+    const Vec3d hit = to_d(o) + to_d(d) * t_ref;
+    const double cos_incidence = -dot(ref.surface_normal(hit), to_d(d));
+    EXPECT_LE(r.t_m, t_ref + 1e-5) << i;
+    if (cos_incidence > 0.2) {
+      EXPECT_NEAR(r.t_m, t_ref, 2e-5 / cos_incidence) << i;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 5000);
+  const TraceResult inside = sphere_trace(s, make_vec3(0.5f, 0.0f, 0.0f), make_vec3(1, 0, 0), 0.0f,
+                                          10.0f, p);
+  EXPECT_EQ(inside.status, TraceStatus::kStartInside);
+  EXPECT_EQ(inside.t_m, 0.0f);
+  EXPECT_EQ(inside.samples, 1);
+  const TraceResult short_range =
+      sphere_trace(s, make_vec3(3.0f, 0.0f, 0.0f), make_vec3(-1, 0, 0), 0.0f, 1.5f, p);
+  EXPECT_EQ(short_range.status, TraceStatus::kMiss);
+  p.max_steps = 1;
+  const TraceResult budget =
+      sphere_trace(s, make_vec3(3.0f, 0.0f, 0.0f), make_vec3(-1, 0, 0), 0.0f, 10.0f, p);
+  EXPECT_EQ(budget.status, TraceStatus::kMaxSteps);
+  EXPECT_EQ(budget.samples, 1);
+  EXPECT_LE(budget.t_m, 2.0f);  // never past the surface at t = 2
+}
+
+TEST(RenderTrace, RotationMatrixIsOrthonormalForUnnormalisedQuaternions) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), scale(0.999f, 1.001f);
+  for (int i = 0; i < 2000; ++i) {
+    Quat q{u(rng), u(rng), u(rng), u(rng)};
+    const double n = std::sqrt(double(q.w) * q.w + double(q.x) * q.x + double(q.y) * q.y +
+                               double(q.z) * q.z);
+    if (n < 0.1) continue;
+    const float s = scale(rng) / float(n);
+    q = Quat{q.w * s, q.x * s, q.y * s, q.z * s};
+    const Mat3 r = rotation_matrix(q);
+    const Vec3 rows[3] = {r.row0, r.row1, r.row2};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        EXPECT_NEAR(dot(rows[a], rows[b]), a == b ? 1.0f : 0.0f, 2e-6f) << i;
+    // against the double-precision rotation v' = q v q* / |q|^2 of a test vector
+    const double w = q.w, x = q.x, y = q.y, z = q.z, n2 = w * w + x * x + y * y + z * z;
+    const Vec3d v{0.3, -0.7, 0.2};
+    // v' = v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z), for unit q; scaled by 1/|q|^2
+    const Vec3d uu{x, y, z};
+    const auto cross = [](Vec3d a, Vec3d b) {
+      return Vec3d{a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+    };
+    const Vec3d uv = cross(uu, v), uuv = cross(uu, uv);
+    const Vec3d want = v + (uv * (2.0 * w) + uuv * 2.0) * (1.0 / n2);
+    const Vec3 got = mat_mul(r, make_vec3(0.3f, -0.7f, 0.2f));
+    EXPECT_NEAR(got.x, want.x, 2e-6) << i;
+    EXPECT_NEAR(got.y, want.y, 2e-6) << i;
+    EXPECT_NEAR(got.z, want.z, 2e-6) << i;
+  }
+}
+
+TEST(RenderTrace, ComposeAppliesInnerThenOuter) {
+  RigidTransform T_a_b{make_vec3(1.0f, 2.0f, 3.0f), Quat{0.70710678f, 0.0f, 0.0f, 0.70710678f}};
+  RigidTransform T_b_c{make_vec3(0.5f, 0.0f, 0.0f), Quat{0.70710678f, 0.70710678f, 0.0f, 0.0f}};
+  const RigidTransform T_a_c = compose(T_a_b, T_b_c);
+  // c's origin: b's (0.5, 0, 0), yawed 90 degrees into a: (0, 0.5, 0) + (1, 2, 3)
+  EXPECT_NEAR(T_a_c.translation_m.x, 1.0f, 1e-6f);
+  EXPECT_NEAR(T_a_c.translation_m.y, 2.5f, 1e-6f);
+  EXPECT_NEAR(T_a_c.translation_m.z, 3.0f, 1e-6f);
+  // c's y axis: rolled 90 degrees about x into b's z, which yaw leaves as a's z
+  const Vec3 y_c = mat_mul(rotation_matrix(T_a_c.rotation), make_vec3(0.0f, 1.0f, 0.0f));
+  EXPECT_NEAR(y_c.x, 0.0f, 1e-6f);
+  EXPECT_NEAR(y_c.y, 0.0f, 1e-6f);
+  EXPECT_NEAR(y_c.z, 1.0f, 1e-6f);
+}
+
+TEST(RenderTrace, PinholeDirectionsFollowTheConvention) {
+  PinholeIntrinsics k{4, 2, 2.0f, 2.0f, 2.0f, 1.0f};
+  // top-left pixel looks left (+y) and up (+z); bottom-right looks right and down
+  const Vec3 tl = pixel_direction_camera(k, 0, 0), br = pixel_direction_camera(k, 3, 1);
+  EXPECT_EQ(tl.x, 1.0f);
+  EXPECT_FLOAT_EQ(tl.y, 0.75f);  // -(0.5 - 2) / 2
+  EXPECT_FLOAT_EQ(tl.z, 0.25f);  // -(0.5 - 1) / 2
+  EXPECT_FLOAT_EQ(br.y, -0.75f);
+  EXPECT_FLOAT_EQ(br.z, -0.25f);
+}
+
+TEST(RenderTrace, PoseLookingAtPointsBodyXAtTheTargetWithoutRoll) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> u(-10.0f, 10.0f);
+  for (int i = 0; i < 1000; ++i) {
+    const Vec3 from = make_vec3(u(rng), u(rng), u(rng)), to = make_vec3(u(rng), u(rng), u(rng));
+    const std::array<float, 7> p = pose_looking_at(from, to);
+    EXPECT_EQ(p[0], from.x);
+    const Quat q{p[3], p[4], p[5], p[6]};
+    EXPECT_NEAR(double(q.w) * q.w + double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z,
+                1.0, 1e-6);
+    const Mat3 r = rotation_matrix(q);
+    const Vec3 x_axis = make_vec3(r.row0.x, r.row1.x, r.row2.x);
+    const Vec3 y_axis = make_vec3(r.row0.y, r.row1.y, r.row2.y);
+    const Vec3 want = (to - from) * (1.0f / norm(to - from));
+    EXPECT_NEAR(x_axis.x, want.x, 1e-5f);
+    EXPECT_NEAR(x_axis.y, want.y, 1e-5f);
+    EXPECT_NEAR(x_axis.z, want.z, 1e-5f);
+    EXPECT_NEAR(y_axis.z, 0.0f, 1e-6f) << "no roll: body y stays horizontal";
+  }
+  const std::array<float, 7> same = pose_looking_at(make_vec3(1, 2, 3), make_vec3(1, 2, 3));
+  EXPECT_EQ(same[3], 1.0f);
+}
+
+}  // namespace
+}  // namespace aerobatch

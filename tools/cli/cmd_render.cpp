@@ -1,0 +1,370 @@
+// aerobatch render: generate a batch of seeded worlds, render a depth image per env (one or more
+// cameras, at the scenario start looking at the goal unless poses are given) in one batched
+// launch, and write the float32 depth tensor as .npy with its metadata as JSON beside it, plus
+// optional colour-mapped PNGs.
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "envs/families/params.h"
+#include "envs/sensors/camera_pose.h"
+#include "envs/sensors/depth_camera.h"
+#include "envs/world_batch.h"
+#include "envs/world_export.h"
+#include "host/atomic_file.h"
+#include "host/device_info.h"
+#include "host/error.h"
+#include "host/memory.h"
+#include "host/npy.h"
+#include "host/png.h"
+#include "host/timer.h"
+#include "tools/cli/args.h"
+#include "tools/cli/commands.h"
+
+namespace aerobatch::cli {
+
+namespace {
+
+struct RenderArgs {
+  std::string family, count = "1", seed = "0", first = "0", dims = "80,80,24", resolution = "0.5";
+  std::vector<std::string> params;
+  std::string width, height, hfov, poses, min_range = "0", max_range = "20", measure = "depth";
+  std::string cameras = "0";
+  std::string noise_sigma = "0", noise_growth = "0", dropout = "0", quantisation = "0";
+  std::string noise_seed = "0", frame = "0";
+  std::string backend = "auto", png, out;
+  bool quiet = false;
+};
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A finite number in [lo, hi] (open at either end when the flag says so).
+double parse_number(const std::string& flag, const std::string& text, double lo, bool lo_open,
+                    double hi, bool hi_open, const std::string& allowed) {
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  const bool ok = !text.empty() && end == text.c_str() + text.size() && errno != ERANGE &&
+                  std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  if (!ok) throw InputError(flag, quoted(text), allowed);
+  return v;
+}
+
+std::vector<double> parse_yaws(const std::string& flag, const std::string& text) {
+  const std::string allowed = "1.." + std::to_string(kMaxCamerasPerRig) +
+                              " comma-separated yaws in [-360, 360] degrees (camera about body z)";
+  std::vector<double> yaws;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = text.find(',', start);
+    const std::string part =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    yaws.push_back(parse_number(flag, part, -360.0, false, 360.0, false, allowed));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (yaws.size() > size_t(kMaxCamerasPerRig)) throw InputError(flag, quoted(text), allowed);
+  return yaws;
+}
+
+std::string shape_text(const std::vector<int64_t>& shape) {
+  std::string s = "(";
+  for (size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
+  return s + (shape.size() == 1 ? ",)" : ")");
+}
+
+// POSES.npy: float32 (count, 7), finite, unit quaternions; every failure names --poses.
+std::vector<float> read_poses(const std::string& path, int64_t count) {
+  const NpyArray a = read_npy(path, "--poses");
+  const std::string allowed = "float32 (N, 7) with N = --count (" + std::to_string(count) +
+                              "): x, y, z, qw, qx, qy, qz, body to world";
+  if (a.dtype != NpyDtype::kFloat32)
+    throw InputError("--poses", quoted(path) + " of dtype " + npy_dtype_name(a.dtype), allowed);
+  if (a.shape.size() != 2 || a.shape[0] != count || a.shape[1] != kPoseFloats)
+    throw InputError("--poses", quoted(path) + " of shape " + shape_text(a.shape), allowed);
+  std::vector<float> poses(size_t(count) * kPoseFloats);
+  std::memcpy(poses.data(), a.data.data(), poses.size() * sizeof(float));
+  validate_poses(poses, count, "--poses", quoted(path));
+  return poses;
+}
+
+// Google's polynomial fit of the Turbo colour map, x in [0, 1].
+std::array<uint8_t, 3> turbo(double x) {
+  x = x < 0.0 ? 0.0 : (x > 1.0 ? 1.0 : x);
+  const double x2 = x * x, x3 = x2 * x, x4 = x3 * x, x5 = x4 * x;
+  const double r = 0.13572138 + 4.61539260 * x - 42.66032258 * x2 + 132.13108234 * x3 -
+                   152.94239396 * x4 + 59.28637943 * x5;
+  const double g = 0.09140261 + 2.19418839 * x + 4.84296658 * x2 - 14.18503333 * x3 +
+                   4.27729857 * x4 + 2.82956604 * x5;
+  const double b = 0.10667330 + 12.64194608 * x - 60.58204836 * x2 + 110.36276771 * x3 -
+                   89.90310912 * x4 + 27.34824973 * x5;
+  const auto byte = [](double c) {
+    c = c < 0.0 ? 0.0 : (c > 1.0 ? 1.0 : c);
+    return uint8_t(std::lround(c * 255.0));
+  };
+  return {byte(r), byte(g), byte(b)};
+}
+
+// One env's cameras side by side: near = red, far = dark blue, no return = black.
+std::vector<uint8_t> colour_map(const float* depth, int cams, int h, int w, double lo_m,
+                                double hi_m) {
+  std::vector<uint8_t> rgb(size_t(cams) * h * w * 3, 0);
+  for (int c = 0; c < cams; ++c)
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        const float d = depth[(size_t(c) * h + v) * w + u];
+        if (d == kDepthNoReturn) continue;
+        const std::array<uint8_t, 3> col = turbo(1.0 - (double(d) - lo_m) / (hi_m - lo_m));
+        uint8_t* p = &rgb[((size_t(v) * cams + c) * w + u) * 3];
+        p[0] = col[0];
+        p[1] = col[1];
+        p[2] = col[2];
+      }
+  return rgb;
+}
+
+std::string png_path(const std::string& prefix, uint64_t world) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "_%06llu.png", static_cast<unsigned long long>(world));
+  return prefix + buf;
+}
+
+nlohmann::json pose_json(const float* p) {
+  return nlohmann::json::array({p[0], p[1], p[2], p[3], p[4], p[5], p[6]});
+}
+
+void run_render(const RenderArgs& a) {
+  // validate everything before any expensive work
+  WorldSpec spec;
+  spec.family = parse_family(a.family);
+  const int64_t count = parse_int("--count", a.count, 1, int64_t(1) << 40);
+  spec.seed = parse_uint64("--seed", a.seed);
+  const uint64_t first = parse_uint64("--first", a.first);
+  spec.shape = parse_dims("--dims", a.dims);
+  spec.resolution_m = parse_positive_float("--resolution", a.resolution);
+  for (const std::string& p : a.params) set_family_param(spec, p);
+  validate_world_spec(spec);
+  if (first > UINT64_MAX - uint64_t(count - 1))
+    throw InputError("--first", a.first + " with --count " + a.count,
+                     "first + count - 1 <= 18446744073709551615");
+
+  const int32_t width = int32_t(parse_int("--width", a.width, 1, 16384));
+  const int32_t height = int32_t(parse_int("--height", a.height, 1, 16384));
+  const double hfov_deg = parse_number("--hfov", a.hfov, 0.0, true, 180.0, true,
+                                       "degrees in (0, 180)");
+  const double min_range = parse_number("--min-range", a.min_range, 0.0, false, 1e6, false,
+                                        "metres in [0, 1e6]");
+  const double max_range = parse_number("--max-range", a.max_range, min_range, true, 1e6, false,
+                                        "metres in (--min-range, 1e6]");
+  if (a.measure != "depth" && a.measure != "range")
+    throw InputError("--measure", quoted(a.measure),
+                     "depth (along the optical axis) or range (along the ray)");
+  const std::vector<double> yaws = parse_yaws("--cameras", a.cameras);
+
+  DepthRenderConfig config;
+  const PinholeIntrinsics k = pinhole_from_hfov(width, height, hfov_deg);
+  for (double yaw_deg : yaws) {
+    DepthCamera cam;
+    cam.intrinsics = k;
+    const double half = 0.5 * yaw_deg * kPi / 180.0;  // host trig: an input to the kernel
+    cam.T_body_camera.rotation = Quat{float(std::cos(half)), 0.0f, 0.0f, float(std::sin(half))};
+    cam.min_range_m = float(min_range);
+    cam.max_range_m = float(max_range);
+    config.cameras.push_back(cam);
+  }
+  config.measure = a.measure == "range" ? DepthMeasure::kAlongRay : DepthMeasure::kAlongAxis;
+  const std::string nonneg = "a finite number >= 0";
+  config.noise.sigma_at_zero_m =
+      float(parse_number("--noise-sigma", a.noise_sigma, 0.0, false, 1e3, false, nonneg + " (m)"));
+  config.noise.sigma_growth_per_m = float(
+      parse_number("--noise-growth", a.noise_growth, 0.0, false, 1e3, false, nonneg + " (1/m)"));
+  config.noise.dropout_probability =
+      float(parse_number("--dropout", a.dropout, 0.0, false, 1.0, false, "a probability in [0, 1]"));
+  config.noise.quantisation_step_m = float(parse_number(
+      "--quantisation", a.quantisation, 0.0, false, 1e3, false, nonneg + " (m; 0 = off)"));
+  config.noise.seed = parse_uint64("--noise-seed", a.noise_seed);
+  const uint32_t frame = uint32_t(parse_int("--frame", a.frame, 0, 4294967295LL));
+  validate_depth_config(config);
+
+  const Backend backend = parse_backend(a.backend);
+  check_writable_output("--out", a.out);
+  if (metadata_path_for(a.out) == a.out)
+    throw InputError("--out", quoted(a.out),
+                     "a path not ending in .json (FILE.npy; FILE.json is written beside it)");
+  check_writable_output("--out", metadata_path_for(a.out));
+  if (!a.png.empty()) check_writable_output("--png", png_path(a.png, first));
+  const int cams = int(config.cameras.size());
+  const int64_t pixels_per_env = int64_t(cams) * width * height;
+  const std::string request = "--count " + a.count + " at " + std::to_string(pixels_per_env) +
+                              " pixels per env";
+  // the host copy of the depth tensor and its status codes
+  require_memory(Backend::kCpu, checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u,
+                                            "--count", request),
+                 "--count", request);
+  const std::vector<float> given_poses =
+      a.poses.empty() ? std::vector<float>() : read_poses(a.poses, count);
+
+  // worlds, poses, one render launch
+  const WorldBatch batch = WorldBatch::generate(backend, spec, first, count);
+  const std::vector<float> poses = a.poses.empty() ? scenario_start_poses(batch) : given_poses;
+  const Buffer<float> d_poses = buffer_from_host(backend, poses);
+  require_memory(backend, checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u, "--count",
+                                      request),
+                 "--count", request);
+  Buffer<float> d_depth(backend, count * pixels_per_env);
+  Buffer<uint8_t> d_status(backend, count * pixels_per_env);
+  DepthOutputs outputs;
+  outputs.depth_m = d_depth.data();
+  outputs.status = d_status.data();
+  Timer timer(backend);
+  timer.start();
+  render_depth(backend, batch.view(), d_poses.data(), config, first, frame, outputs);
+  const double render_ms = timer.stop_ms();
+  const std::vector<float> depth = d_depth.to_host();
+  const std::vector<uint8_t> status = d_status.to_host();
+
+  int64_t by_status[8] = {0};
+  for (uint8_t s : status) ++by_status[s < 8 ? s : 7];
+
+  // outputs: the tensor, its metadata, the images; all renamed into place together
+  AtomicFileSet files;
+  std::vector<int64_t> shape{count};
+  if (cams > 1) shape.push_back(cams);
+  shape.push_back(height);
+  shape.push_back(width);
+  write_npy(files.temp_path_for(a.out), NpyDtype::kFloat32, shape, depth.data());
+
+  nlohmann::json doc;
+  doc["format"] = "aerobatch.depth/1";
+  doc["shape"] = shape;
+  doc["dtype"] = "float32";
+  doc["layout"] = cams > 1 ? "[env][camera][v][u], C order" : "[env][v][u], C order";
+  doc["units"] = "m";
+  doc["measure"] = a.measure == "range" ? "range along the pixel's ray"
+                                        : "depth along the optical axis";
+  doc["no_return_value"] = kDepthNoReturn;
+  doc["no_return_means"] =
+      "no surface within [min_range, max_range] inside the grid, camera inside an obstacle, "
+      "dropout, or trace steps exhausted";
+  doc["camera_frame"] =
+      "x forward (optical axis), y left, z up; pixel (u, v) looks along "
+      "(1, -(u + 0.5 - cx) / fx, -(v + 0.5 - cy) / fy)";
+  doc["intrinsics"] = {{"width", width}, {"height", height}, {"fx", k.fx_px}, {"fy", k.fy_px},
+                       {"cx", k.cx_px}, {"cy", k.cy_px}, {"hfov_deg", hfov_deg}};
+  doc["min_range_m"] = min_range;
+  doc["max_range_m"] = max_range;
+  nlohmann::json cam_json = nlohmann::json::array();
+  for (int c = 0; c < cams; ++c) {
+    const RigidTransform& T = config.cameras[size_t(c)].T_body_camera;
+    const float p[7] = {T.translation_m.x, T.translation_m.y, T.translation_m.z, T.rotation.w,
+                        T.rotation.x,      T.rotation.y,      T.rotation.z};
+    cam_json.push_back({{"yaw_deg", yaws[size_t(c)]}, {"T_body_camera", pose_json(p)}});
+  }
+  doc["cameras"] = cam_json;
+  doc["noise"] = {{"sigma_at_zero_m", config.noise.sigma_at_zero_m},
+                  {"sigma_growth_per_m", config.noise.sigma_growth_per_m},
+                  {"dropout_probability", config.noise.dropout_probability},
+                  {"quantisation_step_m", config.noise.quantisation_step_m},
+                  {"seed", config.noise.seed},
+                  {"frame", frame}};
+  doc["family"] = family_name(spec.family);
+  doc["seed"] = spec.seed;
+  doc["poses_from"] = a.poses.empty() ? "scenario start looking at the goal" : a.poses;
+  nlohmann::json envs = nlohmann::json::array();
+  for (int64_t e = 0; e < count; ++e)
+    envs.push_back({{"index", batch.info()[size_t(e)].index},
+                    {"pose_world_body", pose_json(poses.data() + e * kPoseFloats)}});
+  doc["envs"] = envs;
+  {
+    const std::string json_tmp = files.temp_path_for(metadata_path_for(a.out));
+    std::ofstream json(json_tmp);
+    json << doc.dump(1) << "\n";
+    json.close();
+    if (!json) throw std::runtime_error("could not write " + json_tmp);
+  }
+  if (!a.png.empty())
+    for (int64_t e = 0; e < count; ++e) {
+      const std::vector<uint8_t> rgb =
+          colour_map(depth.data() + e * pixels_per_env, cams, height, width, min_range, max_range);
+      write_png(files.temp_path_for(png_path(a.png, first + uint64_t(e))), cams * width, height, 3,
+                rgb);
+    }
+  files.commit();
+
+  if (!a.quiet) {
+    const double rays = double(count) * double(pixels_per_env);
+    std::printf("rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s) on %s\n",
+                static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
+                cams, cams == 1 ? "" : "s", width, height, hfov_deg, a.measure.c_str(),
+                describe_backend_location(backend == Backend::kCuda).c_str());
+    std::printf("  render %.3f ms (%.1f M rays/s; single run, includes first-call costs; bench/ "
+                "has medians)\n",
+                render_ms, rays / (render_ms * 1e3));
+    std::printf("  valid %.1f%%, no hit %.1f%%, camera inside %.1f%%, out of range %.1f%%, "
+                "dropout %.1f%%, steps exhausted %.2f%%\n",
+                100.0 * by_status[kDepthValid] / rays, 100.0 * by_status[kDepthNoHit] / rays,
+                100.0 * by_status[kDepthCameraInside] / rays,
+                100.0 * by_status[kDepthOutOfRange] / rays, 100.0 * by_status[kDepthDropout] / rays,
+                100.0 * by_status[kDepthMaxSteps] / rays);
+    std::printf("  wrote %s %s float32 and %s", a.out.c_str(), shape_text(shape).c_str(),
+                metadata_path_for(a.out).c_str());
+    if (!a.png.empty())
+      std::printf(", %lld PNG%s %s ..", static_cast<long long>(count), count == 1 ? "" : "s",
+                  png_path(a.png, first).c_str());
+    std::printf("\n");
+  }
+}
+
+}  // namespace
+
+void add_render_command(CLI::App& app) {
+  auto args = std::make_shared<RenderArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "render", "render depth images of seeded worlds (float32 .npy + .json, optional PNGs)");
+  cmd->add_option("--family", args->family, "empty, forest, window, boxes or maze")->required();
+  cmd->add_option("--count", args->count, "number of worlds (default 1)");
+  cmd->add_option("--seed", args->seed, "family seed, 64-bit (default 0)");
+  cmd->add_option("--first", args->first, "index of the first world: worlds K..K+N-1 (default 0)");
+  cmd->add_option("--dims", args->dims, "grid NX,NY,NZ in voxels (default 80,80,24)");
+  cmd->add_option("--resolution", args->resolution, "voxel side in metres (default 0.5)");
+  cmd->add_option("--param", args->params, "family parameters, NAME=VALUE (see worlds --help)");
+  cmd->add_option("--width", args->width, "image width in pixels, 1..16384")->required();
+  cmd->add_option("--height", args->height, "image height in pixels, 1..16384")->required();
+  cmd->add_option("--hfov", args->hfov, "horizontal field of view in degrees, in (0, 180)")
+      ->required();
+  cmd->add_option("--poses", args->poses,
+                  "float32 .npy (N, 7): x, y, z, qw, qx, qy, qz, body to world (default: each "
+                  "env at its scenario start looking at its goal, no roll)");
+  cmd->add_option("--min-range", args->min_range, "metres; nearer readings are no return (0)");
+  cmd->add_option("--max-range", args->max_range, "metres (default 20)");
+  cmd->add_option("--measure", args->measure,
+                  "depth (along the optical axis, default) or range (along the ray)");
+  cmd->add_option("--cameras", args->cameras,
+                  "camera yaws about body z in degrees, comma-separated, 1..8 cameras (default "
+                  "0); several give (N, cams, H, W)");
+  cmd->add_option("--noise-sigma", args->noise_sigma, "depth noise sigma at 0 m, metres (0)");
+  cmd->add_option("--noise-growth", args->noise_growth,
+                  "sigma growth b in sigma = a + b d^2, per metre (0)");
+  cmd->add_option("--dropout", args->dropout, "probability a valid pixel reads no return (0)");
+  cmd->add_option("--quantisation", args->quantisation, "depth step in metres (0: off)");
+  cmd->add_option("--noise-seed", args->noise_seed, "noise seed, 64-bit (0)");
+  cmd->add_option("--frame", args->frame, "frame number keying the noise, 32-bit (0)");
+  cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
+  cmd->add_option("--png", args->png,
+                  "write PREFIX_WWWWWW.png per env (W = world index): cameras side by side, near "
+                  "red, far blue, no return black");
+  cmd->add_option("--out", args->out, "output DEPTH.npy; DEPTH.json is written beside it")
+      ->required();
+  cmd->add_flag("--quiet", args->quiet, "print nothing on success");
+  cmd->callback([args] { run_render(*args); });
+}
+
+}  // namespace aerobatch::cli
