@@ -79,10 +79,12 @@ void parallel_for_rows(Backend backend, int64_t n_outer, int32_t n_planes, int32
   if (n_outer <= 0 || n_planes <= 0 || row_len <= 0) return;
   if (backend == Backend::kCuda) {
 #if AEROBATCH_WITH_CUDA
-    const dim3 block(32, 4);
+    // few, long-lived blocks: each walks many planes (tiny blocks cost more to schedule than
+    // the work they do)
+    const dim3 block(32, 8);
     const int64_t planes_blocks = (int64_t(n_planes) + block.y - 1) / block.y;
     const dim3 grid(unsigned(n_outer < 65536 * 32 ? n_outer : 65536 * 32),
-                    unsigned(planes_blocks < 65535 ? planes_blocks : 65535));
+                    unsigned(planes_blocks < 8 ? planes_blocks : 8));
     detail::rows_kernel<<<grid, block>>>(n_outer, n_planes, row_len, body);
     AEROBATCH_CUDA_CHECK_LAUNCH();
     return;
