@@ -94,11 +94,11 @@ std::vector<uint8_t> encode_png(int32_t width, int32_t height, int channels,
   std::vector<uint8_t> ihdr;
   put_u32_be(ihdr, uint32_t(width));
   put_u32_be(ihdr, uint32_t(height));
-  ihdr.push_back(8);                        // bit depth
-  ihdr.push_back(channels == 3 ? 2 : 0);    // colour type: truecolour or greyscale
-  ihdr.push_back(0);                        // compression: deflate
-  ihdr.push_back(0);                        // filter method 0
-  ihdr.push_back(0);                        // no interlace
+  ihdr.push_back(8);                      // bit depth
+  ihdr.push_back(channels == 3 ? 2 : 0);  // colour type: truecolour or greyscale
+  ihdr.push_back(0);                      // compression: deflate
+  ihdr.push_back(0);                      // filter method 0
+  ihdr.push_back(0);                      // no interlace
   put_chunk(png, "IHDR", ihdr);
   put_chunk(png, "IDAT", z);
   put_chunk(png, "IEND", {});

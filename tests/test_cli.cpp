@@ -115,8 +115,7 @@ class Cli : public ::testing::Test {
   fs::path root_;
 };
 
-// ---- worlds: errors
-// ----------------------------------------------------------------------------------
+// ---- worlds: errors -----------------------------------------------------------------------------
 
 TEST_F(Cli, WorldsErrors) {
   const std::string x = out("x.npy");
@@ -160,8 +159,7 @@ TEST_F(Cli, WorldsErrors) {
   expect_error({"nonsense"}, "subcommand");
 }
 
-// ---- esdf: errors
-// --------------------------------------------------------------------------------------
+// ---- esdf: errors -------------------------------------------------------------------------------
 
 void write_bytes(const std::string& path, const std::string& bytes) {
   std::ofstream o(path, std::ios::binary);
@@ -208,8 +206,7 @@ TEST_F(Cli, EsdfErrors) {
   EXPECT_EQ(entries("in").size(), 8u);
 }
 
-// ---- success paths
-// ----------------------------------------------------------------------------------------
+// ---- success paths ------------------------------------------------------------------------------
 
 void expect_success(const CliRun& r) {
   EXPECT_EQ(r.exit_code, 0) << r.command << "\nstderr: " << r.err;

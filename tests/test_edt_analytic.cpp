@@ -58,7 +58,7 @@ Voxel voxel_of(GridShape s, size_t v) {
           int(v / (size_t(s.nx) * size_t(s.ny)))};
 }
 
-// ---- axis-aligned half space -------------------------------------------------------------------
+// ---- axis-aligned half space --------------------------------------------------------------------
 
 struct AxisCase {
   float res;
@@ -112,7 +112,7 @@ INSTANTIATE_TEST_SUITE_P(Planes, EdtAxisHalfSpace,
                            return "case" + std::to_string(param_info.index);
                          });
 
-// ---- shapes with the general bound -------------------------------------------------------------
+// ---- shapes with the general bound --------------------------------------------------------------
 
 struct ErrorStats {
   double min_err = 1e30, max_err = -1e30;  // of |E| - |D| in units of res, where both bounds hold

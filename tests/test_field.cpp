@@ -143,8 +143,7 @@ TEST(Field, NeighboursDifferByAtMostOneVoxel) {
   }
 }
 
-// ---- (b) gradient norm bound
-// ----------------------------------------------------------------------
+// ---- (b) gradient norm bound --------------------------------------------------------------------
 
 TEST(Field, GradientNormAtMostSqrt3) {
   for (Backend b : testing::backends_under_test()) {
@@ -183,8 +182,7 @@ TEST(Field, GradientNormAtMostSqrt3) {
   }
 }
 
-// ---- (c) the analytic gradient is the interpolant's derivative
-// -------------------------------------
+// ---- (c) the analytic gradient is the interpolant's derivative ----------------------------------
 
 // The trilinear interpolant of env e and its gradient in double, from the eight corners of the
 // cell that holds grid coordinate g (each coordinate strictly inside a cell), by the product form
@@ -288,8 +286,7 @@ TEST(Field, GradientMatchesFiniteDifferencesAndTheInterpolant) {
   }
 }
 
-// ---- (d) exact at voxel centres
-// ---------------------------------------------------------------------
+// ---- (d) exact at voxel centres -----------------------------------------------------------------
 
 TEST(Field, SampleAtAVoxelCentreIsTheVoxelValue) {
   for (Backend b : testing::backends_under_test()) {
@@ -317,8 +314,7 @@ TEST(Field, SampleAtAVoxelCentreIsTheVoxelValue) {
   }
 }
 
-// ---- (e) outside the grid
-// ----------------------------------------------------------------------------
+// ---- (e) outside the grid -----------------------------------------------------------------------
 
 TEST(Field, OutsideSamplesAsTheClampedPoint) {
   for (Backend b : testing::backends_under_test()) {
@@ -376,8 +372,7 @@ TEST(Field, OutsideSamplesAsTheClampedPoint) {
   }
 }
 
-// ---- (f) empty and full grids
-// --------------------------------------------------------------------------
+// ---- (f) empty and full grids -------------------------------------------------------------------
 
 TEST(Field, EmptyAndFullGridsReadTheCap) {
   const GridShape s{23, 9, 14};

@@ -44,8 +44,7 @@ class GpuEquivalence : public ::testing::Test {
   }
 };
 
-// ---- world generation
-// ------------------------------------------------------------------------------
+// ---- world generation ---------------------------------------------------------------------------
 
 TEST_F(GpuEquivalence, WorldsOfEveryFamily) {
   for (Family f :
@@ -85,8 +84,7 @@ TEST_F(GpuEquivalence, WorldsOfEveryFamily) {
   }
 }
 
-// ---- the signed EDT
-// ------------------------------------------------------------------------------------
+// ---- the signed EDT -----------------------------------------------------------------------------
 
 struct EdtCase {
   GridShape shape;
@@ -162,8 +160,7 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
                    std::string("mixed auto"));
 }
 
-// ---- field queries
-// ------------------------------------------------------------------------------------------
+// ---- field queries ------------------------------------------------------------------------------
 
 TEST_F(GpuEquivalence, FieldQueries) {
   WorldSpec spec;

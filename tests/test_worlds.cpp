@@ -69,8 +69,7 @@ std::string label(Family f, Backend b) {
 
 class WorldsPerFamily : public ::testing::TestWithParam<Family> {};
 
-// ---- determinism
-// ---------------------------------------------------------------------------------
+// ---- determinism --------------------------------------------------------------------------------
 
 TEST_P(WorldsPerFamily, BatchMemberEqualsWorldAloneAndRunsRepeat) {
   const Family f = GetParam();
@@ -119,8 +118,7 @@ TEST_P(WorldsPerFamily, SeedsAndIndicesGiveDifferentWorlds) {
   }
 }
 
-// ---- scenario and metadata
-// -----------------------------------------------------------------------------
+// ---- scenario and metadata ----------------------------------------------------------------------
 
 TEST_P(WorldsPerFamily, StartAndGoalInsideWithClearance) {
   const Family f = GetParam();
@@ -207,8 +205,7 @@ TEST_P(WorldsPerFamily, MetadataJsonHasEveryEnv) {
   }
 }
 
-// ---- geometry
-// ---------------------------------------------------------------------------------------------
+// ---- geometry -----------------------------------------------------------------------------------
 
 double obstacle_fraction(const HostWorlds& h) {
   const int64_t occupied = std::count(h.occupancy.begin(), h.occupancy.end(), uint8_t(1));
@@ -407,8 +404,7 @@ TEST(Worlds, MazeStartAndGoalAreConnected) {
   }
 }
 
-// ---- validation
-// ---------------------------------------------------------------------------------------------
+// ---- validation ---------------------------------------------------------------------------------
 
 // Runs `fn`, expecting an InputError whose field is `field` and whose message names it.
 template <class Fn>

@@ -40,9 +40,10 @@ void validate_poses(const std::vector<float>& poses, int64_t n_envs, const std::
     const float* p = poses.data() + e * kPoseFloats;
     for (int i = 0; i < kPoseFloats; ++i)
       if (!std::isfinite(p[i]))
-        throw InputError(field, what + " row " + std::to_string(e) + " column " +
-                                    std::to_string(i) + " not finite",
-                         allowed);
+        throw InputError(
+            field,
+            what + " row " + std::to_string(e) + " column " + std::to_string(i) + " not finite",
+            allowed);
     const double n = std::sqrt(double(p[3]) * p[3] + double(p[4]) * p[4] + double(p[5]) * p[5] +
                                double(p[6]) * p[6]);
     if (!(std::fabs(n - 1.0) <= 1e-3)) {

@@ -71,12 +71,11 @@ void validate_camera(const DepthCamera& c, const std::string& name) {
                      "a finite number > the min range " + text(c.min_range_m) + " (metres)");
   const RigidTransform& T = c.T_body_camera;
   const Quat q = T.rotation;
-  const double n = std::sqrt(double(q.w) * q.w + double(q.x) * q.x + double(q.y) * q.y +
-                             double(q.z) * q.z);
+  const double n =
+      std::sqrt(double(q.w) * q.w + double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z);
   if (!pose_usable(T) || !(std::fabs(n - 1.0) <= 1e-3))
     throw InputError(name + ".T_body_camera",
-                     "(" + text(q.w) + ", " + text(q.x) + ", " + text(q.y) + ", " + text(q.z) +
-                         ")",
+                     "(" + text(q.w) + ", " + text(q.x) + ", " + text(q.y) + ", " + text(q.z) + ")",
                      "a finite translation and a unit quaternion (norm within 1e-3 of 1)");
 }
 
@@ -126,10 +125,10 @@ void validate_depth_config(const DepthRenderConfig& config) {
     validate_camera(c, "cameras[" + std::to_string(i) + "]");
     if (c.intrinsics.width != config.cameras[0].intrinsics.width ||
         c.intrinsics.height != config.cameras[0].intrinsics.height)
-      throw InputError("cameras[" + std::to_string(i) + "]",
-                       std::to_string(c.intrinsics.width) + "x" +
-                           std::to_string(c.intrinsics.height),
-                       "the image size of camera 0 (one (H, W) per rig)");
+      throw InputError(
+          "cameras[" + std::to_string(i) + "]",
+          std::to_string(c.intrinsics.width) + "x" + std::to_string(c.intrinsics.height),
+          "the image size of camera 0 (one (H, W) per rig)");
   }
   if (config.measure != DepthMeasure::kAlongAxis && config.measure != DepthMeasure::kAlongRay)
     throw InputError("measure", std::to_string(int(config.measure)), "along axis or along ray");
@@ -165,13 +164,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.cameras = int32_t(config.cameras.size());
   p.width = config.cameras[0].intrinsics.width;
   p.height = config.cameras[0].intrinsics.height;
-  for (int32_t i = 0; i < p.cameras; ++i) {
-    const DepthCamera& c = config.cameras[size_t(i)];
-    p.camera[i].intrinsics = c.intrinsics;
-    p.camera[i].T_body_camera = c.T_body_camera;
-    p.camera[i].min_range_m = c.min_range_m;
-    p.camera[i].max_range_m = c.max_range_m;
-  }
+  for (int32_t i = 0; i < p.cameras; ++i) p.camera[i] = config.cameras[size_t(i)];
   p.measure = config.measure;
   p.noise = config.noise;
   p.trace.inv_lipschitz = kInvSqrt3;
@@ -179,6 +172,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.trace.probe_m = config.probe_voxels * resolution_m;
   p.trace.max_steps = config.max_steps;
   p.trace.refine_steps = config.refine_steps;
+  p.per_ray_lipschitz = config.per_ray_lipschitz;
   p.first_env_index = first_env_index;
   p.frame = frame;
   return p;
@@ -220,9 +214,9 @@ Buffer<float> render_depth(const WorldBatch& batch, const Buffer<float>& poses_w
   const int64_t pixels = int64_t(config.cameras.size()) * config.cameras[0].intrinsics.height *
                          config.cameras[0].intrinsics.width;
   const std::string request = std::to_string(n) + " envs x " + std::to_string(pixels) + " pixels";
-  require_memory(batch.backend(), checked_mul(uint64_t(n), uint64_t(pixels) * 4u, "--count",
-                                              request),
-                 "--count", request);
+  require_memory(batch.backend(),
+                 checked_mul(uint64_t(n), uint64_t(pixels) * 4u, "--count", request), "--count",
+                 request);
   Buffer<float> depth(batch.backend(), n * pixels);
   DepthOutputs out;
   out.depth_m = depth.data();

@@ -10,9 +10,15 @@
 //    return: nothing within range inside the grid, camera inside an obstacle, out of
 //    [min_range, max_range], dropout, steps exhausted, unusable pose. Never NaN or inf;
 //  * the grid is the world: rays end where they leave the box of voxel centres;
-//  * trace: stride = field / sqrt(3) (never past the interpolant's first zero crossing), hit when
-//    the field reads below hit_threshold_voxels, then a probe probe_voxels ahead and refine_steps
-//    bisections plus a secant step onto the zero crossing; at most max_steps march samples.
+//  * trace (kernels/trace/sphere_trace.h): stride = field / sqrt(3), so never past the trilinear
+//    interpolant's first zero crossing; the march stops where the field reads below
+//    hit_threshold_voxels (1/128 voxel: 3.9 mm at 0.5 m), probes at 2d, 8d and probe_voxels
+//    (1/8 voxel) ahead for the sign change, and refine_steps (6) bisections plus a secant step put
+//    the hit on the zero crossing (within 1/512 voxel; on analytic scenes errors are ~1e-6 m).
+//    No crossing within the probes (grazing, or a near miss within the threshold): the hit stays
+//    where the field fell below the threshold. At most max_steps (256) march samples, then
+//    kDepthMaxSteps (no return): rays crawling along a surface just outside the threshold,
+//    about 1e-4 of the rays of the analytic test scenes, none in the forest benchmark.
 #pragma once
 
 #include <cstdint>
@@ -31,12 +37,9 @@ namespace aerobatch {
 // InputError("--width" / "--height", ...) for a size outside [1, 16384].
 PinholeIntrinsics pinhole_from_hfov(int32_t width, int32_t height, double hfov_deg);
 
-struct DepthCamera {
-  PinholeIntrinsics intrinsics;
-  RigidTransform T_body_camera;  // default: identity
-  float min_range_m = 0.0f;
-  float max_range_m = 20.0f;
-};
+// One camera of the rig: intrinsics, mount (T_body_camera, default identity) and range (default
+// [0, 20] m). The kernel's own struct: the host hands it over as is.
+using DepthCamera = DepthCameraModel;
 
 struct DepthRenderConfig {
   std::vector<DepthCamera> cameras;  // 1..kMaxCamerasPerRig, all of one width and height
@@ -47,6 +50,9 @@ struct DepthRenderConfig {
   float probe_voxels = 1.0f / 8.0f;
   int32_t max_steps = 256;
   int32_t refine_steps = 6;
+  // stride = field / (|dir_x| + |dir_y| + |dir_z|) per ray (sound: each partial derivative of the
+  // interpolant is at most 1), instead of field / sqrt(3) for every ray
+  bool per_ray_lipschitz = true;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.

@@ -34,9 +34,8 @@ struct LdgLoad {
 
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_tiled_kernel(EsdfBatchView field, Vec3 box_lo_m, Vec3 box_hi_m,
-                       const float* __restrict__ poses, DepthRenderParams params,
-                       DepthOutputs out, int32_t tiles_x, int32_t tiles_per_image,
-                       int64_t n_tiles) {
+                       const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
+                       int32_t tiles_x, int32_t tiles_per_image, int64_t n_tiles) {
   const int lane = int(threadIdx.x);
   const int du = lane % kTileW, dv = lane / kTileW;
   const int64_t stride = int64_t(gridDim.x) * kWarpsPerBlock;
@@ -50,8 +49,9 @@ __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     const int64_t env = image / params.cameras;
     const int32_t cam = int32_t(image - env * params.cameras);
     const float* q = poses + env * 7;
-    const RigidTransform T_world_body = pose_from_floats(
-        __ldg(q), __ldg(q + 1), __ldg(q + 2), __ldg(q + 3), __ldg(q + 4), __ldg(q + 5), __ldg(q + 6));
+    const RigidTransform T_world_body =
+        pose_from_floats(__ldg(q), __ldg(q + 1), __ldg(q + 2), __ldg(q + 3), __ldg(q + 4),
+                         __ldg(q + 5), __ldg(q + 6));
     const DepthPixel px = render_depth_pixel(esdf_env_field<LdgLoad>(field, env), box_lo_m,
                                              box_hi_m, T_world_body, params, env, cam, u, v);
     const int64_t ray = (image * params.height + v) * params.width + u;

@@ -62,7 +62,7 @@ AB_HD_INLINE float irwin_hall_normal(Philox4x32Counter a, Philox4x32Counter b) {
 }
 
 struct DepthPixelNoise {
-  float normal = 0.0f;   // approximately N(0, 1)
+  float normal = 0.0f;     // approximately N(0, 1)
   float dropout_u = 0.0f;  // uniform in [0, 1)
 };
 
@@ -75,12 +75,10 @@ AB_HD_INLINE DepthPixelNoise depth_pixel_noise(const RandomStream& pixels, uint6
 }
 
 // value + sigma(true_value) * normal, then quantised (round half up to a multiple of the step).
-AB_HD_INLINE float apply_depth_noise(const DepthNoiseParams& p, float true_value_m,
-                                     float normal) {
+AB_HD_INLINE float apply_depth_noise(const DepthNoiseParams& p, float true_value_m, float normal) {
   float value = true_value_m;
   if (p.sigma_at_zero_m > 0.0f || p.sigma_growth_per_m > 0.0f) {
-    const float sigma =
-        p.sigma_at_zero_m + p.sigma_growth_per_m * (true_value_m * true_value_m);
+    const float sigma = p.sigma_at_zero_m + p.sigma_growth_per_m * (true_value_m * true_value_m);
     value = value + sigma * normal;
   }
   if (p.quantisation_step_m > 0.0f)

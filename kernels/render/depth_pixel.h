@@ -2,11 +2,12 @@
 // field, turned into a depth (or range) reading with the sensor model applied. The portable kernel
 // and the CUDA tiled kernel both call this, so they give the same floats.
 //
-// Conventions (README "Depth images"):
+// Conventions (the reference list; envs/sensors/depth_camera.h summarises it):
 //  * value: metres along the optical axis (DepthMeasure::kAlongAxis, the default) or along the ray
 //    (kAlongRay); kDepthNoReturn = 0 where there is no valid return, never NaN or inf;
-//  * the ray starts at the camera centre; obstacles nearer than min_range still block it, and a
-//    reading below min_range (or beyond max_range) is "no return" (kDepthOutOfRange);
+//  * the ray starts at the camera centre; obstacles nearer than min_range still block it. The
+//    trace looks for surfaces up to max_range; a reading (after noise) below min_range or beyond
+//    max_range is "no return" (kDepthOutOfRange);
 //  * the grid is the world: a ray is traced only inside the box of voxel centres and ends as
 //    kDepthNoHit where it leaves it; a camera outside the box sees the box from outside (a ray
 //    entering where the field is <= 0 hits at the box face);
@@ -59,8 +60,9 @@ struct DepthRenderParams {
   DepthCameraModel camera[kMaxCamerasPerRig];
   DepthMeasure measure = DepthMeasure::kAlongAxis;
   DepthNoiseParams noise;
-  SphereTraceParams trace;     // in metres (the host converts from voxels)
-  uint64_t first_env_index = 0;  // env e of the launch keys its noise as env first + e
+  SphereTraceParams trace;        // in metres (the host converts from voxels)
+  bool per_ray_lipschitz = true;  // stride by 1 / |dir|_1 instead of trace.inv_lipschitz
+  uint64_t first_env_index = 0;   // env e of the launch keys its noise as env first + e
   uint32_t frame = 0;
 };
 
@@ -116,7 +118,9 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
     out.status = kDepthNoHit;
     return out;
   }
-  const TraceResult hit = sphere_trace(field, origin_world, dir_world, t_begin, t_end, p.trace);
+  SphereTraceParams trace = p.trace;
+  if (p.per_ray_lipschitz) trace.inv_lipschitz = inv_l1_lipschitz(dir_world);
+  const TraceResult hit = sphere_trace(field, origin_world, dir_world, t_begin, t_end, trace);
   out.samples = uint16_t(hit.samples < 65535 ? hit.samples : 65535);
   if (hit.status == TraceStatus::kMiss) {
     out.status = kDepthNoHit;
@@ -137,8 +141,8 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
   if (p.noise.random()) {
     const RandomStream pixels =
         depth_pixel_stream(p.noise.seed, p.first_env_index + uint64_t(env), p.frame);
-    const uint64_t pixel = (uint64_t(cam) * uint64_t(p.height) + uint64_t(v)) *
-                               uint64_t(p.width) + uint64_t(u);
+    const uint64_t pixel =
+        (uint64_t(cam) * uint64_t(p.height) + uint64_t(v)) * uint64_t(p.width) + uint64_t(u);
     const DepthPixelNoise n = depth_pixel_noise(pixels, pixel);
     value = apply_depth_noise(p.noise, true_value, n.normal);
     dropout_u = n.dropout_u;

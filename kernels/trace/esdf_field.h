@@ -3,16 +3,20 @@
 // point, inside and outside the grid).
 //
 // Why not call sample_distance directly: it also forms the gradient (dead code here, but only if
-// the compiler proves it), computes eight 64-bit voxel indices per sample, and loads through plain
-// pointers. This one shares the axis location (trilinear_detail::locate), addresses the eight
-// corners as one base index plus offsets {0, dx} x {0, dy} x {0, dz}, and takes the load as a
-// policy, so the CUDA kernel can read through the read-only cache (__ldg) while every float
-// operation stays the same, in the same order, as in trilinear.h.
+// the compiler proves it), divides by the resolution three times per sample, computes eight
+// 64-bit voxel indices, and loads through plain pointers. This one
+//  * multiplies by 1 / resolution instead of dividing when the resolution is a power of two
+//    (0.5 m, 0.25 m, 1 m...): x / 2^k and x * 2^-k are the same real number, so their correctly
+//    rounded floats are the same (IEEE), and three divisions per sample go;
+//  * addresses the eight corners as one base index plus offsets {0, dx} x {0, dy} x {0, dz};
+//  * takes the load as a policy, so the CUDA kernel reads through the read-only cache (__ldg);
+// and otherwise repeats trilinear.h's operations, in the same order.
 #pragma once
 
 #include <cstdint>
 
 #include "kernels/core/host_device.h"
+#include "kernels/core/sampling.h"
 #include "kernels/esdf/grid.h"
 #include "kernels/esdf/trilinear.h"
 
@@ -22,18 +26,52 @@ struct PlainLoad {
   AB_HD_INLINE float operator()(const float* p) const { return *p; }
 };
 
+namespace esdf_field_detail {
+
+// trilinear_detail::locate with (p - origin) * inv_resolution for a power-of-two resolution
+AB_HD_INLINE trilinear_detail::Axis locate(float p_m, float origin_m, float resolution_m,
+                                           float inv_resolution, bool pow2, int32_t n) {
+  float g = pow2 ? (p_m - origin_m) * inv_resolution : (p_m - origin_m) / resolution_m;
+  trilinear_detail::Axis a;
+  a.clamped = !(g > 0.0f && g < float(n - 1));
+  g = g > 0.0f ? g : 0.0f;  // also maps NaN to 0
+  g = g < float(n - 1) ? g : float(n - 1);
+  int32_t i0 = int32_t(floorf(g));
+  if (i0 > n - 2) i0 = n - 2 < 0 ? 0 : n - 2;
+  a.i0 = i0;
+  a.i1 = n > 1 ? i0 + 1 : 0;
+  a.w = n > 1 ? g - float(i0) : 0.0f;
+  return a;
+}
+
+// True when r = 2^k exactly (then 1 / r is exact too, for the resolutions a grid can have).
+AB_HD_INLINE bool is_power_of_two(float r) {
+  if (!(r > 0.0f)) return false;
+  const uint32_t bits = sampling_detail::float_to_bits(r);
+  const uint32_t exponent = (bits >> 23) & 0xFFu;
+  return (bits & 0x7FFFFFu) == 0u && exponent > 1u && exponent < 253u;  // normal, 1/r normal
+}
+
+}  // namespace esdf_field_detail
+
 template <class Load = PlainLoad>
 struct EsdfEnvField {
   const float* distance_m = nullptr;  // this env's (nz, ny, nx) field
   GridShape shape;
   float resolution_m = 0.0f;
+  float inv_resolution = 0.0f;  // 1 / resolution_m, used only when that is exact
+  bool resolution_pow2 = false;
   Vec3 origin_m;
 
   AB_HD_INLINE float operator()(Vec3 p) const {
+    using esdf_field_detail::locate;
     using trilinear_detail::Axis;
-    const Axis ax = trilinear_detail::locate(p.x, origin_m.x, resolution_m, shape.nx);
-    const Axis ay = trilinear_detail::locate(p.y, origin_m.y, resolution_m, shape.ny);
-    const Axis az = trilinear_detail::locate(p.z, origin_m.z, resolution_m, shape.nz);
+    const Axis ax =
+        locate(p.x, origin_m.x, resolution_m, inv_resolution, resolution_pow2, shape.nx);
+    const Axis ay =
+        locate(p.y, origin_m.y, resolution_m, inv_resolution, resolution_pow2, shape.ny);
+    const Axis az =
+        locate(p.z, origin_m.z, resolution_m, inv_resolution, resolution_pow2, shape.nz);
     const int64_t row = int64_t(shape.nx);
     const int64_t plane = row * shape.ny;
     const float* c = distance_m + shape.index(ax.i0, ay.i0, az.i0);
@@ -58,6 +96,8 @@ AB_HD_INLINE EsdfEnvField<Load> esdf_env_field(const EsdfBatchView& v, int64_t e
   f.distance_m = v.env(env);
   f.shape = v.shape;
   f.resolution_m = v.resolution_m;
+  f.resolution_pow2 = esdf_field_detail::is_power_of_two(v.resolution_m);
+  f.inv_resolution = f.resolution_pow2 ? 1.0f / v.resolution_m : 0.0f;
   f.origin_m = v.origin_m;
   return f;
 }
@@ -66,9 +106,9 @@ AB_HD_INLINE EsdfEnvField<Load> esdf_env_field(const EsdfBatchView& v, int64_t e
 // world, so rays end where they leave it (README "Conventions": nothing outside is an obstacle).
 AB_HD_INLINE Vec3 grid_centres_low_m(const EsdfBatchView& v) { return v.origin_m; }
 AB_HD_INLINE Vec3 grid_centres_high_m(const EsdfBatchView& v) {
-  return v.origin_m + make_vec3(float(v.shape.nx - 1), float(v.shape.ny - 1),
-                                float(v.shape.nz - 1)) *
-                          v.resolution_m;
+  return v.origin_m +
+         make_vec3(float(v.shape.nx - 1), float(v.shape.ny - 1), float(v.shape.nz - 1)) *
+             v.resolution_m;
 }
 
 }  // namespace aerobatch

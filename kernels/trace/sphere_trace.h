@@ -5,7 +5,8 @@
 // The march. A field with |gradient| <= L is positive on the whole ball of radius phi(p) / L about
 // a point p with phi(p) > 0, so stepping t += phi * (1 / L) can never step over the first zero
 // crossing of phi along the ray. The trilinear ESDF interpolant has L = sqrt(3)
-// (kernels/esdf/trilinear.h); kInvSqrt3 is 1 / sqrt(3) rounded down.
+// (kernels/esdf/trilinear.h); kInvSqrt3 is 1 / sqrt(3) rounded down. Along one ray the bound can
+// be tighter: inv_l1_lipschitz(dir) below (the depth renderer's default).
 //
 // The hit. The march stops at the first sample with phi = d < hit_threshold_m. The crossing is
 // then looked for just ahead, by up to three probes at t + 2d, t + 8d and t + probe_m (clamped to
@@ -17,6 +18,10 @@
 // the hit on the zero crossing, within the final bracket (at most probe_m / 2^refine_steps). If
 // every probe reads > 0 (a grazing ray, or one passing within the threshold of a surface without
 // touching it) the hit stays at t, where phi < hit_threshold_m: never past the first crossing.
+// The probes are the one step not covered by the Lipschitz argument: a bracket could hold three
+// crossings (a sliver thinner than the probe, then another surface, all within probe_m), and
+// bisection could then settle on a later one, at most probe_m past the first. No such ray was
+// seen over the ~500k rays of tests/test_render*.cpp, which check every ray against a dense march.
 //
 // Results (TraceStatus):
 //   kHit          t_m on (or, for a threshold hit, just before) the first zero crossing;
@@ -28,6 +33,7 @@
 // most max_steps + 3 + refine_steps.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 #include "kernels/core/host_device.h"
@@ -38,6 +44,17 @@ namespace aerobatch {
 // 1 / sqrt(3) = 0.5773502691896..., rounded down to float (0.57735025882720947...), so a step is
 // never longer than the gradient bound allows.
 constexpr float kInvSqrt3 = 0.57735025882720947265625f;
+
+// A per-ray bound for fields whose partial derivatives are each at most 1 in magnitude (the
+// trilinear ESDF: each is a convex combination of neighbour differences of at most one voxel):
+// |grad . dir| <= |dir_x| + |dir_y| + |dir_z| (Hoelder), which is sqrt(3) only along a cube
+// diagonal and 1 along an axis, so strides grow by up to 1.73x with the same guarantee. The
+// result is shrunk by 2^-21, more than the rounding of the sum (2 ulp) and of the division
+// (1 ulp), so the float stride never exceeds the exact bound.
+AB_HD_INLINE float inv_l1_lipschitz(Vec3 dir) {
+  const float l1 = fabsf(dir.x) + fabsf(dir.y) + fabsf(dir.z);
+  return (1.0f / l1) * 0.99999952316284180f;  // 1 - 2^-21
+}
 
 struct SphereTraceParams {
   float inv_lipschitz = kInvSqrt3;  // stride per unit of field value: 1 / (gradient bound)

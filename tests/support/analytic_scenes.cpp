@@ -144,8 +144,8 @@ double trilinear_reference(const float* field, const GridFrame& g, Vec3d p) {
   double v = 0.0;
   for (int c = 0; c < 8; ++c) {
     const int i = (c & 1) ? x1 : x0, j = (c & 2) ? y1 : y0, k = (c & 4) ? z1 : z0;
-    const double w = ((c & 1) ? wx : 1.0 - wx) * ((c & 2) ? wy : 1.0 - wy) *
-                     ((c & 4) ? wz : 1.0 - wz);
+    const double w =
+        ((c & 1) ? wx : 1.0 - wx) * ((c & 2) ? wy : 1.0 - wy) * ((c & 4) ? wz : 1.0 - wz);
     v += w * at(i, j, k);
   }
   return v;
@@ -159,7 +159,10 @@ DenseMarch dense_march(const float* field, const GridFrame& g, Vec3d o, Vec3d d,
     // value(lo) > level >= value(hi)
     for (int k = 0; k < 80 && hi - lo > 1e-12; ++k) {
       const double mid = 0.5 * (lo + hi);
-      if (value(mid) > level) lo = mid; else hi = mid;
+      if (value(mid) > level)
+        lo = mid;
+      else
+        hi = mid;
     }
     return hi;
   };

@@ -24,10 +24,10 @@ enum class ShapeKind { kSphere, kHalfSpace, kBox };
 // Solid shapes; the signed distance is positive outside (free space), negative inside.
 struct AnalyticShape {
   ShapeKind kind = ShapeKind::kSphere;
-  Vec3d centre;        // sphere and box centre
-  double radius = 0;   // sphere
-  Vec3d half_extent;   // box
-  Vec3d normal;        // half space {p : dot(normal, p) <= offset}, normal unit, pointing out
+  Vec3d centre;       // sphere and box centre
+  double radius = 0;  // sphere
+  Vec3d half_extent;  // box
+  Vec3d normal;       // half space {p : dot(normal, p) <= offset}, normal unit, pointing out
   double offset = 0;
 
   static AnalyticShape sphere(Vec3d centre, double radius);

@@ -5,8 +5,8 @@
 #include <array>
 #include <cerrno>
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -67,7 +67,11 @@ std::vector<double> parse_yaws(const std::string& flag, const std::string& text)
     const size_t comma = text.find(',', start);
     const std::string part =
         text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    yaws.push_back(parse_number(flag, part, -360.0, false, 360.0, false, allowed));
+    try {
+      yaws.push_back(parse_number(flag, part, -360.0, false, 360.0, false, allowed));
+    } catch (const InputError&) {
+      throw InputError(flag, quoted(text), allowed);  // the whole list, not the bad part
+    }
     if (comma == std::string::npos) break;
     start = comma + 1;
   }
@@ -158,10 +162,10 @@ void run_render(const RenderArgs& a) {
 
   const int32_t width = int32_t(parse_int("--width", a.width, 1, 16384));
   const int32_t height = int32_t(parse_int("--height", a.height, 1, 16384));
-  const double hfov_deg = parse_number("--hfov", a.hfov, 0.0, true, 180.0, true,
-                                       "degrees in (0, 180)");
-  const double min_range = parse_number("--min-range", a.min_range, 0.0, false, 1e6, false,
-                                        "metres in [0, 1e6]");
+  const double hfov_deg =
+      parse_number("--hfov", a.hfov, 0.0, true, 180.0, true, "degrees in (0, 180)");
+  const double min_range =
+      parse_number("--min-range", a.min_range, 0.0, false, 1e6, false, "metres in [0, 1e6]");
   const double max_range = parse_number("--max-range", a.max_range, min_range, true, 1e6, false,
                                         "metres in (--min-range, 1e6]");
   if (a.measure != "depth" && a.measure != "range")
@@ -186,8 +190,8 @@ void run_render(const RenderArgs& a) {
       float(parse_number("--noise-sigma", a.noise_sigma, 0.0, false, 1e3, false, nonneg + " (m)"));
   config.noise.sigma_growth_per_m = float(
       parse_number("--noise-growth", a.noise_growth, 0.0, false, 1e3, false, nonneg + " (1/m)"));
-  config.noise.dropout_probability =
-      float(parse_number("--dropout", a.dropout, 0.0, false, 1.0, false, "a probability in [0, 1]"));
+  config.noise.dropout_probability = float(
+      parse_number("--dropout", a.dropout, 0.0, false, 1.0, false, "a probability in [0, 1]"));
   config.noise.quantisation_step_m = float(parse_number(
       "--quantisation", a.quantisation, 0.0, false, 1e3, false, nonneg + " (m; 0 = off)"));
   config.noise.seed = parse_uint64("--noise-seed", a.noise_seed);
@@ -203,11 +207,11 @@ void run_render(const RenderArgs& a) {
   if (!a.png.empty()) check_writable_output("--png", png_path(a.png, first));
   const int cams = int(config.cameras.size());
   const int64_t pixels_per_env = int64_t(cams) * width * height;
-  const std::string request = "--count " + a.count + " at " + std::to_string(pixels_per_env) +
-                              " pixels per env";
+  const std::string request =
+      "--count " + a.count + " at " + std::to_string(pixels_per_env) + " pixels per env";
   // the host copy of the depth tensor and its status codes
-  require_memory(Backend::kCpu, checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u,
-                                            "--count", request),
+  require_memory(Backend::kCpu,
+                 checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u, "--count", request),
                  "--count", request);
   const std::vector<float> given_poses =
       a.poses.empty() ? std::vector<float>() : read_poses(a.poses, count);
@@ -216,8 +220,8 @@ void run_render(const RenderArgs& a) {
   const WorldBatch batch = WorldBatch::generate(backend, spec, first, count);
   const std::vector<float> poses = a.poses.empty() ? scenario_start_poses(batch) : given_poses;
   const Buffer<float> d_poses = buffer_from_host(backend, poses);
-  require_memory(backend, checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u, "--count",
-                                      request),
+  require_memory(backend,
+                 checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u, "--count", request),
                  "--count", request);
   Buffer<float> d_depth(backend, count * pixels_per_env);
   Buffer<uint8_t> d_status(backend, count * pixels_per_env);
@@ -248,8 +252,8 @@ void run_render(const RenderArgs& a) {
   doc["dtype"] = "float32";
   doc["layout"] = cams > 1 ? "[env][camera][v][u], C order" : "[env][v][u], C order";
   doc["units"] = "m";
-  doc["measure"] = a.measure == "range" ? "range along the pixel's ray"
-                                        : "depth along the optical axis";
+  doc["measure"] =
+      a.measure == "range" ? "range along the pixel's ray" : "depth along the optical axis";
   doc["no_return_value"] = kDepthNoReturn;
   doc["no_return_means"] =
       "no surface within [min_range, max_range] inside the grid, camera inside an obstacle, "
@@ -257,8 +261,8 @@ void run_render(const RenderArgs& a) {
   doc["camera_frame"] =
       "x forward (optical axis), y left, z up; pixel (u, v) looks along "
       "(1, -(u + 0.5 - cx) / fx, -(v + 0.5 - cy) / fy)";
-  doc["intrinsics"] = {{"width", width}, {"height", height}, {"fx", k.fx_px}, {"fy", k.fy_px},
-                       {"cx", k.cx_px}, {"cy", k.cy_px}, {"hfov_deg", hfov_deg}};
+  doc["intrinsics"] = {{"width", width}, {"height", height}, {"fx", k.fx_px},       {"fy", k.fy_px},
+                       {"cx", k.cx_px},  {"cy", k.cy_px},    {"hfov_deg", hfov_deg}};
   doc["min_range_m"] = min_range;
   doc["max_range_m"] = max_range;
   nlohmann::json cam_json = nlohmann::json::array();
@@ -305,15 +309,16 @@ void run_render(const RenderArgs& a) {
                 static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
                 cams, cams == 1 ? "" : "s", width, height, hfov_deg, a.measure.c_str(),
                 describe_backend_location(backend == Backend::kCuda).c_str());
-    std::printf("  render %.3f ms (%.1f M rays/s; single run, includes first-call costs; bench/ "
-                "has medians)\n",
-                render_ms, rays / (render_ms * 1e3));
-    std::printf("  valid %.1f%%, no hit %.1f%%, camera inside %.1f%%, out of range %.1f%%, "
-                "dropout %.1f%%, steps exhausted %.2f%%\n",
-                100.0 * by_status[kDepthValid] / rays, 100.0 * by_status[kDepthNoHit] / rays,
-                100.0 * by_status[kDepthCameraInside] / rays,
-                100.0 * by_status[kDepthOutOfRange] / rays, 100.0 * by_status[kDepthDropout] / rays,
-                100.0 * by_status[kDepthMaxSteps] / rays);
+    std::printf(
+        "  render %.3f ms (%.1f M rays/s; single run, includes first-call costs; bench/ "
+        "has medians)\n",
+        render_ms, rays / (render_ms * 1e3));
+    std::printf(
+        "  valid %.1f%%, no hit %.1f%%, camera inside %.1f%%, out of range %.1f%%, "
+        "dropout %.1f%%, steps exhausted %.2f%%\n",
+        100.0 * by_status[kDepthValid] / rays, 100.0 * by_status[kDepthNoHit] / rays,
+        100.0 * by_status[kDepthCameraInside] / rays, 100.0 * by_status[kDepthOutOfRange] / rays,
+        100.0 * by_status[kDepthDropout] / rays, 100.0 * by_status[kDepthMaxSteps] / rays);
     std::printf("  wrote %s %s float32 and %s", a.out.c_str(), shape_text(shape).c_str(),
                 metadata_path_for(a.out).c_str());
     if (!a.png.empty())

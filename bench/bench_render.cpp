@@ -1,0 +1,273 @@
+// Benchmark: the batched depth renderer over dense-forest worlds.
+//
+//   W1  --count envs (4096), each its own forest world (defaults, spacing 3.5), one 64x48 camera,
+//       90 deg HFOV, 20 m range, at the scenario start looking at the goal: rays/s and ms per
+//       batch, mean field samples ("steps") per ray, estimated bytes per ray (8 corners x 4 B per
+//       sample).
+//   W2  1920x1080 frames: --w2-envs envs (16) x 1 camera in one launch; ms per frame = batch
+//       time / envs.
+// Each GPU stage: CUDA-event median, min and max of --reps runs after a warm-up, for the tiled
+// CUDA kernel and, as the in-process baseline, the portable one-thread-per-ray body; the device's
+// copy bandwidth measured in the same run gives the floor of the output writes and the time the
+// corner traffic would take if every sample missed the caches. The CPU backend renders a
+// sub-batch of the same worlds (same process), and the GPU images of that sub-batch are compared
+// with the CPU's bit for bit (depth, status, sample counts). Without a GPU only the CPU rows run.
+// Table on stdout, JSON to --json.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "envs/families/params.h"
+#include "envs/sensors/camera_pose.h"
+#include "envs/sensors/depth_camera.h"
+#include "envs/world_batch.h"
+#include "host/buffer.h"
+#include "host/cuda_check.h"
+#include "host/device_info.h"
+#include "host/timer.h"
+
+using namespace aerobatch;
+
+namespace {
+
+struct Stats {
+  double median_ms = 0, min_ms = 0, max_ms = 0;
+};
+
+template <class F>
+Stats time_reps(Backend b, int reps, const F& work) {
+  work();  // warm-up: module load, first touch, caches
+  std::vector<double> ms;
+  Timer timer(b);
+  for (int r = 0; r < reps; ++r) {
+    timer.start();
+    work();
+    ms.push_back(timer.stop_ms());
+  }
+  std::sort(ms.begin(), ms.end());
+  return {ms[ms.size() / 2], ms.front(), ms.back()};
+}
+
+// Device-to-device copy bandwidth, counting bytes read plus bytes written.
+double copy_bandwidth_gbps(int reps) {
+#if AEROBATCH_WITH_CUDA
+  const size_t bytes = size_t(1) << 30;
+  Buffer<uint8_t> a(Backend::kCuda, int64_t(bytes)), b(Backend::kCuda, int64_t(bytes));
+  a.fill_bytes(1);
+  const Stats s = time_reps(Backend::kCuda, reps, [&] {
+    AEROBATCH_CUDA_CHECK(cudaMemcpyAsync(b.data(), a.data(), bytes, cudaMemcpyDeviceToDevice));
+  });
+  return 2.0 * double(bytes) / (s.median_ms * 1e6);
+#else
+  (void)reps;
+  return 0.0;
+#endif
+}
+
+// One workload's images on one backend: the batch, its poses and the outputs.
+struct Frames {
+  WorldBatch batch;
+  Buffer<float> poses, depth;
+  Buffer<uint8_t> status;
+  Buffer<uint16_t> samples;
+  int64_t rays = 0;
+
+  Frames(Backend b, const WorldSpec& spec, int64_t count, int64_t pixels_per_env)
+      : batch(WorldBatch::generate(b, spec, 0, count)),
+        poses(buffer_from_host(b, scenario_start_poses(batch))),
+        depth(b, count * pixels_per_env),
+        status(b, count * pixels_per_env),
+        samples(b, count * pixels_per_env),
+        rays(count * pixels_per_env) {}
+
+  void render(const DepthRenderConfig& c, DepthKernel kernel, bool with_stats) {
+    DepthOutputs out;
+    out.depth_m = depth.data();
+    if (with_stats) {
+      out.status = status.data();
+      out.samples = samples.data();
+    }
+    render_depth(batch.backend(), batch.view(), poses.data(), c, 0, 0, out, kernel);
+  }
+};
+
+struct RayStats {
+  double mean_samples = 0, valid = 0, no_hit = 0, max_steps = 0;
+};
+
+RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_t>& samples) {
+  RayStats r;
+  double s = 0;
+  int64_t valid = 0, no_hit = 0, max_steps = 0;
+  for (size_t i = 0; i < status.size(); ++i) {
+    s += samples[i];
+    valid += status[i] == kDepthValid;
+    no_hit += status[i] == kDepthNoHit;
+    max_steps += status[i] == kDepthMaxSteps;
+  }
+  const double n = double(status.size());
+  r.mean_samples = s / n;
+  r.valid = double(valid) / n;
+  r.no_hit = double(no_hit) / n;
+  r.max_steps = double(max_steps) / n;
+  return r;
+}
+
+template <class T>
+bool same_prefix(const std::vector<T>& a, const std::vector<T>& b, size_t n) {
+  return a.size() >= n && b.size() >= n && std::memcmp(a.data(), b.data(), n * sizeof(T)) == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_render: batched depth rendering over dense-forest worlds"};
+  int64_t count = 4096, cpu_count = 32, w2_envs = 16, w2_cpu_envs = 1;
+  int reps = 20, width = 64, height = 48, w2_width = 1920, w2_height = 1080;
+  double hfov = 90.0, max_range = 20.0;
+  std::string family = "forest", json_path = "bench_render.json";
+  std::vector<std::string> params;
+  app.add_option("--count", count, "W1 envs on the GPU (default 4096)");
+  app.add_option("--cpu-count", cpu_count, "W1 envs for the CPU baseline (default 32)");
+  app.add_option("--width", width, "W1 image width (default 64)");
+  app.add_option("--height", height, "W1 image height (default 48)");
+  app.add_option("--hfov", hfov, "horizontal field of view, degrees (default 90)");
+  app.add_option("--max-range", max_range, "metres (default 20)");
+  app.add_option("--w2-envs", w2_envs, "W2 envs rendered in one launch (default 16)");
+  app.add_option("--w2-cpu-envs", w2_cpu_envs, "W2 envs for the CPU baseline (default 1; 0 skips)");
+  app.add_option("--w2-width", w2_width, "W2 frame width (default 1920)");
+  app.add_option("--w2-height", w2_height, "W2 frame height (default 1080)");
+  app.add_option("--reps", reps, "timed repetitions per GPU stage (default 20)");
+  app.add_option("--family", family, "world family (default forest)");
+  app.add_option("--param", params, "family parameters NAME=VALUE");
+  app.add_option("--json", json_path, "JSON output (default bench_render.json)");
+  CLI11_PARSE(app, argc, argv);
+
+  WorldSpec spec;
+  spec.family = parse_family(family);
+  spec.seed = 1;
+  for (const std::string& p : params) set_family_param(spec, p);
+  validate_world_spec(spec);
+  const DeviceInfo dev = device_info();
+  const bool gpu = dev.present;
+  nlohmann::json out;
+  out["device"] = gpu ? dev.name : "none";
+  out["workload"] = {{"family", family},
+                     {"params", params},
+                     {"dims", {spec.shape.nx, spec.shape.ny, spec.shape.nz}},
+                     {"w1", {{"envs", count}, {"width", width}, {"height", height}}},
+                     {"w2", {{"envs", w2_envs}, {"width", w2_width}, {"height", w2_height}}},
+                     {"hfov_deg", hfov},
+                     {"max_range_m", max_range}};
+  std::printf("bench_render: %s worlds of %d x %d x %d at %g m; device: %s\n", family.c_str(),
+              spec.shape.nx, spec.shape.ny, spec.shape.nz, double(spec.resolution_m),
+              gpu ? dev.name.c_str() : "none (CPU rows only)");
+  const double bw = gpu ? copy_bandwidth_gbps(reps) : 0.0;
+  out["copy_bandwidth_gbps"] = bw;
+  if (gpu) std::printf("copy bandwidth (read + write): %.0f GB/s\n", bw);
+  std::printf("%-36s %9s %9s %9s %10s %9s %9s %10s %9s\n", "stage", "median ms", "min ms", "max ms",
+              "M rays/s", "ms/frame", "samp/ray", "B/ray", "x floor");
+
+  int rc = 0;
+  const auto row = [&](const std::string& name, const Stats& st, double rays, double frames,
+                       const RayStats& rs) {
+    const double bytes_per_ray = 32.0 * rs.mean_samples;
+    // floor: the 4 B per ray the image must write; "if uncached": all corner reads from DRAM
+    const double floor_ms = bw > 0 ? rays * 4.0 / (bw * 1e6) : 0.0;
+    const double uncached_ms = bw > 0 ? rays * (bytes_per_ray + 4.0) / (bw * 1e6) : 0.0;
+    std::printf("%-36s %9.3f %9.3f %9.3f %10.1f %9.3f %9.1f %10.0f %9.1f\n", name.c_str(),
+                st.median_ms, st.min_ms, st.max_ms, rays / (st.median_ms * 1e3),
+                st.median_ms / frames, rs.mean_samples, bytes_per_ray,
+                floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
+    out["stages"][name] = {{"median_ms", st.median_ms},
+                           {"min_ms", st.min_ms},
+                           {"max_ms", st.max_ms},
+                           {"rays", rays},
+                           {"mrays_per_s", rays / (st.median_ms * 1e3)},
+                           {"ms_per_frame", st.median_ms / frames},
+                           {"mean_samples_per_ray", rs.mean_samples},
+                           {"corner_bytes_per_ray", bytes_per_ray},
+                           {"valid_fraction", rs.valid},
+                           {"no_hit_fraction", rs.no_hit},
+                           {"max_steps_fraction", rs.max_steps},
+                           {"output_floor_ms", floor_ms},
+                           {"ratio_to_output_floor", floor_ms > 0 ? st.median_ms / floor_ms : 0.0},
+                           {"uncached_corner_traffic_ms", uncached_ms}};
+  };
+
+  struct Workload {
+    std::string name;
+    int64_t gpu_envs, cpu_envs;
+    int w, h;
+  };
+  const std::vector<Workload> workloads = {{"W1", count, cpu_count, width, height},
+                                           {"W2", w2_envs, w2_cpu_envs, w2_width, w2_height}};
+  for (const Workload& wl : workloads) {
+    const DepthRenderConfig c =
+        single_camera_config(pinhole_from_hfov(wl.w, wl.h, hfov), 0.0f, float(max_range));
+    const int64_t px = int64_t(wl.w) * wl.h;
+    const std::string size = std::to_string(wl.w) + "x" + std::to_string(wl.h);
+    std::vector<float> gpu_depth;
+    std::vector<uint8_t> gpu_status;
+    std::vector<uint16_t> gpu_samples;
+    if (gpu && wl.gpu_envs > 0) {
+      Frames f(Backend::kCuda, spec, wl.gpu_envs, px);
+      f.render(c, DepthKernel::kTiled, true);
+      gpu_depth = f.depth.to_host();
+      gpu_status = f.status.to_host();
+      gpu_samples = f.samples.to_host();
+      const RayStats rs = ray_stats(gpu_status, gpu_samples);
+      const Stats tiled =
+          time_reps(Backend::kCuda, reps, [&] { f.render(c, DepthKernel::kTiled, false); });
+      row(wl.name + " gpu tiled " + std::to_string(wl.gpu_envs) + "x" + size, tiled, double(f.rays),
+          double(wl.gpu_envs), rs);
+      const Stats portable =
+          time_reps(Backend::kCuda, reps, [&] { f.render(c, DepthKernel::kPortable, false); });
+      row(wl.name + " gpu portable " + std::to_string(wl.gpu_envs) + "x" + size, portable,
+          double(f.rays), double(wl.gpu_envs), rs);
+      f.render(c, DepthKernel::kPortable, true);
+      const bool same = same_prefix(gpu_depth, f.depth.to_host(), gpu_depth.size()) &&
+                        same_prefix(gpu_status, f.status.to_host(), gpu_status.size()) &&
+                        same_prefix(gpu_samples, f.samples.to_host(), gpu_samples.size());
+      out[wl.name]["tiled_equals_portable"] = same;
+      std::printf("%s tiled == portable bitwise on all %lld rays: %s\n", wl.name.c_str(),
+                  static_cast<long long>(f.rays), same ? "yes" : "NO");
+      if (!same) rc = 1;
+    }
+    if (wl.cpu_envs > 0) {
+      Frames f(Backend::kCpu, spec, wl.cpu_envs, px);
+      f.render(c, DepthKernel::kPortable, true);
+      const std::vector<float> cpu_depth = f.depth.to_host();
+      const std::vector<uint8_t> cpu_status = f.status.to_host();
+      const std::vector<uint16_t> cpu_samples = f.samples.to_host();
+      const RayStats rs = ray_stats(cpu_status, cpu_samples);
+      const int cpu_reps = std::max(3, reps / 4);
+      const Stats cpu =
+          time_reps(Backend::kCpu, cpu_reps, [&] { f.render(c, DepthKernel::kPortable, false); });
+      row(wl.name + " cpu " + std::to_string(wl.cpu_envs) + "x" + size, cpu, double(f.rays),
+          double(wl.cpu_envs), rs);
+      if (!gpu_depth.empty()) {
+        const size_t n = size_t(f.rays);
+        const bool same = same_prefix(cpu_depth, gpu_depth, n) &&
+                          same_prefix(cpu_status, gpu_status, n) &&
+                          same_prefix(cpu_samples, gpu_samples, n);
+        out[wl.name]["gpu_equals_cpu"] = same;
+        std::printf("%s gpu == cpu bitwise on the first %lld envs: %s\n", wl.name.c_str(),
+                    static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
+        if (!same) rc = 1;
+      }
+    }
+  }
+  out["cpu_threads"] = describe_backend_location(false);
+  std::printf("cpu backend: %s\n", describe_backend_location(false).c_str());
+  std::printf(
+      "(samp/ray: field samples per ray, march + probes + bisection; B/ray: 8 corners x "
+      "4 B per sample; x floor: median over the 4 B/ray output write at copy bandwidth)\n");
+  std::ofstream(json_path) << out.dump(2) << "\n";
+  return rc;
+}
