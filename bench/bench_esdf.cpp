@@ -129,8 +129,19 @@ int main(int argc, char** argv) {
         signed_edt(Backend::kCuda, occ.data(), esdf.data(), count, s, spec.resolution_m,
                    EdtMethod::kFused);
       });
-      row("gpu signed EDT, fused", fused, voxels, voxels * 5.0 / (bw * 1e6));
+      row("gpu signed EDT, fused slab", fused, voxels, voxels * 5.0 / (bw * 1e6));
       gpu_fused = esdf.to_host();
+    }
+    std::vector<float> gpu_cluster;
+    out["cluster_supported"] = fused_cluster_edt_supported(s);
+    if (fused_cluster_edt_supported(s)) {
+      esdf.fill_bytes(0xFF);
+      const Stats cluster = time_reps(Backend::kCuda, reps, [&] {
+        signed_edt(Backend::kCuda, occ.data(), esdf.data(), count, s, spec.resolution_m,
+                   EdtMethod::kFusedCluster);
+      });
+      row("gpu signed EDT, fused cluster", cluster, voxels, voxels * 5.0 / (bw * 1e6));
+      gpu_cluster = esdf.to_host();
     }
     esdf.fill_bytes(0xFF);
     const Stats portable = time_reps(Backend::kCuda, reps, [&] {
@@ -152,6 +163,17 @@ int main(int argc, char** argv) {
       }
     } else {
       gpu_fused = gpu_portable;
+    }
+    if (!gpu_cluster.empty()) {
+      const size_t m = first_mismatch(gpu_cluster, gpu_portable);
+      out["cluster_equals_portable"] = m == gpu_cluster.size();
+      std::printf("cluster == portable bitwise on all %.0f voxels: %s\n", voxels,
+                  m == gpu_cluster.size() ? "yes" : "NO");
+      if (m != gpu_cluster.size()) {
+        std::printf("  first mismatch at %zu: %.9g vs %.9g\n", m, double(gpu_cluster[m]),
+                    double(gpu_portable[m]));
+        rc = 1;
+      }
     }
   }
 

@@ -120,23 +120,31 @@ void signed_edt_portable(Backend backend, const uint8_t* occupancy, float* esdf,
 
 }  // namespace
 
-#if !AEROBATCH_WITH_CUDA
+#if AEROBATCH_WITH_CUDA
+bool fused_edt_supported(GridShape shape) { return detail::fused_slab_edt_supported(shape); }
+#else
 bool fused_edt_supported(GridShape) { return false; }
+bool fused_cluster_edt_supported(GridShape) { return false; }
 #endif
 
 void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t n_envs,
                 GridShape shape, float resolution_m, EdtMethod method) {
   check_shape(shape, resolution_m);
   if (n_envs <= 0) return;
-  if (method == EdtMethod::kFused && backend != Backend::kCuda)
-    throw std::invalid_argument("signed_edt: the fused method needs the cuda backend");
-  const bool fused = backend == Backend::kCuda && method != EdtMethod::kPortable &&
-                     fused_edt_supported(shape);
-  if (method == EdtMethod::kFused && !fused)
+  const bool wants_fused = method == EdtMethod::kFused || method == EdtMethod::kFusedCluster;
+  if (wants_fused && backend != Backend::kCuda)
+    throw std::invalid_argument("signed_edt: a fused method needs the cuda backend");
+  if (method == EdtMethod::kFused && !fused_edt_supported(shape))
     throw std::invalid_argument("signed_edt: the fused method does not support this grid");
+  if (method == EdtMethod::kFusedCluster && !fused_cluster_edt_supported(shape))
+    throw std::invalid_argument("signed_edt: the cluster method does not support this grid");
 #if AEROBATCH_WITH_CUDA
-  if (fused) {
-    detail::signed_edt_fused_cuda(occupancy, esdf, n_envs, shape, resolution_m);
+  if (method == EdtMethod::kFusedCluster) {
+    detail::signed_edt_fused_cluster_cuda(occupancy, esdf, n_envs, shape, resolution_m);
+    return;
+  }
+  if (backend == Backend::kCuda && method != EdtMethod::kPortable && fused_edt_supported(shape)) {
+    detail::signed_edt_fused_slab_cuda(occupancy, esdf, n_envs, shape, resolution_m);
     return;
   }
 #endif

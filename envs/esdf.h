@@ -16,9 +16,10 @@
 namespace aerobatch {
 
 enum class EdtMethod {
-  kAuto,      // the fused CUDA kernel where the grid fits it, else the portable passes
-  kPortable,  // three 1-D passes through device memory: the reference, on both backends
-  kFused,     // CUDA only: one kernel, each world's slab resident in shared memory
+  kAuto,          // the fused CUDA kernel where the grid fits it, else the portable passes
+  kPortable,      // three 1-D passes through device memory: the reference, on both backends
+  kFused,         // CUDA only: one kernel, each world's x-slabs resident in shared memory
+  kFusedCluster,  // CUDA only (sm_90): one thread-block cluster per world; opt-in until verified
 };
 
 // The largest grid edge accepted: squared distances stay far inside int32.
@@ -29,14 +30,18 @@ constexpr int32_t kMaxGridEdge = 4096;
 void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t n_envs,
                 GridShape shape, float resolution_m, EdtMethod method = EdtMethod::kAuto);
 
-// True when the fused CUDA kernel handles this grid shape on the present device.
+// True when the fused CUDA kernel (slab, or cluster) handles this grid on the present device.
 bool fused_edt_supported(GridShape shape);
+bool fused_cluster_edt_supported(GridShape shape);
 
 #if AEROBATCH_WITH_CUDA
 namespace detail {
-void signed_edt_fused_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
-                           GridShape shape, float resolution_m);
-}
+void signed_edt_fused_slab_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                                GridShape shape, float resolution_m);
+void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                                   GridShape shape, float resolution_m);
+bool fused_slab_edt_supported(GridShape shape);
+}  // namespace detail
 #endif
 
 }  // namespace aerobatch

@@ -111,7 +111,7 @@ std::vector<float> edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_env
 TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const int64_t n_envs = 32;
   const float res = 0.3f;
-  int fused_cases = 0;
+  int fused_cases = 0, cluster_cases = 0;
   for (GridShape s :
        {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{80, 80, 24}, GridShape{1, 1, 1}}) {
     for (double density : {0.0, 0.01, 0.5, 0.99, 1.0}) {
@@ -136,8 +136,19 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
                      std::invalid_argument)
             << name;
       }
+      if (fused_cluster_edt_supported(s)) {
+        ++cluster_cases;
+        EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
+                         name + " cuda fused cluster");
+      } else {
+        EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
+                     std::invalid_argument)
+            << name;
+      }
     }
   }
+  EXPECT_TRUE(fused_cluster_edt_supported(GridShape{80, 80, 24}));
+  EXPECT_GT(cluster_cases, 0);
   // the default world grid is what the fused kernel is for
   EXPECT_TRUE(fused_edt_supported(GridShape{80, 80, 24}));
   EXPECT_GT(fused_cases, 0);
@@ -158,6 +169,9 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
                    std::string("mixed portable"));
   EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kAuto),
                    std::string("mixed auto"));
+  if (fused_cluster_edt_supported(s))
+    EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kFusedCluster),
+                     std::string("mixed cluster"));
 }
 
 // ---- field queries ------------------------------------------------------------------------------

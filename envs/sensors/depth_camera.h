@@ -76,7 +76,8 @@ struct DepthOutputs {
 };
 
 enum class DepthKernel {
-  kAuto,      // the CUDA tiled kernel on the CUDA backend, the portable body on the CPU
+  kAuto,      // the portable body (the tiled CUDA kernel becomes the default once a GPU run
+              // has checked it bit for bit against the CPU; see bench/RESULTS.md)
   kPortable,  // one thread per ray through parallel_for: the reference, on both backends
   kTiled,     // CUDA only: a warp per 8 x 4 pixel tile, read-only-cache loads; bit-identical
 };

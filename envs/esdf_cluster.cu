@@ -1,4 +1,5 @@
-// The fused CUDA signed EDT: one thread-block cluster per world. Each block of the cluster owns a
+// The fused CUDA signed EDT, cluster form (EdtMethod::kFusedCluster; opt-in until its first run
+// on a GPU checks it against the portable passes): one thread-block cluster per world. Each block of the cluster owns a
 // few z-planes in shared memory; passes 1 (x) and 2 (y) stay inside a plane, and pass 3 (z) reads
 // the other blocks' planes through distributed shared memory. Device memory sees the occupancy
 // read once and the float ESDF written once: the single-pass memory floor.
@@ -171,19 +172,19 @@ size_t smem_limit() { return size_t(device_info().max_shared_per_block_optin); }
 
 }  // namespace
 
-bool fused_edt_supported(GridShape s) {
+bool fused_cluster_edt_supported(GridShape s) {
   if (!device_info().present || device_info().compute_major < 9) return false;  // clusters: sm_90+
   return cluster_layout(s, smem_limit()).cluster > 0;
 }
 
 namespace detail {
 
-void signed_edt_fused_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
+void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                            GridShape shape, float resolution_m) {
   const ClusterLayout layout = cluster_layout(shape, smem_limit());
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
-    throw std::invalid_argument("signed_edt_fused_cuda: grid or batch outside the fused kernel");
+    throw std::invalid_argument("signed_edt_fused_cluster_cuda: grid or batch outside the fused kernel");
   AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(cluster_signed_edt_kernel,
                                             cudaFuncAttributeMaxDynamicSharedMemorySize,
                                             int(layout.bytes)));
