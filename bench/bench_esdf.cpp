@@ -21,44 +21,15 @@
 #include "host/cuda_check.h"
 #include "host/device_info.h"
 #include "host/timer.h"
+#include "bench/bench_timing.h"
 
 using namespace aerobatch;
 
 namespace {
 
-struct Stats {
-  double median_ms = 0, min_ms = 0, max_ms = 0;
-};
-
-template <class F>
-Stats time_reps(Backend b, int reps, const F& work) {
-  work();  // warm-up: module load, first-touch, caches
-  std::vector<double> ms;
-  Timer timer(b);
-  for (int r = 0; r < reps; ++r) {
-    timer.start();
-    work();
-    ms.push_back(timer.stop_ms());
-  }
-  std::sort(ms.begin(), ms.end());
-  return {ms[ms.size() / 2], ms.front(), ms.back()};
-}
-
-// Device-to-device copy bandwidth, counting bytes read plus bytes written.
-double copy_bandwidth_gbps(int reps) {
-#if AEROBATCH_WITH_CUDA
-  const size_t bytes = size_t(1) << 30;
-  Buffer<uint8_t> a(Backend::kCuda, int64_t(bytes)), b(Backend::kCuda, int64_t(bytes));
-  a.fill_bytes(1);
-  const Stats s = time_reps(Backend::kCuda, reps, [&] {
-    AEROBATCH_CUDA_CHECK(cudaMemcpyAsync(b.data(), a.data(), bytes, cudaMemcpyDeviceToDevice));
-  });
-  return 2.0 * double(bytes) / (s.median_ms * 1e6);
-#else
-  (void)reps;
-  return 0.0;
-#endif
-}
+using bench::Stats;
+using bench::copy_bandwidth_gbps;
+using bench::time_reps;
 
 size_t first_mismatch(const std::vector<float>& a, const std::vector<float>& b) {
   for (size_t i = 0; i < a.size(); ++i)

@@ -23,96 +23,23 @@
 #include "host/npy.h"
 #include "kernels/esdf/grid.h"
 #include "tests/support/brute_force_edt.h"
+#include "tests/support/cli_fixture.h"
 
-#ifndef AEROBATCH_CLI_PATH
-#error "AEROBATCH_CLI_PATH must name the built aerobatch program"
-#endif
 
 namespace aerobatch {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::CliRun;
+using testing::read_text;
 
-std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-struct CliRun {
-  int exit_code = -1;
-  std::string out, err;
-  std::string command;
-};
 
 // Each test gets a folder with in/ (inputs), out/ (where outputs go) and log/ (captured streams).
-class Cli : public ::testing::Test {
+class Cli : public testing::CliFixture {
  protected:
-  void SetUp() override {
-    const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    root_ = fs::path(::testing::TempDir()) /
-            ("aerobatch_cli_" + std::string(info->name()) + "_" + std::to_string(long(getpid())));
-    fs::remove_all(root_);
-    fs::create_directories(root_ / "in");
-    fs::create_directories(root_ / "out");
-    fs::create_directories(root_ / "log");
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(root_, ec);
-  }
-
-  std::string in(const std::string& name) const { return (root_ / "in" / name).string(); }
-  std::string out(const std::string& name) const { return (root_ / "out" / name).string(); }
-
-  CliRun run(const std::vector<std::string>& args) const {
-    CliRun r;
-    r.command = shell_quote(AEROBATCH_CLI_PATH);
-    for (const std::string& a : args) r.command += " " + shell_quote(a);
-    const fs::path out_file = root_ / "log" / "stdout.txt", err_file = root_ / "log" / "stderr.txt";
-    const std::string full =
-        r.command + " >" + shell_quote(out_file.string()) + " 2>" + shell_quote(err_file.string());
-    const int status = std::system(full.c_str());
-    r.exit_code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-    r.out = read_text(out_file);
-    r.err = read_text(err_file);
-    return r;
-  }
-
-  std::vector<std::string> entries(const std::string& sub) const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(root_ / sub))
-      names.push_back(e.path().filename().string());
-    return names;
-  }
-
-  // The failure contract, then empties out/ for the next case.
   void expect_error(const std::vector<std::string>& args, const std::string& names) {
-    const CliRun r = run(args);
-    SCOPED_TRACE(r.command);
-    EXPECT_NE(r.exit_code, 0);
-    EXPECT_NE(r.exit_code, -1) << "did not exit normally";
-    EXPECT_EQ(r.err.rfind("error:", 0), 0u) << "stderr: " << r.err;
-    ASSERT_FALSE(r.err.empty());
-    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "stderr is not exactly one line: " << r.err;
-    EXPECT_NE(r.err.find(names), std::string::npos)
-        << "stderr does not name " << names << ": " << r.err;
-    for (const std::string sub : {"out", "in"})
-      for (const std::string& name : entries(sub)) {
-        EXPECT_EQ(name.find(".tmp-"), std::string::npos) << sub << "/" << name << " left behind";
-        if (sub == "out") ADD_FAILURE() << "out/" << name << " left behind";
-      }
-    for (const auto& e : fs::directory_iterator(root_ / "out")) fs::remove_all(e.path());
+    expect_failure(args, names);
   }
-
-  fs::path root_;
 };
 
 // ---- worlds: errors -----------------------------------------------------------------------------

@@ -20,86 +20,30 @@
 
 #include "host/backend.h"
 #include "host/npy.h"
+#include "tests/support/cli_fixture.h"
 
-#ifndef AEROBATCH_CLI_PATH
-#error "AEROBATCH_CLI_PATH must name the built aerobatch program"
-#endif
 
 namespace aerobatch {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::CliRun;
+using testing::read_text;
 
-std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-struct CliRun {
-  int exit_code = -1;
-  std::string out, err, command;
-};
-
-class RenderCli : public ::testing::Test {
+class RenderCli : public testing::CliFixture {
  protected:
-  void SetUp() override {
-    const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    root_ = fs::path(::testing::TempDir()) / ("aerobatch_render_cli_" + std::string(info->name()) +
-                                              "_" + std::to_string(long(getpid())));
-    fs::remove_all(root_);
-    for (const char* sub : {"in", "out", "log"}) fs::create_directories(root_ / sub);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(root_, ec);
-  }
-
-  std::string in(const std::string& name) const { return (root_ / "in" / name).string(); }
-  std::string out(const std::string& name) const { return (root_ / "out" / name).string(); }
-
-  CliRun run(const std::vector<std::string>& args) const {
-    CliRun r;
-    r.command = shell_quote(AEROBATCH_CLI_PATH);
-    for (const std::string& a : args) r.command += " " + shell_quote(a);
-    const fs::path o = root_ / "log" / "stdout.txt", e = root_ / "log" / "stderr.txt";
-    const int status = std::system(
-        (r.command + " >" + shell_quote(o.string()) + " 2>" + shell_quote(e.string())).c_str());
-    r.exit_code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-    r.out = read_text(o);
-    r.err = read_text(e);
-    return r;
-  }
-
-  // the failure contract, then out/ is emptied for the next case
+  // the project's failure contract, with the render command's stricter one-line form
   void expect_error(const std::vector<std::string>& args, const std::string& field,
                     bool expect_got = true) {
-    const CliRun r = run(args);
+    const testing::CliRun r = expect_failure(args, field);
     SCOPED_TRACE(r.command);
     EXPECT_EQ(r.exit_code, 2);
-    ASSERT_FALSE(r.err.empty());
-    EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
-    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not exactly one line: " << r.err;
-    EXPECT_NE(r.err.find(field), std::string::npos) << "does not name " << field << ": " << r.err;
     if (expect_got) {
       EXPECT_EQ(r.err.rfind("error: " + field + ": got ", 0), 0u) << r.err;
       EXPECT_NE(r.err.find("; allowed: "), std::string::npos) << r.err;
     }
-    for (const auto& e : fs::directory_iterator(root_ / "out"))
-      ADD_FAILURE() << "left behind: " << e.path().filename().string();
-    for (const auto& e : fs::directory_iterator(root_ / "in"))
-      EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
-    for (const auto& e : fs::directory_iterator(root_ / "out")) fs::remove_all(e.path());
   }
-
-  fs::path root_;
 };
 
 std::vector<std::string> base_args(const std::string& out_path) {

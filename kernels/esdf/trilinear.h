@@ -28,8 +28,8 @@ struct Axis {
   bool clamped;     // outside the centres' span: the field is flat along this axis
 };
 
-AB_HD_INLINE Axis locate(float p_m, float origin_m, float resolution_m, int32_t n) {
-  float g = (p_m - origin_m) / resolution_m;
+// g: the point in grid units along the axis, (p - origin) / resolution
+AB_HD_INLINE Axis locate_grid(float g, int32_t n) {
   Axis a;
   a.clamped = !(g > 0.0f && g < float(n - 1));
   g = g > 0.0f ? g : 0.0f;  // also maps NaN to 0
@@ -40,6 +40,10 @@ AB_HD_INLINE Axis locate(float p_m, float origin_m, float resolution_m, int32_t 
   a.i1 = n > 1 ? i0 + 1 : 0;
   a.w = n > 1 ? g - float(i0) : 0.0f;
   return a;
+}
+
+AB_HD_INLINE Axis locate(float p_m, float origin_m, float resolution_m, int32_t n) {
+  return locate_grid((p_m - origin_m) / resolution_m, n);
 }
 
 }  // namespace trilinear_detail

@@ -31,17 +31,8 @@ namespace esdf_field_detail {
 // trilinear_detail::locate with (p - origin) * inv_resolution for a power-of-two resolution
 AB_HD_INLINE trilinear_detail::Axis locate(float p_m, float origin_m, float resolution_m,
                                            float inv_resolution, bool pow2, int32_t n) {
-  float g = pow2 ? (p_m - origin_m) * inv_resolution : (p_m - origin_m) / resolution_m;
-  trilinear_detail::Axis a;
-  a.clamped = !(g > 0.0f && g < float(n - 1));
-  g = g > 0.0f ? g : 0.0f;  // also maps NaN to 0
-  g = g < float(n - 1) ? g : float(n - 1);
-  int32_t i0 = int32_t(floorf(g));
-  if (i0 > n - 2) i0 = n - 2 < 0 ? 0 : n - 2;
-  a.i0 = i0;
-  a.i1 = n > 1 ? i0 + 1 : 0;
-  a.w = n > 1 ? g - float(i0) : 0.0f;
-  return a;
+  return trilinear_detail::locate_grid(
+      pow2 ? (p_m - origin_m) * inv_resolution : (p_m - origin_m) / resolution_m, n);
 }
 
 // True when r = 2^k exactly (then 1 / r is exact too, for the resolutions a grid can have).
