@@ -112,7 +112,8 @@ set_target_properties(aerobatch_all PROPERTIES EXPORT_NAME aerobatch)
 add_library(aerobatch::aerobatch ALIAS aerobatch_all)
 
 # ---- the command-line program -------------------------------------------------------------------
-add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/cmd_worlds.cpp
+add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/world_args.cpp
+  tools/cli/cmd_worlds.cpp
   tools/cli/cmd_esdf.cpp tools/cli/cmd_render.cpp)
 set_target_properties(aerobatch_cli PROPERTIES OUTPUT_NAME aerobatch)
 target_link_libraries(aerobatch_cli PRIVATE aerobatch::aerobatch CLI11::CLI11

@@ -28,14 +28,14 @@
 #include "host/timer.h"
 #include "tools/cli/args.h"
 #include "tools/cli/commands.h"
+#include "tools/cli/world_args.h"
 
 namespace aerobatch::cli {
 
 namespace {
 
 struct RenderArgs {
-  std::string family, count = "1", seed = "0", first = "0", dims = "80,80,24", resolution = "0.5";
-  std::vector<std::string> params;
+  WorldArgs world;
   std::string width, height, hfov, poses, min_range = "0", max_range = "20", measure = "depth";
   std::string cameras = "0";
   std::string noise_sigma = "0", noise_growth = "0", dropout = "0", quantisation = "0";
@@ -147,15 +147,10 @@ nlohmann::json pose_json(const float* p) {
 
 void run_render(const RenderArgs& a) {
   // validate everything before any expensive work
-  WorldSpec spec;
-  spec.family = parse_family(a.family);
-  const int64_t count = parse_int("--count", a.count, 1, int64_t(1) << 40);
-  spec.seed = parse_uint64("--seed", a.seed);
-  const uint64_t first = parse_uint64("--first", a.first);
-  spec.shape = parse_dims("--dims", a.dims);
-  spec.resolution_m = parse_positive_float("--resolution", a.resolution);
-  for (const std::string& p : a.params) set_family_param(spec, p);
-  validate_world_spec(spec);
+  const WorldSelection selection = parse_world_args(a.world);
+  const WorldSpec& spec = selection.spec;
+  const int64_t count = selection.count;
+  const uint64_t first = selection.first;
   if (first > UINT64_MAX - uint64_t(count - 1))
     throw InputError("--first", a.first + " with --count " + a.count,
                      "first + count - 1 <= 18446744073709551615");
@@ -334,13 +329,7 @@ void add_render_command(CLI::App& app) {
   auto args = std::make_shared<RenderArgs>();
   CLI::App* cmd = app.add_subcommand(
       "render", "render depth images of seeded worlds (float32 .npy + .json, optional PNGs)");
-  cmd->add_option("--family", args->family, "empty, forest, window, boxes or maze")->required();
-  cmd->add_option("--count", args->count, "number of worlds (default 1)");
-  cmd->add_option("--seed", args->seed, "family seed, 64-bit (default 0)");
-  cmd->add_option("--first", args->first, "index of the first world: worlds K..K+N-1 (default 0)");
-  cmd->add_option("--dims", args->dims, "grid NX,NY,NZ in voxels (default 80,80,24)");
-  cmd->add_option("--resolution", args->resolution, "voxel side in metres (default 0.5)");
-  cmd->add_option("--param", args->params, "family parameters, NAME=VALUE (see worlds --help)");
+  add_world_options(cmd, args->world, "family parameters, NAME=VALUE (see worlds --help)");
   cmd->add_option("--width", args->width, "image width in pixels, 1..16384")->required();
   cmd->add_option("--height", args->height, "image height in pixels, 1..16384")->required();
   cmd->add_option("--hfov", args->hfov, "horizontal field of view in degrees, in (0, 180)")

@@ -13,15 +13,15 @@
 #include "host/memory.h"
 #include "tools/cli/args.h"
 #include "tools/cli/commands.h"
+#include "tools/cli/world_args.h"
 
 namespace aerobatch::cli {
 
 namespace {
 
 struct WorldsArgs {
-  std::string family, count = "1", seed = "0", first = "0", dims = "80,80,24",
-                      resolution = "0.5", backend = "auto", out;
-  std::vector<std::string> params;
+  WorldArgs world;
+  std::string backend = "auto", out;
   bool quiet = false;
 };
 
@@ -40,15 +40,10 @@ std::string params_help() {
 
 void run_worlds(const WorldsArgs& a) {
   // validate everything before any expensive work
-  WorldSpec spec;
-  spec.family = parse_family(a.family);
-  const int64_t count = parse_int("--count", a.count, 1, int64_t(1) << 40);
-  spec.seed = parse_uint64("--seed", a.seed);
-  const uint64_t first = parse_uint64("--first", a.first);
-  spec.shape = parse_dims("--dims", a.dims);
-  spec.resolution_m = parse_positive_float("--resolution", a.resolution);
-  for (const std::string& p : a.params) set_family_param(spec, p);
-  validate_world_spec(spec);
+  const WorldSelection selection = parse_world_args(a.world);
+  const WorldSpec& spec = selection.spec;
+  const int64_t count = selection.count;
+  const uint64_t first = selection.first;
   const Backend backend = parse_backend(a.backend);
   check_writable_output("--out", a.out);
   // FILE.json would be both outputs: the metadata would overwrite the tensor
@@ -92,13 +87,7 @@ void add_worlds_command(CLI::App& app) {
   auto args = std::make_shared<WorldsArgs>();
   CLI::App* cmd = app.add_subcommand(
       "worlds", "generate seeded worlds of a family and their signed ESDFs (.npy + .json)");
-  cmd->add_option("--family", args->family, "empty, forest, window, boxes or maze")->required();
-  cmd->add_option("--count", args->count, "number of worlds (default 1)");
-  cmd->add_option("--seed", args->seed, "family seed, 64-bit (default 0)");
-  cmd->add_option("--first", args->first, "index of the first world: worlds K..K+N-1 (default 0)");
-  cmd->add_option("--dims", args->dims, "grid NX,NY,NZ in voxels (default 80,80,24)");
-  cmd->add_option("--resolution", args->resolution, "voxel side in metres (default 0.5)");
-  cmd->add_option("--param", args->params, params_help());
+  add_world_options(cmd, args->world, params_help());
   cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
   cmd->add_option("--out", args->out, "output FILE.npy; FILE.json is written beside it")->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
