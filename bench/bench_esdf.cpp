@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_timing.h"
 #include "envs/esdf.h"
 #include "envs/families/params.h"
 #include "envs/world_batch.h"
@@ -21,14 +22,13 @@
 #include "host/cuda_check.h"
 #include "host/device_info.h"
 #include "host/timer.h"
-#include "bench/bench_timing.h"
 
 using namespace aerobatch;
 
 namespace {
 
-using bench::Stats;
 using bench::copy_bandwidth_gbps;
+using bench::Stats;
 using bench::time_reps;
 
 size_t first_mismatch(const std::vector<float>& a, const std::vector<float>& b) {
@@ -75,9 +75,12 @@ int main(int argc, char** argv) {
     std::printf("%-34s %10.3f %10.3f %10.3f %12.2f %10.3f %8.2f\n", name, st.median_ms, st.min_ms,
                 st.max_ms, voxels / (st.median_ms * 1e6), floor_ms,
                 floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
-    out["stages"][name] = {{"median_ms", st.median_ms}, {"min_ms", st.min_ms},
-                           {"max_ms", st.max_ms}, {"gvoxels_per_s", voxels / (st.median_ms * 1e6)},
-                           {"floor_ms", floor_ms}, {"ratio_to_floor", floor_ms > 0 ? st.median_ms / floor_ms : 0.0}};
+    out["stages"][name] = {{"median_ms", st.median_ms},
+                           {"min_ms", st.min_ms},
+                           {"max_ms", st.max_ms},
+                           {"gvoxels_per_s", voxels / (st.median_ms * 1e6)},
+                           {"floor_ms", floor_ms},
+                           {"ratio_to_floor", floor_ms > 0 ? st.median_ms / floor_ms : 0.0}};
   };
 
   int rc = 0;

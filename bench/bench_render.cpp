@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_timing.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
@@ -30,14 +31,13 @@
 #include "host/cuda_check.h"
 #include "host/device_info.h"
 #include "host/timer.h"
-#include "bench/bench_timing.h"
 
 using namespace aerobatch;
 
 namespace {
 
-using bench::Stats;
 using bench::copy_bandwidth_gbps;
+using bench::Stats;
 using bench::time_reps;
 
 // One workload's images on one backend: the batch, its poses and the outputs.

@@ -41,8 +41,8 @@ struct FirstPassX {
 struct EnvelopePass {
   const uint8_t* occ;
   const int32_t* in;
-  int32_t* out_int;    // pass 2 writes squared distances here, or
-  float* out_metres;   // pass 3 writes the final signed metres here
+  int32_t* out_int;     // pass 2 writes squared distances here, or
+  float* out_metres;    // pass 3 writes the final signed metres here
   uint32_t* workspace;  // (slots, len): the envelope stack
   GridShape s;
   int32_t len;
@@ -79,10 +79,10 @@ struct EnvelopePass {
 void check_shape(GridShape shape, float resolution_m) {
   const auto edge_ok = [](int32_t n) { return n >= 1 && n <= kMaxGridEdge; };
   if (!edge_ok(shape.nx) || !edge_ok(shape.ny) || !edge_ok(shape.nz)) {
-    throw InputError("dims",
-                     std::to_string(shape.nx) + "," + std::to_string(shape.ny) + "," +
-                         std::to_string(shape.nz),
-                     "1.." + std::to_string(kMaxGridEdge) + " voxels per axis");
+    throw InputError(
+        "dims",
+        std::to_string(shape.nx) + "," + std::to_string(shape.ny) + "," + std::to_string(shape.nz),
+        "1.." + std::to_string(kMaxGridEdge) + " voxels per axis");
   }
   if (!(resolution_m > 0.0f) || !(resolution_m < 1e30f)) {
     throw InputError("resolution", std::to_string(resolution_m), "a finite number > 0 (metres)");
@@ -102,18 +102,30 @@ void signed_edt_portable(Backend backend, const uint8_t* occupancy, float* esdf,
 
   const int32_t max_len = s.ny > s.nz ? s.ny : s.nz;
   const int64_t lines_y = n_envs * s.nz * s.nx, lines_z = n_envs * s.ny * s.nx;
-  const int64_t slots = slot_count(backend, lines_y > lines_z ? lines_y : lines_z,
-                                   kMaxEnvelopeSlots);
+  const int64_t slots =
+      slot_count(backend, lines_y > lines_z ? lines_y : lines_z, kMaxEnvelopeSlots);
   Buffer<uint32_t> workspace(backend, slots * max_len);
 
   // pass 2, along y: lines indexed by (env, k) planes of nx lines
-  EnvelopePass along_y{occupancy, pass1, pass2.data(), nullptr, workspace.data(), s, s.ny,
-                       s.nx, s.nx, int64_t(s.ny) * s.nx, 1, resolution_m, cap_m};
+  EnvelopePass along_y{occupancy, pass1,        pass2.data(), nullptr, workspace.data(),
+                       s,         s.ny,         s.nx,         s.nx,    int64_t(s.ny) * s.nx,
+                       1,         resolution_m, cap_m};
   parallel_for_slots(backend, lines_y, kMaxEnvelopeSlots, along_y);
 
   // pass 3, along z: lines indexed by env planes of ny * nx lines
-  EnvelopePass along_z{occupancy, pass2.data(), nullptr, esdf, workspace.data(), s, s.nz,
-                       int64_t(s.ny) * s.nx, s.ny * s.nx, s.voxels(), 1, resolution_m, cap_m};
+  EnvelopePass along_z{occupancy,
+                       pass2.data(),
+                       nullptr,
+                       esdf,
+                       workspace.data(),
+                       s,
+                       s.nz,
+                       int64_t(s.ny) * s.nx,
+                       s.ny * s.nx,
+                       s.voxels(),
+                       1,
+                       resolution_m,
+                       cap_m};
   parallel_for_slots(backend, lines_z, kMaxEnvelopeSlots, along_z);
   detail::backend_synchronize(backend);
 }

@@ -1,8 +1,8 @@
 // The fused CUDA signed EDT, cluster form (EdtMethod::kFusedCluster; opt-in until its first run
-// on a GPU checks it against the portable passes): one thread-block cluster per world. Each block of the cluster owns a
-// few z-planes in shared memory; passes 1 (x) and 2 (y) stay inside a plane, and pass 3 (z) reads
-// the other blocks' planes through distributed shared memory. Device memory sees the occupancy
-// read once and the float ESDF written once: the single-pass memory floor.
+// on a GPU checks it against the portable passes): one thread-block cluster per world. Each block
+// of the cluster owns a few z-planes in shared memory; passes 1 (x) and 2 (y) stay inside a plane,
+// and pass 3 (z) reads the other blocks' planes through distributed shared memory. Device memory
+// sees the occupancy read once and the float ESDF written once: the single-pass memory floor.
 //
 // Why not Meijster's envelope here (as the portable passes use): a line's envelope is a serial
 // chain of dependent shared-memory operations, and a block of threads that each own a line hides
@@ -34,15 +34,15 @@ namespace {
 namespace cg = cooperative_groups;
 
 constexpr int kThreads = 384;
-constexpr int kMaxCluster = 8;        // the portable cluster size limit
-constexpr int kMaxRowWords = 4;       // rows of up to 128 voxels as a 128-bit mask
+constexpr int kMaxCluster = 8;   // the portable cluster size limit
+constexpr int kMaxRowWords = 4;  // rows of up to 128 voxels as a 128-bit mask
 constexpr uint16_t kOccupiedBit = 0x8000;
 constexpr int32_t kMaxNoSeed = 0x7FFF;
 
 struct ClusterLayout {
-  int cluster = 0;         // blocks per world
+  int cluster = 0;  // blocks per world
   int planes_per_block = 0;
-  size_t bytes = 0;        // dynamic shared memory per block
+  size_t bytes = 0;  // dynamic shared memory per block
 };
 
 ClusterLayout cluster_layout(GridShape s, size_t smem_limit) {
@@ -154,12 +154,16 @@ __global__ void __launch_bounds__(kThreads)
       if (lo) {
         const int zz = z - k, owner = zz / planes_per_block;
         const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
-        best = min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) + k * k);
+        best =
+            min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) +
+                          k * k);
       }
       if (hi) {
         const int zz = z + k, owner = zz / planes_per_block;
         const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
-        best = min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) + k * k);
+        best =
+            min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) +
+                          k * k);
       }
     }
     out[int64_t(z) * plane + in_plane] =
@@ -180,14 +184,14 @@ bool fused_cluster_edt_supported(GridShape s) {
 namespace detail {
 
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
-                           GridShape shape, float resolution_m) {
+                                   GridShape shape, float resolution_m) {
   const ClusterLayout layout = cluster_layout(shape, smem_limit());
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
-    throw std::invalid_argument("signed_edt_fused_cluster_cuda: grid or batch outside the fused kernel");
-  AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(cluster_signed_edt_kernel,
-                                            cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                            int(layout.bytes)));
+    throw std::invalid_argument(
+        "signed_edt_fused_cluster_cuda: grid or batch outside the fused kernel");
+  AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(
+      cluster_signed_edt_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
   cudaLaunchConfig_t config = {};
   config.gridDim = dim3(unsigned(blocks));
   config.blockDim = dim3(kThreads);

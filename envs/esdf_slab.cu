@@ -1,7 +1,7 @@
 // The fused CUDA signed EDT, slab form (EdtMethod::kFused, the default on CUDA while the cluster
-// form awaits its first GPU verification): one kernel, each block owns one x-slab of one world in shared memory
-// and runs all three 1-D passes there; device memory sees one read of the occupancy (served from
-// L2 for the world's other slabs) and one write of the float ESDF.
+// form awaits its first GPU verification): one kernel, each block owns one x-slab of one world in
+// shared memory and runs all three 1-D passes there; device memory sees one read of the occupancy
+// (served from L2 for the world's other slabs) and one write of the float ESDF.
 //
 // Per block, shared memory holds
 //   pass1 (uint8,  [z][y][w]): bit 7 = occupied, bits 0-6 = distance along x to the nearest
@@ -27,13 +27,13 @@ namespace aerobatch {
 namespace {
 
 constexpr int kThreads = 256;
-constexpr int kMaxRowWords = 4;         // rows of up to 128 voxels as a 128-bit mask
-constexpr int32_t kNoSeed1 = 127;       // pass-1 "no other class in this row"
-constexpr int32_t kMaxFusedNx = 126;    // distances along x stay below kNoSeed1
+constexpr int kMaxRowWords = 4;       // rows of up to 128 voxels as a 128-bit mask
+constexpr int32_t kNoSeed1 = 127;     // pass-1 "no other class in this row"
+constexpr int32_t kMaxFusedNx = 126;  // distances along x stay below kNoSeed1
 
 struct FusedLayout {
-  int slab_width = 0;   // W: x positions per block
-  int slabs = 0;        // blocks per world
+  int slab_width = 0;  // W: x positions per block
+  int slabs = 0;       // blocks per world
   size_t pass1_bytes = 0, pass2_bytes = 0, workspace_bytes = 0;
   size_t total() const { return pass1_bytes + pass2_bytes + workspace_bytes; }
 };
@@ -169,9 +169,8 @@ void signed_edt_fused_slab_cuda(const uint8_t* occupancy, float* esdf, int64_t n
   const int64_t blocks = n_envs * layout.slabs;
   if (layout.slab_width <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument("signed_edt_fused_slab_cuda: grid or batch outside the kernel");
-  AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(fused_signed_edt_kernel,
-                                            cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                            int(layout.total())));
+  AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(
+      fused_signed_edt_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.total())));
   fused_signed_edt_kernel<<<unsigned(blocks), kThreads, layout.total()>>>(
       occupancy, esdf, shape, layout.slab_width, layout.slabs, layout, resolution_m,
       esdf_cap_m(shape, resolution_m));

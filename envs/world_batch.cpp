@@ -62,17 +62,21 @@ void validate_world_spec(const WorldSpec& spec) {
   const GridShape s = spec.shape;
   const auto edge_ok = [](int32_t n) { return n >= 2 && n <= kMaxGridEdge; };
   if (!edge_ok(s.nx) || !edge_ok(s.ny) || !edge_ok(s.nz))
-    throw InputError("--dims", dims_text(s), "2.." + std::to_string(kMaxGridEdge) + " voxels per axis");
+    throw InputError("--dims", dims_text(s),
+                     "2.." + std::to_string(kMaxGridEdge) + " voxels per axis");
   if (!finite_positive(spec.resolution_m))
-    throw InputError("--resolution", std::to_string(spec.resolution_m), "a finite number > 0 (metres)");
+    throw InputError("--resolution", std::to_string(spec.resolution_m),
+                     "a finite number > 0 (metres)");
   if (!(std::isfinite(spec.clearance_m) && spec.clearance_m >= 0.0f))
-    throw InputError("clearance", std::to_string(spec.clearance_m), "a finite number >= 0 (metres)");
+    throw InputError("clearance", std::to_string(spec.clearance_m),
+                     "a finite number >= 0 (metres)");
   // the scenario needs room for its clearance on every axis
   const Vec3 extent = spec.high_m() - spec.low_m();
   const float need = 2.0f * spec.clearance_m;
   if (extent.x < need || extent.y < need || extent.z < need) {
-    throw InputError("--dims", dims_text(s) + " at " + std::to_string(spec.resolution_m) + " m",
-                     "a grid at least 2 x clearance (" + std::to_string(need) + " m) wide on every axis");
+    throw InputError(
+        "--dims", dims_text(s) + " at " + std::to_string(spec.resolution_m) + " m",
+        "a grid at least 2 x clearance (" + std::to_string(need) + " m) wide on every axis");
   }
 }
 
@@ -105,8 +109,10 @@ WorldBatch WorldBatch::generate(Backend backend, const WorldSpec& spec, uint64_t
   if (first > UINT64_MAX - uint64_t(count - 1))
     throw InputError("--first", std::to_string(first) + " with --count " + std::to_string(count),
                      "first + count - 1 <= 18446744073709551615");
-  const std::string request = "--count " + std::to_string(count) + " --dims " + dims_text(spec.shape);
-  require_memory(backend, checked_mul(uint64_t(count), bytes_per_world(spec.shape), "--count", request),
+  const std::string request =
+      "--count " + std::to_string(count) + " --dims " + dims_text(spec.shape);
+  require_memory(backend,
+                 checked_mul(uint64_t(count), bytes_per_world(spec.shape), "--count", request),
                  "--count", request);
 
   WorldBatch batch;

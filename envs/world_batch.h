@@ -15,8 +15,8 @@
 namespace aerobatch {
 
 struct WorldInfo {
-  uint64_t index = 0;        // the world's number within its family and seed
-  Scenario scenario;         // start and goal, metres, world frame
+  uint64_t index = 0;  // the world's number within its family and seed
+  Scenario scenario;   // start and goal, metres, world frame
   int64_t free_voxels = 0;
   double free_volume_m3 = 0.0;  // free voxels times the voxel volume
 };

@@ -35,7 +35,8 @@ std::string world_metadata_json(const WorldBatch& batch) {
   doc["units"] = "m";
   doc["sign"] = "positive in free space, negative inside obstacles, distance to voxel faces";
   doc["cap_m"] = esdf_cap_m(s, spec.resolution_m);
-  doc["outside"] = "nothing outside the grid is an obstacle; queries clamp to the voxel centres' box";
+  doc["outside"] =
+      "nothing outside the grid is an obstacle; queries clamp to the voxel centres' box";
   nlohmann::json envs = nlohmann::json::array();
   for (const WorldInfo& w : batch.info()) {
     nlohmann::json e;

@@ -15,9 +15,7 @@ namespace {
 constexpr size_t kHostAlignment = 64;  // a cache line: OpenMP threads never share one at edges
 
 #if !AEROBATCH_WITH_CUDA
-[[noreturn]] void throw_no_cuda() {
-  throw std::runtime_error("this build has no CUDA backend");
-}
+[[noreturn]] void throw_no_cuda() { throw std::runtime_error("this build has no CUDA backend"); }
 #endif
 }  // namespace
 
@@ -28,8 +26,8 @@ void* backend_alloc(Backend b, size_t bytes) {
     const cudaError_t err = cudaMalloc(&p, bytes);
     if (err != cudaSuccess) {
       (void)cudaGetLastError();  // clear the sticky-free error so later calls work
-      throw std::runtime_error("cudaMalloc of " + format_bytes(bytes) + " failed: " +
-                               cudaGetErrorString(err));
+      throw std::runtime_error("cudaMalloc of " + format_bytes(bytes) +
+                               " failed: " + cudaGetErrorString(err));
     }
 #else
     throw_no_cuda();
@@ -48,7 +46,8 @@ void backend_free(Backend b, void* p, size_t bytes) noexcept {
   if (b == Backend::kCuda) {
 #if AEROBATCH_WITH_CUDA
     const cudaError_t err = cudaFree(p);
-    if (err != cudaSuccess) std::fprintf(stderr, "warning: cudaFree: %s\n", cudaGetErrorString(err));
+    if (err != cudaSuccess)
+      std::fprintf(stderr, "warning: cudaFree: %s\n", cudaGetErrorString(err));
 #endif
   } else {
     std::free(p);
@@ -63,10 +62,10 @@ void backend_copy(Backend dst_b, void* dst, Backend src_b, const void* src, size
     return;
   }
 #if AEROBATCH_WITH_CUDA
-  const cudaMemcpyKind kind = dst_b == Backend::kCuda
-                                  ? (src_b == Backend::kCuda ? cudaMemcpyDeviceToDevice
-                                                             : cudaMemcpyHostToDevice)
-                                  : cudaMemcpyDeviceToHost;
+  const cudaMemcpyKind kind =
+      dst_b == Backend::kCuda
+          ? (src_b == Backend::kCuda ? cudaMemcpyDeviceToDevice : cudaMemcpyHostToDevice)
+          : cudaMemcpyDeviceToHost;
   AEROBATCH_CUDA_CHECK(cudaMemcpy(dst, src, bytes, kind));
 #else
   throw_no_cuda();

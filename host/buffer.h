@@ -66,7 +66,9 @@ class Buffer {
   Span<const T> span() const { return {data_, size_}; }
 
   // Fills every byte with `value`: 0xFF poisons floats with NaN so unwritten outputs show up.
-  void fill_bytes(unsigned char value) { detail::backend_fill_bytes(backend_, data_, value, bytes()); }
+  void fill_bytes(unsigned char value) {
+    detail::backend_fill_bytes(backend_, data_, value, bytes());
+  }
 
   void copy_from_host(const T* src, int64_t count) {
     detail::backend_copy(backend_, data_, Backend::kCpu, src, size_t(count) * sizeof(T));

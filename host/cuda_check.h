@@ -15,19 +15,19 @@ namespace aerobatch::detail {
 }
 }  // namespace aerobatch::detail
 
-#define AEROBATCH_CUDA_CHECK(call)                                              \
-  do {                                                                          \
-    const cudaError_t ab_err_ = (call);                                         \
-    if (ab_err_ != cudaSuccess)                                                 \
+#define AEROBATCH_CUDA_CHECK(call)                                               \
+  do {                                                                           \
+    const cudaError_t ab_err_ = (call);                                          \
+    if (ab_err_ != cudaSuccess)                                                  \
       ::aerobatch::detail::throw_cuda_error(ab_err_, #call, __FILE__, __LINE__); \
   } while (0)
 
 // After a launch: the launch error now, and in debug builds the execution error too.
 #ifndef NDEBUG
-#define AEROBATCH_CUDA_CHECK_LAUNCH()                 \
-  do {                                                \
-    AEROBATCH_CUDA_CHECK(cudaGetLastError());         \
-    AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());    \
+#define AEROBATCH_CUDA_CHECK_LAUNCH()              \
+  do {                                             \
+    AEROBATCH_CUDA_CHECK(cudaGetLastError());      \
+    AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize()); \
   } while (0)
 #else
 #define AEROBATCH_CUDA_CHECK_LAUNCH() AEROBATCH_CUDA_CHECK(cudaGetLastError())

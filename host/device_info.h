@@ -8,7 +8,7 @@ namespace aerobatch {
 
 struct DeviceInfo {
   bool present = false;
-  std::string name;              // "NVIDIA H100 80GB HBM3"
+  std::string name;  // "NVIDIA H100 80GB HBM3"
   int compute_major = 0, compute_minor = 0;
   int multiprocessors = 0;
   uint64_t global_memory_bytes = 0;
@@ -19,7 +19,8 @@ struct DeviceInfo {
 
 DeviceInfo device_info();  // present == false without CUDA or without a device
 
-// A one-line description of where a backend runs ("cuda: NVIDIA H100 ..., 132 SMs" or "cpu: 2 threads").
+// A one-line description of where a backend runs ("cuda: NVIDIA H100 ..., 132 SMs" or "cpu: 2
+// threads").
 std::string describe_backend_location(bool cuda);
 
 }  // namespace aerobatch

@@ -11,7 +11,9 @@ class InputError : public std::runtime_error {
  public:
   InputError(const std::string& field, const std::string& value, const std::string& allowed)
       : std::runtime_error(field + ": got " + value + "; allowed: " + allowed),
-        field_(field), value_(value), allowed_(allowed) {}
+        field_(field),
+        value_(value),
+        allowed_(allowed) {}
 
   const std::string& field() const { return field_; }
   const std::string& value() const { return value_; }

@@ -25,14 +25,12 @@
 #include "tests/support/brute_force_edt.h"
 #include "tests/support/cli_fixture.h"
 
-
 namespace aerobatch {
 namespace {
 
 namespace fs = std::filesystem;
 using testing::CliRun;
 using testing::read_text;
-
 
 // Each test gets a folder with in/ (inputs), out/ (where outputs go) and log/ (captured streams).
 class Cli : public testing::CliFixture {

@@ -30,8 +30,8 @@ std::vector<uint8_t> random_occupancy(const Case& c, uint32_t seed) {
   return occ;
 }
 
-std::vector<float> run_edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_envs,
-                           GridShape s, float res, EdtMethod method = EdtMethod::kAuto) {
+std::vector<float> run_edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_envs, GridShape s,
+                           float res, EdtMethod method = EdtMethod::kAuto) {
   Buffer<uint8_t> d_occ = buffer_from_host(b, occ);
   Buffer<float> d_out(b, int64_t(occ.size()));
   d_out.fill_bytes(0xFF);  // NaN: an unwritten voxel fails the comparison
@@ -58,19 +58,21 @@ TEST_P(EdtBruteForce, EqualsBruteForceOnEveryVoxel) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Grids, EdtBruteForce,
-    ::testing::Values(Case{1, 1, 1, 0.0}, Case{1, 1, 1, 1.0}, Case{1, 9, 1, 0.5},
-                      Case{1, 31, 1, 0.01}, Case{17, 5, 9, 0.0}, Case{17, 5, 9, 0.01},
-                      Case{17, 5, 9, 0.5}, Case{17, 5, 9, 0.99}, Case{17, 5, 9, 1.0},
-                      Case{37, 53, 29, 0.01}, Case{37, 53, 29, 0.5}, Case{37, 53, 29, 0.99},
-                      Case{37, 53, 29, 0.0}, Case{37, 53, 29, 1.0}, Case{3, 2, 40, 0.3},
-                      Case{64, 1, 3, 0.05}),
-    [](const ::testing::TestParamInfo<Case>& param_info) {
-      const Case& c = param_info.param;
-      return std::to_string(c.nx) + "x" + std::to_string(c.ny) + "x" + std::to_string(c.nz) +
-             "_d" + std::to_string(int(c.density * 100));
-    });
+INSTANTIATE_TEST_SUITE_P(Grids, EdtBruteForce,
+                         ::testing::Values(Case{1, 1, 1, 0.0}, Case{1, 1, 1, 1.0},
+                                           Case{1, 9, 1, 0.5}, Case{1, 31, 1, 0.01},
+                                           Case{17, 5, 9, 0.0}, Case{17, 5, 9, 0.01},
+                                           Case{17, 5, 9, 0.5}, Case{17, 5, 9, 0.99},
+                                           Case{17, 5, 9, 1.0}, Case{37, 53, 29, 0.01},
+                                           Case{37, 53, 29, 0.5}, Case{37, 53, 29, 0.99},
+                                           Case{37, 53, 29, 0.0}, Case{37, 53, 29, 1.0},
+                                           Case{3, 2, 40, 0.3}, Case{64, 1, 3, 0.05}),
+                         [](const ::testing::TestParamInfo<Case>& param_info) {
+                           const Case& c = param_info.param;
+                           return std::to_string(c.nx) + "x" + std::to_string(c.ny) + "x" +
+                                  std::to_string(c.nz) + "_d" +
+                                  std::to_string(int(c.density * 100));
+                         });
 
 TEST(Edt, BatchedEqualsOneAtATime) {
   const GridShape s{11, 7, 5};
@@ -83,7 +85,8 @@ TEST(Edt, BatchedEqualsOneAtATime) {
   for (Backend b : testing::backends_under_test()) {
     const std::vector<float> batched = run_edt(b, all, n, s, 0.5f);
     for (int e = 0; e < n; ++e) {
-      const std::vector<uint8_t> one(all.begin() + e * s.voxels(), all.begin() + (e + 1) * s.voxels());
+      const std::vector<uint8_t> one(all.begin() + e * s.voxels(),
+                                     all.begin() + (e + 1) * s.voxels());
       const std::vector<float> alone = run_edt(b, one, 1, s, 0.5f);
       for (int64_t v = 0; v < s.voxels(); ++v)
         ASSERT_EQ(batched[size_t(e * s.voxels() + v)], alone[size_t(v)]) << "env " << e;

@@ -22,14 +22,12 @@
 #include "host/npy.h"
 #include "tests/support/cli_fixture.h"
 
-
 namespace aerobatch {
 namespace {
 
 namespace fs = std::filesystem;
 using testing::CliRun;
 using testing::read_text;
-
 
 class RenderCli : public testing::CliFixture {
  protected:

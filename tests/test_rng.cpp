@@ -198,9 +198,9 @@ TEST(UniformDouble, EndpointsAndGrid) {
 
 TEST(NextFloatDown, MatchesNextafter) {
   const float inf = std::numeric_limits<float>::infinity();
-  for (float x : {1.0f, 2.0f, 0.3f, -1.0f, -2.0f, -0.3f, 1e-40f, -1e-40f,
-                  std::numeric_limits<float>::min(), std::numeric_limits<float>::max(),
-                  -std::numeric_limits<float>::max(), inf}) {
+  for (float x :
+       {1.0f, 2.0f, 0.3f, -1.0f, -2.0f, -0.3f, 1e-40f, -1e-40f, std::numeric_limits<float>::min(),
+        std::numeric_limits<float>::max(), -std::numeric_limits<float>::max(), inf}) {
     EXPECT_EQ(next_float_down(x), std::nextafter(x, -inf)) << x;
   }
   const float below_zero = -std::numeric_limits<float>::denorm_min();
@@ -335,8 +335,8 @@ class BallSamplerTest : public ::testing::Test {
   static std::vector<Sample> sample(const RandomStream& stream) {
     std::vector<Sample> samples(kSamples);
     for (int i = 0; i < kSamples; ++i) {
-      samples[i].p = uniform_in_unit_ball(stream, static_cast<uint64_t>(i), 0u,
-                                          &samples[i].draws_used);
+      samples[i].p =
+          uniform_in_unit_ball(stream, static_cast<uint64_t>(i), 0u, &samples[i].draws_used);
     }
     return samples;
   }

@@ -18,7 +18,7 @@ AB_HD_INLINE bool boxes_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
   if (lx < 0.0f || ly < 0.0f) return false;  // the first streets
   const int32_t a = int32_t(floorf(lx / period)), c = int32_t(floorf(ly / period));
   const float fx = lx - float(a) * period, fy = ly - float(c) * period;  // within the cell
-  if (fx >= b.block_m || fy >= b.block_m) return false;                 // a street
+  if (fx >= b.block_m || fy >= b.block_m) return false;                  // a street
   const RandomStream stream{w.seed, kPurposeBoxes};
   // blocks are numbered along a fixed 4096-wide raster, so the numbering ignores the grid size
   const uint32_t block = uint32_t(a) * 4096u + uint32_t(c);

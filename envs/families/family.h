@@ -17,7 +17,9 @@ struct Scenario {
   Vec3 start_m, goal_m;
 };
 
-AB_HD_INLINE float clamp_between(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
+AB_HD_INLINE float clamp_between(float v, float lo, float hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
 
 // Start and goal of world k. Offsets are the prototype's where it had one (empty: (2,2,4) to
 // (36,36,8), forest: (2,2,5) to (36,36,5), window: (4,15,6) to (34,15,6) on its grids).
@@ -84,8 +86,8 @@ AB_HD_INLINE float scenario_keep_out_m(const WorldSpec& w) {
   return w.clearance_m + 1.5f * w.resolution_m;
 }
 
-AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s,
-                                  int32_t i, int32_t j, int32_t k) {
+AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s, int32_t i,
+                                  int32_t j, int32_t k) {
   const Vec3 p = w.voxel_centre_m(i, j, k);
   const float r = scenario_keep_out_m(w);
   const Vec3 ds = p - s.start_m, dg = p - s.goal_m;

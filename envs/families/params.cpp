@@ -23,21 +23,27 @@ const std::vector<ParamDef>& param_table() {
   static const std::vector<ParamDef> table = {
       {Family::kEmpty, true, "clearance", 0.0f, 10.0f, "free radius around start and goal (m)",
        [](WorldSpec& w) -> float& { return w.clearance_m; }},
-      {Family::kForest, false, "spacing", 0.5f, 100.0f, "cell spacing (m); prototype sparse 6.0, dense 3.5",
+      {Family::kForest, false, "spacing", 0.5f, 100.0f,
+       "cell spacing (m); prototype sparse 6.0, dense 3.5",
        [](WorldSpec& w) -> float& { return w.forest.spacing_m; }},
-      {Family::kForest, false, "first_x", 0.0f, 1000.0f, "first cell centre x from the low corner (m)",
+      {Family::kForest, false, "first_x", 0.0f, 1000.0f,
+       "first cell centre x from the low corner (m)",
        [](WorldSpec& w) -> float& { return w.forest.first_x_m; }},
-      {Family::kForest, false, "first_y", 0.0f, 1000.0f, "first cell centre y from the low corner (m)",
+      {Family::kForest, false, "first_y", 0.0f, 1000.0f,
+       "first cell centre y from the low corner (m)",
        [](WorldSpec& w) -> float& { return w.forest.first_y_m; }},
-      {Family::kForest, false, "margin", 0.0f, 1000.0f, "no cell centre past the high corner minus this (m)",
+      {Family::kForest, false, "margin", 0.0f, 1000.0f,
+       "no cell centre past the high corner minus this (m)",
        [](WorldSpec& w) -> float& { return w.forest.margin_m; }},
-      {Family::kForest, false, "jitter", 0.0f, 100.0f, "uniform +- jitter of each centre in x and y (m)",
+      {Family::kForest, false, "jitter", 0.0f, 100.0f,
+       "uniform +- jitter of each centre in x and y (m)",
        [](WorldSpec& w) -> float& { return w.forest.jitter_m; }},
       {Family::kForest, false, "radius_min", 0.0f, 100.0f, "smallest cylinder radius (m)",
        [](WorldSpec& w) -> float& { return w.forest.radius_min_m; }},
       {Family::kForest, false, "radius_max", 0.0f, 100.0f, "largest cylinder radius (m)",
        [](WorldSpec& w) -> float& { return w.forest.radius_max_m; }},
-      {Family::kForest, false, "height", 0.0f, 10000.0f, "cylinder height above the low z corner (m)",
+      {Family::kForest, false, "height", 0.0f, 10000.0f,
+       "cylinder height above the low z corner (m)",
        [](WorldSpec& w) -> float& { return w.forest.height_m; }},
       {Family::kWindow, false, "wall_thickness", 0.0f, 100.0f, "wall thickness along x (m)",
        [](WorldSpec& w) -> float& { return w.window.wall_thickness_m; }},
@@ -53,7 +59,8 @@ const std::vector<ParamDef>& param_table() {
        [](WorldSpec& w) -> float& { return w.boxes.street_m; }},
       {Family::kBoxes, false, "fill", 0.0f, 1.0f, "probability that a block is built",
        [](WorldSpec& w) -> float& { return w.boxes.fill; }},
-      {Family::kBoxes, false, "setback_max", 0.0f, 1000.0f, "largest setback of a building side (m)",
+      {Family::kBoxes, false, "setback_max", 0.0f, 1000.0f,
+       "largest setback of a building side (m)",
        [](WorldSpec& w) -> float& { return w.boxes.setback_max_m; }},
       {Family::kBoxes, false, "height_min", 0.0f, 10000.0f, "lowest building (m)",
        [](WorldSpec& w) -> float& { return w.boxes.height_min_m; }},
@@ -119,8 +126,8 @@ void set_family_param(WorldSpec& spec, const std::string& name, const std::strin
     if (name != d.name) continue;
     char* end = nullptr;
     const float v = std::strtof(value.c_str(), &end);
-    const std::string range = "a number in [" + number_text(d.min_value) + ", " +
-                              number_text(d.max_value) + "]";
+    const std::string range =
+        "a number in [" + number_text(d.min_value) + ", " + number_text(d.max_value) + "]";
     if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v) ||
         v < d.min_value || v > d.max_value)
       throw InputError("--param " + name, quoted(value), range);
@@ -128,8 +135,7 @@ void set_family_param(WorldSpec& spec, const std::string& name, const std::strin
     return;
   }
   throw InputError("--param", quoted(name),
-                   std::string("a parameter of family ") +
-                       family_name(spec.family) + ": " + known);
+                   std::string("a parameter of family ") + family_name(spec.family) + ": " + known);
 }
 
 void set_family_param(WorldSpec& spec, const std::string& assignment) {

@@ -16,14 +16,14 @@ enum class Family : int32_t { kEmpty = 0, kForest, kWindow, kBoxes, kMaze };
 
 // Vertical cylinders, one per cell of a jittered grid (the prototype's forest).
 struct ForestParams {
-  float spacing_m = 3.5f;    // grid step; the prototype's "dense" is 3.5, "sparse" 6.0
-  float first_x_m = 4.0f;    // first cell centre, from the grid's low corner
+  float spacing_m = 3.5f;  // grid step; the prototype's "dense" is 3.5, "sparse" 6.0
+  float first_x_m = 4.0f;  // first cell centre, from the grid's low corner
   float first_y_m = 2.0f;
-  float margin_m = 1.5f;     // no cell centre beyond the high corner minus this
-  float jitter_m = 0.8f;     // each centre moves uniformly within +- jitter in x and y
+  float margin_m = 1.5f;  // no cell centre beyond the high corner minus this
+  float jitter_m = 0.8f;  // each centre moves uniformly within +- jitter in x and y
   float radius_min_m = 0.4f;
   float radius_max_m = 0.9f;
-  float height_m = 12.0f;    // cylinders rise from the low z corner by this much
+  float height_m = 12.0f;  // cylinders rise from the low z corner by this much
 };
 
 // A wall across x at the middle of the grid with one square window.
@@ -58,7 +58,7 @@ struct WorldSpec {
   GridShape shape{80, 80, 24};
   float resolution_m = 0.5f;
   Vec3 origin_m{0.0f, 0.0f, 0.0f};  // centre of voxel (0, 0, 0)
-  float clearance_m = 1.0f;          // the scenario's start and goal have at least this clearance
+  float clearance_m = 1.0f;         // the scenario's start and goal have at least this clearance
   ForestParams forest;
   WindowParams window;
   BoxesParams boxes;
@@ -66,8 +66,8 @@ struct WorldSpec {
 
   AB_HD_INLINE Vec3 low_m() const { return origin_m; }
   AB_HD_INLINE Vec3 high_m() const {
-    return origin_m + make_vec3(float(shape.nx - 1), float(shape.ny - 1), float(shape.nz - 1)) *
-                          resolution_m;
+    return origin_m +
+           make_vec3(float(shape.nx - 1), float(shape.ny - 1), float(shape.nz - 1)) * resolution_m;
   }
   AB_HD_INLINE Vec3 voxel_centre_m(int32_t i, int32_t j, int32_t k) const {
     return origin_m + make_vec3(float(i), float(j), float(k)) * resolution_m;

@@ -24,7 +24,10 @@ AB_HD_INLINE void edt_first_pass(int32_t m, int32_t no_seed, const Occ& occ, con
   int32_t last_occupied = -1, last_free = -1;
   for (int32_t u = 0; u < m; ++u) {
     const bool o = occ(u);
-    if (o) last_occupied = u; else last_free = u;
+    if (o)
+      last_occupied = u;
+    else
+      last_free = u;
     const int32_t other = o ? last_free : last_occupied;
     const int32_t d = other < 0 ? -1 : u - other;
     put(u, d < 0 ? no_seed : d * d);
@@ -33,7 +36,10 @@ AB_HD_INLINE void edt_first_pass(int32_t m, int32_t no_seed, const Occ& occ, con
   int32_t next_occupied = -1, next_free = -1;
   for (int32_t u = m - 1; u >= 0; --u) {
     const bool o = occ(u);
-    if (o) next_occupied = u; else next_free = u;
+    if (o)
+      next_occupied = u;
+    else
+      next_free = u;
     const int32_t other = o ? next_free : next_occupied;
     if (other >= 0) {
       const int32_t d = other - u;
@@ -102,8 +108,8 @@ AB_HD_INLINE void edt_envelope_pass(int32_t m, int32_t no_seed, const F& f, uint
 // (read only inside runs), `put(u, occupied, value)` stores the result.
 template <class Occ, class Val, class Put>
 AB_HD_INLINE void edt_envelope_pass_by_runs(int32_t m, int32_t no_seed, const Occ& occupied,
-                                            const Val& value, uint32_t* stack,
-                                            int32_t stack_stride, const Put& put) {
+                                            const Val& value, uint32_t* stack, int32_t stack_stride,
+                                            const Put& put) {
   int32_t a = 0;
   while (a < m) {
     const bool cls = occupied(a);

@@ -23,9 +23,9 @@ struct DistanceSample {
 namespace trilinear_detail {
 
 struct Axis {
-  int32_t i0, i1;   // the two voxel indices that bracket the point
-  float w;          // weight of i1
-  bool clamped;     // outside the centres' span: the field is flat along this axis
+  int32_t i0, i1;  // the two voxel indices that bracket the point
+  float w;         // weight of i1
+  bool clamped;    // outside the centres' span: the field is flat along this axis
 };
 
 // g: the point in grid units along the axis, (p - origin) / resolution

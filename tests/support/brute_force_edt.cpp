@@ -6,7 +6,9 @@ namespace aerobatch::testing {
 
 std::vector<int64_t> brute_force_other_class_sq(const std::vector<uint8_t>& occ, int nx, int ny,
                                                 int nz) {
-  struct P { int i, j, k; };
+  struct P {
+    int i, j, k;
+  };
   std::vector<P> occupied, free_voxels;
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)

@@ -8,7 +8,8 @@
 namespace aerobatch::testing {
 
 // Squared centre-to-centre distance (voxels^2) from each voxel to the nearest voxel of the other
-// class, or -1 where the grid has no voxel of the other class. occ: (nz, ny, nx), nonzero = occupied.
+// class, or -1 where the grid has no voxel of the other class. occ: (nz, ny, nx), nonzero =
+// occupied.
 std::vector<int64_t> brute_force_other_class_sq(const std::vector<uint8_t>& occ, int nx, int ny,
                                                 int nz);
 

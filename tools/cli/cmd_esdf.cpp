@@ -63,9 +63,8 @@ void run_esdf(const EsdfArgs& a) {
   files.commit();
   if (!a.quiet)
     std::printf("signed EDT of %lld grid%s of %lld x %lld x %lld on %s: %.3f ms; wrote %s\n",
-                static_cast<long long>(n_envs), n_envs == 1 ? "" : "s",
-                static_cast<long long>(nx), static_cast<long long>(ny),
-                static_cast<long long>(nz),
+                static_cast<long long>(n_envs), n_envs == 1 ? "" : "s", static_cast<long long>(nx),
+                static_cast<long long>(ny), static_cast<long long>(nz),
                 describe_backend_location(backend == Backend::kCuda).c_str(), edt_ms,
                 a.out.c_str());
 }

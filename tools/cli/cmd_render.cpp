@@ -151,9 +151,6 @@ void run_render(const RenderArgs& a) {
   const WorldSpec& spec = selection.spec;
   const int64_t count = selection.count;
   const uint64_t first = selection.first;
-  if (first > UINT64_MAX - uint64_t(count - 1))
-    throw InputError("--first", a.first + " with --count " + a.count,
-                     "first + count - 1 <= 18446744073709551615");
 
   const int32_t width = int32_t(parse_int("--width", a.width, 1, 16384));
   const int32_t height = int32_t(parse_int("--height", a.height, 1, 16384));
@@ -203,7 +200,7 @@ void run_render(const RenderArgs& a) {
   const int cams = int(config.cameras.size());
   const int64_t pixels_per_env = int64_t(cams) * width * height;
   const std::string request =
-      "--count " + a.count + " at " + std::to_string(pixels_per_env) + " pixels per env";
+      "--count " + a.world.count + " at " + std::to_string(pixels_per_env) + " pixels per env";
   // the host copy of the depth tensor and its status codes
   require_memory(Backend::kCpu,
                  checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u, "--count", request),

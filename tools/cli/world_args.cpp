@@ -2,6 +2,7 @@
 
 #include "envs/families/params.h"
 #include "envs/world_batch.h"
+#include "host/error.h"
 #include "tools/cli/args.h"
 
 namespace aerobatch::cli {
@@ -22,6 +23,10 @@ WorldSelection parse_world_args(const WorldArgs& a) {
   w.count = parse_int("--count", a.count, 1, int64_t(1) << 40);
   w.spec.seed = parse_uint64("--seed", a.seed);
   w.first = parse_uint64("--first", a.first);
+  // worlds first .. first + count - 1: the last index must not wrap past 2^64 - 1
+  if (w.first > UINT64_MAX - uint64_t(w.count - 1))
+    throw InputError("--first", a.first + " with --count " + a.count,
+                     "first + count - 1 <= 18446744073709551615");
   w.spec.shape = parse_dims("--dims", a.dims);
   w.spec.resolution_m = parse_positive_float("--resolution", a.resolution);
   for (const std::string& p : a.params) set_family_param(w.spec, p);
