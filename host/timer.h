@@ -17,8 +17,8 @@ class Timer {
 
  private:
   Backend backend_;
-  void* start_event_ = nullptr;
-  void* stop_event_ = nullptr;
+  [[maybe_unused]] void* start_event_ = nullptr;  // cudaEvent_t; unused in CPU-only builds
+  [[maybe_unused]] void* stop_event_ = nullptr;
   double host_start_s_ = 0.0;
 };
 
