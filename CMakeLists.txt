@@ -95,7 +95,7 @@ endif()
 set(AEROBATCH_ENVS_KERNEL_SOURCES envs/esdf.cpp envs/field_query.cpp envs/world_batch.cpp
   envs/sensors/depth_camera.cpp)
 set(AEROBATCH_ENVS_SOURCES ${AEROBATCH_ENVS_KERNEL_SOURCES} envs/families/params.cpp
-  envs/world_export.cpp envs/sensors/camera_pose.cpp)
+  envs/world_export.cpp envs/sensors/camera_pose.cpp envs/maps/named_maps.cpp)
 if(AEROBATCH_WITH_CUDA)
   list(APPEND AEROBATCH_ENVS_SOURCES envs/esdf_slab.cu envs/esdf_cluster.cu
     envs/sensors/depth_camera_tiled.cu)
@@ -105,16 +105,24 @@ set_source_files_properties(${AEROBATCH_ENVS_KERNEL_SOURCES} PROPERTIES
 add_library(aerobatch_envs STATIC ${AEROBATCH_ENVS_SOURCES})
 target_link_libraries(aerobatch_envs PUBLIC aerobatch_host PRIVATE nlohmann_json::nlohmann_json)
 
+# planners/: the RRT family and batched edge checks. Sources that launch kernels compile as CUDA.
+set(AEROBATCH_PLANNERS_KERNEL_SOURCES planners/edge_check.cpp planners/rrt.cpp)
+set(AEROBATCH_PLANNERS_SOURCES ${AEROBATCH_PLANNERS_KERNEL_SOURCES} planners/stats.cpp)
+set_source_files_properties(${AEROBATCH_PLANNERS_KERNEL_SOURCES} PROPERTIES
+  LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
+add_library(aerobatch_planners STATIC ${AEROBATCH_PLANNERS_SOURCES})
+target_link_libraries(aerobatch_planners PUBLIC aerobatch_envs aerobatch_host)
+
 # the one target downstream projects link
 add_library(aerobatch_all INTERFACE)
-target_link_libraries(aerobatch_all INTERFACE aerobatch_envs aerobatch_host aerobatch_kernels)
+target_link_libraries(aerobatch_all INTERFACE aerobatch_planners aerobatch_envs aerobatch_host
+  aerobatch_kernels)
 set_target_properties(aerobatch_all PROPERTIES EXPORT_NAME aerobatch)
 add_library(aerobatch::aerobatch ALIAS aerobatch_all)
 
 # ---- the command-line program -------------------------------------------------------------------
-add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/world_args.cpp
-  tools/cli/cmd_worlds.cpp
-  tools/cli/cmd_esdf.cpp tools/cli/cmd_render.cpp)
+add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/world_args.cpp tools/cli/cmd_worlds.cpp
+  tools/cli/cmd_esdf.cpp tools/cli/cmd_render.cpp tools/cli/cmd_plan.cpp tools/cli/cmd_sweep.cpp)
 set_target_properties(aerobatch_cli PROPERTIES OUTPUT_NAME aerobatch)
 target_link_libraries(aerobatch_cli PRIVATE aerobatch::aerobatch CLI11::CLI11
   nlohmann_json::nlohmann_json)
@@ -132,11 +140,11 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS aerobatch_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS aerobatch_all aerobatch_envs aerobatch_host aerobatch_kernels aerobatch_flags
+install(TARGETS aerobatch_all aerobatch_planners aerobatch_envs aerobatch_host aerobatch_kernels aerobatch_flags
   EXPORT aerobatchTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION include/aerobatch)
-install(DIRECTORY kernels host envs DESTINATION include/aerobatch
+install(DIRECTORY kernels host envs planners DESTINATION include/aerobatch
   FILES_MATCHING PATTERN "*.h")
 install(EXPORT aerobatchTargets NAMESPACE aerobatch::
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/aerobatch)

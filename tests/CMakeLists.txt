@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # tests/support: independent references that share no code with what they check
 add_library(aerobatch_test_support STATIC support/brute_force_edt.cpp
-  support/analytic_scenes.cpp)
+  support/analytic_scenes.cpp support/dense_edge_check.cpp)
 target_link_libraries(aerobatch_test_support PUBLIC aerobatch::aerobatch)
 target_include_directories(aerobatch_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 
@@ -32,3 +32,10 @@ aerobatch_add_test(test_render_png cpu)
 aerobatch_add_test(test_render_cli cpu nlohmann_json::nlohmann_json)
 target_compile_definitions(test_render_cli PRIVATE AEROBATCH_CLI_PATH="$<TARGET_FILE:aerobatch_cli>")
 add_dependencies(test_render_cli aerobatch_cli)
+aerobatch_add_test(test_plan_math cpu)
+aerobatch_add_test(test_plan_maps cpu)
+aerobatch_add_test(test_plan_edges cpu)
+aerobatch_add_test(test_plan cpu)
+aerobatch_add_test(test_plan_cli cpu nlohmann_json::nlohmann_json)
+target_compile_definitions(test_plan_cli PRIVATE AEROBATCH_CLI_PATH="$<TARGET_FILE:aerobatch_cli>")
+add_dependencies(test_plan_cli aerobatch_cli)

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "envs/families/params.h"
+#include "envs/maps/named_maps.h"
 #include "envs/world_batch.h"
 #include "envs/world_export.h"
 #include "host/atomic_file.h"
@@ -21,6 +22,7 @@ namespace {
 
 struct WorldsArgs {
   WorldArgs world;
+  std::string map;  // a named map instead of a family (--map)
   std::string backend = "auto", out;
   bool quiet = false;
 };
@@ -38,7 +40,28 @@ std::string params_help() {
   return text;
 }
 
+// --map NAME: the prototype's fixture map as one world (envs/maps/named_maps.h)
+void run_named_map(const WorldsArgs& a) {
+  const NamedMap m = parse_named_map(a.map, "--map");
+  const Backend backend = parse_backend(a.backend);
+  check_writable_output("--out", a.out);
+  if (metadata_path_for(a.out) == a.out)
+    throw InputError("--out", quoted(a.out),
+                     "a path not ending in .json (FILE.npy; FILE.json is written beside it)");
+  check_writable_output("--out", metadata_path_for(a.out));
+  const MapWorld w = build_named_map(backend, m);
+  export_named_map(w, a.out);
+  if (!a.quiet)
+    std::printf("built map %s (%d x %d x %d voxels at %g m) on %s; wrote %s and %s\n",
+                named_map_name(m), w.spec.shape.nx, w.spec.shape.ny, w.spec.shape.nz,
+                double(w.spec.resolution_m), backend_name(backend), a.out.c_str(),
+                metadata_path_for(a.out).c_str());
+}
+
 void run_worlds(const WorldsArgs& a) {
+  if (!a.map.empty()) return run_named_map(a);
+  if (a.world.family.empty())
+    throw InputError("--family", "nothing", "a family name (or --map NAME for a named map)");
   // validate everything before any expensive work
   const WorldSelection selection = parse_world_args(a.world);
   const WorldSpec& spec = selection.spec;
@@ -88,8 +111,16 @@ void add_worlds_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "worlds", "generate seeded worlds of a family and their signed ESDFs (.npy + .json)");
   add_world_options(cmd, args->world, params_help());
+  // --family or --map: one of the two
+  CLI::Option* family = cmd->get_option("--family");
+  family->required(false);
+  cmd->add_option("--map", args->map,
+                  "instead of --family: a named map, empty, forest_sparse, forest_dense or window "
+                  "(the prototype's fixtures; one world)")
+      ->excludes(family);
   cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
-  cmd->add_option("--out", args->out, "output FILE.npy; FILE.json is written beside it")->required();
+  cmd->add_option("--out", args->out, "output FILE.npy; FILE.json is written beside it")
+      ->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
   cmd->callback([args] { run_worlds(*args); });
 }

@@ -9,5 +9,7 @@ namespace aerobatch::cli {
 void add_worlds_command(CLI::App& app);
 void add_esdf_command(CLI::App& app);
 void add_render_command(CLI::App& app);
+void add_plan_command(CLI::App& app);
+void add_sweep_command(CLI::App& app);
 
 }  // namespace aerobatch::cli

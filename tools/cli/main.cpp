@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
   aerobatch::cli::add_worlds_command(app);
   aerobatch::cli::add_esdf_command(app);
   aerobatch::cli::add_render_command(app);
+  aerobatch::cli::add_plan_command(app);
+  aerobatch::cli::add_sweep_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

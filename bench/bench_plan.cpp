@@ -1,0 +1,211 @@
+// Benchmark: batched edge checks and the planner sweep.
+//
+// 1. Edge checks per second: --edges random edges of length up to 2 m over --worlds dense-forest
+//    worlds (family forest, spacing 3.5), one check_edges call, median of --reps after a warm-up,
+//    on the GPU when one is present and always on the CPU backend (the baseline); the GPU's
+//    verdicts, free lengths and sample counts are compared with the CPU's bit for bit.
+// 2. The sweep: the 4 named maps x 3 planners x K seeds at --iters iterations, each cell one
+//    batch (as `aerobatch sweep`), timed once per backend (K = --seeds, default 1000 on the GPU
+//    and --cpu-seeds, default 40, on the CPU).
+// Prints a table and writes --json.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <omp.h>
+#include "bench/bench_timing.h"
+#include "envs/families/params.h"
+#include "envs/maps/named_maps.h"
+#include "envs/world_batch.h"
+#include "host/device_info.h"
+#include "planners/edge_check.h"
+#include "planners/rrt.h"
+
+using namespace aerobatch;
+
+namespace {
+
+struct Edges {
+  std::vector<Vec3> a, b;
+  std::vector<int32_t> env;
+};
+
+Edges random_edges(int64_t n, int64_t worlds, const WorldSpec& spec) {
+  std::mt19937_64 g(42);
+  const Vec3 lo = spec.low_m(), hi = spec.high_m();
+  std::uniform_real_distribution<float> ux(lo.x, hi.x), uy(lo.y, hi.y), uz(lo.z, hi.z),
+      ud(-1.0f, 1.0f), ul(0.0f, 2.0f);
+  Edges e;
+  for (int64_t i = 0; i < n; ++i) {
+    const Vec3 a = make_vec3(ux(g), uy(g), uz(g));
+    Vec3 d = make_vec3(ud(g), ud(g), ud(g));
+    const float len = norm(d);
+    d = len > 0.0f ? d * (ul(g) / len) : d;
+    e.a.push_back(a);
+    e.b.push_back(a + d);
+    e.env.push_back(int32_t(i % worlds));
+  }
+  return e;
+}
+
+struct EdgeBench {
+  bench::Stats stats;
+  EdgeResults results;
+  double samples_per_edge = 0.0, free_fraction = 0.0;
+};
+
+EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps) {
+  const WorldBatch batch = WorldBatch::generate(b, spec, 0, worlds);
+  const int64_t n = int64_t(e.a.size());
+  Buffer<Vec3> da = buffer_from_host(b, e.a), db = buffer_from_host(b, e.b);
+  Buffer<int32_t> denv = buffer_from_host(b, e.env);
+  Buffer<uint8_t> dfree(b, n);
+  Buffer<float> dlen(b, n);
+  Buffer<int32_t> dsamples(b, n);
+  const EdgeCheckParams p;
+  EdgeBench out;
+  out.stats = bench::time_reps(b, reps, [&] {
+    check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
+                EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, p);
+  });
+  out.results.free = dfree.to_host();
+  out.results.free_length_m = dlen.to_host();
+  out.results.samples = dsamples.to_host();
+  double s = 0.0, f = 0.0;
+  for (int64_t i = 0; i < n; ++i) {
+    s += out.results.samples[size_t(i)];
+    f += out.results.free[size_t(i)];
+  }
+  out.samples_per_edge = s / double(n);
+  out.free_fraction = f / double(n);
+  return out;
+}
+
+struct SweepBench {
+  double total_ms = 0.0;
+  int64_t plans = 0;
+  nlohmann::json cells = nlohmann::json::array();
+};
+
+SweepBench bench_sweep(Backend b, int64_t seeds, int32_t iters) {
+  SweepBench out;
+  for (NamedMap m : all_named_maps()) {
+    const MapWorld w = build_named_map(b, m);
+    std::vector<PlanProblem> problems;
+    for (int64_t s = 0; s < seeds; ++s) problems.push_back(problem_for_map(w, 1000 + uint64_t(s)));
+    for (PlannerKind k : {PlannerKind::kRrt, PlannerKind::kRrtStar, PlannerKind::kInformed}) {
+      PlannerParams p;
+      p.iterations = iters;
+      const PlanBatchResult r = plan_batch(b, w.view(), problems, params_for(k, p));
+      out.total_ms += r.wall_ms;
+      out.plans += seeds;
+      out.cells.push_back({{"map", named_map_name(m)},
+                           {"planner", planner_name(k)},
+                           {"seeds", seeds},
+                           {"ms", r.wall_ms}});
+      std::printf("  %-8s %-14s %-9s %6lld plans %10.1f ms %8.3f ms/plan\n", backend_name(b),
+                  named_map_name(m), planner_name(k), static_cast<long long>(seeds), r.wall_ms,
+                  r.wall_ms / double(seeds));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_plan: batched edge checks and the planner sweep"};
+  int64_t edges = 1 << 20, cpu_edges = 1 << 18, worlds = 64, seeds = 1000, cpu_seeds = 40;
+  int reps = 20, iters = 4000;
+  std::string json_path = "bench_plan.json";
+  bool skip_sweep = false;
+  app.add_option("--edges", edges, "edges on the GPU");
+  app.add_option("--cpu-edges", cpu_edges, "edges on the CPU baseline");
+  app.add_option("--worlds", worlds, "dense-forest worlds the edges are spread over");
+  app.add_option("--reps", reps, "timed repetitions of the edge check");
+  app.add_option("--seeds", seeds, "seeds per sweep cell on the GPU");
+  app.add_option("--cpu-seeds", cpu_seeds, "seeds per sweep cell on the CPU");
+  app.add_option("--iters", iters, "planner iterations");
+  app.add_flag("--no-sweep", skip_sweep, "edge checks only");
+  app.add_option("--json", json_path, "JSON output");
+  CLI11_PARSE(app, argc, argv);
+
+  WorldSpec spec;
+  spec.family = Family::kForest;  // spacing 3.5: the prototype's dense forest
+  spec.seed = 1;
+  validate_world_spec(spec);
+  const bool gpu = cuda_available();
+  const DeviceInfo dev = device_info();
+  nlohmann::json out;
+  out["device"] = dev.present ? dev.name : "none";
+  out["cpu"] = describe_backend_location(false);
+  out["cpu_threads"] = omp_get_max_threads();
+  std::printf("bench_plan: device %s; cpu %s, %d threads\n",
+              dev.present ? dev.name.c_str() : "none", describe_backend_location(false).c_str(),
+              omp_get_max_threads());
+
+  std::printf("\nedge checks (random edges <= 2 m, %lld dense-forest worlds, clearance 0.35 m)\n",
+              static_cast<long long>(worlds));
+  std::printf("%-8s %10s %10s %10s %10s %14s %10s %8s\n", "backend", "edges", "median ms", "min ms",
+              "max ms", "edges/s", "samples/e", "free");
+  nlohmann::json edge_json = nlohmann::json::array();
+  const Edges cpu_set = random_edges(cpu_edges, worlds, spec);
+  const EdgeBench cpu = bench_edges(Backend::kCpu, spec, worlds, cpu_set, reps);
+  auto row = [&](const char* name, int64_t n, const EdgeBench& r) {
+    const double rate = double(n) / (r.stats.median_ms * 1e-3);
+    std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.4g %10.2f %7.1f%%\n", name,
+                static_cast<long long>(n), r.stats.median_ms, r.stats.min_ms, r.stats.max_ms, rate,
+                r.samples_per_edge, 100.0 * r.free_fraction);
+    edge_json.push_back({{"backend", name},
+                         {"edges", n},
+                         {"median_ms", r.stats.median_ms},
+                         {"min_ms", r.stats.min_ms},
+                         {"max_ms", r.stats.max_ms},
+                         {"edges_per_s", rate},
+                         {"samples_per_edge", r.samples_per_edge},
+                         {"free_fraction", r.free_fraction}});
+  };
+  row("cpu", cpu_edges, cpu);
+  if (gpu) {
+    const Edges gpu_set = random_edges(edges, worlds, spec);
+    const EdgeBench g = bench_edges(Backend::kCuda, spec, worlds, gpu_set, reps);
+    row("cuda", edges, g);
+    bool same = true;
+    for (size_t i = 0; i < cpu_set.a.size() && same; ++i)
+      same = g.results.free[i] == cpu.results.free[i] &&
+             g.results.free_length_m[i] == cpu.results.free_length_m[i] &&
+             g.results.samples[i] == cpu.results.samples[i];
+    std::printf("gpu == cpu bitwise on the first %lld edges: %s\n",
+                static_cast<long long>(cpu_edges), same ? "yes" : "NO");
+    out["edges_gpu_equals_cpu"] = same;
+  }
+  out["edge_checks"] = edge_json;
+
+  if (!skip_sweep) {
+    std::printf("\nsweep: 4 maps x 3 planners, %d iterations\n", iters);
+    nlohmann::json sweeps = nlohmann::json::array();
+    auto add = [&](Backend b, int64_t k) {
+      const SweepBench s = bench_sweep(b, k, iters);
+      std::printf("%-8s total %lld plans in %.1f ms: %.1f plans/s\n", backend_name(b),
+                  static_cast<long long>(s.plans), s.total_ms,
+                  double(s.plans) / (s.total_ms * 1e-3));
+      sweeps.push_back({{"backend", backend_name(b)},
+                        {"seeds", k},
+                        {"iters", iters},
+                        {"plans", s.plans},
+                        {"total_ms", s.total_ms},
+                        {"plans_per_s", double(s.plans) / (s.total_ms * 1e-3)},
+                        {"cells", s.cells}});
+    };
+    add(Backend::kCpu, cpu_seeds);
+    if (gpu) add(Backend::kCuda, seeds);
+    out["sweep"] = sweeps;
+  }
+  std::ofstream(json_path) << out.dump(2) << "\n";
+  std::printf("wrote %s\n", json_path.c_str());
+  return 0;
+}

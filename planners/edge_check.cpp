@@ -1,0 +1,72 @@
+#include "planners/edge_check.h"
+
+#include <string>
+
+#include "host/error.h"
+#include "host/parallel_for.h"
+#include "planners/edge_trace.h"
+
+namespace aerobatch {
+
+namespace {
+
+struct EdgeBody {
+  EsdfBatchView worlds;
+  EdgeBatchView edges;
+  EdgeResultView out;
+  float clearance_m;
+  int32_t max_steps;
+
+  AB_HD void operator()(int64_t i) const {
+    const EsdfEnvField<> field = esdf_env_field<>(worlds, edges.env[i]);
+    const EdgeCheckResult r = check_edge(field, edges.a[i], edges.b[i], clearance_m, max_steps);
+    out.free[i] = r.free ? 1 : 0;
+    out.free_length_m[i] = r.free_length_m;
+    out.samples[i] = r.samples;
+  }
+};
+
+void validate(const EdgeCheckParams& p) {
+  if (!(p.robot_radius_m >= 0.0f))
+    throw InputError("robot_radius", std::to_string(p.robot_radius_m), ">= 0");
+  if (!(p.margin_m >= 0.0f)) throw InputError("margin", std::to_string(p.margin_m), ">= 0");
+  if (p.max_steps < 1) throw InputError("max_steps", std::to_string(p.max_steps), ">= 1");
+}
+
+}  // namespace
+
+void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchView& edges,
+                 const EdgeResultView& out, const EdgeCheckParams& params) {
+  validate(params);
+  EdgeBody body{worlds, edges, out, params.clearance_m(), params.max_steps};
+  parallel_for(backend, edges.count, body);
+  detail::backend_synchronize(backend);
+}
+
+EdgeResults check_edges_host(Backend backend, const EsdfBatchView& worlds,
+                             const std::vector<Vec3>& a, const std::vector<Vec3>& b,
+                             const std::vector<int32_t>& env, const EdgeCheckParams& params) {
+  if (a.size() != b.size() || a.size() != env.size())
+    throw InputError("edges",
+                     std::to_string(a.size()) + "/" + std::to_string(b.size()) + "/" +
+                         std::to_string(env.size()),
+                     "equal counts of a, b and env");
+  for (int32_t e : env)
+    if (e < 0 || e >= worlds.n_envs)
+      throw InputError("env", std::to_string(e), "0.." + std::to_string(worlds.n_envs - 1));
+  const int64_t n = int64_t(a.size());
+  Buffer<Vec3> d_a = buffer_from_host(backend, a), d_b = buffer_from_host(backend, b);
+  Buffer<int32_t> d_env = buffer_from_host(backend, env);
+  Buffer<uint8_t> d_free(backend, n);
+  Buffer<float> d_len(backend, n);
+  Buffer<int32_t> d_samples(backend, n);
+  check_edges(backend, worlds, EdgeBatchView{d_a.data(), d_b.data(), d_env.data(), n},
+              EdgeResultView{d_free.data(), d_len.data(), d_samples.data()}, params);
+  EdgeResults r;
+  r.free = d_free.to_host();
+  r.free_length_m = d_len.to_host();
+  r.samples = d_samples.to_host();
+  return r;
+}
+
+}  // namespace aerobatch

@@ -1,0 +1,56 @@
+// Batched edge checking: many edges over many envs of one ESDF batch in one parallel_for, on
+// either backend. Each edge is checked by check_edge() of planners/edge_trace.h, whose header
+// states the guarantee (sound against the trilinear interpolant; against the voxel obstacle set
+// when margin >= 0.26 voxel), what "blocked" means (slack < 1e-3 m, or the step budget exhausted)
+// and what free_length_m means for a blocked edge. Results are functions of the unordered pair.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "host/backend.h"
+#include "host/buffer.h"
+#include "kernels/core/vec3.h"
+#include "kernels/esdf/grid.h"
+
+namespace aerobatch {
+
+struct EdgeCheckParams {
+  float robot_radius_m = 0.35f;
+  float margin_m = 0.0f;
+  int32_t max_steps = 512;
+  float clearance_m() const { return robot_radius_m + margin_m; }
+};
+
+// Edges in the worlds' backend memory: a[i], b[i] endpoints, env[i] in [0, worlds.n_envs).
+struct EdgeBatchView {
+  const Vec3* a = nullptr;
+  const Vec3* b = nullptr;
+  const int32_t* env = nullptr;
+  int64_t count = 0;
+};
+
+struct EdgeResultView {
+  uint8_t* free = nullptr;         // 1 free, 0 blocked
+  float* free_length_m = nullptr;  // see planners/edge_trace.h
+  int32_t* samples = nullptr;      // distance queries
+};
+
+// Runs on `backend`; every pointer must live in that backend's memory. Throws InputError for a
+// negative clearance or max_steps < 1. An env index out of range is checked on the host copy
+// only by the host convenience overload below.
+void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchView& edges,
+                 const EdgeResultView& out, const EdgeCheckParams& params);
+
+struct EdgeResults {
+  std::vector<uint8_t> free;
+  std::vector<float> free_length_m;
+  std::vector<int32_t> samples;
+};
+
+// Host convenience: copies the edges to `backend`, checks them, copies the results back.
+EdgeResults check_edges_host(Backend backend, const EsdfBatchView& worlds,
+                             const std::vector<Vec3>& a, const std::vector<Vec3>& b,
+                             const std::vector<int32_t>& env, const EdgeCheckParams& params);
+
+}  // namespace aerobatch

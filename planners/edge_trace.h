@@ -1,0 +1,114 @@
+// One planner edge checked against one env's ESDF: the AB_HD per-edge function that the batched
+// edge checker (planners/edge_check.h) and the planners (planners/rrt_kernel.h) both call.
+//
+// What "free" guarantees. The check sphere-traces the slack field phi(p) = d~(p) - clearance_m
+// along the segment, where d~ is the trilinear interpolant of the half-voxel-shifted ESDF
+// (kernels/trace/esdf_field.h, bit-identical to kernels/esdf/trilinear.h) and clearance_m =
+// robot radius + margin. Each partial derivative of d~ is at most 1 in magnitude, so along a unit
+// direction |d phi / dt| <= |dx| + |dy| + |dz| and the stride slack * inv_l1_lipschitz(dir)
+// (kernels/trace/sphere_trace.h, never longer than the exact bound) cannot step over a point with
+// phi <= 0. A free edge therefore has d~ > clearance_m on the whole closed segment (up to float
+// rounding of d~ itself, about 1e-6 m on these grids):
+//   * sound against the interpolant, always;
+//   * sound against the voxel obstacle set (the union of occupied voxel cubes, robot a ball of
+//     the robot radius) when margin >= 0.26 voxel, since d~ reads at most about 0.26 voxel more
+//     than the true distance to that set (FACTS.md, ARCHITECTURE.md "Soundness contract").
+// "Blocked" is conservative: the trace stops and reports blocked where phi < kEdgeMinSlackM
+// (1e-3 m: near-tangent edges would otherwise take unboundedly many strides) or after max_steps
+// samples without reaching the far endpoint (step budget exhausted => blocked).
+//
+// Direction independence. The endpoints are first put in a canonical order (lexicographic on the
+// IEEE bit patterns of x, then y, then z, compared as unsigned integers), and the trace always
+// runs from the canonical first endpoint, so the verdict, the sample count and the blocking point
+// are functions of the unordered pair {a, b}.
+//
+// free_length_m, measured from the caller's first endpoint `a`:
+//   free edge:    |b - a| (the whole edge);
+//   blocked edge: the distance from `a` to the blocking point the canonical trace stopped at (the
+//                 same physical point whichever order the endpoints are given in). When `a` is the
+//                 canonical first endpoint, all of [a, blocking point) is certified free; when it
+//                 is not, the certified part is the stretch from the blocking point to b, and
+//                 free_length_m is only where the trace stopped (no certification toward a).
+//   A blocked edge whose canonical first endpoint is itself in violation reports the distance
+//   from a to that endpoint (0 or |b - a|).
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/core/host_device.h"
+#include "kernels/core/sampling.h"
+#include "kernels/core/vec3.h"
+#include "kernels/trace/esdf_field.h"
+#include "kernels/trace/sphere_trace.h"
+
+namespace aerobatch {
+
+constexpr float kEdgeMinSlackM = 1e-3f;
+constexpr int32_t kEdgeDefaultMaxSteps = 512;
+
+struct EdgeCheckResult {
+  bool free = false;
+  float free_length_m = 0.0f;
+  int32_t samples = 0;  // field evaluations (distance queries)
+};
+
+namespace edge_trace_detail {
+
+// true when a comes after b in the canonical order
+AB_HD_INLINE bool after(Vec3 a, Vec3 b) {
+  using sampling_detail::float_to_bits;
+  const uint32_t ax = float_to_bits(a.x), bx = float_to_bits(b.x);
+  if (ax != bx) return ax > bx;
+  const uint32_t ay = float_to_bits(a.y), by = float_to_bits(b.y);
+  if (ay != by) return ay > by;
+  return float_to_bits(a.z) > float_to_bits(b.z);
+}
+
+template <class Field>
+struct SlackField {
+  Field field;
+  float clearance_m;
+  AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
+};
+
+}  // namespace edge_trace_detail
+
+// Checks the segment a-b against `field` (a distance functor, e.g. EsdfEnvField) at clearance_m.
+template <class Field>
+AB_HD_INLINE EdgeCheckResult check_edge(const Field& field, Vec3 a, Vec3 b, float clearance_m,
+                                        int32_t max_steps) {
+  using sampling_detail::sqrt_rn;
+  const bool swapped = edge_trace_detail::after(a, b);
+  const Vec3 p0 = swapped ? b : a;
+  const Vec3 p1 = swapped ? a : b;
+  const Vec3 delta = p1 - p0;
+  const float length = sqrt_rn(dot(delta, delta));
+  EdgeCheckResult out;
+  const edge_trace_detail::SlackField<Field> slack{field, clearance_m};
+  if (!(length > 0.0f)) {  // a point
+    const float s = slack(p0);
+    out.samples = 1;
+    out.free = s >= kEdgeMinSlackM;
+    out.free_length_m = 0.0f;
+    return out;
+  }
+  const Vec3 dir = delta * (1.0f / length);
+  SphereTraceParams tp;
+  tp.inv_lipschitz = inv_l1_lipschitz(dir);
+  tp.hit_threshold_m = kEdgeMinSlackM;
+  tp.probe_m = 0.0f;  // no refinement: the first sample below the threshold is the blocking point
+  tp.max_steps = max_steps;
+  tp.refine_steps = 0;
+  const TraceResult tr = sphere_trace(slack, p0, dir, 0.0f, length, tp);
+  out.samples = tr.samples;
+  out.free = tr.status == TraceStatus::kMiss;
+  if (out.free) {
+    out.free_length_m = length;
+  } else {
+    const float t = tr.t_m < length ? tr.t_m : length;
+    out.free_length_m = swapped ? length - t : t;
+  }
+  return out;
+}
+
+}  // namespace aerobatch

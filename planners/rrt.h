@@ -1,0 +1,57 @@
+// Batched RRT / RRT* / Informed RRT* (planners/rrt_kernel.h has the algorithm and its
+// conventions): one independent tree per env, all envs advancing together in one parallel_for.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "envs/maps/named_maps.h"
+#include "envs/world_batch.h"
+#include "host/backend.h"
+#include "kernels/esdf/grid.h"
+#include "planners/rrt_kernel.h"
+
+namespace aerobatch {
+
+enum class PlannerKind : int32_t { kRrt = 0, kRrtStar, kInformed };
+
+const char* planner_name(PlannerKind k);  // "rrt", "rrtstar", "informed"
+// Throws InputError(field, quoted(name), "rrt, rrtstar or informed").
+PlannerKind parse_planner(const std::string& name, const std::string& field = "--planners");
+// params with rewire / informed set for `kind` (other fields kept)
+PlannerParams params_for(PlannerKind kind, PlannerParams base = PlannerParams());
+
+// mu for the radius: the free volume, floored by the volume of the sampling box.
+double radius_volume_m3(double free_volume_m3, Vec3 box_lo_m, Vec3 box_hi_m);
+
+struct PlanResult {
+  PlanStats stats;
+  std::vector<Vec3> path;             // start ... solution node (stats.n_waypoints points)
+  std::vector<HistoryEntry> history;  // each improvement of the best cost, in order
+};
+
+struct PlanBatchResult {
+  std::vector<PlanResult> runs;  // one per problem
+  double wall_ms = 0.0;          // the batch's planning time (host clock, after synchronisation)
+};
+
+// Plans every problem of `problems` against env problems[i].world of `worlds` (which lives on
+// `backend`). Throws InputError for parameters out of range or a world index outside the batch.
+PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
+                           const std::vector<PlanProblem>& problems, const PlannerParams& params);
+
+// The problem of a named map for one run seed: its start and goal, the box of voxel centres as the
+// sampling box, world 0, stream index 0, mu = free voxels * res^3 floored by the box volume.
+PlanProblem problem_for_map(const MapWorld& w, uint64_t seed);
+
+// One problem per env of a family batch: env e plans in world e from its scenario's start to its
+// goal, sampling the box of voxel centres, with RandomStream index = the world's index within its
+// family (so world k's run is the same whatever batch it was generated and planned in), and
+// mu = the world's free volume floored by the box volume.
+std::vector<PlanProblem> problems_for_batch(const WorldBatch& batch, uint64_t seed);
+
+// Throws InputError naming the parameter that is out of range.
+void validate_planner_params(const PlannerParams& p);
+
+}  // namespace aerobatch

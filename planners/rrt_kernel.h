@@ -1,0 +1,414 @@
+// The RRT family for one env, as an AB_HD function object run over a batch by parallel_for:
+// RRT, RRT* (rewire) and Informed RRT* (rewire + informed) are one implementation with flags.
+// One independent tree per env; the body runs one env's planner to completion. No allocation and
+// no std containers inside: trees are structure-of-arrays buffers (n_envs x max_nodes) owned by the
+// host (planners/rrt.h), addressed as node * node_stride + env * env_stride (env-major on the CPU
+// for cache locality, node-major on the GPU so a warp's envs coalesce; arithmetic is identical).
+//
+// Per iteration: (1) sample: with probability goal_bias the goal; else, once a solution of cost c
+// exists and `informed` is set, uniform in the informed prolate spheroid; else uniform in the box
+// of voxel centres. (2) nearest node by brute force (squared distance, lowest index on ties).
+// (3) steer: at most eta toward the sample. (4) edge check nearest -> new (planners/edge_trace.h).
+// With `rewire`: near set = nodes within r(n) of the new point, n = tree size including it;
+// choose the cheapest free parent among them (edges checked lazily, only where they would lower the
+// cost), then rewire every near node whose cost drops through the new node (strictly), with costs
+// of the rewired subtree recomputed from their parents (child lists, stackless traversal).
+//
+// Solution: a node within goal_tolerance_m of the goal; the cost is the path length to that node
+// (the best such node after each iteration; ties keep the lowest index).
+//
+// Informed set. A node x can only lead to a better solution if |x - start| + max(0, |x - goal| -
+// tol) <= c_best, which implies |x - start| + |x - goal| <= c_best + tol: the spheroid sampled has
+// transverse diameter c = c_best + tol (a superset of the exact informed set with a goal region,
+// so no improving sample is excluded), foci start and goal, c_min = |goal - start|, semi-axes c / 2
+// and sqrt(c^2 - c_min^2) / 2. A unit-ball draw (uniform_in_unit_ball) is scaled by the semi-axes
+// and mapped by the Householder reflection H = I - 2 v v^T / (v^T v) taking the x axis onto the
+// start-goal direction (+ - * / sqrt only; a reflection rather than a rotation, which gives the
+// same distribution because the scaled ball is symmetric about its axes). The target is the
+// spheroid intersected with the sampling box: when the spheroid's volume is at most the box's, it
+// is sampled directly and draws outside the box are redrawn; otherwise (a wide spheroid in a flat
+// box, as in the forests early on) the box is sampled and draws outside the spheroid redrawn, as
+// Gammell et al. do. Both are uniform on the intersection. After kInformedAttempts (32) failed
+// draws a plain uniform box sample is taken (never a biased one).
+//
+// RRT* radius r(n) = min(eta, gamma_scale * gamma* * (log n / n)^(1/3)), gamma* = (2 (1 +
+// 1/d))^(1/d) (mu / zeta_3)^(1/d), d = 3, zeta_3 = 4 pi / 3 (Karaman and Frazzoli 2011; OMPL's
+// form). mu is the problem's free volume with the sampling box's volume as a floor
+// (planners/rrt.h): the proof only needs the radius at least the threshold, so a larger mu is safe.
+// log and cbrt are det_log / det_cbrt (kernels/core/det_math.h), bitwise equal on CPU and GPU.
+//
+// Random numbers: RandomStream{problem.seed, kPurposePlanner}, counter index problem.stream_index,
+// draw = a running block counter of this env: a result depends only on (problem, params, world),
+// never on the batch, the thread count or the backend.
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/core/det_math.h"
+#include "kernels/core/host_device.h"
+#include "kernels/core/philox.h"
+#include "kernels/core/sampling.h"
+#include "kernels/core/vec3.h"
+#include "kernels/esdf/grid.h"
+#include "kernels/trace/esdf_field.h"
+#include "planners/edge_trace.h"
+
+namespace aerobatch {
+
+constexpr uint32_t kPurposePlanner = 0x504C414Eu;  // "PLAN"
+constexpr int32_t kInformedAttempts = 32;
+constexpr float kNoCost = 3.0e38f;
+
+struct PlannerParams {
+  int32_t iterations = 4000;
+  float eta_m = 2.0f;  // steering step and the cap on the RRT* radius
+  float goal_bias = 0.05f;
+  float goal_tolerance_m = 1.0f;
+  float robot_radius_m = 0.35f;
+  float margin_m = 0.0f;  // clearance = robot radius + margin (0.13 m = 0.26 voxel at 0.5 m
+                          // makes the checks sound against the voxel obstacle set)
+  float gamma_scale = 1.1f;
+  bool rewire = false;
+  bool informed = false;
+  bool stop_at_first = false;
+  int32_t max_waypoints = 1024;  // path output per env (longer paths keep the first ones)
+  int32_t max_history = 256;     // anytime history per env (the last slot always holds the final)
+  int32_t max_trace_steps = kEdgeDefaultMaxSteps;
+};
+
+struct PlanProblem {
+  Vec3 start_m, goal_m;
+  Vec3 box_lo_m, box_hi_m;  // sampling box
+  int32_t world = 0;        // env of the ESDF batch to plan in
+  uint64_t seed = 0;
+  uint64_t stream_index = 0;
+  double mu_m3 = 0.0;  // free volume used by the radius (floored by the box volume)
+};
+
+struct PlanStats {
+  uint8_t success = 0;
+  uint8_t path_truncated = 0;
+  uint8_t history_truncated = 0;
+  float cost_m = 0.0f;
+  int32_t iterations = 0;
+  int32_t nodes = 0;
+  int32_t rewires = 0;
+  int32_t first_solution_iteration = -1;
+  int32_t n_waypoints = 0;
+  int32_t n_history = 0;
+  int64_t edge_checks = 0;
+  int64_t distance_queries = 0;
+};
+
+struct HistoryEntry {
+  int32_t iteration;
+  float cost_m;
+};
+
+// gamma* of RRT* in 3-D for free volume mu (m^3), with det_cbrt.
+AB_HD_INLINE double rrt_gamma_star(double mu_m3) {
+  const double zeta3 = 4.0 * kDetPi / 3.0;
+  return det_cbrt(2.0 * (1.0 + 1.0 / 3.0)) * det_cbrt(mu_m3 / zeta3);
+}
+
+// r(n) = min(eta, gamma * (log n / n)^(1/3)), gamma = gamma_scale * gamma*; n >= 1.
+AB_HD_INLINE float rrt_star_radius(double gamma, int32_t n, float eta_m) {
+  const double dn = double(n);
+  const double r = gamma * det_cbrt(det_log(dn) / dn);
+  return r < double(eta_m) ? float(r) : eta_m;
+}
+
+// The informed spheroid's frame for foci start and goal: centre, c_min and the Householder vector
+// taking the x axis onto the start-goal direction.
+struct InformedFrame {
+  Vec3 centre;
+  Vec3 hv;
+  float hv2 = 1.0f;
+  float c_min = 0.0f;
+};
+
+AB_HD_INLINE InformedFrame informed_frame(Vec3 start, Vec3 goal) {
+  InformedFrame f;
+  const Vec3 gs = goal - start;
+  f.c_min = sampling_detail::sqrt_rn(dot(gs, gs));
+  f.centre = (start + goal) * 0.5f;
+  const Vec3 axis = f.c_min > 0.0f ? gs * (1.0f / f.c_min) : make_vec3(1.0f, 0.0f, 0.0f);
+  // v = e1 + axis (maps e1 to -axis) when axis.x > 0, else e1 - axis (maps e1 to axis)
+  f.hv = axis.x > 0.0f ? make_vec3(1.0f + axis.x, axis.y, axis.z)
+                       : make_vec3(1.0f - axis.x, -axis.y, -axis.z);
+  f.hv2 = dot(f.hv, f.hv);
+  return f;
+}
+
+// A point u of the unit ball mapped into the spheroid of transverse diameter c (>= c_min): scaled
+// by the semi-axes c / 2 and sqrt(c^2 - c_min^2) / 2, reflected by H, moved to the centre.
+AB_HD_INLINE Vec3 spheroid_point(const InformedFrame& f, float c, Vec3 u) {
+  using sampling_detail::sqrt_rn;
+  const float c2 = c * c - f.c_min * f.c_min;
+  const float r1 = 0.5f * c, r2 = 0.5f * sqrt_rn(c2 > 0.0f ? c2 : 0.0f);
+  const Vec3 sc = make_vec3(u.x * r1, u.y * r2, u.z * r2);
+  const float k = 2.0f * dot(f.hv, sc) / f.hv2;
+  return f.centre + (sc - f.hv * k);
+}
+
+struct TreeView {
+  float *x, *y, *z, *cost;
+  int32_t *parent, *first_child, *next_sibling;
+  uint8_t* in_goal;
+  int32_t* near_idx;
+  float* near_d;
+  int64_t node_stride, env_stride;
+};
+
+struct RrtBody {
+  EsdfBatchView worlds;
+  const PlanProblem* problems;
+  PlannerParams params;
+  TreeView tree;
+  PlanStats* stats;
+  Vec3* waypoints;        // n_envs x max_waypoints
+  HistoryEntry* history;  // n_envs x max_history
+
+  AB_HD void operator()(int64_t e) const {
+    using namespace sampling_detail;
+    const PlanProblem pr = problems[e];
+    const PlannerParams& P = params;
+    const EsdfEnvField<> field = esdf_env_field<>(worlds, pr.world);
+    const float clearance = P.robot_radius_m + P.margin_m;
+    const TreeView& T = tree;
+    const int64_t base = e * T.env_stride;
+    const int64_t ns = T.node_stride;
+    PlanStats st;
+    const float tol = P.goal_tolerance_m;
+    const Vec3 goal = pr.goal_m;
+
+    // root
+    int32_t n = 1;
+    T.x[base] = pr.start_m.x;
+    T.y[base] = pr.start_m.y;
+    T.z[base] = pr.start_m.z;
+    T.cost[base] = 0.0f;
+    T.parent[base] = -1;
+    T.first_child[base] = -1;
+    T.next_sibling[base] = -1;
+    const Vec3 sg = pr.start_m - goal;
+    T.in_goal[base] = dot(sg, sg) <= tol * tol ? 1 : 0;
+    int32_t best = T.in_goal[base] ? 0 : -1;
+    float best_cost = best == 0 ? 0.0f : kNoCost;
+    if (best == 0) {
+      st.first_solution_iteration = 0;
+      push_history(e, &st, 0, 0.0f);
+    }
+
+    const double gamma = double(P.gamma_scale) * rrt_gamma_star(pr.mu_m3);
+    const InformedFrame frame = informed_frame(pr.start_m, goal);
+    const float c_min = frame.c_min;
+    const RandomStream rs{pr.seed, kPurposePlanner};
+    uint32_t draw = 0;
+    const Vec3 lo = pr.box_lo_m, hi = pr.box_hi_m;
+    const float box_volume = (hi.x - lo.x) * (hi.y - lo.y) * (hi.z - lo.z);
+
+    for (int32_t it = 0; it < P.iterations; ++it) {
+      if (P.stop_at_first && best >= 0) break;
+      st.iterations = it + 1;
+      // (1) sample
+      const Philox4x32Counter blk = rs.draw4(pr.stream_index, draw++);
+      Vec3 xr;
+      if (uniform_float(blk.v[3]) < P.goal_bias) {
+        xr = goal;
+      } else if (P.informed && best >= 0) {
+        const float c = best_cost + tol;
+        const float c2 = c * c - c_min * c_min;
+        const float r1 = 0.5f * c, r2 = 0.5f * sqrt_rn(c2 > 0.0f ? c2 : 0.0f);
+        // draw from the smaller of the two sets, reject by the other
+        const float ellipsoid_volume = (4.0f / 3.0f) * 3.14159265f * r1 * r2 * r2;
+        const bool from_spheroid = ellipsoid_volume <= box_volume;
+        bool accepted = false;
+        for (int32_t attempt = 0; attempt < kInformedAttempts && !accepted; ++attempt) {
+          if (from_spheroid) {
+            uint32_t used = 0;
+            const Vec3 u = uniform_in_unit_ball(rs, pr.stream_index, draw, &used);
+            draw += used;
+            xr = spheroid_point(frame, c, u);
+            accepted = inside(xr, lo, hi);
+          } else {
+            xr = uniform_in_box(lo, hi, rs.draw4(pr.stream_index, draw++));
+            const Vec3 ds = xr - pr.start_m, dg = xr - goal;
+            accepted = sqrt_rn(dot(ds, ds)) + sqrt_rn(dot(dg, dg)) <= c;
+          }
+        }
+        if (!accepted) xr = uniform_in_box(lo, hi, rs.draw4(pr.stream_index, draw++));
+      } else {
+        xr = uniform_in_box(lo, hi, blk);
+      }
+      // (2) nearest
+      int32_t near_i = 0;
+      float best_d2 = kNoCost;
+      for (int32_t i = 0; i < n; ++i) {
+        const float d2 = dist2(i, base, ns, xr);
+        if (d2 < best_d2) {
+          best_d2 = d2;
+          near_i = i;
+        }
+      }
+      const float d_near = sqrt_rn(best_d2);
+      if (!(d_near > 0.0f)) continue;
+      // (3) steer
+      const Vec3 xn = node(near_i, base, ns);
+      const Vec3 x_new = d_near > P.eta_m ? xn + (xr - xn) * (P.eta_m / d_near) : xr;
+      // (4) edge check
+      if (!edge_free(field, xn, x_new, clearance, &st)) continue;
+      const Vec3 dn = x_new - xn;
+      int32_t parent = near_i;
+      float c_new = T.cost[base + near_i * ns] + sqrt_rn(dot(dn, dn));
+      int32_t n_near = 0;
+      if (P.rewire) {
+        const float r = rrt_star_radius(gamma, n + 1, P.eta_m);
+        const float r2 = r * r;
+        for (int32_t i = 0; i < n; ++i) {
+          const float d2 = dist2(i, base, ns, x_new);
+          if (d2 <= r2) {
+            T.near_idx[base + n_near * ns] = i;
+            T.near_d[base + n_near * ns] = sqrt_rn(d2);
+            ++n_near;
+          }
+        }
+        for (int32_t k = 0; k < n_near; ++k) {
+          const int32_t j = T.near_idx[base + k * ns];
+          if (j == near_i) continue;
+          const float c = T.cost[base + j * ns] + T.near_d[base + k * ns];
+          if (!(c < c_new)) continue;
+          if (edge_free(field, node(j, base, ns), x_new, clearance, &st)) {
+            parent = j;
+            c_new = c;
+          }
+        }
+      }
+      // add the node
+      const int32_t id = n++;
+      const int64_t o = base + id * ns;
+      T.x[o] = x_new.x;
+      T.y[o] = x_new.y;
+      T.z[o] = x_new.z;
+      T.cost[o] = c_new;
+      T.parent[o] = parent;
+      T.first_child[o] = -1;
+      T.next_sibling[o] = T.first_child[base + parent * ns];
+      T.first_child[base + parent * ns] = id;
+      const Vec3 dg = x_new - goal;
+      T.in_goal[o] = dot(dg, dg) <= tol * tol ? 1 : 0;
+      bool rescan = false;
+      if (T.in_goal[o] && c_new < best_cost) {
+        best = id;
+        best_cost = c_new;
+      }
+      if (P.rewire) {
+        for (int32_t k = 0; k < n_near; ++k) {
+          const int32_t j = T.near_idx[base + k * ns];
+          if (j == parent) continue;
+          const float c = c_new + T.near_d[base + k * ns];
+          if (!(c < T.cost[base + j * ns])) continue;
+          if (!edge_free(field, x_new, node(j, base, ns), clearance, &st)) continue;
+          reparent(j, id, base, ns, c);
+          ++st.rewires;
+          rescan = true;
+        }
+      }
+      if (rescan) {
+        for (int32_t i = 0; i < n; ++i) {
+          if (!T.in_goal[base + i * ns]) continue;
+          const float c = T.cost[base + i * ns];
+          if (c < best_cost || (c == best_cost && i < best)) {
+            best_cost = c;
+            best = i;
+          }
+        }
+      }
+      const float prev = st.n_history > 0 ? history_last(e, st) : kNoCost;
+      if (best >= 0 && best_cost < prev) {
+        if (st.first_solution_iteration < 0) st.first_solution_iteration = it + 1;
+        push_history(e, &st, it + 1, best_cost);
+      }
+    }
+    st.nodes = n;
+    if (best >= 0) {
+      st.success = 1;
+      st.cost_m = best_cost;
+      int32_t len = 0;
+      for (int32_t i = best; i >= 0; i = T.parent[base + i * ns]) ++len;
+      const int32_t keep = len < P.max_waypoints ? len : P.max_waypoints;
+      st.path_truncated = len > keep ? 1 : 0;
+      st.n_waypoints = keep;
+      int32_t depth = len - 1;  // position of node i counted from the start
+      Vec3* wp = waypoints + e * int64_t(P.max_waypoints);
+      for (int32_t i = best; i >= 0; i = T.parent[base + i * ns], --depth)
+        if (depth < keep) wp[depth] = node(i, base, ns);
+    }
+    stats[e] = st;
+  }
+
+ private:
+  AB_HD_INLINE Vec3 node(int32_t i, int64_t base, int64_t ns) const {
+    const int64_t o = base + i * ns;
+    return make_vec3(tree.x[o], tree.y[o], tree.z[o]);
+  }
+  AB_HD_INLINE float dist2(int32_t i, int64_t base, int64_t ns, Vec3 p) const {
+    const int64_t o = base + i * ns;
+    const float dx = tree.x[o] - p.x, dy = tree.y[o] - p.y, dz = tree.z[o] - p.z;
+    return dx * dx + dy * dy + dz * dz;
+  }
+  AB_HD_INLINE static bool inside(Vec3 p, Vec3 lo, Vec3 hi) {
+    return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+  }
+  template <class Field>
+  AB_HD_INLINE bool edge_free(const Field& f, Vec3 a, Vec3 b, float clearance,
+                              PlanStats* st) const {
+    const EdgeCheckResult r = check_edge(f, a, b, clearance, params.max_trace_steps);
+    ++st->edge_checks;
+    st->distance_queries += r.samples;
+    return r.free;
+  }
+  AB_HD_INLINE float history_last(int64_t e, const PlanStats& st) const {
+    return history[e * int64_t(params.max_history) + (st.n_history - 1)].cost_m;
+  }
+  AB_HD_INLINE void push_history(int64_t e, PlanStats* st, int32_t it, float cost) const {
+    if (params.max_history < 1) return;
+    int32_t slot = st->n_history;
+    if (slot >= params.max_history) {
+      slot = params.max_history - 1;
+      st->history_truncated = 1;
+    } else {
+      ++st->n_history;
+    }
+    history[e * int64_t(params.max_history) + slot] = HistoryEntry{it, cost};
+  }
+  // j's parent becomes p with cost c; the subtree below j gets its costs recomputed
+  AB_HD_INLINE void reparent(int32_t j, int32_t p, int64_t base, int64_t ns, float c) const {
+    const TreeView& T = tree;
+    const int32_t old = T.parent[base + j * ns];
+    // unlink j from old's child list
+    int32_t* link = &T.first_child[base + old * ns];
+    while (*link != j) link = &T.next_sibling[base + *link * ns];
+    *link = T.next_sibling[base + j * ns];
+    T.parent[base + j * ns] = p;
+    T.next_sibling[base + j * ns] = T.first_child[base + p * ns];
+    T.first_child[base + p * ns] = j;
+    T.cost[base + j * ns] = c;
+    // stackless pre-order walk of j's subtree
+    int32_t cur = T.first_child[base + j * ns];
+    while (cur >= 0) {
+      const int32_t par = T.parent[base + cur * ns];
+      const Vec3 d = node(cur, base, ns) - node(par, base, ns);
+      T.cost[base + cur * ns] = T.cost[base + par * ns] + sampling_detail::sqrt_rn(dot(d, d));
+      if (T.first_child[base + cur * ns] >= 0) {
+        cur = T.first_child[base + cur * ns];
+        continue;
+      }
+      while (cur != j && T.next_sibling[base + cur * ns] < 0) cur = T.parent[base + cur * ns];
+      if (cur == j) break;
+      cur = T.next_sibling[base + cur * ns];
+    }
+  }
+};
+
+}  // namespace aerobatch

@@ -1,0 +1,255 @@
+// Batched edge checks: never "free" where dense sampling of the interpolant (1/64 voxel, double,
+// tests/support/dense_edge_check) finds the clearance violated, over >= 1e5 random, grazing and
+// thin-wall edges; the verdict does not depend on the endpoint order; the batch does not matter.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "envs/maps/named_maps.h"
+#include "planners/edge_check.h"
+#include "tests/support/backends.h"
+#include "tests/support/dense_edge_check.h"
+
+namespace aerobatch {
+namespace {
+
+using testing::DenseGrid;
+
+struct EdgeSet {
+  std::vector<Vec3> a, b;
+  std::vector<int32_t> env;
+};
+
+// Float rounding of the library's float interpolant against the double reference.
+constexpr double kRoundingM = 2e-5;
+
+std::array<double, 3> d3(Vec3 p) { return {double(p.x), double(p.y), double(p.z)}; }
+
+struct Worlds {
+  std::vector<MapWorld> maps;
+  Buffer<float> esdf;  // the maps' fields as one batch (same grid shape required)
+  std::vector<std::vector<float>> host;
+};
+
+// forest_sparse and forest_dense as envs 0 and 1 of one batch
+Worlds forest_batch(Backend b) {
+  Worlds w;
+  w.maps.push_back(build_named_map(b, NamedMap::kForestSparse));
+  w.maps.push_back(build_named_map(b, NamedMap::kForestDense));
+  const int64_t v = w.maps[0].spec.shape.voxels();
+  std::vector<float> all;
+  for (const MapWorld& m : w.maps) {
+    w.host.push_back(m.esdf.to_host());
+    all.insert(all.end(), w.host.back().begin(), w.host.back().end());
+  }
+  w.esdf = buffer_from_host(b, all);
+  (void)v;
+  return w;
+}
+
+EsdfBatchView view_of(const Worlds& w) {
+  EsdfBatchView v = w.maps[0].view();
+  v.distance_m = w.esdf.data();
+  v.n_envs = int64_t(w.maps.size());
+  return v;
+}
+
+EdgeSet forest_edges(int64_t n_random, uint32_t seed) {
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<double> ux(0.0, 39.5), uz(0.0, 11.5), ul(0.05, 4.0), un(-1.0, 1.0),
+      uu(0.0, 1.0);
+  EdgeSet e;
+  for (int64_t i = 0; i < n_random; ++i) {
+    const Vec3 a = make_vec3(float(ux(g)), float(ux(g)), float(uz(g)));
+    double dx = un(g), dy = un(g), dz = 0.3 * un(g);
+    const double s = ul(g) / std::sqrt(dx * dx + dy * dy + dz * dz + 1e-12);
+    e.a.push_back(a);
+    e.b.push_back(make_vec3(float(a.x + dx * s), float(a.y + dy * s), float(a.z + dz * s)));
+    e.env.push_back(int32_t(i & 1));
+  }
+  // grazing: horizontal edges passing each cylinder at radius + clearance + delta, |delta| small
+  const double clearance = 0.35;
+  for (int env = 0; env < 2; ++env) {
+    const std::vector<Cylinder> cyl =
+        named_map_cylinders(env == 0 ? NamedMap::kForestSparse : NamedMap::kForestDense);
+    for (const Cylinder& c : cyl)
+      for (int k = 0; k < 200; ++k) {
+        const double ang = 2.0 * M_PI * uu(g);
+        const double delta = (uu(g) - 0.5) * 0.6;  // -0.3 .. 0.3 m about tangency
+        const double off = double(c.radius_m) + clearance + delta;
+        const double px = c.x_m + off * std::cos(ang), py = c.y_m + off * std::sin(ang);
+        const double tx = -std::sin(ang), ty = std::cos(ang);  // tangent direction
+        const double half = 0.2 + 1.8 * uu(g), z = 0.5 + 10.5 * uu(g);
+        const double shift = (uu(g) - 0.5) * half;
+        e.a.push_back(
+            make_vec3(float(px + tx * (shift - half)), float(py + ty * (shift - half)), float(z)));
+        e.b.push_back(
+            make_vec3(float(px + tx * (shift + half)), float(py + ty * (shift + half)), float(z)));
+        e.env.push_back(env);
+      }
+  }
+  return e;
+}
+
+// Every free edge is free under dense sampling; returns the number of free edges.
+int64_t expect_sound(const EdgeSet& e, const EdgeResults& r, const std::vector<DenseGrid>& grids,
+                     double clearance) {
+  int64_t free = 0;
+  for (size_t i = 0; i < e.a.size(); ++i) {
+    if (!r.free[i]) continue;
+    ++free;
+    const double m = testing::dense_min_along(grids[size_t(e.env[i])], d3(e.a[i]), d3(e.b[i]));
+    EXPECT_GE(m, clearance - kRoundingM) << "edge " << i << " certified free, dense min " << m;
+    if (m < clearance - kRoundingM) return free;
+  }
+  return free;
+}
+
+TEST(EdgeCheck, SoundOnForestsIncludingGrazing) {
+  const Backend b = Backend::kCpu;
+  const Worlds w = forest_batch(b);
+  std::vector<DenseGrid> grids;
+  for (const auto& h : w.host) grids.push_back(DenseGrid{h.data(), 80, 80, 24, 0.5, {0, 0, 0}});
+  const EdgeSet e = forest_edges(80000, 99);
+  ASSERT_GE(e.a.size(), 100000u);
+  EdgeCheckParams p;
+  const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
+  const int64_t free = expect_sound(e, r, grids, p.clearance_m());
+  // the set is not trivial: both verdicts occur, also among the grazing edges
+  EXPECT_GT(free, 20000);
+  EXPECT_LT(free, int64_t(e.a.size()) - 10000);
+  int64_t grazing_free = 0;
+  for (size_t i = 80000; i < e.a.size(); ++i) grazing_free += r.free[i];
+  EXPECT_GT(grazing_free, 1000);
+  EXPECT_LT(grazing_free, int64_t(e.a.size()) - 80000 - 1000);
+}
+
+TEST(EdgeCheck, SoundOnTheWindowsThinWall) {
+  const Backend b = Backend::kCpu;
+  const MapWorld w = build_named_map(b, NamedMap::kWindow);
+  const std::vector<float> h = w.esdf.to_host();
+  const std::vector<DenseGrid> grids{DenseGrid{h.data(), 80, 60, 24, 0.5, {0, 0, 0}}};
+  std::mt19937_64 g(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  EdgeSet e;
+  for (int i = 0; i < 40000; ++i) {
+    // crossing x = 20 near the window's rim: y in 11..19, z in 2..10
+    const double y0 = 11 + 8 * u(g), z0 = 2 + 8 * u(g), y1 = y0 + (u(g) - 0.5),
+                 z1 = z0 + (u(g) - 0.5);
+    const double half = 0.1 + 1.9 * u(g);
+    e.a.push_back(make_vec3(float(20 - half), float(y0), float(z0)));
+    e.b.push_back(make_vec3(float(20 + half), float(y1), float(z1)));
+    e.env.push_back(0);
+  }
+  for (float margin : {0.0f, 0.13f}) {
+    EdgeCheckParams p;
+    p.margin_m = margin;
+    const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
+    const int64_t free = expect_sound(e, r, grids, p.clearance_m());
+    EXPECT_GT(free, 100);
+    EXPECT_LT(free, 39000);
+  }
+}
+
+TEST(EdgeCheck, SoundWithMarginAgainstTheVoxelObstacles) {
+  // margin 0.26 voxel: a free edge keeps robot radius from every occupied voxel cube
+  const Backend b = Backend::kCpu;
+  const MapWorld w = build_named_map(b, NamedMap::kForestDense);
+  const std::vector<uint8_t> occ = named_map_occupancy(NamedMap::kForestDense);
+  const EdgeSet all = forest_edges(6000, 17);
+  EdgeSet e;
+  for (size_t i = 0; i < all.a.size(); ++i)
+    if (all.env[i] == 1) {
+      e.a.push_back(all.a[i]);
+      e.b.push_back(all.b[i]);
+      e.env.push_back(0);
+    }
+  EdgeCheckParams p;
+  p.margin_m = 0.13f;
+  const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
+  // occupied columns (the forest is full height): distance from a point to a voxel square in xy
+  std::vector<std::array<int, 2>> cols;
+  for (int j = 0; j < 80; ++j)
+    for (int i = 0; i < 80; ++i)
+      if (occ[size_t(j * 80 + i)]) cols.push_back({i, j});
+  int64_t checked = 0;
+  for (size_t k = 0; k < e.a.size(); ++k) {
+    if (!r.free[k]) continue;
+    const std::array<double, 3> a = d3(e.a[k]), bb = d3(e.b[k]);
+    const double len = std::hypot(bb[0] - a[0], bb[1] - a[1], bb[2] - a[2]);
+    const int n = std::max(1, int(std::ceil(len / 0.01)));
+    double worst = 1e9;
+    for (int s = 0; s <= n; ++s) {
+      const double t = double(s) / n, x = a[0] + (bb[0] - a[0]) * t, y = a[1] + (bb[1] - a[1]) * t;
+      for (const auto& c : cols) {
+        const double dx = std::max(0.0, std::fabs(x - c[0] * 0.5) - 0.25);
+        const double dy = std::max(0.0, std::fabs(y - c[1] * 0.5) - 0.25);
+        worst = std::min(worst, std::hypot(dx, dy));
+      }
+    }
+    ASSERT_GE(worst, 0.35 - 0.01) << "edge " << k;  // 0.01 m: the sampling spacing
+    if (++checked >= 1500) break;
+  }
+  EXPECT_GT(checked, 200);
+}
+
+TEST(EdgeCheck, DirectionIndependentAndBatchIndependent) {
+  const Backend b = Backend::kCpu;
+  const Worlds w = forest_batch(b);
+  const EdgeSet e = forest_edges(20000, 3);
+  EdgeCheckParams p;
+  const EdgeResults fwd = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
+  const EdgeResults rev = check_edges_host(b, view_of(w), e.b, e.a, e.env, p);
+  for (size_t i = 0; i < e.a.size(); ++i) {
+    ASSERT_EQ(fwd.free[i], rev.free[i]) << i;
+    ASSERT_EQ(fwd.samples[i], rev.samples[i]) << i;
+    const float len = std::sqrt((e.b[i].x - e.a[i].x) * (e.b[i].x - e.a[i].x) +
+                                (e.b[i].y - e.a[i].y) * (e.b[i].y - e.a[i].y) +
+                                (e.b[i].z - e.a[i].z) * (e.b[i].z - e.a[i].z));
+    // the blocking point is the same physical point: the two free lengths add up to the length
+    if (!fwd.free[i]) {
+      ASSERT_NEAR(fwd.free_length_m[i] + rev.free_length_m[i], len, 1e-4f) << i;
+    } else {
+      ASSERT_NEAR(fwd.free_length_m[i], len, 1e-4f);
+    }
+  }
+  // one edge alone gives the same answer as in the batch
+  for (size_t i = 0; i < e.a.size(); i += 997) {
+    const EdgeResults one = check_edges_host(b, view_of(w), {e.a[i]}, {e.b[i]}, {e.env[i]}, p);
+    EXPECT_EQ(one.free[0], fwd.free[i]);
+    EXPECT_EQ(one.free_length_m[0], fwd.free_length_m[i]);
+    EXPECT_EQ(one.samples[0], fwd.samples[i]);
+  }
+  // on every backend the same bits
+  for (Backend other : testing::backends_under_test()) {
+    if (other == b) continue;
+    const Worlds wo = forest_batch(other);
+    const EdgeResults o = check_edges_host(other, view_of(wo), e.a, e.b, e.env, p);
+    EXPECT_EQ(o.free, fwd.free);
+    EXPECT_EQ(o.free_length_m, fwd.free_length_m);
+    EXPECT_EQ(o.samples, fwd.samples);
+  }
+}
+
+TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
+  const Backend b = Backend::kCpu;
+  const MapWorld w = build_named_map(b, NamedMap::kWindow);
+  EdgeCheckParams p;
+  // along the wall, 1 m in front of it: free, but strides are short (about 0.65 m of slack)
+  const Vec3 a = make_vec3(19, 1, 11), c = make_vec3(19, 12, 11);
+  EXPECT_EQ(check_edges_host(b, w.view(), {a}, {c}, {0}, p).free[0], 1);
+  p.max_steps = 3;  // cannot reach the far end in three strides
+  const EdgeResults r = check_edges_host(b, w.view(), {a}, {c}, {0}, p);
+  EXPECT_EQ(r.free[0], 0);
+  EXPECT_EQ(r.samples[0], 3);
+  p.max_steps = 0;
+  EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), std::exception);
+  p = EdgeCheckParams();
+  EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {3}, p), std::exception);
+}
+
+}  // namespace
+}  // namespace aerobatch
