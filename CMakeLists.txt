@@ -156,3 +156,14 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/aerobatchConfigVersion.cm
 install(FILES ${PROJECT_BINARY_DIR}/aerobatchConfig.cmake
   ${PROJECT_BINARY_DIR}/aerobatchConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/aerobatch)
+
+# ---- quadrotor dynamics (issue 5): vehicles, batched stepping, minimum-snap trajectories --------
+# Kept in its own library (not in the exported package yet); tests, bench and CLI link it.
+set(AEROBATCH_DYNAMICS_KERNEL_SOURCES envs/vehicles/quad_batch.cpp)
+set_source_files_properties(${AEROBATCH_DYNAMICS_KERNEL_SOURCES} PROPERTIES
+  LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
+add_library(aerobatch_dynamics STATIC ${AEROBATCH_DYNAMICS_KERNEL_SOURCES}
+  envs/vehicles/vehicle.cpp planners/trajectory/min_snap.cpp planners/trajectory/reference.cpp)
+target_link_libraries(aerobatch_dynamics PUBLIC aerobatch_host)
+target_sources(aerobatch_cli PRIVATE tools/cli/cmd_track.cpp)
+target_link_libraries(aerobatch_cli PRIVATE aerobatch_dynamics)

@@ -11,5 +11,6 @@ void add_esdf_command(CLI::App& app);
 void add_render_command(CLI::App& app);
 void add_plan_command(CLI::App& app);
 void add_sweep_command(CLI::App& app);
+void add_track_command(CLI::App& app);
 
 }  // namespace aerobatch::cli

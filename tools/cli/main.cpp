@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   aerobatch::cli::add_render_command(app);
   aerobatch::cli::add_plan_command(app);
   aerobatch::cli::add_sweep_command(app);
+  aerobatch::cli::add_track_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,109 @@
+// Benchmark: batched quadrotor steps (SE(3) control + flatness feed-forward + desaturating mixer,
+// then RK4 with motor lag and drag) at 1e4, 1e5 and 1e6 envs, on the CPU backend and on CUDA when
+// present at run time. Reports env-steps per second, the bytes one env-step must move (SoA state
+// read + write, parameters read, error accumulators read + write, divided by the substeps of a
+// launch), the floor those bytes imply at the copy bandwidth measured in the same process, and
+// the ratio to it. The CUDA state after the timed runs is checked bit for bit against the CPU's.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "bench/bench_timing.h"
+#include "envs/vehicles/quad_batch.h"
+#include "envs/vehicles/vehicle.h"
+#include "host/device_info.h"
+#include "planners/trajectory/reference.h"
+
+using namespace aerobatch;
+
+namespace {
+
+// Host memcpy bandwidth (read + write) of a 256 MiB buffer: the CPU floor's ceiling.
+double host_copy_bandwidth_gbps() {
+  const size_t bytes = size_t(256) << 20;
+  std::vector<char> a(bytes, 1), b(bytes, 0);
+  double best = 1e30;
+  for (int r = 0; r < 5; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::memcpy(b.data(), a.data(), bytes);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (s < best) best = s;
+  }
+  return 2.0 * double(bytes) / (best * 1e9);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_dynamics: batched quadrotor control + RK4 steps"};
+  int reps = 20, substeps = 1;
+  std::vector<int64_t> sizes{10000, 100000, 1000000};
+  std::string vehicle = "crazyflie", json_path = "bench_dynamics.json";
+  app.add_option("--reps", reps, "timed repetitions per size");
+  app.add_option("--substeps", substeps, "integrator steps per launch (control once per launch)");
+  app.add_option("--sizes", sizes, "env counts");
+  app.add_option("--vehicle", vehicle, "crazyflie or hummingbird");
+  app.add_option("--json", json_path, "JSON output");
+  CLI11_PARSE(app, argc, argv);
+
+  const VehiclePreset v = vehicle_preset(vehicle);
+  const dyn::Se3Gains<float> gains = float_gains(v.gains);
+  AnalyticReference ref;
+  ref.kind = "figure8";
+  const float dt = 0.002f;
+  const DeviceInfo dev = device_info();
+  const bool cuda = cuda_available();
+  const double bw_cpu = host_copy_bandwidth_gbps();
+  const double bw_gpu = cuda ? bench::copy_bandwidth_gbps(reps) : 0.0;
+  const double bytes_per_step = double(QuadBatch::bytes_per_env_launch(true)) / substeps;
+  nlohmann::json out;
+  out["device"] = dev.present ? dev.name : "none";
+  out["workload"] = {{"vehicle", vehicle}, {"substeps", substeps}, {"dt", dt}, {"reps", reps},
+                     {"bytes_per_env_step", bytes_per_step}};
+  std::printf("bench_dynamics: %s, RK4 + SE(3) + mixer + motor lag, %d substep(s)/launch, %d reps, "
+              "device: %s\n", vehicle.c_str(), substeps, reps, dev.present ? dev.name.c_str() : "none");
+  std::printf("copy bandwidth (read + write): host %.1f GB/s%s; %.1f bytes per env-step\n", bw_cpu,
+              cuda ? (", device " + std::to_string(int(bw_gpu)) + " GB/s").c_str() : "", bytes_per_step);
+  std::printf("%-8s %10s %10s %10s %10s %14s %10s %8s\n", "backend", "envs", "median ms", "min ms",
+              "max ms", "env-steps/s", "floor ms", "x floor");
+  std::vector<Backend> backends{Backend::kCpu};
+  if (cuda) backends.push_back(Backend::kCuda);
+  for (int64_t n : sizes) {
+    const std::vector<dyn::QuadParams<float>> params = batch_params(v.params, n, true, Randomization{}, 1);
+    std::vector<std::vector<float>> finals;
+    for (Backend b : backends) {
+      QuadBatch batch(b, params);
+      const dyn::FlatOutput<double> f0 = ref.flat(0.0);
+      batch.reset_hover(dyn::v3(float(f0.p.x), float(f0.p.y), float(f0.p.z)));
+      int64_t k = 0;
+      const bench::Stats st = bench::time_reps(b, reps, [&] {
+        batch.step_controlled(cast_flat<float>(ref.flat(double(k++) * dt * substeps)), gains, dt,
+                              substeps, dyn::Integrator::kRk4);
+      });
+      finals.push_back(batch.state());
+      const double env_steps = double(n) * substeps;
+      const double bw = b == Backend::kCuda ? bw_gpu : bw_cpu;
+      const double floor_ms = bw > 0 ? env_steps * bytes_per_step / (bw * 1e6) : 0.0;
+      std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.3e %10.3f %8.1f\n", backend_name(b),
+                  static_cast<long long>(n), st.median_ms, st.min_ms, st.max_ms,
+                  env_steps / (st.median_ms * 1e-3), floor_ms, floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
+      out["runs"].push_back({{"backend", backend_name(b)}, {"envs", n}, {"median_ms", st.median_ms},
+                             {"min_ms", st.min_ms}, {"max_ms", st.max_ms},
+                             {"env_steps_per_s", env_steps / (st.median_ms * 1e-3)},
+                             {"floor_ms", floor_ms}});
+    }
+    if (finals.size() == 2) {
+      const bool same = finals[0].size() == finals[1].size() &&
+                        std::memcmp(finals[0].data(), finals[1].data(), finals[0].size() * sizeof(float)) == 0;
+      std::printf("  %lld envs: CUDA == CPU bitwise: %s\n", static_cast<long long>(n), same ? "yes" : "NO");
+      out["bitwise_equal"][std::to_string(n)] = same;
+    }
+  }
+  std::ofstream(json_path) << out.dump(2) << "\n";
+  return 0;
+}

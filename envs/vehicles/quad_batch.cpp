@@ -1,0 +1,79 @@
+#include "envs/vehicles/quad_batch.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "host/parallel_for.h"
+
+namespace aerobatch {
+
+QuadBatch::QuadBatch(Backend backend, const std::vector<dyn::QuadParams<float>>& params)
+    : backend_(backend),
+      n_(int64_t(params.size())),
+      state_(backend, dyn::kStateDim * int64_t(params.size())),
+      params_(buffer_from_host(backend, params)),
+      err_max_(backend, int64_t(params.size())),
+      err_sq_(backend, int64_t(params.size())) {
+  err_max_.fill_bytes(0);
+  err_sq_.fill_bytes(0);
+  reset_hover(dyn::v3(0.0f, 0.0f, 0.0f));
+}
+
+void QuadBatch::reset_hover(dyn::V3<float> p) {
+  std::vector<float> s(size_t(dyn::kStateDim * n_), 0.0f);
+  std::vector<dyn::QuadParams<float>> par = params_.to_host();
+  for (int64_t i = 0; i < n_; ++i) {
+    dyn::QuadState<float> q{};
+    q.p = p;
+    q.q = {1.0f, 0.0f, 0.0f, 0.0f};
+    const dyn::QuadParams<float>& P = par[size_t(i)];
+    const float wh = std::sqrt(P.mass * P.gravity / (4.0f * P.kf));
+    for (int k = 0; k < 4; ++k) q.w[k] = wh;
+    dyn::store_state(s.data(), n_, i, q);
+  }
+  set_state(s);
+  err_max_.fill_bytes(0);
+  err_sq_.fill_bytes(0);
+  samples_ = 0;
+}
+
+void QuadBatch::set_state(const std::vector<float>& soa) {
+  if (int64_t(soa.size()) != dyn::kStateDim * n_)
+    throw std::invalid_argument("QuadBatch::set_state: size must be kStateDim * n");
+  if (n_ > 0) state_.copy_from_host(soa.data(), int64_t(soa.size()));
+}
+
+std::vector<float> QuadBatch::state() const { return state_.to_host(); }
+
+dyn::QuadState<float> QuadBatch::env_state(int64_t env) const {
+  if (env < 0 || env >= n_) throw std::out_of_range("QuadBatch::env_state: env out of range");
+  // copies only this env's kStateDim values, not the whole batch
+  float s[dyn::kStateDim];
+  for (int c = 0; c < dyn::kStateDim; ++c)
+    detail::backend_copy(Backend::kCpu, &s[c], backend_, state_.data() + c * n_ + env, sizeof(float));
+  return dyn::load_state(s, 1, 0);
+}
+
+void QuadBatch::step_controlled(const dyn::FlatOutput<float>& ref,
+                                const dyn::Se3Gains<float>& gains, float dt, int substeps,
+                                dyn::Integrator integ, bool track_error) {
+  dyn::QuadBatchStep body{state_.data(), params_.data(), nullptr,
+                          track_error ? err_max_.data() : nullptr,
+                          track_error ? err_sq_.data() : nullptr,
+                          n_, ref, gains, dt, substeps, integ};
+  parallel_for(backend_, n_, body);
+  if (track_error) ++samples_;
+}
+
+void QuadBatch::step_open_loop(const float* w_cmd, float dt, int substeps, dyn::Integrator integ) {
+  dyn::QuadBatchStep body{state_.data(), params_.data(), w_cmd, nullptr, nullptr, n_,
+                          dyn::FlatOutput<float>{}, dyn::Se3Gains<float>{}, dt, substeps, integ};
+  parallel_for(backend_, n_, body);
+}
+
+int64_t QuadBatch::bytes_per_env_launch(bool track_error) {
+  return int64_t(2 * dyn::kStateDim * sizeof(float) + sizeof(dyn::QuadParams<float>) +
+                 (track_error ? 4 * sizeof(float) : 0));
+}
+
+}  // namespace aerobatch

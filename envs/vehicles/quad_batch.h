@@ -1,0 +1,52 @@
+// The batched stepping host API: owns the SoA state of n quadrotors (env index fastest, see
+// kernels/dynamics/batch_step.h), their parameters and the per-env tracking-error accumulators,
+// on one backend, and launches the batched step.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "host/backend.h"
+#include "host/buffer.h"
+#include "kernels/dynamics/batch_step.h"
+
+namespace aerobatch {
+
+class QuadBatch {
+ public:
+  QuadBatch(Backend backend, const std::vector<dyn::QuadParams<float>>& params);
+
+  int64_t size() const { return n_; }
+  Backend backend() const { return backend_; }
+
+  // Every env at rest at p with identity attitude and rotors at their hover speed.
+  void reset_hover(dyn::V3<float> p);
+  // Full state from the host (kStateDim x n SoA).
+  void set_state(const std::vector<float>& soa);
+  std::vector<float> state() const;  // kStateDim x n SoA
+  dyn::QuadState<float> env_state(int64_t env) const;
+
+  // Control once against ref (same reference for all envs), then `substeps` steps of dt.
+  void step_controlled(const dyn::FlatOutput<float>& ref, const dyn::Se3Gains<float>& gains,
+                       float dt, int substeps, dyn::Integrator integ, bool track_error = true);
+  // Open loop: rotor commands w_cmd (4 x n SoA, on this backend's memory) held for substeps.
+  void step_open_loop(const float* w_cmd, float dt, int substeps, dyn::Integrator integ);
+
+  // Per-env position-error accumulators (max, sum of squares, count of samples).
+  std::vector<float> error_max() const { return err_max_.to_host(); }
+  std::vector<float> error_sq_sum() const { return err_sq_.to_host(); }
+  int64_t error_samples() const { return samples_; }
+
+  // Bytes one env moves per launch (state read + write, params read, error read + write).
+  static int64_t bytes_per_env_launch(bool track_error);
+
+ private:
+  Backend backend_;
+  int64_t n_;
+  Buffer<float> state_;
+  Buffer<dyn::QuadParams<float>> params_;
+  Buffer<float> err_max_, err_sq_;
+  int64_t samples_ = 0;
+};
+
+}  // namespace aerobatch
