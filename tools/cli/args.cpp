@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "envs/esdf.h"
+#include "envs/world_export.h"
+#include "host/atomic_file.h"
 #include "host/error.h"
 
 namespace aerobatch::cli {
@@ -61,6 +63,15 @@ GridShape parse_dims(const std::string& flag, const std::string& text) {
   }
   if (parts.size() != 3) throw InputError(flag, quoted(text), allowed);
   return GridShape{int32_t(parts[0]), int32_t(parts[1]), int32_t(parts[2])};
+}
+
+void check_tensor_output(const std::string& npy_path) {
+  check_writable_output("--out", npy_path);
+  // FILE.json would be both outputs: the metadata would overwrite the tensor
+  if (metadata_path_for(npy_path) == npy_path)
+    throw InputError("--out", quoted(npy_path),
+                     "a path not ending in .json (FILE.npy; FILE.json is written beside it)");
+  check_writable_output("--out", metadata_path_for(npy_path));
 }
 
 }  // namespace aerobatch::cli

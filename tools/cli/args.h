@@ -15,4 +15,7 @@ uint64_t parse_uint64(const std::string& flag, const std::string& text);
 float parse_positive_float(const std::string& flag, const std::string& text);
 GridShape parse_dims(const std::string& flag, const std::string& text);  // "NX,NY,NZ"
 
+// --out FILE.npy with FILE.json beside it: both writable, and not the same file.
+void check_tensor_output(const std::string& npy_path);
+
 }  // namespace aerobatch::cli

@@ -191,11 +191,7 @@ void run_render(const RenderArgs& a) {
   validate_depth_config(config);
 
   const Backend backend = parse_backend(a.backend);
-  check_writable_output("--out", a.out);
-  if (metadata_path_for(a.out) == a.out)
-    throw InputError("--out", quoted(a.out),
-                     "a path not ending in .json (FILE.npy; FILE.json is written beside it)");
-  check_writable_output("--out", metadata_path_for(a.out));
+  check_tensor_output(a.out);
   if (!a.png.empty()) check_writable_output("--png", png_path(a.png, first));
   const int cams = int(config.cameras.size());
   const int64_t pixels_per_env = int64_t(cams) * width * height;

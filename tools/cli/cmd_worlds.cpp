@@ -44,11 +44,7 @@ std::string params_help() {
 void run_named_map(const WorldsArgs& a) {
   const NamedMap m = parse_named_map(a.map, "--map");
   const Backend backend = parse_backend(a.backend);
-  check_writable_output("--out", a.out);
-  if (metadata_path_for(a.out) == a.out)
-    throw InputError("--out", quoted(a.out),
-                     "a path not ending in .json (FILE.npy; FILE.json is written beside it)");
-  check_writable_output("--out", metadata_path_for(a.out));
+  check_tensor_output(a.out);
   const MapWorld w = build_named_map(backend, m);
   export_named_map(w, a.out);
   if (!a.quiet)
@@ -68,12 +64,7 @@ void run_worlds(const WorldsArgs& a) {
   const int64_t count = selection.count;
   const uint64_t first = selection.first;
   const Backend backend = parse_backend(a.backend);
-  check_writable_output("--out", a.out);
-  // FILE.json would be both outputs: the metadata would overwrite the tensor
-  if (metadata_path_for(a.out) == a.out)
-    throw InputError("--out", quoted(a.out),
-                     "a path not ending in .json (FILE.npy; FILE.json is written beside it)");
-  check_writable_output("--out", metadata_path_for(a.out));
+  check_tensor_output(a.out);
   // the host copy of the ESDF for the .npy
   require_memory(Backend::kCpu, uint64_t(count) * uint64_t(spec.shape.voxels()) * 4u, "--count",
                  std::to_string(count));
