@@ -63,18 +63,25 @@ int main(int argc, char** argv) {
   const double bytes_per_step = double(QuadBatch::bytes_per_env_launch(true)) / substeps;
   nlohmann::json out;
   out["device"] = dev.present ? dev.name : "none";
-  out["workload"] = {{"vehicle", vehicle}, {"substeps", substeps}, {"dt", dt}, {"reps", reps},
+  out["workload"] = {{"vehicle", vehicle},
+                     {"substeps", substeps},
+                     {"dt", dt},
+                     {"reps", reps},
                      {"bytes_per_env_step", bytes_per_step}};
-  std::printf("bench_dynamics: %s, RK4 + SE(3) + mixer + motor lag, %d substep(s)/launch, %d reps, "
-              "device: %s\n", vehicle.c_str(), substeps, reps, dev.present ? dev.name.c_str() : "none");
+  std::printf(
+      "bench_dynamics: %s, RK4 + SE(3) + mixer + motor lag, %d substep(s)/launch, %d reps, "
+      "device: %s\n",
+      vehicle.c_str(), substeps, reps, dev.present ? dev.name.c_str() : "none");
   std::printf("copy bandwidth (read + write): host %.1f GB/s%s; %.1f bytes per env-step\n", bw_cpu,
-              cuda ? (", device " + std::to_string(int(bw_gpu)) + " GB/s").c_str() : "", bytes_per_step);
+              cuda ? (", device " + std::to_string(int(bw_gpu)) + " GB/s").c_str() : "",
+              bytes_per_step);
   std::printf("%-8s %10s %10s %10s %10s %14s %10s %8s\n", "backend", "envs", "median ms", "min ms",
               "max ms", "env-steps/s", "floor ms", "x floor");
   std::vector<Backend> backends{Backend::kCpu};
   if (cuda) backends.push_back(Backend::kCuda);
   for (int64_t n : sizes) {
-    const std::vector<dyn::QuadParams<float>> params = batch_params(v.params, n, true, Randomization{}, 1);
+    const std::vector<dyn::QuadParams<float>> params =
+        batch_params(v.params, n, true, Randomization{}, 1);
     std::vector<std::vector<float>> finals;
     for (Backend b : backends) {
       QuadBatch batch(b, params);
@@ -91,16 +98,22 @@ int main(int argc, char** argv) {
       const double floor_ms = bw > 0 ? env_steps * bytes_per_step / (bw * 1e6) : 0.0;
       std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.3e %10.3f %8.1f\n", backend_name(b),
                   static_cast<long long>(n), st.median_ms, st.min_ms, st.max_ms,
-                  env_steps / (st.median_ms * 1e-3), floor_ms, floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
-      out["runs"].push_back({{"backend", backend_name(b)}, {"envs", n}, {"median_ms", st.median_ms},
-                             {"min_ms", st.min_ms}, {"max_ms", st.max_ms},
+                  env_steps / (st.median_ms * 1e-3), floor_ms,
+                  floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
+      out["runs"].push_back({{"backend", backend_name(b)},
+                             {"envs", n},
+                             {"median_ms", st.median_ms},
+                             {"min_ms", st.min_ms},
+                             {"max_ms", st.max_ms},
                              {"env_steps_per_s", env_steps / (st.median_ms * 1e-3)},
                              {"floor_ms", floor_ms}});
     }
     if (finals.size() == 2) {
-      const bool same = finals[0].size() == finals[1].size() &&
-                        std::memcmp(finals[0].data(), finals[1].data(), finals[0].size() * sizeof(float)) == 0;
-      std::printf("  %lld envs: CUDA == CPU bitwise: %s\n", static_cast<long long>(n), same ? "yes" : "NO");
+      const bool same =
+          finals[0].size() == finals[1].size() &&
+          std::memcmp(finals[0].data(), finals[1].data(), finals[0].size() * sizeof(float)) == 0;
+      std::printf("  %lld envs: CUDA == CPU bitwise: %s\n", static_cast<long long>(n),
+                  same ? "yes" : "NO");
       out["bitwise_equal"][std::to_string(n)] = same;
     }
   }

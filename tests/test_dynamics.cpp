@@ -45,7 +45,8 @@ TEST(Mixer, DesaturationYieldsYawFirstAndKeepsThrust) {
   const double d = P.arm / std::sqrt(2.0);
   // high thrust + moderate roll + big yaw: yaw gives way, roll and thrust delivered
   {
-    const dyn::Wrench<double> want{0.7 * fmax, dyn::v3(0.05 * fmax * d, 0.0, 0.3 * fmax * P.km / P.kf)};
+    const dyn::Wrench<double> want{0.7 * fmax,
+                                   dyn::v3(0.05 * fmax * d, 0.0, 0.3 * fmax * P.km / P.kf)};
     double w[4];
     const dyn::MixInfo info = dyn::mix_inverse(P, want, w);
     EXPECT_EQ(info.rp_scale, 1.0f);
@@ -57,7 +58,8 @@ TEST(Mixer, DesaturationYieldsYawFirstAndKeepsThrust) {
   }
   // huge roll: roll/pitch scaled, thrust still kept, yaw zero
   {
-    const dyn::Wrench<double> want{0.5 * fmax, dyn::v3(2.0 * fmax * d, 0.0, 0.01 * fmax * P.km / P.kf)};
+    const dyn::Wrench<double> want{0.5 * fmax,
+                                   dyn::v3(2.0 * fmax * d, 0.0, 0.01 * fmax * P.km / P.kf)};
     double w[4];
     const dyn::MixInfo info = dyn::mix_inverse(P, want, w);
     EXPECT_LT(info.rp_scale, 1.0f);
@@ -68,7 +70,8 @@ TEST(Mixer, DesaturationYieldsYawFirstAndKeepsThrust) {
   // thrust beyond the limit: clamped to the maximum, all rotors at w_max
   {
     double w[4];
-    const dyn::MixInfo info = dyn::mix_inverse(P, dyn::Wrench<double>{2.0 * fmax, dyn::v3(0.0, 0.0, 0.0)}, w);
+    const dyn::MixInfo info =
+        dyn::mix_inverse(P, dyn::Wrench<double>{2.0 * fmax, dyn::v3(0.0, 0.0, 0.0)}, w);
     EXPECT_TRUE(info.thrust_clamped);
     for (double x : w) EXPECT_NEAR(x, P.w_max, 1e-9 * P.w_max);
   }
@@ -76,8 +79,9 @@ TEST(Mixer, DesaturationYieldsYawFirstAndKeepsThrust) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 1000; ++trial) {
-    const dyn::Wrench<double> want{(0.5 + u(rng)) * fmax,
-                                   dyn::v3(u(rng) * fmax * d, u(rng) * fmax * d, u(rng) * fmax * P.km / P.kf)};
+    const dyn::Wrench<double> want{
+        (0.5 + u(rng)) * fmax,
+        dyn::v3(u(rng) * fmax * d, u(rng) * fmax * d, u(rng) * fmax * P.km / P.kf)};
     double w[4];
     dyn::mix_inverse(P, want, w);
     for (double x : w) {
@@ -100,7 +104,8 @@ TEST(Dynamics, HoverIsAnEquilibrium) {
     const QuadParams<double> P = vehicle_preset(name).params;
     QuadState<double> s = hover_state(P);
     const QuadState<double> s0 = s;
-    for (int k = 0; k < 2000; ++k) s = dyn::integrate_step(P, s, s0.w, 0.001, dyn::Integrator::kRk4);
+    for (int k = 0; k < 2000; ++k)
+      s = dyn::integrate_step(P, s, s0.w, 0.001, dyn::Integrator::kRk4);
     EXPECT_NEAR(s.p.z, s0.p.z, 1e-12) << name;
     EXPECT_NEAR(s.p.x, s0.p.x, 1e-12);
     EXPECT_NEAR(s.v.z, 0.0, 1e-12);
@@ -114,10 +119,11 @@ TEST(Dynamics, HoverIsAnEquilibrium) {
     dyn::FlatOutput<float> ref{};
     ref.p = dyn::v3(1.0f, -2.0f, 3.0f);
     ref.yaw_c = 1.0f;
-    const dyn::Se3Gains<float> g = {{float(v.gains.kx[0]), float(v.gains.kx[1]), float(v.gains.kx[2])},
-                                    {float(v.gains.kv[0]), float(v.gains.kv[1]), float(v.gains.kv[2])},
-                                    {float(v.gains.kR[0]), float(v.gains.kR[1]), float(v.gains.kR[2])},
-                                    {float(v.gains.kW[0]), float(v.gains.kW[1]), float(v.gains.kW[2])}};
+    const dyn::Se3Gains<float> g = {
+        {float(v.gains.kx[0]), float(v.gains.kx[1]), float(v.gains.kx[2])},
+        {float(v.gains.kv[0]), float(v.gains.kv[1]), float(v.gains.kv[2])},
+        {float(v.gains.kR[0]), float(v.gains.kR[1]), float(v.gains.kR[2])},
+        {float(v.gains.kW[0]), float(v.gains.kW[1]), float(v.gains.kW[2])}};
     for (int k = 0; k < 1000; ++k) b.step_controlled(ref, g, 0.002f, 1, dyn::Integrator::kRk4);
     const std::vector<float> st = b.state();
     for (size_t c = 0; c < st.size(); ++c) {
@@ -130,14 +136,24 @@ TEST(Dynamics, HoverIsAnEquilibrium) {
 double state_error(const QuadState<double>& a, const QuadState<double>& b) {
   double e = 0;
   auto add = [&](double x, double y) { e += (x - y) * (x - y); };
-  add(a.p.x, b.p.x); add(a.p.y, b.p.y); add(a.p.z, b.p.z);
-  add(a.v.x, b.v.x); add(a.v.y, b.v.y); add(a.v.z, b.v.z);
-  add(a.q.w, b.q.w); add(a.q.x, b.q.x); add(a.q.y, b.q.y); add(a.q.z, b.q.z);
-  add(a.omega.x, b.omega.x); add(a.omega.y, b.omega.y); add(a.omega.z, b.omega.z);
+  add(a.p.x, b.p.x);
+  add(a.p.y, b.p.y);
+  add(a.p.z, b.p.z);
+  add(a.v.x, b.v.x);
+  add(a.v.y, b.v.y);
+  add(a.v.z, b.v.z);
+  add(a.q.w, b.q.w);
+  add(a.q.x, b.q.x);
+  add(a.q.y, b.q.y);
+  add(a.q.z, b.q.z);
+  add(a.omega.x, b.omega.x);
+  add(a.omega.y, b.omega.y);
+  add(a.omega.z, b.omega.z);
   return std::sqrt(e);
 }
 
-QuadState<double> run_const(const QuadParams<double>& P, double dt, double horizon, dyn::Integrator integ) {
+QuadState<double> run_const(const QuadParams<double>& P, double dt, double horizon,
+                            dyn::Integrator integ) {
   QuadState<double> s = hover_state(P);
   s.v = dyn::v3(1.0, 0.0, 0.5);
   s.omega = dyn::v3(0.5, -0.3, 0.2);
@@ -153,7 +169,10 @@ double fitted_order(const std::vector<double>& dts, const std::vector<double>& e
   const double n = double(dts.size());
   for (size_t i = 0; i < dts.size(); ++i) {
     const double x = std::log(dts[i]), y = std::log(errs[i]);
-    sx += x; sy += y; sxx += x * x; sxy += x * y;
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
   }
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
@@ -163,9 +182,11 @@ TEST(Dynamics, ObservedOrderRk4AndEuler) {
   const double horizon = 1.0;
   const QuadState<double> ref = run_const(P, 1e-4, horizon, dyn::Integrator::kRk4);
   std::vector<double> dts{0.02, 0.01, 0.005, 0.0025}, e4, e1;
-  for (double dt : dts) e4.push_back(state_error(run_const(P, dt, horizon, dyn::Integrator::kRk4), ref));
+  for (double dt : dts)
+    e4.push_back(state_error(run_const(P, dt, horizon, dyn::Integrator::kRk4), ref));
   std::vector<double> dts1{0.004, 0.002, 0.001, 0.0005};
-  for (double dt : dts1) e1.push_back(state_error(run_const(P, dt, horizon, dyn::Integrator::kEuler), ref));
+  for (double dt : dts1)
+    e1.push_back(state_error(run_const(P, dt, horizon, dyn::Integrator::kEuler), ref));
   const double p4 = fitted_order(dts, e4), p1 = fitted_order(dts1, e1);
   EXPECT_GE(p4, 3.8);
   EXPECT_LE(p4, 4.2);
@@ -229,12 +250,15 @@ TEST(Flatness, RotationMatchesThrustDirectionAndYaw) {
 }
 
 // A randomised batch flown along the figure eight for `steps` control steps.
-std::vector<float> fly_batch(Backend b, const std::vector<dyn::QuadParams<float>>& params, int steps) {
+std::vector<float> fly_batch(Backend b, const std::vector<dyn::QuadParams<float>>& params,
+                             int steps) {
   const VehiclePreset v = vehicle_preset("crazyflie");
   dyn::Se3Gains<float> g;
   for (int k = 0; k < 3; ++k) {
-    g.kx[k] = float(v.gains.kx[k]); g.kv[k] = float(v.gains.kv[k]);
-    g.kR[k] = float(v.gains.kR[k]); g.kW[k] = float(v.gains.kW[k]);
+    g.kx[k] = float(v.gains.kx[k]);
+    g.kv[k] = float(v.gains.kv[k]);
+    g.kR[k] = float(v.gains.kR[k]);
+    g.kW[k] = float(v.gains.kW[k]);
   }
   QuadBatch batch(b, params);
   AnalyticReference ref;
@@ -243,7 +267,8 @@ std::vector<float> fly_batch(Backend b, const std::vector<dyn::QuadParams<float>
   batch.reset_hover(dyn::v3(float(f0.p.x), float(f0.p.y), float(f0.p.z)));
   const float dt = 0.002f;
   for (int k = 0; k < steps; ++k)
-    batch.step_controlled(cast_flat<float>(ref.flat(k * 2 * double(dt))), g, dt, 2, dyn::Integrator::kRk4);
+    batch.step_controlled(cast_flat<float>(ref.flat(k * 2 * double(dt))), g, dt, 2,
+                          dyn::Integrator::kRk4);
   std::vector<float> out = batch.state();
   const std::vector<float> em = batch.error_max();
   out.insert(out.end(), em.begin(), em.end());
@@ -253,16 +278,19 @@ std::vector<float> fly_batch(Backend b, const std::vector<dyn::QuadParams<float>
 TEST(QuadBatch, EnvOfBatchEqualsEnvAloneAndRunsRepeat) {
   const VehiclePreset v = vehicle_preset("crazyflie");
   const int64_t n = 9;
-  const std::vector<dyn::QuadParams<float>> params = batch_params(v.params, n, true, Randomization{}, 42);
+  const std::vector<dyn::QuadParams<float>> params =
+      batch_params(v.params, n, true, Randomization{}, 42);
   const std::vector<float> all = fly_batch(Backend::kCpu, params, 200);
   EXPECT_EQ(all, fly_batch(Backend::kCpu, params, 200));
   for (int64_t k : {int64_t(0), int64_t(4), int64_t(8)}) {
     const std::vector<float> one = fly_batch(Backend::kCpu, {params[size_t(k)]}, 200);
-    for (int c = 0; c < dyn::kStateDim; ++c) ASSERT_EQ(one[size_t(c)], all[size_t(c * n + k)]) << k << " " << c;
+    for (int c = 0; c < dyn::kStateDim; ++c)
+      ASSERT_EQ(one[size_t(c)], all[size_t(c * n + k)]) << k << " " << c;
   }
   // randomised parameters differ between envs, and depend only on (seed, env)
   EXPECT_NE(params[0].mass, params[1].mass);
-  const std::vector<dyn::QuadParams<float>> more = batch_params(v.params, 20, true, Randomization{}, 42);
+  const std::vector<dyn::QuadParams<float>> more =
+      batch_params(v.params, 20, true, Randomization{}, 42);
   EXPECT_EQ(more[4].mass, params[4].mass);
   EXPECT_EQ(more[8].kf, params[8].kf);
 }
@@ -270,7 +298,8 @@ TEST(QuadBatch, EnvOfBatchEqualsEnvAloneAndRunsRepeat) {
 TEST(QuadBatch, CudaEqualsCpuBitwise) {
   if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
   const VehiclePreset v = vehicle_preset("crazyflie");
-  const std::vector<dyn::QuadParams<float>> params = batch_params(v.params, 1000, true, Randomization{}, 5);
+  const std::vector<dyn::QuadParams<float>> params =
+      batch_params(v.params, 1000, true, Randomization{}, 5);
   EXPECT_EQ(fly_batch(Backend::kCpu, params, 300), fly_batch(Backend::kCuda, params, 300));
 }
 

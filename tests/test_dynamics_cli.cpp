@@ -13,9 +13,9 @@ namespace {
 class TrackCli : public CliFixture {};
 
 TEST_F(TrackCli, WritesLogForFigureEight) {
-  const CliRun r = run({"track", "--vehicle", "hummingbird", "--trajectory", "figure8", "--duration", "2",
-                        "--dt", "0.004", "--count", "3", "--seed", "7", "--backend", "cpu", "--out",
-                        out("log.json")});
+  const CliRun r = run({"track", "--vehicle", "hummingbird", "--trajectory", "figure8",
+                        "--duration", "2", "--dt", "0.004", "--count", "3", "--seed", "7",
+                        "--backend", "cpu", "--out", out("log.json")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream in(out("log.json"));
   const nlohmann::json j = nlohmann::json::parse(in);
@@ -31,21 +31,30 @@ TEST_F(TrackCli, WritesLogForFigureEight) {
 }
 
 TEST_F(TrackCli, WritesLogForWaypointFile) {
-  std::ofstream(in("wp.json")) << R"({"waypoints": [[0,0,1],[1,0,1.5],[1,1,1]], "yaw": [0, 0.5, 0]})";
-  const CliRun r = run({"track", "--vehicle", "crazyflie", "--trajectory", in("wp.json"), "--duration", "1",
-                        "--dt", "0.005", "--integrator", "euler", "--out", out("log.json")});
+  std::ofstream(in("wp.json"))
+      << R"({"waypoints": [[0,0,1],[1,0,1.5],[1,1,1]], "yaw": [0, 0.5, 0]})";
+  const CliRun r =
+      run({"track", "--vehicle", "crazyflie", "--trajectory", in("wp.json"), "--duration", "1",
+           "--dt", "0.005", "--integrator", "euler", "--out", out("log.json")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
 }
 
 TEST_F(TrackCli, RefusesBadInput) {
   const std::string o = out("log.json");
   auto args = [&](const std::string& flag, const std::string& value) {
-    std::vector<std::string> a{"track", "--vehicle", "crazyflie", "--trajectory", "figure8",
-                               "--duration", "1", "--dt", "0.002", "--out", o};
+    std::vector<std::string> a{
+        "track", "--vehicle", "crazyflie", "--trajectory", "figure8", "--duration",
+        "1",     "--dt",      "0.002",     "--out",        o};
     bool found = false;
     for (size_t i = 0; i + 1 < a.size(); ++i)
-      if (a[i] == flag) { a[i + 1] = value; found = true; }
-    if (!found) { a.push_back(flag); a.push_back(value); }
+      if (a[i] == flag) {
+        a[i + 1] = value;
+        found = true;
+      }
+    if (!found) {
+      a.push_back(flag);
+      a.push_back(value);
+    }
     return a;
   };
   expect_failure(args("--dt", "0"), "--dt");

@@ -30,9 +30,11 @@ TEST_P(Control, RecoversFrom170DegreeRoll) {
   const float dt = 0.002f;
   // upright within 2 s; back at the hover point (it falls meanwhile: the crazyflie several
   // metres, thrust limited to 0.8 of its maximum) within 8 s
-  for (int k = 0; k < 1000; ++k) b.step_controlled(ref, float_gains(v.gains), dt, 1, dyn::Integrator::kRk4);
+  for (int k = 0; k < 1000; ++k)
+    b.step_controlled(ref, float_gains(v.gains), dt, 1, dyn::Integrator::kRk4);
   EXPECT_GT(std::fabs(b.env_state(0).q.w), 0.99f) << GetParam();
-  for (int k = 0; k < 3000; ++k) b.step_controlled(ref, float_gains(v.gains), dt, 1, dyn::Integrator::kRk4);
+  for (int k = 0; k < 3000; ++k)
+    b.step_controlled(ref, float_gains(v.gains), dt, 1, dyn::Integrator::kRk4);
   const dyn::QuadState<float> e = b.env_state(0);
   EXPECT_LT(dyn::norm(e.p - ref.p), 0.05f) << GetParam();
   EXPECT_GT(std::fabs(e.q.w), 0.999f);

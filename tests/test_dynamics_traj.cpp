@@ -47,7 +47,8 @@ TEST(MinSnap, SingleSegmentMatchesClosedForm) {
 }
 
 TEST(MinSnap, MultiSegmentContinuousUpToSnapAndHitsWaypoints) {
-  const std::vector<std::array<double, 3>> wp{{0, 0, 1}, {2, 1, 1.5}, {3, -1, 2}, {1, -2, 1}, {0, 0, 1}};
+  const std::vector<std::array<double, 3>> wp{
+      {0, 0, 1}, {2, 1, 1.5}, {3, -1, 2}, {1, -2, 1}, {0, 0, 1}};
   const std::vector<double> yaw{0.0, 0.5, 1.0, 0.2, 0.0};
   const MinSnapTrajectory tr = min_snap_through(wp, yaw, 2.0, 2.0);
   ASSERT_EQ(tr.durations.size(), 4u);
@@ -64,17 +65,23 @@ TEST(MinSnap, MultiSegmentContinuousUpToSnapAndHitsWaypoints) {
     for (size_t k = 0; k + 1 < tr.durations.size(); ++k) {  // derivatives 0..4 at interior points
       double left[5], right[5];
       PolyBatchView<double>{c.data() + 8 * k, 1}.eval(0, 0, 1.0, 1.0 / tr.durations[k], left);
-      PolyBatchView<double>{c.data() + 8 * (k + 1), 1}.eval(0, 0, 0.0, 1.0 / tr.durations[k + 1], right);
+      PolyBatchView<double>{c.data() + 8 * (k + 1), 1}.eval(0, 0, 0.0, 1.0 / tr.durations[k + 1],
+                                                            right);
       for (int r = 0; r <= 4; ++r)
-        EXPECT_NEAR(left[r], right[r], 1e-8 * (1 + std::fabs(left[r]))) << a << " " << k << " " << r;
+        EXPECT_NEAR(left[r], right[r], 1e-8 * (1 + std::fabs(left[r])))
+            << a << " " << k << " " << r;
     }
   }
 }
 
 TEST(MinSnap, BatchViewIsSoA) {
-  const std::vector<double> c1 = min_snap_axis({0.0, 1.0}, {2.0}), c2 = min_snap_axis({0.0, 3.0}, {2.0});
+  const std::vector<double> c1 = min_snap_axis({0.0, 1.0}, {2.0}),
+                            c2 = min_snap_axis({0.0, 3.0}, {2.0});
   std::vector<double> soa(16);
-  for (int j = 0; j < 8; ++j) { soa[size_t(2 * j)] = c1[size_t(j)]; soa[size_t(2 * j + 1)] = c2[size_t(j)]; }
+  for (int j = 0; j < 8; ++j) {
+    soa[size_t(2 * j)] = c1[size_t(j)];
+    soa[size_t(2 * j + 1)] = c2[size_t(j)];
+  }
   double a[5], b[5];
   PolyBatchView<double> v{soa.data(), 2};
   v.eval(0, 0, 0.5, 0.5, a);

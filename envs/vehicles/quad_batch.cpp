@@ -50,24 +50,41 @@ dyn::QuadState<float> QuadBatch::env_state(int64_t env) const {
   // copies only this env's kStateDim values, not the whole batch
   float s[dyn::kStateDim];
   for (int c = 0; c < dyn::kStateDim; ++c)
-    detail::backend_copy(Backend::kCpu, &s[c], backend_, state_.data() + c * n_ + env, sizeof(float));
+    detail::backend_copy(Backend::kCpu, &s[c], backend_, state_.data() + c * n_ + env,
+                         sizeof(float));
   return dyn::load_state(s, 1, 0);
 }
 
 void QuadBatch::step_controlled(const dyn::FlatOutput<float>& ref,
                                 const dyn::Se3Gains<float>& gains, float dt, int substeps,
                                 dyn::Integrator integ, bool track_error) {
-  dyn::QuadBatchStep body{state_.data(), params_.data(), nullptr,
+  dyn::QuadBatchStep body{state_.data(),
+                          params_.data(),
+                          nullptr,
                           track_error ? err_max_.data() : nullptr,
                           track_error ? err_sq_.data() : nullptr,
-                          n_, ref, gains, dt, substeps, integ};
+                          n_,
+                          ref,
+                          gains,
+                          dt,
+                          substeps,
+                          integ};
   parallel_for(backend_, n_, body);
   if (track_error) ++samples_;
 }
 
 void QuadBatch::step_open_loop(const float* w_cmd, float dt, int substeps, dyn::Integrator integ) {
-  dyn::QuadBatchStep body{state_.data(), params_.data(), w_cmd, nullptr, nullptr, n_,
-                          dyn::FlatOutput<float>{}, dyn::Se3Gains<float>{}, dt, substeps, integ};
+  dyn::QuadBatchStep body{state_.data(),
+                          params_.data(),
+                          w_cmd,
+                          nullptr,
+                          nullptr,
+                          n_,
+                          dyn::FlatOutput<float>{},
+                          dyn::Se3Gains<float>{},
+                          dt,
+                          substeps,
+                          integ};
   parallel_for(backend_, n_, body);
 }
 

@@ -34,8 +34,7 @@ std::vector<std::string> vehicle_preset_names();
 // Relative half-ranges of the per-env randomisation: each parameter is multiplied by
 // (1 + r u), u uniform in [-1, 1), drawn from Philox keyed by (seed, env, purpose).
 struct Randomization {
-  double mass = 0.1, inertia = 0.1, arm = 0.05, kf = 0.05, km = 0.05, tau_motor = 0.1,
-         drag = 0.2;
+  double mass = 0.1, inertia = 0.1, arm = 0.05, kf = 0.05, km = 0.05, tau_motor = 0.1, drag = 0.2;
 };
 
 constexpr uint32_t kVehicleRandomPurpose = 0x56454831u;  // "VEH1"

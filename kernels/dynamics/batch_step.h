@@ -26,10 +26,19 @@ AB_HD_INLINE QuadState<T> load_state(const T* s, int64_t n, int64_t i) {
 
 template <class T>
 AB_HD_INLINE void store_state(T* s, int64_t n, int64_t i, const QuadState<T>& q) {
-  s[0 * n + i] = q.p.x; s[1 * n + i] = q.p.y; s[2 * n + i] = q.p.z;
-  s[3 * n + i] = q.v.x; s[4 * n + i] = q.v.y; s[5 * n + i] = q.v.z;
-  s[6 * n + i] = q.q.w; s[7 * n + i] = q.q.x; s[8 * n + i] = q.q.y; s[9 * n + i] = q.q.z;
-  s[10 * n + i] = q.omega.x; s[11 * n + i] = q.omega.y; s[12 * n + i] = q.omega.z;
+  s[0 * n + i] = q.p.x;
+  s[1 * n + i] = q.p.y;
+  s[2 * n + i] = q.p.z;
+  s[3 * n + i] = q.v.x;
+  s[4 * n + i] = q.v.y;
+  s[5 * n + i] = q.v.z;
+  s[6 * n + i] = q.q.w;
+  s[7 * n + i] = q.q.x;
+  s[8 * n + i] = q.q.y;
+  s[9 * n + i] = q.q.z;
+  s[10 * n + i] = q.omega.x;
+  s[11 * n + i] = q.omega.y;
+  s[12 * n + i] = q.omega.z;
   for (int k = 0; k < 4; ++k) s[(13 + k) * n + i] = q.w[k];
 }
 

@@ -5,7 +5,8 @@
 //   t = a + g e3, thrust T = m |t|, z_b = t / |t|
 //   body rates: q = z_b'.x_b, p = -z_b'.y_b, r = (p z_b.x_c + y_b.x_c') / (x_b.x_c)
 //     (from y_b . x_c = 0 differentiated), z_b' = (j - z_b (z_b.j)) / |t|
-//   angular acceleration from the snap: z_b'' = (s - z_b (z_b.s) - z_b (z_b'.j) - 2 z_b' (z_b.j)) / |t|,
+//   angular acceleration from the snap: z_b'' = (s - z_b (z_b.s) - z_b (z_b'.j) - 2 z_b' (z_b.j)) /
+//   |t|,
 //     q' = z_b''.x_b - p r, p' = q r - z_b''.y_b, r' from the second derivative of y_b . x_c = 0
 //   torque = J Omega' + Omega x J Omega (Euler), rotor speeds through the inverse mixer.
 // Drag is not modelled here (the feed-forward assumes drag-free flight). Degenerate when
@@ -21,8 +22,8 @@ namespace aerobatch::dyn {
 template <class T>
 struct FlatOutput {
   V3<T> p, v, a, j, s;  // position and derivatives up to snap, world frame
-  T yaw_c, yaw_s;        // cos(yaw), sin(yaw)
-  T yaw_rate, yaw_acc;   // rad/s, rad/s^2
+  T yaw_c, yaw_s;       // cos(yaw), sin(yaw)
+  T yaw_rate, yaw_acc;  // rad/s, rad/s^2
 };
 
 template <class T>

@@ -19,27 +19,45 @@ struct V3 {
   T x, y, z;
 };
 template <class T>
-AB_HD_INLINE V3<T> v3(T x, T y, T z) { return V3<T>{x, y, z}; }
+AB_HD_INLINE V3<T> v3(T x, T y, T z) {
+  return V3<T>{x, y, z};
+}
 template <class T>
-AB_HD_INLINE V3<T> operator+(V3<T> a, V3<T> b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+AB_HD_INLINE V3<T> operator+(V3<T> a, V3<T> b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
 template <class T>
-AB_HD_INLINE V3<T> operator-(V3<T> a, V3<T> b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+AB_HD_INLINE V3<T> operator-(V3<T> a, V3<T> b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
 template <class T>
-AB_HD_INLINE V3<T> operator-(V3<T> a) { return {-a.x, -a.y, -a.z}; }
+AB_HD_INLINE V3<T> operator-(V3<T> a) {
+  return {-a.x, -a.y, -a.z};
+}
 template <class T>
-AB_HD_INLINE V3<T> operator*(V3<T> a, T s) { return {a.x * s, a.y * s, a.z * s}; }
+AB_HD_INLINE V3<T> operator*(V3<T> a, T s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
 template <class T>
-AB_HD_INLINE V3<T> operator*(T s, V3<T> a) { return {a.x * s, a.y * s, a.z * s}; }
+AB_HD_INLINE V3<T> operator*(T s, V3<T> a) {
+  return {a.x * s, a.y * s, a.z * s};
+}
 template <class T>
-AB_HD_INLINE V3<T> hadamard(V3<T> a, V3<T> b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
+AB_HD_INLINE V3<T> hadamard(V3<T> a, V3<T> b) {
+  return {a.x * b.x, a.y * b.y, a.z * b.z};
+}
 template <class T>
-AB_HD_INLINE T dot(V3<T> a, V3<T> b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+AB_HD_INLINE T dot(V3<T> a, V3<T> b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 template <class T>
 AB_HD_INLINE V3<T> cross(V3<T> a, V3<T> b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
 template <class T>
-AB_HD_INLINE T norm(V3<T> a) { return dsqrt(dot(a, a)); }
+AB_HD_INLINE T norm(V3<T> a) {
+  return dsqrt(dot(a, a));
+}
 
 // Row-major 3x3; columns of R_world_body are the body axes in world coordinates.
 template <class T>
@@ -76,10 +94,9 @@ struct Quat {
 };
 template <class T>
 AB_HD_INLINE Quat<T> qmul(Quat<T> a, Quat<T> b) {
-  return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
-          a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
-          a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
-          a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+  return {
+      a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+      a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
 }
 template <class T>
 AB_HD_INLINE Quat<T> qnormalize(Quat<T> q) {
@@ -94,9 +111,9 @@ AB_HD_INLINE M3<T> quat_to_R(Quat<T> q) {
   const T xx = q.x * q.x, yy = q.y * q.y, zz = q.z * q.z;
   const T xy = q.x * q.y, xz = q.x * q.z, yz = q.y * q.z;
   const T wx = q.w * q.x, wy = q.w * q.y, wz = q.w * q.z;
-  return M3<T>{{T(1) - two * (yy + zz), two * (xy - wz), two * (xz + wy),
-                two * (xy + wz), T(1) - two * (xx + zz), two * (yz - wx),
-                two * (xz - wy), two * (yz + wx), T(1) - two * (xx + yy)}};
+  return M3<T>{{T(1) - two * (yy + zz), two * (xy - wz), two * (xz + wy), two * (xy + wz),
+                T(1) - two * (xx + zz), two * (yz - wx), two * (xz - wy), two * (yz + wx),
+                T(1) - two * (xx + yy)}};
 }
 // Unit quaternion of a rotation matrix (Shepperd's method: the largest pivot), sqrt only.
 template <class T>

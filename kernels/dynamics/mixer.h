@@ -14,8 +14,8 @@ namespace aerobatch::dyn {
 
 template <class T>
 struct Wrench {
-  T thrust;     // N along body +z
-  V3<T> torque; // N m, body frame
+  T thrust;      // N along body +z
+  V3<T> torque;  // N m, body frame
 };
 
 template <class T>
@@ -58,7 +58,8 @@ struct MixInfo {
 };
 
 // Inverse mixer with thrust-priority desaturation and rotor speed limits. Priorities:
-//  1. the collective u_F = F / (4 kf) is clamped into [w_min^2, w_max^2] (thrust kept when possible);
+//  1. the collective u_F = F / (4 kf) is clamped into [w_min^2, w_max^2] (thrust kept when
+//  possible);
 //  2. if the whole demand fits, it is delivered as is; else, if roll/pitch alone fits on the
 //     collective, yaw is scaled by the largest b in [0, 1] that still fits (yaw yields first);
 //  3. else roll/pitch is scaled by the largest a in [0, 1] that fits, and yaw by the largest b
@@ -86,8 +87,14 @@ AB_HD_INLINE MixInfo mix_inverse(const QuadParams<T>& p, const Wrench<T>& wr, T 
     }
     return info;
   }
-  if (uf < lo) { uf = lo; info.thrust_clamped = true; }
-  if (uf > hi) { uf = hi; info.thrust_clamped = true; }
+  if (uf < lo) {
+    uf = lo;
+    info.thrust_clamped = true;
+  }
+  if (uf > hi) {
+    uf = hi;
+    info.thrust_clamped = true;
+  }
   T full[4], with_rp[4];
   bool full_fits = true, rp_fits = true;
   for (int i = 0; i < 4; ++i) {

@@ -13,15 +13,15 @@ namespace aerobatch::dyn {
 
 template <class T>
 struct QuadParams {
-  T mass;            // kg
-  T inertia[3];      // Ixx, Iyy, Izz, kg m^2 (diagonal)
-  T arm;             // m, centre to rotor axis
-  T kf;              // N / (rad/s)^2
-  T km;              // N m / (rad/s)^2
-  T w_min, w_max;    // rad/s
-  T tau_motor;       // s; <= 0: no lag (rotor speed = command)
-  T drag[3];         // linear body drag, N / (m/s), per body axis
-  T gravity;         // m/s^2
+  T mass;          // kg
+  T inertia[3];    // Ixx, Iyy, Izz, kg m^2 (diagonal)
+  T arm;           // m, centre to rotor axis
+  T kf;            // N / (rad/s)^2
+  T km;            // N m / (rad/s)^2
+  T w_min, w_max;  // rad/s
+  T tau_motor;     // s; <= 0: no lag (rotor speed = command)
+  T drag[3];       // linear body drag, N / (m/s), per body axis
+  T gravity;       // m/s^2
 };
 
 AB_HD_INLINE int rotor_spin(int i) { return (i & 1) ? -1 : 1; }

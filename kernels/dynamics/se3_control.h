@@ -71,10 +71,10 @@ AB_HD_INLINE ControlOut<T> se3_control(const QuadParams<T>& P, const Se3Gains<T>
   const V3<T> J = v3(P.inertia[0], P.inertia[1], P.inertia[2]);
   const V3<T> gyro = cross(s.omega, hadamard(J, s.omega));
   const V3<T> ffw = hadamard(J, cross(s.omega, Wd_b) - Ad_b);
-  const V3<T> tau = v3(-G.kR[0] * J.x * eR.x - G.kW[0] * J.x * eW.x,
-                       -G.kR[1] * J.y * eR.y - G.kW[1] * J.y * eW.y,
-                       -G.kR[2] * J.z * eR.z - G.kW[2] * J.z * eW.z) +
-                    gyro - ffw;
+  const V3<T> tau =
+      v3(-G.kR[0] * J.x * eR.x - G.kW[0] * J.x * eW.x, -G.kR[1] * J.y * eR.y - G.kW[1] * J.y * eW.y,
+         -G.kR[2] * J.z * eR.z - G.kW[2] * J.z * eW.z) +
+      gyro - ffw;
   out.wrench = Wrench<T>{f, tau};
   mix_inverse(P, out.wrench, out.w_cmd, true);
   out.e_x = ex;

@@ -11,7 +11,10 @@ std::vector<double> solve_dense(std::vector<double> A, std::vector<double> b, in
     double best = std::fabs(A[size_t(c) * n + c]);
     for (int r = c + 1; r < n; ++r) {
       const double v = std::fabs(A[size_t(r) * n + c]);
-      if (v > best) { best = v; piv = r; }
+      if (v > best) {
+        best = v;
+        piv = r;
+      }
     }
     if (!(best > 1e-300)) throw std::runtime_error("solve_dense: singular matrix");
     if (piv != c) {

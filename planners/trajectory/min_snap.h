@@ -32,8 +32,8 @@ std::vector<double> min_snap_axis(const std::vector<double>& points, const std::
 double trapezoid_time(double L, double v_max, double a_max);
 
 struct MinSnapTrajectory {
-  std::vector<double> durations;          // M
-  std::vector<double> start_times;        // M + 1 (last = total)
+  std::vector<double> durations;              // M
+  std::vector<double> start_times;            // M + 1 (last = total)
   std::array<std::vector<double>, 4> coeffs;  // x, y, z, yaw; 8 M each
   double total_time() const { return start_times.empty() ? 0.0 : start_times.back(); }
   // value and derivatives 0..4 of axis a at time t (clamped to [0, total]).

@@ -19,8 +19,8 @@ struct AnalyticReference {
 template <class T, class U>
 dyn::FlatOutput<T> cast_flat(const dyn::FlatOutput<U>& f) {
   auto c = [](dyn::V3<U> v) { return dyn::v3(T(v.x), T(v.y), T(v.z)); };
-  return dyn::FlatOutput<T>{c(f.p), c(f.v), c(f.a), c(f.j), c(f.s), T(f.yaw_c), T(f.yaw_s),
-                            T(f.yaw_rate), T(f.yaw_acc)};
+  return dyn::FlatOutput<T>{c(f.p),     c(f.v),     c(f.a),        c(f.j),      c(f.s),
+                            T(f.yaw_c), T(f.yaw_s), T(f.yaw_rate), T(f.yaw_acc)};
 }
 
 }  // namespace aerobatch

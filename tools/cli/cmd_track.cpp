@@ -47,8 +47,11 @@ MinSnapTrajectory load_waypoints(const std::string& path) {
   } catch (const std::exception&) {
     throw InputError("--trajectory", quoted(path), "valid JSON {\"waypoints\": [[x,y,z],...]}");
   }
-  const std::string allowed = "{\"waypoints\": [[x,y,z], ...] (>= 2 finite points), \"yaw\": [...] optional, one per waypoint}";
-  if (!j.is_object() || !j.contains("waypoints") || !j["waypoints"].is_array() || j["waypoints"].size() < 2)
+  const std::string allowed =
+      "{\"waypoints\": [[x,y,z], ...] (>= 2 finite points), \"yaw\": [...] optional, one per "
+      "waypoint}";
+  if (!j.is_object() || !j.contains("waypoints") || !j["waypoints"].is_array() ||
+      j["waypoints"].size() < 2)
     throw InputError("--trajectory", quoted(path), allowed);
   std::vector<std::array<double, 3>> wp;
   for (const auto& p : j["waypoints"]) {
@@ -63,9 +66,11 @@ MinSnapTrajectory load_waypoints(const std::string& path) {
   }
   std::vector<double> yaw;
   if (j.contains("yaw")) {
-    if (!j["yaw"].is_array() || j["yaw"].size() != wp.size()) throw InputError("--trajectory", quoted(path), allowed);
+    if (!j["yaw"].is_array() || j["yaw"].size() != wp.size())
+      throw InputError("--trajectory", quoted(path), allowed);
     for (const auto& y : j["yaw"]) {
-      if (!y.is_number() || !std::isfinite(y.get<double>())) throw InputError("--trajectory", quoted(path), allowed);
+      if (!y.is_number() || !std::isfinite(y.get<double>()))
+        throw InputError("--trajectory", quoted(path), allowed);
       yaw.push_back(y.get<double>());
     }
   }
@@ -75,20 +80,25 @@ MinSnapTrajectory load_waypoints(const std::string& path) {
 void run_track(const TrackArgs& a) {
   const VehiclePreset v = vehicle_preset(a.vehicle, "--vehicle");
   dyn::Integrator integ;
-  if (a.integrator == "rk4") integ = dyn::Integrator::kRk4;
-  else if (a.integrator == "euler") integ = dyn::Integrator::kEuler;
-  else throw InputError("--integrator", a.integrator, "rk4, euler");
+  if (a.integrator == "rk4")
+    integ = dyn::Integrator::kRk4;
+  else if (a.integrator == "euler")
+    integ = dyn::Integrator::kEuler;
+  else
+    throw InputError("--integrator", a.integrator, "rk4, euler");
   const double duration = parse_positive_float("--duration", a.duration);
   const double dt = parse_positive_float("--dt", a.dt);
   const double tau = v.params.tau_motor;
   // stability of the motor lag: RK4 dt < 2.785 tau; forward Euler dt < 2 tau (both strict)
   const double bound = integ == dyn::Integrator::kRk4 ? 2.785 * tau : 2.0 * tau;
   if (!(dt < bound))
-    throw InputError("--dt", a.dt, "0 < dt < " + fmt(bound) + " s (" + a.integrator + " with tau_motor " +
-                                       fmt(tau) + " s of " + a.vehicle + ")");
+    throw InputError("--dt", a.dt,
+                     "0 < dt < " + fmt(bound) + " s (" + a.integrator + " with tau_motor " +
+                         fmt(tau) + " s of " + a.vehicle + ")");
   const double steps_d = std::ceil(duration / dt - 1e-9);
   if (!(steps_d <= double(kMaxSteps)))
-    throw InputError("--duration", a.duration, "duration / dt <= " + std::to_string(kMaxSteps) + " steps");
+    throw InputError("--duration", a.duration,
+                     "duration / dt <= " + std::to_string(kMaxSteps) + " steps");
   const int64_t steps = int64_t(steps_d);
   const int64_t count = parse_int("--count", a.count, 1, kMaxEnvs);
   const uint64_t seed = parse_uint64("--seed", a.seed);
@@ -98,8 +108,10 @@ void run_track(const TrackArgs& a) {
   AnalyticReference analytic;
   MinSnapTrajectory snap;
   const bool is_analytic = a.trajectory == "figure8" || a.trajectory == "helix";
-  if (is_analytic) analytic.kind = a.trajectory;
-  else snap = load_waypoints(a.trajectory);
+  if (is_analytic)
+    analytic.kind = a.trajectory;
+  else
+    snap = load_waypoints(a.trajectory);
   auto ref_at = [&](double t) { return is_analytic ? analytic.flat(t) : snap.flat(t); };
 
   QuadBatch batch(backend, batch_params(v.params, count, count > 1, Randomization{}, seed));
@@ -135,14 +147,28 @@ void run_track(const TrackArgs& a) {
     all_sq += double(esq[size_t(i)]);
   }
   const double all_rms = std::sqrt(all_sq / (double(steps) * double(count)));
-  nlohmann::json out = {
-      {"vehicle", a.vehicle}, {"trajectory", a.trajectory}, {"integrator", a.integrator},
-      {"dt", dt}, {"duration", duration}, {"steps", steps}, {"count", count}, {"seed", seed},
-      {"randomized", count > 1}, {"backend", backend_name(backend)},
-      {"t", t}, {"position", pos}, {"reference_position", refp}, {"velocity", vel},
-      {"quaternion", quat}, {"rotor_speed", rotor},
-      {"tracking_error", {{"max_per_env", per_max}, {"rms_per_env", per_rms},
-                          {"max_all", all_max}, {"rms_all", all_rms}, {"finite", finite}}}};
+  nlohmann::json out = {{"vehicle", a.vehicle},
+                        {"trajectory", a.trajectory},
+                        {"integrator", a.integrator},
+                        {"dt", dt},
+                        {"duration", duration},
+                        {"steps", steps},
+                        {"count", count},
+                        {"seed", seed},
+                        {"randomized", count > 1},
+                        {"backend", backend_name(backend)},
+                        {"t", t},
+                        {"position", pos},
+                        {"reference_position", refp},
+                        {"velocity", vel},
+                        {"quaternion", quat},
+                        {"rotor_speed", rotor},
+                        {"tracking_error",
+                         {{"max_per_env", per_max},
+                          {"rms_per_env", per_rms},
+                          {"max_all", all_max},
+                          {"rms_all", all_rms},
+                          {"finite", finite}}}};
   AtomicFileSet files;
   {
     std::ofstream f(files.temp_path_for(a.out));
@@ -151,11 +177,11 @@ void run_track(const TrackArgs& a) {
   }
   files.commit();
   if (!a.quiet)
-    std::printf("flew %lld %s for %g s (%lld steps of %g s, %s) on %s: position error max %.4f m, "
-                "rms %.4f m; wrote %s\n",
-                static_cast<long long>(count), a.vehicle.c_str(), duration,
-                static_cast<long long>(steps), dt, a.integrator.c_str(), backend_name(backend),
-                all_max, all_rms, a.out.c_str());
+    std::printf(
+        "flew %lld %s for %g s (%lld steps of %g s, %s) on %s: position error max %.4f m, "
+        "rms %.4f m; wrote %s\n",
+        static_cast<long long>(count), a.vehicle.c_str(), duration, static_cast<long long>(steps),
+        dt, a.integrator.c_str(), backend_name(backend), all_max, all_rms, a.out.c_str());
 }
 
 }  // namespace
@@ -165,7 +191,8 @@ void add_track_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "track", "fly quadrotors along a reference with SE(3) control and write a JSON log");
   cmd->add_option("--vehicle", args->vehicle, "crazyflie or hummingbird")->required();
-  cmd->add_option("--trajectory", args->trajectory, "figure8, helix or FILE.json with waypoints")->required();
+  cmd->add_option("--trajectory", args->trajectory, "figure8, helix or FILE.json with waypoints")
+      ->required();
   cmd->add_option("--duration", args->duration, "seconds (> 0)")->required();
   cmd->add_option("--dt", args->dt, "control and integration step, s")->required();
   cmd->add_option("--count", args->count, "number of vehicles (default 1; randomised when > 1)");

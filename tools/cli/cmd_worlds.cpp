@@ -75,15 +75,17 @@ void run_worlds(const WorldsArgs& a) {
 
   if (!a.quiet) {
     const double voxels = double(count) * double(spec.shape.voxels());
-    std::printf("built %lld %s world%s (%d x %d x %d voxels at %g m, seed %llu, first %llu) on %s\n",
-                static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
-                spec.shape.nx, spec.shape.ny, spec.shape.nz, double(spec.resolution_m),
-                static_cast<unsigned long long>(spec.seed), static_cast<unsigned long long>(first),
-                describe_backend_location(backend == Backend::kCuda).c_str());
-    std::printf("  occupancy %.3f ms (%.2f G voxels/s), signed EDT %.3f ms (%.2f G voxels/s), "
-                "metadata %.3f ms (single run, includes first-call costs; bench/ has medians)\n",
-                t.occupancy_ms, voxels / (t.occupancy_ms * 1e6), t.edt_ms,
-                voxels / (t.edt_ms * 1e6), t.metadata_ms);
+    std::printf(
+        "built %lld %s world%s (%d x %d x %d voxels at %g m, seed %llu, first %llu) on %s\n",
+        static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
+        spec.shape.nx, spec.shape.ny, spec.shape.nz, double(spec.resolution_m),
+        static_cast<unsigned long long>(spec.seed), static_cast<unsigned long long>(first),
+        describe_backend_location(backend == Backend::kCuda).c_str());
+    std::printf(
+        "  occupancy %.3f ms (%.2f G voxels/s), signed EDT %.3f ms (%.2f G voxels/s), "
+        "metadata %.3f ms (single run, includes first-call costs; bench/ has medians)\n",
+        t.occupancy_ms, voxels / (t.occupancy_ms * 1e6), t.edt_ms, voxels / (t.edt_ms * 1e6),
+        t.metadata_ms);
     const WorldInfo& w0 = batch.info().front();
     std::printf("  world %llu: start (%.2f, %.2f, %.2f) goal (%.2f, %.2f, %.2f), free %.1f m^3\n",
                 static_cast<unsigned long long>(w0.index), double(w0.scenario.start_m.x),
