@@ -4,6 +4,7 @@
 
 #include "host/buffer.h"
 #include "host/error.h"
+#include "host/memory.h"
 #include "host/parallel_for.h"
 
 namespace aerobatch {
@@ -95,6 +96,17 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
   if (n == 0) return out;
   const int64_t max_nodes = int64_t(params.iterations) + 1;
   const int64_t cells = n * max_nodes;
+  // refuse a batch whose trees cannot fit rather than fail inside an allocation
+  const uint64_t per_node = 5 * sizeof(float) + 3 * sizeof(int32_t) + sizeof(uint8_t);
+  const uint64_t per_env = uint64_t(params.max_waypoints) * sizeof(Vec3) +
+                           uint64_t(params.max_history) * sizeof(HistoryEntry) +
+                           sizeof(PlanProblem) + sizeof(PlanStats);
+  const std::string request =
+      std::to_string(n) + " plans of " + std::to_string(params.iterations) + " iterations";
+  require_memory(backend,
+                 checked_mul(uint64_t(cells), per_node, "iterations", request) +
+                     checked_mul(uint64_t(n), per_env, "iterations", request),
+                 "iterations", request);
   Buffer<float> x(backend, cells), y(backend, cells), z(backend, cells), cost(backend, cells),
       near_d(backend, cells);
   Buffer<int32_t> parent(backend, cells), first_child(backend, cells), next_sibling(backend, cells),
