@@ -84,6 +84,18 @@ void validate_planner_params(const PlannerParams& p) {
   if (p.max_trace_steps < 1) throw InputError("max_trace_steps", num(p.max_trace_steps), ">= 1");
 }
 
+uint64_t plan_batch_bytes(int64_t n_plans, const PlannerParams& params, const std::string& field,
+                          const std::string& value) {
+  const uint64_t cells =
+      checked_mul(uint64_t(n_plans), uint64_t(params.iterations) + 1, field, value);
+  const uint64_t per_node = 5 * sizeof(float) + 3 * sizeof(int32_t) + sizeof(uint8_t);
+  const uint64_t per_env = uint64_t(params.max_waypoints) * sizeof(Vec3) +
+                           uint64_t(params.max_history) * sizeof(HistoryEntry) +
+                           sizeof(PlanProblem) + sizeof(PlanStats);
+  return checked_mul(cells, per_node, field, value) +
+         checked_mul(uint64_t(n_plans), per_env, field, value);
+}
+
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params) {
   validate_planner_params(params);
@@ -97,16 +109,10 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
   const int64_t max_nodes = int64_t(params.iterations) + 1;
   const int64_t cells = n * max_nodes;
   // refuse a batch whose trees cannot fit rather than fail inside an allocation
-  const uint64_t per_node = 5 * sizeof(float) + 3 * sizeof(int32_t) + sizeof(uint8_t);
-  const uint64_t per_env = uint64_t(params.max_waypoints) * sizeof(Vec3) +
-                           uint64_t(params.max_history) * sizeof(HistoryEntry) +
-                           sizeof(PlanProblem) + sizeof(PlanStats);
   const std::string request =
       std::to_string(n) + " plans of " + std::to_string(params.iterations) + " iterations";
-  require_memory(backend,
-                 checked_mul(uint64_t(cells), per_node, "iterations", request) +
-                     checked_mul(uint64_t(n), per_env, "iterations", request),
-                 "iterations", request);
+  require_memory(backend, plan_batch_bytes(n, params, "iterations", request), "iterations",
+                 request);
   Buffer<float> x(backend, cells), y(backend, cells), z(backend, cells), cost(backend, cells),
       near_d(backend, cells);
   Buffer<int32_t> parent(backend, cells), first_child(backend, cells), next_sibling(backend, cells),

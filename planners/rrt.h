@@ -41,6 +41,11 @@ struct PlanBatchResult {
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params);
 
+// Backend bytes plan_batch needs for n_plans problems: check it before opening any output.
+// Throws InputError(field, value, ...) when the size overflows 64 bits.
+uint64_t plan_batch_bytes(int64_t n_plans, const PlannerParams& params, const std::string& field,
+                          const std::string& value);
+
 // The problem of a named map for one run seed: its start and goal, the box of voxel centres as the
 // sampling box, world 0, stream index 0, mu = free voxels * res^3 floored by the box volume.
 PlanProblem problem_for_map(const MapWorld& w, uint64_t seed);

@@ -22,6 +22,7 @@
 #include "envs/maps/named_maps.h"
 #include "host/atomic_file.h"
 #include "host/error.h"
+#include "host/memory.h"
 #include "planners/rrt.h"
 #include "planners/stats.h"
 #include "tools/cli/args.h"
@@ -84,6 +85,10 @@ void run_sweep(const SweepArgs& a) {
   base.iterations = int32_t(parse_int("--iters", a.iters, 1, 1000000));
   base.margin_m = parse_nonnegative_float("--margin", a.margin);
   const Backend backend = parse_backend(a.backend);
+  // each cell is one batch of all seeds: refuse before any output exists
+  const std::string request = "--seeds " + a.seeds + " --iters " + a.iters;
+  require_memory(backend, plan_batch_bytes(int64_t(s1 - s0), base, "--seeds", request), "--seeds",
+                 request);
   if (a.out.empty()) throw InputError("--out", quoted(a.out), "a folder path");
   std::error_code ec;
   std::filesystem::create_directories(a.out, ec);
