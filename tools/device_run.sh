@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One full pass on a GPU machine: configure and build the CUDA configuration, run the whole test
-# suite (the gpu label checks GPU == CPU), compute-sanitizer on the GPU tests, then the benchmarks.
+# suite (the gpu label checks GPU == CPU), the benchmarks, then compute-sanitizer on the GPU tests.
 # Logs and JSON go to $OUT (or ./device-out). Header-only dependencies that machine lacks can be
 # unpacked under .deps/root (see README "Developing").
 set -uo pipefail
@@ -8,10 +8,12 @@ set -uo pipefail
 final_out=${OUT:-device-out}
 out=$(mktemp -d)
 mkdir -p "$final_out"
-trap 'tar -czf "$final_out/device_logs.tar.gz" -C "$out" . ; cp "$out"/bench_esdf.json "$final_out"/ 2>/dev/null' EXIT
+# packed after every stage too, so that a call cut off by its time limit still returns what ran
+pack() { tar -czf "$final_out/device_logs.tar.gz" -C "$out" . 2>/dev/null; }
+trap pack EXIT
 prefix=""
 [ -d .deps/root/usr ] && prefix="-DCMAKE_PREFIX_PATH=$PWD/.deps/root/usr"
-stage() { echo "== $* ($(date +%T))"; }
+stage() { pack; echo "== $* ($(date +%T))"; }
 
 stage configure
 cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release $prefix \
@@ -24,18 +26,6 @@ stage tests
 ctest --test-dir build-dev -j8 --output-on-failure ${AEROBATCH_CTEST_ARGS:-} >"$out/ctest.log" 2>&1
 echo "ctest rc=$?"; tail -5 "$out/ctest.log"
 
-if [ -z "${AEROBATCH_SKIP_SANITIZER:-}" ] && command -v compute-sanitizer >/dev/null; then
-  for t in ${AEROBATCH_SANITIZE:-build-dev/tests/test_gpu_equivalence build-dev/tests/test_edt}; do
-    [ -x "$t" ] || continue
-    for tool in memcheck racecheck; do
-      stage "compute-sanitizer $tool $(basename "$t")"
-      compute-sanitizer --tool $tool --error-exitcode 9 "$t" --gtest_brief=1 \
-        >"$out/sanitizer_${tool}_$(basename "$t").log" 2>&1
-      echo "rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitizer_${tool}_$(basename "$t").log" | tail -1)"
-    done
-  done
-fi
-
 stage bench
 # the headline workload (4096 dense-forest worlds of 80x80x24), then other families for contrast
 build-dev/bench/bench_esdf --json "$out/bench_esdf.json" 2>&1 | tee "$out/bench_esdf.txt"
@@ -43,6 +33,30 @@ for fam in empty maze boxes; do
   build-dev/bench/bench_esdf --family $fam --reps 10 --cpu-count 16 --json "$out/bench_esdf_$fam.json" \
     2>&1 | grep -E "gpu|==" | sed "s/^/$fam: /"
 done
-for b in ${AEROBATCH_EXTRA_BENCHES:-}; do
-  build-dev/bench/$b --json "$out/$b.json" 2>&1 | tee "$out/$b.txt"
+# entries are BENCH or BENCH:SECONDS (a time limit, so that one slow bench leaves time for the rest)
+for entry in ${AEROBATCH_EXTRA_BENCHES:-}; do
+  b=${entry%%:*}
+  limit=300
+  [ "$entry" != "${entry#*:}" ] && limit=${entry#*:}
+  args_var="AEROBATCH_ARGS_$b"  # e.g. AEROBATCH_ARGS_bench_plan="--seeds 100"
+  stage "$b ${!args_var:-} (limit ${limit}s)"
+  timeout "$limit" build-dev/bench/$b ${!args_var:-} --json "$out/$b.json" 2>&1 | tee "$out/$b.txt"
 done
+
+# last: the sanitizers are slow, and a time limit should cut them rather than the figures
+if [ -z "${AEROBATCH_SKIP_SANITIZER:-}" ] && command -v compute-sanitizer >/dev/null; then
+  # entries are TEST or TEST:GTEST_FILTER
+  for entry in ${AEROBATCH_SANITIZE:-test_gpu_equivalence test_edt}; do
+    t=build-dev/tests/${entry%%:*}
+    filter='*'
+    [ "$entry" != "${entry#*:}" ] && filter=${entry#*:}
+    [ -x "$t" ] || continue
+    for tool in memcheck racecheck; do
+      stage "compute-sanitizer $tool $(basename "$t")"
+      timeout "${AEROBATCH_SANITIZE_TIMEOUT:-120}" compute-sanitizer --tool $tool --error-exitcode 9 \
+        "$t" --gtest_brief=1 --gtest_filter="$filter" \
+        >"$out/sanitizer_${tool}_$(basename "$t").log" 2>&1
+      echo "rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$out/sanitizer_${tool}_$(basename "$t").log" | tail -1)"
+    done
+  done
+fi
