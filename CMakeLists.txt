@@ -163,7 +163,8 @@ set(AEROBATCH_DYNAMICS_KERNEL_SOURCES envs/vehicles/quad_batch.cpp)
 set_source_files_properties(${AEROBATCH_DYNAMICS_KERNEL_SOURCES} PROPERTIES
   LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
 add_library(aerobatch_dynamics STATIC ${AEROBATCH_DYNAMICS_KERNEL_SOURCES}
-  envs/vehicles/vehicle.cpp planners/trajectory/min_snap.cpp planners/trajectory/reference.cpp)
+  envs/vehicles/vehicle.cpp envs/vehicles/trajectory_batch.cpp planners/trajectory/min_snap.cpp
+  planners/trajectory/reference.cpp)
 target_link_libraries(aerobatch_dynamics PUBLIC aerobatch_host)
 target_sources(aerobatch_cli PRIVATE tools/cli/cmd_track.cpp)
 target_link_libraries(aerobatch_cli PRIVATE aerobatch_dynamics)

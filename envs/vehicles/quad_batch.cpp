@@ -20,11 +20,17 @@ QuadBatch::QuadBatch(Backend backend, const std::vector<dyn::QuadParams<float>>&
 }
 
 void QuadBatch::reset_hover(dyn::V3<float> p) {
+  reset_hover(std::vector<dyn::V3<float>>(size_t(n_), p));
+}
+
+void QuadBatch::reset_hover(const std::vector<dyn::V3<float>>& positions) {
+  if (int64_t(positions.size()) != n_)
+    throw std::invalid_argument("QuadBatch::reset_hover: one position per env");
   std::vector<float> s(size_t(dyn::kStateDim * n_), 0.0f);
   std::vector<dyn::QuadParams<float>> par = params_.to_host();
   for (int64_t i = 0; i < n_; ++i) {
     dyn::QuadState<float> q{};
-    q.p = p;
+    q.p = positions[size_t(i)];
     q.q = {1.0f, 0.0f, 0.0f, 0.0f};
     const dyn::QuadParams<float>& P = par[size_t(i)];
     const float wh = std::sqrt(P.mass * P.gravity / (4.0f * P.kf));
@@ -69,6 +75,29 @@ void QuadBatch::step_controlled(const dyn::FlatOutput<float>& ref,
                           dt,
                           substeps,
                           integ};
+  parallel_for(backend_, n_, body);
+  if (track_error) ++samples_;
+}
+
+void QuadBatch::step_tracking(const TrajectoryBatch& refs, float t,
+                              const dyn::Se3Gains<float>& gains, float dt, int substeps,
+                              dyn::Integrator integ, bool track_error) {
+  if (refs.size() != n_ || refs.backend() != backend_)
+    throw std::invalid_argument(
+        "QuadBatch::step_tracking: one trajectory per env, on the batch's backend");
+  dyn::QuadBatchStep body{state_.data(),
+                          params_.data(),
+                          nullptr,
+                          track_error ? err_max_.data() : nullptr,
+                          track_error ? err_sq_.data() : nullptr,
+                          n_,
+                          dyn::FlatOutput<float>{},
+                          gains,
+                          dt,
+                          substeps,
+                          integ,
+                          refs.view(),
+                          t};
   parallel_for(backend_, n_, body);
   if (track_error) ++samples_;
 }

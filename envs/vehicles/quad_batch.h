@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "envs/vehicles/trajectory_batch.h"
 #include "host/backend.h"
 #include "host/buffer.h"
 #include "kernels/dynamics/batch_step.h"
@@ -21,6 +22,8 @@ class QuadBatch {
 
   // Every env at rest at p with identity attitude and rotors at their hover speed.
   void reset_hover(dyn::V3<float> p);
+  // The same with env i at positions[i] (one per env; std::invalid_argument otherwise).
+  void reset_hover(const std::vector<dyn::V3<float>>& positions);
   // Full state from the host (kStateDim x n SoA).
   void set_state(const std::vector<float>& soa);
   std::vector<float> state() const;  // kStateDim x n SoA
@@ -29,6 +32,11 @@ class QuadBatch {
   // Control once against ref (same reference for all envs), then `substeps` steps of dt.
   void step_controlled(const dyn::FlatOutput<float>& ref, const dyn::Se3Gains<float>& gains,
                        float dt, int substeps, dyn::Integrator integ, bool track_error = true);
+  // Control once against each env's own trajectory at time t (`refs` has one per env, on this
+  // backend), then `substeps` steps of dt. Throws std::invalid_argument on a size or backend
+  // mismatch.
+  void step_tracking(const TrajectoryBatch& refs, float t, const dyn::Se3Gains<float>& gains,
+                     float dt, int substeps, dyn::Integrator integ, bool track_error = true);
   // Open loop: rotor commands w_cmd (4 x n SoA, on this backend's memory) held for substeps.
   void step_open_loop(const float* w_cmd, float dt, int substeps, dyn::Integrator integ);
 

@@ -11,6 +11,11 @@
 //   guess on [1, 8) and refined by 7 fixed Newton steps y <- (2y + a / y^2) / 3 (error < 0.3 at
 //   the seed, quadratic convergence), then scaled by 2^q exactly (|x| < 1e-300 is first scaled
 //   by 2^300). 0 -> 0, NaN -> NaN.
+// det_sincos(x), |x| <= 1e6: k = nearest integer to x * 2 / pi, r = x - k pi / 2 with pi / 2 in
+//   two parts (Cody and Waite; the first has 33 significant bits, so k * it is exact for
+//   |k| < 2^20), |r| <= pi / 4 + tiny; sin r and cos r by their Taylor series to r^19 and r^18
+//   (first dropped term < 1e-17 relative), then the quadrant of k. Outside the range: (0, 1)
+//   for NaN or |x| > 1e6 (yaw angles are a few turns at most).
 #pragma once
 
 #include <cstdint>
@@ -92,6 +97,47 @@ AB_HD_INLINE double det_cbrt(double x) {
   double out = y * pow2i(q);
   if (tiny) out = out * pow2i(-100);
   return negative ? -out : out;
+}
+
+// sin and cos of x in double; see the header comment for the range and the method.
+AB_HD_INLINE void det_sincos(double x, double* sin_out, double* cos_out) {
+  if (!(x >= -1e6 && x <= 1e6)) {
+    *sin_out = 0.0;
+    *cos_out = 1.0;
+    return;
+  }
+  constexpr double kTwoOverPi = 0.63661977236758134308;
+  constexpr double kPiOver2Hi = 1.5707963267341256141662597656250;  // 33 significant bits
+  constexpr double kPiOver2Lo = 6.0771005065061922e-11;             // pi / 2 - kPiOver2Hi
+  const double kf = x * kTwoOverPi;
+  const int64_t k = int64_t(kf >= 0.0 ? kf + 0.5 : kf - 0.5);
+  const double r = (x - double(k) * kPiOver2Hi) - double(k) * kPiOver2Lo;
+  const double r2 = r * r;
+  // Horner from the highest term: sin r = r (1 - r^2/3! + ...), cos r = 1 - r^2/2! + ...
+  double s = 1.0, c = 1.0;
+  for (int32_t n = 9; n >= 1; --n) {
+    s = 1.0 - s * r2 / double((2 * n) * (2 * n + 1));
+    c = 1.0 - c * r2 / double((2 * n - 1) * (2 * n));
+  }
+  s = s * r;
+  switch (int32_t(k & 3)) {
+    case 0:
+      *sin_out = s;
+      *cos_out = c;
+      break;
+    case 1:
+      *sin_out = c;
+      *cos_out = -s;
+      break;
+    case 2:
+      *sin_out = -s;
+      *cos_out = -c;
+      break;
+    default:
+      *sin_out = -c;
+      *cos_out = s;
+      break;
+  }
 }
 
 }  // namespace aerobatch

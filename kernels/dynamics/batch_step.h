@@ -8,6 +8,7 @@
 
 #include "kernels/dynamics/rigid_body.h"
 #include "kernels/dynamics/se3_control.h"
+#include "kernels/dynamics/trajectory_batch.h"
 
 namespace aerobatch::dyn {
 
@@ -42,7 +43,8 @@ AB_HD_INLINE void store_state(T* s, int64_t n, int64_t i, const QuadState<T>& q)
   for (int k = 0; k < 4; ++k) s[(13 + k) * n + i] = q.w[k];
 }
 
-// One launch body. `w_cmd_open` (4 x n SoA) replaces the controller when non-null.
+// One launch body. `w_cmd_open` (4 x n SoA) replaces the controller when non-null. The
+// reference is `ref` for every env, or env i's own trajectory at time t_ref where `traj` is set.
 // err_max / err_sq accumulate the position error to the reference at the START of the launch
 // (per env; plain per-env writes, no reductions).
 struct QuadBatchStep {
@@ -57,19 +59,22 @@ struct QuadBatchStep {
   float dt;
   int substeps;
   Integrator integ;
+  TrajectoryBatchView traj{};
+  float t_ref = 0.0f;
 
   AB_HD void operator()(int64_t i) const {
     const QuadParams<float> P = params[i];
     QuadState<float> s = load_state(state, n, i);
+    const FlatOutput<float> r = traj.empty() ? ref : traj.flat(i, t_ref);
     float w_cmd[4];
     if (w_cmd_open) {
       for (int k = 0; k < 4; ++k) w_cmd[k] = w_cmd_open[k * n + i];
     } else {
-      const ControlOut<float> c = se3_control(P, gains, s, ref);
+      const ControlOut<float> c = se3_control(P, gains, s, r);
       for (int k = 0; k < 4; ++k) w_cmd[k] = c.w_cmd[k];
     }
     if (err_max) {
-      const V3<float> e = s.p - ref.p;
+      const V3<float> e = s.p - r.p;
       const float e2 = dot(e, e);
       const float en = dsqrt(e2);
       if (en > err_max[i]) err_max[i] = en;
