@@ -4,19 +4,28 @@
 // read + write, parameters read, error accumulators read + write, divided by the substeps of a
 // launch), the floor those bytes imply at the copy bandwidth measured in the same process, and
 // the ratio to it. The CUDA state after the timed runs is checked bit for bit against the CPU's.
+// Two references: `shared` (the figure eight, one flat output for all envs per launch) and `own`
+// (each env its own minimum-snap trajectory, evaluated inside the step: 256 distinct random
+// walks of 5 waypoints, env i flying walk i % 256, stored per env so the bytes are those of
+// distinct trajectories).
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "bench/bench_timing.h"
 #include "envs/vehicles/quad_batch.h"
+#include "envs/vehicles/trajectory_batch.h"
 #include "envs/vehicles/vehicle.h"
 #include "host/device_info.h"
+#include "kernels/core/philox.h"
+#include "kernels/core/sampling.h"
+#include "planners/trajectory/min_snap.h"
 #include "planners/trajectory/reference.h"
 
 using namespace aerobatch;
@@ -35,6 +44,23 @@ double host_copy_bandwidth_gbps() {
     if (s < best) best = s;
   }
   return 2.0 * double(bytes) / (best * 1e9);
+}
+
+// 256 random walks of 5 waypoints (1 to 2 m steps) starting at (0, 0, 1.5), zero yaw
+std::vector<MinSnapTrajectory> walks() {
+  std::vector<MinSnapTrajectory> out;
+  for (uint64_t w = 0; w < 256; ++w) {
+    const RandomStream rng{w + 1, 0x57414C4Bu};  // "WALK"
+    std::vector<std::array<double, 3>> wp{{0.0, 0.0, 1.5}};
+    for (uint32_t k = 1; k < 5; ++k) {
+      const Philox4x32Counter b = rng.draw4(0, k);
+      const std::array<double, 3> p = wp.back();
+      wp.push_back({p[0] + 1.0 + uniform_float(b.v[0]), p[1] + 2.0 * uniform_float(b.v[1]) - 1.0,
+                    p[2] + 0.6 * uniform_float(b.v[2]) - 0.3});
+    }
+    out.push_back(min_snap_through(wp, {}, 1.0, 1.0));
+  }
+  return out;
 }
 
 }  // namespace
@@ -75,46 +101,70 @@ int main(int argc, char** argv) {
   std::printf("copy bandwidth (read + write): host %.1f GB/s%s; %.1f bytes per env-step\n", bw_cpu,
               cuda ? (", device " + std::to_string(int(bw_gpu)) + " GB/s").c_str() : "",
               bytes_per_step);
-  std::printf("%-8s %10s %10s %10s %10s %14s %10s %8s\n", "backend", "envs", "median ms", "min ms",
-              "max ms", "env-steps/s", "floor ms", "x floor");
   std::vector<Backend> backends{Backend::kCpu};
   if (cuda) backends.push_back(Backend::kCuda);
-  for (int64_t n : sizes) {
-    const std::vector<dyn::QuadParams<float>> params =
-        batch_params(v.params, n, true, Randomization{}, 1);
-    std::vector<std::vector<float>> finals;
-    for (Backend b : backends) {
-      QuadBatch batch(b, params);
-      const dyn::FlatOutput<double> f0 = ref.flat(0.0);
-      batch.reset_hover(dyn::v3(float(f0.p.x), float(f0.p.y), float(f0.p.z)));
-      int64_t k = 0;
-      const bench::Stats st = bench::time_reps(b, reps, [&] {
-        batch.step_controlled(cast_flat<float>(ref.flat(double(k++) * dt * substeps)), gains, dt,
-                              substeps, dyn::Integrator::kRk4);
-      });
-      finals.push_back(batch.state());
-      const double env_steps = double(n) * substeps;
-      const double bw = b == Backend::kCuda ? bw_gpu : bw_cpu;
-      const double floor_ms = bw > 0 ? env_steps * bytes_per_step / (bw * 1e6) : 0.0;
-      std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.3e %10.3f %8.1f\n", backend_name(b),
-                  static_cast<long long>(n), st.median_ms, st.min_ms, st.max_ms,
-                  env_steps / (st.median_ms * 1e-3), floor_ms,
-                  floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
-      out["runs"].push_back({{"backend", backend_name(b)},
-                             {"envs", n},
-                             {"median_ms", st.median_ms},
-                             {"min_ms", st.min_ms},
-                             {"max_ms", st.max_ms},
-                             {"env_steps_per_s", env_steps / (st.median_ms * 1e-3)},
-                             {"floor_ms", floor_ms}});
-    }
-    if (finals.size() == 2) {
-      const bool same =
-          finals[0].size() == finals[1].size() &&
-          std::memcmp(finals[0].data(), finals[1].data(), finals[0].size() * sizeof(float)) == 0;
-      std::printf("  %lld envs: CUDA == CPU bitwise: %s\n", static_cast<long long>(n),
-                  same ? "yes" : "NO");
-      out["bitwise_equal"][std::to_string(n)] = same;
+  const std::vector<MinSnapTrajectory> distinct = walks();
+  for (const char* mode : {"shared", "own"}) {
+    const bool own = std::string(mode) == "own";
+    // bytes of the own-trajectory reference per launch: one segment's 4 x 8 coefficients, the
+    // segment times scanned (at most 5 of them) and the segment count
+    const double ref_bytes = own ? 4 * 8 * 4 + 5 * 4 + 4 : 0;
+    const double bytes_mode = bytes_per_step + ref_bytes / substeps;
+    std::printf("\nreference %s: %.1f bytes per env-step\n", mode, bytes_mode);
+    std::printf("%-8s %10s %10s %10s %10s %14s %10s %8s\n", "backend", "envs", "median ms",
+                "min ms", "max ms", "env-steps/s", "floor ms", "x floor");
+    for (int64_t n : sizes) {
+      const std::vector<dyn::QuadParams<float>> params =
+          batch_params(v.params, n, true, Randomization{}, 1);
+      std::vector<int64_t> which;
+      if (own)
+        for (int64_t i = 0; i < n; ++i) which.push_back(i % 256);
+      std::vector<std::vector<float>> finals;
+      for (Backend b : backends) {
+        QuadBatch batch(b, params);
+        std::unique_ptr<TrajectoryBatch> refs;
+        if (own) {
+          refs = std::make_unique<TrajectoryBatch>(b, distinct, which);
+          batch.reset_hover(dyn::v3(0.0f, 0.0f, 1.5f));
+        } else {
+          const dyn::FlatOutput<double> f0 = ref.flat(0.0);
+          batch.reset_hover(dyn::v3(float(f0.p.x), float(f0.p.y), float(f0.p.z)));
+        }
+        int64_t k = 0;
+        const bench::Stats st = bench::time_reps(b, reps, [&] {
+          const double t = double(k++) * dt * substeps;
+          if (own)
+            batch.step_tracking(*refs, float(t), gains, dt, substeps, dyn::Integrator::kRk4);
+          else
+            batch.step_controlled(cast_flat<float>(ref.flat(t)), gains, dt, substeps,
+                                  dyn::Integrator::kRk4);
+        });
+        finals.push_back(batch.state());
+        const double env_steps = double(n) * substeps;
+        const double bw = b == Backend::kCuda ? bw_gpu : bw_cpu;
+        const double floor_ms = bw > 0 ? env_steps * bytes_mode / (bw * 1e6) : 0.0;
+        std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.3e %10.3f %8.1f\n", backend_name(b),
+                    static_cast<long long>(n), st.median_ms, st.min_ms, st.max_ms,
+                    env_steps / (st.median_ms * 1e-3), floor_ms,
+                    floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
+        out["runs"].push_back({{"reference", mode},
+                               {"backend", backend_name(b)},
+                               {"envs", n},
+                               {"bytes_per_env_step", bytes_mode},
+                               {"median_ms", st.median_ms},
+                               {"min_ms", st.min_ms},
+                               {"max_ms", st.max_ms},
+                               {"env_steps_per_s", env_steps / (st.median_ms * 1e-3)},
+                               {"floor_ms", floor_ms}});
+      }
+      if (finals.size() == 2) {
+        const bool same =
+            finals[0].size() == finals[1].size() &&
+            std::memcmp(finals[0].data(), finals[1].data(), finals[0].size() * sizeof(float)) == 0;
+        std::printf("  %s, %lld envs: CUDA == CPU bitwise: %s\n", mode, static_cast<long long>(n),
+                    same ? "yes" : "NO");
+        out["bitwise_equal"][std::string(mode) + "_" + std::to_string(n)] = same;
+      }
     }
   }
   std::ofstream(json_path) << out.dump(2) << "\n";

@@ -4,9 +4,27 @@
 
 namespace aerobatch {
 
+namespace {
+
+std::vector<int64_t> identity(size_t n) {
+  std::vector<int64_t> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = int64_t(i);
+  return v;
+}
+
+}  // namespace
+
 TrajectoryBatch::TrajectoryBatch(Backend backend,
                                  const std::vector<MinSnapTrajectory>& trajectories)
-    : backend_(backend), n_(int64_t(trajectories.size())) {
+    : TrajectoryBatch(backend, trajectories, identity(trajectories.size())) {}
+
+TrajectoryBatch::TrajectoryBatch(Backend backend,
+                                 const std::vector<MinSnapTrajectory>& trajectories,
+                                 const std::vector<int64_t>& which)
+    : backend_(backend), n_(int64_t(which.size())) {
+  for (int64_t w : which)
+    if (w < 0 || w >= int64_t(trajectories.size()))
+      throw std::out_of_range("TrajectoryBatch: trajectory index out of range");
   for (const MinSnapTrajectory& t : trajectories) {
     if (t.durations.empty() || t.start_times.size() != t.durations.size() + 1)
       throw std::invalid_argument("TrajectoryBatch: every trajectory needs >= 1 segment");
@@ -18,7 +36,7 @@ TrajectoryBatch::TrajectoryBatch(Backend backend,
   std::vector<float> coeff(size_t(4 * S * 8 * n), 0.0f), t_start(size_t((S + 1) * n), 0.0f);
   std::vector<int32_t> n_seg(size_t(n), 0);
   for (int64_t i = 0; i < n; ++i) {
-    const MinSnapTrajectory& t = trajectories[size_t(i)];
+    const MinSnapTrajectory& t = trajectories[size_t(which[size_t(i)])];
     const int64_t m = int64_t(t.durations.size());
     n_seg[size_t(i)] = int32_t(m);
     for (int64_t k = 0; k <= S; ++k)

@@ -18,6 +18,10 @@ class TrajectoryBatch {
   // One trajectory per env; each needs at least one segment. Throws std::invalid_argument
   // otherwise.
   TrajectoryBatch(Backend backend, const std::vector<MinSnapTrajectory>& trajectories);
+  // Env i flies trajectories[which[i]] (stored per env all the same). Throws std::out_of_range
+  // for an index outside `trajectories`.
+  TrajectoryBatch(Backend backend, const std::vector<MinSnapTrajectory>& trajectories,
+                  const std::vector<int64_t>& which);
 
   int64_t size() const { return n_; }
   int32_t max_segments() const { return max_segments_; }
