@@ -79,6 +79,8 @@ void validate_planner_params(const PlannerParams& p) {
   if (!(p.robot_radius_m >= 0.0f)) throw InputError("robot_radius", num(p.robot_radius_m), ">= 0");
   if (!(p.margin_m >= 0.0f)) throw InputError("margin", num(p.margin_m), ">= 0");
   if (!(p.gamma_scale > 1.0f)) throw InputError("gamma_scale", num(p.gamma_scale), "> 1");
+  if (!(p.k_scale > 1.0f && p.k_scale <= 1000.0f))
+    throw InputError("k_scale", num(p.k_scale), "> 1 and <= 1000");
   if (p.max_waypoints < 2) throw InputError("max_waypoints", num(p.max_waypoints), ">= 2");
   if (p.max_history < 1) throw InputError("max_history", num(p.max_history), ">= 1");
   if (p.max_trace_steps < 1) throw InputError("max_trace_steps", num(p.max_trace_steps), ">= 1");
@@ -96,9 +98,41 @@ uint64_t plan_batch_bytes(int64_t n_plans, const PlannerParams& params, const st
          checked_mul(uint64_t(n_plans), per_env, field, value);
 }
 
+namespace {
+
+// Copies the final trees of the logged envs out of the batch's tree buffers: item = slot x node.
+struct TreeGatherBody {
+  TreeView tree;
+  const int64_t* env_of_slot;  // (n_slots)
+  const PlanStats* stats;      // (n_envs)
+  int64_t max_nodes;
+  Vec3* position;  // (n_slots x max_nodes)
+  int32_t* parent;
+  float* cost;
+
+  AB_HD void operator()(int64_t c) const {
+    const int64_t e = env_of_slot[c / max_nodes], i = c % max_nodes;
+    if (i >= stats[e].nodes) return;  // never read a node the run did not write
+    const int64_t o = e * tree.env_stride + i * tree.node_stride;
+    position[c] = make_vec3(tree.x[o], tree.y[o], tree.z[o]);
+    parent[c] = tree.parent[o];
+    cost[c] = tree.cost[o];
+  }
+};
+
+}  // namespace
+
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params) {
+  return plan_batch(backend, worlds, problems, params, PlanEventRequest(), nullptr);
+}
+
+PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
+                           const std::vector<PlanProblem>& problems, const PlannerParams& params,
+                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs) {
   validate_planner_params(params);
+  validate_event_request(events, int64_t(problems.size()));
+  if (logs) logs->clear();
   for (const PlanProblem& pr : problems)
     if (pr.world < 0 || pr.world >= worlds.n_envs)
       throw InputError("world", std::to_string(pr.world),
@@ -111,8 +145,11 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
   // refuse a batch whose trees cannot fit rather than fail inside an allocation
   const std::string request =
       std::to_string(n) + " plans of " + std::to_string(params.iterations) + " iterations";
-  require_memory(backend, plan_batch_bytes(n, params, "iterations", request), "iterations",
-                 request);
+  const int64_t n_slots = int64_t(events.problems.size());
+  const uint64_t event_bytes =
+      n_slots > 0 ? plan_events_bytes(events, params) + uint64_t(n) * sizeof(int32_t) : 0;
+  require_memory(backend, plan_batch_bytes(n, params, "iterations", request) + event_bytes,
+                 "iterations", request);
   Buffer<float> x(backend, cells), y(backend, cells), z(backend, cells), cost(backend, cells),
       near_d(backend, cells);
   Buffer<int32_t> parent(backend, cells), first_child(backend, cells), next_sibling(backend, cells),
@@ -139,7 +176,22 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
     tv.node_stride = n;
     tv.env_stride = 1;
   }
-  RrtBody body{worlds, d_problems.data(), params, tv, d_stats.data(), d_wp.data(), d_hist.data()};
+  // the event sink: empty (and nothing allocated) unless some problem logs
+  const int32_t capacity = event_capacity(events, params);
+  Buffer<int32_t> d_slot;
+  Buffer<PlanEvent> d_events;
+  Buffer<int64_t> d_produced;
+  PlanEventSink sink;
+  if (n_slots > 0) {
+    std::vector<int32_t> slot(size_t(n), -1);
+    for (int64_t s = 0; s < n_slots; ++s) slot[size_t(events.problems[size_t(s)])] = int32_t(s);
+    d_slot = buffer_from_host(backend, slot);
+    d_events = Buffer<PlanEvent>(backend, n_slots * int64_t(capacity));
+    d_produced = Buffer<int64_t>(backend, n_slots);
+    sink = PlanEventSink{d_slot.data(), d_events.data(), d_produced.data(), capacity};
+  }
+  RrtBody body{worlds,         d_problems.data(), params,        tv,
+               d_stats.data(), d_wp.data(),       d_hist.data(), sink};
   detail::backend_synchronize(backend);
   const auto t0 = std::chrono::steady_clock::now();
   parallel_for(backend, n, body);
@@ -158,6 +210,36 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
     r.path.assign(w0, w0 + r.stats.n_waypoints);
     const auto h0 = hist.begin() + e * params.max_history;
     r.history.assign(h0, h0 + r.stats.n_history);
+  }
+  if (n_slots > 0 && logs) {
+    std::vector<int64_t> env_of_slot(events.problems.begin(), events.problems.end());
+    Buffer<int64_t> d_env_of_slot = buffer_from_host(backend, env_of_slot);
+    Buffer<Vec3> d_pos(backend, n_slots * max_nodes);
+    Buffer<int32_t> d_parent(backend, n_slots * max_nodes);
+    Buffer<float> d_cost(backend, n_slots * max_nodes);
+    parallel_for(backend, n_slots * max_nodes,
+                 TreeGatherBody{tv, d_env_of_slot.data(), d_stats.data(), max_nodes, d_pos.data(),
+                                d_parent.data(), d_cost.data()});
+    const std::vector<PlanEvent> records = d_events.to_host();
+    const std::vector<int64_t> produced = d_produced.to_host();
+    const std::vector<Vec3> pos = d_pos.to_host();
+    const std::vector<int32_t> par = d_parent.to_host();
+    const std::vector<float> cst = d_cost.to_host();
+    logs->resize(size_t(n_slots));
+    for (int64_t s = 0; s < n_slots; ++s) {
+      PlanEventLog& log = (*logs)[size_t(s)];
+      log.problem = env_of_slot[size_t(s)];
+      log.capacity = capacity;
+      log.produced = produced[size_t(s)];
+      const int64_t kept = log.produced < capacity ? log.produced : capacity;
+      const auto r0 = records.begin() + s * int64_t(capacity);
+      log.events.assign(r0, r0 + kept);
+      const int64_t nodes = out.runs[size_t(log.problem)].stats.nodes;
+      const int64_t first = s * max_nodes;
+      log.final_tree.position.assign(pos.begin() + first, pos.begin() + first + nodes);
+      log.final_tree.parent.assign(par.begin() + first, par.begin() + first + nodes);
+      log.final_tree.cost.assign(cst.begin() + first, cst.begin() + first + nodes);
+    }
   }
   return out;
 }

@@ -10,6 +10,7 @@
 #include "envs/world_batch.h"
 #include "host/backend.h"
 #include "kernels/esdf/grid.h"
+#include "planners/plan_events.h"
 #include "planners/rrt_kernel.h"
 
 namespace aerobatch {
@@ -40,6 +41,13 @@ struct PlanBatchResult {
 // `backend`). Throws InputError for parameters out of range or a world index outside the batch.
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params);
+
+// The same, and the event logs of the problems `events` names (planners/plan_events.h), one per
+// named problem in its order, into *logs (cleared first; null: logged but not fetched). Logging
+// never changes a result: every run is bitwise the one plan_batch gives without it.
+PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
+                           const std::vector<PlanProblem>& problems, const PlannerParams& params,
+                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs);
 
 // Backend bytes plan_batch needs for n_plans problems: check it before opening any output.
 // Throws InputError(field, value, ...) when the size overflows 64 bits.

@@ -37,6 +37,17 @@
 // (planners/rrt.h): the proof only needs the radius at least the threshold, so a larger mu is safe.
 // log and cbrt are det_log / det_cbrt (kernels/core/det_math.h), bitwise equal on CPU and GPU.
 //
+// k-nearest RRT* (k_nearest with rewire): the near set is the k(n) nodes nearest the new point
+// instead of the ball, k(n) = ceil(k_scale * e (1 + 1/d) log n), d = 3, n as for the radius (OMPL's
+// k_rrt = e + e/d; Karaman and Frazzoli's journal bound, FACTS.md, is 2^(d+1) = 16 times larger:
+// k_scale = 17.6 gives it). Ties in distance go to the lower index, so the set is a function of the
+// tree; it is processed in index order like the ball, and is not capped by eta. k is capped at the
+// tree size only: the set lives in the env's near buffers (max_nodes entries, allocated with the
+// tree), selected by a bounded max-heap there, so no k needs per-thread memory.
+//
+// Event log (planners/plan_events_kernel.h): envs with a slot record what each iteration did;
+// recording only stores, so a logged env's result is bitwise the one it has unlogged.
+//
 // Random numbers: RandomStream{problem.seed, kPurposePlanner}, counter index problem.stream_index,
 // draw = a running block counter of this env: a result depends only on (problem, params, world),
 // never on the batch, the thread count or the backend.
@@ -52,12 +63,14 @@
 #include "kernels/esdf/grid.h"
 #include "kernels/trace/esdf_field.h"
 #include "planners/edge_trace.h"
+#include "planners/plan_events_kernel.h"
 
 namespace aerobatch {
 
 constexpr uint32_t kPurposePlanner = 0x504C414Eu;  // "PLAN"
 constexpr int32_t kInformedAttempts = 32;
 constexpr float kNoCost = 3.0e38f;
+constexpr double kDetE = 2.71828182845904523536;
 
 struct PlannerParams {
   int32_t iterations = 4000;
@@ -71,6 +84,8 @@ struct PlannerParams {
   bool rewire = false;
   bool informed = false;
   bool stop_at_first = false;
+  bool k_nearest = false;        // with rewire: the k(n) nearest nodes instead of the r(n) ball
+  float k_scale = 1.1f;          // s in k(n) = ceil(s e (1 + 1/d) log n)
   int32_t max_waypoints = 1024;  // path output per env (longer paths keep the first ones)
   int32_t max_history = 256;     // anytime history per env (the last slot always holds the final)
   int32_t max_trace_steps = kEdgeDefaultMaxSteps;
@@ -116,6 +131,93 @@ AB_HD_INLINE float rrt_star_radius(double gamma, int32_t n, float eta_m) {
   const double dn = double(n);
   const double r = gamma * det_cbrt(det_log(dn) / dn);
   return r < double(eta_m) ? float(r) : eta_m;
+}
+
+// k(n) = ceil(k_scale * e (1 + 1/3) * log n) for n >= 1, in double with det_log.
+AB_HD_INLINE int32_t rrt_star_k(double k_scale, int32_t n) {
+  const double v = k_scale * (kDetE * (1.0 + 1.0 / 3.0)) * det_log(double(n));
+  if (!(v > 0.0)) return 0;
+  if (!(v < 2147483647.0)) return 2147483647;
+  int32_t k = int32_t(v);
+  if (double(k) < v) ++k;
+  return k;
+}
+
+// The k nearest of nodes 0..n-1 (coordinates x, y, z at base + i * ns) to p by squared distance,
+// the lower index first on equal distances. Writes them in increasing index order to idx and their
+// distances to dist (slot s at base + s * ns; the slots double as a max-heap during the scan) and
+// returns min(k, n); *kth_d2 gets the largest squared distance in the set (0 when it is empty).
+AB_HD_INLINE int32_t select_k_nearest(const float* x, const float* y, const float* z, int64_t base,
+                                      int64_t ns, int32_t n, Vec3 p, int32_t k, int32_t* idx,
+                                      float* dist, float* kth_d2) {
+  auto d2_of = [&](int32_t i) {
+    const int64_t o = base + i * ns;
+    const float dx = x[o] - p.x, dy = y[o] - p.y, dz = z[o] - p.z;
+    return dx * dx + dy * dy + dz * dz;
+  };
+  *kth_d2 = 0.0f;
+  if (k <= 0 || n <= 0) return 0;
+  if (k >= n) {
+    for (int32_t i = 0; i < n; ++i) {
+      const float d2 = d2_of(i);
+      idx[base + i * ns] = i;
+      dist[base + i * ns] = sampling_detail::sqrt_rn(d2);
+      if (d2 > *kth_d2) *kth_d2 = d2;
+    }
+    return n;
+  }
+  // heap slot h holds (dist[h] = d2, idx[h]); the root is the largest key (d2, index)
+  auto greater = [&](int32_t a, int32_t b) {
+    const float da = dist[base + a * ns], db = dist[base + b * ns];
+    return da > db || (da == db && idx[base + a * ns] > idx[base + b * ns]);
+  };
+  auto swap_slots = [&](int32_t a, int32_t b) {
+    const int64_t oa = base + a * ns, ob = base + b * ns;
+    const float td = dist[oa];
+    dist[oa] = dist[ob];
+    dist[ob] = td;
+    const int32_t ti = idx[oa];
+    idx[oa] = idx[ob];
+    idx[ob] = ti;
+  };
+  int32_t m = 0;
+  for (int32_t i = 0; i < n; ++i) {
+    const float d2 = d2_of(i);
+    if (m < k) {
+      dist[base + m * ns] = d2;
+      idx[base + m * ns] = i;
+      for (int32_t h = m++; h > 0 && greater(h, (h - 1) / 2); h = (h - 1) / 2)
+        swap_slots(h, (h - 1) / 2);
+      continue;
+    }
+    // i is larger than every index in the heap, so it enters only at a strictly smaller distance
+    if (!(d2 < dist[base])) continue;
+    dist[base] = d2;
+    idx[base] = i;
+    for (int32_t h = 0;;) {
+      const int32_t l = 2 * h + 1, r = l + 1;
+      int32_t top = h;
+      if (l < m && greater(l, top)) top = l;
+      if (r < m && greater(r, top)) top = r;
+      if (top == h) break;
+      swap_slots(h, top);
+      h = top;
+    }
+  }
+  // the set is every node whose key is at most the root's: collect it again in index order
+  const float t_d2 = dist[base];
+  const int32_t t_i = idx[base];
+  *kth_d2 = t_d2;
+  int32_t c = 0;
+  for (int32_t i = 0; i < n && c < m; ++i) {
+    const float d2 = d2_of(i);
+    if (d2 < t_d2 || (d2 == t_d2 && i <= t_i)) {
+      idx[base + c * ns] = i;
+      dist[base + c * ns] = sampling_detail::sqrt_rn(d2);
+      ++c;
+    }
+  }
+  return c;
 }
 
 // The informed spheroid's frame for foci start and goal: centre, c_min and the Householder vector
@@ -168,6 +270,7 @@ struct RrtBody {
   PlanStats* stats;
   Vec3* waypoints;        // n_envs x max_waypoints
   HistoryEntry* history;  // n_envs x max_history
+  PlanEventSink events;   // empty unless some env logs
 
   AB_HD void operator()(int64_t e) const {
     using namespace sampling_detail;
@@ -181,6 +284,8 @@ struct RrtBody {
     PlanStats st;
     const float tol = P.goal_tolerance_m;
     const Vec3 goal = pr.goal_m;
+    const int32_t ev_slot = events.slot_of(e);
+    int64_t n_ev = 0;
 
     // root
     int32_t n = 1;
@@ -198,6 +303,15 @@ struct RrtBody {
     if (best == 0) {
       st.first_solution_iteration = 0;
       push_history(e, &st, 0, 0.0f);
+    }
+    if (ev_slot >= 0) {
+      PlanEvent ev = make_plan_event(kEventNode, 0);
+      ev.node = 0;
+      ev.x = pr.start_m.x;
+      ev.y = pr.start_m.y;
+      ev.z = pr.start_m.z;
+      events.push(ev_slot, &n_ev, ev);
+      if (best == 0) log_best(ev_slot, &n_ev, 0, 0, 0.0f);
     }
 
     const double gamma = double(P.gamma_scale) * rrt_gamma_star(pr.mu_m3);
@@ -252,19 +366,33 @@ struct RrtBody {
         }
       }
       const float d_near = sqrt_rn(best_d2);
-      if (!(d_near > 0.0f)) continue;
+      if (!(d_near > 0.0f)) {
+        if (ev_slot >= 0) log_miss(ev_slot, &n_ev, kEventDuplicate, it + 1, near_i, xr);
+        continue;
+      }
       // (3) steer
       const Vec3 xn = node(near_i, base, ns);
       const Vec3 x_new = d_near > P.eta_m ? xn + (xr - xn) * (P.eta_m / d_near) : xr;
       // (4) edge check
-      if (!edge_free(field, xn, x_new, clearance, &st)) continue;
+      if (!edge_free(field, xn, x_new, clearance, &st)) {
+        if (ev_slot >= 0) log_miss(ev_slot, &n_ev, kEventBlocked, it + 1, near_i, x_new);
+        continue;
+      }
       const Vec3 dn = x_new - xn;
       int32_t parent = near_i;
       float c_new = T.cost[base + near_i * ns] + sqrt_rn(dot(dn, dn));
       int32_t n_near = 0;
-      if (P.rewire) {
+      float near_r = 0.0f;  // for the log: the radius, or the k-th near distance
+      if (P.rewire && P.k_nearest) {
+        const int32_t k = rrt_star_k(double(P.k_scale), n + 1);
+        float kth_d2 = 0.0f;
+        n_near = select_k_nearest(T.x, T.y, T.z, base, ns, n, x_new, k < n ? k : n, T.near_idx,
+                                  T.near_d, &kth_d2);
+        if (ev_slot >= 0) near_r = sqrt_rn(kth_d2);
+      } else if (P.rewire) {
         const float r = rrt_star_radius(gamma, n + 1, P.eta_m);
         const float r2 = r * r;
+        near_r = r;
         for (int32_t i = 0; i < n; ++i) {
           const float d2 = dist2(i, base, ns, x_new);
           if (d2 <= r2) {
@@ -273,6 +401,8 @@ struct RrtBody {
             ++n_near;
           }
         }
+      }
+      if (P.rewire) {
         for (int32_t k = 0; k < n_near; ++k) {
           const int32_t j = T.near_idx[base + k * ns];
           if (j == near_i) continue;
@@ -297,6 +427,21 @@ struct RrtBody {
       T.first_child[base + parent * ns] = id;
       const Vec3 dg = x_new - goal;
       T.in_goal[o] = dot(dg, dg) <= tol * tol ? 1 : 0;
+      const int32_t best_before = best;
+      const float best_cost_before = best_cost;
+      if (ev_slot >= 0) {
+        PlanEvent ev = make_plan_event(kEventNode, it + 1);
+        ev.node = id;
+        ev.parent = parent;
+        ev.aux = near_i;
+        ev.n_near = n_near;
+        ev.x = x_new.x;
+        ev.y = x_new.y;
+        ev.z = x_new.z;
+        ev.cost = c_new;
+        ev.radius = near_r;
+        events.push(ev_slot, &n_ev, ev);
+      }
       bool rescan = false;
       if (T.in_goal[o] && c_new < best_cost) {
         best = id;
@@ -309,6 +454,14 @@ struct RrtBody {
           const float c = c_new + T.near_d[base + k * ns];
           if (!(c < T.cost[base + j * ns])) continue;
           if (!edge_free(field, x_new, node(j, base, ns), clearance, &st)) continue;
+          if (ev_slot >= 0) {
+            PlanEvent ev = make_plan_event(kEventRewire, it + 1);
+            ev.node = j;
+            ev.parent = id;
+            ev.aux = T.parent[base + j * ns];
+            ev.cost = c;
+            events.push(ev_slot, &n_ev, ev);
+          }
           reparent(j, id, base, ns, c);
           ++st.rewires;
           rescan = true;
@@ -324,6 +477,8 @@ struct RrtBody {
           }
         }
       }
+      if (ev_slot >= 0 && (best != best_before || best_cost != best_cost_before))
+        log_best(ev_slot, &n_ev, it + 1, best, best_cost);
       const float prev = st.n_history > 0 ? history_last(e, st) : kNoCost;
       if (best >= 0 && best_cost < prev) {
         if (st.first_solution_iteration < 0) st.first_solution_iteration = it + 1;
@@ -345,6 +500,7 @@ struct RrtBody {
         if (depth < keep) wp[depth] = node(i, base, ns);
     }
     stats[e] = st;
+    if (ev_slot >= 0) events.produced[ev_slot] = n_ev;
   }
 
  private:
@@ -367,6 +523,22 @@ struct RrtBody {
     ++st->edge_checks;
     st->distance_queries += r.samples;
     return r.free;
+  }
+  AB_HD_INLINE void log_best(int32_t slot, int64_t* n_ev, int32_t it, int32_t node_i,
+                             float cost) const {
+    PlanEvent ev = make_plan_event(kEventBest, it);
+    ev.node = node_i;
+    ev.cost = cost;
+    events.push(slot, n_ev, ev);
+  }
+  AB_HD_INLINE void log_miss(int32_t slot, int64_t* n_ev, int32_t type, int32_t it, int32_t nearest,
+                             Vec3 p) const {
+    PlanEvent ev = make_plan_event(type, it);
+    ev.aux = nearest;
+    ev.x = p.x;
+    ev.y = p.y;
+    ev.z = p.z;
+    events.push(slot, n_ev, ev);
   }
   AB_HD_INLINE float history_last(int64_t e, const PlanStats& st) const {
     return history[e * int64_t(params.max_history) + (st.n_history - 1)].cost_m;
