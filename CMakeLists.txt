@@ -123,8 +123,12 @@ add_library(aerobatch::aerobatch ALIAS aerobatch_all)
 
 # ---- the command-line program -------------------------------------------------------------------
 add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/world_args.cpp tools/cli/cmd_worlds.cpp
-  tools/cli/cmd_esdf.cpp tools/cli/cmd_render.cpp tools/cli/cmd_plan.cpp tools/cli/cmd_sweep.cpp)
+  tools/cli/cmd_esdf.cpp tools/cli/cmd_render.cpp tools/cli/cmd_plan.cpp tools/cli/cmd_sweep.cpp
+  tools/cli/sweep_plan.cpp tools/cli/sweep_records.cpp tools/cli/sweep_exec.cpp
+  tools/cli/sweep_report.cpp tools/cli/sweep_progress.cpp tools/cli/ompl_log.cpp)
 set_target_properties(aerobatch_cli PROPERTIES OUTPUT_NAME aerobatch)
+# the OMPL benchmark log names the version that wrote it
+target_compile_definitions(aerobatch_cli PRIVATE AEROBATCH_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(aerobatch_cli PRIVATE aerobatch::aerobatch CLI11::CLI11
   nlohmann_json::nlohmann_json)
 

@@ -1,0 +1,392 @@
+// aerobatch sweep: the OMPL benchmark logs (read back by an independent parser of OMPL's log
+// grammar and checked against runs.jsonl), --config, family maps, the progress bar.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/support/cli_fixture.h"
+
+namespace aerobatch {
+namespace {
+
+class SweepCli : public testing::CliFixture {
+ protected:
+  void write(const std::string& path, const std::string& text) {
+    std::ofstream f(path);
+    f << text;
+  }
+};
+
+std::vector<nlohmann::json> read_runs(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::istringstream in(testing::read_text(path));
+  std::string line;
+  while (std::getline(in, line))
+    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+// ---- an OMPL benchmark log, parsed as ompl_benchmark_statistics.py does (OMPL's documented
+// grammar), sharing no code with the writer ----------------------------------------------------
+struct LogPlanner {
+  std::string name;
+  std::vector<std::string> common;
+  std::vector<std::string> properties;                          // "solved BOOLEAN", ...
+  std::vector<std::vector<std::string>> runs;                   // one value per property
+  std::vector<std::string> progress_properties;                 // "best cost REAL", ...
+  std::vector<std::vector<std::vector<std::string>>> progress;  // run -> sample -> values
+};
+
+struct LogExperiment {
+  std::string version, name, host;
+  std::map<std::string, std::string> properties;
+  int64_t runs_per_planner = -1;
+  double seconds_per_run = -1, mb_per_run = -1, total_s = -1;
+  std::vector<std::string> enums;
+  std::vector<LogPlanner> planners;
+};
+
+std::vector<std::string> split_on(const std::string& s, const std::string& sep) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (true) {
+    const size_t p = s.find(sep, start);
+    if (p == std::string::npos) {
+      out.push_back(s.substr(start));
+      return out;
+    }
+    out.push_back(s.substr(start, p - start));
+    start = p + sep.size();
+  }
+}
+
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// leading integer of "N something", with the expected suffix
+int64_t count_line(const std::string& line, const std::string& suffix) {
+  EXPECT_TRUE(ends_with(line, suffix)) << "'" << line << "' does not end with '" << suffix << "'";
+  return std::stoll(line.substr(0, line.find(' ')));
+}
+
+LogExperiment parse_ompl_log(const std::string& text) {
+  std::istringstream in(text);
+  std::vector<std::string> lines;
+  std::string l;
+  while (std::getline(in, l)) lines.push_back(l);
+  size_t i = 0;
+  auto next = [&]() -> std::string {
+    if (i >= lines.size()) {
+      ADD_FAILURE() << "log ends early";
+      return "";
+    }
+    return lines[i++];
+  };
+  LogExperiment e;
+  std::string line = next();
+  if (line.find(" version ") != std::string::npos) {
+    e.version = line;
+    line = next();
+  }
+  EXPECT_EQ(line.rfind("Experiment ", 0), 0u) << line;
+  e.name = line.substr(11);
+  line = next();
+  if (ends_with(line, " experiment properties")) {
+    const int64_t n = count_line(line, " experiment properties");
+    for (int64_t k = 0; k < n; ++k) {
+      const std::vector<std::string> kv = split_on(next(), " = ");
+      EXPECT_EQ(kv.size(), 2u);
+      e.properties[kv[0]] = kv.size() > 1 ? kv[1] : "";
+    }
+    line = next();
+  }
+  EXPECT_EQ(line.rfind("Running on ", 0), 0u) << line;
+  e.host = line.substr(11);
+  EXPECT_EQ(next().rfind("Starting at ", 0), 0u);
+  for (int block = 0; block < 2; ++block) {  // setup, then the optional cpu info
+    EXPECT_EQ(next(), "<<<|");
+    while (i < lines.size() && lines[i] != "|>>>") ++i;
+    EXPECT_EQ(next(), "|>>>");
+  }
+  count_line(next(), " is the random seed");
+  line = next();
+  EXPECT_TRUE(ends_with(line, " seconds per run"));
+  e.seconds_per_run = std::stod(line);
+  line = next();
+  EXPECT_TRUE(ends_with(line, " MB per run"));
+  e.mb_per_run = std::stod(line);
+  e.runs_per_planner = count_line(next(), " runs per planner");
+  line = next();
+  EXPECT_TRUE(ends_with(line, " seconds spent to collect the data"));
+  e.total_s = std::stod(line);
+  const int64_t n_enums = count_line(next(), " enum type");
+  for (int64_t k = 0; k < n_enums; ++k) e.enums.push_back(next());
+  const int64_t n_planners = count_line(next(), " planners");
+  for (int64_t p = 0; p < n_planners; ++p) {
+    LogPlanner pl;
+    pl.name = next();
+    const int64_t n_common = count_line(next(), " common properties");
+    for (int64_t k = 0; k < n_common; ++k) {
+      pl.common.push_back(next());
+      EXPECT_NE(pl.common.back().find(" = "), std::string::npos);
+    }
+    const int64_t n_props = count_line(next(), " properties for each run");
+    for (int64_t k = 0; k < n_props; ++k) pl.properties.push_back(next());
+    const int64_t n_runs = count_line(next(), " runs");
+    for (int64_t r = 0; r < n_runs; ++r) {
+      std::vector<std::string> values = split_on(next(), "; ");
+      EXPECT_EQ(values.back(), "");  // every value ends with "; "
+      values.pop_back();
+      EXPECT_EQ(int64_t(values.size()), n_props);
+      pl.runs.push_back(values);
+    }
+    line = next();
+    if (line != ".") {
+      const int64_t n_prog = count_line(line, " progress properties for each run");
+      for (int64_t k = 0; k < n_prog; ++k) pl.progress_properties.push_back(next());
+      const int64_t n_prog_runs = count_line(next(), " runs");
+      for (int64_t r = 0; r < n_prog_runs; ++r) {
+        std::vector<std::vector<std::string>> samples;
+        std::vector<std::string> parts = split_on(next(), ";");
+        EXPECT_EQ(parts.back(), "");
+        parts.pop_back();
+        for (const std::string& s : parts) {
+          std::vector<std::string> v = split_on(s, ",");
+          EXPECT_EQ(v.back(), "");
+          v.pop_back();
+          EXPECT_EQ(int64_t(v.size()), n_prog);
+          samples.push_back(v);
+        }
+        pl.progress.push_back(samples);
+      }
+      EXPECT_EQ(next(), ".");
+    }
+    e.planners.push_back(pl);
+  }
+  EXPECT_EQ(i, lines.size()) << "text after the last planner";
+  return e;
+}
+
+std::string value_of(const LogPlanner& p, size_t run, const std::string& property) {
+  for (size_t k = 0; k < p.properties.size(); ++k)
+    if (p.properties[k] == property) return p.runs[run][k];
+  ADD_FAILURE() << "no property " << property;
+  return "";
+}
+
+TEST_F(SweepCli, OmplLogsMatchTheRuns) {
+  const std::string dir = out("s");
+  const testing::CliRun r =
+      run({"sweep", "--maps", "empty,window,forest:2", "--planners", "rrt,informed", "--seeds",
+           "3:6", "--iters", "300", "--backend", "cpu", "--quiet", "--out", dir});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "");
+  const std::vector<nlohmann::json> runs = read_runs(dir + "/runs.jsonl");
+  ASSERT_EQ(runs.size(), size_t((1 + 1 + 2) * 2 * 3));
+  for (const std::string map : {"empty", "window", "forest:2"}) {
+    SCOPED_TRACE(map);
+    const std::string file = map == "forest:2" ? "forest-2.log" : map + ".log";
+    const LogExperiment e = parse_ompl_log(testing::read_text(dir + "/" + file));
+    EXPECT_EQ(e.version.rfind("aerobatch version ", 0), 0u);
+    EXPECT_EQ(e.name, map);
+    EXPECT_EQ(e.properties.at("iterations INTEGER"), "300");
+    EXPECT_EQ(e.enums.size(), 1u);
+    EXPECT_EQ(e.enums[0].rfind("status|", 0), 0u);
+    ASSERT_EQ(e.planners.size(), 2u);
+    const int64_t per_planner = (map == "forest:2" ? 2 : 1) * 3;
+    EXPECT_EQ(e.runs_per_planner, per_planner);
+    double total_s = 0.0;
+    for (const LogPlanner& p : e.planners) {
+      SCOPED_TRACE(p.name);
+      const std::string planner = p.name.substr(p.name.find('_') + 1);
+      EXPECT_TRUE(planner == "rrt" || planner == "informed");
+      // the runs of this cell in runs.jsonl, in order
+      std::vector<const nlohmann::json*> cell;
+      for (const nlohmann::json& j : runs)
+        if (j["map"] == map && j["planner"] == planner) cell.push_back(&j);
+      ASSERT_EQ(int64_t(cell.size()), per_planner);
+      ASSERT_EQ(p.runs.size(), cell.size());
+      ASSERT_EQ(p.progress.size(), cell.size());
+      for (const char* prop : {"solved BOOLEAN", "time REAL", "graph states INTEGER",
+                               "iterations INTEGER", "solution length REAL", "status ENUM"})
+        EXPECT_NE(std::find(p.properties.begin(), p.properties.end(), prop), p.properties.end())
+            << prop;
+      EXPECT_TRUE(std::is_sorted(p.properties.begin(), p.properties.end()));
+      for (size_t k = 0; k < cell.size(); ++k) {
+        const nlohmann::json& j = *cell[k];
+        const bool ok = j["success"].get<bool>();
+        EXPECT_EQ(value_of(p, k, "solved BOOLEAN"), ok ? "1" : "0");
+        EXPECT_EQ(value_of(p, k, "status ENUM"), ok ? "6" : "4");
+        EXPECT_EQ(value_of(p, k, "seed INTEGER"), std::to_string(j["seed"].get<uint64_t>()));
+        EXPECT_EQ(value_of(p, k, "world INTEGER"), std::to_string(j.value("world", uint64_t(0))));
+        EXPECT_EQ(std::stoll(value_of(p, k, "graph states INTEGER")), j["nodes"].get<int64_t>());
+        EXPECT_EQ(std::stoll(value_of(p, k, "iterations INTEGER")), j["iterations"].get<int64_t>());
+        EXPECT_EQ(std::stoll(value_of(p, k, "edge checks INTEGER")),
+                  j["edge_checks"].get<int64_t>());
+        EXPECT_EQ(std::stod(value_of(p, k, "time REAL")), j["plan_ms"].get<double>() / 1000.0);
+        total_s += j["plan_ms"].get<double>() / 1000.0;
+        if (ok) {
+          EXPECT_EQ(std::stod(value_of(p, k, "solution length REAL")), j["cost"].get<double>());
+          EXPECT_EQ(std::stoll(value_of(p, k, "solution segments INTEGER")),
+                    int64_t(j["path"].size()) - 1);
+        } else {
+          EXPECT_EQ(value_of(p, k, "solution length REAL"), "");
+        }
+        // progress: one sample per improvement, best cost and iteration as in the history
+        ASSERT_EQ(p.progress_properties,
+                  (std::vector<std::string>{"best cost REAL", "iterations INTEGER", "time REAL"}));
+        const nlohmann::json& hist = j["history"];
+        ASSERT_EQ(p.progress[k].size(), hist.size());
+        double last_time = -1.0;
+        for (size_t h = 0; h < hist.size(); ++h) {
+          EXPECT_EQ(std::stod(p.progress[k][h][0]), hist[h][1].get<double>());
+          EXPECT_EQ(std::stoll(p.progress[k][h][1]), hist[h][0].get<int64_t>());
+          const double t = std::stod(p.progress[k][h][2]);
+          EXPECT_GT(t, last_time);  // OMPL's progress table is keyed by (run, time)
+          last_time = t;
+        }
+      }
+    }
+    EXPECT_NEAR(e.total_s, total_s, 1e-9 + 1e-9 * total_s);
+  }
+}
+
+TEST_F(SweepCli, ConfigFileAndFlagsOverrideIt) {
+  const std::string cfg = in("sweep.json");
+  write(cfg,
+        R"({"maps": ["empty", "window"], "planners": "rrt,rrtstar", "seeds": [2, 4],
+            "iters": 400, "margin": 0.1, "backend": "cpu"})");
+  const std::string dir = out("c");
+  // --iters on the command line wins over the file's 400
+  const testing::CliRun r =
+      run({"sweep", "--config", cfg, "--iters", "250", "--quiet", "--out", dir});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<nlohmann::json> runs = read_runs(dir + "/runs.jsonl");
+  ASSERT_EQ(runs.size(), 2u * 2u * 2u);
+  for (const nlohmann::json& j : runs) {
+    EXPECT_EQ(j["iters"], 250);
+    EXPECT_TRUE(j["seed"] == 2 || j["seed"] == 3);
+    EXPECT_TRUE(j["map"] == "empty" || j["map"] == "window");
+  }
+  const nlohmann::json s = nlohmann::json::parse(testing::read_text(dir + "/summary.json"));
+  EXPECT_NEAR(s["margin_m"].get<double>(), 0.1, 1e-6);
+  EXPECT_EQ(s["backend"], "cpu");
+  // the same sweep from flags alone gives the same runs (the config is only another spelling)
+  const testing::CliRun f =
+      run({"sweep", "--maps", "empty,window", "--planners", "rrt,rrtstar", "--seeds", "2:4",
+           "--iters", "250", "--margin", "0.1", "--backend", "cpu", "--quiet", "--out", out("f")});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const std::vector<nlohmann::json> flag_runs = read_runs(out("f") + "/runs.jsonl");
+  ASSERT_EQ(flag_runs.size(), runs.size());
+  for (size_t k = 0; k < runs.size(); ++k) {
+    nlohmann::json a = runs[k], b = flag_runs[k];
+    a.erase("plan_ms");
+    b.erase("plan_ms");
+    EXPECT_EQ(a, b);
+  }
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(out("f"));
+
+  // bad config: one line naming the key (and the file), nothing written
+  write(cfg, R"({"maps": "empty", "itres": 300})");
+  expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "'itres'");
+  write(cfg, R"({"maps": "empty", "iters": 0})");
+  const testing::CliRun bad =
+      expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "iters in " + cfg);
+  EXPECT_NE(bad.err.find("'0'"), std::string::npos) << bad.err;
+  write(cfg, R"({"maps": 3})");
+  expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "maps in " + cfg);
+  write(cfg, R"(["empty"])");
+  expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "--config");
+  write(cfg, R"({"maps": "empty",)");
+  expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "--config");
+  expect_failure({"sweep", "--config", in("missing.json"), "--out", out("d")}, "--config");
+  // a flag's bad value is still named by the flag, even with a config
+  write(cfg, R"({"maps": "empty"})");
+  expect_failure({"sweep", "--config", cfg, "--seeds", "4:2", "--out", out("d")}, "--seeds");
+}
+
+TEST_F(SweepCli, FamilyMapsPlanEveryWorldWithEverySeed) {
+  const std::string dir = out("fam");
+  const testing::CliRun r =
+      run({"sweep", "--maps", "forest:3,maze:2", "--planners", "rrtstar", "--seeds", "7:9",
+           "--iters", "300", "--backend", "cpu", "--out", dir});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("forest:3"), std::string::npos);
+  const std::vector<nlohmann::json> runs = read_runs(dir + "/runs.jsonl");
+  ASSERT_EQ(runs.size(), size_t(3 * 2 + 2 * 2));
+  // world-major within a cell: (world 0, seed 7), (0, 8), (1, 7), ...
+  for (size_t k = 0; k < 6; ++k) {
+    EXPECT_EQ(runs[k]["map"], "forest:3");
+    EXPECT_EQ(runs[k]["family"], "forest");
+    EXPECT_EQ(runs[k]["world"], k / 2);
+    EXPECT_EQ(runs[k]["seed"], 7 + k % 2);
+    EXPECT_EQ(runs[k]["world_seed"], 0);
+  }
+  const nlohmann::json s = nlohmann::json::parse(testing::read_text(dir + "/summary.json"));
+  ASSERT_EQ(s["cells"].size(), 2u);
+  EXPECT_EQ(s["cells"][0]["runs"], 6);
+  EXPECT_EQ(s["cells"][0]["worlds"], 3);
+
+  // a run does not depend on its batch: world 2 with seed 8 planned in another batch
+  const testing::CliRun one =
+      run({"sweep", "--maps", "forest:3", "--planners", "rrtstar", "--seeds", "8:9", "--iters",
+           "300", "--backend", "cpu", "--quiet", "--out", out("one")});
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const std::vector<nlohmann::json> alone = read_runs(out("one") + "/runs.jsonl");
+  ASSERT_EQ(alone.size(), 3u);
+  EXPECT_EQ(alone[2]["world"], 2);
+  EXPECT_EQ(alone[2]["path"], runs[5]["path"]);
+  EXPECT_EQ(alone[2]["cost"], runs[5]["cost"]);
+  EXPECT_EQ(alone[2]["edge_checks"], runs[5]["edge_checks"]);
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(out("one"));
+
+  for (const char* bad : {"forest:0", "moon:3", "forest:x", "forest:", "empty,empty"})
+    expect_failure({"sweep", "--maps", bad, "--out", out("d")}, "--maps");
+  expect_failure({"sweep", "--planners", "rrt,rrt", "--out", out("d")}, "--planners");
+  expect_failure({"sweep", "--maps", "forest:2", "--world-seed", "-1", "--out", out("d")},
+                 "--world-seed");
+}
+
+TEST_F(SweepCli, ProgressGoesToStderrOnly) {
+  const std::vector<std::string> base = {"sweep", "--maps",    "empty,window", "--planners",
+                                         "rrt",   "--seeds",   "0:2",          "--iters",
+                                         "200",   "--backend", "cpu",          "--out"};
+  std::vector<std::string> a = base;
+  a.push_back(out("p"));
+  a.push_back("--progress");
+  const testing::CliRun r = run(a);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("cells 2/2, runs 4/4"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ETA"), std::string::npos);
+  EXPECT_EQ(r.out.find("cells"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find('\r'), std::string::npos);
+  // not a terminal and no --progress: no bar; --quiet silences it even with --progress
+  std::vector<std::string> b = base;
+  b.push_back(out("q"));
+  const testing::CliRun plain = run(b);
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_EQ(plain.err, "");
+  std::vector<std::string> c = base;
+  c.push_back(out("r"));
+  c.push_back("--progress");
+  c.push_back("--quiet");
+  const testing::CliRun quiet = run(c);
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.err;
+  EXPECT_EQ(quiet.err, "");
+  EXPECT_EQ(quiet.out, "");
+}
+
+}  // namespace
+}  // namespace aerobatch

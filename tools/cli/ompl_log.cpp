@@ -1,0 +1,179 @@
+#include "tools/cli/ompl_log.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <vector>
+
+#include "tools/cli/plan_json.h"
+
+namespace aerobatch::cli {
+
+namespace {
+
+// shortest text that reads back as the same double (what runs.jsonl holds)
+std::string real(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[32];
+  for (int precision = 1; precision <= 17; ++precision) {
+    std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
+// the same for a float parameter (1.1, not 1.100000023841858)
+std::string real(float v) {
+  char buf[32];
+  for (int precision = 1; precision <= 9; ++precision) {
+    std::snprintf(buf, sizeof buf, "%.*g", precision, double(v));
+    if (std::strtof(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
+std::string integer(int64_t v) { return std::to_string(v); }
+
+// OMPL's planner names are library_Planner; ours say whose they are
+std::string planner_label(PlannerKind k) { return std::string("aerobatch_") + planner_name(k); }
+
+constexpr int kStatusTimeout = 4, kStatusExact = 6;
+const char* const kStatusEnum =
+    "status|Unknown status|Invalid start|Invalid goal|Unrecognized goal type|Timeout|"
+    "Approximate solution|Exact solution|Crash|Abort|Infeasible";
+
+}  // namespace
+
+std::string ompl_log_path(const SweepPlan& plan, const SweepMap& m) {
+  std::string name = m.name;
+  std::replace(name.begin(), name.end(), ':', '-');
+  return plan.out + "/" + name + ".log";
+}
+
+void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const RunRecords& records,
+                    const OmplLogContext& ctx) {
+  const SweepMap& m = plan.maps[map];
+  std::vector<SweepCell> cells;
+  for (const SweepCell& c : plan.cells())
+    if (c.map == map) cells.push_back(c);
+
+  // the experiment's totals over the runs present
+  double total_s = 0.0, longest_s = 0.0;
+  int64_t most_runs = 0;
+  for (const SweepCell& c : cells) {
+    int64_t n = 0;
+    for (int64_t r = 0; r < c.runs; ++r) {
+      auto it = records.find(plan.key_of(c, r));
+      if (it == records.end()) continue;
+      ++n;
+      total_s += it->second.plan_ms / 1000.0;
+      longest_s = std::max(longest_s, it->second.plan_ms / 1000.0);
+    }
+    most_runs = std::max(most_runs, n);
+  }
+  const double mb_per_run =
+      double(plan_batch_bytes(1, plan.base, "--iters", plan.iters_text)) / (1024.0 * 1024.0);
+
+  out << "aerobatch version " << AEROBATCH_VERSION_STRING << "\n";
+  out << "Experiment " << m.name << "\n";
+  const std::vector<std::pair<std::string, std::string>> exp_props = {
+      {"iterations INTEGER", integer(plan.base.iterations)},
+      {"margin REAL", real(plan.base.margin_m)},
+      {"worlds INTEGER", integer(m.worlds)},
+      {"first seed INTEGER", std::to_string(plan.seed_first)},
+      {"seeds INTEGER", std::to_string(plan.seed_count())}};
+  out << exp_props.size() << " experiment properties\n";
+  for (const auto& p : exp_props) out << p.first << " = " << p.second << "\n";
+  out << "Running on " << (ctx.host.empty() ? "UNKNOWN" : ctx.host) << "\n";
+  out << "Starting at " << ctx.started_at << "\n";
+  out << "<<<|\n" << ctx.setup << "|>>>\n";
+  out << "<<<|\nbackend " << backend_name(plan.backend) << ", " << ctx.threads
+      << " CPU threads per process\n|>>>\n";
+  out << plan.seed_first << " is the random seed\n";
+  out << real(longest_s) << " seconds per run\n";
+  out << real(mb_per_run) << " MB per run\n";
+  out << most_runs << " runs per planner\n";
+  out << real(total_s) << " seconds spent to collect the data\n";
+  out << "1 enum type\n" << kStatusEnum << "\n";
+  out << cells.size() << " planners\n";
+
+  for (const SweepCell& c : cells) {
+    const PlannerParams p = params_for(c.planner, plan.base);
+    out << planner_label(c.planner) << "\n";
+    const std::vector<std::pair<std::string, std::string>> common = {
+        {"gamma_scale", real(p.gamma_scale)},
+        {"goal_bias", real(p.goal_bias)},
+        {"goal_tolerance", real(p.goal_tolerance_m)},
+        {"informed", integer(p.informed)},
+        {"iterations", integer(p.iterations)},
+        {"margin", real(p.margin_m)},
+        {"range", real(p.eta_m)},
+        {"rewire", integer(p.rewire)},
+        {"robot_radius", real(p.robot_radius_m)}};
+    out << common.size() << " common properties\n";
+    for (const auto& kv : common) out << kv.first << " = " << kv.second << "\n";
+
+    // run properties, sorted by name as OMPL writes them
+    std::vector<const RunRecord*> runs;
+    std::vector<int64_t> run_index;
+    for (int64_t r = 0; r < c.runs; ++r) {
+      auto it = records.find(plan.key_of(c, r));
+      if (it == records.end()) continue;
+      runs.push_back(&it->second);
+      run_index.push_back(r);
+    }
+    std::vector<std::map<std::string, std::string>> rows;
+    for (size_t i = 0; i < runs.size(); ++i) {
+      const RunRecord& rec = *runs[i];
+      std::map<std::string, std::string> row;
+      row["distance queries INTEGER"] = integer(rec.distance_queries);
+      row["edge checks INTEGER"] = integer(rec.edge_checks);
+      row["first solution iteration INTEGER"] =
+          rec.first_solution_iteration >= 0 ? integer(rec.first_solution_iteration) : "";
+      row["graph states INTEGER"] = integer(rec.nodes);
+      row["iterations INTEGER"] = integer(rec.iterations);
+      row["rewires INTEGER"] = integer(rec.rewires);
+      row["seed INTEGER"] = std::to_string(plan.seed_of(run_index[i]));
+      row["solution length REAL"] = rec.success ? real(rec.cost) : "";
+      row["solution segments INTEGER"] =
+          rec.success ? integer(std::max<int64_t>(rec.path_points - 1, 0)) : "";
+      row["solved BOOLEAN"] = rec.success ? "1" : "0";
+      row["status ENUM"] = integer(rec.success ? kStatusExact : kStatusTimeout);
+      row["time REAL"] = real(rec.plan_ms / 1000.0);
+      row["world INTEGER"] = std::to_string(plan.world_of(run_index[i]));
+      rows.push_back(std::move(row));
+    }
+    std::map<std::string, std::string> names;
+    if (!rows.empty()) names = rows.front();
+    out << names.size() << " properties for each run\n";
+    for (const auto& kv : names) out << kv.first << "\n";
+    out << rows.size() << " runs\n";
+    for (const auto& row : rows) {
+      for (const auto& kv : row) out << kv.second << "; ";
+      out << "\n";
+    }
+
+    // progress: one sample per improvement of the best cost (OMPL writes none without runs)
+    if (runs.empty()) {
+      out << ".\n";
+      continue;
+    }
+    out << "3 progress properties for each run\n"
+        << "best cost REAL\niterations INTEGER\ntime REAL\n";
+    out << runs.size() << " runs\n";
+    for (const RunRecord* rec : runs) {
+      const double per_iteration_s =
+          rec->iterations > 0 ? rec->plan_ms / 1000.0 / double(rec->iterations) : 0.0;
+      for (const auto& h : rec->history)
+        out << real(h.second) << "," << integer(h.first) << ","
+            << real(per_iteration_s * double(h.first)) << ",;";
+      out << "\n";
+    }
+    out << ".\n";
+  }
+}
+
+}  // namespace aerobatch::cli

@@ -1,0 +1,73 @@
+#include "tools/cli/sweep_exec.h"
+
+#include <algorithm>
+
+#include "envs/families/params.h"
+#include "tools/cli/plan_json.h"
+
+namespace aerobatch::cli {
+
+std::vector<PlanProblem> SweepWorlds::problems(const SweepCell& c,
+                                               const std::vector<int64_t>& runs) {
+  const SweepMap& m = plan_.maps[c.map];
+  std::vector<PlanProblem> out;
+  if (!m.is_family) {
+    if (map_ != c.map || !named_) {
+      batch_.reset();
+      named_ = std::make_unique<MapWorld>(build_named_map(plan_.backend, m.named));
+      map_ = c.map;
+    }
+    for (int64_t r : runs) out.push_back(problem_for_map(*named_, plan_.seed_of(r)));
+    return out;
+  }
+  uint64_t lo = UINT64_MAX, hi = 0;
+  for (int64_t r : runs) {
+    lo = std::min(lo, plan_.world_of(r));
+    hi = std::max(hi, plan_.world_of(r) + 1);
+  }
+  if (map_ != c.map || !batch_ || lo < first_ || hi > end_) {
+    named_.reset();
+    batch_.reset();  // free the old worlds before making the new ones
+    batch_ = std::make_unique<WorldBatch>(
+        WorldBatch::generate(plan_.backend, plan_.world_spec(m), lo, int64_t(hi - lo)));
+    map_ = c.map;
+    first_ = lo;
+    end_ = hi;
+  }
+  // problems_for_batch plans env e in world e of the batch with stream index = its world number;
+  // only the planner seed differs between the runs of one world
+  const std::vector<PlanProblem> per_world = problems_for_batch(*batch_, 0);
+  for (int64_t r : runs) {
+    PlanProblem p = per_world[size_t(plan_.world_of(r) - first_)];
+    p.seed = plan_.seed_of(r);
+    out.push_back(p);
+  }
+  return out;
+}
+
+EsdfBatchView SweepWorlds::view() const { return named_ ? named_->view() : batch_->view(); }
+
+CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::vector<int64_t>& runs,
+                        SweepWorlds& worlds) {
+  CellRuns out;
+  if (runs.empty()) return out;
+  const std::vector<PlanProblem> problems = worlds.problems(c, runs);
+  const PlanBatchResult res =
+      plan_batch(plan.backend, worlds.view(), problems, params_for(c.planner, plan.base));
+  out.wall_ms = res.wall_ms;
+  const double per_plan = res.wall_ms / double(runs.size());
+  const SweepMap& m = plan.maps[c.map];
+  for (size_t i = 0; i < runs.size(); ++i) {
+    nlohmann::json j = run_json(m.name, planner_name(c.planner), plan.seed_of(runs[i]),
+                                plan.base.iterations, res.runs[i], per_plan);
+    if (m.is_family) {
+      j["family"] = family_name(m.family);
+      j["world"] = plan.world_of(runs[i]);
+      j["world_seed"] = plan.world_seed;
+    }
+    out.runs.push_back(std::move(j));
+  }
+  return out;
+}
+
+}  // namespace aerobatch::cli

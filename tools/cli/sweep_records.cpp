@@ -1,0 +1,55 @@
+#include "tools/cli/sweep_records.h"
+
+#include <fstream>
+
+#include "host/error.h"
+
+namespace aerobatch::cli {
+
+RunRecord record_of(const nlohmann::json& j) {
+  RunRecord r;
+  r.success = j.at("success").get<bool>();
+  r.cost = r.success ? j.at("cost").get<double>() : 0.0;
+  r.plan_ms = j.at("plan_ms").get<double>();
+  r.iterations = j.at("iterations").get<int64_t>();
+  r.nodes = j.at("nodes").get<int64_t>();
+  r.rewires = j.at("rewires").get<int64_t>();
+  r.edge_checks = j.at("edge_checks").get<int64_t>();
+  r.distance_queries = j.at("distance_queries").get<int64_t>();
+  r.first_solution_iteration = j.at("first_solution_iteration").get<int64_t>();
+  r.path_points = int64_t(j.at("path").size());
+  for (const auto& h : j.at("history"))
+    r.history.emplace_back(h.at(0).get<int64_t>(), h.at(1).get<double>());
+  return r;
+}
+
+RunKey key_of_record(const nlohmann::json& j) {
+  // runs of named maps carry no world: they have one
+  const uint64_t world = j.contains("world") ? j.at("world").get<uint64_t>() : 0;
+  return RunKey{j.at("map").get<std::string>(), j.at("planner").get<std::string>(), world,
+                j.at("seed").get<uint64_t>()};
+}
+
+void read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records) {
+  std::ifstream in(path);
+  std::string line;
+  int64_t line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(line);
+      if (j.at("iters").get<int64_t>() != plan.base.iterations)
+        throw InputError("--iters", plan.iters_text,
+                         "the budget of the runs in " + path + " (" +
+                             std::to_string(j.at("iters").get<int64_t>()) + ")");
+      records[key_of_record(j)] = record_of(j);
+    } catch (const nlohmann::json::exception&) {
+      throw InputError(path, "line " + std::to_string(line_no),
+                       "one JSON run object per line (as written by aerobatch sweep)");
+    }
+  }
+}
+
+}  // namespace aerobatch::cli

@@ -1,0 +1,27 @@
+// The reports of a sweep, made from the full set of run records (those planned now and those
+// already in runs.jsonl): the table of cells (mean cost +- 95 % CI over the successful runs,
+// success rate, time per plan, nodes, edge checks), the paired comparisons over the runs where
+// both planners succeeded (same map, world and seed: RRT - RRT*, RRT* - Informed RRT*), and
+// summary.json holding both.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "tools/cli/sweep_plan.h"
+#include "tools/cli/sweep_records.h"
+
+namespace aerobatch::cli {
+
+struct SweepTotals {
+  int64_t planned_now = 0;       // runs planned by this invocation
+  double planning_ms_now = 0.0;  // their batches' planning time
+  int threads = 0;               // CPU threads per process (0 on the GPU)
+};
+
+// The summary object; prints the table and the comparisons to `table` unless it is null.
+nlohmann::json sweep_summary(const SweepPlan& plan, const RunRecords& records,
+                             const SweepTotals& totals, std::FILE* table);
+
+}  // namespace aerobatch::cli
