@@ -2,6 +2,7 @@
 // bad input fails with one "error:" line naming the field and leaves nothing behind.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -37,6 +38,35 @@ TEST_F(TrackCli, WritesLogForWaypointFile) {
       run({"track", "--vehicle", "crazyflie", "--trajectory", in("wp.json"), "--duration", "1",
            "--dt", "0.005", "--integrator", "euler", "--out", out("log.json")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+}
+
+TEST_F(TrackCli, FliesOneTrajectoryPerEnv) {
+  std::ofstream(in("many.json")) << R"({"trajectories": [
+      {"waypoints": [[0,0,1],[1,0,1.2]]},
+      {"waypoints": [[5,5,2],[5,6,2],[6,6,2.5]], "yaw": [0, 1, 2]},
+      {"waypoints": [[-3,1,1],[-3,0,1]]}]})";
+  const CliRun r =
+      run({"track", "--vehicle", "crazyflie", "--trajectory", in("many.json"), "--duration", "5",
+           "--dt", "0.004", "--backend", "cpu", "--out", out("log.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream f(out("log.json"));
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["count"].get<int64_t>(), 3);
+  ASSERT_EQ(j["tracking_error"]["max_per_env"].size(), 3u);
+  for (const auto& e : j["tracking_error"]["max_per_env"]) EXPECT_LT(e.get<double>(), 0.15);
+  // env 0's log follows env 0's own trajectory, which ends at (1, 0, 1.2)
+  const nlohmann::json& last = j["position"].back();
+  EXPECT_NEAR(last[0].get<double>(), 1.0, 0.05);
+  EXPECT_NEAR(last[2].get<double>(), 1.2, 0.05);
+  std::filesystem::remove(out("log.json"));
+  // a --count that disagrees with the file is refused, naming it
+  expect_failure({"track", "--vehicle", "crazyflie", "--trajectory", in("many.json"), "--duration",
+                  "1", "--dt", "0.004", "--count", "2", "--out", out("x.json")},
+                 "--count");
+  std::ofstream(in("none.json")) << R"({"trajectories": []})";
+  expect_failure({"track", "--vehicle", "crazyflie", "--trajectory", in("none.json"), "--duration",
+                  "1", "--dt", "0.004", "--out", out("x.json")},
+                 "--trajectory");
 }
 
 TEST_F(TrackCli, RefusesBadInput) {

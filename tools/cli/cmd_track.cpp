@@ -1,5 +1,6 @@
 // aerobatch track: fly N quadrotors (domain-randomised when --count > 1) along a reference
-// (figure8, helix, or minimum-snap through the waypoints of FILE.json) with SE(3) control,
+// (figure8, helix, or minimum-snap through the waypoints of FILE.json, one trajectory for all
+// envs or one per env, evaluated inside the batched step) with SE(3) control,
 // flatness feed-forward, the desaturating mixer and RK4/Euler dynamics with motor lag; write the
 // log of env 0 and the tracking-error summary of all envs as JSON.
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "envs/vehicles/quad_batch.h"
+#include "envs/vehicles/trajectory_batch.h"
 #include "envs/vehicles/vehicle.h"
 #include "host/atomic_file.h"
 #include "host/error.h"
@@ -28,7 +30,7 @@ constexpr int64_t kMaxEnvs = 10000000;
 
 struct TrackArgs {
   std::string vehicle, trajectory, integrator = "rk4", backend = "auto", out, duration, dt;
-  std::string count = "1", seed = "0";
+  std::string count, seed = "0";  // count: 1, or the trajectories of FILE.json
   bool quiet = false;
 };
 
@@ -38,18 +40,13 @@ std::string fmt(double v) {
   return b;
 }
 
-MinSnapTrajectory load_waypoints(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError("--trajectory", quoted(path), "figure8, helix or a readable FILE.json");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const std::exception&) {
-    throw InputError("--trajectory", quoted(path), "valid JSON {\"waypoints\": [[x,y,z],...]}");
-  }
+// One trajectory from {"waypoints": [[x,y,z], ...], "yaw": [...]}; `where` names it in errors.
+MinSnapTrajectory trajectory_from_json(const nlohmann::json& j, const std::string& path,
+                                       const std::string& where) {
   const std::string allowed =
-      "{\"waypoints\": [[x,y,z], ...] (>= 2 finite points), \"yaw\": [...] optional, one per "
-      "waypoint}";
+      where +
+      " as {\"waypoints\": [[x,y,z], ...] (>= 2 finite points), \"yaw\": [...] "
+      "optional, one per waypoint}";
   if (!j.is_object() || !j.contains("waypoints") || !j["waypoints"].is_array() ||
       j["waypoints"].size() < 2)
     throw InputError("--trajectory", quoted(path), allowed);
@@ -69,12 +66,38 @@ MinSnapTrajectory load_waypoints(const std::string& path) {
     if (!j["yaw"].is_array() || j["yaw"].size() != wp.size())
       throw InputError("--trajectory", quoted(path), allowed);
     for (const auto& y : j["yaw"]) {
-      if (!y.is_number() || !std::isfinite(y.get<double>()))
-        throw InputError("--trajectory", quoted(path), allowed);
+      if (!y.is_number() || !std::isfinite(y.get<double>()) || std::fabs(y.get<double>()) > 1e5)
+        throw InputError("--trajectory", quoted(path), allowed + ", |yaw| <= 1e5 rad");
       yaw.push_back(y.get<double>());
     }
   }
   return min_snap_through(wp, yaw, 1.0, 1.0);  // 1 m/s, 1 m/s^2 allocation
+}
+
+// FILE.json: one trajectory for every env ({"waypoints": ...}), or one per env
+// ({"trajectories": [{"waypoints": ...}, ...]}).
+std::vector<MinSnapTrajectory> load_trajectories(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("--trajectory", quoted(path), "figure8, helix or a readable FILE.json");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception&) {
+    throw InputError("--trajectory", quoted(path),
+                     "valid JSON {\"waypoints\": [[x,y,z],...]} or {\"trajectories\": [...]}");
+  }
+  if (j.is_object() && j.contains("trajectories")) {
+    const nlohmann::json& list = j["trajectories"];
+    if (!list.is_array() || list.empty() || list.size() > size_t(kMaxEnvs))
+      throw InputError(
+          "--trajectory", quoted(path),
+          "\"trajectories\" as a list of 1 to " + std::to_string(kMaxEnvs) + " waypoint objects");
+    std::vector<MinSnapTrajectory> out;
+    for (size_t i = 0; i < list.size(); ++i)
+      out.push_back(trajectory_from_json(list[i], path, "trajectories[" + std::to_string(i) + "]"));
+    return out;
+  }
+  return {trajectory_from_json(j, path, "the file")};
 }
 
 void run_track(const TrackArgs& a) {
@@ -100,23 +123,47 @@ void run_track(const TrackArgs& a) {
     throw InputError("--duration", a.duration,
                      "duration / dt <= " + std::to_string(kMaxSteps) + " steps");
   const int64_t steps = int64_t(steps_d);
-  const int64_t count = parse_int("--count", a.count, 1, kMaxEnvs);
+  int64_t count = a.count.empty() ? 1 : parse_int("--count", a.count, 1, kMaxEnvs);
   const uint64_t seed = parse_uint64("--seed", a.seed);
   const Backend backend = parse_backend(a.backend);
   check_writable_output("--out", a.out);
 
   AnalyticReference analytic;
-  MinSnapTrajectory snap;
+  std::vector<MinSnapTrajectory> snaps;
   const bool is_analytic = a.trajectory == "figure8" || a.trajectory == "helix";
-  if (is_analytic)
+  if (is_analytic) {
     analytic.kind = a.trajectory;
-  else
-    snap = load_waypoints(a.trajectory);
-  auto ref_at = [&](double t) { return is_analytic ? analytic.flat(t) : snap.flat(t); };
+  } else {
+    snaps = load_trajectories(a.trajectory);
+    if (snaps.size() > 1) {
+      // one per env: the count is the list's, and a --count that says otherwise is refused
+      if (!a.count.empty() && count != int64_t(snaps.size()))
+        throw InputError("--count", a.count,
+                         "the number of trajectories in " + a.trajectory + " (" +
+                             std::to_string(snaps.size()) + "), or no --count");
+      count = int64_t(snaps.size());
+    }
+  }
+  auto ref_at = [&](double t) { return is_analytic ? analytic.flat(t) : snaps[0].flat(t); };
 
   QuadBatch batch(backend, batch_params(v.params, count, count > 1, Randomization{}, seed));
-  const dyn::FlatOutput<double> f0 = ref_at(0.0);
-  batch.reset_hover(dyn::v3(float(f0.p.x), float(f0.p.y), float(f0.p.z)));
+  // waypoint files: each env's own trajectory (or the one of the file), evaluated in the step
+  std::unique_ptr<TrajectoryBatch> refs;
+  if (!is_analytic) {
+    std::vector<int64_t> which(size_t(count), 0);
+    if (snaps.size() > 1)
+      for (int64_t i = 0; i < count; ++i) which[size_t(i)] = i;
+    refs = std::make_unique<TrajectoryBatch>(backend, snaps, which);
+    std::vector<dyn::V3<float>> starts;
+    for (int64_t i = 0; i < count; ++i) {
+      const dyn::FlatOutput<double> s0 = snaps[size_t(which[size_t(i)])].flat(0.0);
+      starts.push_back(dyn::v3(float(s0.p.x), float(s0.p.y), float(s0.p.z)));
+    }
+    batch.reset_hover(starts);
+  } else {
+    const dyn::FlatOutput<double> f0 = ref_at(0.0);
+    batch.reset_hover(dyn::v3(float(f0.p.x), float(f0.p.y), float(f0.p.z)));
+  }
   const dyn::Se3Gains<float> gains = float_gains(v.gains);
 
   nlohmann::json t = nlohmann::json::array(), pos = nlohmann::json::array(),
@@ -132,7 +179,10 @@ void run_track(const TrackArgs& a) {
     vel.push_back({s.v.x, s.v.y, s.v.z});
     quat.push_back({s.q.w, s.q.x, s.q.y, s.q.z});
     rotor.push_back({s.w[0], s.w[1], s.w[2], s.w[3]});
-    batch.step_controlled(cast_flat<float>(r), gains, float(dt), 1, integ);
+    if (refs)
+      batch.step_tracking(*refs, float(time), gains, float(dt), 1, integ);
+    else
+      batch.step_controlled(cast_flat<float>(r), gains, float(dt), 1, integ);
   }
   const std::vector<float> emax = batch.error_max(), esq = batch.error_sq_sum();
   nlohmann::json per_max = nlohmann::json::array(), per_rms = nlohmann::json::array();
@@ -191,11 +241,15 @@ void add_track_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "track", "fly quadrotors along a reference with SE(3) control and write a JSON log");
   cmd->add_option("--vehicle", args->vehicle, "crazyflie or hummingbird")->required();
-  cmd->add_option("--trajectory", args->trajectory, "figure8, helix or FILE.json with waypoints")
+  cmd->add_option("--trajectory", args->trajectory,
+                  "figure8, helix, or FILE.json: {\"waypoints\": [[x,y,z],...], \"yaw\": [...]} "
+                  "for all envs, or {\"trajectories\": [{\"waypoints\": ...}, ...]} one per env")
       ->required();
   cmd->add_option("--duration", args->duration, "seconds (> 0)")->required();
   cmd->add_option("--dt", args->dt, "control and integration step, s")->required();
-  cmd->add_option("--count", args->count, "number of vehicles (default 1; randomised when > 1)");
+  cmd->add_option("--count", args->count,
+                  "number of vehicles (default 1, or one per trajectory of FILE.json; randomised "
+                  "when > 1)");
   cmd->add_option("--seed", args->seed, "randomisation seed (default 0)");
   cmd->add_option("--integrator", args->integrator, "rk4 or euler (default rk4)");
   cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
