@@ -43,7 +43,8 @@
 // k_scale = 17.6 gives it). Ties in distance go to the lower index, so the set is a function of the
 // tree; it is processed in index order like the ball, and is not capped by eta. k is capped at the
 // tree size only: the set lives in the env's near buffers (max_nodes entries, allocated with the
-// tree), selected by a bounded max-heap there, so no k needs per-thread memory.
+// tree), selected by a max-heap of k slots there (one pass, O(n log k)), so no k needs per-thread
+// memory.
 //
 // Event log (planners/plan_events_kernel.h): envs with a slot record what each iteration did;
 // recording only stores, so a logged env's result is bitwise the one it has unlogged.
@@ -145,8 +146,8 @@ AB_HD_INLINE int32_t rrt_star_k(double k_scale, int32_t n) {
 
 // The k nearest of nodes 0..n-1 (coordinates x, y, z at base + i * ns) to p by squared distance,
 // the lower index first on equal distances. Writes them in increasing index order to idx and their
-// distances to dist (slot s at base + s * ns; the slots double as a max-heap during the scan) and
-// returns min(k, n); *kth_d2 gets the largest squared distance in the set (0 when it is empty).
+// distances to dist (slot s at base + s * ns; the first k slots double as a heap while selecting)
+// and returns min(k, n); *kth_d2 gets the largest squared distance in the set (0 when empty).
 AB_HD_INLINE int32_t select_k_nearest(const float* x, const float* y, const float* z, int64_t base,
                                       int64_t ns, int32_t n, Vec3 p, int32_t k, int32_t* idx,
                                       float* dist, float* kth_d2) {
@@ -166,10 +167,12 @@ AB_HD_INLINE int32_t select_k_nearest(const float* x, const float* y, const floa
     }
     return n;
   }
-  // heap slot h holds (dist[h] = d2, idx[h]); the root is the largest key (d2, index)
-  auto greater = [&](int32_t a, int32_t b) {
+  // slot h holds (dist = d2, idx); a max-heap by (d2, index) while selecting, then by index
+  auto greater = [&](int32_t a, int32_t b, bool by_index) {
+    const int32_t ia = idx[base + a * ns], ib = idx[base + b * ns];
+    if (by_index) return ia > ib;
     const float da = dist[base + a * ns], db = dist[base + b * ns];
-    return da > db || (da == db && idx[base + a * ns] > idx[base + b * ns]);
+    return da > db || (da == db && ia > ib);
   };
   auto swap_slots = [&](int32_t a, int32_t b) {
     const int64_t oa = base + a * ns, ob = base + b * ns;
@@ -180,44 +183,40 @@ AB_HD_INLINE int32_t select_k_nearest(const float* x, const float* y, const floa
     idx[oa] = idx[ob];
     idx[ob] = ti;
   };
-  int32_t m = 0;
-  for (int32_t i = 0; i < n; ++i) {
-    const float d2 = d2_of(i);
-    if (m < k) {
-      dist[base + m * ns] = d2;
-      idx[base + m * ns] = i;
-      for (int32_t h = m++; h > 0 && greater(h, (h - 1) / 2); h = (h - 1) / 2)
-        swap_slots(h, (h - 1) / 2);
-      continue;
-    }
-    // i is larger than every index in the heap, so it enters only at a strictly smaller distance
-    if (!(d2 < dist[base])) continue;
-    dist[base] = d2;
-    idx[base] = i;
-    for (int32_t h = 0;;) {
+  auto sift_down = [&](int32_t h, int32_t m, bool by_index) {
+    for (;;) {
       const int32_t l = 2 * h + 1, r = l + 1;
       int32_t top = h;
-      if (l < m && greater(l, top)) top = l;
-      if (r < m && greater(r, top)) top = r;
-      if (top == h) break;
+      if (l < m && greater(l, top, by_index)) top = l;
+      if (r < m && greater(r, top, by_index)) top = r;
+      if (top == h) return;
       swap_slots(h, top);
       h = top;
     }
+  };
+  for (int32_t i = 0; i < k; ++i) {
+    dist[base + i * ns] = d2_of(i);
+    idx[base + i * ns] = i;
   }
-  // the set is every node whose key is at most the root's: collect it again in index order
-  const float t_d2 = dist[base];
-  const int32_t t_i = idx[base];
-  *kth_d2 = t_d2;
-  int32_t c = 0;
-  for (int32_t i = 0; i < n && c < m; ++i) {
+  for (int32_t h = k / 2 - 1; h >= 0; --h) sift_down(h, k, false);
+  for (int32_t i = k; i < n; ++i) {
+    // i is larger than every index in the heap, so it enters only at a strictly smaller distance
     const float d2 = d2_of(i);
-    if (d2 < t_d2 || (d2 == t_d2 && i <= t_i)) {
-      idx[base + c * ns] = i;
-      dist[base + c * ns] = sampling_detail::sqrt_rn(d2);
-      ++c;
-    }
+    if (!(d2 < dist[base])) continue;
+    dist[base] = d2;
+    idx[base] = i;
+    sift_down(0, k, false);
   }
-  return c;
+  *kth_d2 = dist[base];
+  // heapsort the k slots by index (the order the ball is processed in), distances to metres
+  for (int32_t h = k / 2 - 1; h >= 0; --h) sift_down(h, k, true);
+  for (int32_t end = k - 1; end > 0; --end) {
+    swap_slots(0, end);
+    sift_down(0, end, true);
+  }
+  for (int32_t s = 0; s < k; ++s)
+    dist[base + s * ns] = sampling_detail::sqrt_rn(dist[base + s * ns]);
+  return k;
 }
 
 // The informed spheroid's frame for foci start and goal: centre, c_min and the Householder vector
