@@ -5,6 +5,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "tests/support/cli_fixture.h"
 
@@ -40,10 +41,19 @@ TEST_F(PlanEventsCli, PlanWritesTheEventLog) {
     EXPECT_EQ(env["cost"], p["cost"]);
     std::map<std::string, int> count;
     double best = -1.0;
+    std::vector<int> parent;  // replayed from the file alone
     for (const nlohmann::json& ev : env["events"]) {
       ++count[ev["type"].get<std::string>()];
       if (ev["type"] == "best") best = ev["cost"].get<double>();
+      if (ev["type"] == "node") parent.push_back(ev["parent"].get<int>());
+      if (ev["type"] == "rewire") {
+        EXPECT_EQ(parent.at(ev["node"].get<size_t>()), ev["old_parent"].get<int>());
+        parent.at(ev["node"].get<size_t>()) = ev["new_parent"].get<int>();
+      }
     }
+    EXPECT_EQ(env["final_tree"]["parent"].get<std::vector<int>>(), parent);
+    EXPECT_EQ(env["final_tree"]["cost"].size(), parent.size());
+    EXPECT_EQ(env["final_tree"]["pos"].size(), parent.size());
     EXPECT_EQ(int64_t(env["events"].size()), env["produced"].get<int64_t>());
     EXPECT_EQ(count["node"], p["nodes"].get<int>());
     EXPECT_EQ(count["rewire"], p["rewires"].get<int>());

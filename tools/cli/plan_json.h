@@ -103,6 +103,15 @@ inline nlohmann::json plan_event_log_json(const PlanProblem& pr, const PlanResul
   nlohmann::json ev = nlohmann::json::array();
   for (const PlanEvent& e : log.events) ev.push_back(plan_event_json(e));
   j["events"] = ev;
+  // the final tree whatever the log kept: a replayer's check, and what a truncated log cannot give
+  nlohmann::json parent = nlohmann::json::array(), cost = nlohmann::json::array(),
+                 pos = nlohmann::json::array();
+  for (size_t i = 0; i < log.final_tree.parent.size(); ++i) {
+    parent.push_back(log.final_tree.parent[i]);
+    cost.push_back(double(log.final_tree.cost[i]));
+    pos.push_back(vec3_json(log.final_tree.position[i]));
+  }
+  j["final_tree"] = {{"parent", parent}, {"cost", cost}, {"pos", pos}};
   return j;
 }
 
