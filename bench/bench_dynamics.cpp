@@ -68,11 +68,14 @@ std::vector<MinSnapTrajectory> walks() {
 int main(int argc, char** argv) {
   CLI::App app{"bench_dynamics: batched quadrotor control + RK4 steps"};
   int reps = 20, substeps = 1;
+  int64_t cpu_max_envs = 1000000;
   std::vector<int64_t> sizes{10000, 100000, 1000000};
   std::string vehicle = "crazyflie", json_path = "bench_dynamics.json";
   app.add_option("--reps", reps, "timed repetitions per size");
   app.add_option("--substeps", substeps, "integrator steps per launch (control once per launch)");
   app.add_option("--sizes", sizes, "env counts");
+  app.add_option("--cpu-max-envs", cpu_max_envs,
+                 "largest size the CPU baseline runs (default 1e6)");
   app.add_option("--vehicle", vehicle, "crazyflie or hummingbird");
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
@@ -121,6 +124,7 @@ int main(int argc, char** argv) {
         for (int64_t i = 0; i < n; ++i) which.push_back(i % 256);
       std::vector<std::vector<float>> finals;
       for (Backend b : backends) {
+        if (b == Backend::kCpu && n > cpu_max_envs) continue;
         QuadBatch batch(b, params);
         std::unique_ptr<TrajectoryBatch> refs;
         if (own) {
