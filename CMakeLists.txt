@@ -4,6 +4,10 @@ cmake_minimum_required(VERSION 3.24)
 # compiler and runs everything on the CPU backend.
 set(AEROBATCH_CUDA "AUTO" CACHE STRING "Build the CUDA backend: AUTO, ON or OFF")
 set_property(CACHE AEROBATCH_CUDA PROPERTY STRINGS AUTO ON OFF)
+# AUTO builds the MPI scale-out of `aerobatch sweep` where CMake finds an MPI (mpirun -np R then
+# splits a sweep over R ranks); OFF builds without it; the single-process path is the same.
+set(AEROBATCH_MPI "AUTO" CACHE STRING "Build MPI scale-out of sweeps: AUTO, ON or OFF")
+set_property(CACHE AEROBATCH_MPI PROPERTY STRINGS AUTO ON OFF)
 option(AEROBATCH_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 option(AEROBATCH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(AEROBATCH_BUILD_BENCH "Build the benchmark programs" ON)
@@ -50,6 +54,19 @@ endif()
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
+if(AEROBATCH_MPI STREQUAL "AUTO")
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    set(AEROBATCH_WITH_MPI ON)
+  endif()
+elseif(AEROBATCH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  set(AEROBATCH_WITH_MPI ON)
+endif()
+if(NOT AEROBATCH_WITH_MPI)
+  set(AEROBATCH_WITH_MPI OFF)
+endif()
+message(STATUS "aerobatch: MPI ${AEROBATCH_WITH_MPI}")
 
 # ---- shared compile settings ---------------------------------------------------------------
 # Reproducibility: no contraction of a*b+c into FMA on either side (CPU and GPU must agree bit
@@ -129,6 +146,13 @@ add_executable(aerobatch_cli tools/cli/main.cpp tools/cli/args.cpp tools/cli/wor
 set_target_properties(aerobatch_cli PROPERTIES OUTPUT_NAME aerobatch)
 # the OMPL benchmark log names the version that wrote it
 target_compile_definitions(aerobatch_cli PRIVATE AEROBATCH_VERSION_STRING="${PROJECT_VERSION}")
+# MPI is the CLI's alone (sweeps across ranks); the libraries never see it
+target_sources(aerobatch_cli PRIVATE tools/cli/sweep_mpi.cpp)
+target_compile_definitions(aerobatch_cli PRIVATE
+  AEROBATCH_WITH_MPI=$<BOOL:${AEROBATCH_WITH_MPI}>)
+if(AEROBATCH_WITH_MPI)
+  target_link_libraries(aerobatch_cli PRIVATE MPI::MPI_CXX)
+endif()
 target_link_libraries(aerobatch_cli PRIVATE aerobatch::aerobatch CLI11::CLI11
   nlohmann_json::nlohmann_json)
 

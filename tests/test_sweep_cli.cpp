@@ -388,5 +388,59 @@ TEST_F(SweepCli, ProgressGoesToStderrOnly) {
   EXPECT_EQ(quiet.out, "");
 }
 
+TEST_F(SweepCli, FailureKeepsFinishedCellsAndResumeCompletesThem) {
+  const std::vector<std::string> args = {"sweep",       "--maps",    "empty,window", "--planners",
+                                         "rrt,rrtstar", "--seeds",   "0:3",          "--iters",
+                                         "200",         "--backend", "cpu",          "--quiet"};
+  std::vector<std::string> clean = args, failing = args;
+  clean.insert(clean.end(), {"--out", out("clean")});
+  failing.insert(failing.end(), {"--out", out("f")});
+  const testing::CliRun ok = run(clean);
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  auto without_timing = [](const std::string& path) {
+    std::vector<nlohmann::json> runs = read_runs(path);
+    for (nlohmann::json& j : runs) j.erase("plan_ms");
+    return runs;
+  };
+  const std::vector<nlohmann::json> ref = without_timing(out("clean") + "/runs.jsonl");
+  ASSERT_EQ(ref.size(), 12u);
+
+  // the test hook fails the (only) rank after its first cell: reported, the first cell kept
+  testing::CliRun r;  // run() has no environment: the hook is set for this one command
+  {
+    std::string cmd = "AEROBATCH_TEST_FAIL_RANK=0 " + testing::shell_quote(AEROBATCH_CLI_PATH);
+    for (const std::string& a : failing) cmd += " " + testing::shell_quote(a);
+    const std::string err = out("f_err.txt");
+    const int status = std::system((cmd + " 2>" + testing::shell_quote(err)).c_str());
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.err = testing::read_text(err);
+    std::filesystem::remove(err);
+  }
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.err.rfind("error: rank 0 failed at empty x rrtstar", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("9 missing runs"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+  std::vector<nlohmann::json> kept = without_timing(out("f") + "/runs.jsonl");
+  ASSERT_EQ(kept.size(), 3u);
+  for (size_t k = 0; k < kept.size(); ++k) EXPECT_EQ(kept[k], ref[k]);
+
+  // a line cut short by a kill is dropped, not refused
+  {
+    std::ofstream f(out("f") + "/runs.jsonl", std::ios::app);
+    f << R"({"map":"window","planner":"rr)";
+  }
+  failing.push_back("--resume");
+  const testing::CliRun resumed = run(failing);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(without_timing(out("f") + "/runs.jsonl"), ref);  // same order: cells after the first
+  nlohmann::json a = nlohmann::json::parse(testing::read_text(out("f") + "/summary.json"));
+  nlohmann::json b = nlohmann::json::parse(testing::read_text(out("clean") + "/summary.json"));
+  for (nlohmann::json* s : {&a, &b}) {
+    for (const char* k : {"planning_ms_now", "planned_now", "threads"}) s->erase(k);
+    for (nlohmann::json& c : (*s)["cells"]) c.erase("plan_ms_mean");
+  }
+  EXPECT_EQ(a, b);
+}
+
 }  // namespace
 }  // namespace aerobatch

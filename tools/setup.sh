@@ -5,14 +5,17 @@
 #   bash tools/setup.sh
 #
 # apt packages: build-essential cmake libgtest-dev libcli11-dev nlohmann-json3-dev
-# (OpenMP comes with g++'s libgomp; CUDA is optional: AEROBATCH_CUDA=AUTO uses nvcc when found.)
+# libopenmpi-dev openmpi-bin (OpenMP comes with g++'s libgomp; CUDA is optional:
+# AEROBATCH_CUDA=AUTO uses nvcc when found; MPI is optional to the build, AEROBATCH_MPI=AUTO, but
+# installed here so that the MPI sweep tests run in CI).
 # Missing packages are installed with `apt-get install -y --no-install-recommends`, as root or
 # through sudo; `apt-get update` runs only when something is to be installed.
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 
 readonly CMAKE_MIN=3.24
-readonly PACKAGES=(build-essential cmake libgtest-dev libcli11-dev nlohmann-json3-dev)
+readonly PACKAGES=(build-essential cmake libgtest-dev libcli11-dev nlohmann-json3-dev
+  libopenmpi-dev openmpi-bin)
 
 say() { echo "setup: $*"; }
 die() { echo "setup: error: $*" >&2; exit 1; }

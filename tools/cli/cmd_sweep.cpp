@@ -9,7 +9,9 @@
 // a batch run concurrently: an amortised time per plan, not a single plan's latency).
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -25,6 +27,7 @@
 #include "tools/cli/commands.h"
 #include "tools/cli/ompl_log.h"
 #include "tools/cli/sweep_exec.h"
+#include "tools/cli/sweep_mpi.h"
 #include "tools/cli/sweep_plan.h"
 #include "tools/cli/sweep_progress.h"
 #include "tools/cli/sweep_records.h"
@@ -64,64 +67,269 @@ std::string setup_text(const SweepArgs& a) {
          " --backend " + a.backend + "\n";
 }
 
-void run_sweep(SweepArgs a) {
-  if (!a.config.empty()) apply_sweep_config(a, read_config(a.config), a.config);
-  const SweepPlan plan = make_sweep_plan(a);
-  std::error_code ec;
-  std::filesystem::create_directories(plan.out, ec);
-  if (ec || !std::filesystem::is_directory(plan.out))
-    throw InputError("--out", aerobatch::quoted(plan.out),
-                     "a folder that exists or can be created");
+// The share of rank `rank` of `size` in a cell's list of runs to do: a contiguous slice, so that
+// rank 0 writing the shares in rank order writes them in the single process's order.
+std::vector<int64_t> share_of(const std::vector<int64_t>& todo, int rank, int size) {
+  const size_t n = todo.size();
+  const size_t lo = n * size_t(rank) / size_t(size), hi = n * size_t(rank + 1) / size_t(size);
+  return std::vector<int64_t>(todo.begin() + int64_t(lo), todo.begin() + int64_t(hi));
+}
+
+// TEST ONLY: AEROBATCH_TEST_FAIL_RANK=K makes rank K fail once it has planned one cell (the
+// second cell it is given throws; with AEROBATCH_TEST_FAIL_HARD=1 it exits at once instead, as a
+// killed process would), so the tests can check that a failed rank is reported, that the other
+// ranks' runs are kept, and that --resume completes the sweep. Unset, it does nothing.
+void test_hook_fail_after_first_cell(int rank, int cells_done) {
+  const char* r = std::getenv("AEROBATCH_TEST_FAIL_RANK");
+  if (!r || std::atoi(r) != rank || cells_done < 1) return;
+  const char* hard = std::getenv("AEROBATCH_TEST_FAIL_HARD");
+  if (hard && std::string(hard) == "1") std::_Exit(3);
+  throw std::runtime_error("AEROBATCH_TEST_FAIL_RANK: rank " + std::to_string(rank) +
+                           " fails after its first cell (test hook)");
+}
+
+// Message of one rank's share of one cell to rank 0: "ok\n" and one run per line, or
+// "failed\n" and what went wrong (the rank sends nothing after that).
+std::string ok_message(const CellRuns& res) {
+  std::string text = "ok\n";
+  for (const nlohmann::json& j : res.runs) text += j.dump() + "\n";
+  return text;
+}
+
+// The runs of a share as the report names them: seeds (named maps) or (world, seed) pairs.
+std::string describe_share(const SweepPlan& plan, const SweepCell& c,
+                           const std::vector<int64_t>& share) {
+  const SweepMap& m = plan.maps[c.map];
+  std::string what = m.name + " x " + planner_name(c.planner) + ", ";
+  if (share.empty()) return what + "no runs";
+  auto run = [&](int64_t r) {
+    return m.is_family ? "world " + std::to_string(plan.world_of(r)) + " seed " +
+                             std::to_string(plan.seed_of(r))
+                       : "seed " + std::to_string(plan.seed_of(r));
+  };
+  return what + std::to_string(share.size()) + " runs, " + run(share.front()) + " .. " +
+         run(share.back());
+}
+
+struct RankFailure {
+  int rank = 0;
+  std::string where, what;
+  int64_t runs_lost = 0;  // runs of its shares from the failed cell on
+};
+
+// What every rank needs to plan its shares: the config text (read by rank 0 only) and the runs
+// to do per cell (rank 0 read runs.jsonl), as ranges of run indices.
+std::string job_message(const std::string& config_text,
+                        const std::vector<std::vector<int64_t>>& todo) {
+  nlohmann::json j;
+  j["ok"] = true;
+  j["config"] = config_text;
+  nlohmann::json cells = nlohmann::json::array();
+  for (const std::vector<int64_t>& t : todo) {
+    nlohmann::json ranges = nlohmann::json::array();
+    for (size_t i = 0; i < t.size();) {
+      size_t k = i + 1;
+      while (k < t.size() && t[k] == t[k - 1] + 1) ++k;
+      ranges.push_back({t[i], t[k - 1] + 1});
+      i = k;
+    }
+    cells.push_back(ranges);
+  }
+  j["todo"] = cells;
+  return j.dump();
+}
+
+std::vector<std::vector<int64_t>> todo_of_job(const nlohmann::json& job) {
+  std::vector<std::vector<int64_t>> todo;
+  for (const auto& ranges : job.at("todo")) {
+    todo.emplace_back();
+    for (const auto& r : ranges)
+      for (int64_t k = r.at(0).get<int64_t>(); k < r.at(1).get<int64_t>(); ++k)
+        todo.back().push_back(k);
+  }
+  return todo;
+}
+
+// Ranks other than 0: plan the shares rank 0 assigns and send the records (or the failure).
+void run_worker(SweepArgs a, const SweepRanks& ranks) {
+  std::string job_text;
+  ranks.broadcast(job_text);
+  const nlohmann::json job = nlohmann::json::parse(job_text);
+  if (!job.at("ok").get<bool>()) return;  // rank 0 reports the bad input
+  std::unique_ptr<SweepPlan> plan;
+  std::string failure;
+  try {
+    if (!a.config.empty()) apply_sweep_config(a, job.at("config").get<std::string>(), a.config);
+    plan = std::make_unique<SweepPlan>(make_sweep_plan(a, ranks.size()));
+  } catch (const std::exception& e) {
+    failure = e.what();
+  }
+  const std::vector<std::vector<int64_t>> todo = todo_of_job(job);
+  std::unique_ptr<SweepWorlds> worlds;
+  if (plan) worlds = std::make_unique<SweepWorlds>(*plan);
+  int cells_done = 0;
+  bool failed = false;
+  for (size_t c = 0; c < todo.size() && !failed; ++c) {
+    if (todo[c].empty()) continue;
+    std::string message;
+    try {
+      if (!failure.empty()) throw std::runtime_error(failure);
+      test_hook_fail_after_first_cell(ranks.rank(), cells_done);
+      const std::vector<int64_t> share = share_of(todo[c], ranks.rank(), ranks.size());
+      message = ok_message(plan_cell_runs(*plan, plan->cells()[c], share, *worlds));
+    } catch (const std::exception& e) {
+      message = std::string("failed\n") + e.what();
+      failed = true;
+    }
+    ranks.send(0, message);
+    ++cells_done;
+  }
+}
+
+void run_root(SweepArgs a, const SweepRanks& ranks) {
+  const bool many = ranks.size() > 1;
+  std::string config_text;
+  std::unique_ptr<SweepPlan> plan_ptr;
+  RunRecords records;
+  std::vector<std::vector<int64_t>> todo;
+  try {
+    if (!a.config.empty()) {
+      config_text = read_config(a.config);
+      apply_sweep_config(a, config_text, a.config);
+    }
+    plan_ptr = std::make_unique<SweepPlan>(make_sweep_plan(a, ranks.size()));
+    const SweepPlan& p = *plan_ptr;
+    std::error_code ec;
+    std::filesystem::create_directories(p.out, ec);
+    if (ec || !std::filesystem::is_directory(p.out))
+      throw InputError("--out", aerobatch::quoted(p.out), "a folder that exists or can be created");
+    check_writable_output("--out", p.out + "/summary.json");
+    // what is done already
+    if (std::filesystem::exists(p.out + "/runs.jsonl")) {
+      if (!p.resume)
+        throw InputError("--out", aerobatch::quoted(p.out),
+                         "a folder without runs.jsonl, or --resume to continue it");
+      const uint64_t complete = read_runs(p.out + "/runs.jsonl", p, records);
+      // drop a line cut short, so that the runs appended next start on a line of their own
+      if (complete < std::filesystem::file_size(p.out + "/runs.jsonl"))
+        std::filesystem::resize_file(p.out + "/runs.jsonl", complete);
+    }
+    const std::vector<SweepCell> all = p.cells();
+    todo.resize(all.size());
+    for (size_t c = 0; c < all.size(); ++c)
+      for (int64_t r = 0; r < all[c].runs; ++r)
+        if (!records.count(p.key_of(all[c], r))) todo[c].push_back(r);
+  } catch (...) {
+    // the other ranks wait for the job: tell them there is none (rank 0 reports why)
+    std::string none = R"({"ok": false})";
+    ranks.broadcast(none);
+    throw;
+  }
+  std::string job = job_message(config_text, todo);
+  ranks.broadcast(job);
+
+  const SweepPlan& plan = *plan_ptr;
   const std::string runs_path = plan.out + "/runs.jsonl";
   const std::string summary_path = plan.out + "/summary.json";
-  check_writable_output("--out", summary_path);
-
-  // what is done already
-  RunRecords records;
-  if (std::filesystem::exists(runs_path)) {
-    if (!plan.resume)
-      throw InputError("--out", aerobatch::quoted(plan.out),
-                       "a folder without runs.jsonl, or --resume to continue it");
-    read_runs(runs_path, plan, records);
-  }
-  std::ofstream runs(runs_path, std::ios::app);
-  if (!runs) throw std::runtime_error("cannot open " + runs_path + " for appending");
-
   const std::vector<SweepCell> cells = plan.cells();
-  std::vector<std::vector<int64_t>> todo(cells.size());
   int64_t todo_cells = 0, todo_runs = 0;
-  for (size_t c = 0; c < cells.size(); ++c) {
-    for (int64_t r = 0; r < cells[c].runs; ++r)
-      if (!records.count(plan.key_of(cells[c], r))) todo[c].push_back(r);
-    todo_cells += !todo[c].empty();
-    todo_runs += int64_t(todo[c].size());
+  for (const std::vector<int64_t>& t : todo) {
+    todo_cells += !t.empty();
+    todo_runs += int64_t(t.size());
   }
-
   const std::string started_at = now_iso8601();
   SweepTotals totals;
   totals.threads = plan.backend == Backend::kCpu ? omp_get_max_threads() : 0;
-  SweepWorlds worlds(plan);
-  SweepProgress progress(progress_wanted(plan.progress, plan.quiet), todo_cells, todo_runs);
-  for (size_t c = 0; c < cells.size(); ++c) {
-    if (todo[c].empty()) continue;
-    const CellRuns res = plan_cell_runs(plan, cells[c], todo[c], worlds);
-    for (const nlohmann::json& j : res.runs) {
-      runs << j.dump() << "\n";
-      records[key_of_record(j)] = record_of(j);
+  std::vector<RankFailure> failures;
+  std::vector<bool> dead(size_t(ranks.size()), false);
+  {
+    std::ofstream runs(runs_path, std::ios::app);
+    if (!runs) throw std::runtime_error("cannot open " + runs_path + " for appending");
+    SweepWorlds worlds(plan);
+    SweepProgress progress(progress_wanted(plan.progress, plan.quiet), todo_cells, todo_runs);
+    int cells_done = 0;
+    for (size_t c = 0; c < cells.size(); ++c) {
+      if (todo[c].empty()) continue;
+      const auto t0 = std::chrono::steady_clock::now();
+      double batch_ms = 0.0;
+      int64_t planned = 0;
+      // rank 0's share, then each other rank's, in rank order
+      for (int r = 0; r < ranks.size(); ++r) {
+        const std::vector<int64_t> share = share_of(todo[c], r, ranks.size());
+        if (dead[size_t(r)]) {
+          for (RankFailure& f : failures)
+            if (f.rank == r) f.runs_lost += int64_t(share.size());
+          continue;
+        }
+        std::vector<std::string> lines;
+        std::string error;
+        if (r == 0) {
+          try {
+            test_hook_fail_after_first_cell(0, cells_done);
+            const CellRuns res = plan_cell_runs(plan, cells[c], share, worlds);
+            batch_ms = res.wall_ms;
+            for (const nlohmann::json& j : res.runs) lines.push_back(j.dump());
+          } catch (const std::exception& e) {
+            error = e.what();
+          }
+        } else {
+          const std::string msg = ranks.receive(r);
+          const size_t eol = msg.find('\n');
+          if (msg.compare(0, eol, "ok") != 0) {
+            error = eol == std::string::npos ? msg : msg.substr(eol + 1);
+          } else {
+            for (size_t pos = eol + 1; pos < msg.size();) {
+              const size_t e = msg.find('\n', pos);
+              lines.push_back(msg.substr(pos, e - pos));
+              pos = e + 1;
+            }
+          }
+        }
+        if (!error.empty()) {
+          dead[size_t(r)] = true;
+          failures.push_back(
+              {r, describe_share(plan, cells[c], share), error, int64_t(share.size())});
+          continue;
+        }
+        try {
+          for (const std::string& line : lines) {
+            const nlohmann::json j = nlohmann::json::parse(line);
+            runs << line << "\n";
+            records[key_of_record(j)] = record_of(j);
+          }
+        } catch (const std::exception& e) {
+          if (!many) throw;
+          std::fprintf(stderr, "error: rank 0 cannot store the runs of rank %d: %s\n", r, e.what());
+          ranks.abort(1);
+        }
+        planned += int64_t(lines.size());
+      }
+      runs.flush();
+      if (!runs) {
+        if (many) {
+          std::fprintf(stderr, "error: cannot write %s\n", runs_path.c_str());
+          ranks.abort(1);
+        }
+        throw std::runtime_error("cannot write " + runs_path);
+      }
+      ++cells_done;
+      // one process: the batch's planning time; several: the cell's wall time on rank 0
+      const double cell_ms =
+          many ? std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                     .count()
+               : batch_ms;
+      totals.planned_now += planned;
+      totals.planning_ms_now += cell_ms;
+      if (!plan.quiet) {
+        progress.clear();
+        std::printf("  %-13s %-8s %lld runs in %.1f ms\n", plan.maps[cells[c].map].name.c_str(),
+                    planner_name(cells[c].planner), static_cast<long long>(planned), cell_ms);
+        std::fflush(stdout);
+      }
+      progress.cell_done(int64_t(todo[c].size()));
     }
-    runs.flush();
-    if (!runs) throw std::runtime_error("cannot write " + runs_path);
-    totals.planned_now += int64_t(todo[c].size());
-    totals.planning_ms_now += res.wall_ms;
-    if (!plan.quiet) {
-      progress.clear();
-      std::printf("  %-13s %-8s %zu runs in %.1f ms\n", plan.maps[cells[c].map].name.c_str(),
-                  planner_name(cells[c].planner), todo[c].size(), res.wall_ms);
-      std::fflush(stdout);
-    }
-    progress.cell_done(int64_t(todo[c].size()));
+    progress.finish();
   }
-  progress.finish();
 
   // the reports, from every record
   const nlohmann::json summary =
@@ -141,10 +349,41 @@ void run_sweep(SweepArgs a) {
   }
   files.commit();
   if (!plan.quiet)
-    std::printf("\n%lld runs planned now in %.1f ms on %s; wrote %s, %s and %zu OMPL logs\n",
+    std::printf("\n%lld runs planned now in %.1f ms on %s%s; wrote %s, %s and %zu OMPL logs\n",
                 static_cast<long long>(totals.planned_now), totals.planning_ms_now,
-                backend_name(plan.backend), runs_path.c_str(), summary_path.c_str(),
-                plan.maps.size());
+                backend_name(plan.backend),
+                many ? (" x " + std::to_string(ranks.size()) + " ranks").c_str() : "",
+                runs_path.c_str(), summary_path.c_str(), plan.maps.size());
+  if (!failures.empty()) {
+    int64_t lost = 0;
+    std::string what;
+    for (const RankFailure& f : failures) {
+      lost += f.runs_lost;
+      what += (what.empty() ? "" : "; ") + std::string("rank ") + std::to_string(f.rank) +
+              " failed at " + f.where + " (" + f.what + "), " + std::to_string(f.runs_lost) +
+              " of its runs missing";
+    }
+    throw std::runtime_error(what + "; the other runs are in " + runs_path + "; run the same " +
+                             "command with --resume to plan the " + std::to_string(lost) +
+                             " missing runs");
+  }
+}
+
+void run_sweep(const SweepArgs& a) {
+  bool worker = false;
+  {
+    SweepRanks ranks;
+    if (ranks.mpi()) ranks.select_local_device();
+    worker = ranks.rank() != 0;
+    if (worker)
+      run_worker(a, ranks);
+    else
+      run_root(a, ranks);
+  }
+  // A rank other than 0 exits 0 even when its share failed: rank 0 reports every rank's failure
+  // and its exit status is the job's. (A rank exiting non-zero makes mpirun kill the job, rank 0
+  // included, before rank 0 could write the report.)
+  if (worker) std::exit(0);
 }
 
 }  // namespace

@@ -30,12 +30,16 @@ RunKey key_of_record(const nlohmann::json& j) {
                 j.at("seed").get<uint64_t>()};
 }
 
-void read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records) {
-  std::ifstream in(path);
+uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records) {
+  std::ifstream in(path, std::ios::binary);
   std::string line;
   int64_t line_no = 0;
+  uint64_t complete = 0;  // bytes of the lines that end in '\n'
   while (std::getline(in, line)) {
     ++line_no;
+    // a last line without its newline is a write cut short (a killed process): not a run
+    if (in.eof()) break;
+    complete += line.size() + 1;
     if (line.empty()) continue;
     nlohmann::json j;
     try {
@@ -50,6 +54,7 @@ void read_runs(const std::string& path, const SweepPlan& plan, RunRecords& recor
                        "one JSON run object per line (as written by aerobatch sweep)");
     }
   }
+  return complete;
 }
 
 }  // namespace aerobatch::cli
