@@ -8,6 +8,9 @@
 #include <vector>
 
 #if AEROBATCH_WITH_MPI
+// the C API only: the deprecated C++ bindings' headers do not compile cleanly with -Wextra
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
 #include <mpi.h>
 #endif
 #if AEROBATCH_WITH_CUDA
