@@ -393,7 +393,8 @@ void add_sweep_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "sweep",
       "plan maps x planners x seeds (each cell one batch); table, runs.jsonl, summary.json and "
-      "OMPL benchmark logs");
+      "OMPL benchmark logs. Under mpirun (an MPI build) the ranks share every cell and rank 0 "
+      "writes the same files");
   // remembers which fields the command line gave, so that they override --config
   auto opt = [&](const std::string& key, std::string& field, const std::string& help) {
     std::string flag = "--" + key;
