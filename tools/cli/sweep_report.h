@@ -15,9 +15,10 @@
 namespace aerobatch::cli {
 
 struct SweepTotals {
-  int64_t planned_now = 0;       // runs planned by this invocation
-  double planning_ms_now = 0.0;  // their batches' planning time
-  int threads = 0;               // CPU threads per process (0 on the GPU)
+  int64_t planned_now = 0;  // runs planned by this invocation
+  // their batches' planning time (one process), or the cells' wall time on rank 0 (MPI ranks)
+  double planning_ms_now = 0.0;
+  int threads = 0;  // CPU threads per process (0 on the GPU)
 };
 
 // The summary object; prints the table and the comparisons to `table` unless it is null.
