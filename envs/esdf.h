@@ -16,10 +16,11 @@
 namespace aerobatch {
 
 enum class EdtMethod {
-  kAuto,          // the fused CUDA kernel where the grid fits it, else the portable passes
+  kAuto,          // on CUDA the cluster kernel where the grid fits it, else the slab kernel, else
+                  // the portable passes; on the CPU the portable passes
   kPortable,      // three 1-D passes through device memory: the reference, on both backends
   kFused,         // CUDA only: one kernel, each world's x-slabs resident in shared memory
-  kFusedCluster,  // CUDA only (sm_90): one thread-block cluster per world; opt-in until verified
+  kFusedCluster,  // CUDA only (sm_90): one thread-block cluster per world
 };
 
 // The largest grid edge accepted: squared distances stay far inside int32.

@@ -1,8 +1,9 @@
-// The fused CUDA signed EDT, cluster form (EdtMethod::kFusedCluster; opt-in until its first run
-// on a GPU checks it against the portable passes): one thread-block cluster per world. Each block
-// of the cluster owns a few z-planes in shared memory; passes 1 (x) and 2 (y) stay inside a plane,
-// and pass 3 (z) reads the other blocks' planes through distributed shared memory. Device memory
-// sees the occupancy read once and the float ESDF written once: the single-pass memory floor.
+// The fused CUDA signed EDT, cluster form (EdtMethod::kFusedCluster, the CUDA default where the
+// grid fits; bitwise equal to the portable passes on a GPU run): one thread-block cluster per
+// world. Each block of the cluster owns a few z-planes in shared memory; passes 1 (x) and 2 (y)
+// stay inside a plane, and pass 3 (z) reads the other blocks' planes through distributed shared
+// memory. Device memory sees the occupancy read once and the float ESDF written once: the
+// single-pass memory floor.
 //
 // Why not Meijster's envelope here (as the portable passes use): a line's envelope is a serial
 // chain of dependent shared-memory operations, and a block of threads that each own a line hides

@@ -23,7 +23,10 @@ cmake --build build-dev -j"$(nproc)" >"$out/build.log" 2>&1 || { grep -E "error"
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$out/gpu.txt"
 
 stage tests
-ctest --test-dir build-dev -j8 --output-on-failure ${AEROBATCH_CTEST_ARGS:-} >"$out/ctest.log" 2>&1
+# 8 tests at a time with 2 OpenMP threads each: 8 x 16 threads on 16 cores made tests that step
+# one vehicle thousands of times (an OpenMP region per step) time out
+OMP_NUM_THREADS=2 ctest --test-dir build-dev -j8 --output-on-failure ${AEROBATCH_CTEST_ARGS:-} \
+  >"$out/ctest.log" 2>&1
 echo "ctest rc=$?"; tail -5 "$out/ctest.log"
 
 stage bench

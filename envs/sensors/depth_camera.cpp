@@ -188,7 +188,7 @@ void render_depth(Backend backend, const EsdfBatchView& field, const float* pose
     throw std::invalid_argument("render_depth: null field, poses or depth output");
   if (kernel == DepthKernel::kTiled && backend != Backend::kCuda)
     throw std::invalid_argument("render_depth: the tiled kernel needs the cuda backend");
-  const bool tiled = backend == Backend::kCuda && kernel == DepthKernel::kTiled;
+  const bool tiled = backend == Backend::kCuda && kernel != DepthKernel::kPortable;
 #if AEROBATCH_WITH_CUDA
   if (tiled) {
     detail::render_depth_tiled_cuda(field, poses_world_body, params, out);

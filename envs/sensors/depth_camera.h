@@ -76,8 +76,8 @@ struct DepthOutputs {
 };
 
 enum class DepthKernel {
-  kAuto,      // the portable body (the tiled CUDA kernel becomes the default once a GPU run
-              // has checked it bit for bit against the CPU; see bench/RESULTS.md)
+  kAuto,      // the tiled kernel on CUDA (bitwise equal to the portable body and 1.4x to 1.6x
+              // faster on an H200: bench/RESULTS.md), the portable body on the CPU
   kPortable,  // one thread per ray through parallel_for: the reference, on both backends
   kTiled,     // CUDA only: a warp per 8 x 4 pixel tile, read-only-cache loads; bit-identical
 };
