@@ -6,7 +6,9 @@
 //    verdicts, free lengths and sample counts are compared with the CPU's bit for bit.
 // 2. The sweep: the 4 named maps x 3 planners x K seeds at --iters iterations, each cell one
 //    batch (as `aerobatch sweep`), timed once per backend (K = --seeds, default 1000 on the GPU
-//    and --cpu-seeds, default 40, on the CPU).
+//    and --cpu-seeds, default 40, on the CPU). On the GPU also fused: a map's 3 planners x K seeds
+//    in one launch (plan_batch with a planner kind per problem), 4 launches instead of 12, and
+//    each fused run compared with its per-cell run (cost, nodes, rewires, edge checks).
 // Prints a table and writes --json.
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -89,7 +91,46 @@ struct SweepBench {
   double total_ms = 0.0;
   int64_t plans = 0;
   nlohmann::json cells = nlohmann::json::array();
+  std::vector<PlanStats> stats;  // map-major, then planner, then seed
 };
+
+constexpr PlannerKind kKinds[3] = {PlannerKind::kRrt, PlannerKind::kRrtStar,
+                                   PlannerKind::kInformed};
+
+bool same_run(const PlanStats& a, const PlanStats& b) {
+  return a.success == b.success && a.cost_m == b.cost_m && a.nodes == b.nodes &&
+         a.rewires == b.rewires && a.edge_checks == b.edge_checks &&
+         a.distance_queries == b.distance_queries;
+}
+
+// One launch per map: every planner x seed of the map together.
+SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters) {
+  SweepBench out;
+  for (NamedMap m : all_named_maps()) {
+    const MapWorld w = build_named_map(b, m);
+    std::vector<PlanProblem> problems;
+    std::vector<PlannerKind> kinds;
+    for (PlannerKind k : kKinds)
+      for (int64_t s = 0; s < seeds; ++s) {
+        problems.push_back(problem_for_map(w, 1000 + uint64_t(s)));
+        kinds.push_back(k);
+      }
+    PlannerParams p;
+    p.iterations = iters;
+    const PlanBatchResult r = plan_batch(b, w.view(), problems, p, kinds);
+    out.total_ms += r.wall_ms;
+    out.plans += int64_t(problems.size());
+    for (const PlanResult& run : r.runs) out.stats.push_back(run.stats);
+    out.cells.push_back({{"map", named_map_name(m)},
+                         {"planners", "rrt,rrtstar,informed"},
+                         {"seeds", seeds},
+                         {"ms", r.wall_ms}});
+    std::printf("  %-8s %-14s fused     %6lld plans %10.1f ms %8.3f ms/plan\n", backend_name(b),
+                named_map_name(m), static_cast<long long>(problems.size()), r.wall_ms,
+                r.wall_ms / double(problems.size()));
+  }
+  return out;
+}
 
 SweepBench bench_sweep(Backend b, int64_t seeds, int32_t iters) {
   SweepBench out;
@@ -97,10 +138,11 @@ SweepBench bench_sweep(Backend b, int64_t seeds, int32_t iters) {
     const MapWorld w = build_named_map(b, m);
     std::vector<PlanProblem> problems;
     for (int64_t s = 0; s < seeds; ++s) problems.push_back(problem_for_map(w, 1000 + uint64_t(s)));
-    for (PlannerKind k : {PlannerKind::kRrt, PlannerKind::kRrtStar, PlannerKind::kInformed}) {
+    for (PlannerKind k : kKinds) {
       PlannerParams p;
       p.iterations = iters;
       const PlanBatchResult r = plan_batch(b, w.view(), problems, params_for(k, p));
+      for (const PlanResult& run : r.runs) out.stats.push_back(run.stats);
       out.total_ms += r.wall_ms;
       out.plans += seeds;
       out.cells.push_back({{"map", named_map_name(m)},
@@ -200,9 +242,28 @@ int main(int argc, char** argv) {
                         {"total_ms", s.total_ms},
                         {"plans_per_s", double(s.plans) / (s.total_ms * 1e-3)},
                         {"cells", s.cells}});
+      return s;
     };
     add(Backend::kCpu, cpu_seeds);
-    if (gpu) add(Backend::kCuda, seeds);
+    if (gpu) {
+      const SweepBench per_cell = add(Backend::kCuda, seeds);
+      const SweepBench fused = bench_sweep_fused(Backend::kCuda, seeds, iters);
+      bool same = fused.stats.size() == per_cell.stats.size();
+      for (size_t i = 0; same && i < fused.stats.size(); ++i)
+        same = same_run(fused.stats[i], per_cell.stats[i]);
+      std::printf("%-8s fused total %lld plans in %.1f ms: %.1f plans/s; fused == per-cell: %s\n",
+                  "cuda", static_cast<long long>(fused.plans), fused.total_ms,
+                  double(fused.plans) / (fused.total_ms * 1e-3), same ? "yes" : "NO");
+      sweeps.push_back({{"backend", "cuda"},
+                        {"fused", true},
+                        {"seeds", seeds},
+                        {"iters", iters},
+                        {"plans", fused.plans},
+                        {"total_ms", fused.total_ms},
+                        {"plans_per_s", double(fused.plans) / (fused.total_ms * 1e-3)},
+                        {"equals_per_cell", same},
+                        {"cells", fused.cells}});
+    }
     out["sweep"] = sweeps;
   }
   std::ofstream(json_path) << out.dump(2) << "\n";

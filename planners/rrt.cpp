@@ -9,6 +9,11 @@
 
 namespace aerobatch {
 
+// RrtBody::variant holds PlannerKind values: 1 and 2 rewire, 2 samples the informed set
+static_assert(int32_t(PlannerKind::kRrt) == 0 && int32_t(PlannerKind::kRrtStar) == 1 &&
+                  int32_t(PlannerKind::kInformed) == 2,
+              "RrtBody::variant relies on these values");
+
 const char* planner_name(PlannerKind k) {
   switch (k) {
     case PlannerKind::kRrt: return "rrt";
@@ -127,9 +132,38 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
   return plan_batch(backend, worlds, problems, params, PlanEventRequest(), nullptr);
 }
 
+namespace {
+
+PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
+                                const std::vector<PlanProblem>& problems,
+                                const PlannerParams& params, const PlanEventRequest& events,
+                                std::vector<PlanEventLog>* logs,
+                                const std::vector<PlannerKind>* kinds);
+
+}  // namespace
+
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params,
                            const PlanEventRequest& events, std::vector<PlanEventLog>* logs) {
+  return plan_batch_impl(backend, worlds, problems, params, events, logs, nullptr);
+}
+
+PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
+                           const std::vector<PlanProblem>& problems, const PlannerParams& params,
+                           const std::vector<PlannerKind>& kinds) {
+  if (kinds.size() != problems.size())
+    throw InputError("kinds", std::to_string(kinds.size()) + " planner kinds",
+                     "one per problem (" + std::to_string(problems.size()) + ")");
+  return plan_batch_impl(backend, worlds, problems, params, PlanEventRequest(), nullptr, &kinds);
+}
+
+namespace {
+
+PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
+                                const std::vector<PlanProblem>& problems,
+                                const PlannerParams& params, const PlanEventRequest& events,
+                                std::vector<PlanEventLog>* logs,
+                                const std::vector<PlannerKind>* kinds) {
   validate_planner_params(params);
   validate_event_request(events, int64_t(problems.size()));
   if (logs) logs->clear();
@@ -190,8 +224,21 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
     d_produced = Buffer<int64_t>(backend, n_slots);
     sink = PlanEventSink{d_slot.data(), d_events.data(), d_produced.data(), capacity};
   }
-  RrtBody body{worlds,         d_problems.data(), params,        tv,
-               d_stats.data(), d_wp.data(),       d_hist.data(), sink};
+  Buffer<int32_t> d_variant;
+  if (kinds) {
+    std::vector<int32_t> v;
+    for (PlannerKind k : *kinds) v.push_back(int32_t(k));
+    d_variant = buffer_from_host(backend, v);
+  }
+  RrtBody body{worlds,
+               d_problems.data(),
+               params,
+               tv,
+               d_stats.data(),
+               d_wp.data(),
+               d_hist.data(),
+               sink,
+               kinds ? d_variant.data() : nullptr};
   detail::backend_synchronize(backend);
   const auto t0 = std::chrono::steady_clock::now();
   parallel_for(backend, n, body);
@@ -243,5 +290,7 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
   }
   return out;
 }
+
+}  // namespace
 
 }  // namespace aerobatch

@@ -49,6 +49,13 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params,
                            const PlanEventRequest& events, std::vector<PlanEventLog>* logs);
 
+// Planners mixed in one launch: problem i runs with `params` but as planner kinds[i] (its rewire
+// and informed flags; kinds.size() == problems.size(), else InputError). Each run is bitwise the
+// one plan_batch(..., params_for(kinds[i], params)) gives for it alone: envs never interact.
+PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
+                           const std::vector<PlanProblem>& problems, const PlannerParams& params,
+                           const std::vector<PlannerKind>& kinds);
+
 // Backend bytes plan_batch needs for n_plans problems: check it before opening any output.
 // Throws InputError(field, value, ...) when the size overflows 64 bits.
 uint64_t plan_batch_bytes(int64_t n_plans, const PlannerParams& params, const std::string& field,

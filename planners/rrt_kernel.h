@@ -270,11 +270,19 @@ struct RrtBody {
   Vec3* waypoints;        // n_envs x max_waypoints
   HistoryEntry* history;  // n_envs x max_history
   PlanEventSink events;   // empty unless some env logs
+  // Optional, per env: 0 RRT, 1 RRT*, 2 Informed RRT* (PlannerKind's values) replacing params'
+  // rewire and informed flags, so planners can share a launch (the sweep runs a map's cells
+  // together). Null: params' flags for every env.
+  const int32_t* variant = nullptr;
 
   AB_HD void operator()(int64_t e) const {
     using namespace sampling_detail;
     const PlanProblem pr = problems[e];
-    const PlannerParams& P = params;
+    PlannerParams P = params;
+    if (variant) {
+      P.rewire = variant[e] != 0;
+      P.informed = variant[e] == 2;
+    }
     const EsdfEnvField<> field = esdf_env_field<>(worlds, pr.world);
     const float clearance = P.robot_radius_m + P.margin_m;
     const TreeView& T = tree;

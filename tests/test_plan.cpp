@@ -12,6 +12,7 @@
 #include "envs/families/params.h"
 #include "envs/maps/named_maps.h"
 #include "envs/world_batch.h"
+#include "host/error.h"
 #include "planners/rrt.h"
 #include "planners/stats.h"
 #include "tests/support/backends.h"
@@ -228,6 +229,37 @@ TEST(PlanReproducibility, EveryBackendGivesTheSameBits) {
       }
     }
   }
+}
+
+// Planners sharing a launch (the sweep's per-map batches): each run is bitwise the run of its
+// own planner alone, on every backend, whatever the interleaving.
+TEST(PlanReproducibility, MixedPlannersInOneBatchEqualSeparateBatches) {
+  const MapWorld cpu_world = build_named_map(Backend::kCpu, NamedMap::kWindow);
+  PlannerParams base;
+  base.iterations = 500;
+  std::vector<PlanProblem> problems;
+  std::vector<PlannerKind> kinds;
+  const PlannerKind all[3] = {PlannerKind::kRrt, PlannerKind::kRrtStar, PlannerKind::kInformed};
+  for (int s = 0; s < 9; ++s) {
+    problems.push_back(problem_for_map(cpu_world, 4000 + s / 3));
+    kinds.push_back(all[(s * 2) % 3]);  // interleaved, each seed under every planner
+  }
+  for (Backend b : testing::backends_under_test()) {
+    const MapWorld w = build_named_map(b, NamedMap::kWindow);
+    const PlanBatchResult mixed = plan_batch(b, w.view(), problems, base, kinds);
+    for (size_t i = 0; i < problems.size(); ++i) {
+      SCOPED_TRACE(std::string(backend_name(b)) + " run " + std::to_string(i));
+      const PlanBatchResult alone =
+          plan_batch(Backend::kCpu, cpu_world.view(), {problems[i]}, params_for(kinds[i], base));
+      expect_same(mixed.runs[i], alone.runs[0]);
+    }
+  }
+  // rewiring really happened where asked, and not for RRT
+  EXPECT_EQ(
+      plan_batch(Backend::kCpu, cpu_world.view(), problems, base, kinds).runs[0].stats.rewires, 0);
+  EXPECT_THROW(plan_batch(Backend::kCpu, cpu_world.view(), problems, base,
+                          std::vector<PlannerKind>(2, PlannerKind::kRrt)),
+               InputError);
 }
 
 TEST(PlanFamilies, ForestBatchPathsAreFreeAndWorldKIsTheSameInAnyBatch) {
