@@ -69,11 +69,15 @@ int main(int argc, char** argv) {
   CLI::App app{"bench_dynamics: batched quadrotor control + RK4 steps"};
   int reps = 20, substeps = 1;
   int64_t cpu_max_envs = 1000000;
+  std::vector<int> min_blocks{1};
   std::vector<int64_t> sizes{10000, 100000, 1000000};
   std::string vehicle = "crazyflie", json_path = "bench_dynamics.json";
   app.add_option("--reps", reps, "timed repetitions per size");
   app.add_option("--substeps", substeps, "integrator steps per launch (control once per launch)");
   app.add_option("--sizes", sizes, "env counts");
+  app.add_option("--min-blocks", min_blocks,
+                 "CUDA register budgets to time: blocks of 256 threads per SM (1, 2, 3)")
+      ->check(CLI::Range(1, 3));
   app.add_option("--cpu-max-envs", cpu_max_envs,
                  "largest size the CPU baseline runs (default 1e6)");
   app.add_option("--vehicle", vehicle, "crazyflie or hummingbird");
@@ -123,9 +127,18 @@ int main(int argc, char** argv) {
       if (own)
         for (int64_t i = 0; i < n; ++i) which.push_back(i % 256);
       std::vector<std::vector<float>> finals;
-      for (Backend b : backends) {
+      // (backend, register budget): the CPU once, CUDA at each --min-blocks
+      std::vector<std::pair<Backend, int>> variants;
+      for (Backend b : backends)
+        if (b == Backend::kCpu)
+          variants.push_back({b, 1});
+        else
+          for (int mb : min_blocks) variants.push_back({b, mb});
+      for (const auto& variant : variants) {
+        const Backend b = variant.first;
         if (b == Backend::kCpu && n > cpu_max_envs) continue;
         QuadBatch batch(b, params);
+        batch.set_cuda_min_blocks(variant.second);
         std::unique_ptr<TrajectoryBatch> refs;
         if (own) {
           refs = std::make_unique<TrajectoryBatch>(b, distinct, which);
@@ -147,12 +160,16 @@ int main(int argc, char** argv) {
         const double env_steps = double(n) * substeps;
         const double bw = b == Backend::kCuda ? bw_gpu : bw_cpu;
         const double floor_ms = bw > 0 ? env_steps * bytes_mode / (bw * 1e6) : 0.0;
-        std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.3e %10.3f %8.1f\n", backend_name(b),
+        const std::string label = b == Backend::kCuda && variant.second > 1
+                                      ? "cuda/b" + std::to_string(variant.second)
+                                      : std::string(backend_name(b));
+        std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.3e %10.3f %8.1f\n", label.c_str(),
                     static_cast<long long>(n), st.median_ms, st.min_ms, st.max_ms,
                     env_steps / (st.median_ms * 1e-3), floor_ms,
                     floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
         out["runs"].push_back({{"reference", mode},
                                {"backend", backend_name(b)},
+                               {"cuda_min_blocks", variant.second},
                                {"envs", n},
                                {"bytes_per_env_step", bytes_mode},
                                {"median_ms", st.median_ms},
@@ -161,12 +178,14 @@ int main(int argc, char** argv) {
                                {"env_steps_per_s", env_steps / (st.median_ms * 1e-3)},
                                {"floor_ms", floor_ms}});
       }
-      if (finals.size() == 2) {
-        const bool same =
-            finals[0].size() == finals[1].size() &&
-            std::memcmp(finals[0].data(), finals[1].data(), finals[0].size() * sizeof(float)) == 0;
-        std::printf("  %s, %lld envs: CUDA == CPU bitwise: %s\n", mode, static_cast<long long>(n),
-                    same ? "yes" : "NO");
+      if (finals.size() >= 2) {
+        bool same = true;
+        for (size_t f = 1; f < finals.size(); ++f)
+          same = same && finals[f].size() == finals[0].size() &&
+                 std::memcmp(finals[f].data(), finals[0].data(),
+                             finals[0].size() * sizeof(float)) == 0;
+        std::printf("  %s, %lld envs: every variant bitwise equal: %s\n", mode,
+                    static_cast<long long>(n), same ? "yes" : "NO");
         out["bitwise_equal"][std::string(mode) + "_" + std::to_string(n)] = same;
       }
     }

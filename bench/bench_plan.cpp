@@ -165,6 +165,7 @@ int main(int argc, char** argv) {
   int reps = 20, iters = 4000;
   std::string json_path = "bench_plan.json";
   bool skip_sweep = false;
+  std::string gpu_sweep = "both";
   app.add_option("--edges", edges, "edges on the GPU");
   app.add_option("--cpu-edges", cpu_edges, "edges on the CPU baseline");
   app.add_option("--worlds", worlds, "dense-forest worlds the edges are spread over");
@@ -173,6 +174,10 @@ int main(int argc, char** argv) {
   app.add_option("--cpu-seeds", cpu_seeds, "seeds per sweep cell on the CPU");
   app.add_option("--iters", iters, "planner iterations");
   app.add_flag("--no-sweep", skip_sweep, "edge checks only");
+  app.add_option("--gpu-sweep", gpu_sweep,
+                 "GPU sweep forms: cells (a launch per map x planner), fused (a launch per map) "
+                 "or both (default; compared run by run)")
+      ->check(CLI::IsMember({"cells", "fused", "both"}));
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
 
@@ -246,23 +251,28 @@ int main(int argc, char** argv) {
     };
     add(Backend::kCpu, cpu_seeds);
     if (gpu) {
-      const SweepBench per_cell = add(Backend::kCuda, seeds);
-      const SweepBench fused = bench_sweep_fused(Backend::kCuda, seeds, iters);
+      SweepBench per_cell, fused;
+      if (gpu_sweep != "fused") per_cell = add(Backend::kCuda, seeds);
+      if (gpu_sweep != "cells") fused = bench_sweep_fused(Backend::kCuda, seeds, iters);
+      const bool compared = gpu_sweep == "both";
       bool same = fused.stats.size() == per_cell.stats.size();
       for (size_t i = 0; same && i < fused.stats.size(); ++i)
         same = same_run(fused.stats[i], per_cell.stats[i]);
-      std::printf("%-8s fused total %lld plans in %.1f ms: %.1f plans/s; fused == per-cell: %s\n",
-                  "cuda", static_cast<long long>(fused.plans), fused.total_ms,
-                  double(fused.plans) / (fused.total_ms * 1e-3), same ? "yes" : "NO");
-      sweeps.push_back({{"backend", "cuda"},
-                        {"fused", true},
-                        {"seeds", seeds},
-                        {"iters", iters},
-                        {"plans", fused.plans},
-                        {"total_ms", fused.total_ms},
-                        {"plans_per_s", double(fused.plans) / (fused.total_ms * 1e-3)},
-                        {"equals_per_cell", same},
-                        {"cells", fused.cells}});
+      if (gpu_sweep != "cells")
+        std::printf("%-8s fused total %lld plans in %.1f ms: %.1f plans/s; fused == per-cell: %s\n",
+                    "cuda", static_cast<long long>(fused.plans), fused.total_ms,
+                    double(fused.plans) / (fused.total_ms * 1e-3),
+                    compared ? (same ? "yes" : "NO") : "not compared");
+      if (gpu_sweep != "cells")
+        sweeps.push_back({{"backend", "cuda"},
+                          {"fused", true},
+                          {"seeds", seeds},
+                          {"iters", iters},
+                          {"plans", fused.plans},
+                          {"total_ms", fused.total_ms},
+                          {"plans_per_s", double(fused.plans) / (fused.total_ms * 1e-3)},
+                          {"equals_per_cell", compared ? nlohmann::json(same) : nlohmann::json()},
+                          {"cells", fused.cells}});
     }
     out["sweep"] = sweeps;
   }

@@ -26,6 +26,15 @@ __global__ void grid_stride_kernel(int64_t n, Body body) {
   const int64_t stride = int64_t(gridDim.x) * blockDim.x;
   for (int64_t i = int64_t(blockIdx.x) * blockDim.x + threadIdx.x; i < n; i += stride) body(i);
 }
+// The same with a register budget: at least MinBlocks blocks of 256 threads resident per SM
+// (ptxas caps registers at 65536 / (256 MinBlocks) a thread). For register-heavy bodies, where
+// the default leaves one block of 8 warps per SM: more warps hide more memory latency, at the
+// price of spills if the cap is too tight (ptxas -v says).
+template <int MinBlocks, class Body>
+__global__ void __launch_bounds__(256, MinBlocks) grid_stride_bounded_kernel(int64_t n, Body body) {
+  const int64_t stride = int64_t(gridDim.x) * blockDim.x;
+  for (int64_t i = int64_t(blockIdx.x) * blockDim.x + threadIdx.x; i < n; i += stride) body(i);
+}
 int cuda_grid_size_limit();  // a few waves of blocks: enough to fill the device
 
 template <class Body>
@@ -67,6 +76,25 @@ void parallel_for(Backend backend, int64_t n, const Body& body) {
   }
 #pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < n; ++i) body(i);
+}
+
+// parallel_for with the CUDA launch's register budget of grid_stride_bounded_kernel<MinBlocks>
+// (MinBlocks 1 is parallel_for itself); the CPU path is parallel_for's.
+template <int MinBlocks, class Body>
+void parallel_for_bounded(Backend backend, int64_t n, const Body& body) {
+  static_assert(MinBlocks >= 1 && MinBlocks <= 8, "1..8 blocks of 256 threads per SM");
+  if (MinBlocks == 1 || backend != Backend::kCuda || n <= 0) {
+    parallel_for(backend, n, body);
+    return;
+  }
+#if AEROBATCH_WITH_CUDA
+  constexpr int kBlock = 256;
+  const int64_t blocks_needed = (n + kBlock - 1) / kBlock;
+  const int64_t limit = detail::cuda_grid_size_limit();
+  const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
+  detail::grid_stride_bounded_kernel<MinBlocks><<<blocks, kBlock>>>(n, body);
+  AEROBATCH_CUDA_CHECK_LAUNCH();
+#endif
 }
 
 // body(outer, plane, x) over a batch of rows: outer in [0, n_outer) (an env), plane in

@@ -75,7 +75,7 @@ void QuadBatch::step_controlled(const dyn::FlatOutput<float>& ref,
                           dt,
                           substeps,
                           integ};
-  parallel_for(backend_, n_, body);
+  launch(body);
   if (track_error) ++samples_;
 }
 
@@ -98,7 +98,7 @@ void QuadBatch::step_tracking(const TrajectoryBatch& refs, float t,
                           integ,
                           refs.view(),
                           t};
-  parallel_for(backend_, n_, body);
+  launch(body);
   if (track_error) ++samples_;
 }
 
@@ -114,7 +114,21 @@ void QuadBatch::step_open_loop(const float* w_cmd, float dt, int substeps, dyn::
                           dt,
                           substeps,
                           integ};
-  parallel_for(backend_, n_, body);
+  launch(body);
+}
+
+void QuadBatch::set_cuda_min_blocks(int blocks) {
+  if (blocks < 1 || blocks > 3)
+    throw std::invalid_argument("QuadBatch::set_cuda_min_blocks: 1, 2 or 3");
+  cuda_min_blocks_ = blocks;
+}
+
+void QuadBatch::launch(const dyn::QuadBatchStep& body) const {
+  switch (cuda_min_blocks_) {
+    case 2: parallel_for_bounded<2>(backend_, n_, body); break;
+    case 3: parallel_for_bounded<3>(backend_, n_, body); break;
+    default: parallel_for(backend_, n_, body); break;
+  }
 }
 
 int64_t QuadBatch::bytes_per_env_launch(bool track_error) {

@@ -45,6 +45,12 @@ class QuadBatch {
   std::vector<float> error_sq_sum() const { return err_sq_.to_host(); }
   int64_t error_samples() const { return samples_; }
 
+  // CUDA register budget of the step kernel: at least this many blocks of 256 threads per SM
+  // (1, 2 or 3; 1 = the compiler's choice; bench_dynamics measures them side by side). Throws
+  // std::invalid_argument otherwise. Results do not depend on it.
+  void set_cuda_min_blocks(int blocks);
+  int cuda_min_blocks() const { return cuda_min_blocks_; }
+
   // Bytes one env moves per launch (state read + write, params read, error read + write).
   static int64_t bytes_per_env_launch(bool track_error);
 
@@ -55,6 +61,8 @@ class QuadBatch {
   Buffer<dyn::QuadParams<float>> params_;
   Buffer<float> err_max_, err_sq_;
   int64_t samples_ = 0;
+  int cuda_min_blocks_ = 1;
+  void launch(const dyn::QuadBatchStep& body) const;
 };
 
 }  // namespace aerobatch
