@@ -471,4 +471,11 @@ void write_npy(const std::string& path, NpyDtype dtype, const std::vector<int64_
   if (std::fclose(file.release()) != 0) throw io_error("write");
 }
 
+std::string npy_header(NpyDtype dtype, const std::vector<int64_t>& shape) {
+  int64_t byte_count = 0;
+  if (!array_bytes(shape, npy_dtype_size(dtype), &byte_count))
+    throw std::invalid_argument("npy_header: invalid shape " + shape_repr(shape));
+  return make_header(dtype, shape);
+}
+
 }  // namespace aerobatch

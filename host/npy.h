@@ -41,4 +41,8 @@ NpyArray read_npy(const std::string& path, const std::string& field);
 void write_npy(const std::string& path, NpyDtype dtype, const std::vector<int64_t>& shape,
                const void* bytes);
 
+// The header write_npy writes for this dtype and shape (the data follows it): for writing a
+// tensor in pieces. Throws std::invalid_argument for a negative or overflowing shape.
+std::string npy_header(NpyDtype dtype, const std::vector<int64_t>& shape);
+
 }  // namespace aerobatch

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,7 @@
 #include "host/png.h"
 #include "host/timer.h"
 #include "tools/cli/args.h"
+#include "tools/cli/batch_mpi.h"
 #include "tools/cli/commands.h"
 #include "tools/cli/world_args.h"
 
@@ -145,12 +147,25 @@ nlohmann::json pose_json(const float* p) {
   return nlohmann::json::array({p[0], p[1], p[2], p[3], p[4], p[5], p[6]});
 }
 
-void run_render(const RenderArgs& a) {
-  // validate everything before any expensive work
+// Everything the command line says, checked (no files read, nothing written).
+struct RenderJob {
+  WorldSelection selection;
+  int32_t width = 0, height = 0;
+  double hfov_deg = 0, min_range = 0, max_range = 0;
+  std::vector<double> yaws;
+  DepthRenderConfig config;
+  PinholeIntrinsics k;
+  uint32_t frame = 0;
+  Backend backend = Backend::kCpu;
+  int cams = 0;
+  int64_t pixels_per_env = 0;
+  std::string request;  // --count in the user's words, for memory errors
+};
+
+RenderJob parse_render(const RenderArgs& a) {
+  RenderJob j;
   const WorldSelection selection = parse_world_args(a.world);
-  const WorldSpec& spec = selection.spec;
   const int64_t count = selection.count;
-  const uint64_t first = selection.first;
 
   const int32_t width = int32_t(parse_int("--width", a.width, 1, 16384));
   const int32_t height = int32_t(parse_int("--height", a.height, 1, 16384));
@@ -190,6 +205,86 @@ void run_render(const RenderArgs& a) {
   const uint32_t frame = uint32_t(parse_int("--frame", a.frame, 0, 4294967295LL));
   validate_depth_config(config);
 
+  j.selection = selection;
+  j.width = width;
+  j.height = height;
+  j.hfov_deg = hfov_deg;
+  j.min_range = min_range;
+  j.max_range = max_range;
+  j.yaws = yaws;
+  j.config = config;
+  j.k = k;
+  j.frame = frame;
+  j.backend = parse_backend(a.backend);
+  j.cams = int(config.cameras.size());
+  j.pixels_per_env = int64_t(j.cams) * width * height;
+  j.request =
+      "--count " + a.world.count + " at " + std::to_string(j.pixels_per_env) + " pixels per env";
+  (void)count;
+  return j;
+}
+
+// The metadata document of a render of `shape` whose envs are `envs` ({index, pose_world_body}).
+nlohmann::json render_doc(const RenderArgs& a, const RenderJob& j,
+                          const std::vector<int64_t>& shape, nlohmann::json envs) {
+  const WorldSpec& spec = j.selection.spec;
+  const PinholeIntrinsics& k = j.k;
+  const int cams = j.cams;
+  const int32_t width = j.width, height = j.height;
+  const double hfov_deg = j.hfov_deg, min_range = j.min_range, max_range = j.max_range;
+  const DepthRenderConfig& config = j.config;
+  const std::vector<double>& yaws = j.yaws;
+  const uint32_t frame = j.frame;
+  nlohmann::json doc;
+  doc["format"] = "aerobatch.depth/1";
+  doc["shape"] = shape;
+  doc["dtype"] = "float32";
+  doc["layout"] = cams > 1 ? "[env][camera][v][u], C order" : "[env][v][u], C order";
+  doc["units"] = "m";
+  doc["measure"] =
+      a.measure == "range" ? "range along the pixel's ray" : "depth along the optical axis";
+  doc["no_return_value"] = kDepthNoReturn;
+  doc["no_return_means"] =
+      "no surface within [min_range, max_range] inside the grid, camera inside an obstacle, "
+      "dropout, or trace steps exhausted";
+  doc["camera_frame"] =
+      "x forward (optical axis), y left, z up; pixel (u, v) looks along "
+      "(1, -(u + 0.5 - cx) / fx, -(v + 0.5 - cy) / fy)";
+  doc["intrinsics"] = {{"width", width}, {"height", height}, {"fx", k.fx_px},       {"fy", k.fy_px},
+                       {"cx", k.cx_px},  {"cy", k.cy_px},    {"hfov_deg", hfov_deg}};
+  doc["min_range_m"] = min_range;
+  doc["max_range_m"] = max_range;
+  nlohmann::json cam_json = nlohmann::json::array();
+  for (int c = 0; c < cams; ++c) {
+    const RigidTransform& T = config.cameras[size_t(c)].T_body_camera;
+    const float p[7] = {T.translation_m.x, T.translation_m.y, T.translation_m.z, T.rotation.w,
+                        T.rotation.x,      T.rotation.y,      T.rotation.z};
+    cam_json.push_back({{"yaw_deg", yaws[size_t(c)]}, {"T_body_camera", pose_json(p)}});
+  }
+  doc["cameras"] = cam_json;
+  doc["noise"] = {{"sigma_at_zero_m", config.noise.sigma_at_zero_m},
+                  {"sigma_growth_per_m", config.noise.sigma_growth_per_m},
+                  {"dropout_probability", config.noise.dropout_probability},
+                  {"quantisation_step_m", config.noise.quantisation_step_m},
+                  {"seed", config.noise.seed},
+                  {"frame", frame}};
+  doc["family"] = family_name(spec.family);
+  doc["seed"] = spec.seed;
+  doc["poses_from"] = a.poses.empty() ? "scenario start looking at the goal" : a.poses;
+  doc["envs"] = std::move(envs);
+  return doc;
+}
+
+void run_render(const RenderArgs& a) {
+  // validate everything before any expensive work
+  const RenderJob job = parse_render(a);
+  const WorldSpec& spec = job.selection.spec;
+  const int64_t count = job.selection.count;
+  const uint64_t first = job.selection.first;
+  const int32_t width = job.width, height = job.height;
+  const double hfov_deg = job.hfov_deg, min_range = job.min_range, max_range = job.max_range;
+  const DepthRenderConfig& config = job.config;
+  const uint32_t frame = job.frame;
   const Backend backend = parse_backend(a.backend);
   check_tensor_output(a.out);
   if (!a.png.empty()) check_writable_output("--png", png_path(a.png, first));
@@ -234,47 +329,11 @@ void run_render(const RenderArgs& a) {
   shape.push_back(width);
   write_npy(files.temp_path_for(a.out), NpyDtype::kFloat32, shape, depth.data());
 
-  nlohmann::json doc;
-  doc["format"] = "aerobatch.depth/1";
-  doc["shape"] = shape;
-  doc["dtype"] = "float32";
-  doc["layout"] = cams > 1 ? "[env][camera][v][u], C order" : "[env][v][u], C order";
-  doc["units"] = "m";
-  doc["measure"] =
-      a.measure == "range" ? "range along the pixel's ray" : "depth along the optical axis";
-  doc["no_return_value"] = kDepthNoReturn;
-  doc["no_return_means"] =
-      "no surface within [min_range, max_range] inside the grid, camera inside an obstacle, "
-      "dropout, or trace steps exhausted";
-  doc["camera_frame"] =
-      "x forward (optical axis), y left, z up; pixel (u, v) looks along "
-      "(1, -(u + 0.5 - cx) / fx, -(v + 0.5 - cy) / fy)";
-  doc["intrinsics"] = {{"width", width}, {"height", height}, {"fx", k.fx_px},       {"fy", k.fy_px},
-                       {"cx", k.cx_px},  {"cy", k.cy_px},    {"hfov_deg", hfov_deg}};
-  doc["min_range_m"] = min_range;
-  doc["max_range_m"] = max_range;
-  nlohmann::json cam_json = nlohmann::json::array();
-  for (int c = 0; c < cams; ++c) {
-    const RigidTransform& T = config.cameras[size_t(c)].T_body_camera;
-    const float p[7] = {T.translation_m.x, T.translation_m.y, T.translation_m.z, T.rotation.w,
-                        T.rotation.x,      T.rotation.y,      T.rotation.z};
-    cam_json.push_back({{"yaw_deg", yaws[size_t(c)]}, {"T_body_camera", pose_json(p)}});
-  }
-  doc["cameras"] = cam_json;
-  doc["noise"] = {{"sigma_at_zero_m", config.noise.sigma_at_zero_m},
-                  {"sigma_growth_per_m", config.noise.sigma_growth_per_m},
-                  {"dropout_probability", config.noise.dropout_probability},
-                  {"quantisation_step_m", config.noise.quantisation_step_m},
-                  {"seed", config.noise.seed},
-                  {"frame", frame}};
-  doc["family"] = family_name(spec.family);
-  doc["seed"] = spec.seed;
-  doc["poses_from"] = a.poses.empty() ? "scenario start looking at the goal" : a.poses;
   nlohmann::json envs = nlohmann::json::array();
   for (int64_t e = 0; e < count; ++e)
     envs.push_back({{"index", batch.info()[size_t(e)].index},
                     {"pose_world_body", pose_json(poses.data() + e * kPoseFloats)}});
-  doc["envs"] = envs;
+  const nlohmann::json doc = render_doc(a, job, shape, std::move(envs));
   {
     const std::string json_tmp = files.temp_path_for(metadata_path_for(a.out));
     std::ofstream json(json_tmp);
@@ -316,6 +375,152 @@ void run_render(const RenderArgs& a) {
   }
 }
 
+// Under mpirun -np R (R > 1): rank r renders its range of the envs (keyed by their world
+// indices, so every pixel is the single process's), rank 0 writes the tensor in env order as the
+// ranges arrive, the PNGs of each and the metadata of all: the single process's files.
+void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
+  std::optional<RenderJob> job;
+  const auto share_bytes = [&](EnvRange r) {
+    return checked_mul(uint64_t(r.count), uint64_t(job->pixels_per_env) * 5u, "--count",
+                       job->request);
+  };
+  const auto share_request = [&](EnvRange r) {
+    return job->request + " (rank " + std::to_string(ranks.rank()) + ": " +
+           describe_range(r, job->selection.count) + ")";
+  };
+  // rank 0 checks everything and reads --poses before any expensive work; the others get the
+  // batch's size, the pixels per env and the poses
+  const std::optional<std::string> agreed = agree_on_inputs(ranks, [&] {
+    job = parse_render(a);
+    const int64_t count = job->selection.count;
+    check_tensor_output(a.out);
+    if (!a.png.empty()) check_writable_output("--png", png_path(a.png, job->selection.first));
+    const EnvRange mine = env_range(count, 0, ranks.size());
+    require_memory(Backend::kCpu, share_bytes(mine), "--count", share_request(mine));
+    const std::vector<float> given =
+        a.poses.empty() ? std::vector<float>() : read_poses(a.poses, count);
+    std::string payload = std::to_string(count) + " " + std::to_string(job->pixels_per_env) + "\n";
+    payload.append(reinterpret_cast<const char*>(given.data()), given.size() * sizeof(float));
+    return payload;
+  });
+  if (!agreed) return;
+  std::string parse_error;
+  if (ranks.rank() != 0) try {
+      job = parse_render(a);
+    } catch (const std::exception& e) {
+      parse_error = e.what();
+    }
+  const size_t nl = agreed->find('\n');
+  const int64_t count = std::stoll(agreed->substr(0, nl));
+  const int64_t pixels_per_env = std::stoll(agreed->substr(agreed->find(' ') + 1));
+  const std::string pose_bytes = agreed->substr(nl + 1);
+
+  double render_ms = 0;  // the slowest rank's
+  int64_t by_status[8] = {0};
+  AtomicFileSet files;
+  std::optional<NpyStream> npy;
+  std::vector<int64_t> shape;
+  nlohmann::json envs = nlohmann::json::array();
+  const std::vector<RankFailure> failures = run_shares(
+      ranks, count, uint64_t(pixels_per_env),
+      [&](EnvRange r) {
+        if (!job) throw std::runtime_error(parse_error);
+        require_memory(Backend::kCpu, share_bytes(r), "--count", share_request(r));
+        ShareResult res;
+        if (r.count == 0) return res;
+        const Backend backend = job->backend;
+        const uint64_t first = job->selection.first + uint64_t(r.first);
+        const WorldBatch batch = WorldBatch::generate(backend, job->selection.spec, first, r.count);
+        std::vector<float> poses;
+        if (pose_bytes.empty()) {
+          poses = scenario_start_poses(batch);
+        } else {
+          poses.resize(size_t(r.count) * kPoseFloats);
+          std::memcpy(poses.data(), pose_bytes.data() + size_t(r.first) * kPoseFloats * 4,
+                      poses.size() * sizeof(float));
+        }
+        const Buffer<float> d_poses = buffer_from_host(backend, poses);
+        require_memory(backend, share_bytes(r), "--count", share_request(r));
+        Buffer<float> d_depth(backend, r.count * pixels_per_env);
+        Buffer<uint8_t> d_status(backend, r.count * pixels_per_env);
+        DepthOutputs outputs;
+        outputs.depth_m = d_depth.data();
+        outputs.status = d_status.data();
+        Timer timer(backend);
+        timer.start();
+        render_depth(backend, batch.view(), d_poses.data(), job->config, first, job->frame,
+                     outputs);
+        const double ms = timer.stop_ms();
+        res.data = d_depth.to_host();
+        int64_t counts[8] = {0};
+        for (uint8_t st : d_status.to_host()) ++counts[st < 8 ? st : 7];
+        nlohmann::json meta = {{"render_ms", ms}, {"status", counts}};
+        meta["envs"] = nlohmann::json::array();
+        for (int64_t e = 0; e < r.count; ++e)
+          meta["envs"].push_back({{"index", batch.info()[size_t(e)].index},
+                                  {"pose_world_body", pose_json(poses.data() + e * kPoseFloats)}});
+        res.meta = meta.dump();
+        return res;
+      },
+      [&](int rank, EnvRange, const std::string& meta) {
+        if (rank == 0) {
+          shape = {count};
+          if (job->cams > 1) shape.push_back(job->cams);
+          shape.push_back(job->height);
+          shape.push_back(job->width);
+          npy.emplace(files.temp_path_for(a.out), NpyDtype::kFloat32, shape);
+        }
+        if (meta.empty()) return;
+        nlohmann::json part = nlohmann::json::parse(meta);
+        render_ms = std::fmax(render_ms, part["render_ms"].get<double>());
+        for (int i = 0; i < 8; ++i) by_status[i] += part["status"][size_t(i)].get<int64_t>();
+        for (nlohmann::json& e : part["envs"]) envs.push_back(std::move(e));
+      },
+      [&](int64_t first_env, int64_t n_envs, const float* depth) {
+        npy->append(depth, uint64_t(n_envs) * uint64_t(pixels_per_env) * sizeof(float));
+        if (a.png.empty()) return;
+        for (int64_t e = 0; e < n_envs; ++e) {
+          const std::vector<uint8_t> rgb =
+              colour_map(depth + e * pixels_per_env, job->cams, job->height, job->width,
+                         job->min_range, job->max_range);
+          write_png(
+              files.temp_path_for(png_path(a.png, job->selection.first + uint64_t(first_env + e))),
+              job->cams * job->width, job->height, 3, rgb);
+        }
+      });
+  if (ranks.rank() != 0) return;
+  if (!failures.empty()) throw_rank_failures(failures, count);
+  npy->close();
+  const nlohmann::json doc = render_doc(a, *job, shape, std::move(envs));
+  write_text_file(files.temp_path_for(metadata_path_for(a.out)), doc.dump(1) + "\n");
+  files.commit();
+
+  if (!a.quiet) {
+    const double rays = double(count) * double(pixels_per_env);
+    std::printf(
+        "rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s) on %d MPI ranks, "
+        "rank 0 on %s\n",
+        static_cast<long long>(count), family_name(job->selection.spec.family),
+        count == 1 ? "" : "s", job->cams, job->cams == 1 ? "" : "s", job->width, job->height,
+        job->hfov_deg, a.measure.c_str(), ranks.size(),
+        describe_backend_location(job->backend == Backend::kCuda).c_str());
+    std::printf("  render %.3f ms (the slowest rank's; %.1f M rays/s; single run)\n", render_ms,
+                rays / (render_ms * 1e3));
+    std::printf(
+        "  valid %.1f%%, no hit %.1f%%, camera inside %.1f%%, out of range %.1f%%, "
+        "dropout %.1f%%, steps exhausted %.2f%%\n",
+        100.0 * by_status[kDepthValid] / rays, 100.0 * by_status[kDepthNoHit] / rays,
+        100.0 * by_status[kDepthCameraInside] / rays, 100.0 * by_status[kDepthOutOfRange] / rays,
+        100.0 * by_status[kDepthDropout] / rays, 100.0 * by_status[kDepthMaxSteps] / rays);
+    std::printf("  wrote %s %s float32 and %s", a.out.c_str(), shape_text(shape).c_str(),
+                metadata_path_for(a.out).c_str());
+    if (!a.png.empty())
+      std::printf(", %lld PNG%s %s ..", static_cast<long long>(count), count == 1 ? "" : "s",
+                  png_path(a.png, job->selection.first).c_str());
+    std::printf("\n");
+  }
+}
+
 }  // namespace
 
 void add_render_command(CLI::App& app) {
@@ -351,7 +556,14 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "output DEPTH.npy; DEPTH.json is written beside it")
       ->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
-  cmd->callback([args] { run_render(*args); });
+  cmd->callback([args] {
+    run_on_ranks([&](const MpiRanks& ranks) {
+      if (ranks.size() > 1)
+        run_render_ranks(*args, ranks);
+      else
+        run_render(*args);
+    });
+  });
 }
 
 }  // namespace aerobatch::cli

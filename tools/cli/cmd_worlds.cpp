@@ -1,6 +1,8 @@
 // aerobatch worlds: generate a batch of seeded worlds of one family, build their signed ESDFs in
 // one batched pass, write them as .npy with the metadata as JSON beside it.
 #include <cstdio>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,7 @@
 #include "host/error.h"
 #include "host/memory.h"
 #include "tools/cli/args.h"
+#include "tools/cli/batch_mpi.h"
 #include "tools/cli/commands.h"
 #include "tools/cli/world_args.h"
 
@@ -97,6 +100,107 @@ void run_worlds(const WorldsArgs& a) {
   }
 }
 
+// Under mpirun -np R (R > 1): rank r builds its range of the worlds, rank 0 writes the tensor in
+// env order as the ranges arrive and the metadata of all of them: the single process's files.
+void run_worlds_ranks(const WorldsArgs& a, const MpiRanks& ranks) {
+  if (!a.map.empty()) {  // one world: rank 0's alone
+    if (ranks.rank() == 0) run_named_map(a);
+    return;
+  }
+  std::optional<WorldSelection> selection;
+  Backend backend = Backend::kCpu;
+  const auto parse = [&] {
+    if (a.world.family.empty())
+      throw InputError("--family", "nothing", "a family name (or --map NAME for a named map)");
+    selection = parse_world_args(a.world);
+    backend = parse_backend(a.backend);
+  };
+  const auto share_bytes = [&](EnvRange r) {
+    return uint64_t(r.count) * uint64_t(selection->spec.shape.voxels()) * 4u;
+  };
+  const auto share_request = [&](EnvRange r) {
+    return std::to_string(selection->count) + " (rank " + std::to_string(ranks.rank()) + ": " +
+           describe_range(r, selection->count) + ")";
+  };
+  // rank 0 checks everything before any expensive work; the others learn the batch's size
+  const std::optional<std::string> agreed = agree_on_inputs(ranks, [&] {
+    parse();
+    check_tensor_output(a.out);
+    const EnvRange mine = env_range(selection->count, 0, ranks.size());
+    require_memory(Backend::kCpu, share_bytes(mine), "--count", share_request(mine));
+    return std::to_string(selection->count) + " " + std::to_string(selection->spec.shape.voxels());
+  });
+  if (!agreed) return;
+  std::string parse_error;
+  if (ranks.rank() != 0) try {
+      parse();
+    } catch (const std::exception& e) {
+      parse_error = e.what();
+    }
+  const int64_t count = std::stoll(*agreed);
+  const uint64_t voxels = std::stoull(agreed->substr(agreed->find(' ') + 1));
+
+  GenerateTiming t;
+  AtomicFileSet files;
+  std::optional<NpyStream> npy;
+  nlohmann::json doc;
+  const std::vector<RankFailure> failures = run_shares(
+      ranks, count, voxels,
+      [&](EnvRange r) {
+        if (!selection) throw std::runtime_error(parse_error);
+        require_memory(Backend::kCpu, share_bytes(r), "--count", share_request(r));
+        ShareResult res;
+        if (r.count == 0) return res;
+        const WorldSpec& spec = selection->spec;
+        const WorldBatch batch =
+            WorldBatch::generate(backend, spec, selection->first + uint64_t(r.first), r.count, &t);
+        res.meta = world_metadata_json(batch);
+        res.data = batch.esdf().to_host();
+        return res;
+      },
+      [&](int rank, EnvRange, const std::string& meta) {
+        if (meta.empty()) return;
+        nlohmann::json part = nlohmann::json::parse(meta);
+        if (rank == 0) {
+          const GridShape s = selection->spec.shape;
+          doc = std::move(part);
+          doc["shape"][0] = count;
+          npy.emplace(files.temp_path_for(a.out), NpyDtype::kFloat32,
+                      std::vector<int64_t>{count, s.nz, s.ny, s.nx});
+        } else {
+          for (nlohmann::json& e : part["envs"]) doc["envs"].push_back(std::move(e));
+        }
+      },
+      [&](int64_t, int64_t envs, const float* data) {
+        npy->append(data, uint64_t(envs) * voxels * sizeof(float));
+      });
+  if (ranks.rank() != 0) return;
+  if (!failures.empty()) throw_rank_failures(failures, count);
+  npy->close();
+  const std::string json_path = files.temp_path_for(metadata_path_for(a.out));
+  write_text_file(json_path, doc.dump(1) + "\n");
+  files.commit();
+
+  if (!a.quiet) {
+    const WorldSpec& spec = selection->spec;
+    const double all = double(count) * double(voxels);
+    std::printf(
+        "built %lld %s world%s (%d x %d x %d voxels at %g m, seed %llu, first %llu) on %d MPI "
+        "ranks, rank 0 on %s\n",
+        static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
+        spec.shape.nx, spec.shape.ny, spec.shape.nz, double(spec.resolution_m),
+        static_cast<unsigned long long>(spec.seed),
+        static_cast<unsigned long long>(selection->first), ranks.size(),
+        describe_backend_location(backend == Backend::kCuda).c_str());
+    std::printf(
+        "  rank 0's %s: occupancy %.3f ms, signed EDT %.3f ms, metadata %.3f ms (single run)\n",
+        describe_range(env_range(count, 0, ranks.size()), count).c_str(), t.occupancy_ms, t.edt_ms,
+        t.metadata_ms);
+    std::printf("  wrote %s (%s float32) and %s\n", a.out.c_str(),
+                format_bytes(uint64_t(all) * 4u).c_str(), metadata_path_for(a.out).c_str());
+  }
+}
+
 }  // namespace
 
 void add_worlds_command(CLI::App& app) {
@@ -115,7 +219,14 @@ void add_worlds_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "output FILE.npy; FILE.json is written beside it")
       ->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
-  cmd->callback([args] { run_worlds(*args); });
+  cmd->callback([args] {
+    run_on_ranks([&](const MpiRanks& ranks) {
+      if (ranks.size() > 1)
+        run_worlds_ranks(*args, ranks);
+      else
+        run_worlds(*args);
+    });
+  });
 }
 
 }  // namespace aerobatch::cli

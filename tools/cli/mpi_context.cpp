@@ -1,4 +1,4 @@
-#include "tools/cli/sweep_mpi.h"
+#include "tools/cli/mpi_context.h"
 
 #include <algorithm>
 #include <cstdint>
@@ -46,13 +46,14 @@ void check(int rc, const char* what) {
 }
 #endif
 
-constexpr int kTag = 4;  // one tag for every record message: order comes from the pair's FIFO
+constexpr int kTag = 4;  // one tag for every message: order comes from the pair's FIFO
+constexpr uint64_t kPiece = uint64_t(1) << 30;  // MPI counts are int: pieces below 2^31 bytes
 
 }  // namespace
 
 bool built_with_mpi() { return AEROBATCH_WITH_MPI != 0; }
 
-SweepRanks::SweepRanks() {
+MpiRanks::MpiRanks() {
 #if !AEROBATCH_WITH_MPI
   // R copies of a whole sweep racing for one folder would be no use to anyone
   if (launched_by_mpi() && launched_size() > 1)
@@ -76,13 +77,13 @@ SweepRanks::SweepRanks() {
 #endif
 }
 
-SweepRanks::~SweepRanks() {
+MpiRanks::~MpiRanks() {
 #if AEROBATCH_WITH_MPI
   if (mpi_) MPI_Finalize();
 #endif
 }
 
-int SweepRanks::select_local_device() {
+int MpiRanks::select_local_device() {
 #if AEROBATCH_WITH_CUDA
   int count = 0;
   if (cudaGetDeviceCount(&count) != cudaSuccess || count == 0) {
@@ -97,7 +98,7 @@ int SweepRanks::select_local_device() {
 #endif
 }
 
-void SweepRanks::abort(int code) const {
+void MpiRanks::abort(int code) const {
 #if AEROBATCH_WITH_MPI
   if (mpi_ && size_ > 1) MPI_Abort(MPI_COMM_WORLD, code);
 #else
@@ -105,7 +106,7 @@ void SweepRanks::abort(int code) const {
 #endif
 }
 
-void SweepRanks::broadcast(std::string& text) const {
+void MpiRanks::broadcast(std::string& text) const {
 #if AEROBATCH_WITH_MPI
   if (!mpi_ || size_ == 1) return;
   uint64_t n = text.size();
@@ -121,7 +122,7 @@ void SweepRanks::broadcast(std::string& text) const {
 #endif
 }
 
-void SweepRanks::send(int to, const std::string& text) const {
+void MpiRanks::send(int to, const std::string& text) const {
 #if AEROBATCH_WITH_MPI
   uint64_t n = text.size();
   check(MPI_Send(&n, 1, MPI_UINT64_T, to, kTag, MPI_COMM_WORLD), "MPI_Send");
@@ -132,11 +133,11 @@ void SweepRanks::send(int to, const std::string& text) const {
 #else
   (void)to;
   (void)text;
-  throw std::logic_error("SweepRanks::send without MPI");
+  throw std::logic_error("MpiRanks::send without MPI");
 #endif
 }
 
-std::string SweepRanks::receive(int from) const {
+std::string MpiRanks::receive(int from) const {
 #if AEROBATCH_WITH_MPI
   uint64_t n = 0;
   check(MPI_Recv(&n, 1, MPI_UINT64_T, from, kTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
@@ -150,7 +151,38 @@ std::string SweepRanks::receive(int from) const {
   return text;
 #else
   (void)from;
-  throw std::logic_error("SweepRanks::receive without MPI");
+  throw std::logic_error("MpiRanks::receive without MPI");
+#endif
+}
+
+void MpiRanks::send_bytes(int to, const void* data, uint64_t bytes) const {
+#if AEROBATCH_WITH_MPI
+  const char* p = static_cast<const char*>(data);
+  for (uint64_t off = 0; off < bytes; off += kPiece) {
+    const int len = int(std::min<uint64_t>(bytes - off, kPiece));
+    check(MPI_Send(p + off, len, MPI_CHAR, to, kTag, MPI_COMM_WORLD), "MPI_Send");
+  }
+#else
+  (void)to;
+  (void)data;
+  (void)bytes;
+  throw std::logic_error("MpiRanks::send_bytes without MPI");
+#endif
+}
+
+void MpiRanks::receive_bytes(int from, void* data, uint64_t bytes) const {
+#if AEROBATCH_WITH_MPI
+  char* p = static_cast<char*>(data);
+  for (uint64_t off = 0; off < bytes; off += kPiece) {
+    const int len = int(std::min<uint64_t>(bytes - off, kPiece));
+    check(MPI_Recv(p + off, len, MPI_CHAR, from, kTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+          "MPI_Recv");
+  }
+#else
+  (void)from;
+  (void)data;
+  (void)bytes;
+  throw std::logic_error("MpiRanks::receive_bytes without MPI");
 #endif
 }
 

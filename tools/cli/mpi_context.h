@@ -1,23 +1,25 @@
-// The processes of a sweep: this one alone, or the ranks of an MPI job (`mpirun -np R aerobatch
-// sweep ...`, or srun). MPI is used only when the program was built with it (AEROBATCH_MPI) and
-// was launched by an MPI launcher (its environment says so), so a plain run of an MPI build is the
-// single-process path unchanged. Rank 0 does all file I/O; the others plan their share and send
-// the run records to rank 0 (sweep_plan.h: results do not depend on how runs are split).
+// The processes of a command: this one alone, or the ranks of an MPI job (`mpirun -np R aerobatch
+// sweep|worlds|render|track ...`, or srun). MPI is used only when the program was built with it
+// (AEROBATCH_MPI) and was launched by an MPI launcher (its environment says so), so a plain run of
+// an MPI build is the single-process path unchanged. Rank 0 does all file I/O; the others compute
+// their share and send it to rank 0 (sweep: the run records, sweep_plan.h; worlds, render, track:
+// batch_mpi.h).
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "host/backend.h"
 
 namespace aerobatch::cli {
 
-class SweepRanks {
+class MpiRanks {
  public:
   // Starts MPI when launched under it (MPI_Init), else a job of one.
-  SweepRanks();
-  ~SweepRanks();  // MPI_Finalize
-  SweepRanks(const SweepRanks&) = delete;
-  SweepRanks& operator=(const SweepRanks&) = delete;
+  MpiRanks();
+  ~MpiRanks();  // MPI_Finalize
+  MpiRanks(const MpiRanks&) = delete;
+  MpiRanks& operator=(const MpiRanks&) = delete;
 
   int rank() const { return rank_; }
   int size() const { return size_; }
@@ -33,6 +35,9 @@ class SweepRanks {
   // Point to point, in order between a pair of ranks (MPI's non-overtaking rule).
   void send(int to, const std::string& text) const;
   std::string receive(int from) const;
+  // Raw bytes, point to point: the receiver knows `bytes` (both sides compute it).
+  void send_bytes(int to, const void* data, uint64_t bytes) const;
+  void receive_bytes(int from, void* data, uint64_t bytes) const;
   // Ends every rank of the job (a failure rank 0 cannot report to the others); no-op alone.
   void abort(int code) const;
 

@@ -1,0 +1,148 @@
+// aerobatch worlds, render and track under mpirun (CPU backend): R = 2 and 3 (uneven ranges, and
+// more ranks than envs) write the bytes one process writes; a rank that fails is reported with its
+// rank and env range, and nothing is written.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "host/npy.h"
+#include "tests/support/cli_fixture.h"
+
+#ifndef AEROBATCH_MPIEXEC
+#error "AEROBATCH_MPIEXEC must name mpirun"
+#endif
+
+namespace aerobatch {
+namespace {
+
+class BatchMpi : public testing::CliFixture {
+ protected:
+  // `env` (VAR=VALUE ...) mpirun -np `ranks` aerobatch `args`
+  testing::CliRun mpirun(int ranks, const std::vector<std::string>& args,
+                         const std::string& env = "") const {
+    testing::CliRun r;
+    // as tests/test_sweep_mpi.cpp: root, more ranks than cores, one OpenMP thread per rank
+    r.command =
+        "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+        "OMPI_MCA_rmaps_base_oversubscribe=1 OMP_NUM_THREADS=1 " +
+        env + " " + testing::shell_quote(AEROBATCH_MPIEXEC) + " -np " + std::to_string(ranks) +
+        " " + testing::shell_quote(AEROBATCH_CLI_PATH);
+    for (const std::string& a : args) r.command += " " + testing::shell_quote(a);
+    const auto o = root_ / "log" / "mpi_stdout.txt", e = root_ / "log" / "mpi_stderr.txt";
+    const int status = std::system((r.command + " >" + testing::shell_quote(o.string()) + " 2>" +
+                                    testing::shell_quote(e.string()))
+                                       .c_str());
+    r.exit_code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
+    r.out = testing::read_text(o);
+    r.err = testing::read_text(e);
+    return r;
+  }
+
+  // One process writes out/one.*, then R = 2 and 3 (and 7: ranks without envs) write out/rR.*;
+  // each file of `suffixes` must be byte for byte the single process's.
+  void expect_same_files(const std::vector<std::string>& args_before_out,
+                         const std::vector<std::string>& suffixes, const std::string& ext,
+                         const std::vector<int>& rank_counts = {2, 3}) {
+    std::vector<std::string> one = args_before_out;
+    one.insert(one.end(), {"--quiet", "--out", out("one" + ext)});
+    const testing::CliRun r1 = run(one);
+    ASSERT_EQ(r1.exit_code, 0) << r1.command << "\n" << r1.err;
+    for (int ranks : rank_counts) {
+      const std::string name = "r" + std::to_string(ranks);
+      std::vector<std::string> many = args_before_out;
+      many.insert(many.end(), {"--quiet", "--out", out(name + ext)});
+      const testing::CliRun r = mpirun(ranks, many);
+      ASSERT_EQ(r.exit_code, 0) << r.command << "\n" << r.err;
+      for (const std::string& s : suffixes) {
+        const std::string a = testing::read_text(out("one" + s)),
+                          b = testing::read_text(out(name + s));
+        EXPECT_FALSE(a.empty()) << s;
+        EXPECT_TRUE(a == b) << name << s << " differs from one process's";
+      }
+    }
+  }
+
+  // A failing rank: exit 1, one "error:" line naming the rank and its range, nothing in out/.
+  void expect_rank_failure(int ranks, const std::vector<std::string>& args, int failing,
+                           const std::string& range) {
+    std::vector<std::string> full = args;
+    full.insert(full.end(), {"--quiet", "--out", out("f.npy")});
+    const testing::CliRun r =
+        mpirun(ranks, full, "AEROBATCH_TEST_FAIL_RANK=" + std::to_string(failing));
+    SCOPED_TRACE(r.command);
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    const std::string want = "error: rank " + std::to_string(failing) + " failed on " + range;
+    EXPECT_NE(r.err.find(want), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("nothing was written"), std::string::npos) << r.err;
+    EXPECT_TRUE(entries("out").empty()) << "out/ is not empty";
+  }
+};
+
+const std::vector<std::string> kWorlds = {"worlds",   "--family",  "forest",  "--count", "5",
+                                          "--seed",   "3",         "--first", "2",       "--dims",
+                                          "40,32,12", "--backend", "cpu"};
+
+std::vector<std::string> render_args() {
+  return {"render", "--family",       "forest", "--count",        "5",        "--seed",
+          "3",      "--first",        "1",      "--dims",         "40,32,12", "--width",
+          "24",     "--height",       "16",     "--hfov",         "90",       "--cameras",
+          "0,90",   "--noise-sigma",  "0.05",   "--noise-growth", "0.01",     "--dropout",
+          "0.1",    "--quantisation", "0.01",   "--noise-seed",   "7",        "--frame",
+          "2",      "--backend",      "cpu"};
+}
+
+TEST_F(BatchMpi, WorldsAreTheSingleProcessFiles) {
+  expect_same_files(kWorlds, {".npy", ".json"}, ".npy", {2, 3, 7});
+}
+
+TEST_F(BatchMpi, RenderWithNoiseAndPngsIsTheSingleProcessFiles) {
+  std::vector<std::string> args = render_args();
+  expect_same_files(args, {".npy", ".json"}, ".npy");
+  // PNGs too (named by world index, written by rank 0 as the ranges arrive)
+  std::vector<std::string> one = args, many = args;
+  one.insert(one.end(), {"--quiet", "--png", out("one_png"), "--out", out("onep.npy")});
+  many.insert(many.end(), {"--quiet", "--png", out("r3_png"), "--out", out("r3p.npy")});
+  ASSERT_EQ(run(one).exit_code, 0);
+  ASSERT_EQ(mpirun(3, many).exit_code, 0);
+  for (int w = 1; w <= 5; ++w) {
+    char suffix[32];
+    std::snprintf(suffix, sizeof suffix, "_%06d.png", w);
+    const std::string a = testing::read_text(out(std::string("one_png") + suffix));
+    EXPECT_FALSE(a.empty());
+    EXPECT_TRUE(a == testing::read_text(out(std::string("r3_png") + suffix))) << suffix;
+  }
+}
+
+TEST_F(BatchMpi, RenderWithPosesIsTheSingleProcessFiles) {
+  std::vector<float> poses;
+  for (int e = 0; e < 5; ++e) {
+    const std::vector<float> row = {2.0f + float(e), 3.0f, 4.0f, 1.0f, 0.0f, 0.0f, 0.0f};
+    poses.insert(poses.end(), row.begin(), row.end());
+  }
+  write_npy(in("poses.npy"), NpyDtype::kFloat32, {5, 7}, poses.data());
+  std::vector<std::string> args = render_args();
+  args.insert(args.end(), {"--poses", in("poses.npy")});
+  expect_same_files(args, {".npy", ".json"}, ".npy");
+}
+
+TEST_F(BatchMpi, AFailingRankIsReportedAndNothingIsWritten) {
+  expect_rank_failure(3, kWorlds, 1, "envs 2..3 of 5");
+  expect_rank_failure(2, render_args(), 1, "envs 3..4 of 5");
+  expect_rank_failure(2, kWorlds, 0, "envs 0..2 of 5");
+}
+
+TEST_F(BatchMpi, BadInputIsRankZerosOneError) {
+  std::vector<std::string> args = kWorlds;
+  args.insert(args.end(), {"--resolution", "-1", "--out", out("b.npy")});
+  const testing::CliRun r = mpirun(2, args);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.err.rfind("error: --resolution", 0), 0u) << r.err;
+  EXPECT_EQ(r.err.find("error:", 1), std::string::npos) << "more than one rank reported: " << r.err;
+  EXPECT_TRUE(entries("out").empty());
+}
+
+}  // namespace
+}  // namespace aerobatch
