@@ -69,14 +69,15 @@ int main(int argc, char** argv) {
   CLI::App app{"bench_dynamics: batched quadrotor control + RK4 steps"};
   int reps = 20, substeps = 1;
   int64_t cpu_max_envs = 1000000;
-  std::vector<int> min_blocks{1};
+  std::vector<int> min_blocks{1, 2};
   std::vector<int64_t> sizes{10000, 100000, 1000000};
   std::string vehicle = "crazyflie", json_path = "bench_dynamics.json";
   app.add_option("--reps", reps, "timed repetitions per size");
   app.add_option("--substeps", substeps, "integrator steps per launch (control once per launch)");
   app.add_option("--sizes", sizes, "env counts");
   app.add_option("--min-blocks", min_blocks,
-                 "CUDA register budgets to time: blocks of 256 threads per SM (1, 2, 3)")
+                 "CUDA register budgets to time: blocks of 256 threads per SM (1, 2, 3; "
+                 "default 1 2; QuadBatch uses 2)")
       ->check(CLI::Range(1, 3));
   app.add_option("--cpu-max-envs", cpu_max_envs,
                  "largest size the CPU baseline runs (default 1e6)");
@@ -160,9 +161,8 @@ int main(int argc, char** argv) {
         const double env_steps = double(n) * substeps;
         const double bw = b == Backend::kCuda ? bw_gpu : bw_cpu;
         const double floor_ms = bw > 0 ? env_steps * bytes_mode / (bw * 1e6) : 0.0;
-        const std::string label = b == Backend::kCuda && variant.second > 1
-                                      ? "cuda/b" + std::to_string(variant.second)
-                                      : std::string(backend_name(b));
+        const std::string label = b == Backend::kCuda ? "cuda/b" + std::to_string(variant.second)
+                                                      : std::string(backend_name(b));
         std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.3e %10.3f %8.1f\n", label.c_str(),
                     static_cast<long long>(n), st.median_ms, st.min_ms, st.max_ms,
                     env_steps / (st.median_ms * 1e-3), floor_ms,

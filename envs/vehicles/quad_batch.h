@@ -46,8 +46,9 @@ class QuadBatch {
   int64_t error_samples() const { return samples_; }
 
   // CUDA register budget of the step kernel: at least this many blocks of 256 threads per SM
-  // (1, 2 or 3; 1 = the compiler's choice; bench_dynamics measures them side by side). Throws
-  // std::invalid_argument otherwise. Results do not depend on it.
+  // (1 = the compiler's choice, 149 registers; 2 = 128 registers, the default: 1.5x faster on an
+  // H200 at 1e7 envs; 3 = 80 registers, spills; bench_dynamics --min-blocks times them side by
+  // side). Throws std::invalid_argument outside 1..3. Results do not depend on it.
   void set_cuda_min_blocks(int blocks);
   int cuda_min_blocks() const { return cuda_min_blocks_; }
 
@@ -61,7 +62,7 @@ class QuadBatch {
   Buffer<dyn::QuadParams<float>> params_;
   Buffer<float> err_max_, err_sq_;
   int64_t samples_ = 0;
-  int cuda_min_blocks_ = 1;
+  int cuda_min_blocks_ = 2;
   void launch(const dyn::QuadBatchStep& body) const;
 };
 
