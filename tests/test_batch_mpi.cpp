@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -128,7 +129,28 @@ TEST_F(BatchMpi, RenderWithPosesIsTheSingleProcessFiles) {
   expect_same_files(args, {".npy", ".json"}, ".npy");
 }
 
+const std::vector<std::string> kTrack = {
+    "track", "--vehicle", "crazyflie", "--trajectory", "figure8", "--duration", "0.5", "--dt",
+    "0.005", "--count",   "5",         "--seed",       "4",       "--backend",  "cpu"};
+
+TEST_F(BatchMpi, TrackIsTheSingleProcessLog) {
+  expect_same_files(kTrack, {".json"}, ".json", {2, 3, 7});
+}
+
+TEST_F(BatchMpi, TrackWithOneTrajectoryPerEnvIsTheSingleProcessLog) {
+  {
+    std::ofstream f(in("traj.json"));
+    f << R"({"trajectories": [{"waypoints": [[0,0,1],[1,0,1],[1,1,1.5]]},
+        {"waypoints": [[0,0,1],[0,1,1]]}, {"waypoints": [[0,0,1],[-1,0,1],[0,0,2]]},
+        {"waypoints": [[0,0,1],[0.5,0.5,1]]}]})";
+  }
+  expect_same_files({"track", "--vehicle", "crazyflie", "--trajectory", in("traj.json"),
+                     "--duration", "0.3", "--dt", "0.005", "--seed", "4", "--backend", "cpu"},
+                    {".json"}, ".json");
+}
+
 TEST_F(BatchMpi, AFailingRankIsReportedAndNothingIsWritten) {
+  expect_rank_failure(3, kTrack, 2, "envs 4..4 of 5");
   expect_rank_failure(3, kWorlds, 1, "envs 2..3 of 5");
   expect_rank_failure(2, render_args(), 1, "envs 3..4 of 5");
   expect_rank_failure(2, kWorlds, 0, "envs 0..2 of 5");

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,7 @@
 #include "planners/trajectory/min_snap.h"
 #include "planners/trajectory/reference.h"
 #include "tools/cli/args.h"
+#include "tools/cli/batch_mpi.h"
 #include "tools/cli/commands.h"
 
 namespace aerobatch::cli {
@@ -76,12 +79,19 @@ MinSnapTrajectory trajectory_from_json(const nlohmann::json& j, const std::strin
 
 // FILE.json: one trajectory for every env ({"waypoints": ...}), or one per env
 // ({"trajectories": [{"waypoints": ...}, ...]}).
-std::vector<MinSnapTrajectory> load_trajectories(const std::string& path) {
+std::string read_trajectory_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError("--trajectory", quoted(path), "figure8, helix or a readable FILE.json");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// `text` is the content of FILE.json (`path`, for the messages).
+std::vector<MinSnapTrajectory> load_trajectories(const std::string& path, const std::string& text) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
+    j = nlohmann::json::parse(text);
   } catch (const std::exception&) {
     throw InputError("--trajectory", quoted(path),
                      "valid JSON {\"waypoints\": [[x,y,z],...]} or {\"trajectories\": [...]}");
@@ -100,91 +110,135 @@ std::vector<MinSnapTrajectory> load_trajectories(const std::string& path) {
   return {trajectory_from_json(j, path, "the file")};
 }
 
-void run_track(const TrackArgs& a) {
-  const VehiclePreset v = vehicle_preset(a.vehicle, "--vehicle");
-  dyn::Integrator integ;
+// Everything the command line says, checked, with the trajectories loaded.
+struct TrackJob {
+  VehiclePreset v;
+  dyn::Integrator integ = dyn::Integrator::kRk4;
+  double duration = 0, dt = 0;
+  int64_t steps = 0, count = 1;
+  uint64_t seed = 0;
+  Backend backend = Backend::kCpu;
+  bool is_analytic = true;
+  AnalyticReference analytic;
+  std::vector<MinSnapTrajectory> snaps;
+
+  dyn::FlatOutput<double> ref_at(double t) const {
+    return is_analytic ? analytic.flat(t) : snaps[0].flat(t);
+  }
+};
+
+// `file_text`: FILE.json's content when the caller has read it (ranks other than 0), else null.
+// `check_output`: check --out (rank 0 and the single process).
+TrackJob parse_track(const TrackArgs& a, const std::string* file_text, bool check_output) {
+  TrackJob j;
+  j.v = vehicle_preset(a.vehicle, "--vehicle");
   if (a.integrator == "rk4")
-    integ = dyn::Integrator::kRk4;
+    j.integ = dyn::Integrator::kRk4;
   else if (a.integrator == "euler")
-    integ = dyn::Integrator::kEuler;
+    j.integ = dyn::Integrator::kEuler;
   else
     throw InputError("--integrator", a.integrator, "rk4, euler");
-  const double duration = parse_positive_float("--duration", a.duration);
-  const double dt = parse_positive_float("--dt", a.dt);
-  const double tau = v.params.tau_motor;
+  j.duration = parse_positive_float("--duration", a.duration);
+  j.dt = parse_positive_float("--dt", a.dt);
+  const double dt = j.dt;
+  const double tau = j.v.params.tau_motor;
   // stability of the motor lag: RK4 dt < 2.785 tau; forward Euler dt < 2 tau (both strict)
-  const double bound = integ == dyn::Integrator::kRk4 ? 2.785 * tau : 2.0 * tau;
+  const double bound = j.integ == dyn::Integrator::kRk4 ? 2.785 * tau : 2.0 * tau;
   if (!(dt < bound))
     throw InputError("--dt", a.dt,
                      "0 < dt < " + fmt(bound) + " s (" + a.integrator + " with tau_motor " +
                          fmt(tau) + " s of " + a.vehicle + ")");
-  const double steps_d = std::ceil(duration / dt - 1e-9);
+  const double steps_d = std::ceil(j.duration / dt - 1e-9);
   if (!(steps_d <= double(kMaxSteps)))
     throw InputError("--duration", a.duration,
                      "duration / dt <= " + std::to_string(kMaxSteps) + " steps");
-  const int64_t steps = int64_t(steps_d);
-  int64_t count = a.count.empty() ? 1 : parse_int("--count", a.count, 1, kMaxEnvs);
-  const uint64_t seed = parse_uint64("--seed", a.seed);
-  const Backend backend = parse_backend(a.backend);
-  check_writable_output("--out", a.out);
+  j.steps = int64_t(steps_d);
+  j.count = a.count.empty() ? 1 : parse_int("--count", a.count, 1, kMaxEnvs);
+  j.seed = parse_uint64("--seed", a.seed);
+  j.backend = parse_backend(a.backend);
+  if (check_output) check_writable_output("--out", a.out);
 
-  AnalyticReference analytic;
-  std::vector<MinSnapTrajectory> snaps;
-  const bool is_analytic = a.trajectory == "figure8" || a.trajectory == "helix";
-  if (is_analytic) {
-    analytic.kind = a.trajectory;
+  j.is_analytic = a.trajectory == "figure8" || a.trajectory == "helix";
+  if (j.is_analytic) {
+    j.analytic.kind = a.trajectory;
   } else {
-    snaps = load_trajectories(a.trajectory);
-    if (snaps.size() > 1) {
+    j.snaps = load_trajectories(a.trajectory,
+                                file_text ? *file_text : read_trajectory_file(a.trajectory));
+    if (j.snaps.size() > 1) {
       // one per env: the count is the list's, and a --count that says otherwise is refused
-      if (!a.count.empty() && count != int64_t(snaps.size()))
+      if (!a.count.empty() && j.count != int64_t(j.snaps.size()))
         throw InputError("--count", a.count,
                          "the number of trajectories in " + a.trajectory + " (" +
-                             std::to_string(snaps.size()) + "), or no --count");
-      count = int64_t(snaps.size());
+                             std::to_string(j.snaps.size()) + "), or no --count");
+      j.count = int64_t(j.snaps.size());
     }
   }
-  auto ref_at = [&](double t) { return is_analytic ? analytic.flat(t) : snaps[0].flat(t); };
+  return j;
+}
 
-  QuadBatch batch(backend, batch_params(v.params, count, count > 1, Randomization{}, seed));
+// One flight of envs `range` (of the job's count); the log of the range's first env when `log`.
+struct Flight {
+  nlohmann::json t = nlohmann::json::array(), pos = nlohmann::json::array(),
+                 refp = nlohmann::json::array(), vel = nlohmann::json::array(),
+                 quat = nlohmann::json::array(), rotor = nlohmann::json::array();
+  std::vector<float> emax, esq;  // per env of the range
+};
+
+Flight fly(const TrackJob& j, EnvRange range, bool log) {
+  Flight f;
+  if (range.count == 0) return f;
+  // each env's parameters depend on (seed, env) alone: a range is the same envs as in one batch
+  std::vector<dyn::QuadParams<float>> params;
+  const bool randomize = j.count > 1;
+  for (int64_t i = range.first; i < range.end(); ++i)
+    params.push_back(dyn::cast_params<float>(
+        randomize ? randomized_params(j.v.params, Randomization{}, j.seed, i) : j.v.params));
+  QuadBatch batch(j.backend, params);
   // waypoint files: each env's own trajectory (or the one of the file), evaluated in the step
   std::unique_ptr<TrajectoryBatch> refs;
-  if (!is_analytic) {
-    std::vector<int64_t> which(size_t(count), 0);
-    if (snaps.size() > 1)
-      for (int64_t i = 0; i < count; ++i) which[size_t(i)] = i;
-    refs = std::make_unique<TrajectoryBatch>(backend, snaps, which);
+  if (!j.is_analytic) {
+    std::vector<int64_t> which(size_t(range.count), 0);
+    if (j.snaps.size() > 1)
+      for (int64_t i = 0; i < range.count; ++i) which[size_t(i)] = range.first + i;
+    refs = std::make_unique<TrajectoryBatch>(j.backend, j.snaps, which);
     std::vector<dyn::V3<float>> starts;
-    for (int64_t i = 0; i < count; ++i) {
-      const dyn::FlatOutput<double> s0 = snaps[size_t(which[size_t(i)])].flat(0.0);
+    for (int64_t i = 0; i < range.count; ++i) {
+      const dyn::FlatOutput<double> s0 = j.snaps[size_t(which[size_t(i)])].flat(0.0);
       starts.push_back(dyn::v3(float(s0.p.x), float(s0.p.y), float(s0.p.z)));
     }
     batch.reset_hover(starts);
   } else {
-    const dyn::FlatOutput<double> f0 = ref_at(0.0);
+    const dyn::FlatOutput<double> f0 = j.ref_at(0.0);
     batch.reset_hover(dyn::v3(float(f0.p.x), float(f0.p.y), float(f0.p.z)));
   }
-  const dyn::Se3Gains<float> gains = float_gains(v.gains);
-
-  nlohmann::json t = nlohmann::json::array(), pos = nlohmann::json::array(),
-                 refp = nlohmann::json::array(), vel = nlohmann::json::array(),
-                 quat = nlohmann::json::array(), rotor = nlohmann::json::array();
-  for (int64_t k = 0; k < steps; ++k) {
+  const dyn::Se3Gains<float> gains = float_gains(j.v.gains);
+  const double dt = j.dt;
+  for (int64_t k = 0; k < j.steps; ++k) {
     const double time = double(k) * dt;
-    const dyn::FlatOutput<double> r = ref_at(time);
-    const dyn::QuadState<float> s = batch.env_state(0);
-    t.push_back(time);
-    pos.push_back({s.p.x, s.p.y, s.p.z});
-    refp.push_back({r.p.x, r.p.y, r.p.z});
-    vel.push_back({s.v.x, s.v.y, s.v.z});
-    quat.push_back({s.q.w, s.q.x, s.q.y, s.q.z});
-    rotor.push_back({s.w[0], s.w[1], s.w[2], s.w[3]});
+    const dyn::FlatOutput<double> r = j.ref_at(time);
+    if (log) {
+      const dyn::QuadState<float> s = batch.env_state(0);
+      f.t.push_back(time);
+      f.pos.push_back({s.p.x, s.p.y, s.p.z});
+      f.refp.push_back({r.p.x, r.p.y, r.p.z});
+      f.vel.push_back({s.v.x, s.v.y, s.v.z});
+      f.quat.push_back({s.q.w, s.q.x, s.q.y, s.q.z});
+      f.rotor.push_back({s.w[0], s.w[1], s.w[2], s.w[3]});
+    }
     if (refs)
-      batch.step_tracking(*refs, float(time), gains, float(dt), 1, integ);
+      batch.step_tracking(*refs, float(time), gains, float(dt), 1, j.integ);
     else
-      batch.step_controlled(cast_flat<float>(r), gains, float(dt), 1, integ);
+      batch.step_controlled(cast_flat<float>(r), gains, float(dt), 1, j.integ);
   }
-  const std::vector<float> emax = batch.error_max(), esq = batch.error_sq_sum();
+  f.emax = batch.error_max();
+  f.esq = batch.error_sq_sum();
+  return f;
+}
+
+// The log (env 0's flight, every env's errors in `f`) to --out; prints the summary.
+void write_track(const TrackArgs& a, const TrackJob& j, const Flight& f, int ranks) {
+  const int64_t count = j.count, steps = j.steps;
+  const std::vector<float>&emax = f.emax, &esq = f.esq;
   nlohmann::json per_max = nlohmann::json::array(), per_rms = nlohmann::json::array();
   double all_max = 0, all_sq = 0;
   bool finite = true;
@@ -200,19 +254,19 @@ void run_track(const TrackArgs& a) {
   nlohmann::json out = {{"vehicle", a.vehicle},
                         {"trajectory", a.trajectory},
                         {"integrator", a.integrator},
-                        {"dt", dt},
-                        {"duration", duration},
+                        {"dt", j.dt},
+                        {"duration", j.duration},
                         {"steps", steps},
                         {"count", count},
-                        {"seed", seed},
+                        {"seed", j.seed},
                         {"randomized", count > 1},
-                        {"backend", backend_name(backend)},
-                        {"t", t},
-                        {"position", pos},
-                        {"reference_position", refp},
-                        {"velocity", vel},
-                        {"quaternion", quat},
-                        {"rotor_speed", rotor},
+                        {"backend", backend_name(j.backend)},
+                        {"t", f.t},
+                        {"position", f.pos},
+                        {"reference_position", f.refp},
+                        {"velocity", f.vel},
+                        {"quaternion", f.quat},
+                        {"rotor_speed", f.rotor},
                         {"tracking_error",
                          {{"max_per_env", per_max},
                           {"rms_per_env", per_rms},
@@ -221,17 +275,75 @@ void run_track(const TrackArgs& a) {
                           {"finite", finite}}}};
   AtomicFileSet files;
   {
-    std::ofstream f(files.temp_path_for(a.out));
-    f << out.dump() << "\n";
-    if (!f) throw std::runtime_error("could not write " + a.out);
+    std::ofstream file(files.temp_path_for(a.out));
+    file << out.dump() << "\n";
+    if (!file) throw std::runtime_error("could not write " + a.out);
   }
   files.commit();
   if (!a.quiet)
     std::printf(
-        "flew %lld %s for %g s (%lld steps of %g s, %s) on %s: position error max %.4f m, "
+        "flew %lld %s for %g s (%lld steps of %g s, %s) on %s%s: position error max %.4f m, "
         "rms %.4f m; wrote %s\n",
-        static_cast<long long>(count), a.vehicle.c_str(), duration, static_cast<long long>(steps),
-        dt, a.integrator.c_str(), backend_name(backend), all_max, all_rms, a.out.c_str());
+        static_cast<long long>(count), a.vehicle.c_str(), j.duration, static_cast<long long>(steps),
+        j.dt, a.integrator.c_str(), backend_name(j.backend),
+        ranks > 1 ? (" x " + std::to_string(ranks) + " MPI ranks").c_str() : "", all_max, all_rms,
+        a.out.c_str());
+}
+
+void run_track(const TrackArgs& a) {
+  const TrackJob j = parse_track(a, nullptr, true);
+  write_track(a, j, fly(j, EnvRange{0, j.count}, true), 1);
+}
+
+// Under mpirun -np R (R > 1): rank r flies its range of the envs, rank 0 (which holds env 0)
+// logs env 0 and gathers every env's errors: the single process's file.
+void run_track_ranks(const TrackArgs& a, const MpiRanks& ranks) {
+  std::optional<TrackJob> job;
+  // rank 0 checks everything and reads FILE.json; the others get the count and the file
+  const std::optional<std::string> agreed = agree_on_inputs(ranks, [&] {
+    job = parse_track(a, nullptr, true);
+    const bool file = !job->is_analytic;
+    return std::to_string(job->count) + "\n" +
+           (file ? read_trajectory_file(a.trajectory) : std::string());
+  });
+  if (!agreed) return;
+  const size_t nl = agreed->find('\n');
+  const int64_t count = std::stoll(agreed->substr(0, nl));
+  std::string parse_error;
+  if (ranks.rank() != 0) try {
+      const std::string text = agreed->substr(nl + 1);
+      job = parse_track(a, &text, false);
+    } catch (const std::exception& e) {
+      parse_error = e.what();
+    }
+  Flight all;  // rank 0: env 0's log, then every env's errors
+  const std::vector<RankFailure> failures = run_shares(
+      ranks, count, 2,
+      [&](EnvRange r) {
+        if (!job) throw std::runtime_error(parse_error);
+        Flight f = fly(*job, r, ranks.rank() == 0);
+        ShareResult res;
+        for (int64_t i = 0; i < r.count; ++i) {
+          res.data.push_back(f.emax[size_t(i)]);
+          res.data.push_back(f.esq[size_t(i)]);
+        }
+        if (ranks.rank() == 0) {
+          f.emax.clear();
+          f.esq.clear();
+          all = std::move(f);
+        }
+        return res;
+      },
+      [](int, EnvRange, const std::string&) {},
+      [&](int64_t, int64_t envs, const float* data) {
+        for (int64_t i = 0; i < envs; ++i) {
+          all.emax.push_back(data[2 * i]);
+          all.esq.push_back(data[2 * i + 1]);
+        }
+      });
+  if (ranks.rank() != 0) return;
+  if (!failures.empty()) throw_rank_failures(failures, count);
+  write_track(a, *job, all, ranks.size());
 }
 
 }  // namespace
@@ -255,7 +367,14 @@ void add_track_command(CLI::App& app) {
   cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
   cmd->add_option("--out", args->out, "output LOG.json")->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
-  cmd->callback([args] { run_track(*args); });
+  cmd->callback([args] {
+    run_on_ranks([&](const MpiRanks& ranks) {
+      if (ranks.size() > 1)
+        run_track_ranks(*args, ranks);
+      else
+        run_track(*args);
+    });
+  });
 }
 
 }  // namespace aerobatch::cli
