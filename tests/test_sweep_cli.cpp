@@ -442,5 +442,37 @@ TEST_F(SweepCli, FailureKeepsFinishedCellsAndResumeCompletesThem) {
   EXPECT_EQ(a, b);
 }
 
+// --batch map plans a named map's planners in one batch (the CUDA default): the same records as
+// a batch per cell, but for plan_ms; family maps stay per cell; a bad value is refused.
+TEST_F(SweepCli, MapBatchesGiveTheRecordsOfCellBatches) {
+  const std::vector<std::string> args = {
+      "sweep",   "--maps", "window,empty:2", "--planners", "rrt,informed,rrtstar",
+      "--seeds", "5:9",    "--iters",        "300",        "--backend",
+      "cpu",     "--quiet"};
+  std::vector<std::string> cell = args, map = args;
+  cell.insert(cell.end(), {"--batch", "cell", "--out", out("cell")});
+  map.insert(map.end(), {"--batch", "map", "--out", out("map")});
+  for (const auto& a : {cell, map}) {
+    const testing::CliRun r = run(a);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  auto without_timing = [](const std::string& path) {
+    std::vector<nlohmann::json> runs = read_runs(path);
+    for (nlohmann::json& j : runs) j.erase("plan_ms");
+    return runs;
+  };
+  const std::vector<nlohmann::json> a = without_timing(out("cell") + "/runs.jsonl");
+  ASSERT_EQ(a.size(), size_t(3 * 4 + 3 * 2 * 4));
+  EXPECT_EQ(without_timing(out("map") + "/runs.jsonl"), a);
+  // a map batch's runs share one plan_ms: the batch's time per run
+  const std::vector<nlohmann::json> m = read_runs(out("map") + "/runs.jsonl");
+  for (size_t k = 1; k < 12; ++k) EXPECT_EQ(m[k]["plan_ms"], m[0]["plan_ms"]);
+  std::filesystem::remove_all(out("cell"));
+  std::filesystem::remove_all(out("map"));
+  std::vector<std::string> bad = args;
+  bad.insert(bad.end(), {"--batch", "planner", "--out", out("bad")});
+  expect_failure(bad, "--batch");
+}
+
 }  // namespace
 }  // namespace aerobatch

@@ -165,8 +165,11 @@ void run_worker(SweepArgs a, const SweepRanks& ranks) {
     failure = e.what();
   }
   const std::vector<std::vector<int64_t>> todo = todo_of_job(job);
-  std::unique_ptr<SweepWorlds> worlds;
-  if (plan) worlds = std::make_unique<SweepWorlds>(*plan);
+  std::vector<std::vector<int64_t>> shares;
+  for (const std::vector<int64_t>& t : todo)
+    shares.push_back(share_of(t, ranks.rank(), ranks.size()));
+  std::unique_ptr<SweepRunPlanner> planner;
+  if (plan) planner = std::make_unique<SweepRunPlanner>(*plan, shares);
   int cells_done = 0;
   bool failed = false;
   for (size_t c = 0; c < todo.size() && !failed; ++c) {
@@ -175,8 +178,7 @@ void run_worker(SweepArgs a, const SweepRanks& ranks) {
     try {
       if (!failure.empty()) throw std::runtime_error(failure);
       test_hook_fail_after_first_cell(ranks.rank(), cells_done);
-      const std::vector<int64_t> share = share_of(todo[c], ranks.rank(), ranks.size());
-      message = ok_message(plan_cell_runs(*plan, plan->cells()[c], share, *worlds));
+      message = ok_message(planner->cell(c));
     } catch (const std::exception& e) {
       message = std::string("failed\n") + e.what();
       failed = true;
@@ -245,7 +247,9 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
   {
     std::ofstream runs(runs_path, std::ios::app);
     if (!runs) throw std::runtime_error("cannot open " + runs_path + " for appending");
-    SweepWorlds worlds(plan);
+    std::vector<std::vector<int64_t>> shares0;
+    for (const std::vector<int64_t>& t : todo) shares0.push_back(share_of(t, 0, ranks.size()));
+    SweepRunPlanner planner(plan, shares0);
     SweepProgress progress(progress_wanted(plan.progress, plan.quiet), todo_cells, todo_runs);
     int cells_done = 0;
     for (size_t c = 0; c < cells.size(); ++c) {
@@ -266,7 +270,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
         if (r == 0) {
           try {
             test_hook_fail_after_first_cell(0, cells_done);
-            const CellRuns res = plan_cell_runs(plan, cells[c], share, worlds);
+            const CellRuns res = planner.cell(c);
             batch_ms = res.wall_ms;
             for (const nlohmann::json& j : res.runs) lines.push_back(j.dump());
           } catch (const std::exception& e) {
@@ -420,6 +424,10 @@ void add_sweep_command(CLI::App& app) {
   cmd->add_option("--config", args->config,
                   "JSON object with any of the fields maps, planners, seeds, iters, margin, "
                   "world_seed, backend, out (lists or strings); a flag given too overrides it");
+  cmd->add_option("--batch", args->batch,
+                  "cell: a batch per map x planner; map: a named map's planners in one batch "
+                  "(fills a GPU; plan_ms is then the map batch's time per run); auto (default): "
+                  "map on the cuda backend, cell on the cpu");
   cmd->add_flag("--resume", args->resume, "skip the runs already in DIR/runs.jsonl");
   cmd->add_flag("--quiet", args->quiet, "print nothing on success (no progress bar)");
   cmd->add_flag("--progress", args->progress,

@@ -47,6 +47,30 @@ std::vector<PlanProblem> SweepWorlds::problems(const SweepCell& c,
 
 EsdfBatchView SweepWorlds::view() const { return named_ ? named_->view() : batch_->view(); }
 
+namespace {
+
+// The records of `runs` of cell c from results[first ...], each timed at per_plan ms.
+std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c,
+                                       const std::vector<int64_t>& runs,
+                                       const std::vector<PlanResult>& results, size_t first,
+                                       double per_plan) {
+  std::vector<nlohmann::json> out;
+  const SweepMap& m = plan.maps[c.map];
+  for (size_t i = 0; i < runs.size(); ++i) {
+    nlohmann::json j = run_json(m.name, planner_name(c.planner), plan.seed_of(runs[i]),
+                                plan.base.iterations, results[first + i], per_plan);
+    if (m.is_family) {
+      j["family"] = family_name(m.family);
+      j["world"] = plan.world_of(runs[i]);
+      j["world_seed"] = plan.world_seed;
+    }
+    out.push_back(std::move(j));
+  }
+  return out;
+}
+
+}  // namespace
+
 CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::vector<int64_t>& runs,
                         SweepWorlds& worlds) {
   CellRuns out;
@@ -55,19 +79,51 @@ CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::ve
   const PlanBatchResult res =
       plan_batch(plan.backend, worlds.view(), problems, params_for(c.planner, plan.base));
   out.wall_ms = res.wall_ms;
-  const double per_plan = res.wall_ms / double(runs.size());
-  const SweepMap& m = plan.maps[c.map];
-  for (size_t i = 0; i < runs.size(); ++i) {
-    nlohmann::json j = run_json(m.name, planner_name(c.planner), plan.seed_of(runs[i]),
-                                plan.base.iterations, res.runs[i], per_plan);
-    if (m.is_family) {
-      j["family"] = family_name(m.family);
-      j["world"] = plan.world_of(runs[i]);
-      j["world_seed"] = plan.world_seed;
-    }
-    out.runs.push_back(std::move(j));
-  }
+  out.runs = records_of(plan, c, runs, res.runs, 0, res.wall_ms / double(runs.size()));
   return out;
+}
+
+SweepRunPlanner::SweepRunPlanner(const SweepPlan& plan, std::vector<std::vector<int64_t>> shares)
+    : plan_(plan), cells_(plan.cells()), shares_(std::move(shares)), worlds_(plan) {}
+
+CellRuns SweepRunPlanner::cell(size_t c) {
+  auto done = ready_.find(c);
+  if (done != ready_.end()) {
+    CellRuns out = std::move(done->second);
+    ready_.erase(done);
+    return out;
+  }
+  const SweepCell& cell = cells_[c];
+  if (!plan_.fuse_maps || plan_.maps[cell.map].is_family)
+    return plan_cell_runs(plan_, cell, shares_[c], worlds_);
+  // this cell and the later cells of its map (cells are map-major), as one batch
+  std::vector<size_t> group;
+  for (size_t k = c; k < cells_.size() && cells_[k].map == cell.map; ++k)
+    if (!shares_[k].empty()) group.push_back(k);
+  std::vector<PlanProblem> problems;
+  std::vector<PlannerKind> kinds;
+  for (size_t k : group) {
+    const std::vector<PlanProblem> p = worlds_.problems(cells_[k], shares_[k]);
+    problems.insert(problems.end(), p.begin(), p.end());
+    kinds.insert(kinds.end(), p.size(), cells_[k].planner);
+  }
+  if (problems.empty()) return CellRuns{};
+  const PlanBatchResult res =
+      plan_batch(plan_.backend, worlds_.view(), problems, plan_.base, kinds);
+  const double per_plan = res.wall_ms / double(problems.size());
+  CellRuns first;
+  size_t offset = 0;
+  for (size_t k : group) {
+    CellRuns r;
+    r.runs = records_of(plan_, cells_[k], shares_[k], res.runs, offset, per_plan);
+    r.wall_ms = per_plan * double(shares_[k].size());
+    offset += shares_[k].size();
+    if (k == c)
+      first = std::move(r);
+    else
+      ready_[k] = std::move(r);
+  }
+  return first;
 }
 
 }  // namespace aerobatch::cli

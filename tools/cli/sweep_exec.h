@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -38,5 +39,27 @@ struct CellRuns {
 // Plans runs `runs` (indices into cell `c`, see SweepPlan) in one batch.
 CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::vector<int64_t>& runs,
                         SweepWorlds& worlds);
+
+// This process's share of every cell, planned cell by cell in the sweep's order. With
+// SweepPlan::fuse_maps (the default on the CUDA backend) the cells of a named map are planned
+// together, as one batch with a planner kind per
+// run (plan_batch): a cell's seeds alone leave most of the GPU idle, a map's 3 x seeds fill it
+// (17x the throughput at 10,000 seeds, bench/RESULTS.md). The first cell asked for plans the
+// map's shares and keeps the other cells' records until they are asked for. Every record is the
+// one the cell alone gives, but for plan_ms: the map batch's time per run, the same for every
+// planner of the map. Family maps, and --batch cell, plan each cell alone.
+class SweepRunPlanner {
+ public:
+  // shares[c]: the run indices of cell c this process plans (empty: none)
+  SweepRunPlanner(const SweepPlan& plan, std::vector<std::vector<int64_t>> shares);
+  CellRuns cell(size_t c);
+
+ private:
+  const SweepPlan& plan_;
+  std::vector<SweepCell> cells_;
+  std::vector<std::vector<int64_t>> shares_;
+  SweepWorlds worlds_;
+  std::map<size_t, CellRuns> ready_;  // planned with an earlier cell of the same map
+};
 
 }  // namespace aerobatch::cli

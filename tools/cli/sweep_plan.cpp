@@ -187,6 +187,9 @@ SweepPlan make_sweep_plan(const SweepArgs& a, int ranks) {
   p.resume = a.resume;
   p.quiet = a.quiet;
   p.progress = a.progress;
+  if (a.batch != "auto" && a.batch != "cell" && a.batch != "map")
+    throw InputError("--batch", aerobatch::quoted(a.batch), "auto, cell or map");
+  p.fuse_maps = a.batch == "map" || (a.batch == "auto" && p.backend == Backend::kCuda);
 
   // each cell is one batch (per rank): refuse before any output exists
   int64_t most_worlds = 1;
@@ -195,7 +198,9 @@ SweepPlan make_sweep_plan(const SweepArgs& a, int ranks) {
   const int64_t per_rank = (most_runs + ranks - 1) / ranks;
   const std::string request = "--seeds " + a.seeds + " --iters " + a.iters;
   if (most_worlds == 1) {
-    require_memory(p.backend, plan_batch_bytes(per_rank, p.base, "--seeds", request), "--seeds",
+    // a map's cells in one batch: every planner's share at once
+    const int64_t per_batch = p.fuse_maps ? per_rank * int64_t(p.planners.size()) : per_rank;
+    require_memory(p.backend, plan_batch_bytes(per_batch, p.base, "--seeds", request), "--seeds",
                    request);
   } else {
     const std::string req = "--maps " + a.maps + " " + request;

@@ -29,7 +29,7 @@ namespace aerobatch::cli {
 struct SweepArgs {
   std::string maps = "empty,forest_sparse,forest_dense,window", planners = "rrt,rrtstar,informed",
               seeds = "1000:1040", iters = "4000", margin = "0", backend = "auto", world_seed = "0",
-              out, config;
+              out, config, batch = "auto";
   bool resume = false, quiet = false, progress = false;
   std::set<std::string> given;        // fields set explicitly on the command line ("maps"...)
   std::set<std::string> from_config;  // fields apply_sweep_config filled
@@ -75,6 +75,8 @@ struct SweepPlan {
   Backend backend = Backend::kCpu;
   std::string out, seeds_text, iters_text;
   bool resume = false, quiet = false, progress = false;
+  // a named map's cells planned as one batch (--batch map; auto: on the CUDA backend)
+  bool fuse_maps = false;
 
   uint64_t seed_count() const { return seed_end - seed_first; }
   // maps x planners, map-major: the order of runs.jsonl and of every report
