@@ -10,38 +10,13 @@
 #include <vector>
 
 #include "host/npy.h"
-#include "tests/support/cli_fixture.h"
-
-#ifndef AEROBATCH_MPIEXEC
-#error "AEROBATCH_MPIEXEC must name mpirun"
-#endif
+#include "tests/support/mpi_fixture.h"
 
 namespace aerobatch {
 namespace {
 
-class BatchMpi : public testing::CliFixture {
+class BatchMpi : public testing::MpiCliFixture {
  protected:
-  // `env` (VAR=VALUE ...) mpirun -np `ranks` aerobatch `args`
-  testing::CliRun mpirun(int ranks, const std::vector<std::string>& args,
-                         const std::string& env = "") const {
-    testing::CliRun r;
-    // as tests/test_sweep_mpi.cpp: root, more ranks than cores, one OpenMP thread per rank
-    r.command =
-        "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-        "OMPI_MCA_rmaps_base_oversubscribe=1 OMP_NUM_THREADS=1 " +
-        env + " " + testing::shell_quote(AEROBATCH_MPIEXEC) + " -np " + std::to_string(ranks) +
-        " " + testing::shell_quote(AEROBATCH_CLI_PATH);
-    for (const std::string& a : args) r.command += " " + testing::shell_quote(a);
-    const auto o = root_ / "log" / "mpi_stdout.txt", e = root_ / "log" / "mpi_stderr.txt";
-    const int status = std::system((r.command + " >" + testing::shell_quote(o.string()) + " 2>" +
-                                    testing::shell_quote(e.string()))
-                                       .c_str());
-    r.exit_code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-    r.out = testing::read_text(o);
-    r.err = testing::read_text(e);
-    return r;
-  }
-
   // One process writes out/one.*, then R = 2 and 3 (and 7: ranks without envs) write out/rR.*;
   // each file of `suffixes` must be byte for byte the single process's.
   void expect_same_files(const std::vector<std::string>& args_before_out,

@@ -16,25 +16,12 @@
 #include "planners/rrt.h"
 #include "planners/stats.h"
 #include "tests/support/dense_edge_check.h"
+#include "tests/support/plan_compare.h"
 
 namespace aerobatch {
 namespace {
 
-// every field (memcmp would compare the struct's padding too)
-inline void expect_same_stats(const PlanStats& a, const PlanStats& b) {
-  EXPECT_EQ(a.success, b.success);
-  EXPECT_EQ(a.path_truncated, b.path_truncated);
-  EXPECT_EQ(a.history_truncated, b.history_truncated);
-  EXPECT_EQ(std::memcmp(&a.cost_m, &b.cost_m, sizeof a.cost_m), 0) << a.cost_m << " " << b.cost_m;
-  EXPECT_EQ(a.iterations, b.iterations);
-  EXPECT_EQ(a.nodes, b.nodes);
-  EXPECT_EQ(a.rewires, b.rewires);
-  EXPECT_EQ(a.first_solution_iteration, b.first_solution_iteration);
-  EXPECT_EQ(a.n_waypoints, b.n_waypoints);
-  EXPECT_EQ(a.n_history, b.n_history);
-  EXPECT_EQ(a.edge_checks, b.edge_checks);
-  EXPECT_EQ(a.distance_queries, b.distance_queries);
-}
+using testing::expect_same_stats;
 
 PlannerParams knn_params(PlannerKind kind, int32_t iters) {
   PlannerParams p = params_for(kind);

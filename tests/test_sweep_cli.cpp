@@ -34,6 +34,13 @@ std::vector<nlohmann::json> read_runs(const std::string& path) {
   return out;
 }
 
+// runs.jsonl without its timing field
+std::vector<nlohmann::json> runs_without_timing(const std::string& path) {
+  std::vector<nlohmann::json> runs = read_runs(path);
+  for (nlohmann::json& j : runs) j.erase("plan_ms");
+  return runs;
+}
+
 // ---- an OMPL benchmark log, parsed as ompl_benchmark_statistics.py does (OMPL's documented
 // grammar), sharing no code with the writer ----------------------------------------------------
 struct LogPlanner {
@@ -397,12 +404,7 @@ TEST_F(SweepCli, FailureKeepsFinishedCellsAndResumeCompletesThem) {
   failing.insert(failing.end(), {"--out", out("f")});
   const testing::CliRun ok = run(clean);
   ASSERT_EQ(ok.exit_code, 0) << ok.err;
-  auto without_timing = [](const std::string& path) {
-    std::vector<nlohmann::json> runs = read_runs(path);
-    for (nlohmann::json& j : runs) j.erase("plan_ms");
-    return runs;
-  };
-  const std::vector<nlohmann::json> ref = without_timing(out("clean") + "/runs.jsonl");
+  const std::vector<nlohmann::json> ref = runs_without_timing(out("clean") + "/runs.jsonl");
   ASSERT_EQ(ref.size(), 12u);
 
   // the test hook fails the (only) rank after its first cell: reported, the first cell kept
@@ -420,7 +422,7 @@ TEST_F(SweepCli, FailureKeepsFinishedCellsAndResumeCompletesThem) {
   EXPECT_EQ(r.err.rfind("error: rank 0 failed at empty x rrtstar", 0), 0u) << r.err;
   EXPECT_NE(r.err.find("9 missing runs"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
-  std::vector<nlohmann::json> kept = without_timing(out("f") + "/runs.jsonl");
+  std::vector<nlohmann::json> kept = runs_without_timing(out("f") + "/runs.jsonl");
   ASSERT_EQ(kept.size(), 3u);
   for (size_t k = 0; k < kept.size(); ++k) EXPECT_EQ(kept[k], ref[k]);
 
@@ -432,7 +434,8 @@ TEST_F(SweepCli, FailureKeepsFinishedCellsAndResumeCompletesThem) {
   failing.push_back("--resume");
   const testing::CliRun resumed = run(failing);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
-  EXPECT_EQ(without_timing(out("f") + "/runs.jsonl"), ref);  // same order: cells after the first
+  EXPECT_EQ(runs_without_timing(out("f") + "/runs.jsonl"),
+            ref);  // same order: cells after the first
   nlohmann::json a = nlohmann::json::parse(testing::read_text(out("f") + "/summary.json"));
   nlohmann::json b = nlohmann::json::parse(testing::read_text(out("clean") + "/summary.json"));
   for (nlohmann::json* s : {&a, &b}) {
@@ -456,14 +459,9 @@ TEST_F(SweepCli, MapBatchesGiveTheRecordsOfCellBatches) {
     const testing::CliRun r = run(a);
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
-  auto without_timing = [](const std::string& path) {
-    std::vector<nlohmann::json> runs = read_runs(path);
-    for (nlohmann::json& j : runs) j.erase("plan_ms");
-    return runs;
-  };
-  const std::vector<nlohmann::json> a = without_timing(out("cell") + "/runs.jsonl");
+  const std::vector<nlohmann::json> a = runs_without_timing(out("cell") + "/runs.jsonl");
   ASSERT_EQ(a.size(), size_t(3 * 4 + 3 * 2 * 4));
-  EXPECT_EQ(without_timing(out("map") + "/runs.jsonl"), a);
+  EXPECT_EQ(runs_without_timing(out("map") + "/runs.jsonl"), a);
   // a map batch's runs share one plan_ms: the batch's time per run
   const std::vector<nlohmann::json> m = read_runs(out("map") + "/runs.jsonl");
   for (size_t k = 1; k < 12; ++k) EXPECT_EQ(m[k]["plan_ms"], m[0]["plan_ms"]);

@@ -10,40 +10,13 @@
 #include <string>
 #include <vector>
 
-#include "tests/support/cli_fixture.h"
-
-#ifndef AEROBATCH_MPIEXEC
-#error "AEROBATCH_MPIEXEC must name mpirun"
-#endif
+#include "tests/support/mpi_fixture.h"
 
 namespace aerobatch {
 namespace {
 
-class SweepMpi : public testing::CliFixture {
+class SweepMpi : public testing::MpiCliFixture {
  protected:
-  // `env` (VAR=VALUE ...) mpirun -np `ranks` aerobatch `args`
-  testing::CliRun mpirun(int ranks, const std::vector<std::string>& args,
-                         const std::string& env = "") const {
-    testing::CliRun r;
-    // Open MPI wants consent to run as root (CI containers) and to start more ranks than cores
-    // (CI has 2); one OpenMP thread per rank keeps 3 ranks on 2 cores from fighting. The
-    // variables mean nothing to other MPIs.
-    r.command =
-        "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-        "OMPI_MCA_rmaps_base_oversubscribe=1 OMP_NUM_THREADS=1 " +
-        env + " " + testing::shell_quote(AEROBATCH_MPIEXEC) + " -np " + std::to_string(ranks) +
-        " " + testing::shell_quote(AEROBATCH_CLI_PATH);
-    for (const std::string& a : args) r.command += " " + testing::shell_quote(a);
-    const auto o = root_ / "log" / "mpi_stdout.txt", e = root_ / "log" / "mpi_stderr.txt";
-    const int status = std::system((r.command + " >" + testing::shell_quote(o.string()) + " 2>" +
-                                    testing::shell_quote(e.string()))
-                                       .c_str());
-    r.exit_code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-    r.out = testing::read_text(o);
-    r.err = testing::read_text(e);
-    return r;
-  }
-
   std::vector<std::string> sweep(const std::string& dir) const {
     return {"sweep",
             "--maps",

@@ -61,20 +61,26 @@ dyn::QuadState<float> QuadBatch::env_state(int64_t env) const {
   return dyn::load_state(s, 1, 0);
 }
 
+dyn::QuadBatchStep QuadBatch::step_body(float dt, int substeps, dyn::Integrator integ,
+                                        bool track_error) {
+  dyn::QuadBatchStep body{};
+  body.state = state_.data();
+  body.params = params_.data();
+  body.err_max = track_error ? err_max_.data() : nullptr;
+  body.err_sq = track_error ? err_sq_.data() : nullptr;
+  body.n = n_;
+  body.dt = dt;
+  body.substeps = substeps;
+  body.integ = integ;
+  return body;
+}
+
 void QuadBatch::step_controlled(const dyn::FlatOutput<float>& ref,
                                 const dyn::Se3Gains<float>& gains, float dt, int substeps,
                                 dyn::Integrator integ, bool track_error) {
-  dyn::QuadBatchStep body{state_.data(),
-                          params_.data(),
-                          nullptr,
-                          track_error ? err_max_.data() : nullptr,
-                          track_error ? err_sq_.data() : nullptr,
-                          n_,
-                          ref,
-                          gains,
-                          dt,
-                          substeps,
-                          integ};
+  dyn::QuadBatchStep body = step_body(dt, substeps, integ, track_error);
+  body.ref = ref;
+  body.gains = gains;
   launch(body);
   if (track_error) ++samples_;
 }
@@ -85,35 +91,17 @@ void QuadBatch::step_tracking(const TrajectoryBatch& refs, float t,
   if (refs.size() != n_ || refs.backend() != backend_)
     throw std::invalid_argument(
         "QuadBatch::step_tracking: one trajectory per env, on the batch's backend");
-  dyn::QuadBatchStep body{state_.data(),
-                          params_.data(),
-                          nullptr,
-                          track_error ? err_max_.data() : nullptr,
-                          track_error ? err_sq_.data() : nullptr,
-                          n_,
-                          dyn::FlatOutput<float>{},
-                          gains,
-                          dt,
-                          substeps,
-                          integ,
-                          refs.view(),
-                          t};
+  dyn::QuadBatchStep body = step_body(dt, substeps, integ, track_error);
+  body.gains = gains;
+  body.traj = refs.view();
+  body.t_ref = t;
   launch(body);
   if (track_error) ++samples_;
 }
 
 void QuadBatch::step_open_loop(const float* w_cmd, float dt, int substeps, dyn::Integrator integ) {
-  dyn::QuadBatchStep body{state_.data(),
-                          params_.data(),
-                          w_cmd,
-                          nullptr,
-                          nullptr,
-                          n_,
-                          dyn::FlatOutput<float>{},
-                          dyn::Se3Gains<float>{},
-                          dt,
-                          substeps,
-                          integ};
+  dyn::QuadBatchStep body = step_body(dt, substeps, integ, false);
+  body.w_cmd_open = w_cmd;
   launch(body);
 }
 

@@ -64,6 +64,8 @@ class QuadBatch {
   int64_t samples_ = 0;
   int cuda_min_blocks_ = 2;
   void launch(const dyn::QuadBatchStep& body) const;
+  // the launch body with this batch's buffers; the caller sets the reference or the commands
+  dyn::QuadBatchStep step_body(float dt, int substeps, dyn::Integrator integ, bool track_error);
 };
 
 }  // namespace aerobatch
