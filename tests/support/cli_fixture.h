@@ -57,10 +57,18 @@ class CliFixture : public ::testing::Test {
   std::string out(const std::string& name) const { return (root_ / "out" / name).string(); }
 
   CliRun run(const std::vector<std::string>& args) const {
+    std::string command = shell_quote(AEROBATCH_CLI_PATH);
+    for (const std::string& a : args) command += " " + shell_quote(a);
+    return run_command(command, "");
+  }
+
+  // Runs a shell command line, its stdout and stderr caught in log/<prefix>stdout.txt and
+  // log/<prefix>stderr.txt.
+  CliRun run_command(const std::string& command, const std::string& prefix) const {
     CliRun r;
-    r.command = shell_quote(AEROBATCH_CLI_PATH);
-    for (const std::string& a : args) r.command += " " + shell_quote(a);
-    const auto o = root_ / "log" / "stdout.txt", e = root_ / "log" / "stderr.txt";
+    r.command = command;
+    const auto o = root_ / "log" / (prefix + "stdout.txt"),
+               e = root_ / "log" / (prefix + "stderr.txt");
     const int status = std::system(
         (r.command + " >" + shell_quote(o.string()) + " 2>" + shell_quote(e.string())).c_str());
     r.exit_code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;

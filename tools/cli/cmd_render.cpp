@@ -162,6 +162,23 @@ struct RenderJob {
   std::string request;  // --count in the user's words, for memory errors
 };
 
+// The lines after the timing: how the rays ended and what was written.
+void print_outcome(const int64_t by_status[8], double rays, const RenderArgs& a,
+                   const std::vector<int64_t>& shape, int64_t count, uint64_t first) {
+  std::printf(
+      "  valid %.1f%%, no hit %.1f%%, camera inside %.1f%%, out of range %.1f%%, "
+      "dropout %.1f%%, steps exhausted %.2f%%\n",
+      100.0 * by_status[kDepthValid] / rays, 100.0 * by_status[kDepthNoHit] / rays,
+      100.0 * by_status[kDepthCameraInside] / rays, 100.0 * by_status[kDepthOutOfRange] / rays,
+      100.0 * by_status[kDepthDropout] / rays, 100.0 * by_status[kDepthMaxSteps] / rays);
+  std::printf("  wrote %s %s float32 and %s", a.out.c_str(), shape_text(shape).c_str(),
+              metadata_path_for(a.out).c_str());
+  if (!a.png.empty())
+    std::printf(", %lld PNG%s %s ..", static_cast<long long>(count), count == 1 ? "" : "s",
+                png_path(a.png, first).c_str());
+  std::printf("\n");
+}
+
 RenderJob parse_render(const RenderArgs& a) {
   RenderJob j;
   const WorldSelection selection = parse_world_args(a.world);
@@ -360,18 +377,7 @@ void run_render(const RenderArgs& a) {
         "  render %.3f ms (%.1f M rays/s; single run, includes first-call costs; bench/ "
         "has medians)\n",
         render_ms, rays / (render_ms * 1e3));
-    std::printf(
-        "  valid %.1f%%, no hit %.1f%%, camera inside %.1f%%, out of range %.1f%%, "
-        "dropout %.1f%%, steps exhausted %.2f%%\n",
-        100.0 * by_status[kDepthValid] / rays, 100.0 * by_status[kDepthNoHit] / rays,
-        100.0 * by_status[kDepthCameraInside] / rays, 100.0 * by_status[kDepthOutOfRange] / rays,
-        100.0 * by_status[kDepthDropout] / rays, 100.0 * by_status[kDepthMaxSteps] / rays);
-    std::printf("  wrote %s %s float32 and %s", a.out.c_str(), shape_text(shape).c_str(),
-                metadata_path_for(a.out).c_str());
-    if (!a.png.empty())
-      std::printf(", %lld PNG%s %s ..", static_cast<long long>(count), count == 1 ? "" : "s",
-                  png_path(a.png, first).c_str());
-    std::printf("\n");
+    print_outcome(by_status, rays, a, shape, count, first);
   }
 }
 
@@ -506,18 +512,7 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         describe_backend_location(job->backend == Backend::kCuda).c_str());
     std::printf("  render %.3f ms (the slowest rank's; %.1f M rays/s; single run)\n", render_ms,
                 rays / (render_ms * 1e3));
-    std::printf(
-        "  valid %.1f%%, no hit %.1f%%, camera inside %.1f%%, out of range %.1f%%, "
-        "dropout %.1f%%, steps exhausted %.2f%%\n",
-        100.0 * by_status[kDepthValid] / rays, 100.0 * by_status[kDepthNoHit] / rays,
-        100.0 * by_status[kDepthCameraInside] / rays, 100.0 * by_status[kDepthOutOfRange] / rays,
-        100.0 * by_status[kDepthDropout] / rays, 100.0 * by_status[kDepthMaxSteps] / rays);
-    std::printf("  wrote %s %s float32 and %s", a.out.c_str(), shape_text(shape).c_str(),
-                metadata_path_for(a.out).c_str());
-    if (!a.png.empty())
-      std::printf(", %lld PNG%s %s ..", static_cast<long long>(count), count == 1 ? "" : "s",
-                  png_path(a.png, job->selection.first).c_str());
-    std::printf("\n");
+    print_outcome(by_status, rays, a, shape, count, job->selection.first);
   }
 }
 
