@@ -4,9 +4,10 @@ cmake_minimum_required(VERSION 3.24)
 # compiler and runs everything on the CPU backend.
 set(AEROBATCH_CUDA "AUTO" CACHE STRING "Build the CUDA backend: AUTO, ON or OFF")
 set_property(CACHE AEROBATCH_CUDA PROPERTY STRINGS AUTO ON OFF)
-# AUTO builds the MPI scale-out of `aerobatch sweep` where CMake finds an MPI (mpirun -np R then
-# splits a sweep over R ranks); OFF builds without it; the single-process path is the same.
-set(AEROBATCH_MPI "AUTO" CACHE STRING "Build MPI scale-out of sweeps: AUTO, ON or OFF")
+# AUTO builds the MPI scale-out of `aerobatch sweep`, `worlds`, `render` and `track` where CMake
+# finds an MPI (mpirun -np R then splits the runs or envs over R ranks); OFF builds without it;
+# the single-process path is the same.
+set(AEROBATCH_MPI "AUTO" CACHE STRING "Build the MPI scale-out of the CLI: AUTO, ON or OFF")
 set_property(CACHE AEROBATCH_MPI PROPERTY STRINGS AUTO ON OFF)
 option(AEROBATCH_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 option(AEROBATCH_BUILD_TESTS "Build the GoogleTest suite" ON)
