@@ -197,6 +197,18 @@ int main(int argc, char** argv) {
           time_reps(Backend::kCuda, reps, [&] { f.render(c, DepthKernel::kTiled, false); });
       row(wl.name + " gpu tiled " + std::to_string(wl.gpu_envs) + "x" + size, tiled, double(f.rays),
           double(wl.gpu_envs), rs);
+      const Stats chunked =
+          time_reps(Backend::kCuda, reps, [&] { f.render(c, DepthKernel::kChunked, false); });
+      row(wl.name + " gpu chunked " + std::to_string(wl.gpu_envs) + "x" + size, chunked,
+          double(f.rays), double(wl.gpu_envs), rs);
+      f.render(c, DepthKernel::kChunked, true);
+      const bool chunked_same = same_prefix(gpu_depth, f.depth.to_host(), gpu_depth.size()) &&
+                                same_prefix(gpu_status, f.status.to_host(), gpu_status.size()) &&
+                                same_prefix(gpu_samples, f.samples.to_host(), gpu_samples.size());
+      out[wl.name]["chunked_equals_tiled"] = chunked_same;
+      std::printf("%s chunked == tiled bitwise on all %lld rays: %s\n", wl.name.c_str(),
+                  static_cast<long long>(f.rays), chunked_same ? "yes" : "NO");
+      if (!chunked_same) rc = 1;
       const Stats portable =
           time_reps(Backend::kCuda, reps, [&] { f.render(c, DepthKernel::kPortable, false); });
       row(wl.name + " gpu portable " + std::to_string(wl.gpu_envs) + "x" + size, portable,

@@ -463,22 +463,27 @@ TEST(Render, WorldBatchOverloadKeysNoiseByWorldIndex) {
   }
 }
 
-TEST(Render, CudaEqualsCpuBitForBitPortableAndTiled) {
+TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
   if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
   const ForestBatch f = forest(Backend::kCpu, 6);
   const EsdfBatchView v = f.batch.view();
-  DepthRenderConfig c = noisy_config(61, 37);  // sizes that are not multiples of the tile
-  c.cameras.push_back(c.cameras[0]);
-  c.cameras[1].T_body_camera.rotation = Quat{0.70710678f, 0.0f, 0.0f, 0.70710678f};
-  const Rendered cpu =
-      render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses, c, 0, 1);
-  for (DepthKernel kernel : {DepthKernel::kPortable, DepthKernel::kTiled}) {
-    const Rendered gpu = render_on(Backend::kCuda, f.field, 6, v.shape, v.resolution_m, v.origin_m,
-                                   f.poses, c, 0, 1, kernel);
-    const char* name = kernel == DepthKernel::kTiled ? "tiled" : "portable";
-    ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
-    ASSERT_EQ(cpu.status, gpu.status) << name;
-    ASSERT_EQ(cpu.samples, gpu.samples) << name;
+  // sizes that are not multiples of the tile; the second spans several 96-tile chunks
+  for (const int width : {61, 203}) {
+    DepthRenderConfig c = noisy_config(width, 37);
+    c.cameras.push_back(c.cameras[0]);
+    c.cameras[1].T_body_camera.rotation = Quat{0.70710678f, 0.0f, 0.0f, 0.70710678f};
+    const Rendered cpu =
+        render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses, c, 0, 1);
+    for (DepthKernel kernel :
+         {DepthKernel::kPortable, DepthKernel::kTiled, DepthKernel::kChunked}) {
+      const Rendered gpu = render_on(Backend::kCuda, f.field, 6, v.shape, v.resolution_m,
+                                     v.origin_m, f.poses, c, 0, 1, kernel);
+      const std::string name =
+          std::to_string(width) + " wide, kernel " + std::to_string(static_cast<int>(kernel));
+      ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
+      ASSERT_EQ(cpu.status, gpu.status) << name;
+      ASSERT_EQ(cpu.samples, gpu.samples) << name;
+    }
   }
 }
 

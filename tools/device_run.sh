@@ -46,6 +46,24 @@ for entry in ${AEROBATCH_EXTRA_BENCHES:-}; do
   timeout "$limit" build-dev/bench/$b ${!args_var:-} --json "$out/$b.json" 2>&1 | tee "$out/$b.txt"
 done
 
+# Nsight Compute on one bench's kernels: AEROBATCH_NCU_BENCH=bench_render, AEROBATCH_NCU_ARGS,
+# AEROBATCH_NCU_KERNELS (a regex), AEROBATCH_NCU_COUNT (kernel launches profiled, default 3)
+if [ -n "${AEROBATCH_NCU_BENCH:-}" ] && command -v ncu >/dev/null; then
+  stage "ncu ${AEROBATCH_NCU_BENCH}"
+  timeout "${AEROBATCH_NCU_TIMEOUT:-240}" ncu --clock-control none --set full \
+    -k "regex:${AEROBATCH_NCU_KERNELS:-.}" -c "${AEROBATCH_NCU_COUNT:-3}" \
+    "build-dev/bench/${AEROBATCH_NCU_BENCH}" ${AEROBATCH_NCU_ARGS:-} --json "$out/ncu_bench.json" \
+    >"$out/ncu.txt" 2>&1
+  echo "ncu rc=$?"
+  grep -E "depth_|Duration|Memory Throughput|DRAM Throughput|L1/TEX Hit|L2 Hit|Achieved Occupancy|Registers Per|Compute \(SM\)" "$out/ncu.txt" | head -60
+fi
+
+# a probe for an MPI launcher on this machine (several ranks sharing one GPU, issue 6)
+command -v mpirun mpiexec >"$out/mpi_probe.txt" 2>&1
+ls /usr/lib/x86_64-linux-gnu 2>/dev/null | grep -i -E "libmpi|openmpi|mpich" >>"$out/mpi_probe.txt" 2>&1
+python3 -c "import mpi4py; print(mpi4py.get_config())" >>"$out/mpi_probe.txt" 2>&1
+echo "mpi probe: $(tr '\n' ' ' <"$out/mpi_probe.txt" | cut -c1-300)"
+
 # last: the sanitizers are slow, and a time limit should cut them rather than the figures
 if [ -z "${AEROBATCH_SKIP_SANITIZER:-}" ] && command -v compute-sanitizer >/dev/null; then
   # entries are TEST or TEST:GTEST_FILTER

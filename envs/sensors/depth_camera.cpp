@@ -186,12 +186,15 @@ void render_depth(Backend backend, const EsdfBatchView& field, const float* pose
   if (field.n_envs <= 0) return;
   if (!out.depth_m || !poses_world_body || !field.distance_m)
     throw std::invalid_argument("render_depth: null field, poses or depth output");
-  if (kernel == DepthKernel::kTiled && backend != Backend::kCuda)
-    throw std::invalid_argument("render_depth: the tiled kernel needs the cuda backend");
+  if ((kernel == DepthKernel::kTiled || kernel == DepthKernel::kChunked) &&
+      backend != Backend::kCuda)
+    throw std::invalid_argument(
+        "render_depth: the tiled and chunked kernels need the cuda backend");
   const bool tiled = backend == Backend::kCuda && kernel != DepthKernel::kPortable;
 #if AEROBATCH_WITH_CUDA
   if (tiled) {
-    detail::render_depth_tiled_cuda(field, poses_world_body, params, out);
+    detail::render_depth_tiled_cuda(field, poses_world_body, params, out,
+                                    kernel == DepthKernel::kChunked);
     detail::backend_synchronize(backend);
     return;
   }

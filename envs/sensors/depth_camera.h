@@ -80,6 +80,8 @@ enum class DepthKernel {
               // faster on an H200: bench/RESULTS.md), the portable body on the CPU
   kPortable,  // one thread per ray through parallel_for: the reference, on both backends
   kTiled,     // CUDA only: a warp per 8 x 4 pixel tile, read-only-cache loads; bit-identical
+  kChunked,   // CUDA only: the tiled warps, a block per 96 tiles of one image (one env's rays
+              // share one SM's L1); bit-identical
 };
 
 // Renders every camera of every env of `field` (poses_world_body: (field.n_envs, 7) on
@@ -97,7 +99,8 @@ Buffer<float> render_depth(const WorldBatch& batch, const Buffer<float>& poses_w
 #if AEROBATCH_WITH_CUDA
 namespace detail {
 void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
-                             const DepthRenderParams& params, const DepthOutputs& out);
+                             const DepthRenderParams& params, const DepthOutputs& out,
+                             bool chunked);
 }
 #endif
 
