@@ -8,7 +8,8 @@
 //    batch (as `aerobatch sweep`), timed once per backend (K = --seeds, default 1000 on the GPU
 //    and --cpu-seeds, default 40, on the CPU). On the GPU also fused: a map's 3 planners x K seeds
 //    in one launch (plan_batch with a planner kind per problem), 4 launches instead of 12, and
-//    each fused run compared with its per-cell run (cost, nodes, rewires, edge checks).
+//    each fused run compared with its per-cell run (cost, nodes, rewires, edge checks); the fused
+//    sweep runs on both CUDA kernels (a warp per plan, a thread per plan) and compares them.
 // Prints a table and writes --json.
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -104,7 +105,7 @@ bool same_run(const PlanStats& a, const PlanStats& b) {
 }
 
 // One launch per map: every planner x seed of the map together.
-SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters) {
+SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, PlanKernel kernel) {
   SweepBench out;
   for (NamedMap m : all_named_maps()) {
     const MapWorld w = build_named_map(b, m);
@@ -117,7 +118,7 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters) {
       }
     PlannerParams p;
     p.iterations = iters;
-    const PlanBatchResult r = plan_batch(b, w.view(), problems, p, kinds);
+    const PlanBatchResult r = plan_batch(b, w.view(), problems, p, kinds, kernel);
     out.total_ms += r.wall_ms;
     out.plans += int64_t(problems.size());
     for (const PlanResult& run : r.runs) out.stats.push_back(run.stats);
@@ -125,8 +126,9 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters) {
                          {"planners", "rrt,rrtstar,informed"},
                          {"seeds", seeds},
                          {"ms", r.wall_ms}});
-    std::printf("  %-8s %-14s fused     %6lld plans %10.1f ms %8.3f ms/plan\n", backend_name(b),
-                named_map_name(m), static_cast<long long>(problems.size()), r.wall_ms,
+    std::printf("  %-8s %-14s fused %-6s %6lld plans %10.1f ms %8.3f ms/plan\n", backend_name(b),
+                named_map_name(m), kernel == PlanKernel::kThread ? "thread" : "warp",
+                static_cast<long long>(problems.size()), r.wall_ms,
                 r.wall_ms / double(problems.size()));
   }
   return out;
@@ -166,6 +168,7 @@ int main(int argc, char** argv) {
   std::string json_path = "bench_plan.json";
   bool skip_sweep = false;
   std::string gpu_sweep = "both";
+  std::string kernels = "both";
   app.add_option("--edges", edges, "edges on the GPU");
   app.add_option("--cpu-edges", cpu_edges, "edges on the CPU baseline");
   app.add_option("--worlds", worlds, "dense-forest worlds the edges are spread over");
@@ -178,6 +181,10 @@ int main(int argc, char** argv) {
                  "GPU sweep forms: cells (a launch per map x planner), fused (a launch per map) "
                  "or both (default; compared run by run)")
       ->check(CLI::IsMember({"cells", "fused", "both"}));
+  app.add_option("--kernels", kernels,
+                 "fused GPU sweep: warp (a warp per plan, the default kernel), thread (a thread "
+                 "per plan) or both, compared run by run")
+      ->check(CLI::IsMember({"warp", "thread", "both"}));
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
 
@@ -187,6 +194,7 @@ int main(int argc, char** argv) {
   validate_world_spec(spec);
   const bool gpu = cuda_available();
   const DeviceInfo dev = device_info();
+  int rc = 0;  // 1 when a comparison fails
   nlohmann::json out;
   out["device"] = dev.present ? dev.name : "none";
   out["cpu"] = describe_backend_location(false);
@@ -229,6 +237,7 @@ int main(int argc, char** argv) {
     std::printf("gpu == cpu bitwise on the first %lld edges: %s\n",
                 static_cast<long long>(cpu_edges), same ? "yes" : "NO");
     out["edges_gpu_equals_cpu"] = same;
+    if (!same) rc = 1;
   }
   out["edge_checks"] = edge_json;
 
@@ -251,32 +260,47 @@ int main(int argc, char** argv) {
     };
     add(Backend::kCpu, cpu_seeds);
     if (gpu) {
-      SweepBench per_cell, fused;
+      SweepBench per_cell;
       if (gpu_sweep != "fused") per_cell = add(Backend::kCuda, seeds);
-      if (gpu_sweep != "cells") fused = bench_sweep_fused(Backend::kCuda, seeds, iters);
-      const bool compared = gpu_sweep == "both";
-      bool same = fused.stats.size() == per_cell.stats.size();
-      for (size_t i = 0; same && i < fused.stats.size(); ++i)
-        same = same_run(fused.stats[i], per_cell.stats[i]);
-      if (gpu_sweep != "cells")
-        std::printf("%-8s fused total %lld plans in %.1f ms: %.1f plans/s; fused == per-cell: %s\n",
-                    "cuda", static_cast<long long>(fused.plans), fused.total_ms,
-                    double(fused.plans) / (fused.total_ms * 1e-3),
+      // the fused sweep per kernel; the first one run is what the others are compared with
+      std::vector<std::pair<std::string, PlanKernel>> fused_kernels;
+      if (kernels != "thread") fused_kernels.push_back({"warp", PlanKernel::kWarp});
+      if (kernels != "warp") fused_kernels.push_back({"thread", PlanKernel::kThread});
+      std::vector<PlanStats> first;
+      for (const auto& [kname, kernel] : fused_kernels) {
+        if (gpu_sweep == "cells") break;
+        const SweepBench fused = bench_sweep_fused(Backend::kCuda, seeds, iters, kernel);
+        const bool vs_cells = gpu_sweep == "both";
+        bool same = true;
+        const std::vector<PlanStats>& ref = vs_cells ? per_cell.stats : first;
+        if (vs_cells || !first.empty()) {
+          same = fused.stats.size() == ref.size();
+          for (size_t i = 0; same && i < ref.size(); ++i) same = same_run(fused.stats[i], ref[i]);
+        }
+        const bool compared = vs_cells || !first.empty();
+        const char* against = vs_cells ? "per-cell" : fused_kernels.front().first.c_str();
+        std::printf("%-8s fused %-6s total %lld plans in %.1f ms: %.1f plans/s; equal to %s: %s\n",
+                    "cuda", kname.c_str(), static_cast<long long>(fused.plans), fused.total_ms,
+                    double(fused.plans) / (fused.total_ms * 1e-3), compared ? against : "-",
                     compared ? (same ? "yes" : "NO") : "not compared");
-      if (gpu_sweep != "cells")
         sweeps.push_back({{"backend", "cuda"},
                           {"fused", true},
+                          {"kernel", kname},
                           {"seeds", seeds},
                           {"iters", iters},
                           {"plans", fused.plans},
                           {"total_ms", fused.total_ms},
                           {"plans_per_s", double(fused.plans) / (fused.total_ms * 1e-3)},
-                          {"equals_per_cell", compared ? nlohmann::json(same) : nlohmann::json()},
+                          {"compared_with", compared ? nlohmann::json(against) : nlohmann::json()},
+                          {"equal", compared ? nlohmann::json(same) : nlohmann::json()},
                           {"cells", fused.cells}});
+        if (compared && !same) rc = 1;
+        if (first.empty()) first = fused.stats;
+      }
     }
     out["sweep"] = sweeps;
   }
   std::ofstream(json_path) << out.dump(2) << "\n";
   std::printf("wrote %s\n", json_path.c_str());
-  return 0;
+  return rc;
 }

@@ -127,34 +127,38 @@ struct TreeGatherBody {
 
 }  // namespace
 
-PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
-                           const std::vector<PlanProblem>& problems, const PlannerParams& params) {
-  return plan_batch(backend, worlds, problems, params, PlanEventRequest(), nullptr);
-}
-
 namespace {
 
 PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
                                 const std::vector<PlanProblem>& problems,
                                 const PlannerParams& params, const PlanEventRequest& events,
                                 std::vector<PlanEventLog>* logs,
-                                const std::vector<PlannerKind>* kinds);
+                                const std::vector<PlannerKind>* kinds, PlanKernel kernel);
 
 }  // namespace
 
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params,
-                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs) {
-  return plan_batch_impl(backend, worlds, problems, params, events, logs, nullptr);
+                           PlanKernel kernel) {
+  return plan_batch_impl(backend, worlds, problems, params, PlanEventRequest(), nullptr, nullptr,
+                         kernel);
 }
 
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params,
-                           const std::vector<PlannerKind>& kinds) {
+                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs) {
+  return plan_batch_impl(backend, worlds, problems, params, events, logs, nullptr,
+                         PlanKernel::kAuto);
+}
+
+PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
+                           const std::vector<PlanProblem>& problems, const PlannerParams& params,
+                           const std::vector<PlannerKind>& kinds, PlanKernel kernel) {
   if (kinds.size() != problems.size())
     throw InputError("kinds", std::to_string(kinds.size()) + " planner kinds",
                      "one per problem (" + std::to_string(problems.size()) + ")");
-  return plan_batch_impl(backend, worlds, problems, params, PlanEventRequest(), nullptr, &kinds);
+  return plan_batch_impl(backend, worlds, problems, params, PlanEventRequest(), nullptr, &kinds,
+                         kernel);
 }
 
 namespace {
@@ -163,8 +167,11 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
                                 const std::vector<PlanProblem>& problems,
                                 const PlannerParams& params, const PlanEventRequest& events,
                                 std::vector<PlanEventLog>* logs,
-                                const std::vector<PlannerKind>* kinds) {
+                                const std::vector<PlannerKind>* kinds, PlanKernel kernel) {
   validate_planner_params(params);
+  if (kernel == PlanKernel::kWarp && backend != Backend::kCuda)
+    throw std::invalid_argument("plan_batch: the warp kernel needs the cuda backend");
+  const bool warp = backend == Backend::kCuda && kernel != PlanKernel::kThread;
   validate_event_request(events, int64_t(problems.size()));
   if (logs) logs->clear();
   for (const PlanProblem& pr : problems)
@@ -206,7 +213,7 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
               near_d.data(),
               1,
               max_nodes};
-  if (backend == Backend::kCuda) {  // node-major: a warp's envs read consecutive words
+  if (backend == Backend::kCuda && !warp) {  // node-major: a warp's envs read consecutive words
     tv.node_stride = n;
     tv.env_stride = 1;
   }
@@ -241,7 +248,15 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
                kinds ? d_variant.data() : nullptr};
   detail::backend_synchronize(backend);
   const auto t0 = std::chrono::steady_clock::now();
+#if AEROBATCH_WITH_CUDA
+  if (warp)
+    detail::plan_warp_cuda(body, n);
+  else
+    parallel_for(backend, n, body);
+#else
+  (void)warp;
   parallel_for(backend, n, body);
+#endif
   detail::backend_synchronize(backend);
   const auto t1 = std::chrono::steady_clock::now();
   out.wall_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();

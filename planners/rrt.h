@@ -26,6 +26,13 @@ PlannerParams params_for(PlannerKind kind, PlannerParams base = PlannerParams())
 // mu for the radius: the free volume, floored by the volume of the sampling box.
 double radius_volume_m3(double free_volume_m3, Vec3 box_lo_m, Vec3 box_hi_m);
 
+// How the CUDA backend maps plans to threads (results are bitwise the same for all).
+enum class PlanKernel {
+  kAuto,    // kWarp on CUDA, kThread on the CPU
+  kThread,  // one thread per plan (parallel_for), trees node-major so a warp's plans coalesce
+  kWarp,    // CUDA only: one warp per plan, the tree scans split over its lanes, trees env-major
+};
+
 struct PlanResult {
   PlanStats stats;
   std::vector<Vec3> path;             // start ... solution node (stats.n_waypoints points)
@@ -40,7 +47,8 @@ struct PlanBatchResult {
 // Plans every problem of `problems` against env problems[i].world of `worlds` (which lives on
 // `backend`). Throws InputError for parameters out of range or a world index outside the batch.
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
-                           const std::vector<PlanProblem>& problems, const PlannerParams& params);
+                           const std::vector<PlanProblem>& problems, const PlannerParams& params,
+                           PlanKernel kernel = PlanKernel::kAuto);
 
 // The same, and the event logs of the problems `events` names (planners/plan_events.h), one per
 // named problem in its order, into *logs (cleared first; null: logged but not fetched). Logging
@@ -54,7 +62,8 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
 // one plan_batch(..., params_for(kinds[i], params)) gives for it alone: envs never interact.
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params,
-                           const std::vector<PlannerKind>& kinds);
+                           const std::vector<PlannerKind>& kinds,
+                           PlanKernel kernel = PlanKernel::kAuto);
 
 // Backend bytes plan_batch needs for n_plans problems: check it before opening any output.
 // Throws InputError(field, value, ...) when the size overflows 64 bits.
@@ -73,5 +82,11 @@ std::vector<PlanProblem> problems_for_batch(const WorldBatch& batch, uint64_t se
 
 // Throws InputError naming the parameter that is out of range.
 void validate_planner_params(const PlannerParams& p);
+
+#if AEROBATCH_WITH_CUDA
+namespace detail {
+void plan_warp_cuda(const RrtBody& body, int64_t n);  // planners/rrt_warp.cu
+}
+#endif
 
 }  // namespace aerobatch

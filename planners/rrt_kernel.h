@@ -252,6 +252,33 @@ AB_HD_INLINE Vec3 spheroid_point(const InformedFrame& f, float c, Vec3 u) {
   return f.centre + (sc - f.hv * k);
 }
 
+// Who runs one env's planner. SoloTeam: one thread (the CPU backend, the portable CUDA path).
+// A warp team (planners/rrt_warp.cu) splits the O(n) scans over the tree (nearest, near ball,
+// best rescan) across its lanes; every lane holds the same copy of the scalar state and runs the
+// same control flow, only the leader writes memory, and sync() orders those writes before other
+// lanes read them. Reductions are exact (min by value then index; ballot compaction in index
+// order), so a team's result is bitwise the solo one.
+struct SoloTeam {
+  AB_HD_INLINE int32_t lane() const { return 0; }
+  AB_HD_INLINE int32_t size() const { return 1; }
+  AB_HD_INLINE bool leader() const { return true; }
+  AB_HD_INLINE void sync() const {}
+  // (*v, *i) = the smallest (v, i) pair over the team, by v then by i
+  AB_HD_INLINE void min_pair(float*, int32_t*) const {}
+  // this lane's rank among the lanes where pred holds (in lane order); *count = their number
+  AB_HD_INLINE int32_t rank_of(bool pred, int32_t* count) const {
+    *count = pred ? 1 : 0;
+    return 0;
+  }
+  AB_HD_INLINE int32_t broadcast(int32_t v) const { return v; }
+  AB_HD_INLINE float broadcast(float v) const { return v; }
+};
+
+// (v, i) < (bv, bi) by value, then index: the order every scan's ties resolve in
+AB_HD_INLINE bool pair_less(float v, int32_t i, float bv, int32_t bi) {
+  return v < bv || (v == bv && i < bi);
+}
+
 struct TreeView {
   float *x, *y, *z, *cost;
   int32_t *parent, *first_child, *next_sibling;
@@ -275,7 +302,10 @@ struct RrtBody {
   // together). Null: params' flags for every env.
   const int32_t* variant = nullptr;
 
-  AB_HD void operator()(int64_t e) const {
+  AB_HD void operator()(int64_t e) const { run(e, SoloTeam{}); }
+
+  template <class Team>
+  AB_HD void run(int64_t e, const Team& team) const {
     using namespace sampling_detail;
     const PlanProblem pr = problems[e];
     PlannerParams P = params;
@@ -293,23 +323,32 @@ struct RrtBody {
     const Vec3 goal = pr.goal_m;
     const int32_t ev_slot = events.slot_of(e);
     int64_t n_ev = 0;
+    // followers count events like the leader but never write them
+    PlanEventSink sink = events;
+    if (!team.leader()) sink.capacity = 0;
+    const bool lead = team.leader();
+    float last_history = kNoCost;  // the cost last pushed to the anytime history
 
     // root
     int32_t n = 1;
-    T.x[base] = pr.start_m.x;
-    T.y[base] = pr.start_m.y;
-    T.z[base] = pr.start_m.z;
-    T.cost[base] = 0.0f;
-    T.parent[base] = -1;
-    T.first_child[base] = -1;
-    T.next_sibling[base] = -1;
     const Vec3 sg = pr.start_m - goal;
-    T.in_goal[base] = dot(sg, sg) <= tol * tol ? 1 : 0;
-    int32_t best = T.in_goal[base] ? 0 : -1;
+    const bool root_in_goal = dot(sg, sg) <= tol * tol;
+    if (lead) {
+      T.x[base] = pr.start_m.x;
+      T.y[base] = pr.start_m.y;
+      T.z[base] = pr.start_m.z;
+      T.cost[base] = 0.0f;
+      T.parent[base] = -1;
+      T.first_child[base] = -1;
+      T.next_sibling[base] = -1;
+      T.in_goal[base] = root_in_goal ? 1 : 0;
+    }
+    team.sync();
+    int32_t best = root_in_goal ? 0 : -1;
     float best_cost = best == 0 ? 0.0f : kNoCost;
     if (best == 0) {
       st.first_solution_iteration = 0;
-      push_history(e, &st, 0, 0.0f);
+      push_history(e, &st, 0, 0.0f, lead, &last_history);
     }
     if (ev_slot >= 0) {
       PlanEvent ev = make_plan_event(kEventNode, 0);
@@ -317,8 +356,8 @@ struct RrtBody {
       ev.x = pr.start_m.x;
       ev.y = pr.start_m.y;
       ev.z = pr.start_m.z;
-      events.push(ev_slot, &n_ev, ev);
-      if (best == 0) log_best(ev_slot, &n_ev, 0, 0, 0.0f);
+      sink.push(ev_slot, &n_ev, ev);
+      if (best == 0) log_best(sink, ev_slot, &n_ev, 0, 0, 0.0f);
     }
 
     const double gamma = double(P.gamma_scale) * rrt_gamma_star(pr.mu_m3);
@@ -365,16 +404,17 @@ struct RrtBody {
       // (2) nearest
       int32_t near_i = 0;
       float best_d2 = kNoCost;
-      for (int32_t i = 0; i < n; ++i) {
+      for (int32_t i = team.lane(); i < n; i += team.size()) {
         const float d2 = dist2(i, base, ns, xr);
         if (d2 < best_d2) {
           best_d2 = d2;
           near_i = i;
         }
       }
+      team.min_pair(&best_d2, &near_i);
       const float d_near = sqrt_rn(best_d2);
       if (!(d_near > 0.0f)) {
-        if (ev_slot >= 0) log_miss(ev_slot, &n_ev, kEventDuplicate, it + 1, near_i, xr);
+        if (ev_slot >= 0) log_miss(sink, ev_slot, &n_ev, kEventDuplicate, it + 1, near_i, xr);
         continue;
       }
       // (3) steer
@@ -382,7 +422,7 @@ struct RrtBody {
       const Vec3 x_new = d_near > P.eta_m ? xn + (xr - xn) * (P.eta_m / d_near) : xr;
       // (4) edge check
       if (!edge_free(field, xn, x_new, clearance, &st)) {
-        if (ev_slot >= 0) log_miss(ev_slot, &n_ev, kEventBlocked, it + 1, near_i, x_new);
+        if (ev_slot >= 0) log_miss(sink, ev_slot, &n_ev, kEventBlocked, it + 1, near_i, x_new);
         continue;
       }
       const Vec3 dn = x_new - xn;
@@ -393,21 +433,31 @@ struct RrtBody {
       if (P.rewire && P.k_nearest) {
         const int32_t k = rrt_star_k(double(P.k_scale), n + 1);
         float kth_d2 = 0.0f;
-        n_near = select_k_nearest(T.x, T.y, T.z, base, ns, n, x_new, k < n ? k : n, T.near_idx,
-                                  T.near_d, &kth_d2);
+        if (lead)
+          n_near = select_k_nearest(T.x, T.y, T.z, base, ns, n, x_new, k < n ? k : n, T.near_idx,
+                                    T.near_d, &kth_d2);
+        n_near = team.broadcast(n_near);
+        kth_d2 = team.broadcast(kth_d2);
+        team.sync();
         if (ev_slot >= 0) near_r = sqrt_rn(kth_d2);
       } else if (P.rewire) {
         const float r = rrt_star_radius(gamma, n + 1, P.eta_m);
         const float r2 = r * r;
         near_r = r;
-        for (int32_t i = 0; i < n; ++i) {
-          const float d2 = dist2(i, base, ns, x_new);
-          if (d2 <= r2) {
-            T.near_idx[base + n_near * ns] = i;
-            T.near_d[base + n_near * ns] = sqrt_rn(d2);
-            ++n_near;
+        // in chunks of the team's size, compacted in index order
+        for (int32_t c = 0; c < n; c += team.size()) {
+          const int32_t i = c + team.lane();
+          const float d2 = i < n ? dist2(i, base, ns, x_new) : 0.0f;
+          const bool in = i < n && d2 <= r2;
+          int32_t count = 0;
+          const int32_t slot = n_near + team.rank_of(in, &count);
+          if (in) {
+            T.near_idx[base + slot * ns] = i;
+            T.near_d[base + slot * ns] = sqrt_rn(d2);
           }
+          n_near += count;
         }
+        team.sync();
       }
       if (P.rewire) {
         for (int32_t k = 0; k < n_near; ++k) {
@@ -424,16 +474,20 @@ struct RrtBody {
       // add the node
       const int32_t id = n++;
       const int64_t o = base + id * ns;
-      T.x[o] = x_new.x;
-      T.y[o] = x_new.y;
-      T.z[o] = x_new.z;
-      T.cost[o] = c_new;
-      T.parent[o] = parent;
-      T.first_child[o] = -1;
-      T.next_sibling[o] = T.first_child[base + parent * ns];
-      T.first_child[base + parent * ns] = id;
       const Vec3 dg = x_new - goal;
-      T.in_goal[o] = dot(dg, dg) <= tol * tol ? 1 : 0;
+      const bool new_in_goal = dot(dg, dg) <= tol * tol;
+      if (lead) {
+        T.x[o] = x_new.x;
+        T.y[o] = x_new.y;
+        T.z[o] = x_new.z;
+        T.cost[o] = c_new;
+        T.parent[o] = parent;
+        T.first_child[o] = -1;
+        T.next_sibling[o] = T.first_child[base + parent * ns];
+        T.first_child[base + parent * ns] = id;
+        T.in_goal[o] = new_in_goal ? 1 : 0;
+      }
+      team.sync();
       const int32_t best_before = best;
       const float best_cost_before = best_cost;
       if (ev_slot >= 0) {
@@ -447,10 +501,10 @@ struct RrtBody {
         ev.z = x_new.z;
         ev.cost = c_new;
         ev.radius = near_r;
-        events.push(ev_slot, &n_ev, ev);
+        sink.push(ev_slot, &n_ev, ev);
       }
       bool rescan = false;
-      if (T.in_goal[o] && c_new < best_cost) {
+      if (new_in_goal && c_new < best_cost) {
         best = id;
         best_cost = c_new;
       }
@@ -467,32 +521,35 @@ struct RrtBody {
             ev.parent = id;
             ev.aux = T.parent[base + j * ns];
             ev.cost = c;
-            events.push(ev_slot, &n_ev, ev);
+            sink.push(ev_slot, &n_ev, ev);
           }
-          reparent(j, id, base, ns, c);
+          if (lead) reparent(j, id, base, ns, c);
+          team.sync();  // later near nodes may lie in j's subtree: read their new costs
           ++st.rewires;
           rescan = true;
         }
       }
       if (rescan) {
-        for (int32_t i = 0; i < n; ++i) {
+        // the smallest (cost, index) over the old best and every goal node: costs only drop
+        for (int32_t i = team.lane(); i < n; i += team.size()) {
           if (!T.in_goal[base + i * ns]) continue;
           const float c = T.cost[base + i * ns];
-          if (c < best_cost || (c == best_cost && i < best)) {
+          if (pair_less(c, i, best_cost, best)) {
             best_cost = c;
             best = i;
           }
         }
+        team.min_pair(&best_cost, &best);
       }
       if (ev_slot >= 0 && (best != best_before || best_cost != best_cost_before))
-        log_best(ev_slot, &n_ev, it + 1, best, best_cost);
-      const float prev = st.n_history > 0 ? history_last(e, st) : kNoCost;
-      if (best >= 0 && best_cost < prev) {
+        log_best(sink, ev_slot, &n_ev, it + 1, best, best_cost);
+      if (best >= 0 && best_cost < last_history) {
         if (st.first_solution_iteration < 0) st.first_solution_iteration = it + 1;
-        push_history(e, &st, it + 1, best_cost);
+        push_history(e, &st, it + 1, best_cost, lead, &last_history);
       }
     }
     st.nodes = n;
+    if (!lead) return;
     if (best >= 0) {
       st.success = 1;
       st.cost_m = best_cost;
@@ -507,7 +564,7 @@ struct RrtBody {
         if (depth < keep) wp[depth] = node(i, base, ns);
     }
     stats[e] = st;
-    if (ev_slot >= 0) events.produced[ev_slot] = n_ev;
+    if (ev_slot >= 0) sink.produced[ev_slot] = n_ev;
   }
 
  private:
@@ -531,27 +588,27 @@ struct RrtBody {
     st->distance_queries += r.samples;
     return r.free;
   }
-  AB_HD_INLINE void log_best(int32_t slot, int64_t* n_ev, int32_t it, int32_t node_i,
-                             float cost) const {
+  AB_HD_INLINE static void log_best(const PlanEventSink& sink, int32_t slot, int64_t* n_ev,
+                                    int32_t it, int32_t node_i, float cost) {
     PlanEvent ev = make_plan_event(kEventBest, it);
     ev.node = node_i;
     ev.cost = cost;
-    events.push(slot, n_ev, ev);
+    sink.push(slot, n_ev, ev);
   }
-  AB_HD_INLINE void log_miss(int32_t slot, int64_t* n_ev, int32_t type, int32_t it, int32_t nearest,
-                             Vec3 p) const {
+  AB_HD_INLINE static void log_miss(const PlanEventSink& sink, int32_t slot, int64_t* n_ev,
+                                    int32_t type, int32_t it, int32_t nearest, Vec3 p) {
     PlanEvent ev = make_plan_event(type, it);
     ev.aux = nearest;
     ev.x = p.x;
     ev.y = p.y;
     ev.z = p.z;
-    events.push(slot, n_ev, ev);
+    sink.push(slot, n_ev, ev);
   }
-  AB_HD_INLINE float history_last(int64_t e, const PlanStats& st) const {
-    return history[e * int64_t(params.max_history) + (st.n_history - 1)].cost_m;
-  }
-  AB_HD_INLINE void push_history(int64_t e, PlanStats* st, int32_t it, float cost) const {
+  // *last = cost: the history's last entry, kept in a register rather than read back
+  AB_HD_INLINE void push_history(int64_t e, PlanStats* st, int32_t it, float cost, bool write,
+                                 float* last) const {
     if (params.max_history < 1) return;
+    *last = cost;
     int32_t slot = st->n_history;
     if (slot >= params.max_history) {
       slot = params.max_history - 1;
@@ -559,7 +616,7 @@ struct RrtBody {
     } else {
       ++st->n_history;
     }
-    history[e * int64_t(params.max_history) + slot] = HistoryEntry{it, cost};
+    if (write) history[e * int64_t(params.max_history) + slot] = HistoryEntry{it, cost};
   }
   // j's parent becomes p with cost c; the subtree below j gets its costs recomputed
   AB_HD_INLINE void reparent(int32_t j, int32_t p, int64_t base, int64_t ns, float c) const {

@@ -175,6 +175,10 @@ void expect_same(const PlanResult& x, const PlanResult& y) {
   EXPECT_EQ(x.stats.rewires, y.stats.rewires);
   EXPECT_EQ(x.stats.edge_checks, y.stats.edge_checks);
   EXPECT_EQ(x.stats.distance_queries, y.stats.distance_queries);
+  EXPECT_EQ(x.stats.iterations, y.stats.iterations);
+  EXPECT_EQ(x.stats.first_solution_iteration, y.stats.first_solution_iteration);
+  EXPECT_EQ(x.stats.path_truncated, y.stats.path_truncated);
+  EXPECT_EQ(x.stats.history_truncated, y.stats.history_truncated);
   ASSERT_EQ(x.path.size(), y.path.size());
   for (size_t i = 0; i < x.path.size(); ++i) {
     EXPECT_EQ(x.path[i].x, y.path[i].x);
@@ -229,6 +233,49 @@ TEST(PlanReproducibility, EveryBackendGivesTheSameBits) {
       }
     }
   }
+}
+
+// Both CUDA kernels (a thread per plan, a warp per plan) against the CPU, plan by plan, for every
+// planner, k-nearest RRT*, a goal tolerance that puts the root in the goal region, and more plans
+// than one block holds.
+TEST(PlanReproducibility, CudaThreadAndWarpKernelsEqualCpu) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA backend or device";
+  for (NamedMap m : {NamedMap::kForestDense, NamedMap::kWindow}) {
+    const MapWorld cpu_world = build_named_map(Backend::kCpu, m);
+    const MapWorld gpu_world = build_named_map(Backend::kCuda, m);
+    std::vector<PlanProblem> batch;
+    for (int s = 0; s < 11; ++s) batch.push_back(problem_for_map(cpu_world, 5000 + s));
+    struct Variant {
+      PlannerKind kind;
+      bool k_nearest;
+      float tolerance_m;
+    };
+    const Variant variants[] = {{PlannerKind::kRrt, false, 1.0f},
+                                {PlannerKind::kRrtStar, false, 1.0f},
+                                {PlannerKind::kInformed, false, 1.0f},
+                                {PlannerKind::kRrtStar, true, 1.0f},
+                                {PlannerKind::kInformed, false, 100.0f}};
+    for (const Variant& v : variants) {
+      PlannerParams p = params_for(v.kind);
+      p.iterations = 700;
+      p.k_nearest = v.k_nearest;
+      p.goal_tolerance_m = v.tolerance_m;
+      const PlanBatchResult ref = plan_batch(Backend::kCpu, cpu_world.view(), batch, p);
+      for (PlanKernel k : {PlanKernel::kThread, PlanKernel::kWarp}) {
+        const PlanBatchResult got = plan_batch(Backend::kCuda, gpu_world.view(), batch, p, k);
+        for (size_t e = 0; e < batch.size(); ++e) {
+          SCOPED_TRACE(std::string(planner_name(v.kind)) + (v.k_nearest ? " k-nearest" : "") +
+                       " tolerance " + std::to_string(v.tolerance_m) + " kernel " +
+                       std::to_string(int(k)) + " env " + std::to_string(e));
+          expect_same(got.runs[e], ref.runs[e]);
+        }
+      }
+    }
+  }
+  const MapWorld w = build_named_map(Backend::kCpu, NamedMap::kEmpty);
+  EXPECT_THROW(plan_batch(Backend::kCpu, w.view(), {problem_for_map(w, 1)}, PlannerParams(),
+                          PlanKernel::kWarp),
+               std::invalid_argument);
 }
 
 // Planners sharing a launch (the sweep's per-map batches): each run is bitwise the run of its
