@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "host/parallel_for.h"
 
@@ -88,15 +89,34 @@ void QuadBatch::step_controlled(const dyn::FlatOutput<float>& ref,
 void QuadBatch::step_tracking(const TrajectoryBatch& refs, float t,
                               const dyn::Se3Gains<float>& gains, float dt, int substeps,
                               dyn::Integrator integ, bool track_error) {
+  track("QuadBatch::step_tracking", refs, t, gains, dt, substeps, 1, integ, track_error);
+}
+
+void QuadBatch::rollout_tracking(const TrajectoryBatch& refs, float t0,
+                                 const dyn::Se3Gains<float>& gains, float dt, int substeps,
+                                 int control_steps, dyn::Integrator integ, bool track_error) {
+  if (control_steps < 1 || control_steps > kMaxControlSteps)
+    throw std::invalid_argument("QuadBatch::rollout_tracking: control_steps: got " +
+                                std::to_string(control_steps) + "; allowed: 1.." +
+                                std::to_string(kMaxControlSteps));
+  track("QuadBatch::rollout_tracking", refs, t0, gains, dt, substeps, control_steps, integ,
+        track_error);
+}
+
+void QuadBatch::track(const char* api, const TrajectoryBatch& refs, float t0,
+                      const dyn::Se3Gains<float>& gains, float dt, int substeps, int control_steps,
+                      dyn::Integrator integ, bool track_error) {
   if (refs.size() != n_ || refs.backend() != backend_)
-    throw std::invalid_argument(
-        "QuadBatch::step_tracking: one trajectory per env, on the batch's backend");
+    throw std::invalid_argument(std::string(api) +
+                                ": one trajectory per env, on the batch's backend");
   dyn::QuadBatchStep body = step_body(dt, substeps, integ, track_error);
   body.gains = gains;
   body.traj = refs.view();
-  body.t_ref = t;
+  body.t_ref = t0;
+  body.control_steps = control_steps;
+  body.control_period = dt * float(substeps);  // rounded once, as the callers' times are
   launch(body);
-  if (track_error) ++samples_;
+  if (track_error) samples_ += control_steps;
 }
 
 void QuadBatch::step_open_loop(const float* w_cmd, float dt, int substeps, dyn::Integrator integ) {
@@ -111,7 +131,16 @@ void QuadBatch::set_cuda_min_blocks(int blocks) {
   cuda_min_blocks_ = blocks;
 }
 
+void QuadBatch::check_step(const dyn::QuadBatchStep& body) {
+  const int k = body.control_steps;
+  if (body.traj.empty() ? k != 1 : (k < 1 || k > kMaxControlSteps))
+    throw std::invalid_argument("QuadBatch: control_steps: got " + std::to_string(k) +
+                                "; allowed: 1 with a shared reference or open loop, 1.." +
+                                std::to_string(kMaxControlSteps) + " with per-env trajectories");
+}
+
 void QuadBatch::launch(const dyn::QuadBatchStep& body) const {
+  check_step(body);
   switch (cuda_min_blocks_) {
     case 2: parallel_for_bounded<2>(backend_, n_, body); break;
     case 3: parallel_for_bounded<3>(backend_, n_, body); break;

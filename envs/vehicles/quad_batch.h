@@ -37,6 +37,14 @@ class QuadBatch {
   // mismatch.
   void step_tracking(const TrajectoryBatch& refs, float t, const dyn::Se3Gains<float>& gains,
                      float dt, int substeps, dyn::Integrator integ, bool track_error = true);
+  // `control_steps` (K, 1..1024) control steps of step_tracking in one launch, the state held in
+  // registers between them: control step k tracks each env's trajectory at
+  // dyn::control_step_time(t0, k, dt * substeps) (dt * substeps rounded to float once), bitwise
+  // the same as K step_tracking calls at those times, with K error samples. Throws
+  // std::invalid_argument for K outside 1..1024 and as step_tracking does.
+  void rollout_tracking(const TrajectoryBatch& refs, float t0, const dyn::Se3Gains<float>& gains,
+                        float dt, int substeps, int control_steps, dyn::Integrator integ,
+                        bool track_error = true);
   // Open loop: rotor commands w_cmd (4 x n SoA, on this backend's memory) held for substeps.
   void step_open_loop(const float* w_cmd, float dt, int substeps, dyn::Integrator integ);
 
@@ -52,7 +60,14 @@ class QuadBatch {
   void set_cuda_min_blocks(int blocks);
   int cuda_min_blocks() const { return cuda_min_blocks_; }
 
-  // Bytes one env moves per launch (state read + write, params read, error read + write).
+  static constexpr int kMaxControlSteps = 1024;
+  // What every launch is checked for: std::invalid_argument unless body.control_steps is 1, or
+  // in 1..kMaxControlSteps with per-env trajectories (body.traj): a shared reference or an
+  // open-loop command held for K > 1 control steps is no closed loop.
+  static void check_step(const dyn::QuadBatchStep& body);
+
+  // Bytes one env moves per launch (state read + write, params read, error read + write),
+  // whatever the launch's control steps.
   static int64_t bytes_per_env_launch(bool track_error);
 
  private:
@@ -63,7 +78,10 @@ class QuadBatch {
   Buffer<float> err_max_, err_sq_;
   int64_t samples_ = 0;
   int cuda_min_blocks_ = 2;
-  void launch(const dyn::QuadBatchStep& body) const;
+  void launch(const dyn::QuadBatchStep& body) const;  // check_step(body) first
+  void track(const char* api, const TrajectoryBatch& refs, float t0,
+             const dyn::Se3Gains<float>& gains, float dt, int substeps, int control_steps,
+             dyn::Integrator integ, bool track_error);
   // the launch body with this batch's buffers; the caller sets the reference or the commands
   dyn::QuadBatchStep step_body(float dt, int substeps, dyn::Integrator integ, bool track_error);
 };

@@ -1,5 +1,7 @@
-// The batched step: per env, SE(3) control + mixer once per launch (control rate), then
-// `substeps` integrator steps of the rigid body with motor lag, with the rotor command held.
+// The batched step: per env, `control_steps` (K) closed-loop control steps in one launch, each:
+// SE(3) control + mixer (control rate), then `substeps` integrator steps of the rigid body with
+// motor lag, with the rotor command held. The state stays in registers between control steps, so
+// a launch moves one env's state, parameters and error accumulators once for K control steps.
 // State is structure of arrays, env index fastest: component c of env i is state[c * n + i],
 // components in kStateDim order (p xyz, v xyz, q wxyz, omega xyz, w 0..3).
 #pragma once
@@ -43,10 +45,21 @@ AB_HD_INLINE void store_state(T* s, int64_t n, int64_t i, const QuadState<T>& q)
   for (int k = 0; k < 4; ++k) s[(13 + k) * n + i] = q.w[k];
 }
 
+// Reference time of control step k of a launch that starts at t_ref: the one place this formula
+// is written (host code that needs the time of a control step calls it too). k = 0 is t_ref
+// itself, so a launch of one control step sees exactly the time it was given, as before K
+// existed (even for t_ref = -0 or a non-finite period).
+AB_HD_INLINE float control_step_time(float t_ref, int k, float control_period) {
+  return k == 0 ? t_ref : t_ref + float(k) * control_period;
+}
+
 // One launch body. `w_cmd_open` (4 x n SoA) replaces the controller when non-null. The
-// reference is `ref` for every env, or env i's own trajectory at time t_ref where `traj` is set.
-// err_max / err_sq accumulate the position error to the reference at the START of the launch
-// (per env; plain per-env writes, no reductions).
+// reference is `ref` for every env, or env i's own trajectory at control_step_time(t_ref, k,
+// control_period) for control step k where `traj` is set; K > 1 is meant only for `traj` (the
+// host rejects it otherwise: a fixed reference or command held for K control steps is not a
+// closed loop). err_max / err_sq accumulate the position error to the reference at the start of
+// each control step (per env, in registers across the K steps; plain per-env writes, no
+// reductions).
 struct QuadBatchStep {
   float* state;
   const QuadParams<float>* params;
@@ -61,26 +74,44 @@ struct QuadBatchStep {
   Integrator integ;
   TrajectoryBatchView traj{};
   float t_ref = 0.0f;
+  int control_steps = 1;        // K
+  float control_period = 0.0f;  // seconds between control steps (dt * substeps)
 
   AB_HD void operator()(int64_t i) const {
     const QuadParams<float> P = params[i];
     QuadState<float> s = load_state(state, n, i);
-    const FlatOutput<float> r = traj.empty() ? ref : traj.flat(i, t_ref);
-    float w_cmd[4];
-    if (w_cmd_open) {
-      for (int k = 0; k < 4; ++k) w_cmd[k] = w_cmd_open[k * n + i];
-    } else {
-      const ControlOut<float> c = se3_control(P, gains, s, r);
-      for (int k = 0; k < 4; ++k) w_cmd[k] = c.w_cmd[k];
+    float e_max = 0.0f, e_sq = 0.0f;
+    if (err_max) {
+      e_max = err_max[i];
+      e_sq = err_sq[i];
+    }
+    bool grew = false;  // err_max is written only where it grew, as one step always did
+    for (int step = 0; step < control_steps; ++step) {
+      const FlatOutput<float> r =
+          traj.empty() ? ref : traj.flat(i, control_step_time(t_ref, step, control_period));
+      float w_cmd[4];
+      if (w_cmd_open) {
+        for (int k = 0; k < 4; ++k) w_cmd[k] = w_cmd_open[k * n + i];
+      } else {
+        const ControlOut<float> c = se3_control(P, gains, s, r);
+        for (int k = 0; k < 4; ++k) w_cmd[k] = c.w_cmd[k];
+      }
+      if (err_max) {
+        const V3<float> e = s.p - r.p;
+        const float e2 = dot(e, e);
+        const float en = dsqrt(e2);
+        if (en > e_max) {
+          e_max = en;
+          grew = true;
+        }
+        e_sq = e_sq + e2;
+      }
+      for (int k = 0; k < substeps; ++k) s = integrate_step(P, s, w_cmd, dt, integ);
     }
     if (err_max) {
-      const V3<float> e = s.p - r.p;
-      const float e2 = dot(e, e);
-      const float en = dsqrt(e2);
-      if (en > err_max[i]) err_max[i] = en;
-      err_sq[i] = err_sq[i] + e2;
+      if (grew) err_max[i] = e_max;
+      err_sq[i] = e_sq;
     }
-    for (int k = 0; k < substeps; ++k) s = integrate_step(P, s, w_cmd, dt, integ);
     store_state(state, n, i, s);
   }
 };
