@@ -46,16 +46,20 @@ for entry in ${AEROBATCH_EXTRA_BENCHES:-}; do
   timeout "$limit" build-dev/bench/$b ${!args_var:-} --json "$out/$b.json" 2>&1 | tee "$out/$b.txt"
 done
 
-# Nsight Compute on one bench's kernels: AEROBATCH_NCU_BENCH=bench_render, AEROBATCH_NCU_ARGS,
-# AEROBATCH_NCU_KERNELS (a regex), AEROBATCH_NCU_COUNT (kernel launches profiled, default 3)
-if [ -n "${AEROBATCH_NCU_BENCH:-}" ] && command -v ncu >/dev/null; then
-  stage "ncu ${AEROBATCH_NCU_BENCH}"
-  timeout "${AEROBATCH_NCU_TIMEOUT:-240}" ncu --clock-control none --set full \
-    -k "regex:${AEROBATCH_NCU_KERNELS:-.}" -c "${AEROBATCH_NCU_COUNT:-3}" \
-    "build-dev/bench/${AEROBATCH_NCU_BENCH}" ${AEROBATCH_NCU_ARGS:-} --json "$out/ncu_bench.json" \
-    >"$out/ncu.txt" 2>&1
-  echo "ncu rc=$?"
-  grep -E "depth_|Duration|Memory Throughput|DRAM Throughput|L1/TEX Hit|L2 Hit|Achieved Occupancy|Registers Per|Compute \(SM\)" "$out/ncu.txt" | head -60
+# Nsight Compute: AEROBATCH_NCU="BENCH|ARGS|KERNEL_REGEX|LAUNCHES;..." profiles, per entry, that
+# many launches of the kernels matching the regex in one run of the bench (--set full)
+if [ -n "${AEROBATCH_NCU:-}" ] && command -v ncu >/dev/null; then
+  IFS=';' read -ra ncu_entries <<<"$AEROBATCH_NCU"
+  for entry in "${ncu_entries[@]}"; do
+    IFS='|' read -r nb nargs nregex ncount <<<"$entry"
+    stage "ncu $nb /$nregex/"
+    timeout "${AEROBATCH_NCU_TIMEOUT:-240}" ncu --clock-control none --set full \
+      -k "regex:${nregex:-.}" -c "${ncount:-3}" "build-dev/bench/$nb" $nargs \
+      --json "$out/ncu_$nb.json" >"$out/ncu_$nb.txt" 2>&1
+    echo "ncu rc=$?"
+    grep -E "^  [a-z_]+.*\(|Duration|Memory Throughput|DRAM Throughput|L1/TEX Hit|L2 Hit|Achieved Occupancy|Registers Per|Compute \(SM\) Th|Warp Cycles Per Issued|Issue Slots Busy" \
+      "$out/ncu_$nb.txt" | head -80
+  done
 fi
 
 # a probe for an MPI launcher on this machine (several ranks sharing one GPU, issue 6)
