@@ -12,6 +12,7 @@
 //    sweep runs on both CUDA kernels (a warp per plan, a thread per plan) and compares them.
 // Prints a table and writes --json.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -37,7 +38,10 @@ struct Edges {
   std::vector<int32_t> env;
 };
 
-Edges random_edges(int64_t n, int64_t worlds, const WorldSpec& spec) {
+// Edge i lies in world i % worlds (interleaved: neighbouring edges in different worlds, the
+// worst case for the caches) or, with per_world > 0, in world min(i / per_world, worlds - 1)
+// (grouped: a world's edges together, as a planner batch's checks of one env are).
+Edges random_edges(int64_t n, int64_t worlds, const WorldSpec& spec, int64_t per_world) {
   std::mt19937_64 g(42);
   const Vec3 lo = spec.low_m(), hi = spec.high_m();
   std::uniform_real_distribution<float> ux(lo.x, hi.x), uy(lo.y, hi.y), uz(lo.z, hi.z),
@@ -50,7 +54,7 @@ Edges random_edges(int64_t n, int64_t worlds, const WorldSpec& spec) {
     d = len > 0.0f ? d * (ul(g) / len) : d;
     e.a.push_back(a);
     e.b.push_back(a + d);
-    e.env.push_back(int32_t(i % worlds));
+    e.env.push_back(int32_t(per_world > 0 ? std::min(i / per_world, worlds - 1) : i % worlds));
   }
   return e;
 }
@@ -169,6 +173,7 @@ int main(int argc, char** argv) {
   bool skip_sweep = false;
   std::string gpu_sweep = "both";
   std::string kernels = "both";
+  std::string edge_order = "both";
   app.add_option("--edges", edges, "edges on the GPU");
   app.add_option("--cpu-edges", cpu_edges, "edges on the CPU baseline");
   app.add_option("--worlds", worlds, "dense-forest worlds the edges are spread over");
@@ -181,6 +186,9 @@ int main(int argc, char** argv) {
                  "GPU sweep forms: cells (a launch per map x planner), fused (a launch per map) "
                  "or both (default; compared run by run)")
       ->check(CLI::IsMember({"cells", "fused", "both"}));
+  app.add_option("--edge-order", edge_order,
+                 "edges interleaved over the worlds, grouped by world, or both (default)")
+      ->check(CLI::IsMember({"interleaved", "grouped", "both"}));
   app.add_option("--kernels", kernels,
                  "fused GPU sweep: warp (a warp per plan, the default kernel), thread (a thread "
                  "per plan) or both, compared run by run")
@@ -205,17 +213,16 @@ int main(int argc, char** argv) {
 
   std::printf("\nedge checks (random edges <= 2 m, %lld dense-forest worlds, clearance 0.35 m)\n",
               static_cast<long long>(worlds));
-  std::printf("%-8s %10s %10s %10s %10s %14s %10s %8s\n", "backend", "edges", "median ms", "min ms",
-              "max ms", "edges/s", "samples/e", "free");
+  std::printf("%-20s %10s %10s %10s %10s %14s %10s %8s\n", "backend, order", "edges", "median ms",
+              "min ms", "max ms", "edges/s", "samples/e", "free");
   nlohmann::json edge_json = nlohmann::json::array();
-  const Edges cpu_set = random_edges(cpu_edges, worlds, spec);
-  const EdgeBench cpu = bench_edges(Backend::kCpu, spec, worlds, cpu_set, reps);
-  auto row = [&](const char* name, int64_t n, const EdgeBench& r) {
+  auto row = [&](const std::string& name, const std::string& order, int64_t n, const EdgeBench& r) {
     const double rate = double(n) / (r.stats.median_ms * 1e-3);
-    std::printf("%-8s %10lld %10.3f %10.3f %10.3f %14.4g %10.2f %7.1f%%\n", name,
-                static_cast<long long>(n), r.stats.median_ms, r.stats.min_ms, r.stats.max_ms, rate,
-                r.samples_per_edge, 100.0 * r.free_fraction);
+    std::printf("%-20s %10lld %10.3f %10.3f %10.3f %14.4g %10.2f %7.1f%%\n",
+                (name + " " + order).c_str(), static_cast<long long>(n), r.stats.median_ms,
+                r.stats.min_ms, r.stats.max_ms, rate, r.samples_per_edge, 100.0 * r.free_fraction);
     edge_json.push_back({{"backend", name},
+                         {"order", order},
                          {"edges", n},
                          {"median_ms", r.stats.median_ms},
                          {"min_ms", r.stats.min_ms},
@@ -224,19 +231,25 @@ int main(int argc, char** argv) {
                          {"samples_per_edge", r.samples_per_edge},
                          {"free_fraction", r.free_fraction}});
   };
-  row("cpu", cpu_edges, cpu);
-  if (gpu) {
-    const Edges gpu_set = random_edges(edges, worlds, spec);
+  for (const std::string order : {"interleaved", "grouped"}) {
+    if (edge_order != "both" && edge_order != order) continue;
+    // the CPU's edges are the first of the GPU's (same stream, same world of each index)
+    const int64_t per_world = order == "grouped" ? (edges + worlds - 1) / worlds : 0;
+    const Edges cpu_set = random_edges(cpu_edges, worlds, spec, per_world);
+    const EdgeBench cpu = bench_edges(Backend::kCpu, spec, worlds, cpu_set, reps);
+    row("cpu", order, cpu_edges, cpu);
+    if (!gpu) continue;
+    const Edges gpu_set = random_edges(edges, worlds, spec, per_world);
     const EdgeBench g = bench_edges(Backend::kCuda, spec, worlds, gpu_set, reps);
-    row("cuda", edges, g);
+    row("cuda", order, edges, g);
     bool same = true;
     for (size_t i = 0; i < cpu_set.a.size() && same; ++i)
       same = g.results.free[i] == cpu.results.free[i] &&
              g.results.free_length_m[i] == cpu.results.free_length_m[i] &&
              g.results.samples[i] == cpu.results.samples[i];
-    std::printf("gpu == cpu bitwise on the first %lld edges: %s\n",
-                static_cast<long long>(cpu_edges), same ? "yes" : "NO");
-    out["edges_gpu_equals_cpu"] = same;
+    std::printf("gpu == cpu bitwise on the first %lld %s edges: %s\n",
+                static_cast<long long>(cpu_edges), order.c_str(), same ? "yes" : "NO");
+    out["edges_gpu_equals_cpu_" + order] = same;
     if (!same) rc = 1;
   }
   out["edge_checks"] = edge_json;
