@@ -255,9 +255,10 @@ AB_HD_INLINE Vec3 spheroid_point(const InformedFrame& f, float c, Vec3 u) {
 // Who runs one env's planner. SoloTeam: one thread (the CPU backend, the portable CUDA path).
 // A warp team (planners/rrt_warp.cu) splits the O(n) scans over the tree (nearest, near ball,
 // best rescan) across its lanes; every lane holds the same copy of the scalar state and runs the
-// same control flow, only the leader writes memory, and sync() orders those writes before other
-// lanes read them. Reductions are exact (min by value then index; ballot compaction in index
-// order), so a team's result is bitwise the solo one.
+// same control flow (so all lanes must read the same values: sync() separates every write from
+// the reads before and after it), and only the leader writes tree memory. Reductions are exact (min
+// by value then index; ballot compaction in index order), so a team's result is bitwise the solo
+// one.
 struct SoloTeam {
   AB_HD_INLINE int32_t lane() const { return 0; }
   AB_HD_INLINE int32_t size() const { return 1; }
@@ -370,6 +371,7 @@ struct RrtBody {
 
     for (int32_t it = 0; it < P.iterations; ++it) {
       if (P.stop_at_first && best >= 0) break;
+      team.sync();  // every lane is done reading what this iteration overwrites (near buffers)
       st.iterations = it + 1;
       // (1) sample
       const Philox4x32Counter blk = rs.draw4(pr.stream_index, draw++);
@@ -476,6 +478,7 @@ struct RrtBody {
       const int64_t o = base + id * ns;
       const Vec3 dg = x_new - goal;
       const bool new_in_goal = dot(dg, dg) <= tol * tol;
+      team.sync();
       if (lead) {
         T.x[o] = x_new.x;
         T.y[o] = x_new.y;
@@ -523,6 +526,7 @@ struct RrtBody {
             ev.cost = c;
             sink.push(ev_slot, &n_ev, ev);
           }
+          team.sync();  // every lane has read j's old cost
           if (lead) reparent(j, id, base, ns, c);
           team.sync();  // later near nodes may lie in j's subtree: read their new costs
           ++st.rewires;
