@@ -15,6 +15,8 @@
 // Table on stdout, JSON to --json.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -31,6 +33,9 @@
 #include "host/cuda_check.h"
 #include "host/device_info.h"
 #include "host/timer.h"
+#if AEROBATCH_WITH_CUDA
+#include "envs/sensors/depth_texture.h"
+#endif
 
 using namespace aerobatch;
 
@@ -87,6 +92,42 @@ RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_
   r.no_hit = double(no_hit) / n;
   r.max_steps = double(max_steps) / n;
   return r;
+}
+
+// The fast mode against the exact mode, ray by ray: rays whose status differs, and the absolute
+// depth difference over rays valid in both (mean, 99th percentile, largest).
+struct FastError {
+  double status_differs = 0, mean_abs_m = 0, p99_abs_m = 0, max_abs_m = 0;
+  int64_t both_valid = 0;
+};
+
+FastError fast_error(const std::vector<float>& exact_depth,
+                     const std::vector<uint8_t>& exact_status, const std::vector<float>& fast_depth,
+                     const std::vector<uint8_t>& fast_status) {
+  FastError e;
+  std::vector<float> diffs;
+  int64_t differs = 0;
+  double sum = 0;
+  for (size_t i = 0; i < exact_status.size(); ++i) {
+    if (exact_status[i] != fast_status[i]) {
+      ++differs;
+      continue;
+    }
+    if (exact_status[i] != kDepthValid) continue;
+    const float d = std::fabs(fast_depth[i] - exact_depth[i]);
+    diffs.push_back(d);
+    sum += d;
+    if (d > e.max_abs_m) e.max_abs_m = d;
+  }
+  e.status_differs = double(differs) / double(exact_status.size());
+  e.both_valid = int64_t(diffs.size());
+  if (!diffs.empty()) {
+    e.mean_abs_m = sum / double(diffs.size());
+    const size_t k = size_t(0.99 * double(diffs.size() - 1));
+    std::nth_element(diffs.begin(), diffs.begin() + k, diffs.end());
+    e.p99_abs_m = diffs[k];
+  }
+  return e;
 }
 
 template <class T>
@@ -209,6 +250,45 @@ int main(int argc, char** argv) {
       std::printf("%s chunked == tiled bitwise on all %lld rays: %s\n", wl.name.c_str(),
                   static_cast<long long>(f.rays), chunked_same ? "yes" : "NO");
       if (!chunked_same) rc = 1;
+#if AEROBATCH_WITH_CUDA
+      // the fast mode: the atlas built once (timed on the host clock), then renders
+      for (const DepthFieldPrecision prec :
+           {DepthFieldPrecision::kFloat, DepthFieldPrecision::kHalf}) {
+        const char* pname = prec == DepthFieldPrecision::kHalf ? "half" : "float";
+        const auto t0 = std::chrono::steady_clock::now();
+        const DepthTextureField atlas(f.batch.view(), prec);
+        const double build_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count();
+        DepthOutputs fo{f.depth.data(), f.status.data(), f.samples.data()};
+        f.depth.fill_bytes(0xFF);
+        f.status.fill_bytes(0xFF);
+        render_depth_fast(atlas, f.poses.data(), c, 0, 0, fo);
+        const std::vector<float> fd = f.depth.to_host();
+        const std::vector<uint8_t> fs = f.status.to_host();
+        const RayStats frs = ray_stats(fs, f.samples.to_host());
+        const Stats fast = time_reps(Backend::kCuda, reps, [&] {
+          render_depth_fast(atlas, f.poses.data(), c, 0, 0, DepthOutputs{f.depth.data()});
+        });
+        row(wl.name + " gpu fast texture " + pname + " " + std::to_string(wl.gpu_envs) + "x" + size,
+            fast, double(f.rays), double(wl.gpu_envs), frs);
+        const FastError fe = fast_error(gpu_depth, gpu_status, fd, fs);
+        std::printf(
+            "%s fast %s vs exact: atlas %.1f MB built in %.1f ms; status differs on %.4f%% "
+            "of rays; |depth diff| over %lld rays valid in both: mean %.2e m, p99 %.2e m, "
+            "max %.2e m\n",
+            wl.name.c_str(), pname, double(atlas.bytes()) / 1e6, build_ms,
+            100.0 * fe.status_differs, static_cast<long long>(fe.both_valid), fe.mean_abs_m,
+            fe.p99_abs_m, fe.max_abs_m);
+        out[wl.name]["fast_" + std::string(pname)] = {{"atlas_bytes", atlas.bytes()},
+                                                      {"atlas_build_ms", build_ms},
+                                                      {"status_differs", fe.status_differs},
+                                                      {"both_valid", fe.both_valid},
+                                                      {"mean_abs_m", fe.mean_abs_m},
+                                                      {"p99_abs_m", fe.p99_abs_m},
+                                                      {"max_abs_m", fe.max_abs_m}};
+      }
+#endif
       const Stats portable =
           time_reps(Backend::kCuda, reps, [&] { f.render(c, DepthKernel::kPortable, false); });
       row(wl.name + " gpu portable " + std::to_string(wl.gpu_envs) + "x" + size, portable,

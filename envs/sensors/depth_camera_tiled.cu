@@ -11,6 +11,7 @@
 #include <cuda_runtime.h>
 
 #include "envs/sensors/depth_camera.h"
+#include "envs/sensors/depth_tiles.cuh"
 #include "host/cuda_check.h"
 #include "host/parallel_for.h"
 #include "kernels/trace/esdf_field.h"
@@ -19,7 +20,7 @@ namespace aerobatch {
 
 namespace {
 
-constexpr int kTileW = 8, kTileH = 4;  // one warp
+using namespace depth_tiles;
 constexpr int kWarpsPerBlock = 4;
 
 struct LdgLoad {
@@ -32,29 +33,12 @@ struct LdgLoad {
   }
 };
 
-// One warp renders tile `tile` (of all images, in order) of 8 x 4 pixels.
-__device__ __forceinline__ void render_tile(const EsdfBatchView& field, const Vec3& box_lo_m,
-                                            const Vec3& box_hi_m, const float* __restrict__ poses,
-                                            const DepthRenderParams& params,
-                                            const DepthOutputs& out, int32_t tiles_x,
-                                            int32_t tiles_per_image, int64_t image, int32_t t) {
-  const int lane = int(threadIdx.x);
-  const int du = lane % kTileW, dv = lane / kTileW;
-  const int32_t ty = t / tiles_x, tx = t - ty * tiles_x;
-  const int32_t u = tx * kTileW + du, v = ty * kTileH + dv;
-  if (u >= params.width || v >= params.height) return;
-  const int64_t env = image / params.cameras;
-  const int32_t cam = int32_t(image - env * params.cameras);
-  const float* q = poses + env * 7;
-  const RigidTransform T_world_body = pose_from_floats(
-      __ldg(q), __ldg(q + 1), __ldg(q + 2), __ldg(q + 3), __ldg(q + 4), __ldg(q + 5), __ldg(q + 6));
-  const DepthPixel px = render_depth_pixel(esdf_env_field<LdgLoad>(field, env), box_lo_m, box_hi_m,
-                                           T_world_body, params, env, cam, u, v);
-  const int64_t ray = (image * params.height + v) * params.width + u;
-  out.depth_m[ray] = px.value_m;
-  if (out.status) out.status[ray] = px.status;
-  if (out.samples) out.samples[ray] = px.samples;
-}
+struct ExactFieldOf {
+  EsdfBatchView field;
+  __device__ __forceinline__ EsdfEnvField<LdgLoad> operator()(int64_t env) const {
+    return esdf_env_field<LdgLoad>(field, env);
+  }
+};
 
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_tiled_kernel(EsdfBatchView field, Vec3 box_lo_m, Vec3 box_hi_m,
@@ -64,30 +48,19 @@ __global__ void __launch_bounds__(32 * kWarpsPerBlock)
   for (int64_t tile = int64_t(blockIdx.x) * kWarpsPerBlock + threadIdx.y; tile < n_tiles;
        tile += stride) {
     const int64_t image = tile / tiles_per_image;
-    render_tile(field, box_lo_m, box_hi_m, poses, params, out, tiles_x, tiles_per_image, image,
+    render_tile(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, tiles_x, image,
                 int32_t(tile - image * tiles_per_image));
   }
 }
 
-// A block renders a chunk of kChunkTiles consecutive tiles of one image, so that the rays of one
-// env meet in one SM's L1 instead of spreading over a few dozen SMs (a 64 x 48 image, 96 tiles,
-// is one chunk). Launched with the L1 carveout at its largest: the kernel uses no shared memory.
-constexpr int kChunkWarps = 8;
-constexpr int kChunkTiles = 96;
-
+// One env's rays in one SM's L1 instead of spread over a few dozen SMs (a 64 x 48 image is one
+// chunk); launched with the L1 carveout at its largest: the kernel uses no shared memory.
 __global__ void __launch_bounds__(32 * kChunkWarps)
     depth_chunk_kernel(EsdfBatchView field, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
-                       int32_t tiles_x, int32_t tiles_per_image, int32_t chunks_per_image,
-                       int64_t n_chunks) {
-  for (int64_t chunk = blockIdx.x; chunk < n_chunks; chunk += gridDim.x) {
-    const int64_t image = chunk / chunks_per_image;
-    const int32_t first = int32_t(chunk - image * chunks_per_image) * kChunkTiles;
-    const int32_t end = min(first + kChunkTiles, tiles_per_image);
-    for (int32_t t = first + int32_t(threadIdx.y); t < end; t += kChunkWarps)
-      render_tile(field, box_lo_m, box_hi_m, poses, params, out, tiles_x, tiles_per_image, image,
-                  t);
-  }
+                       TileGrid g) {
+  render_chunks(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, g.tiles_x,
+                g.tiles_per_image, g.chunks_per_image, g.n_chunks);
 }
 
 }  // namespace
@@ -97,12 +70,8 @@ namespace detail {
 void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
                              const DepthRenderParams& params, const DepthOutputs& out,
                              bool chunked) {
-  const int32_t tiles_x = (params.width + kTileW - 1) / kTileW;
-  const int32_t tiles_y = (params.height + kTileH - 1) / kTileH;
-  const int32_t tiles_per_image = tiles_x * tiles_y;
-  const int64_t images = field.n_envs * params.cameras;
-  const int64_t n_tiles = images * int64_t(tiles_per_image);
-  if (n_tiles <= 0) return;
+  const TileGrid g = tile_grid(params, field.n_envs);
+  if (g.n_tiles <= 0) return;
   // enough blocks to fill the device a few times over; the loops stride over the rest
   const int64_t limit = int64_t(cuda_grid_size_limit()) * 2;
   if (chunked) {
@@ -112,18 +81,16 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
       return true;
     }();
     (void)carveout_set;
-    const int32_t chunks_per_image = (tiles_per_image + kChunkTiles - 1) / kChunkTiles;
-    const int64_t n_chunks = images * chunks_per_image;
-    const int blocks = int(n_chunks < limit ? n_chunks : limit);
-    depth_chunk_kernel<<<blocks, dim3(32, kChunkWarps)>>>(
-        field, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params, out,
-        tiles_x, tiles_per_image, chunks_per_image, n_chunks);
+    const int blocks = int(g.n_chunks < limit ? g.n_chunks : limit);
+    depth_chunk_kernel<<<blocks, dim3(32, kChunkWarps)>>>(field, grid_centres_low_m(field),
+                                                          grid_centres_high_m(field),
+                                                          poses_world_body, params, out, g);
   } else {
-    const int64_t blocks_needed = (n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
+    const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
     const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
     depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(
         field, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params, out,
-        tiles_x, tiles_per_image, n_tiles);
+        g.tiles_x, g.tiles_per_image, g.n_tiles);
   }
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
