@@ -94,6 +94,7 @@ RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_
   return r;
 }
 
+#if AEROBATCH_WITH_CUDA
 // The fast mode against the exact mode, ray by ray: rays whose status differs, and the absolute
 // depth difference over rays valid in both (mean, 99th percentile, largest).
 struct FastError {
@@ -129,6 +130,8 @@ FastError fast_error(const std::vector<float>& exact_depth,
   }
   return e;
 }
+
+#endif
 
 template <class T>
 bool same_prefix(const std::vector<T>& a, const std::vector<T>& b, size_t n) {
@@ -242,10 +245,14 @@ int main(int argc, char** argv) {
           time_reps(Backend::kCuda, reps, [&] { f.render(c, DepthKernel::kChunked, false); });
       row(wl.name + " gpu chunked " + std::to_string(wl.gpu_envs) + "x" + size, chunked,
           double(f.rays), double(wl.gpu_envs), rs);
+      // the frames' current images against the tiled kernel's, bit for bit
+      const auto same_as_tiled = [&] {
+        return same_prefix(gpu_depth, f.depth.to_host(), gpu_depth.size()) &&
+               same_prefix(gpu_status, f.status.to_host(), gpu_status.size()) &&
+               same_prefix(gpu_samples, f.samples.to_host(), gpu_samples.size());
+      };
       f.render(c, DepthKernel::kChunked, true);
-      const bool chunked_same = same_prefix(gpu_depth, f.depth.to_host(), gpu_depth.size()) &&
-                                same_prefix(gpu_status, f.status.to_host(), gpu_status.size()) &&
-                                same_prefix(gpu_samples, f.samples.to_host(), gpu_samples.size());
+      const bool chunked_same = same_as_tiled();
       out[wl.name]["chunked_equals_tiled"] = chunked_same;
       std::printf("%s chunked == tiled bitwise on all %lld rays: %s\n", wl.name.c_str(),
                   static_cast<long long>(f.rays), chunked_same ? "yes" : "NO");
@@ -294,9 +301,7 @@ int main(int argc, char** argv) {
       row(wl.name + " gpu portable " + std::to_string(wl.gpu_envs) + "x" + size, portable,
           double(f.rays), double(wl.gpu_envs), rs);
       f.render(c, DepthKernel::kPortable, true);
-      const bool same = same_prefix(gpu_depth, f.depth.to_host(), gpu_depth.size()) &&
-                        same_prefix(gpu_status, f.status.to_host(), gpu_status.size()) &&
-                        same_prefix(gpu_samples, f.samples.to_host(), gpu_samples.size());
+      const bool same = same_as_tiled();
       out[wl.name]["tiled_equals_portable"] = same;
       std::printf("%s tiled == portable bitwise on all %lld rays: %s\n", wl.name.c_str(),
                   static_cast<long long>(f.rays), same ? "yes" : "NO");

@@ -19,6 +19,7 @@
 #include "kernels/core/sampling.h"
 #include "planners/trajectory/min_snap.h"
 #include "tests/support/backends.h"
+#include "tests/support/random_trajectory.h"
 
 namespace aerobatch {
 namespace {
@@ -26,20 +27,8 @@ namespace {
 constexpr int64_t kEnvs = 37;
 constexpr float kDt = 0.002f;
 
-// A random walk of `points` waypoints (steps of 1 to 2 m) from (0, 0, 1.5), with yaw.
 MinSnapTrajectory random_trajectory(uint64_t seed, int points) {
-  const RandomStream rng{seed, 0x524F4C4Cu};  // "ROLL"
-  std::vector<std::array<double, 3>> wp{{0.0, 0.0, 1.5}};
-  std::vector<double> yaw{0.0};
-  for (int k = 1; k < points; ++k) {
-    const Philox4x32Counter bits = rng.draw4(0, uint32_t(k));
-    float u[4];
-    for (int j = 0; j < 4; ++j) u[j] = uniform_float(bits.v[j]);
-    const std::array<double, 3>& p = wp.back();
-    wp.push_back({p[0] + 1.0 + u[0], p[1] + 2.0 * u[1] - 1.0, p[2] + 0.6 * u[2] - 0.3});
-    yaw.push_back(yaw.back() + 1.5 * u[3] - 0.75);
-  }
-  return min_snap_through(wp, yaw, 1.0, 1.0);
+  return testing::random_trajectory(seed, points, 0x524F4C4Cu);  // "ROLL"
 }
 
 // The envs of one scenario: randomised parameters, a trajectory of 2 to 6 waypoints each, and a
