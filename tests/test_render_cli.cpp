@@ -32,8 +32,8 @@ using testing::read_text;
 class RenderCli : public testing::CliFixture {
  protected:
   // the project's failure contract, with the render command's stricter one-line form
-  void expect_error(const std::vector<std::string>& args, const std::string& field,
-                    bool expect_got = true) {
+  testing::CliRun expect_error(const std::vector<std::string>& args, const std::string& field,
+                               bool expect_got = true) {
     const testing::CliRun r = expect_failure(args, field);
     SCOPED_TRACE(r.command);
     EXPECT_EQ(r.exit_code, 2);
@@ -41,6 +41,7 @@ class RenderCli : public testing::CliFixture {
       EXPECT_EQ(r.err.rfind("error: " + field + ": got ", 0), 0u) << r.err;
       EXPECT_NE(r.err.find("; allowed: "), std::string::npos) << r.err;
     }
+    return r;
   }
 };
 
@@ -272,6 +273,84 @@ TEST_F(RenderCli, SeveralCamerasFirstSlicesAndExplicitPosesAgree) {
                            n2 = floats(read_out(out("n2.npy")));
   EXPECT_EQ(std::memcmp(n1.data(), n2.data(), n1.size() * 4), 0);
   EXPECT_NE(std::memcmp(n1.data(), f1.data(), n1.size() * 4), 0);
+}
+
+TEST_F(RenderCli, FastModeIsRefusedUnknownOrWithoutTheCudaBackend) {
+  const std::string x = out("d.npy");
+  const std::vector<std::string> base = base_args(x);
+  // an unknown mode, on any backend
+  for (const char* m : {"fp16", "", "on", "OFF", "half,float"})
+    for (const char* b : {"cpu", "auto"}) {
+      const CliRun r = expect_error(with(base, {"--backend", b, "--fast", m}), "--fast");
+      EXPECT_EQ(r.err,
+                std::string("error: --fast: got '") + m + "'; allowed: off, float or half\n");
+    }
+  // float or half with a backend that is not cuda: --backend cpu, or auto where it means cpu
+  std::vector<std::string> backends = {"cpu"};
+  if (!cuda_available()) backends.push_back("auto");
+  for (const std::string& b : backends)
+    for (const char* m : {"half", "float"}) {
+      const std::vector<std::string> args = with(base, {"--backend", b, "--fast", m});
+      const CliRun r = run(args);
+      SCOPED_TRACE(r.command);
+      EXPECT_NE(r.exit_code, 0);
+      EXPECT_NE(r.err.find("--fast"), std::string::npos) << r.err;
+      EXPECT_FALSE(fs::exists(x));
+      EXPECT_FALSE(fs::exists(out("d.json")));
+      // and the whole contract: exit 2, one line, nothing (no temporary either) in out/
+      const CliRun again = expect_error(args, "--fast");
+      EXPECT_NE(again.err.find("the fast mode needs the cuda backend"), std::string::npos)
+          << again.err;
+    }
+  // refused before any output is touched, --png included
+  expect_error(with(base, {"--backend", "cpu", "--fast", "half", "--png", out("img")}), "--fast");
+  // the help says what it is
+  const CliRun help = run({"render", "--help"});
+  EXPECT_EQ(help.exit_code, 0) << help.err;
+  EXPECT_NE(help.out.find("--fast"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("CUDA only"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("bench/RESULTS.md"), std::string::npos) << help.out;
+}
+
+TEST_F(RenderCli, FastOffIsTheDefaultExactMode) {
+  const std::vector<std::string> common = {
+      "render", "--family", "forest", "--count", "3",  "--seed",    "2",     "--width",
+      "24",     "--height", "16",     "--hfov",  "90", "--cameras", "0,120", "--quiet"};
+  ASSERT_EQ(run(with(common, {"--out", out("plain.npy")})).exit_code, 0);
+  const CliRun off = run(with(common, {"--fast", "off", "--out", out("off.npy")}));
+  ASSERT_EQ(off.exit_code, 0) << off.err;
+  const std::string plain = read_text(out("plain.npy"));
+  ASSERT_GT(plain.size(), 3u * 2 * 16 * 24 * 4);
+  EXPECT_TRUE(plain == read_text(out("off.npy")));
+  EXPECT_EQ(read_text(out("plain.json")), read_text(out("off.json")));
+  const nlohmann::json doc = nlohmann::json::parse(read_text(out("off.json")));
+  EXPECT_EQ(doc["depth_mode"], "exact");
+}
+
+TEST_F(RenderCli, FastModeRendersOnTheCudaBackend) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
+  for (const std::string m : {"half", "float"}) {
+    SCOPED_TRACE(m);
+    const std::string x = out("fast_" + m + ".npy");
+    const CliRun r =
+        run({"render", "--family", "forest", "--count", "3", "--width", "32", "--height", "24",
+             "--hfov", "90", "--max-range", "15", "--backend", "cuda", "--fast", m, "--out", x});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("fast-" + m), std::string::npos) << r.out;
+    const NpyArray a = read_out(x);
+    EXPECT_EQ(a.dtype, NpyDtype::kFloat32);
+    EXPECT_EQ(a.shape, (std::vector<int64_t>{3, 24, 32}));
+    int64_t valid = 0;
+    for (float d : floats(a)) {
+      ASSERT_TRUE(std::isfinite(d));
+      ASSERT_TRUE(d == 0.0f || (d > 0.0f && d <= 15.0f)) << d;
+      valid += d > 0.0f;
+    }
+    EXPECT_GT(valid, 3 * 24 * 32 / 2);
+    const nlohmann::json doc = nlohmann::json::parse(read_text(out("fast_" + m + ".json")));
+    EXPECT_EQ(doc["depth_mode"], "fast-" + m);
+    EXPECT_EQ(doc["shape"], nlohmann::json::array({3, 24, 32}));
+  }
 }
 
 }  // namespace

@@ -18,6 +18,9 @@
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
+#if AEROBATCH_WITH_CUDA
+#include "envs/sensors/depth_texture.h"
+#endif
 #include "envs/world_batch.h"
 #include "envs/world_export.h"
 #include "host/atomic_file.h"
@@ -42,9 +45,41 @@ struct RenderArgs {
   std::string cameras = "0";
   std::string noise_sigma = "0", noise_growth = "0", dropout = "0", quantisation = "0";
   std::string noise_seed = "0", frame = "0";
-  std::string backend = "auto", png, out;
+  std::string backend = "auto", fast = "off", png, out;
   bool quiet = false;
 };
+
+// --fast: the exact mode (the default) or the CUDA-only fast mode's texel precision
+// (envs/sensors/depth_texture.h).
+enum class DepthMode { kExact, kFastFloat, kFastHalf };
+
+const char* depth_mode_name(DepthMode m) {
+  return m == DepthMode::kFastFloat ? "fast-float"
+                                    : (m == DepthMode::kFastHalf ? "fast-half" : "exact");
+}
+
+// ", fast-half" in the summary line; nothing for the exact mode (its line is unchanged)
+std::string mode_note(DepthMode m) {
+  return m == DepthMode::kExact ? std::string() : std::string(", ") + depth_mode_name(m);
+}
+
+// --fast MODE on the resolved backend: off always; float or half only on the cuda backend.
+DepthMode parse_fast(const std::string& text, Backend backend, const std::string& backend_text) {
+  if (text == "off") return DepthMode::kExact;
+  if (text != "float" && text != "half")
+    throw InputError("--fast", quoted(text), "off, float or half");
+  if (!AEROBATCH_WITH_CUDA)
+    throw InputError(
+        "--fast", quoted(text),
+        "off (this build has no CUDA backend, and the fast mode needs the cuda backend)");
+  if (backend != Backend::kCuda)
+    throw InputError("--fast", quoted(text),
+                     backend_text == "auto"
+                         ? "off with the cpu backend (--backend auto found no CUDA device; the "
+                           "fast mode needs the cuda backend)"
+                         : "off with the cpu backend (the fast mode needs the cuda backend)");
+  return text == "half" ? DepthMode::kFastHalf : DepthMode::kFastFloat;
+}
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -157,6 +192,7 @@ struct RenderJob {
   PinholeIntrinsics k;
   uint32_t frame = 0;
   Backend backend = Backend::kCpu;
+  DepthMode mode = DepthMode::kExact;
   int cams = 0;
   int64_t pixels_per_env = 0;
   std::string request;  // --count in the user's words, for memory errors
@@ -233,6 +269,7 @@ RenderJob parse_render(const RenderArgs& a) {
   j.k = k;
   j.frame = frame;
   j.backend = parse_backend(a.backend);
+  j.mode = parse_fast(a.fast, j.backend, a.backend);
   j.cams = int(config.cameras.size());
   j.pixels_per_env = int64_t(j.cams) * width * height;
   j.request =
@@ -260,6 +297,7 @@ nlohmann::json render_doc(const RenderArgs& a, const RenderJob& j,
   doc["units"] = "m";
   doc["measure"] =
       a.measure == "range" ? "range along the pixel's ray" : "depth along the optical axis";
+  doc["depth_mode"] = depth_mode_name(j.mode);
   doc["no_return_value"] = kDepthNoReturn;
   doc["no_return_means"] =
       "no surface within [min_range, max_range] inside the grid, camera inside an obstacle, "
@@ -292,6 +330,40 @@ nlohmann::json render_doc(const RenderArgs& a, const RenderJob& j,
   return doc;
 }
 
+// Renders every camera of every env of `batch` (poses_world_body: (batch.size(), 7) on its
+// backend; env e keyed as env first + e) into `out` in the job's mode, and returns the render's
+// milliseconds. The fast mode first copies the batch's field into its texture atlas (not timed,
+// as in bench_render), after checking that the atlas and its staging copy fit (`request` names
+// the batch in the user's words).
+double render_batch(const RenderJob& j, const WorldBatch& batch, const float* poses_world_body,
+                    uint64_t first, const DepthOutputs& out, const std::string& request) {
+  Timer timer(j.backend);
+  if (j.mode == DepthMode::kExact) {
+    timer.start();
+    render_depth(j.backend, batch.view(), poses_world_body, j.config, first, j.frame, out);
+    return timer.stop_ms();
+  }
+#if AEROBATCH_WITH_CUDA
+  // the atlas and its staging copy; tiles_x * tiles_y < n + tiles_x (<= n + sqrt(n) + 1)
+  const uint64_t n = uint64_t(batch.size());
+  const uint64_t tiles = n + uint64_t(std::ceil(std::sqrt(double(n)))) + 1u;
+  const uint64_t texel_bytes = j.mode == DepthMode::kFastHalf ? 2u : 4u;
+  require_memory(j.backend,
+                 checked_mul(tiles, uint64_t(batch.view().shape.voxels()) * texel_bytes * 2u,
+                             "--count", request),
+                 "--count", request);
+  const DepthTextureField atlas(batch.view(), j.mode == DepthMode::kFastHalf
+                                                  ? DepthFieldPrecision::kHalf
+                                                  : DepthFieldPrecision::kFloat);
+  timer.start();
+  render_depth_fast(atlas, poses_world_body, j.config, first, j.frame, out);
+  return timer.stop_ms();
+#else
+  (void)request;
+  throw std::logic_error("render: the fast mode in a build without CUDA");  // parse_fast refuses
+#endif
+}
+
 void run_render(const RenderArgs& a) {
   // validate everything before any expensive work
   const RenderJob job = parse_render(a);
@@ -300,15 +372,12 @@ void run_render(const RenderArgs& a) {
   const uint64_t first = job.selection.first;
   const int32_t width = job.width, height = job.height;
   const double hfov_deg = job.hfov_deg, min_range = job.min_range, max_range = job.max_range;
-  const DepthRenderConfig& config = job.config;
-  const uint32_t frame = job.frame;
-  const Backend backend = parse_backend(a.backend);
+  const Backend backend = job.backend;
   check_tensor_output(a.out);
   if (!a.png.empty()) check_writable_output("--png", png_path(a.png, first));
-  const int cams = int(config.cameras.size());
-  const int64_t pixels_per_env = int64_t(cams) * width * height;
-  const std::string request =
-      "--count " + a.world.count + " at " + std::to_string(pixels_per_env) + " pixels per env";
+  const int cams = job.cams;
+  const int64_t pixels_per_env = job.pixels_per_env;
+  const std::string& request = job.request;
   // the host copy of the depth tensor and its status codes
   require_memory(Backend::kCpu,
                  checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u, "--count", request),
@@ -328,10 +397,7 @@ void run_render(const RenderArgs& a) {
   DepthOutputs outputs;
   outputs.depth_m = d_depth.data();
   outputs.status = d_status.data();
-  Timer timer(backend);
-  timer.start();
-  render_depth(backend, batch.view(), d_poses.data(), config, first, frame, outputs);
-  const double render_ms = timer.stop_ms();
+  const double render_ms = render_batch(job, batch, d_poses.data(), first, outputs, request);
   const std::vector<float> depth = d_depth.to_host();
   const std::vector<uint8_t> status = d_status.to_host();
 
@@ -369,9 +435,10 @@ void run_render(const RenderArgs& a) {
 
   if (!a.quiet) {
     const double rays = double(count) * double(pixels_per_env);
-    std::printf("rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s) on %s\n",
+    std::printf("rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s%s) on %s\n",
                 static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
                 cams, cams == 1 ? "" : "s", width, height, hfov_deg, a.measure.c_str(),
+                mode_note(job.mode).c_str(),
                 describe_backend_location(backend == Backend::kCuda).c_str());
     std::printf(
         "  render %.3f ms (%.1f M rays/s; single run, includes first-call costs; bench/ "
@@ -452,11 +519,8 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         DepthOutputs outputs;
         outputs.depth_m = d_depth.data();
         outputs.status = d_status.data();
-        Timer timer(backend);
-        timer.start();
-        render_depth(backend, batch.view(), d_poses.data(), job->config, first, job->frame,
-                     outputs);
-        const double ms = timer.stop_ms();
+        const double ms =
+            render_batch(*job, batch, d_poses.data(), first, outputs, share_request(r));
         res.data = d_depth.to_host();
         int64_t counts[8] = {0};
         for (uint8_t st : d_status.to_host()) ++counts[st < 8 ? st : 7];
@@ -504,11 +568,11 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
   if (!a.quiet) {
     const double rays = double(count) * double(pixels_per_env);
     std::printf(
-        "rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s) on %d MPI ranks, "
+        "rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s%s) on %d MPI ranks, "
         "rank 0 on %s\n",
         static_cast<long long>(count), family_name(job->selection.spec.family),
         count == 1 ? "" : "s", job->cams, job->cams == 1 ? "" : "s", job->width, job->height,
-        job->hfov_deg, a.measure.c_str(), ranks.size(),
+        job->hfov_deg, a.measure.c_str(), mode_note(job->mode).c_str(), ranks.size(),
         describe_backend_location(job->backend == Backend::kCuda).c_str());
     std::printf("  render %.3f ms (the slowest rank's; %.1f M rays/s; single run)\n", render_ms,
                 rays / (render_ms * 1e3));
@@ -545,6 +609,10 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--noise-seed", args->noise_seed, "noise seed, 64-bit (0)");
   cmd->add_option("--frame", args->frame, "frame number keying the noise, 32-bit (0)");
   cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
+  cmd->add_option("--fast", args->fast,
+                  "off (default: the exact mode), float or half: the opt-in fast mode (texture "
+                  "atlas, hardware trilinear filtering), CUDA only; its error against the exact "
+                  "mode is in bench/RESULTS.md");
   cmd->add_option("--png", args->png,
                   "write PREFIX_WWWWWW.png per env (W = world index): cameras side by side, near "
                   "red, far blue, no return black");
