@@ -31,7 +31,8 @@ echo "ctest rc=$?"; tail -5 "$out/ctest.log"
 
 stage bench
 # the headline workload (4096 dense-forest worlds of 80x80x24), then other families for contrast
-build-dev/bench/bench_esdf --json "$out/bench_esdf.json" 2>&1 | tee "$out/bench_esdf.txt"
+[ -z "${AEROBATCH_SKIP_ESDF:-}" ] &&
+  build-dev/bench/bench_esdf --json "$out/bench_esdf.json" 2>&1 | tee "$out/bench_esdf.txt"
 for fam in ${AEROBATCH_ESDF_FAMILIES-empty maze boxes}; do
   build-dev/bench/bench_esdf --family $fam --reps 10 --cpu-count 16 --json "$out/bench_esdf_$fam.json" \
     2>&1 | grep -E "gpu|==" | sed "s/^/$fam: /"
