@@ -19,7 +19,10 @@ stage configure
 cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release $prefix \
   >"$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
 stage build
-cmake --build build-dev -j"$(nproc)" >"$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
+# AEROBATCH_BUILD_TARGETS: only these targets (a short call), else everything
+targets=""
+for t in ${AEROBATCH_BUILD_TARGETS:-}; do targets="$targets --target $t"; done
+cmake --build build-dev -j"$(nproc)" $targets >"$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$out/gpu.txt"
 
 stage tests
