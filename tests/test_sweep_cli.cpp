@@ -1,5 +1,5 @@
 // aerobatch sweep: the OMPL benchmark logs (read back by an independent parser of OMPL's log
-// grammar and checked against runs.jsonl), --config, family maps, the progress bar.
+// grammar and checked against runs.jsonl), --config, family maps, the progress bar, --near.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -470,6 +470,195 @@ TEST_F(SweepCli, MapBatchesGiveTheRecordsOfCellBatches) {
   std::vector<std::string> bad = args;
   bad.insert(bad.end(), {"--batch", "planner", "--out", out("bad")});
   expect_failure(bad, "--batch");
+}
+
+// --near k-nearest: every rewiring run plans with the k(n) nearest nodes, exactly as `aerobatch
+// plan --k-nearest` plans the same seed, and not as the ball does; the mode is in every record,
+// in summary.json and in the OMPL log.
+TEST_F(SweepCli, NearKNearestPlansAsPlanDoes) {
+  const std::vector<std::string> args = {"sweep",   "--maps",    "empty", "--planners",
+                                         "rrtstar", "--seeds",   "5:8",   "--iters",
+                                         "300",     "--backend", "cpu",   "--quiet"};
+  std::vector<std::string> knn = args, ball = args;
+  knn.insert(knn.end(), {"--near", "k-nearest", "--out", out("knn")});
+  ball.insert(ball.end(), {"--out", out("ball")});
+  for (const auto& a : {knn, ball}) {
+    const testing::CliRun r = run(a);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const std::vector<nlohmann::json> k = read_runs(out("knn") + "/runs.jsonl");
+  const std::vector<nlohmann::json> b = read_runs(out("ball") + "/runs.jsonl");
+  ASSERT_EQ(k.size(), 3u);
+  ASSERT_EQ(b.size(), 3u);
+  int differ = 0;
+  for (size_t i = 0; i < k.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(k[i]["near"], "k-nearest");
+    EXPECT_EQ(b[i]["near"], "ball");
+    ASSERT_EQ(k[i]["seed"], b[i]["seed"]);
+    ASSERT_TRUE(k[i]["success"].get<bool>());  // every seed solves the empty map in 300
+    const std::string seed = std::to_string(k[i]["seed"].get<uint64_t>());
+    const testing::CliRun one =
+        run({"plan", "--map", "empty", "--planner", "rrtstar", "--seed", seed, "--iters", "300",
+             "--k-nearest", "--backend", "cpu", "--quiet", "--out", out("one.json")});
+    ASSERT_EQ(one.exit_code, 0) << one.err;
+    const nlohmann::json alone = nlohmann::json::parse(testing::read_text(out("one.json")));
+    std::filesystem::remove(out("one.json"));
+    EXPECT_EQ(k[i]["cost"], alone["cost"]);
+    EXPECT_EQ(k[i]["path"], alone["path"]);
+    EXPECT_EQ(k[i]["rewires"], alone["rewires"]);
+    EXPECT_EQ(k[i]["distance_queries"], alone["distance_queries"]);
+    differ += k[i]["cost"] != b[i]["cost"];
+  }
+  EXPECT_GT(differ, 0) << "--near k-nearest planned as the ball does";
+  const nlohmann::json s = nlohmann::json::parse(testing::read_text(out("knn") + "/summary.json"));
+  EXPECT_EQ(s["near"], "k-nearest");
+  EXPECT_NEAR(s["k_scale"].get<double>(), 1.1, 1e-6);
+  const nlohmann::json sb =
+      nlohmann::json::parse(testing::read_text(out("ball") + "/summary.json"));
+  EXPECT_EQ(sb["near"], "ball");
+  // the log: the setup names the mode, the planner's parameters say it (OMPL's use_k_nearest)
+  const std::string klog = testing::read_text(out("knn") + "/empty.log");
+  const std::string blog = testing::read_text(out("ball") + "/empty.log");
+  EXPECT_NE(klog.find("--near k-nearest --k-scale 1.1"), std::string::npos) << klog;
+  EXPECT_NE(klog.find("\nuse_k_nearest = 1\n"), std::string::npos) << klog;
+  EXPECT_NE(klog.find("\nk_scale = 1.1\n"), std::string::npos) << klog;
+  EXPECT_NE(blog.find("\nuse_k_nearest = 0\n"), std::string::npos) << blog;
+  const LogExperiment e = parse_ompl_log(klog);
+  ASSERT_EQ(e.planners.size(), 1u);
+  EXPECT_EQ(e.planners[0].runs.size(), 3u);
+}
+
+TEST_F(SweepCli, BadNearOrKScaleIsRefusedBeforeAnyOutput) {
+  const testing::CliRun r = expect_failure(
+      {"sweep", "--maps", "empty", "--near", "foo", "--backend", "cpu", "--out", out("d")},
+      "--near");
+  EXPECT_NE(r.err.find("'foo'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ball or k-nearest"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out("d")));
+  for (const char* bad : {"1", "0.5", "1001", "x", "-2", ""}) {
+    const testing::CliRun k = expect_failure(
+        {"sweep", "--maps", "empty", "--k-scale", bad, "--backend", "cpu", "--out", out("d")},
+        "--k-scale");
+    EXPECT_NE(k.err.find("> 1 and <= 1000"), std::string::npos) << k.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out("d")));
+}
+
+// --resume refuses the runs of another near set, naming --near; runs without the field (written
+// before it existed) are ball runs.
+TEST_F(SweepCli, ResumeRefusesAnotherNearSet) {
+  const std::string dir = out("r");
+  const std::vector<std::string> args = {"sweep",   "--maps",  "empty", "--planners",
+                                         "rrtstar", "--iters", "200",   "--backend",
+                                         "cpu",     "--quiet", "--out", dir};
+  std::vector<std::string> two = args;
+  two.insert(two.end(), {"--seeds", "0:2"});
+  const testing::CliRun first = run(two);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const std::string before = testing::read_text(dir + "/runs.jsonl");
+  std::vector<std::string> knn = args;
+  knn.insert(knn.end(), {"--seeds", "0:3", "--near", "k-nearest", "--resume"});
+  const testing::CliRun refused = run(knn);
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_EQ(refused.err.rfind("error: --near", 0), 0u) << refused.err;
+  EXPECT_EQ(refused.err.find('\n'), refused.err.size() - 1) << refused.err;
+  EXPECT_NE(refused.err.find("(ball)"), std::string::npos) << refused.err;
+  EXPECT_EQ(testing::read_text(dir + "/runs.jsonl"), before);
+
+  // an old runs.jsonl: no "near"; it resumes as ball and is refused as k-nearest
+  {
+    std::vector<nlohmann::json> runs = read_runs(dir + "/runs.jsonl");
+    std::ofstream f(dir + "/runs.jsonl", std::ios::trunc);
+    for (nlohmann::json& j : runs) {
+      ASSERT_EQ(j["near"], "ball");
+      j.erase("near");
+      f << j.dump() << "\n";
+    }
+  }
+  const testing::CliRun old_knn = run(knn);
+  EXPECT_EQ(old_knn.exit_code, 2);
+  EXPECT_EQ(old_knn.err.rfind("error: --near", 0), 0u) << old_knn.err;
+  std::vector<std::string> more = args;
+  more.insert(more.end(), {"--seeds", "0:3", "--resume"});
+  const testing::CliRun resumed = run(more);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  const std::vector<nlohmann::json> all = read_runs(dir + "/runs.jsonl");
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[2]["seed"], 2);
+  EXPECT_EQ(all[2]["near"], "ball");
+
+  // a k-nearest sweep resumes only with its own k scale
+  const std::string kdir = out("rk");
+  std::vector<std::string> k2 = {"sweep",   "--maps",    "empty",     "--planners", "rrtstar",
+                                 "--iters", "200",       "--backend", "cpu",        "--quiet",
+                                 "--near",  "k-nearest", "--out",     kdir};
+  std::vector<std::string> k2a = k2;
+  k2a.insert(k2a.end(), {"--seeds", "0:2", "--k-scale", "2"});
+  ASSERT_EQ(run(k2a).exit_code, 0);
+  std::vector<std::string> k2b = k2;
+  k2b.insert(k2b.end(), {"--seeds", "0:3", "--k-scale", "3", "--resume"});
+  const testing::CliRun other_k = run(k2b);
+  EXPECT_EQ(other_k.exit_code, 2);
+  EXPECT_EQ(other_k.err.rfind("error: --k-scale", 0), 0u) << other_k.err;
+  std::vector<std::string> k2c = k2;
+  k2c.insert(k2c.end(), {"--seeds", "0:3", "--k-scale", "2", "--resume"});
+  EXPECT_EQ(run(k2c).exit_code, 0);
+  EXPECT_EQ(read_runs(kdir + "/runs.jsonl").size(), 3u);
+}
+
+TEST_F(SweepCli, NearAndKScaleFromConfigAndFlagsOverrideThem) {
+  const std::string cfg = in("near.json");
+  write(cfg, R"({"maps": "window", "planners": ["rrtstar"], "seeds": [5, 8], "iters": 300,
+                 "backend": "cpu", "near": "k-nearest", "k_scale": 3})");
+  const testing::CliRun c = run({"sweep", "--config", cfg, "--quiet", "--out", out("cfg")});
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  // the same from flags
+  const std::vector<std::string> flags = {"sweep",   "--maps",    "window", "--planners",
+                                          "rrtstar", "--seeds",   "5:8",    "--iters",
+                                          "300",     "--backend", "cpu",    "--quiet"};
+  std::vector<std::string> f3 = flags, f11 = flags, ball = flags;
+  f3.insert(f3.end(), {"--near", "k-nearest", "--k-scale", "3", "--out", out("f3")});
+  f11.insert(f11.end(), {"--near", "k-nearest", "--out", out("f11")});
+  ball.insert(ball.end(), {"--out", out("ball")});
+  for (const auto& a : {f3, f11, ball}) {
+    const testing::CliRun r = run(a);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const std::vector<nlohmann::json> from_cfg = runs_without_timing(out("cfg") + "/runs.jsonl");
+  ASSERT_EQ(from_cfg.size(), 3u);
+  for (const nlohmann::json& j : from_cfg) EXPECT_EQ(j["near"], "k-nearest");
+  EXPECT_EQ(from_cfg, runs_without_timing(out("f3") + "/runs.jsonl"));
+  // k_scale takes effect: s = 3 is not s = 1.1 for some seed
+  EXPECT_NE(from_cfg, runs_without_timing(out("f11") + "/runs.jsonl"));
+  const nlohmann::json s = nlohmann::json::parse(testing::read_text(out("cfg") + "/summary.json"));
+  EXPECT_EQ(s["near"], "k-nearest");
+  EXPECT_EQ(s["k_scale"], 3.0);
+
+  // flags win over the file: --near ball gives the ball runs, --k-scale 1.1 the s = 1.1 runs
+  const testing::CliRun o =
+      run({"sweep", "--config", cfg, "--near", "ball", "--quiet", "--out", out("o")});
+  ASSERT_EQ(o.exit_code, 0) << o.err;
+  EXPECT_EQ(runs_without_timing(out("o") + "/runs.jsonl"),
+            runs_without_timing(out("ball") + "/runs.jsonl"));
+  const testing::CliRun o2 =
+      run({"sweep", "--config", cfg, "--k-scale", "1.1", "--quiet", "--out", out("o2")});
+  ASSERT_EQ(o2.exit_code, 0) << o2.err;
+  EXPECT_EQ(runs_without_timing(out("o2") + "/runs.jsonl"),
+            runs_without_timing(out("f11") + "/runs.jsonl"));
+  for (const char* d : {"cfg", "f3", "f11", "ball", "o", "o2"}) std::filesystem::remove_all(out(d));
+
+  // bad values in the file are named by key and file
+  write(cfg, R"({"maps": "empty", "near": "knn"})");
+  const testing::CliRun bn =
+      expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "near in " + cfg);
+  EXPECT_NE(bn.err.find("ball or k-nearest"), std::string::npos) << bn.err;
+  write(cfg, R"({"maps": "empty", "near": 1})");
+  expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "near in " + cfg);
+  write(cfg, R"({"maps": "empty", "k_scale": 1})");
+  expect_failure({"sweep", "--config", cfg, "--out", out("d")}, "k_scale in " + cfg);
+  // a flag's bad value is named by the flag
+  expect_failure({"sweep", "--config", cfg, "--k-scale", "0", "--out", out("d")}, "--k-scale");
 }
 
 }  // namespace

@@ -64,7 +64,7 @@ std::string host_name() {
 std::string setup_text(const SweepArgs& a) {
   return "aerobatch sweep --maps " + a.maps + " --planners " + a.planners + " --seeds " + a.seeds +
          " --iters " + a.iters + " --margin " + a.margin + " --world-seed " + a.world_seed +
-         " --backend " + a.backend + "\n";
+         " --backend " + a.backend + " --near " + a.near + " --k-scale " + a.k_scale + "\n";
 }
 
 // The share of rank `rank` of `size` in a cell's list of runs to do: a contiguous slice, so that
@@ -421,9 +421,15 @@ void add_sweep_command(CLI::App& app) {
   opt("world_seed", args->world_seed, "family seed of the worlds of family maps (default 0)");
   opt("backend", args->backend, "auto, cpu or cuda (default auto)");
   opt("out", args->out, "output folder (runs.jsonl, summary.json, <map>.log)");
+  opt("near", args->near,
+      "near set of rrtstar and informed: ball (the r(n) radius, default) or k-nearest (the k(n) "
+      "nearest nodes); rrt ignores it");
+  opt("k_scale", args->k_scale,
+      "s in k(n) = ceil(s e (1 + 1/3) log n) with --near k-nearest, > 1 (default 1.1)");
   cmd->add_option("--config", args->config,
                   "JSON object with any of the fields maps, planners, seeds, iters, margin, "
-                  "world_seed, backend, out (lists or strings); a flag given too overrides it");
+                  "world_seed, backend, out, near, k_scale (lists or strings); a flag given too "
+                  "overrides it");
   cmd->add_option("--batch", args->batch,
                   "cell: a batch per map x planner; map: a named map's planners in one batch "
                   "(fills a GPU; plan_ms is then the map batch's time per run); auto (default): "

@@ -109,10 +109,12 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
         {"goal_tolerance", real(p.goal_tolerance_m)},
         {"informed", integer(p.informed)},
         {"iterations", integer(p.iterations)},
+        {"k_scale", real(p.k_scale)},
         {"margin", real(p.margin_m)},
         {"range", real(p.eta_m)},
         {"rewire", integer(p.rewire)},
-        {"robot_radius", real(p.robot_radius_m)}};
+        {"robot_radius", real(p.robot_radius_m)},
+        {"use_k_nearest", integer(p.rewire && p.k_nearest)}};  // OMPL's RRTstar name
     out << common.size() << " common properties\n";
     for (const auto& kv : common) out << kv.first << " = " << kv.second << "\n";
 

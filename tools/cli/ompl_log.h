@@ -19,6 +19,8 @@
 //                       planner does not time improvements; iterations are its clock)
 //   seconds per run     no time limit exists (runs end at the iteration budget): the longest run
 //   MB per run          the planner memory one run takes (plan_batch_bytes of one plan)
+//   common properties   the planner's parameters; use_k_nearest (OMPL's RRTstar name) is 1 with
+//                       --near k-nearest for a rewiring planner, k_scale is --k-scale
 // Timing fields (time, progress time, the seconds lines, "Starting at") differ between runs of
 // the same sweep; everything else is a function of the run records.
 #pragma once

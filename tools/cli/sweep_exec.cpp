@@ -59,6 +59,8 @@ std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c
   for (size_t i = 0; i < runs.size(); ++i) {
     nlohmann::json j = run_json(m.name, planner_name(c.planner), plan.seed_of(runs[i]),
                                 plan.base.iterations, results[first + i], per_plan);
+    j["near"] = plan.near_name();  // the sweep's near set (RRT ignores it)
+    if (plan.base.k_nearest) j["k_scale"] = double(plan.base.k_scale);  // what resume checks
     if (m.is_family) {
       j["family"] = family_name(m.family);
       j["world"] = plan.world_of(runs[i]);

@@ -92,7 +92,7 @@ std::string config_text(const std::string& key, const nlohmann::json& v, const s
     if (v.is_string()) return v.get<std::string>();
     throw InputError(field, v.dump(), "\"FIRST:END\" or [FIRST, END] (integers >= 0)");
   }
-  if (key == "backend" || key == "out") {
+  if (key == "backend" || key == "out" || key == "near") {
     if (!v.is_string()) throw InputError(field, v.dump(), "a string");
     return v.get<std::string>();
   }
@@ -103,7 +103,8 @@ std::string config_text(const std::string& key, const nlohmann::json& v, const s
 
 const std::vector<std::string>& sweep_config_keys() {
   static const std::vector<std::string> keys = {"maps",   "planners", "seeds",      "iters",
-                                                "margin", "backend",  "world_seed", "out"};
+                                                "margin", "backend",  "world_seed", "out",
+                                                "near",   "k_scale"};
   return keys;
 }
 
@@ -121,7 +122,9 @@ void apply_sweep_config(SweepArgs& args, const std::string& text, const std::str
     if (std::find(keys.begin(), keys.end(), kv.key()) == keys.end())
       throw InputError("key in " + path, aerobatch::quoted(kv.key()), join(keys, ", "));
   std::string* fields[] = {&args.maps,   &args.planners, &args.seeds,      &args.iters,
-                           &args.margin, &args.backend,  &args.world_seed, &args.out};
+                           &args.margin, &args.backend,  &args.world_seed, &args.out,
+                           &args.near,   &args.k_scale};
+  static_assert(sizeof fields / sizeof fields[0] == 10, "one field per key of sweep_config_keys");
   for (size_t i = 0; i < keys.size(); ++i) {
     if (!j.contains(keys[i]) || args.given.count(keys[i])) continue;  // the flag wins
     *fields[i] = config_text(keys[i], j.at(keys[i]), path);
@@ -181,6 +184,17 @@ SweepPlan make_sweep_plan(const SweepArgs& a, int ranks) {
   p.iters_text = a.iters;
   p.base.iterations = int32_t(parse_int(field("iters"), a.iters, 1, 1000000));
   p.base.margin_m = parse_nonnegative_float(field("margin"), a.margin);
+  if (a.near != "ball" && a.near != "k-nearest")
+    throw InputError(field("near"), aerobatch::quoted(a.near), "ball or k-nearest");
+  p.base.k_nearest = a.near == "k-nearest";
+  // as the planner checks it (planners/rrt.cpp), named by the flag or the key
+  try {
+    p.base.k_scale = parse_nonnegative_float(field("k_scale"), a.k_scale);
+  } catch (const InputError&) {
+    p.base.k_scale = 0.0f;  // not a number: refused below with the range
+  }
+  if (!(p.base.k_scale > 1.0f && p.base.k_scale <= 1000.0f))
+    throw InputError(field("k_scale"), aerobatch::quoted(a.k_scale), "> 1 and <= 1000");
   p.world_seed = parse_uint64(field("world_seed"), a.world_seed);
   p.backend = parse_backend(a.backend);
   p.out = a.out;

@@ -10,6 +10,11 @@
 // on which other runs share its batch: that is what lets --resume and MPI ranks plan any subset.
 //
 // Config and flags: a flag given on the command line overrides the same field of --config.
+//
+// Near set: --near ball|k-nearest and --k-scale set PlannerParams::k_nearest and k_scale in
+// SweepPlan::base for every planner of the sweep (params_for keeps them; RRT, without rewiring,
+// ignores them). Each run record says the sweep's mode ("near"), and --resume refuses records of
+// another mode.
 #pragma once
 
 #include <cstdint>
@@ -29,7 +34,7 @@ namespace aerobatch::cli {
 struct SweepArgs {
   std::string maps = "empty,forest_sparse,forest_dense,window", planners = "rrt,rrtstar,informed",
               seeds = "1000:1040", iters = "4000", margin = "0", backend = "auto", world_seed = "0",
-              out, config, batch = "auto";
+              out, config, batch = "auto", near = "ball", k_scale = "1.1";
   bool resume = false, quiet = false, progress = false;
   std::set<std::string> given;        // fields set explicitly on the command line ("maps"...)
   std::set<std::string> from_config;  // fields apply_sweep_config filled
@@ -78,6 +83,8 @@ struct SweepPlan {
   // a named map's cells planned as one batch (--batch map; auto: on the CUDA backend)
   bool fuse_maps = false;
 
+  // "ball" or "k-nearest": base.k_nearest as --near and runs.jsonl spell it
+  const char* near_name() const { return base.k_nearest ? "k-nearest" : "ball"; }
   uint64_t seed_count() const { return seed_end - seed_first; }
   // maps x planners, map-major: the order of runs.jsonl and of every report
   std::vector<SweepCell> cells() const;

@@ -48,6 +48,17 @@ uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& r
         throw InputError("--iters", plan.iters_text,
                          "the budget of the runs in " + path + " (" +
                              std::to_string(j.at("iters").get<int64_t>()) + ")");
+      // runs written before --near existed planned with the ball
+      const std::string near = j.value("near", std::string("ball"));
+      if (near != plan.near_name())
+        throw InputError("--near", plan.near_name(),
+                         "the near set of the runs in " + path + " (" + near + ")");
+      // and, for k-nearest, the same k(n): runs written before k_scale was recorded used 1.1
+      const float k_scale = float(j.value("k_scale", 1.1));
+      if (plan.base.k_nearest && k_scale != plan.base.k_scale)
+        throw InputError(
+            "--k-scale", std::to_string(plan.base.k_scale),
+            "the k scale of the runs in " + path + " (" + std::to_string(k_scale) + ")");
       records[key_of_record(j)] = record_of(j);
     } catch (const nlohmann::json::exception&) {
       throw InputError(path, "line " + std::to_string(line_no),

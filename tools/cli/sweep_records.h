@@ -31,9 +31,10 @@ RunRecord record_of(const nlohmann::json& run);
 RunKey key_of_record(const nlohmann::json& run);
 
 // Reads DIR/runs.jsonl into `records`. Throws InputError naming the file and line for a line that
-// is not a run object, and naming --iters when a run's budget differs from `plan`'s. A last line
-// without its newline (a process killed while writing it) is left out; returns the bytes of the
-// complete lines, where appending must continue.
+// is not a run object, naming --iters when a run's budget differs from `plan`'s and --near when its
+// near set does (a run without "near" is a ball run). A last line without its newline (a process
+// killed while writing it) is left out; returns the bytes of the complete lines, where appending
+// must continue.
 uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records);
 
 }  // namespace aerobatch::cli

@@ -33,6 +33,8 @@ nlohmann::json sweep_summary(const SweepPlan& plan, const RunRecords& records,
   summary["threads"] = totals.threads;
   summary["iters"] = plan.base.iterations;
   summary["margin_m"] = double(plan.base.margin_m);
+  summary["near"] = plan.near_name();
+  summary["k_scale"] = double(plan.base.k_scale);
   summary["seeds"] = {plan.seed_first, plan.seed_end};
   summary["planned_now"] = totals.planned_now;
   summary["planning_ms_now"] = totals.planning_ms_now;
