@@ -251,12 +251,15 @@ int main(int argc, char** argv) {
                same_prefix(gpu_status, f.status.to_host(), gpu_status.size()) &&
                same_prefix(gpu_samples, f.samples.to_host(), gpu_samples.size());
       };
+      const auto check_same_as_tiled = [&](const char* key, const char* what) {
+        const bool same = same_as_tiled();
+        out[wl.name][key] = same;
+        std::printf("%s %s bitwise on all %lld rays: %s\n", wl.name.c_str(), what,
+                    static_cast<long long>(f.rays), same ? "yes" : "NO");
+        if (!same) rc = 1;
+      };
       f.render(c, DepthKernel::kChunked, true);
-      const bool chunked_same = same_as_tiled();
-      out[wl.name]["chunked_equals_tiled"] = chunked_same;
-      std::printf("%s chunked == tiled bitwise on all %lld rays: %s\n", wl.name.c_str(),
-                  static_cast<long long>(f.rays), chunked_same ? "yes" : "NO");
-      if (!chunked_same) rc = 1;
+      check_same_as_tiled("chunked_equals_tiled", "chunked == tiled");
 #if AEROBATCH_WITH_CUDA
       // the fast mode: the atlas built once (timed on the host clock), then renders
       for (const DepthFieldPrecision prec :
@@ -301,11 +304,7 @@ int main(int argc, char** argv) {
       row(wl.name + " gpu portable " + std::to_string(wl.gpu_envs) + "x" + size, portable,
           double(f.rays), double(wl.gpu_envs), rs);
       f.render(c, DepthKernel::kPortable, true);
-      const bool same = same_as_tiled();
-      out[wl.name]["tiled_equals_portable"] = same;
-      std::printf("%s tiled == portable bitwise on all %lld rays: %s\n", wl.name.c_str(),
-                  static_cast<long long>(f.rays), same ? "yes" : "NO");
-      if (!same) rc = 1;
+      check_same_as_tiled("tiled_equals_portable", "tiled == portable");
     }
     if (wl.cpu_envs > 0) {
       Frames f(Backend::kCpu, spec, wl.cpu_envs, px);

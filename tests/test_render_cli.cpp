@@ -187,14 +187,9 @@ std::vector<float> floats(const NpyArray& a) {
   return v;
 }
 
-TEST_F(RenderCli, WritesDepthMetadataAndImages) {
-  const std::string x = out("d.npy");
-  const CliRun r =
-      run({"render", "--family", "forest", "--count", "3", "--width", "32", "--height", "24",
-           "--hfov", "90", "--max-range", "15", "--png", out("img"), "--out", x});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("rendered 3 forest worlds"), std::string::npos) << r.out;
-  const NpyArray a = read_out(x);
+// The (3, 24, 32) float32 depth of 3 forest worlds at 15 m range: finite, 0 or in (0, 15] m,
+// more than half the pixels valid.
+void expect_forest_depth(const NpyArray& a) {
   EXPECT_EQ(a.dtype, NpyDtype::kFloat32);
   EXPECT_EQ(a.shape, (std::vector<int64_t>{3, 24, 32}));
   int64_t valid = 0;
@@ -204,6 +199,16 @@ TEST_F(RenderCli, WritesDepthMetadataAndImages) {
     valid += d > 0.0f;
   }
   EXPECT_GT(valid, 3 * 24 * 32 / 2);
+}
+
+TEST_F(RenderCli, WritesDepthMetadataAndImages) {
+  const std::string x = out("d.npy");
+  const CliRun r =
+      run({"render", "--family", "forest", "--count", "3", "--width", "32", "--height", "24",
+           "--hfov", "90", "--max-range", "15", "--png", out("img"), "--out", x});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("rendered 3 forest worlds"), std::string::npos) << r.out;
+  expect_forest_depth(read_out(x));
   const nlohmann::json doc = nlohmann::json::parse(read_text(out("d.json")));
   EXPECT_EQ(doc["format"], "aerobatch.depth/1");
   EXPECT_EQ(doc["no_return_value"], 0.0);
@@ -337,16 +342,7 @@ TEST_F(RenderCli, FastModeRendersOnTheCudaBackend) {
              "--hfov", "90", "--max-range", "15", "--backend", "cuda", "--fast", m, "--out", x});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.out.find("fast-" + m), std::string::npos) << r.out;
-    const NpyArray a = read_out(x);
-    EXPECT_EQ(a.dtype, NpyDtype::kFloat32);
-    EXPECT_EQ(a.shape, (std::vector<int64_t>{3, 24, 32}));
-    int64_t valid = 0;
-    for (float d : floats(a)) {
-      ASSERT_TRUE(std::isfinite(d));
-      ASSERT_TRUE(d == 0.0f || (d > 0.0f && d <= 15.0f)) << d;
-      valid += d > 0.0f;
-    }
-    EXPECT_GT(valid, 3 * 24 * 32 / 2);
+    expect_forest_depth(read_out(x));
     const nlohmann::json doc = nlohmann::json::parse(read_text(out("fast_" + m + ".json")));
     EXPECT_EQ(doc["depth_mode"], "fast-" + m);
     EXPECT_EQ(doc["shape"], nlohmann::json::array({3, 24, 32}));
