@@ -12,6 +12,7 @@
 
 #include "envs/sensors/depth_texture.h"
 #include "envs/sensors/depth_tiles.cuh"
+#include "host/buffer.h"
 #include "host/cuda_check.h"
 #include "host/error.h"
 #include "host/parallel_for.h"
@@ -129,24 +130,28 @@ DepthTextureField::DepthTextureField(const EsdfBatchView& field, DepthFieldPreci
   AEROBATCH_CUDA_CHECK(cudaMalloc3DArray(&array, &desc, make_cudaExtent(width, height, depth)));
   array_ = array;
   bytes_ = texels * int64_t(elem);
-  void* staging = nullptr;
-  AEROBATCH_CUDA_CHECK(cudaMalloc(&staging, size_t(bytes_)));
-  const int blocks = detail::cuda_grid_size_limit();
-  if (elem == 2)
-    pack_atlas_kernel<<<blocks, 256>>>(field, tiles_x_, width, height, texels,
-                                       static_cast<__half*>(staging));
-  else
-    pack_atlas_kernel<<<blocks, 256>>>(field, tiles_x_, width, height, texels,
-                                       static_cast<float*>(staging));
-  AEROBATCH_CUDA_CHECK_LAUNCH();
-  cudaMemcpy3DParms copy{};
-  copy.srcPtr = make_cudaPitchedPtr(staging, size_t(width) * elem, size_t(width), size_t(height));
-  copy.dstArray = array;
-  copy.extent = make_cudaExtent(width, height, depth);
-  copy.kind = cudaMemcpyDeviceToDevice;
-  const cudaError_t copied = cudaMemcpy3D(&copy);
-  cudaFree(staging);
-  AEROBATCH_CUDA_CHECK(copied);
+  try {  // a constructor that throws runs no destructor: free the array here
+    Buffer<uint8_t> staging(Backend::kCuda, bytes_);
+    const int blocks = detail::cuda_grid_size_limit();
+    if (elem == 2)
+      pack_atlas_kernel<<<blocks, 256>>>(field, tiles_x_, width, height, texels,
+                                         reinterpret_cast<__half*>(staging.data()));
+    else
+      pack_atlas_kernel<<<blocks, 256>>>(field, tiles_x_, width, height, texels,
+                                         reinterpret_cast<float*>(staging.data()));
+    AEROBATCH_CUDA_CHECK_LAUNCH();
+    cudaMemcpy3DParms copy{};
+    copy.srcPtr =
+        make_cudaPitchedPtr(staging.data(), size_t(width) * elem, size_t(width), size_t(height));
+    copy.dstArray = array;
+    copy.extent = make_cudaExtent(width, height, depth);
+    copy.kind = cudaMemcpyDeviceToDevice;
+    AEROBATCH_CUDA_CHECK(cudaMemcpy3D(&copy));
+  } catch (...) {
+    cudaFreeArray(array);
+    array_ = nullptr;
+    throw;
+  }
   cudaResourceDesc res{};
   res.resType = cudaResourceTypeArray;
   res.res.array.array = array;
@@ -156,7 +161,12 @@ DepthTextureField::DepthTextureField(const EsdfBatchView& field, DepthFieldPreci
   td.readMode = cudaReadModeElementType;
   td.normalizedCoords = 0;
   cudaTextureObject_t tex = 0;
-  AEROBATCH_CUDA_CHECK(cudaCreateTextureObject(&tex, &res, &td, nullptr));
+  const cudaError_t created = cudaCreateTextureObject(&tex, &res, &td, nullptr);
+  if (created != cudaSuccess) {
+    cudaFreeArray(array);
+    array_ = nullptr;
+    AEROBATCH_CUDA_CHECK(created);
+  }
   texture_ = uint64_t(tex);
 }
 
