@@ -274,25 +274,6 @@ TEST(Rollout, RefusesInvalidArgumentsBeforeRunning) {
   batch.rollout_tracking(refs, 0.0f, sc.gains, kDt, 1, 1, rk4);
   batch.rollout_tracking(refs, 0.0f, sc.gains, kDt, 1, 1024, rk4);
   EXPECT_EQ(batch.error_samples(), 1025);
-
-  // K > 1 only with per-env trajectories: a shared reference or open-loop command is refused
-  dyn::QuadBatchStep body{};
-  body.n = 5;
-  QuadBatch::check_step(body);  // K = 1, shared reference
-  for (int k : {2, 7, 1024, 0, -1}) {
-    body.control_steps = k;
-    expect_invalid([&] { QuadBatch::check_step(body); },
-                   {"control_steps", std::to_string(k), "shared reference or open loop"});
-  }
-  body.traj = refs.view();
-  for (int k : {1, 2, 1024}) {
-    body.control_steps = k;
-    QuadBatch::check_step(body);
-  }
-  for (int k : {0, 1025}) {
-    body.control_steps = k;
-    expect_invalid([&] { QuadBatch::check_step(body); }, {"control_steps", std::to_string(k)});
-  }
 }
 
 TEST(Rollout, ControlStepTimeIsTheWrittenFormula) {

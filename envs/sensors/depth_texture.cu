@@ -15,6 +15,7 @@
 #include "host/buffer.h"
 #include "host/cuda_check.h"
 #include "host/error.h"
+#include "host/memory.h"
 #include "host/parallel_for.h"
 #include "kernels/trace/esdf_field.h"
 
@@ -123,6 +124,9 @@ DepthTextureField::DepthTextureField(const EsdfBatchView& field, DepthFieldPreci
   const int64_t width = tx * s.nx, height = ty * s.ny, depth = s.nz;
   const int64_t texels = width * height * depth;
   const size_t elem = precision == DepthFieldPrecision::kHalf ? 2 : 4;
+  // the array and its staging copy live at once
+  require_memory(Backend::kCuda, 2u * uint64_t(texels) * elem, "--count",
+                 std::to_string(n) + " envs in the fast mode's texture atlas");
   const cudaChannelFormatDesc desc = precision == DepthFieldPrecision::kHalf
                                          ? cudaCreateChannelDescHalf()
                                          : cudaCreateChannelDesc<float>();

@@ -25,8 +25,8 @@ enum class DepthFieldPrecision { kFloat, kHalf };
 class DepthTextureField {
  public:
   // Copies `field` (on the CUDA backend) into the atlas. Throws InputError("--count", ...) when
-  // the envs do not fit in the largest 3-D texture the device allows, std::runtime_error on a
-  // CUDA error.
+  // the envs do not fit in the largest 3-D texture the device allows or the atlas and its
+  // staging copy do not fit in device memory, std::runtime_error on a CUDA error.
   DepthTextureField(const EsdfBatchView& field, DepthFieldPrecision precision);
   ~DepthTextureField();
   DepthTextureField(const DepthTextureField&) = delete;

@@ -131,16 +131,7 @@ void QuadBatch::set_cuda_min_blocks(int blocks) {
   cuda_min_blocks_ = blocks;
 }
 
-void QuadBatch::check_step(const dyn::QuadBatchStep& body) {
-  const int k = body.control_steps;
-  if (body.traj.empty() ? k != 1 : (k < 1 || k > kMaxControlSteps))
-    throw std::invalid_argument("QuadBatch: control_steps: got " + std::to_string(k) +
-                                "; allowed: 1 with a shared reference or open loop, 1.." +
-                                std::to_string(kMaxControlSteps) + " with per-env trajectories");
-}
-
 void QuadBatch::launch(const dyn::QuadBatchStep& body) const {
-  check_step(body);
   switch (cuda_min_blocks_) {
     case 2: parallel_for_bounded<2>(backend_, n_, body); break;
     case 3: parallel_for_bounded<3>(backend_, n_, body); break;

@@ -60,11 +60,7 @@ class QuadBatch {
   void set_cuda_min_blocks(int blocks);
   int cuda_min_blocks() const { return cuda_min_blocks_; }
 
-  static constexpr int kMaxControlSteps = 1024;
-  // What every launch is checked for: std::invalid_argument unless body.control_steps is 1, or
-  // in 1..kMaxControlSteps with per-env trajectories (body.traj): a shared reference or an
-  // open-loop command held for K > 1 control steps is no closed loop.
-  static void check_step(const dyn::QuadBatchStep& body);
+  static constexpr int kMaxControlSteps = 1024;  // rollout_tracking's K
 
   // Bytes one env moves per launch (state read + write, params read, error read + write),
   // whatever the launch's control steps.
@@ -78,7 +74,7 @@ class QuadBatch {
   Buffer<float> err_max_, err_sq_;
   int64_t samples_ = 0;
   int cuda_min_blocks_ = 2;
-  void launch(const dyn::QuadBatchStep& body) const;  // check_step(body) first
+  void launch(const dyn::QuadBatchStep& body) const;
   void track(const char* api, const TrajectoryBatch& refs, float t0,
              const dyn::Se3Gains<float>& gains, float dt, int substeps, int control_steps,
              dyn::Integrator integ, bool track_error);

@@ -55,11 +55,11 @@ AB_HD_INLINE float control_step_time(float t_ref, int k, float control_period) {
 
 // One launch body. `w_cmd_open` (4 x n SoA) replaces the controller when non-null. The
 // reference is `ref` for every env, or env i's own trajectory at control_step_time(t_ref, k,
-// control_period) for control step k where `traj` is set; K > 1 is meant only for `traj` (the
-// host rejects it otherwise: a fixed reference or command held for K control steps is not a
-// closed loop). err_max / err_sq accumulate the position error to the reference at the start of
-// each control step (per env, in registers across the K steps; plain per-env writes, no
-// reductions).
+// control_period) for control step k where `traj` is set; K > 1 is meant only for `traj`
+// (QuadBatch sets it only in rollout_tracking: a fixed reference or command held for K control
+// steps is not a closed loop). err_max / err_sq accumulate the position error to the reference at
+// the start of each control step (per env, in registers across the K steps; plain per-env writes,
+// no reductions).
 struct QuadBatchStep {
   float* state;
   const QuadParams<float>* params;

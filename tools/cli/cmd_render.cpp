@@ -333,10 +333,9 @@ nlohmann::json render_doc(const RenderArgs& a, const RenderJob& j,
 // Renders every camera of every env of `batch` (poses_world_body: (batch.size(), 7) on its
 // backend; env e keyed as env first + e) into `out` in the job's mode, and returns the render's
 // milliseconds. The fast mode first copies the batch's field into its texture atlas (not timed,
-// as in bench_render), after checking that the atlas and its staging copy fit (`request` names
-// the batch in the user's words).
+// as in bench_render; the atlas refuses a batch whose copy does not fit).
 double render_batch(const RenderJob& j, const WorldBatch& batch, const float* poses_world_body,
-                    uint64_t first, const DepthOutputs& out, const std::string& request) {
+                    uint64_t first, const DepthOutputs& out) {
   Timer timer(j.backend);
   if (j.mode == DepthMode::kExact) {
     timer.start();
@@ -344,14 +343,6 @@ double render_batch(const RenderJob& j, const WorldBatch& batch, const float* po
     return timer.stop_ms();
   }
 #if AEROBATCH_WITH_CUDA
-  // the atlas and its staging copy; tiles_x * tiles_y < n + tiles_x (<= n + sqrt(n) + 1)
-  const uint64_t n = uint64_t(batch.size());
-  const uint64_t tiles = n + uint64_t(std::ceil(std::sqrt(double(n)))) + 1u;
-  const uint64_t texel_bytes = j.mode == DepthMode::kFastHalf ? 2u : 4u;
-  require_memory(j.backend,
-                 checked_mul(tiles, uint64_t(batch.view().shape.voxels()) * texel_bytes * 2u,
-                             "--count", request),
-                 "--count", request);
   const DepthTextureField atlas(batch.view(), j.mode == DepthMode::kFastHalf
                                                   ? DepthFieldPrecision::kHalf
                                                   : DepthFieldPrecision::kFloat);
@@ -359,7 +350,6 @@ double render_batch(const RenderJob& j, const WorldBatch& batch, const float* po
   render_depth_fast(atlas, poses_world_body, j.config, first, j.frame, out);
   return timer.stop_ms();
 #else
-  (void)request;
   throw std::logic_error("render: the fast mode in a build without CUDA");  // parse_fast refuses
 #endif
 }
@@ -397,7 +387,7 @@ void run_render(const RenderArgs& a) {
   DepthOutputs outputs;
   outputs.depth_m = d_depth.data();
   outputs.status = d_status.data();
-  const double render_ms = render_batch(job, batch, d_poses.data(), first, outputs, request);
+  const double render_ms = render_batch(job, batch, d_poses.data(), first, outputs);
   const std::vector<float> depth = d_depth.to_host();
   const std::vector<uint8_t> status = d_status.to_host();
 
@@ -519,8 +509,7 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         DepthOutputs outputs;
         outputs.depth_m = d_depth.data();
         outputs.status = d_status.data();
-        const double ms =
-            render_batch(*job, batch, d_poses.data(), first, outputs, share_request(r));
+        const double ms = render_batch(*job, batch, d_poses.data(), first, outputs);
         res.data = d_depth.to_host();
         int64_t counts[8] = {0};
         for (uint8_t st : d_status.to_host()) ++counts[st < 8 ? st : 7];
