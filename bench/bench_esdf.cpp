@@ -116,6 +116,21 @@ int main(int argc, char** argv) {
       });
       row("gpu signed EDT, fused cluster", cluster, voxels, voxels * 5.0 / (bw * 1e6));
       gpu_cluster = esdf.to_host();
+#if AEROBATCH_WITH_CUDA
+      // the A/B: the same kernel with its first pass 3 (per-voxel remote DSMEM search)
+      esdf.fill_bytes(0xFF);
+      const Stats remote = time_reps(Backend::kCuda, reps, [&] {
+        detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s, spec.resolution_m,
+                                              detail::ClusterZPass::kRemoteVoxels);
+      });
+      row("gpu signed EDT, cluster, remote z", remote, voxels, voxels * 5.0 / (bw * 1e6));
+      const std::vector<float> gpu_remote = esdf.to_host();
+      const size_t m = first_mismatch(gpu_cluster, gpu_remote);
+      out["cluster_remote_z_equals_cluster"] = m == gpu_cluster.size();
+      std::printf("cluster remote z == cluster bitwise: %s\n",
+                  m == gpu_cluster.size() ? "yes" : "NO");
+      if (m != gpu_cluster.size()) rc = 1;
+#endif
     }
     esdf.fill_bytes(0xFF);
     const Stats portable = time_reps(Backend::kCuda, reps, [&] {

@@ -1,9 +1,11 @@
 // The fused CUDA signed EDT, cluster form (EdtMethod::kFusedCluster, the CUDA default where the
 // grid fits; bitwise equal to the portable passes on a GPU run): one thread-block cluster per
 // world. Each block of the cluster owns a few z-planes in shared memory; passes 1 (x) and 2 (y)
-// stay inside a plane, and pass 3 (z) reads the other blocks' planes through distributed shared
-// memory. Device memory sees the occupancy read once and the float ESDF written once: the
-// single-pass memory floor.
+// stay inside a plane. For pass 3 (z) each block then gathers whole z-columns of its share of the
+// plane from the cluster's blocks through distributed shared memory, in 16-byte copies, and
+// searches them locally: a per-voxel search through DSMEM is one dependent remote load per step,
+// and that latency, not memory, set the first form's time (bench/RESULTS.md). Device memory sees
+// the occupancy read once and the float ESDF written once: the single-pass memory floor.
 //
 // Why not Meijster's envelope here (as the portable passes use): a line's envelope is a serial
 // chain of dependent shared-memory operations, and a block of threads that each own a line hides
@@ -17,7 +19,8 @@
 // Shared memory per block, uint16 per voxel, bit 15 = occupied, bits 0-14 = the squared distance
 // (voxels^2) to the nearest voxel of the other class so far, clamped to no_seed:
 //   line1  [plane][y][x]: after pass 1 (along x)
-//   plane2 [plane][y][x]: after pass 2 (along y); read by the whole cluster in pass 3
+//   plane2 [plane][y][x]: after pass 2 (along y); read by the whole cluster for pass 3
+//   columns [z][share]: line1's space reused for pass 3, the z-columns of the block's share
 #include <cooperative_groups.h>
 #include <cuda_runtime.h>
 
@@ -43,18 +46,25 @@ constexpr int32_t kMaxNoSeed = 0x7FFF;
 struct ClusterLayout {
   int cluster = 0;  // blocks per world
   int planes_per_block = 0;
-  size_t bytes = 0;  // dynamic shared memory per block
+  int column_share = 0;    // in-plane positions whose z-columns a block owns in pass 3
+  size_t line1_elems = 0;  // line1 after pass 1, then the block's z-columns in pass 3
+  size_t bytes = 0;        // dynamic shared memory per block
 };
+
+size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
 
 ClusterLayout cluster_layout(GridShape s, size_t smem_limit) {
   ClusterLayout l;
   if (s.nx > 32 * kMaxRowWords || s.no_seed_squared() > kMaxNoSeed) return l;
   const int ppb = (s.nz + kMaxCluster - 1) / kMaxCluster;
-  const size_t bytes = size_t(2) * ppb * size_t(s.nx) * s.ny * sizeof(uint16_t);
-  if (bytes > smem_limit) return l;
+  const size_t plane = size_t(s.nx) * s.ny;
   l.planes_per_block = ppb;
   l.cluster = (s.nz + ppb - 1) / ppb;  // no block without a plane
-  l.bytes = bytes;
+  // shares of 8 positions (16 bytes) so that whole shares copy as 16-byte vectors
+  l.column_share = int(round_up8((plane + l.cluster - 1) / l.cluster));
+  l.line1_elems = round_up8(std::max(ppb * plane, size_t(s.nz) * l.column_share));
+  l.bytes = (l.line1_elems + ppb * plane) * sizeof(uint16_t);
+  if (l.bytes > smem_limit) return ClusterLayout{};
   return l;
 }
 
@@ -71,9 +81,51 @@ __device__ __forceinline__ int32_t field_value(uint16_t e, uint16_t cls) {
   return (e & kOccupiedBit) == cls ? int32_t(e & kMaxNoSeed) : 0;
 }
 
+// min(best, min_p field(p) + (u - p)^2) over a line of n entries `stride` apart, searched outward
+// from u and stopped once k^2 alone reaches the best value. Probes past an end are clamped to
+// it rather than tested: the end entry then counts at a larger distance than its own, which it
+// was already counted at, so the minimum is unchanged and the loop has no per-side branches.
+__device__ __forceinline__ int32_t line_search(const uint16_t* line, int stride, int u, int n,
+                                               uint16_t cls, int32_t best) {
+  const int reach = max(u, n - 1 - u);
+  for (int k = 1; k <= reach && k * k < best; ++k) {
+    const int k2 = k * k;
+    best = min(best, field_value(line[max(u - k, 0) * stride], cls) + k2);
+    best = min(best, field_value(line[min(u + k, n - 1) * stride], cls) + k2);
+  }
+  return best;
+}
+
+// The (z, y, x) of a flat index into a box of rows of nx and planes of ny rows, advanced by a
+// fixed step with carries instead of a division per element.
+struct BoxWalk {
+  int x, y, z;
+  int sx, sy, sz, nx, ny;
+  __device__ BoxWalk(int v, int step, int nx_, int ny_) : nx(nx_), ny(ny_) {
+    z = v / (nx * ny);
+    y = (v - z * nx * ny) / nx;
+    x = v - (z * ny + y) * nx;
+    sz = step / (nx * ny);
+    sy = (step - sz * nx * ny) / nx;
+    sx = step - (sz * ny + sy) * nx;
+  }
+  __device__ void advance() {
+    x += sx;
+    y += sy;
+    z += sz;
+    if (x >= nx) x -= nx, ++y;
+    if (y >= ny) y -= ny, ++z;
+  }
+};
+
+// kLocalZ: after pass 2 each block copies whole z-columns of its share of the plane from the
+// cluster (16-byte DSMEM loads) and runs pass 3 on local shared memory. Otherwise pass 3 reads
+// the other blocks' planes voxel by voxel (the first form, kept for the A/B in bench_esdf).
+template <bool kLocalZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
-                              GridShape s, int planes_per_block, float resolution_m, float cap_m) {
+                              GridShape s, int planes_per_block, int column_share, int line1_elems,
+                              float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
@@ -82,7 +134,7 @@ __global__ void __launch_bounds__(kThreads)
   const int z0 = rank * planes_per_block;
   const int planes = max(0, min(planes_per_block, s.nz - z0));
   uint16_t* line1 = smem;
-  uint16_t* plane2 = smem + planes_per_block * plane;
+  uint16_t* plane2 = smem + line1_elems;
   const int32_t no_seed = s.no_seed_squared();
   const uint8_t* occ = occupancy + env * s.voxels() + int64_t(z0) * plane;
   const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
@@ -124,53 +176,83 @@ __global__ void __launch_bounds__(kThreads)
   __syncthreads();
 
   // pass 2, along y: each voxel searches its y-line outward from itself
-  for (int v = threadIdx.x; v < planes * plane; v += kThreads) {
-    const int pz = v / plane, in_plane = v - pz * plane;
-    const int y = in_plane / s.nx, x = in_plane - y * s.nx;
-    const uint16_t* column = line1 + pz * plane + x;
-    const uint16_t own = column[y * s.nx];
-    const uint16_t cls = own & kOccupiedBit;
-    int32_t best = own & kMaxNoSeed;
-    for (int k = 1; k * k < best; ++k) {
-      const bool lo = y - k >= 0, hi = y + k < s.ny;
-      if (!lo && !hi) break;
-      if (lo) best = min(best, field_value(column[(y - k) * s.nx], cls) + k * k);
-      if (hi) best = min(best, field_value(column[(y + k) * s.nx], cls) + k * k);
+  {
+    BoxWalk at(threadIdx.x, kThreads, s.nx, s.ny);
+    for (int v = threadIdx.x; v < planes * plane; v += kThreads, at.advance()) {
+      const uint16_t* column = line1 + at.z * plane + at.x;
+      const uint16_t own = column[at.y * s.nx];
+      const uint16_t cls = own & kOccupiedBit;
+      plane2[v] = uint16_t(cls | line_search(column, s.nx, at.y, s.ny, cls, own & kMaxNoSeed));
     }
-    plane2[v] = uint16_t(cls | best);
   }
   cluster.sync();  // every block's plane2 is complete and visible to the cluster
 
-  // pass 3, along z: each voxel searches its z-line across the cluster's planes
   float* out = esdf + env * s.voxels();
-  for (int v = threadIdx.x; v < planes * plane; v += kThreads) {
-    const int pz = v / plane, in_plane = v - pz * plane;
-    const int z = z0 + pz;
-    const uint16_t own = plane2[v];
-    const uint16_t cls = own & kOccupiedBit;
-    int32_t best = own & kMaxNoSeed;
-    for (int k = 1; k * k < best; ++k) {
-      const bool lo = z - k >= 0, hi = z + k < s.nz;
-      if (!lo && !hi) break;
-      if (lo) {
-        const int zz = z - k, owner = zz / planes_per_block;
-        const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
-        best =
-            min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) +
-                          k * k);
+  if constexpr (kLocalZ) {
+    // gather whole z-columns of in-plane positions [c0, c0 + nc) from the cluster into line1,
+    // laid out [z][column_share], then search them in local shared memory
+    const int c0 = rank * column_share;
+    const int nc = max(0, min(column_share, plane - c0));
+    uint16_t* columns = line1;
+    if (plane % 8 == 0) {  // every share then starts on a 16-byte boundary in every plane
+      const int units = nc / 8;
+      for (int i = threadIdx.x; i < s.nz * units; i += kThreads) {
+        const int z = i / units, j = i - z * units, owner = z / planes_per_block;
+        const uint16_t* src = cluster.map_shared_rank(plane2, owner) +
+                              (z - owner * planes_per_block) * plane + c0 + 8 * j;
+        reinterpret_cast<uint4*>(columns + z * column_share)[j] =
+            *reinterpret_cast<const uint4*>(src);
       }
-      if (hi) {
-        const int zz = z + k, owner = zz / planes_per_block;
-        const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
-        best =
-            min(best, field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) +
-                          k * k);
+    } else {
+      for (int i = threadIdx.x; i < s.nz * nc; i += kThreads) {
+        const int z = i / nc, j = i - z * nc, owner = z / planes_per_block;
+        columns[z * column_share + j] =
+            cluster.map_shared_rank(plane2, owner)[(z - owner * planes_per_block) * plane + c0 + j];
       }
     }
-    out[int64_t(z) * plane + in_plane] =
-        signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
+    cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
+    __syncthreads();
+    BoxWalk at(threadIdx.x, kThreads, max(nc, 1), 1);
+    for (int v = threadIdx.x; v < s.nz * nc; v += kThreads, at.advance()) {
+      const uint16_t* column = columns + at.x;
+      const uint16_t own = column[at.z * column_share];
+      const uint16_t cls = own & kOccupiedBit;
+      const int32_t best = line_search(column, column_share, at.z, s.nz, cls, own & kMaxNoSeed);
+      out[int64_t(at.z) * plane + c0 + at.x] =
+          signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
+    }
+    cluster.barrier_wait();  // keep this block's plane2 alive until the cluster has copied it
+  } else {
+    // pass 3, along z: each voxel searches its z-line across the cluster's planes
+    for (int v = threadIdx.x; v < planes * plane; v += kThreads) {
+      const int pz = v / plane, in_plane = v - pz * plane;
+      const int z = z0 + pz;
+      const uint16_t own = plane2[v];
+      const uint16_t cls = own & kOccupiedBit;
+      int32_t best = own & kMaxNoSeed;
+      for (int k = 1; k * k < best; ++k) {
+        const bool lo = z - k >= 0, hi = z + k < s.nz;
+        if (!lo && !hi) break;
+        if (lo) {
+          const int zz = z - k, owner = zz / planes_per_block;
+          const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
+          best = min(
+              best,
+              field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) + k * k);
+        }
+        if (hi) {
+          const int zz = z + k, owner = zz / planes_per_block;
+          const uint16_t* remote = cluster.map_shared_rank(plane2, owner);
+          best = min(
+              best,
+              field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) + k * k);
+        }
+      }
+      out[int64_t(z) * plane + in_plane] =
+          signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
+    }
+    cluster.sync();  // keep this block's shared memory alive until the cluster has read it
   }
-  cluster.sync();  // keep this block's shared memory alive until the cluster has read it
 }
 
 size_t smem_limit() { return size_t(device_info().max_shared_per_block_optin); }
@@ -185,14 +267,16 @@ bool fused_cluster_edt_supported(GridShape s) {
 namespace detail {
 
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
-                                   GridShape shape, float resolution_m) {
+                                   GridShape shape, float resolution_m, ClusterZPass z_pass) {
   const ClusterLayout layout = cluster_layout(shape, smem_limit());
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: grid or batch outside the fused kernel");
-  AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(
-      cluster_signed_edt_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
+  const auto kernel = z_pass == ClusterZPass::kLocalColumns ? cluster_signed_edt_kernel<true>
+                                                            : cluster_signed_edt_kernel<false>;
+  AEROBATCH_CUDA_CHECK(
+      cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
   cudaLaunchConfig_t config = {};
   config.gridDim = dim3(unsigned(blocks));
   config.blockDim = dim3(kThreads);
@@ -204,9 +288,9 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   attribute[0].val.clusterDim.z = 1;
   config.attrs = attribute;
   config.numAttrs = 1;
-  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(&config, cluster_signed_edt_kernel, occupancy, esdf,
-                                          shape, layout.planes_per_block, resolution_m,
-                                          esdf_cap_m(shape, resolution_m)));
+  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(
+      &config, kernel, occupancy, esdf, shape, layout.planes_per_block, layout.column_share,
+      int(layout.line1_elems), resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

@@ -108,6 +108,22 @@ std::vector<float> edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_env
   return d_out.to_host();
 }
 
+// The cluster kernel's first pass-3 form (kept for bench_esdf's A/B) must stay exact too.
+std::vector<float> cluster_edt_remote_z(const std::vector<uint8_t>& occ, int64_t n_envs,
+                                        GridShape s, float res) {
+#if AEROBATCH_WITH_CUDA
+  Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
+  Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
+  d_out.fill_bytes(0xFF);  // NaN
+  detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res,
+                                        detail::ClusterZPass::kRemoteVoxels);
+  return d_out.to_host();
+#else
+  (void)occ, (void)n_envs, (void)s, (void)res;
+  return {};  // unreachable: no cluster kernel without CUDA
+#endif
+}
+
 TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const int64_t n_envs = 32;
   const float res = 0.3f;
@@ -140,6 +156,8 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
         ++cluster_cases;
         EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
                          name + " cuda fused cluster");
+        EXPECT_SAME_BITS(ref, cluster_edt_remote_z(occ, n_envs, s, res),
+                         name + " cuda fused cluster, remote z pass");
       } else {
         EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
                      std::invalid_argument)
@@ -169,9 +187,12 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
                    std::string("mixed portable"));
   EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kAuto),
                    std::string("mixed auto"));
-  if (fused_cluster_edt_supported(s))
+  if (fused_cluster_edt_supported(s)) {
     EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kFusedCluster),
                      std::string("mixed cluster"));
+    EXPECT_SAME_BITS(ref, cluster_edt_remote_z(occ, n_envs, s, 0.25f),
+                     std::string("mixed cluster, remote z pass"));
+  }
 }
 
 // ---- field queries ------------------------------------------------------------------------------
