@@ -171,7 +171,8 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
   validate_planner_params(params);
   if (kernel == PlanKernel::kWarp && backend != Backend::kCuda)
     throw std::invalid_argument("plan_batch: the warp kernel needs the cuda backend");
-  const bool warp = kernel == PlanKernel::kWarp;
+  const bool warp =
+      kernel == PlanKernel::kWarp || (kernel == PlanKernel::kAuto && backend == Backend::kCuda);
   validate_event_request(events, int64_t(problems.size()));
   if (logs) logs->clear();
   for (const PlanProblem& pr : problems)

@@ -28,7 +28,8 @@ double radius_volume_m3(double free_volume_m3, Vec3 box_lo_m, Vec3 box_hi_m);
 
 // How the CUDA backend maps plans to threads (results are bitwise the same for all).
 enum class PlanKernel {
-  kAuto,    // kThread: the warp kernel becomes the CUDA default once a GPU run has checked it
+  kAuto,    // kWarp on the cuda backend (3.2x kThread on the 120,000-plan sweep on an H100,
+            // bitwise equal: bench/RESULTS.md), kThread on the cpu
   kThread,  // one thread per plan (parallel_for), trees node-major so a warp's plans coalesce
   kWarp,    // CUDA only: one warp per plan, the tree scans split over its lanes, trees env-major
 };
