@@ -12,6 +12,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "bench/bench_timing.h"
@@ -125,11 +126,23 @@ int main(int argc, char** argv) {
       });
       row("gpu signed EDT, cluster, remote z", remote, voxels, voxels * 5.0 / (bw * 1e6));
       const std::vector<float> gpu_remote = esdf.to_host();
-      const size_t m = first_mismatch(gpu_cluster, gpu_remote);
-      out["cluster_remote_z_equals_cluster"] = m == gpu_cluster.size();
-      std::printf("cluster remote z == cluster bitwise: %s\n",
-                  m == gpu_cluster.size() ? "yes" : "NO");
-      if (m != gpu_cluster.size()) rc = 1;
+      // clusters of up to 16 blocks (non-portable): less shared memory a block, more per SM
+      esdf.fill_bytes(0xFF);
+      const Stats wide = time_reps(Backend::kCuda, reps, [&] {
+        detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s, spec.resolution_m,
+                                              detail::ClusterZPass::kLocalColumns, 16);
+      });
+      row("gpu signed EDT, cluster <= 16 blocks", wide, voxels, voxels * 5.0 / (bw * 1e6));
+      const std::vector<float> gpu_wide = esdf.to_host();
+      const std::pair<const char*, const std::vector<float>*> variants[] = {
+          {"remote_z", &gpu_remote}, {"cluster16", &gpu_wide}};
+      for (const auto& [name, variant] : variants) {
+        const size_t m = first_mismatch(gpu_cluster, *variant);
+        out[std::string("cluster_") + name + "_equals_cluster"] = m == gpu_cluster.size();
+        std::printf("cluster %s == cluster bitwise: %s\n", name,
+                    m == gpu_cluster.size() ? "yes" : "NO");
+        if (m != gpu_cluster.size()) rc = 1;
+      }
 #endif
     }
     esdf.fill_bytes(0xFF);

@@ -39,14 +39,16 @@ bool fused_cluster_edt_supported(GridShape shape);
 namespace detail {
 void signed_edt_fused_slab_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                 GridShape shape, float resolution_m);
-// How the cluster kernel's pass 3 (along z) reads the planes the other blocks hold.
+// How the cluster kernel's pass 3 (along z) reads the planes the other blocks hold. max_cluster:
+// the most blocks per world (8 is portable; up to 16 on sm_90, smaller blocks, more per SM).
 enum class ClusterZPass {
   kLocalColumns,  // one 16-byte bulk copy of whole z-columns into each block, then local search
   kRemoteVoxels,  // each voxel's search reads the other blocks' planes through DSMEM, one by one
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
-                                   ClusterZPass z_pass = ClusterZPass::kLocalColumns);
+                                   ClusterZPass z_pass = ClusterZPass::kLocalColumns,
+                                   int max_cluster = 8);
 bool fused_slab_edt_supported(GridShape shape);
 }  // namespace detail
 #endif

@@ -38,8 +38,8 @@ namespace {
 namespace cg = cooperative_groups;
 
 constexpr int kThreads = 384;
-constexpr int kMaxCluster = 8;   // the portable cluster size limit
-constexpr int kMaxRowWords = 4;  // rows of up to 128 voxels as a 128-bit mask
+constexpr int kPortableCluster = 8;  // the cluster size every sm_90 device accepts
+constexpr int kMaxRowWords = 4;      // rows of up to 128 voxels as a 128-bit mask
 constexpr uint16_t kOccupiedBit = 0x8000;
 constexpr int32_t kMaxNoSeed = 0x7FFF;
 
@@ -53,10 +53,10 @@ struct ClusterLayout {
 
 size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
 
-ClusterLayout cluster_layout(GridShape s, size_t smem_limit) {
+ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster) {
   ClusterLayout l;
   if (s.nx > 32 * kMaxRowWords || s.no_seed_squared() > kMaxNoSeed) return l;
-  const int ppb = (s.nz + kMaxCluster - 1) / kMaxCluster;
+  const int ppb = (s.nz + max_cluster - 1) / max_cluster;
   const size_t plane = size_t(s.nx) * s.ny;
   l.planes_per_block = ppb;
   l.cluster = (s.nz + ppb - 1) / ppb;  // no block without a plane
@@ -261,14 +261,17 @@ size_t smem_limit() { return size_t(device_info().max_shared_per_block_optin); }
 
 bool fused_cluster_edt_supported(GridShape s) {
   if (!device_info().present || device_info().compute_major < 9) return false;  // clusters: sm_90+
-  return cluster_layout(s, smem_limit()).cluster > 0;
+  return cluster_layout(s, smem_limit(), kPortableCluster).cluster > 0;
 }
 
 namespace detail {
 
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
-                                   GridShape shape, float resolution_m, ClusterZPass z_pass) {
-  const ClusterLayout layout = cluster_layout(shape, smem_limit());
+                                   GridShape shape, float resolution_m, ClusterZPass z_pass,
+                                   int max_cluster) {
+  if (max_cluster < 1 || max_cluster > 16)
+    throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
+  const ClusterLayout layout = cluster_layout(shape, smem_limit(), max_cluster);
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
@@ -277,6 +280,9 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
                                                             : cluster_signed_edt_kernel<false>;
   AEROBATCH_CUDA_CHECK(
       cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
+  if (layout.cluster > kPortableCluster)  // up to 16 blocks on an H100 / H200, opted into
+    AEROBATCH_CUDA_CHECK(
+        cudaFuncSetAttribute(kernel, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
   cudaLaunchConfig_t config = {};
   config.gridDim = dim3(unsigned(blocks));
   config.blockDim = dim3(kThreads);

@@ -35,7 +35,7 @@ echo "ctest rc=$?"; tail -5 "$out/ctest.log"
 stage bench
 # the headline workload (4096 dense-forest worlds of 80x80x24), then other families for contrast
 [ -z "${AEROBATCH_SKIP_ESDF:-}" ] &&
-  build-dev/bench/bench_esdf --json "$out/bench_esdf.json" 2>&1 | tee "$out/bench_esdf.txt"
+  stdbuf -oL build-dev/bench/bench_esdf --json "$out/bench_esdf.json" 2>&1 | tee "$out/bench_esdf.txt"
 for fam in ${AEROBATCH_ESDF_FAMILIES-empty maze boxes}; do
   build-dev/bench/bench_esdf --family $fam --reps 10 --cpu-count 16 --json "$out/bench_esdf_$fam.json" \
     2>&1 | grep -E "gpu|==" | sed "s/^/$fam: /"
@@ -47,7 +47,9 @@ for entry in ${AEROBATCH_EXTRA_BENCHES:-}; do
   [ "$entry" != "${entry#*:}" ] && limit=${entry#*:}
   args_var="AEROBATCH_ARGS_$b"  # e.g. AEROBATCH_ARGS_bench_plan="--seeds 100"
   stage "$b ${!args_var:-} (limit ${limit}s)"
-  timeout "$limit" build-dev/bench/$b ${!args_var:-} --json "$out/$b.json" 2>&1 | tee "$out/$b.txt"
+  # line-buffered, so that a bench cut off by its limit still leaves the rows it printed
+  timeout "$limit" stdbuf -oL build-dev/bench/$b ${!args_var:-} --json "$out/$b.json" 2>&1 |
+    tee "$out/$b.txt"
 done
 
 # Nsight Compute: AEROBATCH_NCU="BENCH|ARGS|KERNEL_REGEX|LAUNCHES;..." profiles, per entry, that
