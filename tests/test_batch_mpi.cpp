@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "host/backend.h"
 #include "host/npy.h"
 #include "tests/support/mpi_fixture.h"
 
@@ -72,6 +73,28 @@ std::vector<std::string> render_args() {
 
 TEST_F(BatchMpi, WorldsAreTheSingleProcessFiles) {
   expect_same_files(kWorlds, {".npy", ".json"}, ".npy", {2, 3, 7});
+}
+
+std::vector<std::string> on_cuda(std::vector<std::string> args) {
+  for (size_t i = 0; i + 1 < args.size(); ++i)
+    if (args[i] == "--backend") args[i + 1] = "cuda";
+  return args;
+}
+
+// On the cuda backend each rank takes a GPU of its machine (local rank mod device count; ranks
+// share one where there are more ranks than GPUs): the files are still the single process's, and
+// its tensors are the CPU backend's bytes.
+TEST_F(BatchMpi, CudaRanksWriteTheSingleProcessFiles) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA backend or device";
+  for (const std::vector<std::string>& cpu : {kWorlds, render_args()}) {
+    SCOPED_TRACE(cpu[0]);
+    expect_same_files(on_cuda(cpu), {".npy", ".json"}, ".npy", {2, 3});
+    std::vector<std::string> ref = cpu;
+    ref.insert(ref.end(), {"--quiet", "--out", out("cpu.npy")});
+    ASSERT_EQ(run(ref).exit_code, 0);
+    EXPECT_TRUE(testing::read_text(out("cpu.npy")) == testing::read_text(out("r3.npy")))
+        << "the cuda ranks' tensor differs from the CPU backend's";
+  }
 }
 
 TEST_F(BatchMpi, RenderWithNoiseAndPngsIsTheSingleProcessFiles) {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "host/backend.h"
 #include "tests/support/mpi_fixture.h"
 
 namespace aerobatch {
@@ -166,6 +167,34 @@ TEST_F(SweepMpi, RanksWriteWhatOneProcessWrites) {
   const testing::CliRun f = mpirun(2, fused);
   ASSERT_EQ(f.exit_code, 0) << f.command << "\n" << f.err;
   EXPECT_EQ(runs_without_timing(out("np2map") + "/runs.jsonl"), ref);
+}
+
+// The cuda backend (each rank on a GPU of its machine, ranks sharing one where there are more
+// ranks than GPUs; a map's planners in one warp-per-plan batch): the runs are the single cuda
+// process's, and those are the CPU backend's.
+TEST_F(SweepMpi, CudaRanksWriteWhatOneProcessWrites) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA backend or device";
+  const auto on = [&](const std::string& dir, const char* backend) {
+    std::vector<std::string> a = sweep(dir);
+    for (size_t i = 0; i + 1 < a.size(); ++i)
+      if (a[i] == "--backend") a[i + 1] = backend;
+    return a;
+  };
+  const testing::CliRun cpu = run(on(out("cpu"), "cpu"));
+  ASSERT_EQ(cpu.exit_code, 0) << cpu.err;
+  const testing::CliRun one = run(on(out("cuda1"), "cuda"));
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const std::vector<nlohmann::json> ref = runs_without_timing(out("cuda1") + "/runs.jsonl");
+  EXPECT_EQ(ref, runs_without_timing(out("cpu") + "/runs.jsonl"));
+  for (int ranks : {2, 3}) {
+    SCOPED_TRACE("ranks " + std::to_string(ranks));
+    const std::string dir = out("cuda_np" + std::to_string(ranks));
+    const testing::CliRun r = mpirun(ranks, on(dir, "cuda"));
+    ASSERT_EQ(r.exit_code, 0) << r.command << "\n" << r.err;
+    EXPECT_EQ(runs_without_timing(dir + "/runs.jsonl"), ref);
+    EXPECT_EQ(summary_without_timing(dir + "/summary.json"),
+              summary_without_timing(out("cuda1") + "/summary.json"));
+  }
 }
 
 TEST_F(SweepMpi, FailedRankIsReportedAndResumeCompletesIt) {
