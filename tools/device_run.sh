@@ -52,6 +52,22 @@ for entry in ${AEROBATCH_EXTRA_BENCHES:-}; do
     tee "$out/$b.txt"
 done
 
+# The sweep of issue 4 end to end on the cuda backend (worlds, plans, every file written), and a
+# digest of its runs (tools/runs_digest.py) to compare with a CPU sweep's: AEROBATCH_SWEEP_SEEDS
+# is FIRST:END for `--seeds`. The runs themselves are too large to bring back; the digest is not.
+if [ -n "${AEROBATCH_SWEEP_SEEDS:-}" ]; then
+  stage "aerobatch sweep --seeds $AEROBATCH_SWEEP_SEEDS --backend cuda"
+  sweep_dir=$(mktemp -d)
+  start_ns=$(date +%s%N)
+  build-dev/aerobatch sweep --maps empty,forest_sparse,forest_dense,window \
+    --planners rrt,rrtstar,informed --seeds "$AEROBATCH_SWEEP_SEEDS" --iters 4000 \
+    --backend cuda --quiet --out "$sweep_dir" >"$out/sweep_table.txt" 2>"$out/sweep_err.txt"
+  echo "sweep rc=$? wall $(( ($(date +%s%N) - start_ns) / 1000000 )) ms" | tee "$out/sweep_time.txt"
+  cp "$sweep_dir/summary.json" "$out/sweep_summary.json" 2>/dev/null
+  python3 tools/runs_digest.py "$sweep_dir/runs.jsonl" | tee "$out/sweep_digest.txt" | tail -1
+  rm -rf "$sweep_dir"
+fi
+
 # Nsight Compute: AEROBATCH_NCU="BENCH|ARGS|KERNEL_REGEX|LAUNCHES;..." profiles, per entry, that
 # many launches of the kernels matching the regex in one run of the bench (--set full)
 if [ -n "${AEROBATCH_NCU:-}" ] && command -v ncu >/dev/null; then
