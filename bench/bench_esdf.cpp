@@ -12,7 +12,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <utility>
+#include <tuple>
 #include <vector>
 
 #include "bench/bench_timing.h"
@@ -118,28 +118,25 @@ int main(int argc, char** argv) {
       row("gpu signed EDT, fused cluster", cluster, voxels, voxels * 5.0 / (bw * 1e6));
       gpu_cluster = esdf.to_host();
 #if AEROBATCH_WITH_CUDA
-      // the A/B: the same kernel with its first pass 3 (per-voxel remote DSMEM search)
-      esdf.fill_bytes(0xFF);
-      const Stats remote = time_reps(Backend::kCuda, reps, [&] {
-        detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s, spec.resolution_m,
-                                              detail::ClusterZPass::kRemoteVoxels);
-      });
-      row("gpu signed EDT, cluster, remote z", remote, voxels, voxels * 5.0 / (bw * 1e6));
-      const std::vector<float> gpu_remote = esdf.to_host();
-      // clusters of up to 16 blocks (non-portable): less shared memory a block, more per SM
-      esdf.fill_bytes(0xFF);
-      const Stats wide = time_reps(Backend::kCuda, reps, [&] {
-        detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s, spec.resolution_m,
-                                              detail::ClusterZPass::kLocalColumns, 16);
-      });
-      row("gpu signed EDT, cluster <= 16 blocks", wide, voxels, voxels * 5.0 / (bw * 1e6));
-      const std::vector<float> gpu_wide = esdf.to_host();
-      const std::pair<const char*, const std::vector<float>*> variants[] = {
-          {"remote_z", &gpu_remote}, {"cluster16", &gpu_wide}};
-      for (const auto& [name, variant] : variants) {
-        const size_t m = first_mismatch(gpu_cluster, *variant);
-        out[std::string("cluster_") + name + "_equals_cluster"] = m == gpu_cluster.size();
-        std::printf("cluster %s == cluster bitwise: %s\n", name,
+      // the A/B: the kernel's other forms (envs/esdf.h), each checked against the default
+      detail::ClusterVariant remote, wide, unstaged;
+      remote.z_pass = detail::ClusterZPass::kRemoteVoxels;
+      wide.max_cluster = 16;
+      unstaged.stage_occupancy = false;
+      const std::tuple<const char*, const char*, detail::ClusterVariant> variants[] = {
+          {"gpu signed EDT, cluster, remote z", "remote_z", remote},
+          {"gpu signed EDT, cluster <= 16 blocks", "cluster16", wide},
+          {"gpu signed EDT, cluster, unstaged occ", "unstaged", unstaged}};
+      for (const auto& [label, key, variant] : variants) {
+        esdf.fill_bytes(0xFF);
+        const Stats st = time_reps(Backend::kCuda, reps, [&] {
+          detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,
+                                                spec.resolution_m, variant);
+        });
+        row(label, st, voxels, voxels * 5.0 / (bw * 1e6));
+        const size_t m = first_mismatch(gpu_cluster, esdf.to_host());
+        out[std::string("cluster_") + key + "_equals_cluster"] = m == gpu_cluster.size();
+        std::printf("cluster %s == cluster bitwise: %s\n", key,
                     m == gpu_cluster.size() ? "yes" : "NO");
         if (m != gpu_cluster.size()) rc = 1;
       }

@@ -39,16 +39,20 @@ bool fused_cluster_edt_supported(GridShape shape);
 namespace detail {
 void signed_edt_fused_slab_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                 GridShape shape, float resolution_m);
-// How the cluster kernel's pass 3 (along z) reads the planes the other blocks hold. max_cluster:
-// the most blocks per world (8 is portable; up to 16 on sm_90, smaller blocks, more per SM).
+// The cluster kernel's forms (the defaults are EdtMethod::kFusedCluster; bench_esdf times the
+// others beside it, tests/test_gpu_equivalence.cpp checks them all).
 enum class ClusterZPass {
   kLocalColumns,  // one 16-byte bulk copy of whole z-columns into each block, then local search
   kRemoteVoxels,  // each voxel's search reads the other blocks' planes through DSMEM, one by one
 };
+struct ClusterVariant {
+  ClusterZPass z_pass = ClusterZPass::kLocalColumns;
+  int max_cluster = 8;          // blocks per world at most: 8 is portable, up to 16 on sm_90
+  bool stage_occupancy = true;  // the block's occupancy in one burst of 16-byte loads first
+};
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
-                                   ClusterZPass z_pass = ClusterZPass::kLocalColumns,
-                                   int max_cluster = 8);
+                                   const ClusterVariant& variant = ClusterVariant());
 bool fused_slab_edt_supported(GridShape shape);
 }  // namespace detail
 #endif

@@ -125,7 +125,7 @@ template <bool kLocalZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, int planes_per_block, int column_share, int line1_elems,
-                              float resolution_m, float cap_m) {
+                              bool stage_occupancy, float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
@@ -138,6 +138,24 @@ __global__ void __launch_bounds__(kThreads)
   const int32_t no_seed = s.no_seed_squared();
   const uint8_t* occ = occupancy + env * s.voxels() + int64_t(z0) * plane;
   const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
+
+  // The block's occupancy planes, one byte a voxel, into plane2's space (pass 2 overwrites it):
+  // all of it in flight at once as 16-byte loads, where pass 1 reading device memory row by row
+  // would wait a DRAM latency per row and warp.
+  if (stage_occupancy) {
+    const int occ_bytes = planes * plane;
+    uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
+    if (reinterpret_cast<uintptr_t>(occ) % 16 == 0 && occ_bytes % 16 == 0) {
+      const uint4* src = reinterpret_cast<const uint4*>(occ);
+#pragma unroll 4
+      for (int i = threadIdx.x; i < occ_bytes / 16; i += kThreads)
+        reinterpret_cast<uint4*>(staged)[i] = __ldg(src + i);
+    } else {
+      for (int i = threadIdx.x; i < occ_bytes; i += kThreads) staged[i] = __ldg(occ + i);
+    }
+    occ = staged;
+    __syncthreads();
+  }
 
   // pass 1, along x: a warp per row, the row's occupancy as a 128-bit mask from coalesced loads
   for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
@@ -267,17 +285,18 @@ bool fused_cluster_edt_supported(GridShape s) {
 namespace detail {
 
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
-                                   GridShape shape, float resolution_m, ClusterZPass z_pass,
-                                   int max_cluster) {
-  if (max_cluster < 1 || max_cluster > 16)
+                                   GridShape shape, float resolution_m,
+                                   const ClusterVariant& variant) {
+  if (variant.max_cluster < 1 || variant.max_cluster > 16)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
-  const ClusterLayout layout = cluster_layout(shape, smem_limit(), max_cluster);
+  const ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster);
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: grid or batch outside the fused kernel");
-  const auto kernel = z_pass == ClusterZPass::kLocalColumns ? cluster_signed_edt_kernel<true>
-                                                            : cluster_signed_edt_kernel<false>;
+  const auto kernel = variant.z_pass == ClusterZPass::kLocalColumns
+                          ? cluster_signed_edt_kernel<true>
+                          : cluster_signed_edt_kernel<false>;
   AEROBATCH_CUDA_CHECK(
       cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
   if (layout.cluster > kPortableCluster)  // up to 16 blocks on an H100 / H200, opted into
@@ -294,9 +313,10 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   attribute[0].val.clusterDim.z = 1;
   config.attrs = attribute;
   config.numAttrs = 1;
-  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(
-      &config, kernel, occupancy, esdf, shape, layout.planes_per_block, layout.column_share,
-      int(layout.line1_elems), resolution_m, esdf_cap_m(shape, resolution_m)));
+  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(&config, kernel, occupancy, esdf, shape,
+                                          layout.planes_per_block, layout.column_share,
+                                          int(layout.line1_elems), variant.stage_occupancy,
+                                          resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

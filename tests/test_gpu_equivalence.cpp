@@ -111,21 +111,24 @@ std::vector<float> edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_env
 // The cluster kernel's variants timed by bench_esdf (its first pass-3 form; clusters of up to 16
 // blocks) must stay exact too.
 std::vector<float> cluster_edt_variant(const std::vector<uint8_t>& occ, int64_t n_envs, GridShape s,
-                                       float res, bool remote_z, int max_cluster) {
+                                       float res, int variant) {
 #if AEROBATCH_WITH_CUDA
   Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
   Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
   d_out.fill_bytes(0xFF);  // NaN
-  detail::signed_edt_fused_cluster_cuda(
-      d_occ.data(), d_out.data(), n_envs, s, res,
-      remote_z ? detail::ClusterZPass::kRemoteVoxels : detail::ClusterZPass::kLocalColumns,
-      max_cluster);
+  detail::ClusterVariant v;
+  if (variant == 1) v.z_pass = detail::ClusterZPass::kRemoteVoxels;
+  if (variant == 2) v.max_cluster = 16;
+  if (variant == 3) v.stage_occupancy = false;
+  detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v);
   return d_out.to_host();
 #else
-  (void)occ, (void)n_envs, (void)s, (void)res, (void)remote_z, (void)max_cluster;
+  (void)occ, (void)n_envs, (void)s, (void)res, (void)variant;
   return {};  // unreachable: no cluster kernel without CUDA
 #endif
 }
+const char* const kClusterVariants[] = {"remote z pass", "clusters of up to 16 blocks",
+                                        "occupancy read row by row"};
 
 TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const int64_t n_envs = 32;
@@ -159,10 +162,9 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
         ++cluster_cases;
         EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
                          name + " cuda fused cluster");
-        EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, res, true, 8),
-                         name + " cuda fused cluster, remote z pass");
-        EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, res, false, 16),
-                         name + " cuda fused cluster of up to 16 blocks");
+        for (int v = 1; v <= 3; ++v)
+          EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, res, v),
+                           name + " cuda fused cluster, " + kClusterVariants[v - 1]);
       } else {
         EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
                      std::invalid_argument)
@@ -195,10 +197,9 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
   if (fused_cluster_edt_supported(s)) {
     EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kFusedCluster),
                      std::string("mixed cluster"));
-    EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, 0.25f, true, 8),
-                     std::string("mixed cluster, remote z pass"));
-    EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, 0.25f, false, 16),
-                     std::string("mixed cluster of up to 16 blocks"));
+    for (int v = 1; v <= 3; ++v)
+      EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, 0.25f, v),
+                       std::string("mixed cluster, ") + kClusterVariants[v - 1]);
   }
 }
 
