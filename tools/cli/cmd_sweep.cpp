@@ -92,7 +92,7 @@ void test_hook_fail_after_first_cell(int rank, int cells_done) {
 // "failed\n" and what went wrong (the rank sends nothing after that).
 std::string ok_message(const CellRuns& res) {
   std::string text = "ok\n";
-  for (const nlohmann::json& j : res.runs) text += j.dump() + "\n";
+  for (const std::string& line : run_lines(res.runs)) text += line + "\n";
   return text;
 }
 
@@ -272,7 +272,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
             test_hook_fail_after_first_cell(0, cells_done);
             const CellRuns res = planner.cell(c);
             batch_ms = res.wall_ms;
-            for (const nlohmann::json& j : res.runs) lines.push_back(j.dump());
+            lines = run_lines(res.runs);
           } catch (const std::exception& e) {
             error = e.what();
           }
@@ -296,10 +296,10 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
           continue;
         }
         try {
-          for (const std::string& line : lines) {
-            const nlohmann::json j = nlohmann::json::parse(line);
-            runs << line << "\n";
-            records[key_of_record(j)] = record_of(j);
+          std::vector<std::pair<RunKey, RunRecord>> parsed = records_of_lines(lines);
+          for (size_t i = 0; i < lines.size(); ++i) {
+            runs << lines[i] << "\n";
+            records[parsed[i].first] = std::move(parsed[i].second);
           }
         } catch (const std::exception& e) {
           if (!many) throw;

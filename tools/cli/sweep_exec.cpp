@@ -54,9 +54,13 @@ std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c
                                        const std::vector<int64_t>& runs,
                                        const std::vector<PlanResult>& results, size_t first,
                                        double per_plan) {
-  std::vector<nlohmann::json> out;
+  std::vector<nlohmann::json> out(runs.size());
   const SweepMap& m = plan.maps[c.map];
-  for (size_t i = 0; i < runs.size(); ++i) {
+  const int64_t n = int64_t(runs.size());
+  // on all the CPU's threads: a large sweep's records (paths included) are most of its host time
+#pragma omp parallel for schedule(static)
+  for (int64_t k = 0; k < n; ++k) {
+    const size_t i = size_t(k);
     nlohmann::json j = run_json(m.name, planner_name(c.planner), plan.seed_of(runs[i]),
                                 plan.base.iterations, results[first + i], per_plan);
     j["near"] = plan.near_name();  // the sweep's near set (RRT ignores it)
@@ -66,7 +70,7 @@ std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c
       j["world"] = plan.world_of(runs[i]);
       j["world_seed"] = plan.world_seed;
     }
-    out.push_back(std::move(j));
+    out[i] = std::move(j);
   }
   return out;
 }

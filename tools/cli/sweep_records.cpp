@@ -1,6 +1,7 @@
 #include "tools/cli/sweep_records.h"
 
 #include <fstream>
+#include <stdexcept>
 
 #include "host/error.h"
 
@@ -28,6 +29,32 @@ RunKey key_of_record(const nlohmann::json& j) {
   const uint64_t world = j.contains("world") ? j.at("world").get<uint64_t>() : 0;
   return RunKey{j.at("map").get<std::string>(), j.at("planner").get<std::string>(), world,
                 j.at("seed").get<uint64_t>()};
+}
+
+std::vector<std::string> run_lines(const std::vector<nlohmann::json>& runs) {
+  std::vector<std::string> lines(runs.size());
+  const int64_t n = int64_t(runs.size());
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < n; ++i) lines[size_t(i)] = runs[size_t(i)].dump();
+  return lines;
+}
+
+std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std::string>& lines) {
+  std::vector<std::pair<RunKey, RunRecord>> out(lines.size());
+  std::vector<std::string> errors(lines.size());  // a slot per line: no shared state to lock
+  const int64_t n = int64_t(lines.size());
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < n; ++i) {
+    try {
+      const nlohmann::json j = nlohmann::json::parse(lines[size_t(i)]);
+      out[size_t(i)] = {key_of_record(j), record_of(j)};
+    } catch (const std::exception& e) {
+      errors[size_t(i)] = e.what();
+    }
+  }
+  for (const std::string& e : errors)
+    if (!e.empty()) throw std::runtime_error(e);
+  return out;
 }
 
 uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records) {
