@@ -6,11 +6,12 @@
 // divided by the env-steps of a launch), the floor those bytes imply at the copy bandwidth
 // measured in the same process, and the ratio to it. The CUDA state and error accumulators after
 // the timed runs are checked bit for bit against the CPU's. Three references: `shared` (the figure
-// eight, one flat output for all envs per launch, one control step per launch), `shared-traj` (one
+// eight, one flat output for all envs per control step, evaluated on the host: K of them per
+// launch, QuadBatch::rollout_controlled, where K > 1), `shared-traj` (one
 // minimum-snap trajectory that every env flies, stored per env) and `own` (each env its own
 // minimum-snap trajectory, evaluated inside the step: 256 distinct random walks of 5 waypoints,
 // env i flying walk i % 256, stored per env so the bytes are those of distinct trajectories); the
-// last two at each K of --control-steps (QuadBatch::rollout_tracking).
+// last two by QuadBatch::rollout_tracking; each reference at each K of --control-steps.
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
@@ -121,9 +122,7 @@ int main(int argc, char** argv) {
   const std::vector<MinSnapTrajectory> distinct = walks();
   for (const std::string mode : {"shared", "shared-traj", "own"}) {
     const bool traj = mode != "shared", own = mode == "own";
-    // the analytic reference is one flat output per launch: one control step
-    const std::vector<int> ks = traj ? control_steps : std::vector<int>{1};
-    for (const int K : ks) {
+    for (const int K : control_steps) {
       // bytes of a trajectory reference per launch: one segment's 4 x 8 coefficients, the
       // segment times scanned (at most 5 of them) and the segment count; the K control steps of
       // a launch read the same ones again, from cache (a launch crossing into the next segment
@@ -169,12 +168,18 @@ int main(int argc, char** argv) {
           int64_t k = 0;
           const bench::Stats st = bench::time_reps(b, reps, [&] {
             const double t = double(k++) * K * dt * substeps;
-            if (traj)
+            if (traj) {
               batch.rollout_tracking(*refs, float(t), gains, dt, substeps, K,
                                      dyn::Integrator::kRk4);
-            else
+            } else if (K == 1) {
               batch.step_controlled(cast_flat<float>(ref.flat(t)), gains, dt, substeps,
                                     dyn::Integrator::kRk4);
+            } else {  // the K references are computed and copied inside the timed region
+              std::vector<dyn::FlatOutput<float>> seq;
+              for (int j = 0; j < K; ++j)
+                seq.push_back(cast_flat<float>(ref.flat(t + double(j) * dt * substeps)));
+              batch.rollout_controlled(seq, gains, dt, substeps, dyn::Integrator::kRk4);
+            }
           });
           std::vector<float> fin = batch.state();
           for (const std::vector<float>& e : {batch.error_max(), batch.error_sq_sum()})

@@ -68,14 +68,6 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster) {
   return l;
 }
 
-// Bits of a 32-bit word strictly below / above position k of that word (k may lie outside it).
-__device__ __forceinline__ uint32_t bits_below(int k) {
-  return k <= 0 ? 0u : (k >= 32 ? ~0u : (1u << k) - 1u);
-}
-__device__ __forceinline__ uint32_t bits_above(int k) {
-  return k < 0 ? ~0u : (k >= 31 ? 0u : ~((2u << k) - 1u));
-}
-
 // The value voxel entry `e` contributes to the field of class `cls`: other-class voxels are seeds.
 __device__ __forceinline__ int32_t field_value(uint16_t e, uint16_t cls) {
   return (e & kOccupiedBit) == cls ? int32_t(e & kMaxNoSeed) : 0;
@@ -157,38 +149,53 @@ __global__ void __launch_bounds__(kThreads)
     __syncthreads();
   }
 
-  // pass 1, along x: a warp per row, the row's occupancy as a 128-bit mask from coalesced loads
+  // pass 1, along x: a warp per row, the row's occupancy as a 128-bit mask (ballots over the
+  // staged bytes). For each word and class, the nearest voxel of that class in the words before
+  // and after it is the same for the whole warp, so a lane finds its nearest other-class voxel
+  // from its own word and one table entry a side, not by scanning every word.
   for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
     const uint8_t* r = occ + int64_t(row) * s.nx;
-    uint32_t bits[kMaxRowWords];
-    bool mine[kMaxRowWords];
+    uint32_t occ_bits[kMaxRowWords], free_bits[kMaxRowWords];
 #pragma unroll
-    for (int c = 0; c < kMaxRowWords; ++c) {
-      const int x = c * 32 + lane;
-      mine[c] = x < s.nx && r[x] != 0;
-      bits[c] = __ballot_sync(0xFFFFFFFFu, mine[c]);
+    for (int w = 0; w < kMaxRowWords; ++w) {
+      const int x = w * 32 + lane;
+      const bool inside = x < s.nx;
+      const bool o = inside && r[x] != 0;
+      occ_bits[w] = __ballot_sync(0xFFFFFFFFu, o);
+      free_bits[w] = __ballot_sync(0xFFFFFFFFu, inside && !o);
+    }
+    // [w]: the nearest occupied / free position before word w and after it (-1: none)
+    int occ_before[kMaxRowWords], free_before[kMaxRowWords];
+    int occ_after[kMaxRowWords], free_after[kMaxRowWords];
+    int ob = -1, fb = -1, oa = -1, fa = -1;
+#pragma unroll
+    for (int w = 0; w < kMaxRowWords; ++w) {
+      occ_before[w] = ob;
+      free_before[w] = fb;
+      if (occ_bits[w]) ob = w * 32 + 31 - __clz(occ_bits[w]);
+      if (free_bits[w]) fb = w * 32 + 31 - __clz(free_bits[w]);
+    }
+#pragma unroll
+    for (int w = kMaxRowWords - 1; w >= 0; --w) {
+      occ_after[w] = oa;
+      free_after[w] = fa;
+      if (occ_bits[w]) oa = w * 32 + __ffs(occ_bits[w]) - 1;
+      if (free_bits[w]) fa = w * 32 + __ffs(free_bits[w]) - 1;
     }
 #pragma unroll
     for (int c = 0; c < kMaxRowWords; ++c) {
       const int x = c * 32 + lane;
       if (x >= s.nx) continue;
-      int left = -1, right = -1;
-#pragma unroll
-      for (int w = 0; w < kMaxRowWords; ++w) {
-        const uint32_t other = (mine[c] ? ~bits[w] : bits[w]) & bits_below(s.nx - w * 32);
-        const uint32_t below = other & bits_below(x - w * 32);
-        if (below) left = w * 32 + 31 - __clz(below);
-      }
-#pragma unroll
-      for (int w = kMaxRowWords - 1; w >= 0; --w) {
-        const uint32_t other = (mine[c] ? ~bits[w] : bits[w]) & bits_below(s.nx - w * 32);
-        const uint32_t above = other & bits_above(x - w * 32);
-        if (above) right = w * 32 + __ffs(above) - 1;
-      }
+      const bool mine = (occ_bits[c] >> lane) & 1u;
+      const uint32_t other = mine ? free_bits[c] : occ_bits[c];
+      const uint32_t below = other & ((1u << lane) - 1u);
+      const uint32_t above = other & ~((2u << lane) - 1u);  // 2u << 31 is 0: nothing above
+      const int left = below ? c * 32 + 31 - __clz(below) : (mine ? free_before[c] : occ_before[c]);
+      const int right = above ? c * 32 + __ffs(above) - 1 : (mine ? free_after[c] : occ_after[c]);
       int32_t d2 = no_seed;
       if (left >= 0) d2 = (x - left) * (x - left);
       if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
-      line1[row * s.nx + x] = uint16_t((mine[c] ? kOccupiedBit : 0) | d2);
+      line1[row * s.nx + x] = uint16_t((mine ? kOccupiedBit : 0) | d2);
     }
   }
   __syncthreads();

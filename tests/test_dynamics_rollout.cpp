@@ -10,6 +10,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "envs/vehicles/quad_batch.h"
@@ -203,6 +204,59 @@ TEST(Rollout, UntrackedErrorsStayAndSamplesDoNotAdvance) {
   expect_bitwise(got.err_max, before.err_max, "untracked error_max");
   expect_bitwise(got.err_sq, before.err_sq, "untracked error_sq_sum");
   EXPECT_EQ(got.samples, 7);
+}
+
+// rollout_controlled: K references for every env in one launch, the same as K step_controlled
+// calls with them; a figure-eight flat output sampled per control step from the closed form here.
+dyn::FlatOutput<float> figure_eight(float t) {
+  const float w = 1.3f;
+  dyn::FlatOutput<float> f{};
+  f.p = dyn::v3(0.6f * std::sin(w * t), 0.3f * std::sin(2.0f * w * t), 1.5f);
+  f.v = dyn::v3(0.6f * w * std::cos(w * t), 0.6f * w * std::cos(2.0f * w * t), 0.0f);
+  f.a = dyn::v3(-0.6f * w * w * std::sin(w * t), -1.2f * w * w * std::sin(2.0f * w * t), 0.0f);
+  f.yaw_c = 1.0f;  // heading +x
+  return f;
+}
+
+Outcome fly_controlled(Backend b, const Scenario& sc, int launches, int k, int substeps,
+                       bool rollout, int cuda_min_blocks = 2) {
+  QuadBatch batch(b, sc.params);
+  batch.set_cuda_min_blocks(cuda_min_blocks);
+  batch.reset_hover(dyn::v3(0.05f, -0.02f, 1.45f));
+  const float period = kDt * float(substeps);
+  for (int l = 0; l < launches; ++l) {
+    std::vector<dyn::FlatOutput<float>> refs;
+    for (int j = 0; j < k; ++j) refs.push_back(figure_eight(float(l * k + j) * period));
+    if (rollout) {
+      batch.rollout_controlled(refs, sc.gains, kDt, substeps, dyn::Integrator::kRk4);
+    } else {
+      for (const dyn::FlatOutput<float>& r : refs)
+        batch.step_controlled(r, sc.gains, kDt, substeps, dyn::Integrator::kRk4);
+    }
+  }
+  return outcome_of(batch);
+}
+
+TEST(Rollout, ControlledEqualsSeparateControlStepsBitwise) {
+  const Scenario sc(kEnvs);
+  for (const auto& [k, substeps] : {std::pair<int, int>{1, 1}, {10, 1}, {7, 3}, {64, 2}}) {
+    const std::string what = "K " + std::to_string(k) + ", substeps " + std::to_string(substeps);
+    const Outcome want = fly_controlled(Backend::kCpu, sc, 3, k, substeps, false);
+    const Outcome got = fly_controlled(Backend::kCpu, sc, 3, k, substeps, true);
+    expect_same(got, want, what);
+    EXPECT_EQ(got.samples, 3 * k) << what;
+    for (int64_t i = 0; i < kEnvs; ++i) EXPECT_GT(want.err_max[size_t(i)], 0.0f) << what;
+    if (cuda_available())
+      for (int blocks : {1, 2, 3})
+        expect_same(fly_controlled(Backend::kCuda, sc, 3, k, substeps, true, blocks), want,
+                    "cuda/b" + std::to_string(blocks) + ", " + what);
+  }
+  QuadBatch batch(Backend::kCpu, sc.params);
+  EXPECT_THROW(batch.rollout_controlled({}, sc.gains, kDt, 1, dyn::Integrator::kRk4),
+               std::invalid_argument);
+  EXPECT_THROW(batch.rollout_controlled(std::vector<dyn::FlatOutput<float>>(1025), sc.gains, kDt, 1,
+                                        dyn::Integrator::kRk4),
+               std::invalid_argument);
 }
 
 TEST(Rollout, CudaEqualsCpuBitwise) {

@@ -86,6 +86,24 @@ void QuadBatch::step_controlled(const dyn::FlatOutput<float>& ref,
   if (track_error) ++samples_;
 }
 
+void QuadBatch::rollout_controlled(const std::vector<dyn::FlatOutput<float>>& refs,
+                                   const dyn::Se3Gains<float>& gains, float dt, int substeps,
+                                   dyn::Integrator integ, bool track_error) {
+  const int64_t k = int64_t(refs.size());
+  if (k < 1 || k > kMaxControlSteps)
+    throw std::invalid_argument("QuadBatch::rollout_controlled: refs: got " + std::to_string(k) +
+                                " references; allowed: 1.." + std::to_string(kMaxControlSteps) +
+                                " (one per control step)");
+  if (ref_seq_.size() != k) ref_seq_ = Buffer<dyn::FlatOutput<float>>(backend_, k);
+  ref_seq_.copy_from_host(refs.data(), k);
+  dyn::QuadBatchStep body = step_body(dt, substeps, integ, track_error);
+  body.gains = gains;
+  body.ref_seq = ref_seq_.data();
+  body.control_steps = int(k);
+  launch(body);
+  if (track_error) samples_ += k;
+}
+
 void QuadBatch::step_tracking(const TrajectoryBatch& refs, float t,
                               const dyn::Se3Gains<float>& gains, float dt, int substeps,
                               dyn::Integrator integ, bool track_error) {

@@ -37,6 +37,13 @@ class QuadBatch {
   // mismatch.
   void step_tracking(const TrajectoryBatch& refs, float t, const dyn::Se3Gains<float>& gains,
                      float dt, int substeps, dyn::Integrator integ, bool track_error = true);
+  // K = refs.size() (1..1024) control steps of step_controlled in one launch, control step k
+  // against refs[k] for every env, the state held in registers between them: bitwise the same as
+  // K step_controlled calls with those references. Throws std::invalid_argument for K outside
+  // 1..1024.
+  void rollout_controlled(const std::vector<dyn::FlatOutput<float>>& refs,
+                          const dyn::Se3Gains<float>& gains, float dt, int substeps,
+                          dyn::Integrator integ, bool track_error = true);
   // `control_steps` (K, 1..1024) control steps of step_tracking in one launch, the state held in
   // registers between them: control step k tracks each env's trajectory at
   // dyn::control_step_time(t0, k, dt * substeps) (dt * substeps rounded to float once), bitwise
@@ -60,7 +67,7 @@ class QuadBatch {
   void set_cuda_min_blocks(int blocks);
   int cuda_min_blocks() const { return cuda_min_blocks_; }
 
-  static constexpr int kMaxControlSteps = 1024;  // rollout_tracking's K
+  static constexpr int kMaxControlSteps = 1024;  // the rollouts' K
 
   // Bytes one env moves per launch (state read + write, params read, error read + write),
   // whatever the launch's control steps.
@@ -72,6 +79,7 @@ class QuadBatch {
   Buffer<float> state_;
   Buffer<dyn::QuadParams<float>> params_;
   Buffer<float> err_max_, err_sq_;
+  Buffer<dyn::FlatOutput<float>> ref_seq_;  // rollout_controlled's references, kept between calls
   int64_t samples_ = 0;
   int cuda_min_blocks_ = 2;
   void launch(const dyn::QuadBatchStep& body) const;

@@ -54,12 +54,13 @@ AB_HD_INLINE float control_step_time(float t_ref, int k, float control_period) {
 }
 
 // One launch body. `w_cmd_open` (4 x n SoA) replaces the controller when non-null. The
-// reference is `ref` for every env, or env i's own trajectory at control_step_time(t_ref, k,
-// control_period) for control step k where `traj` is set; K > 1 is meant only for `traj`
-// (QuadBatch sets it only in rollout_tracking: a fixed reference or command held for K control
-// steps is not a closed loop). err_max / err_sq accumulate the position error to the reference at
-// the start of each control step (per env, in registers across the K steps; plain per-env writes,
-// no reductions).
+// reference of control step k is ref_seq[k] for every env where `ref_seq` is set (K flat outputs
+// in this backend's memory), else env i's own trajectory at control_step_time(t_ref, k,
+// control_period) where `traj` is set, else `ref` for every env; K > 1 is meant only for
+// `ref_seq` and `traj` (QuadBatch sets it only in rollout_controlled and rollout_tracking: a fixed
+// reference or command held for K control steps is not a closed loop). err_max / err_sq accumulate
+// the position error to the reference at the start of each control step (per env, in registers
+// across the K steps; plain per-env writes, no reductions).
 struct QuadBatchStep {
   float* state;
   const QuadParams<float>* params;
@@ -73,6 +74,7 @@ struct QuadBatchStep {
   int substeps;
   Integrator integ;
   TrajectoryBatchView traj{};
+  const FlatOutput<float>* ref_seq = nullptr;
   float t_ref = 0.0f;
   int control_steps = 1;        // K
   float control_period = 0.0f;  // seconds between control steps (dt * substeps)
@@ -88,7 +90,9 @@ struct QuadBatchStep {
     bool grew = false;  // err_max is written only where it grew, as one step always did
     for (int step = 0; step < control_steps; ++step) {
       const FlatOutput<float> r =
-          traj.empty() ? ref : traj.flat(i, control_step_time(t_ref, step, control_period));
+          ref_seq
+              ? ref_seq[step]
+              : (traj.empty() ? ref : traj.flat(i, control_step_time(t_ref, step, control_period)));
       float w_cmd[4];
       if (w_cmd_open) {
         for (int k = 0; k < 4; ++k) w_cmd[k] = w_cmd_open[k * n + i];
