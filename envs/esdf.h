@@ -42,8 +42,9 @@ void signed_edt_fused_slab_cuda(const uint8_t* occupancy, float* esdf, int64_t n
 // The cluster kernel's forms (the defaults are EdtMethod::kFusedCluster; bench_esdf times the
 // others beside it, tests/test_gpu_equivalence.cpp checks them all).
 enum class ClusterZPass {
-  kLocalColumns,  // one 16-byte bulk copy of whole z-columns into each block, then local search
-  kRemoteVoxels,  // each voxel's search reads the other blocks' planes through DSMEM, one by one
+  kLocalColumns,   // one 16-byte bulk copy of whole z-columns into each block, then local search
+  kRemoteVoxels,   // each voxel's search reads the other blocks' planes through DSMEM, one by one
+  kLocalEnvelope,  // the same copy, then Meijster's envelope per z-column (a thread a column)
 };
 struct ClusterVariant {
   ClusterZPass z_pass = ClusterZPass::kLocalColumns;

@@ -36,6 +36,7 @@ namespace aerobatch {
 namespace {
 
 namespace cg = cooperative_groups;
+using detail::ClusterZPass;
 
 constexpr int kThreads = 384;
 constexpr int kPortableCluster = 8;  // the cluster size every sm_90 device accepts
@@ -53,7 +54,8 @@ struct ClusterLayout {
 
 size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
 
-ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster) {
+// stack_words: 32-bit words of envelope stack per thread that plane2's space must hold (0: none).
+ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, int stack_words) {
   ClusterLayout l;
   if (s.nx > 32 * kMaxRowWords || s.no_seed_squared() > kMaxNoSeed) return l;
   const int ppb = (s.nz + max_cluster - 1) / max_cluster;
@@ -63,7 +65,8 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster) {
   // shares of 8 positions (16 bytes) so that whole shares copy as 16-byte vectors
   l.column_share = int(round_up8((plane + l.cluster - 1) / l.cluster));
   l.line1_elems = round_up8(std::max(ppb * plane, size_t(s.nz) * l.column_share));
-  l.bytes = (l.line1_elems + ppb * plane) * sizeof(uint16_t);
+  const size_t plane2_elems = std::max(ppb * plane, size_t(2) * stack_words * kThreads);
+  l.bytes = (l.line1_elems + plane2_elems) * sizeof(uint16_t);
   if (l.bytes > smem_limit) return ClusterLayout{};
   return l;
 }
@@ -110,10 +113,13 @@ struct BoxWalk {
   }
 };
 
-// kLocalZ: after pass 2 each block copies whole z-columns of its share of the plane from the
-// cluster (16-byte DSMEM loads) and runs pass 3 on local shared memory. Otherwise pass 3 reads
-// the other blocks' planes voxel by voxel (the first form, kept for the A/B in bench_esdf).
-template <bool kLocalZ>
+// kZ (envs/esdf.h): kLocalColumns and kLocalEnvelope copy, after pass 2, whole z-columns of the
+// block's share of the plane from the cluster (16-byte DSMEM loads) and run pass 3 on local shared
+// memory: an outward search per voxel, or Meijster's envelope per column (a thread a column, its
+// stack in the block's own plane2 once the cluster has copied it, f cached in the stack so the
+// results overwrite the column in place). kRemoteVoxels searches the other blocks' planes voxel
+// by voxel (the first form, kept for the A/B in bench_esdf).
+template <ClusterZPass kZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, int planes_per_block, int column_share, int line1_elems,
@@ -213,7 +219,7 @@ __global__ void __launch_bounds__(kThreads)
   cluster.sync();  // every block's plane2 is complete and visible to the cluster
 
   float* out = esdf + env * s.voxels();
-  if constexpr (kLocalZ) {
+  if constexpr (kZ != ClusterZPass::kRemoteVoxels) {
     // gather whole z-columns of in-plane positions [c0, c0 + nc) from the cluster into line1,
     // laid out [z][column_share], then search them in local shared memory
     const int c0 = rank * column_share;
@@ -235,18 +241,39 @@ __global__ void __launch_bounds__(kThreads)
             cluster.map_shared_rank(plane2, owner)[(z - owner * planes_per_block) * plane + c0 + j];
       }
     }
-    cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
-    __syncthreads();
-    BoxWalk at(threadIdx.x, kThreads, max(nc, 1), 1);
-    for (int v = threadIdx.x; v < s.nz * nc; v += kThreads, at.advance()) {
-      const uint16_t* column = columns + at.x;
-      const uint16_t own = column[at.z * column_share];
-      const uint16_t cls = own & kOccupiedBit;
-      const int32_t best = line_search(column, column_share, at.z, s.nz, cls, own & kMaxNoSeed);
-      out[int64_t(at.z) * plane + c0 + at.x] =
-          signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
+    if constexpr (kZ == ClusterZPass::kLocalColumns) {
+      cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
+      __syncthreads();
+      BoxWalk at(threadIdx.x, kThreads, max(nc, 1), 1);
+      for (int v = threadIdx.x; v < s.nz * nc; v += kThreads, at.advance()) {
+        const uint16_t* column = columns + at.x;
+        const uint16_t own = column[at.z * column_share];
+        const uint16_t cls = own & kOccupiedBit;
+        const int32_t best = line_search(column, column_share, at.z, s.nz, cls, own & kMaxNoSeed);
+        out[int64_t(at.z) * plane + c0 + at.x] =
+            signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
+      }
+      cluster.barrier_wait();  // keep this block's plane2 alive until the cluster has copied it
+    } else {
+      cluster.sync();  // the cluster has copied this block's plane2: its space holds the stacks
+      uint32_t* stack = reinterpret_cast<uint32_t*>(plane2) + threadIdx.x;
+      for (int c = threadIdx.x; c < nc; c += kThreads) {
+        uint16_t* col = columns + c;
+        edt_envelope_pass_by_runs<EnvelopeEntry8>(
+            s.nz, no_seed, [&](int32_t p) { return (col[p * column_share] & kOccupiedBit) != 0; },
+            [&](int32_t p) { return int32_t(col[p * column_share] & kMaxNoSeed); }, stack, kThreads,
+            [&](int32_t u, bool occupied, int32_t v) {
+              col[u * column_share] = uint16_t((occupied ? kOccupiedBit : 0) | v);
+            });
+      }
+      __syncthreads();
+      BoxWalk at(threadIdx.x, kThreads, max(nc, 1), 1);
+      for (int v = threadIdx.x; v < s.nz * nc; v += kThreads, at.advance()) {
+        const uint16_t e = columns[at.z * column_share + at.x];
+        out[int64_t(at.z) * plane + c0 + at.x] = signed_distance_m(
+            e & kMaxNoSeed, (e & kOccupiedBit) != 0, no_seed, resolution_m, cap_m);
+      }
     }
-    cluster.barrier_wait();  // keep this block's plane2 alive until the cluster has copied it
   } else {
     // pass 3, along z: each voxel searches its z-line across the cluster's planes
     for (int v = threadIdx.x; v < planes * plane; v += kThreads) {
@@ -286,7 +313,7 @@ size_t smem_limit() { return size_t(device_info().max_shared_per_block_optin); }
 
 bool fused_cluster_edt_supported(GridShape s) {
   if (!device_info().present || device_info().compute_major < 9) return false;  // clusters: sm_90+
-  return cluster_layout(s, smem_limit(), kPortableCluster).cluster > 0;
+  return cluster_layout(s, smem_limit(), kPortableCluster, 0).cluster > 0;
 }
 
 namespace detail {
@@ -296,14 +323,20 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
                                    const ClusterVariant& variant) {
   if (variant.max_cluster < 1 || variant.max_cluster > 16)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
-  const ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster);
+  const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
+  if (envelope && shape.nz > 255)
+    throw std::invalid_argument(
+        "signed_edt_fused_cluster_cuda: the envelope z pass needs nz <= 255");
+  const ClusterLayout layout =
+      cluster_layout(shape, smem_limit(), variant.max_cluster, envelope ? shape.nz : 0);
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: grid or batch outside the fused kernel");
   const auto kernel = variant.z_pass == ClusterZPass::kLocalColumns
-                          ? cluster_signed_edt_kernel<true>
-                          : cluster_signed_edt_kernel<false>;
+                          ? cluster_signed_edt_kernel<ClusterZPass::kLocalColumns>
+                          : (envelope ? cluster_signed_edt_kernel<ClusterZPass::kLocalEnvelope>
+                                      : cluster_signed_edt_kernel<ClusterZPass::kRemoteVoxels>);
   AEROBATCH_CUDA_CHECK(
       cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
   if (layout.cluster > kPortableCluster)  // up to 16 blocks on an H100 / H200, opted into

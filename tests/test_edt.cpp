@@ -2,6 +2,7 @@
 // densities from empty to full, on every backend this build has.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -9,6 +10,7 @@
 
 #include "envs/esdf.h"
 #include "host/buffer.h"
+#include "kernels/esdf/edt_line.h"
 #include "tests/support/backends.h"
 #include "tests/support/brute_force_edt.h"
 
@@ -91,6 +93,40 @@ TEST(Edt, BatchedEqualsOneAtATime) {
       for (int64_t v = 0; v < s.voxels(); ++v)
         ASSERT_EQ(batched[size_t(e * s.voxels() + v)], alone[size_t(v)]) << "env " << e;
     }
+  }
+}
+
+// The line pass with f cached in the stack (EnvelopeEntry8, as the GPU's pass 3 runs it) writes
+// its results over its input as they come and still gives, on every line, the minimum over the
+// line computed here by brute force.
+TEST(EdtLine, CachedEnvelopeInPlaceEqualsBruteForce) {
+  std::mt19937 rng(7);
+  const int32_t no_seed = 30000;
+  std::vector<uint32_t> stack(255);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int32_t m = 1 + int32_t(rng() % 255);
+    const double p_occ = double(rng() % 101) / 100.0;
+    std::vector<bool> occ(static_cast<size_t>(m));
+    std::vector<int32_t> in(static_cast<size_t>(m));
+    for (int32_t u = 0; u < m; ++u) {
+      occ[size_t(u)] = std::uniform_real_distribution<double>(0, 1)(rng) < p_occ;
+      in[size_t(u)] = (rng() % 4 == 0) ? no_seed : int32_t(rng() % 3000);
+    }
+    std::vector<int32_t> want(static_cast<size_t>(m));
+    for (int32_t u = 0; u < m; ++u) {
+      int64_t best = no_seed;
+      for (int32_t p = 0; p < m; ++p) {
+        const int64_t f = occ[size_t(p)] == occ[size_t(u)] ? in[size_t(p)] : 0;
+        best = std::min<int64_t>(best, f + int64_t(u - p) * (u - p));
+      }
+      want[size_t(u)] = int32_t(best);
+    }
+    std::vector<int32_t> line = in;  // overwritten in place
+    edt_envelope_pass_by_runs<EnvelopeEntry8>(
+        m, no_seed, [&](int32_t p) { return bool(occ[size_t(p)]); },
+        [&](int32_t p) { return line[size_t(p)]; }, stack.data(), 1,
+        [&](int32_t u, bool, int32_t v) { line[size_t(u)] = v; });
+    ASSERT_EQ(line, want) << "line of " << m << ", occupancy " << p_occ;
   }
 }
 

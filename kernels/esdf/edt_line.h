@@ -54,49 +54,78 @@ AB_HD_INLINE int32_t floor_div(int32_t a, int32_t b) {
   return (a % b != 0 && a < 0) ? q - 1 : q;
 }
 
+// Entries of the envelope stack below, one uint32 each: a parabola's apex, the first position
+// where it is lowest, and how f at the apex is had. EnvelopeEntry16 packs apex | start << 16
+// (m <= 65535) and reads f at the apex again; EnvelopeEntry8 packs apex | start << 8 | f << 16
+// (m <= 255, f <= 0xFFFF), so that the fill never reads f: a caller may then overwrite f's storage
+// with the results as they are put.
+struct EnvelopeEntry16 {
+  static AB_HD_INLINE uint32_t pack(int32_t a, int32_t x, int32_t) {
+    return uint32_t(a) | (uint32_t(x) << 16);
+  }
+  static AB_HD_INLINE int32_t apex(uint32_t e) { return int32_t(e & 0xFFFFu); }
+  static AB_HD_INLINE int32_t start(uint32_t e) { return int32_t(e >> 16); }
+  template <class F>
+  static AB_HD_INLINE int32_t value(uint32_t e, const F& f) {
+    return f(apex(e));
+  }
+};
+struct EnvelopeEntry8 {
+  static AB_HD_INLINE uint32_t pack(int32_t a, int32_t x, int32_t fa) {
+    return uint32_t(a) | (uint32_t(x) << 8) | (uint32_t(fa) << 16);
+  }
+  static AB_HD_INLINE int32_t apex(uint32_t e) { return int32_t(e & 0xFFu); }
+  static AB_HD_INLINE int32_t start(uint32_t e) { return int32_t((e >> 8) & 0xFFu); }
+  template <class F>
+  static AB_HD_INLINE int32_t value(uint32_t e, const F&) {
+    return int32_t(e >> 16);
+  }
+};
+
 // Later passes, on one line: out(u) = min_p f(p) + (u - p)^2 over 0 <= p < m, by Meijster's
 // integer lower envelope (Meijster, Roerdink and Hesselink 2000), linear in m. The envelope stack
-// holds, per entry q, a parabola's apex and the first position where it is lowest, packed as
-// apex | start << 16 at stack[q * stack_stride] (m <= 65535). Results are clamped to `no_seed` so
+// holds an Entry per parabola at stack[q * stack_stride]. Results are clamped to `no_seed` so
 // no-seed values stay bounded. `f(p)` reads the previous pass; `put(u, value)` writes this one.
-template <class F, class Put>
+template <class Entry = EnvelopeEntry16, class F, class Put>
 AB_HD_INLINE void edt_envelope_pass(int32_t m, int32_t no_seed, const F& f, uint32_t* stack,
                                     int32_t stack_stride, const Put& put) {
-  const auto apex = [&](int32_t q) { return int32_t(stack[q * stack_stride] & 0xFFFFu); };
-  const auto start = [&](int32_t q) { return int32_t(stack[q * stack_stride] >> 16); };
-  const auto push = [&](int32_t q, int32_t a, int32_t x) {
-    stack[q * stack_stride] = uint32_t(a) | (uint32_t(x) << 16);
+  const auto entry = [&](int32_t q) { return stack[q * stack_stride]; };
+  const auto push = [&](int32_t q, int32_t a, int32_t x, int32_t fa) {
+    stack[q * stack_stride] = Entry::pack(a, x, fa);
   };
   // scan: build the lower envelope left to right
   int32_t q = 0;
-  push(0, 0, 0);
+  push(0, 0, 0, f(0));
   for (int32_t u = 1; u < m; ++u) {
     const int32_t fu = f(u);
     // pop parabolas that u's parabola is below at their own starting point
     while (q >= 0) {
-      const int32_t a = apex(q), x = start(q);
-      if ((x - a) * (x - a) + f(a) <= (x - u) * (x - u) + fu) break;
+      const uint32_t e = entry(q);
+      const int32_t a = Entry::apex(e), x = Entry::start(e);
+      if ((x - a) * (x - a) + Entry::value(e, f) <= (x - u) * (x - u) + fu) break;
       --q;
     }
     if (q < 0) {
       q = 0;
-      push(0, u, 0);
+      push(0, u, 0, fu);
     } else {
       // first integer position where u's parabola is strictly lowest
-      const int32_t a = apex(q);
-      const int32_t w = 1 + floor_div(u * u - a * a + fu - f(a), 2 * (u - a));
+      const uint32_t e = entry(q);
+      const int32_t a = Entry::apex(e);
+      const int32_t w = 1 + floor_div(u * u - a * a + fu - Entry::value(e, f), 2 * (u - a));
       if (w < m) {
         ++q;
-        push(q, u, w);
+        push(q, u, w, fu);
       }
     }
   }
   // fill, right to left
   for (int32_t u = m - 1; u >= 0; --u) {
-    const int32_t a = apex(q);
-    const int32_t v = (u - a) * (u - a) + f(a);
+    const uint32_t e = entry(q);
+    const int32_t a = Entry::apex(e);
+    const int32_t v = (u - a) * (u - a) + Entry::value(e, f);
     put(u, v < no_seed ? v : no_seed);
-    if (u == start(q)) --q;
+    if (u == Entry::start(e)) --q;
   }
 }
 
@@ -106,7 +135,7 @@ AB_HD_INLINE void edt_envelope_pass(int32_t m, int32_t no_seed, const F& f, uint
 // the run and its two neighbours: about m positions in all instead of one envelope per class
 // over the whole line (2m). `occupied(p)` gives the class, `value(p)` the previous pass's value
 // (read only inside runs), `put(u, occupied, value)` stores the result.
-template <class Occ, class Val, class Put>
+template <class Entry = EnvelopeEntry16, class Occ, class Val, class Put>
 AB_HD_INLINE void edt_envelope_pass_by_runs(int32_t m, int32_t no_seed, const Occ& occupied,
                                             const Val& value, uint32_t* stack, int32_t stack_stride,
                                             const Put& put) {
@@ -116,7 +145,7 @@ AB_HD_INLINE void edt_envelope_pass_by_runs(int32_t m, int32_t no_seed, const Oc
     int32_t b = a;
     while (b + 1 < m && occupied(b + 1) == cls) ++b;
     const int32_t lo = a > 0 ? a - 1 : a, hi = b + 1 < m ? b + 1 : b;
-    edt_envelope_pass(
+    edt_envelope_pass<Entry>(
         hi - lo + 1, no_seed,
         [&](int32_t p) {
           const int32_t x = lo + p;
