@@ -119,16 +119,18 @@ int main(int argc, char** argv) {
       gpu_cluster = esdf.to_host();
 #if AEROBATCH_WITH_CUDA
       // the A/B: the kernel's other forms (envs/esdf.h), each checked against the default
-      detail::ClusterVariant remote, wide, unstaged, envelope;
+      detail::ClusterVariant remote, wide, unstaged, envelope, tables;
       remote.z_pass = detail::ClusterZPass::kRemoteVoxels;
       wide.max_cluster = 16;
       unstaged.stage_occupancy = false;
       envelope.z_pass = detail::ClusterZPass::kLocalEnvelope;
+      tables.pass1_tables = true;
       const std::tuple<const char*, const char*, detail::ClusterVariant> variants[] = {
           {"gpu signed EDT, cluster, remote z", "remote_z", remote},
           {"gpu signed EDT, cluster <= 16 blocks", "cluster16", wide},
           {"gpu signed EDT, cluster, unstaged occ", "unstaged", unstaged},
-          {"gpu signed EDT, cluster, envelope z", "envelope_z", envelope}};
+          {"gpu signed EDT, cluster, envelope z", "envelope_z", envelope},
+          {"gpu signed EDT, cluster, pass 1 tables", "pass1_tables", tables}};
       for (const auto& [label, key, variant] : variants) {
         esdf.fill_bytes(0xFF);
         const Stats st = time_reps(Backend::kCuda, reps, [&] {

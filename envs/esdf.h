@@ -50,6 +50,7 @@ struct ClusterVariant {
   ClusterZPass z_pass = ClusterZPass::kLocalColumns;
   int max_cluster = 8;          // blocks per world at most: 8 is portable, up to 16 on sm_90
   bool stage_occupancy = true;  // the block's occupancy in one burst of 16-byte loads first
+  bool pass1_tables = false;    // pass 1 from warp-uniform tables (opt-in: not yet run on a GPU)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,

@@ -71,6 +71,107 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   return l;
 }
 
+// Bits of a 32-bit word strictly below / above position k of that word (k may lie outside it).
+__device__ __forceinline__ uint32_t bits_below(int k) {
+  return k <= 0 ? 0u : (k >= 32 ? ~0u : (1u << k) - 1u);
+}
+__device__ __forceinline__ uint32_t bits_above(int k) {
+  return k < 0 ? ~0u : (k >= 31 ? 0u : ~((2u << k) - 1u));
+}
+
+// A warp per row, the row's occupancy as a 128-bit mask from coalesced loads; each lane scans
+// every word of the mask for its nearest other-class voxel on each side (the form checked on a
+// GPU; the table form below is opt-in until a GPU run checks it).
+__device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
+                                   int warp, int lane, int32_t no_seed) {
+  for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
+    const uint8_t* r = occ + int64_t(row) * s.nx;
+    uint32_t bits[kMaxRowWords];
+    bool mine[kMaxRowWords];
+#pragma unroll
+    for (int c = 0; c < kMaxRowWords; ++c) {
+      const int x = c * 32 + lane;
+      mine[c] = x < s.nx && r[x] != 0;
+      bits[c] = __ballot_sync(0xFFFFFFFFu, mine[c]);
+    }
+#pragma unroll
+    for (int c = 0; c < kMaxRowWords; ++c) {
+      const int x = c * 32 + lane;
+      if (x >= s.nx) continue;
+      int left = -1, right = -1;
+#pragma unroll
+      for (int w = 0; w < kMaxRowWords; ++w) {
+        const uint32_t other = (mine[c] ? ~bits[w] : bits[w]) & bits_below(s.nx - w * 32);
+        const uint32_t below = other & bits_below(x - w * 32);
+        if (below) left = w * 32 + 31 - __clz(below);
+      }
+#pragma unroll
+      for (int w = kMaxRowWords - 1; w >= 0; --w) {
+        const uint32_t other = (mine[c] ? ~bits[w] : bits[w]) & bits_below(s.nx - w * 32);
+        const uint32_t above = other & bits_above(x - w * 32);
+        if (above) right = w * 32 + __ffs(above) - 1;
+      }
+      int32_t d2 = no_seed;
+      if (left >= 0) d2 = (x - left) * (x - left);
+      if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
+      line1[row * s.nx + x] = uint16_t((mine[c] ? kOccupiedBit : 0) | d2);
+    }
+  }
+}
+
+// A warp per row, the row's occupancy as a 128-bit mask (ballots over the staged bytes). For each
+// word and class, the nearest voxel of that class in the words before and after it is the same for
+// the whole warp, so a lane finds its nearest other-class voxel from its own word and one table
+// entry a side, not by scanning every word.
+__device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
+                                     int warp, int lane, int32_t no_seed) {
+  for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
+    const uint8_t* r = occ + int64_t(row) * s.nx;
+    uint32_t occ_bits[kMaxRowWords], free_bits[kMaxRowWords];
+#pragma unroll
+    for (int w = 0; w < kMaxRowWords; ++w) {
+      const int x = w * 32 + lane;
+      const bool inside = x < s.nx;
+      const bool o = inside && r[x] != 0;
+      occ_bits[w] = __ballot_sync(0xFFFFFFFFu, o);
+      free_bits[w] = __ballot_sync(0xFFFFFFFFu, inside && !o);
+    }
+    // [w]: the nearest occupied / free position before word w and after it (-1: none)
+    int occ_before[kMaxRowWords], free_before[kMaxRowWords];
+    int occ_after[kMaxRowWords], free_after[kMaxRowWords];
+    int ob = -1, fb = -1, oa = -1, fa = -1;
+#pragma unroll
+    for (int w = 0; w < kMaxRowWords; ++w) {
+      occ_before[w] = ob;
+      free_before[w] = fb;
+      if (occ_bits[w]) ob = w * 32 + 31 - __clz(occ_bits[w]);
+      if (free_bits[w]) fb = w * 32 + 31 - __clz(free_bits[w]);
+    }
+#pragma unroll
+    for (int w = kMaxRowWords - 1; w >= 0; --w) {
+      occ_after[w] = oa;
+      free_after[w] = fa;
+      if (occ_bits[w]) oa = w * 32 + __ffs(occ_bits[w]) - 1;
+      if (free_bits[w]) fa = w * 32 + __ffs(free_bits[w]) - 1;
+    }
+#pragma unroll
+    for (int c = 0; c < kMaxRowWords; ++c) {
+      const int x = c * 32 + lane;
+      if (x >= s.nx) continue;
+      const bool mine = (occ_bits[c] >> lane) & 1u;
+      const uint32_t other = mine ? free_bits[c] : occ_bits[c];
+      const uint32_t below = other & ((1u << lane) - 1u);
+      const uint32_t above = other & ~((2u << lane) - 1u);  // 2u << 31 is 0: nothing above
+      const int left = below ? c * 32 + 31 - __clz(below) : (mine ? free_before[c] : occ_before[c]);
+      const int right = above ? c * 32 + __ffs(above) - 1 : (mine ? free_after[c] : occ_after[c]);
+      int32_t d2 = no_seed;
+      if (left >= 0) d2 = (x - left) * (x - left);
+      if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
+      line1[row * s.nx + x] = uint16_t((mine ? kOccupiedBit : 0) | d2);
+    }
+  }
+}
+
 // The value voxel entry `e` contributes to the field of class `cls`: other-class voxels are seeds.
 __device__ __forceinline__ int32_t field_value(uint16_t e, uint16_t cls) {
   return (e & kOccupiedBit) == cls ? int32_t(e & kMaxNoSeed) : 0;
@@ -123,7 +224,8 @@ template <ClusterZPass kZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, int planes_per_block, int column_share, int line1_elems,
-                              bool stage_occupancy, float resolution_m, float cap_m) {
+                              bool stage_occupancy, bool row_tables, float resolution_m,
+                              float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
@@ -155,55 +257,11 @@ __global__ void __launch_bounds__(kThreads)
     __syncthreads();
   }
 
-  // pass 1, along x: a warp per row, the row's occupancy as a 128-bit mask (ballots over the
-  // staged bytes). For each word and class, the nearest voxel of that class in the words before
-  // and after it is the same for the whole warp, so a lane finds its nearest other-class voxel
-  // from its own word and one table entry a side, not by scanning every word.
-  for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
-    const uint8_t* r = occ + int64_t(row) * s.nx;
-    uint32_t occ_bits[kMaxRowWords], free_bits[kMaxRowWords];
-#pragma unroll
-    for (int w = 0; w < kMaxRowWords; ++w) {
-      const int x = w * 32 + lane;
-      const bool inside = x < s.nx;
-      const bool o = inside && r[x] != 0;
-      occ_bits[w] = __ballot_sync(0xFFFFFFFFu, o);
-      free_bits[w] = __ballot_sync(0xFFFFFFFFu, inside && !o);
-    }
-    // [w]: the nearest occupied / free position before word w and after it (-1: none)
-    int occ_before[kMaxRowWords], free_before[kMaxRowWords];
-    int occ_after[kMaxRowWords], free_after[kMaxRowWords];
-    int ob = -1, fb = -1, oa = -1, fa = -1;
-#pragma unroll
-    for (int w = 0; w < kMaxRowWords; ++w) {
-      occ_before[w] = ob;
-      free_before[w] = fb;
-      if (occ_bits[w]) ob = w * 32 + 31 - __clz(occ_bits[w]);
-      if (free_bits[w]) fb = w * 32 + 31 - __clz(free_bits[w]);
-    }
-#pragma unroll
-    for (int w = kMaxRowWords - 1; w >= 0; --w) {
-      occ_after[w] = oa;
-      free_after[w] = fa;
-      if (occ_bits[w]) oa = w * 32 + __ffs(occ_bits[w]) - 1;
-      if (free_bits[w]) fa = w * 32 + __ffs(free_bits[w]) - 1;
-    }
-#pragma unroll
-    for (int c = 0; c < kMaxRowWords; ++c) {
-      const int x = c * 32 + lane;
-      if (x >= s.nx) continue;
-      const bool mine = (occ_bits[c] >> lane) & 1u;
-      const uint32_t other = mine ? free_bits[c] : occ_bits[c];
-      const uint32_t below = other & ((1u << lane) - 1u);
-      const uint32_t above = other & ~((2u << lane) - 1u);  // 2u << 31 is 0: nothing above
-      const int left = below ? c * 32 + 31 - __clz(below) : (mine ? free_before[c] : occ_before[c]);
-      const int right = above ? c * 32 + __ffs(above) - 1 : (mine ? free_after[c] : occ_after[c]);
-      int32_t d2 = no_seed;
-      if (left >= 0) d2 = (x - left) * (x - left);
-      if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
-      line1[row * s.nx + x] = uint16_t((mine ? kOccupiedBit : 0) | d2);
-    }
-  }
+  // pass 1, along x: a warp per row
+  if (row_tables)
+    pass1_rows_by_tables(occ, line1, s, planes, warp, lane, no_seed);
+  else
+    pass1_rows_by_scan(occ, line1, s, planes, warp, lane, no_seed);
   __syncthreads();
 
   // pass 2, along y: each voxel searches its y-line outward from itself
@@ -353,10 +411,10 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   attribute[0].val.clusterDim.z = 1;
   config.attrs = attribute;
   config.numAttrs = 1;
-  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(&config, kernel, occupancy, esdf, shape,
-                                          layout.planes_per_block, layout.column_share,
-                                          int(layout.line1_elems), variant.stage_occupancy,
-                                          resolution_m, esdf_cap_m(shape, resolution_m)));
+  AEROBATCH_CUDA_CHECK(
+      cudaLaunchKernelEx(&config, kernel, occupancy, esdf, shape, layout.planes_per_block,
+                         layout.column_share, int(layout.line1_elems), variant.stage_occupancy,
+                         variant.pass1_tables, resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

@@ -121,6 +121,7 @@ std::vector<float> cluster_edt_variant(const std::vector<uint8_t>& occ, int64_t 
   if (variant == 2) v.max_cluster = 16;
   if (variant == 3) v.stage_occupancy = false;
   if (variant == 4) v.z_pass = detail::ClusterZPass::kLocalEnvelope;
+  if (variant == 5) v.pass1_tables = true;
   detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v);
   return d_out.to_host();
 #else
@@ -129,7 +130,8 @@ std::vector<float> cluster_edt_variant(const std::vector<uint8_t>& occ, int64_t 
 #endif
 }
 const char* const kClusterVariants[] = {"remote z pass", "clusters of up to 16 blocks",
-                                        "occupancy read row by row", "envelope z pass"};
+                                        "occupancy read row by row", "envelope z pass",
+                                        "pass 1 from tables"};
 
 TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const int64_t n_envs = 32;
@@ -163,7 +165,7 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
         ++cluster_cases;
         EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
                          name + " cuda fused cluster");
-        for (int v = 1; v <= 4; ++v)
+        for (int v = 1; v <= 5; ++v)
           EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, res, v),
                            name + " cuda fused cluster, " + kClusterVariants[v - 1]);
       } else {
@@ -198,7 +200,7 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
   if (fused_cluster_edt_supported(s)) {
     EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kFusedCluster),
                      std::string("mixed cluster"));
-    for (int v = 1; v <= 4; ++v)
+    for (int v = 1; v <= 5; ++v)
       EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, 0.25f, v),
                        std::string("mixed cluster, ") + kClusterVariants[v - 1]);
   }
