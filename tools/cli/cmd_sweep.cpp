@@ -266,6 +266,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
           continue;
         }
         std::vector<std::string> lines;
+        std::vector<std::pair<RunKey, RunRecord>> parsed;  // rank 0's own: from its objects
         std::string error;
         if (r == 0) {
           try {
@@ -273,6 +274,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
             const CellRuns res = planner.cell(c);
             batch_ms = res.wall_ms;
             lines = run_lines(res.runs);
+            parsed = records_of_runs(res.runs);
           } catch (const std::exception& e) {
             error = e.what();
           }
@@ -296,7 +298,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
           continue;
         }
         try {
-          std::vector<std::pair<RunKey, RunRecord>> parsed = records_of_lines(lines);
+          if (r != 0) parsed = records_of_lines(lines);
           for (size_t i = 0; i < lines.size(); ++i) {
             runs << lines[i] << "\n";
             records[parsed[i].first] = std::move(parsed[i].second);

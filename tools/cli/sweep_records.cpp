@@ -39,14 +39,18 @@ std::vector<std::string> run_lines(const std::vector<nlohmann::json>& runs) {
   return lines;
 }
 
-std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std::string>& lines) {
-  std::vector<std::pair<RunKey, RunRecord>> out(lines.size());
-  std::vector<std::string> errors(lines.size());  // a slot per line: no shared state to lock
-  const int64_t n = int64_t(lines.size());
+namespace {
+
+// out[i] = (key, record) of run(i), for i in [0, n), on all the CPU's threads; the first (lowest)
+// failure is rethrown as std::runtime_error once every item has run.
+template <class RunOf>
+std::vector<std::pair<RunKey, RunRecord>> records_of(size_t n, const RunOf& run_of) {
+  std::vector<std::pair<RunKey, RunRecord>> out(n);
+  std::vector<std::string> errors(n);  // a slot per item: no shared state to lock
 #pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < n; ++i) {
+  for (int64_t i = 0; i < int64_t(n); ++i) {
     try {
-      const nlohmann::json j = nlohmann::json::parse(lines[size_t(i)]);
+      const nlohmann::json& j = run_of(size_t(i));  // a parsed temporary lives as long as j
       out[size_t(i)] = {key_of_record(j), record_of(j)};
     } catch (const std::exception& e) {
       errors[size_t(i)] = e.what();
@@ -55,6 +59,16 @@ std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std
   for (const std::string& e : errors)
     if (!e.empty()) throw std::runtime_error(e);
   return out;
+}
+
+}  // namespace
+
+std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std::string>& lines) {
+  return records_of(lines.size(), [&](size_t i) { return nlohmann::json::parse(lines[i]); });
+}
+
+std::vector<std::pair<RunKey, RunRecord>> records_of_runs(const std::vector<nlohmann::json>& runs) {
+  return records_of(runs.size(), [&](size_t i) -> const nlohmann::json& { return runs[i]; });
 }
 
 uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records) {
