@@ -7,14 +7,16 @@
 // and that latency, not memory, set the first form's time (bench/RESULTS.md). Device memory sees
 // the occupancy read once and the float ESDF written once: the single-pass memory floor.
 //
-// Why not Meijster's envelope here (as the portable passes use): a line's envelope is a serial
-// chain of dependent shared-memory operations, and a block of threads that each own a line hides
-// none of that latency (the first version of this kernel ran at 72x the memory floor). Here every
-// voxel is its own thread of work: the exact minimum over the line, f(p) + (u - p)^2, searched
-// outward from u and stopped once (u - p)^2 alone reaches the best value found. The result is the
-// same integer as the envelope's, so the floats are bit-identical to the portable passes
-// (tests/test_gpu_equivalence.cpp). The cost grows with the distances: an empty world scans
-// whole lines.
+// Why an outward search rather than Meijster's envelope (as the portable passes use): a line's
+// envelope is a serial chain of dependent shared-memory operations, and the slab kernel, a block
+// of 8 warps per SM each thread owning a long line, hid none of that latency (72x the memory
+// floor). Here every voxel is its own thread of work: the exact minimum over the line,
+// f(p) + (u - p)^2, searched outward from u and stopped once (u - p)^2 alone reaches the best
+// value found. The result is the same integer as the envelope's, so the floats are bit-identical
+// to the portable passes (tests/test_gpu_equivalence.cpp). The cost grows with the distances (an
+// empty world scans whole lines), and lanes of a warp wait for its longest search; the
+// kLocalEnvelope form of pass 3 (short z-columns, 36 warps per SM) is the envelope's second try,
+// timed beside the search by bench_esdf.
 //
 // Shared memory per block, uint16 per voxel, bit 15 = occupied, bits 0-14 = the squared distance
 // (voxels^2) to the nearest voxel of the other class so far, clamped to no_seed:
