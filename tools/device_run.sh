@@ -73,7 +73,14 @@ fi
 if [ -n "${AEROBATCH_NCU:-}" ] && command -v ncu >/dev/null; then
   IFS=';' read -ra ncu_entries <<<"$AEROBATCH_NCU"
   for entry in "${ncu_entries[@]}"; do
-    IFS='|' read -r nb nargs nregex ncount <<<"$entry"
+    # BENCH and ARGS are the first two fields, LAUNCHES the last; the regex is all between, so
+    # it may hold "|" itself (depth_(tiled|texture))
+    nb=${entry%%|*}
+    rest=${entry#*|}
+    nargs=${rest%%|*}
+    rest=${rest#*|}
+    ncount=${rest##*|}
+    nregex=${rest%|*}
     stage "ncu $nb /$nregex/"
     timeout "${AEROBATCH_NCU_TIMEOUT:-240}" ncu --clock-control none --set full \
       -k "regex:${nregex:-.}" -c "${ncount:-3}" "build-dev/bench/$nb" $nargs \
