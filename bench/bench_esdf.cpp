@@ -12,7 +12,6 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <tuple>
 #include <vector>
 
 #include "bench/bench_timing.h"
@@ -119,28 +118,17 @@ int main(int argc, char** argv) {
       gpu_cluster = esdf.to_host();
 #if AEROBATCH_WITH_CUDA
       // the A/B: the kernel's other forms (envs/esdf.h), each checked against the default
-      detail::ClusterVariant remote, wide, unstaged, envelope, tables;
-      remote.z_pass = detail::ClusterZPass::kRemoteVoxels;
-      wide.max_cluster = 16;
-      unstaged.stage_occupancy = false;
-      envelope.z_pass = detail::ClusterZPass::kLocalEnvelope;
-      tables.pass1_tables = true;
-      const std::tuple<const char*, const char*, detail::ClusterVariant> variants[] = {
-          {"gpu signed EDT, cluster, remote z", "remote_z", remote},
-          {"gpu signed EDT, cluster <= 16 blocks", "cluster16", wide},
-          {"gpu signed EDT, cluster, unstaged occ", "unstaged", unstaged},
-          {"gpu signed EDT, cluster, envelope z", "envelope_z", envelope},
-          {"gpu signed EDT, cluster, pass 1 tables", "pass1_tables", tables}};
-      for (const auto& [label, key, variant] : variants) {
+      for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
         esdf.fill_bytes(0xFF);
         const Stats st = time_reps(Backend::kCuda, reps, [&] {
           detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,
-                                                spec.resolution_m, variant);
+                                                spec.resolution_m, v.variant);
         });
-        row(label, st, voxels, voxels * 5.0 / (bw * 1e6));
+        row((std::string("gpu signed EDT, cluster, ") + v.label).c_str(), st, voxels,
+            voxels * 5.0 / (bw * 1e6));
         const size_t m = first_mismatch(gpu_cluster, esdf.to_host());
-        out[std::string("cluster_") + key + "_equals_cluster"] = m == gpu_cluster.size();
-        std::printf("cluster %s == cluster bitwise: %s\n", key,
+        out[std::string("cluster_") + v.key + "_equals_cluster"] = m == gpu_cluster.size();
+        std::printf("cluster %s == cluster bitwise: %s\n", v.key,
                     m == gpu_cluster.size() ? "yes" : "NO");
         if (m != gpu_cluster.size()) rc = 1;
       }

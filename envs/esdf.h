@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "host/backend.h"
 #include "host/buffer.h"
@@ -55,6 +56,26 @@ struct ClusterVariant {
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant());
+// Every form but the default, each with a short name (`key`, for JSON) and a label.
+struct NamedClusterVariant {
+  const char* key;
+  const char* label;
+  ClusterVariant variant;
+};
+inline std::vector<NamedClusterVariant> cluster_variants() {
+  std::vector<NamedClusterVariant> v(5);
+  v[0] = {"remote_z", "remote z", {}};
+  v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
+  v[1] = {"cluster16", "<= 16 blocks", {}};
+  v[1].variant.max_cluster = 16;
+  v[2] = {"unstaged", "unstaged occ", {}};
+  v[2].variant.stage_occupancy = false;
+  v[3] = {"envelope_z", "envelope z", {}};
+  v[3].variant.z_pass = ClusterZPass::kLocalEnvelope;
+  v[4] = {"pass1_tables", "pass 1 tables", {}};
+  v[4].variant.pass1_tables = true;
+  return v;
+}
 bool fused_slab_edt_supported(GridShape shape);
 }  // namespace detail
 #endif

@@ -108,30 +108,23 @@ std::vector<float> edt(Backend b, const std::vector<uint8_t>& occ, int64_t n_env
   return d_out.to_host();
 }
 
-// The cluster kernel's variants timed by bench_esdf (its first pass-3 form; clusters of up to 16
-// blocks) must stay exact too.
-std::vector<float> cluster_edt_variant(const std::vector<uint8_t>& occ, int64_t n_envs, GridShape s,
-                                       float res, int variant) {
+// Every other form of the cluster kernel (detail::cluster_variants(), the ones bench_esdf times)
+// must be exact too: each against `ref`.
+void expect_cluster_variants_exact(const std::vector<float>& ref, const std::vector<uint8_t>& occ,
+                                   int64_t n_envs, GridShape s, float res,
+                                   const std::string& name) {
 #if AEROBATCH_WITH_CUDA
   Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
   Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
-  d_out.fill_bytes(0xFF);  // NaN
-  detail::ClusterVariant v;
-  if (variant == 1) v.z_pass = detail::ClusterZPass::kRemoteVoxels;
-  if (variant == 2) v.max_cluster = 16;
-  if (variant == 3) v.stage_occupancy = false;
-  if (variant == 4) v.z_pass = detail::ClusterZPass::kLocalEnvelope;
-  if (variant == 5) v.pass1_tables = true;
-  detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v);
-  return d_out.to_host();
+  for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
+    d_out.fill_bytes(0xFF);  // NaN
+    detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v.variant);
+    EXPECT_SAME_BITS(ref, d_out.to_host(), name + ", cluster " + v.label);
+  }
 #else
-  (void)occ, (void)n_envs, (void)s, (void)res, (void)variant;
-  return {};  // unreachable: no cluster kernel without CUDA
+  (void)ref, (void)occ, (void)n_envs, (void)s, (void)res, (void)name;  // no cluster kernel
 #endif
 }
-const char* const kClusterVariants[] = {"remote z pass", "clusters of up to 16 blocks",
-                                        "occupancy read row by row", "envelope z pass",
-                                        "pass 1 from tables"};
 
 TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const int64_t n_envs = 32;
@@ -165,9 +158,7 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
         ++cluster_cases;
         EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
                          name + " cuda fused cluster");
-        for (int v = 1; v <= 5; ++v)
-          EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, res, v),
-                           name + " cuda fused cluster, " + kClusterVariants[v - 1]);
+        expect_cluster_variants_exact(ref, occ, n_envs, s, res, name);
       } else {
         EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
                      std::invalid_argument)
@@ -200,9 +191,7 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
   if (fused_cluster_edt_supported(s)) {
     EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.25f, EdtMethod::kFusedCluster),
                      std::string("mixed cluster"));
-    for (int v = 1; v <= 5; ++v)
-      EXPECT_SAME_BITS(ref, cluster_edt_variant(occ, n_envs, s, 0.25f, v),
-                       std::string("mixed cluster, ") + kClusterVariants[v - 1]);
+    expect_cluster_variants_exact(ref, occ, n_envs, s, 0.25f, "mixed");
   }
 }
 
