@@ -44,7 +44,7 @@ namespace {
 // out[i] = (key, record) of run(i), for i in [0, n), on all the CPU's threads; the first (lowest)
 // failure is rethrown as std::runtime_error once every item has run.
 template <class RunOf>
-std::vector<std::pair<RunKey, RunRecord>> records_of(size_t n, const RunOf& run_of) {
+std::vector<std::pair<RunKey, RunRecord>> parallel_records(size_t n, const RunOf& run_of) {
   std::vector<std::pair<RunKey, RunRecord>> out(n);
   std::vector<std::string> errors(n);  // a slot per item: no shared state to lock
 #pragma omp parallel for schedule(static)
@@ -64,11 +64,11 @@ std::vector<std::pair<RunKey, RunRecord>> records_of(size_t n, const RunOf& run_
 }  // namespace
 
 std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std::string>& lines) {
-  return records_of(lines.size(), [&](size_t i) { return nlohmann::json::parse(lines[i]); });
+  return parallel_records(lines.size(), [&](size_t i) { return nlohmann::json::parse(lines[i]); });
 }
 
 std::vector<std::pair<RunKey, RunRecord>> records_of_runs(const std::vector<nlohmann::json>& runs) {
-  return records_of(runs.size(), [&](size_t i) -> const nlohmann::json& { return runs[i]; });
+  return parallel_records(runs.size(), [&](size_t i) -> const nlohmann::json& { return runs[i]; });
 }
 
 uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records) {
