@@ -151,7 +151,8 @@ set_target_properties(aerobatch_cli PROPERTIES OUTPUT_NAME aerobatch)
 # the OMPL benchmark log names the version that wrote it
 target_compile_definitions(aerobatch_cli PRIVATE AEROBATCH_VERSION_STRING="${PROJECT_VERSION}")
 # MPI is the CLI's alone (sweep, worlds, render, track across ranks); the libraries never see it
-target_sources(aerobatch_cli PRIVATE tools/cli/mpi_context.cpp tools/cli/batch_mpi.cpp)
+target_sources(aerobatch_cli PRIVATE tools/cli/mpi_context.cpp tools/cli/batch_mpi.cpp
+  tools/cli/partial_output.cpp)
 target_compile_definitions(aerobatch_cli PRIVATE
   AEROBATCH_WITH_MPI=$<BOOL:${AEROBATCH_WITH_MPI}>)
 if(AEROBATCH_WITH_MPI)

@@ -49,6 +49,12 @@ std::string AtomicFileSet::temp_path_for(const std::string& path) {
   return entries_.back().temp_path;
 }
 
+void AtomicFileSet::adopt(const std::string& existing, const std::string& path) {
+  for (const Entry& entry : entries_)
+    if (entry.final_path == path) throw std::logic_error("AtomicFileSet: " + path + " given twice");
+  entries_.push_back({path, existing, true});
+}
+
 void AtomicFileSet::commit() {
   for (size_t i = 0; i < entries_.size(); ++i) {
     const Entry& entry = entries_[i];
@@ -65,7 +71,8 @@ void AtomicFileSet::commit() {
 
 void AtomicFileSet::remove_temporaries(size_t first) noexcept {
   // Errors are ignored: a temporary that was never written simply is not there.
-  for (size_t i = first; i < entries_.size(); ++i) std::remove(entries_[i].temp_path.c_str());
+  for (size_t i = first; i < entries_.size(); ++i)
+    if (!entries_[i].adopted) std::remove(entries_[i].temp_path.c_str());
   entries_.clear();
 }
 

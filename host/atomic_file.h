@@ -22,6 +22,10 @@ class AtomicFileSet {
   // the pair. Asking twice for the same path returns the same temporary.
   std::string temp_path_for(const std::string& path);
 
+  // Moves the existing file `existing` into place as `path` on commit(). It is the caller's: it
+  // is never removed, not even when commit() is not reached (a partial output kept for --resume).
+  void adopt(const std::string& existing, const std::string& path);
+
   // Renames every temporary to its final path (std::rename). Throws std::runtime_error naming the
   // path on failure, after removing the remaining temporaries.
   void commit();
@@ -30,6 +34,7 @@ class AtomicFileSet {
   struct Entry {
     std::string final_path;
     std::string temp_path;
+    bool adopted = false;  // the caller's file: renamed on commit, never removed
   };
   void remove_temporaries(size_t first) noexcept;
 

@@ -1,9 +1,12 @@
 // aerobatch worlds, render and track under mpirun (CPU backend): R = 2 and 3 (uneven ranges, and
-// more ranks than envs) write the bytes one process writes; a rank that fails is reported with its
-// rank and env range, and nothing is written.
+// more ranks than envs) write the bytes one process writes; a rank that fails or is killed is
+// reported with its rank and env range, what the others computed is kept as a partial output, and
+// --resume (with any number of ranks, or none) completes it into the single process's files.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -42,19 +45,64 @@ class BatchMpi : public testing::MpiCliFixture {
     }
   }
 
-  // A failing rank: exit 1, one "error:" line naming the rank and its range, nothing in out/.
-  void expect_rank_failure(int ranks, const std::vector<std::string>& args, int failing,
-                           const std::string& range) {
+  std::vector<std::string> sorted(std::vector<std::string> v) const {
+    std::sort(v.begin(), v.end());
+    return v;
+  }
+  bool exists(const std::string& path) const { return std::filesystem::exists(path); }
+  void reset_out() const {
+    for (const std::string& name : entries("out")) std::filesystem::remove_all(out(name));
+  }
+
+  // The single process's files for `args` (+ --quiet --out out/NAME`ext`), for comparing.
+  void run_one(const std::vector<std::string>& args, const std::string& name,
+               const std::string& ext) {
     std::vector<std::string> full = args;
-    full.insert(full.end(), {"--quiet", "--out", out("f.npy")});
+    full.insert(full.end(), {"--quiet", "--out", out(name + ext)});
+    const testing::CliRun r = run(full);
+    ASSERT_EQ(r.exit_code, 0) << r.command << "\n" << r.err;
+  }
+
+  // The outputs named out/NAME + each of `suffixes` equal out/REF's, byte for byte.
+  void expect_same_as(const std::string& name, const std::string& ref,
+                      const std::vector<std::string>& suffixes) {
+    for (const std::string& s : suffixes) {
+      const std::string a = testing::read_text(out(ref + s)), b = testing::read_text(out(name + s));
+      EXPECT_FALSE(a.empty()) << ref << s;
+      EXPECT_TRUE(a == b) << name << s << " differs from " << ref << s;
+    }
+  }
+
+  // A failing rank: exit 1, one "error:" line naming the rank and its range, the other ranks'
+  // envs kept in out/f`ext`.partial (nothing else in out/); --resume on `resume_ranks` ranks (1:
+  // one process) then writes the single process's files and removes the partial output.
+  void expect_rank_failure(int ranks, const std::vector<std::string>& args, int failing,
+                           const std::string& range, const std::vector<std::string>& suffixes,
+                           const std::string& ext, int resume_ranks) {
+    run_one(args, "one", ext);
+    std::vector<std::string> full = args;
+    full.insert(full.end(), {"--quiet", "--out", out("f" + ext)});
     const testing::CliRun r =
         mpirun(ranks, full, "AEROBATCH_TEST_FAIL_RANK=" + std::to_string(failing));
     SCOPED_TRACE(r.command);
     EXPECT_EQ(r.exit_code, 1) << r.err;
     const std::string want = "error: rank " + std::to_string(failing) + " failed on " + range;
-    EXPECT_NE(r.err.find(want), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find("nothing was written"), std::string::npos) << r.err;
-    EXPECT_TRUE(entries("out").empty()) << "out/ is not empty";
+    EXPECT_EQ(r.err.rfind(want, 0), 0u) << r.err;
+    EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+    std::vector<std::string> want_out = {"f" + ext + ".partial", "f" + ext + ".partial.jsonl"};
+    for (const std::string& suffix : suffixes) want_out.push_back("one" + suffix);
+    EXPECT_EQ(sorted(entries("out")), sorted(want_out)) << "out/ holds other files";
+    // without --resume the partial output is refused, and left as it is
+    const testing::CliRun again = mpirun(ranks, full);
+    EXPECT_EQ(again.exit_code, 2) << again.err;
+    EXPECT_EQ(again.err.rfind("error: --out", 0), 0u) << again.err;
+    EXPECT_NE(again.err.find("--resume"), std::string::npos) << again.err;
+    full.push_back("--resume");
+    const testing::CliRun resumed = resume_ranks == 1 ? run(full) : mpirun(resume_ranks, full);
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.command << "\n" << resumed.err;
+    expect_same_as("f", "one", suffixes);
+    EXPECT_FALSE(exists(out("f" + ext + ".partial")));
+    EXPECT_FALSE(exists(out("f" + ext + ".partial.jsonl")));
   }
 };
 
@@ -147,11 +195,75 @@ TEST_F(BatchMpi, TrackWithOneTrajectoryPerEnvIsTheSingleProcessLog) {
                     {".json"}, ".json");
 }
 
-TEST_F(BatchMpi, AFailingRankIsReportedAndNothingIsWritten) {
-  expect_rank_failure(3, kTrack, 2, "envs 4..4 of 5");
-  expect_rank_failure(3, kWorlds, 1, "envs 2..3 of 5");
-  expect_rank_failure(2, render_args(), 1, "envs 3..4 of 5");
-  expect_rank_failure(2, kWorlds, 0, "envs 0..2 of 5");
+TEST_F(BatchMpi, AFailingRankLeavesTheOthersEnvsAndResumeCompletesThem) {
+  {
+    SCOPED_TRACE("track");
+    expect_rank_failure(3, kTrack, 2, "envs 4..4 of 5", {".json"}, ".json", 2);
+  }
+  reset_out();
+  {
+    SCOPED_TRACE("worlds, rank 1");
+    expect_rank_failure(3, kWorlds, 1, "envs 2..3 of 5", {".npy", ".json"}, ".npy", 1);
+  }
+  reset_out();
+  {
+    SCOPED_TRACE("render");
+    expect_rank_failure(2, render_args(), 1, "envs 3..4 of 5", {".npy", ".json"}, ".npy", 3);
+  }
+  reset_out();
+  {
+    SCOPED_TRACE("worlds, rank 0");
+    expect_rank_failure(2, kWorlds, 0, "envs 0..2 of 5", {".npy", ".json"}, ".npy", 2);
+  }
+}
+
+// A rank that dies (here: exits before its second chunk) makes mpirun end the job. Each round of
+// chunks ends with rank 0's go-ahead, sent once it has stored them, so every chunk of the rounds
+// before is kept; a line cut short at the end of the log is dropped; --resume completes the rest.
+TEST_F(BatchMpi, AKilledRankKeepsTheFinishedChunksAndResumeCompletesThem) {
+  struct Case {
+    std::vector<std::string> args;
+    std::string ext;
+    std::vector<std::string> suffixes;
+    size_t seed_at;  // the --seed value's index in args
+  };
+  std::vector<std::string> worlds = kWorlds, track = kTrack;
+  worlds[4] = "12";  // 12 envs on 3 ranks: 4 each, in chunks of one
+  track[10] = "12";
+  for (const Case& c :
+       {Case{worlds, ".npy", {".npy", ".json"}, 6}, Case{track, ".json", {".json"}, 12}}) {
+    SCOPED_TRACE(c.args[0]);
+    reset_out();
+    run_one(c.args, "one", c.ext);
+    std::vector<std::string> full = c.args;
+    full.insert(full.end(), {"--quiet", "--out", out("k" + c.ext)});
+    const testing::CliRun killed =
+        mpirun(3, full, "AEROBATCH_TEST_FAIL_RANK=2 AEROBATCH_TEST_FAIL_HARD=1");
+    EXPECT_NE(killed.exit_code, 0);
+    EXPECT_FALSE(exists(out("k" + c.ext)));
+    const std::string log = out("k" + c.ext + ".partial.jsonl");
+    const std::string text = testing::read_text(log);
+    const int64_t lines = std::count(text.begin(), text.end(), '\n');
+    EXPECT_GE(lines, 1 + 3) << "the manifest and round 0 of every rank:\n" << text;
+    EXPECT_LT(lines, 1 + 12) << text;
+    {
+      std::ofstream cut(log, std::ios::app);
+      cut << R"({"count":1,"first":11,"me)";  // as a write killed part way would leave it
+    }
+    // another command's inputs are refused, and the partial output stays
+    std::vector<std::string> other = full;
+    other[c.seed_at] = "5";
+    other.push_back("--resume");
+    const testing::CliRun refused = run(other);
+    EXPECT_EQ(refused.exit_code, 2) << refused.err;
+    EXPECT_EQ(refused.err.rfind("error: --resume", 0), 0u) << refused.err;
+    EXPECT_NE(refused.err.find("--seed=" + c.args[c.seed_at]), std::string::npos) << refused.err;
+    full.push_back("--resume");
+    const testing::CliRun resumed = mpirun(2, full);
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+    expect_same_as("k", "one", c.suffixes);
+    EXPECT_FALSE(exists(log));
+  }
 }
 
 TEST_F(BatchMpi, BadInputIsRankZerosOneError) {

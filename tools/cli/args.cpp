@@ -1,5 +1,6 @@
 #include "tools/cli/args.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -11,6 +12,19 @@
 #include "host/error.h"
 
 namespace aerobatch::cli {
+
+std::string options_text(const CLI::App& cmd, const std::vector<std::string>& leave_out) {
+  std::string text;
+  for (const CLI::Option* opt : cmd.get_options()) {
+    const std::string name = opt->get_name();
+    if (opt->count() == 0 || name == "--help" ||
+        std::find(leave_out.begin(), leave_out.end(), name) != leave_out.end())
+      continue;
+    for (const std::string& value : opt->results())
+      text += (text.empty() ? "" : " ") + name + "=" + value;
+  }
+  return text;
+}
 
 int64_t parse_int(const std::string& flag, const std::string& text, int64_t min_value,
                   int64_t max_value) {

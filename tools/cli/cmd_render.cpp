@@ -12,6 +12,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,7 @@
 #include "tools/cli/args.h"
 #include "tools/cli/batch_mpi.h"
 #include "tools/cli/commands.h"
+#include "tools/cli/partial_output.h"
 #include "tools/cli/world_args.h"
 
 namespace aerobatch::cli {
@@ -46,7 +48,8 @@ struct RenderArgs {
   std::string noise_sigma = "0", noise_growth = "0", dropout = "0", quantisation = "0";
   std::string noise_seed = "0", frame = "0";
   std::string backend = "auto", fast = "off", png, out;
-  bool quiet = false;
+  bool quiet = false, resume = false;
+  std::string inputs;  // the options that decide the results (a partial output records them)
 };
 
 // --fast: the exact mode (the default) or the CUDA-only fast mode's texel precision
@@ -438,33 +441,48 @@ void run_render(const RenderArgs& a) {
   }
 }
 
-// Under mpirun -np R (R > 1): rank r renders its range of the envs (keyed by their world
-// indices, so every pixel is the single process's), rank 0 writes the tensor in env order as the
-// ranges arrive, the PNGs of each and the metadata of all: the single process's files.
+// Under mpirun -np R (R > 1), or with --resume: the envs to render (all, or those the partial
+// output lacks, keyed by their world indices, so every pixel is the single process's) in chunks
+// over the ranks; rank 0 stores each chunk as it arrives (partial_output.h) and, once all are
+// there, writes the single process's files.
 void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
   std::optional<RenderJob> job;
-  const auto share_bytes = [&](EnvRange r) {
+  const auto chunk_bytes = [&](EnvRange r) {
     return checked_mul(uint64_t(r.count), uint64_t(job->pixels_per_env) * 5u, "--count",
                        job->request);
   };
-  const auto share_request = [&](EnvRange r) {
+  const auto chunk_request = [&](EnvRange r) {
     return job->request + " (rank " + std::to_string(ranks.rank()) + ": " +
            describe_range(r, job->selection.count) + ")";
   };
-  // rank 0 checks everything and reads --poses before any expensive work; the others get the
-  // batch's size, the pixels per env and the poses
+  // rank 0 checks everything, reads --poses and opens the partial output before any expensive
+  // work; the others get the batch's size, the pixels per env, the envs to render and the poses
+  std::optional<PartialOutput> partial;
+  std::vector<int64_t> shape;
   const std::optional<std::string> agreed = agree_on_inputs(ranks, [&] {
     job = parse_render(a);
     const int64_t count = job->selection.count;
     check_tensor_output(a.out);
     if (!a.png.empty()) check_writable_output("--png", png_path(a.png, job->selection.first));
-    const EnvRange mine = env_range(count, 0, ranks.size());
-    require_memory(Backend::kCpu, share_bytes(mine), "--count", share_request(mine));
     const std::vector<float> given =
         a.poses.empty() ? std::vector<float>() : read_poses(a.poses, count);
-    std::string payload = std::to_string(count) + " " + std::to_string(job->pixels_per_env) + "\n";
-    payload.append(reinterpret_cast<const char*>(given.data()), given.size() * sizeof(float));
-    return payload;
+    const std::string pose_bytes(reinterpret_cast<const char*>(given.data()),
+                                 given.size() * sizeof(float));
+    shape = {count};
+    if (job->cams > 1) shape.push_back(job->cams);
+    shape.push_back(job->height);
+    shape.push_back(job->width);
+    const uint64_t pixels = uint64_t(job->pixels_per_env);
+    partial.emplace(a.out, "--out", npy_header(NpyDtype::kFloat32, shape), count, pixels,
+                    a.inputs + (given.empty() ? "" : " poses_fnv1a=" + fnv1a_hex(pose_bytes)),
+                    a.resume);
+    const std::vector<EnvRange> todo = partial->missing();
+    const std::vector<EnvRange> first = chunk_plan(todo, ranks.size(), pixels)[0];
+    if (!first.empty())
+      require_memory(Backend::kCpu, chunk_bytes(first[0]), "--count", chunk_request(first[0]));
+    const std::string ranges = encode_ranges(todo);
+    return std::to_string(count) + " " + std::to_string(pixels) + " " +
+           std::to_string(ranges.size()) + "\n" + ranges + pose_bytes;
   });
   if (!agreed) return;
   std::string parse_error;
@@ -474,23 +492,18 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
       parse_error = e.what();
     }
   const size_t nl = agreed->find('\n');
-  const int64_t count = std::stoll(agreed->substr(0, nl));
-  const int64_t pixels_per_env = std::stoll(agreed->substr(agreed->find(' ') + 1));
-  const std::string pose_bytes = agreed->substr(nl + 1);
+  std::istringstream sizes(agreed->substr(0, nl));
+  int64_t count = 0, pixels_per_env = 0;
+  size_t ranges_bytes = 0;
+  sizes >> count >> pixels_per_env >> ranges_bytes;
+  const std::vector<EnvRange> todo = decode_ranges(agreed->substr(nl + 1, ranges_bytes));
+  const std::string pose_bytes = agreed->substr(nl + 1 + ranges_bytes);
 
-  double render_ms = 0;  // the slowest rank's
-  int64_t by_status[8] = {0};
-  AtomicFileSet files;
-  std::optional<NpyStream> npy;
-  std::vector<int64_t> shape;
-  nlohmann::json envs = nlohmann::json::array();
-  const std::vector<RankFailure> failures = run_shares(
-      ranks, count, uint64_t(pixels_per_env),
+  const std::vector<RankFailure> failures = run_chunks(
+      ranks, todo, uint64_t(pixels_per_env),
       [&](EnvRange r) {
         if (!job) throw std::runtime_error(parse_error);
-        require_memory(Backend::kCpu, share_bytes(r), "--count", share_request(r));
-        ShareResult res;
-        if (r.count == 0) return res;
+        require_memory(Backend::kCpu, chunk_bytes(r), "--count", chunk_request(r));
         const Backend backend = job->backend;
         const uint64_t first = job->selection.first + uint64_t(r.first);
         const WorldBatch batch = WorldBatch::generate(backend, job->selection.spec, first, r.count);
@@ -503,13 +516,14 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
                       poses.size() * sizeof(float));
         }
         const Buffer<float> d_poses = buffer_from_host(backend, poses);
-        require_memory(backend, share_bytes(r), "--count", share_request(r));
+        require_memory(backend, chunk_bytes(r), "--count", chunk_request(r));
         Buffer<float> d_depth(backend, r.count * pixels_per_env);
         Buffer<uint8_t> d_status(backend, r.count * pixels_per_env);
         DepthOutputs outputs;
         outputs.depth_m = d_depth.data();
         outputs.status = d_status.data();
         const double ms = render_batch(*job, batch, d_poses.data(), first, outputs);
+        ShareResult res;
         res.data = d_depth.to_host();
         int64_t counts[8] = {0};
         for (uint8_t st : d_status.to_host()) ++counts[st < 8 ? st : 7];
@@ -521,49 +535,48 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         res.meta = meta.dump();
         return res;
       },
-      [&](int rank, EnvRange, const std::string& meta) {
-        if (rank == 0) {
-          shape = {count};
-          if (job->cams > 1) shape.push_back(job->cams);
-          shape.push_back(job->height);
-          shape.push_back(job->width);
-          npy.emplace(files.temp_path_for(a.out), NpyDtype::kFloat32, shape);
-        }
-        if (meta.empty()) return;
-        nlohmann::json part = nlohmann::json::parse(meta);
-        render_ms = std::fmax(render_ms, part["render_ms"].get<double>());
-        for (int i = 0; i < 8; ++i) by_status[i] += part["status"][size_t(i)].get<int64_t>();
-        for (nlohmann::json& e : part["envs"]) envs.push_back(std::move(e));
-      },
-      [&](int64_t first_env, int64_t n_envs, const float* depth) {
-        npy->append(depth, uint64_t(n_envs) * uint64_t(pixels_per_env) * sizeof(float));
-        if (a.png.empty()) return;
-        for (int64_t e = 0; e < n_envs; ++e) {
-          const std::vector<uint8_t> rgb =
-              colour_map(depth + e * pixels_per_env, job->cams, job->height, job->width,
-                         job->min_range, job->max_range);
-          write_png(
-              files.temp_path_for(png_path(a.png, job->selection.first + uint64_t(first_env + e))),
-              job->cams * job->width, job->height, 3, rgb);
-        }
-      });
+      [&](EnvRange r, const ShareResult& res) { partial->store(r, res.meta, res.data.data()); });
   if (ranks.rank() != 0) return;
-  if (!failures.empty()) throw_rank_failures(failures, count);
-  npy->close();
+  if (!failures.empty())
+    throw_rank_failures(failures, count, partial->stored_envs(), partial->data_path());
+
+  // every chunk is stored: the metadata and PNGs of all in env order, the tensor moved into place
+  double render_ms = 0;  // the slowest chunk's
+  int64_t by_status[8] = {0};
+  nlohmann::json envs = nlohmann::json::array();
+  AtomicFileSet files;
+  std::vector<float> depth(static_cast<size_t>(pixels_per_env));
+  for (const PartialOutput::Stored& s : partial->stored()) {
+    nlohmann::json part = nlohmann::json::parse(s.meta);
+    render_ms = std::fmax(render_ms, part["render_ms"].get<double>());
+    for (int i = 0; i < 8; ++i) by_status[i] += part["status"][size_t(i)].get<int64_t>();
+    for (nlohmann::json& e : part["envs"]) envs.push_back(std::move(e));
+    for (int64_t e = s.range.first; !a.png.empty() && e < s.range.end(); ++e) {
+      partial->read({e, 1}, depth.data());
+      const std::vector<uint8_t> rgb = colour_map(depth.data(), job->cams, job->height, job->width,
+                                                  job->min_range, job->max_range);
+      write_png(files.temp_path_for(png_path(a.png, job->selection.first + uint64_t(e))),
+                job->cams * job->width, job->height, 3, rgb);
+    }
+  }
+  partial->close_data();
   const nlohmann::json doc = render_doc(a, *job, shape, std::move(envs));
   write_text_file(files.temp_path_for(metadata_path_for(a.out)), doc.dump(1) + "\n");
+  files.adopt(partial->data_path(), a.out);
   files.commit();
+  partial->remove();
 
   if (!a.quiet) {
     const double rays = double(count) * double(pixels_per_env);
     std::printf(
-        "rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s%s) on %d MPI ranks, "
+        "rendered %lld %s world%s x %d camera%s of %d x %d (hfov %g deg, %s%s) on %d rank%s, "
         "rank 0 on %s\n",
         static_cast<long long>(count), family_name(job->selection.spec.family),
         count == 1 ? "" : "s", job->cams, job->cams == 1 ? "" : "s", job->width, job->height,
         job->hfov_deg, a.measure.c_str(), mode_note(job->mode).c_str(), ranks.size(),
+        ranks.size() == 1 ? "" : "s",
         describe_backend_location(job->backend == Backend::kCuda).c_str());
-    std::printf("  render %.3f ms (the slowest rank's; %.1f M rays/s; single run)\n", render_ms,
+    std::printf("  render %.3f ms (the slowest chunk's; %.1f M rays/s; single run)\n", render_ms,
                 rays / (render_ms * 1e3));
     print_outcome(by_status, rays, a, shape, count, job->selection.first);
   }
@@ -608,9 +621,14 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "output DEPTH.npy; DEPTH.json is written beside it")
       ->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
-  cmd->callback([args] {
+  cmd->add_flag("--resume", args->resume,
+                "complete the partial output (DEPTH.npy.partial) that a failed MPI rank left, "
+                "rendering only the envs it lacks");
+  cmd->callback([args, cmd] {
+    // the PNGs come from the tensor: the prefix does not change what is computed
+    args->inputs = options_text(*cmd, {"--backend", "--out", "--png", "--quiet", "--resume"});
     run_on_ranks([&](const MpiRanks& ranks) {
-      if (ranks.size() > 1)
+      if (ranks.size() > 1 || args->resume)
         run_render_ranks(*args, ranks);
       else
         run_render(*args);

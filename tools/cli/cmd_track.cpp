@@ -23,6 +23,7 @@
 #include "tools/cli/args.h"
 #include "tools/cli/batch_mpi.h"
 #include "tools/cli/commands.h"
+#include "tools/cli/partial_output.h"
 
 namespace aerobatch::cli {
 
@@ -34,7 +35,8 @@ constexpr int64_t kMaxEnvs = 10000000;
 struct TrackArgs {
   std::string vehicle, trajectory, integrator = "rk4", backend = "auto", out, duration, dt;
   std::string count, seed = "0";  // count: 1, or the trajectories of FILE.json
-  bool quiet = false;
+  bool quiet = false, resume = false;
+  std::string inputs;  // the options that decide the results (a partial output records them)
 };
 
 std::string fmt(double v) {
@@ -295,55 +297,83 @@ void run_track(const TrackArgs& a) {
   write_track(a, j, fly(j, EnvRange{0, j.count}, true), 1);
 }
 
-// Under mpirun -np R (R > 1): rank r flies its range of the envs, rank 0 (which holds env 0)
-// logs env 0 and gathers every env's errors: the single process's file.
+// Env 0's log as a partial output's meta, and back.
+std::string log_meta(const Flight& f) {
+  return nlohmann::json{{"t", f.t},          {"position", f.pos},    {"reference_position", f.refp},
+                        {"velocity", f.vel}, {"quaternion", f.quat}, {"rotor_speed", f.rotor}}
+      .dump();
+}
+
+void log_from_meta(const std::string& meta, Flight& f) {
+  nlohmann::json j = nlohmann::json::parse(meta);
+  f.t = std::move(j["t"]);
+  f.pos = std::move(j["position"]);
+  f.refp = std::move(j["reference_position"]);
+  f.vel = std::move(j["velocity"]);
+  f.quat = std::move(j["quaternion"]);
+  f.rotor = std::move(j["rotor_speed"]);
+}
+
+// Under mpirun -np R (R > 1), or with --resume: the vehicles to fly (all, or those the partial
+// output lacks) in chunks over the ranks, each env's (max, squared sum) of the position error
+// stored by rank 0 as the chunks arrive (partial_output.h), env 0's log with its chunk; once all
+// are there, rank 0 writes the single process's file.
 void run_track_ranks(const TrackArgs& a, const MpiRanks& ranks) {
   std::optional<TrackJob> job;
-  // rank 0 checks everything and reads FILE.json; the others get the count and the file
+  std::optional<PartialOutput> partial;
+  // rank 0 checks everything, reads FILE.json and opens the partial output; the others get the
+  // count, the envs to fly and the file
   const std::optional<std::string> agreed = agree_on_inputs(ranks, [&] {
     job = parse_track(a, nullptr, true);
-    const bool file = !job->is_analytic;
-    return std::to_string(job->count) + "\n" +
-           (file ? read_trajectory_file(a.trajectory) : std::string());
+    const std::string text = job->is_analytic ? std::string() : read_trajectory_file(a.trajectory);
+    partial.emplace(a.out, "--out", std::string(), job->count, 2,
+                    a.inputs + (text.empty() ? "" : " trajectory_fnv1a=" + fnv1a_hex(text)),
+                    a.resume);
+    const std::string ranges = encode_ranges(partial->missing());
+    return std::to_string(job->count) + " " + std::to_string(ranges.size()) + "\n" + ranges + text;
   });
   if (!agreed) return;
   const size_t nl = agreed->find('\n');
-  const int64_t count = std::stoll(agreed->substr(0, nl));
+  std::istringstream sizes(agreed->substr(0, nl));
+  int64_t count = 0;
+  size_t ranges_bytes = 0;
+  sizes >> count >> ranges_bytes;
+  const std::vector<EnvRange> todo = decode_ranges(agreed->substr(nl + 1, ranges_bytes));
   std::string parse_error;
   if (ranks.rank() != 0) try {
-      const std::string text = agreed->substr(nl + 1);
+      const std::string text = agreed->substr(nl + 1 + ranges_bytes);
       job = parse_track(a, &text, false);
     } catch (const std::exception& e) {
       parse_error = e.what();
     }
-  Flight all;  // rank 0: env 0's log, then every env's errors
-  const std::vector<RankFailure> failures = run_shares(
-      ranks, count, 2,
+  const std::vector<RankFailure> failures = run_chunks(
+      ranks, todo, 2,
       [&](EnvRange r) {
         if (!job) throw std::runtime_error(parse_error);
-        Flight f = fly(*job, r, ranks.rank() == 0);
+        const Flight f = fly(*job, r, r.first == 0);
         ShareResult res;
         for (int64_t i = 0; i < r.count; ++i) {
           res.data.push_back(f.emax[size_t(i)]);
           res.data.push_back(f.esq[size_t(i)]);
         }
-        if (ranks.rank() == 0) {
-          f.emax.clear();
-          f.esq.clear();
-          all = std::move(f);
-        }
+        if (r.first == 0) res.meta = log_meta(f);
         return res;
       },
-      [](int, EnvRange, const std::string&) {},
-      [&](int64_t, int64_t envs, const float* data) {
-        for (int64_t i = 0; i < envs; ++i) {
-          all.emax.push_back(data[2 * i]);
-          all.esq.push_back(data[2 * i + 1]);
-        }
-      });
+      [&](EnvRange r, const ShareResult& res) { partial->store(r, res.meta, res.data.data()); });
   if (ranks.rank() != 0) return;
-  if (!failures.empty()) throw_rank_failures(failures, count);
+  if (!failures.empty())
+    throw_rank_failures(failures, count, partial->stored_envs(), partial->data_path());
+
+  Flight all;  // env 0's log, then every env's errors
+  log_from_meta(partial->stored().front().meta, all);
+  std::vector<float> errors(size_t(count) * 2);
+  partial->read({0, count}, errors.data());
+  for (int64_t i = 0; i < count; ++i) {
+    all.emax.push_back(errors[size_t(2 * i)]);
+    all.esq.push_back(errors[size_t(2 * i + 1)]);
+  }
   write_track(a, *job, all, ranks.size());
+  partial->remove();
 }
 
 }  // namespace
@@ -367,9 +397,14 @@ void add_track_command(CLI::App& app) {
   cmd->add_option("--backend", args->backend, "auto, cpu or cuda (default auto)");
   cmd->add_option("--out", args->out, "output LOG.json")->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
-  cmd->callback([args] {
+  cmd->add_flag("--resume", args->resume,
+                "complete the partial output (LOG.json.partial) that a failed MPI rank left, "
+                "flying only the vehicles it lacks");
+  cmd->callback([args, cmd] {
+    // --backend stays in: the log names the backend it was flown on
+    args->inputs = options_text(*cmd, {"--out", "--quiet", "--resume"});
     run_on_ranks([&](const MpiRanks& ranks) {
-      if (ranks.size() > 1)
+      if (ranks.size() > 1 || args->resume)
         run_track_ranks(*args, ranks);
       else
         run_track(*args);

@@ -14,9 +14,11 @@
 #include "host/device_info.h"
 #include "host/error.h"
 #include "host/memory.h"
+#include "host/npy.h"
 #include "tools/cli/args.h"
 #include "tools/cli/batch_mpi.h"
 #include "tools/cli/commands.h"
+#include "tools/cli/partial_output.h"
 #include "tools/cli/world_args.h"
 
 namespace aerobatch::cli {
@@ -27,7 +29,8 @@ struct WorldsArgs {
   WorldArgs world;
   std::string map;  // a named map instead of a family (--map)
   std::string backend = "auto", out;
-  bool quiet = false;
+  bool quiet = false, resume = false;
+  std::string inputs;  // the options that decide the results (a partial output records them)
 };
 
 std::string params_help() {
@@ -100,8 +103,9 @@ void run_worlds(const WorldsArgs& a) {
   }
 }
 
-// Under mpirun -np R (R > 1): rank r builds its range of the worlds, rank 0 writes the tensor in
-// env order as the ranges arrive and the metadata of all of them: the single process's files.
+// Under mpirun -np R (R > 1), or with --resume: the worlds to build (all, or those the partial
+// output lacks) in chunks over the ranks; rank 0 stores each chunk as it arrives
+// (partial_output.h) and, once all are there, writes the single process's files.
 void run_worlds_ranks(const WorldsArgs& a, const MpiRanks& ranks) {
   if (!a.map.empty()) {  // one world: rank 0's alone
     if (ranks.rank() == 0) run_named_map(a);
@@ -115,20 +119,29 @@ void run_worlds_ranks(const WorldsArgs& a, const MpiRanks& ranks) {
     selection = parse_world_args(a.world);
     backend = parse_backend(a.backend);
   };
-  const auto share_bytes = [&](EnvRange r) {
+  const auto chunk_bytes = [&](EnvRange r) {
     return uint64_t(r.count) * uint64_t(selection->spec.shape.voxels()) * 4u;
   };
-  const auto share_request = [&](EnvRange r) {
+  const auto chunk_request = [&](EnvRange r) {
     return std::to_string(selection->count) + " (rank " + std::to_string(ranks.rank()) + ": " +
            describe_range(r, selection->count) + ")";
   };
-  // rank 0 checks everything before any expensive work; the others learn the batch's size
+  // rank 0 checks everything and opens the partial output before any expensive work; the others
+  // learn the batch's size and the envs to build
+  std::optional<PartialOutput> partial;
   const std::optional<std::string> agreed = agree_on_inputs(ranks, [&] {
     parse();
     check_tensor_output(a.out);
-    const EnvRange mine = env_range(selection->count, 0, ranks.size());
-    require_memory(Backend::kCpu, share_bytes(mine), "--count", share_request(mine));
-    return std::to_string(selection->count) + " " + std::to_string(selection->spec.shape.voxels());
+    const GridShape s = selection->spec.shape;
+    const int64_t n = selection->count;
+    const uint64_t voxels = uint64_t(s.voxels());
+    partial.emplace(a.out, "--out", npy_header(NpyDtype::kFloat32, {n, s.nz, s.ny, s.nx}), n,
+                    voxels, a.inputs, a.resume);
+    const std::vector<EnvRange> todo = partial->missing();
+    const std::vector<EnvRange> first = chunk_plan(todo, ranks.size(), voxels)[0];
+    if (!first.empty())
+      require_memory(Backend::kCpu, chunk_bytes(first[0]), "--count", chunk_request(first[0]));
+    return std::to_string(n) + " " + std::to_string(voxels) + "\n" + encode_ranges(todo);
   });
   if (!agreed) return;
   std::string parse_error;
@@ -137,65 +150,70 @@ void run_worlds_ranks(const WorldsArgs& a, const MpiRanks& ranks) {
     } catch (const std::exception& e) {
       parse_error = e.what();
     }
+  const size_t nl = agreed->find('\n');
   const int64_t count = std::stoll(*agreed);
-  const uint64_t voxels = std::stoull(agreed->substr(agreed->find(' ') + 1));
+  const uint64_t voxels = std::stoull(agreed->substr(agreed->find(' ') + 1, nl));
+  const std::vector<EnvRange> todo = decode_ranges(agreed->substr(nl + 1));
 
-  GenerateTiming t;
-  AtomicFileSet files;
-  std::optional<NpyStream> npy;
-  nlohmann::json doc;
-  const std::vector<RankFailure> failures = run_shares(
-      ranks, count, voxels,
+  GenerateTiming t;  // rank 0's chunks, summed
+  int64_t built_now = 0;
+  const std::vector<RankFailure> failures = run_chunks(
+      ranks, todo, voxels,
       [&](EnvRange r) {
         if (!selection) throw std::runtime_error(parse_error);
-        require_memory(Backend::kCpu, share_bytes(r), "--count", share_request(r));
+        require_memory(Backend::kCpu, chunk_bytes(r), "--count", chunk_request(r));
+        GenerateTiming chunk;
+        const WorldBatch batch = WorldBatch::generate(
+            backend, selection->spec, selection->first + uint64_t(r.first), r.count, &chunk);
+        t.occupancy_ms += chunk.occupancy_ms;
+        t.edt_ms += chunk.edt_ms;
+        t.metadata_ms += chunk.metadata_ms;
         ShareResult res;
-        if (r.count == 0) return res;
-        const WorldSpec& spec = selection->spec;
-        const WorldBatch batch =
-            WorldBatch::generate(backend, spec, selection->first + uint64_t(r.first), r.count, &t);
         res.meta = world_metadata_json(batch);
         res.data = batch.esdf().to_host();
         return res;
       },
-      [&](int rank, EnvRange, const std::string& meta) {
-        if (meta.empty()) return;
-        nlohmann::json part = nlohmann::json::parse(meta);
-        if (rank == 0) {
-          const GridShape s = selection->spec.shape;
-          doc = std::move(part);
-          doc["shape"][0] = count;
-          npy.emplace(files.temp_path_for(a.out), NpyDtype::kFloat32,
-                      std::vector<int64_t>{count, s.nz, s.ny, s.nx});
-        } else {
-          for (nlohmann::json& e : part["envs"]) doc["envs"].push_back(std::move(e));
-        }
-      },
-      [&](int64_t, int64_t envs, const float* data) {
-        npy->append(data, uint64_t(envs) * voxels * sizeof(float));
+      [&](EnvRange r, const ShareResult& res) {
+        partial->store(r, res.meta, res.data.data());
+        built_now += r.count;
       });
   if (ranks.rank() != 0) return;
-  if (!failures.empty()) throw_rank_failures(failures, count);
-  npy->close();
-  const std::string json_path = files.temp_path_for(metadata_path_for(a.out));
-  write_text_file(json_path, doc.dump(1) + "\n");
+  if (!failures.empty())
+    throw_rank_failures(failures, count, partial->stored_envs(), partial->data_path());
+
+  // every chunk is stored: the metadata of all in env order beside the tensor moved into place
+  nlohmann::json doc;
+  for (const PartialOutput::Stored& s : partial->stored()) {
+    nlohmann::json part = nlohmann::json::parse(s.meta);
+    if (s.range.first == 0) {
+      doc = std::move(part);
+      doc["shape"][0] = count;
+    } else {
+      for (nlohmann::json& e : part["envs"]) doc["envs"].push_back(std::move(e));
+    }
+  }
+  partial->close_data();
+  AtomicFileSet files;
+  write_text_file(files.temp_path_for(metadata_path_for(a.out)), doc.dump(1) + "\n");
+  files.adopt(partial->data_path(), a.out);
   files.commit();
+  partial->remove();
 
   if (!a.quiet) {
     const WorldSpec& spec = selection->spec;
     const double all = double(count) * double(voxels);
     std::printf(
-        "built %lld %s world%s (%d x %d x %d voxels at %g m, seed %llu, first %llu) on %d MPI "
-        "ranks, rank 0 on %s\n",
+        "built %lld %s world%s (%d x %d x %d voxels at %g m, seed %llu, first %llu) on %d "
+        "rank%s, rank 0 on %s; %lld built now%s\n",
         static_cast<long long>(count), family_name(spec.family), count == 1 ? "" : "s",
         spec.shape.nx, spec.shape.ny, spec.shape.nz, double(spec.resolution_m),
         static_cast<unsigned long long>(spec.seed),
         static_cast<unsigned long long>(selection->first), ranks.size(),
-        describe_backend_location(backend == Backend::kCuda).c_str());
+        ranks.size() == 1 ? "" : "s", describe_backend_location(backend == Backend::kCuda).c_str(),
+        static_cast<long long>(built_now), built_now < count ? " (the rest resumed)" : "");
     std::printf(
-        "  rank 0's %s: occupancy %.3f ms, signed EDT %.3f ms, metadata %.3f ms (single run)\n",
-        describe_range(env_range(count, 0, ranks.size()), count).c_str(), t.occupancy_ms, t.edt_ms,
-        t.metadata_ms);
+        "  rank 0's chunks: occupancy %.3f ms, signed EDT %.3f ms, metadata %.3f ms (single run)\n",
+        t.occupancy_ms, t.edt_ms, t.metadata_ms);
     std::printf("  wrote %s (%s float32) and %s\n", a.out.c_str(),
                 format_bytes(uint64_t(all) * 4u).c_str(), metadata_path_for(a.out).c_str());
   }
@@ -219,9 +237,13 @@ void add_worlds_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "output FILE.npy; FILE.json is written beside it")
       ->required();
   cmd->add_flag("--quiet", args->quiet, "print nothing on success");
-  cmd->callback([args] {
+  cmd->add_flag("--resume", args->resume,
+                "complete the partial output (FILE.npy.partial) that a failed MPI rank left, "
+                "computing only the worlds it lacks");
+  cmd->callback([args, cmd] {
+    args->inputs = options_text(*cmd, {"--backend", "--out", "--quiet", "--resume"});
     run_on_ranks([&](const MpiRanks& ranks) {
-      if (ranks.size() > 1)
+      if (ranks.size() > 1 || args->resume)
         run_worlds_ranks(*args, ranks);
       else
         run_worlds(*args);
