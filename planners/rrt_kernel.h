@@ -403,14 +403,41 @@ struct RrtBody {
       } else {
         xr = uniform_in_box(lo, hi, blk);
       }
-      // (2) nearest
+      // (2) nearest. With the RRT* ball, the same pass also gathers the ball of radius r(n + 1)
+      // around x_rand: when x_rand is not steered (x_new == x_rand, most iterations once the
+      // tree is dense), that is the near set of x_new, bit for bit, and its own scan is skipped.
+      const bool ball = P.rewire && !P.k_nearest;
+      const float r_ball = ball ? rrt_star_radius(gamma, n + 1, P.eta_m) : 0.0f;
+      const float r2_ball = r_ball * r_ball;
       int32_t near_i = 0;
       float best_d2 = kNoCost;
-      for (int32_t i = team.lane(); i < n; i += team.size()) {
-        const float d2 = dist2(i, base, ns, xr);
-        if (d2 < best_d2) {
-          best_d2 = d2;
-          near_i = i;
+      int32_t n_ball = 0;  // nodes within r_ball of x_rand, in the near buffers in index order
+      if (ball) {
+        // in chunks of the team's size (lane l takes node c + l, the nodes of the strided loop
+        // below in the same order), compacted in index order
+        for (int32_t c = 0; c < n; c += team.size()) {
+          const int32_t i = c + team.lane();
+          const float d2 = i < n ? dist2(i, base, ns, xr) : kNoCost;
+          if (d2 < best_d2) {
+            best_d2 = d2;
+            near_i = i;
+          }
+          const bool in = i < n && d2 <= r2_ball;
+          int32_t count = 0;
+          const int32_t slot = n_ball + team.rank_of(in, &count);
+          if (in) {
+            T.near_idx[base + slot * ns] = i;
+            T.near_d[base + slot * ns] = sqrt_rn(d2);
+          }
+          n_ball += count;
+        }
+      } else {
+        for (int32_t i = team.lane(); i < n; i += team.size()) {
+          const float d2 = dist2(i, base, ns, xr);
+          if (d2 < best_d2) {
+            best_d2 = d2;
+            near_i = i;
+          }
         }
       }
       team.min_pair(&best_d2, &near_i);
@@ -442,10 +469,13 @@ struct RrtBody {
         kth_d2 = team.broadcast(kth_d2);
         team.sync();
         if (ev_slot >= 0) near_r = sqrt_rn(kth_d2);
+      } else if (P.rewire && !(d_near > P.eta_m)) {
+        n_near = n_ball;  // x_new is x_rand: its ball was gathered with the nearest node
+        near_r = r_ball;
+        team.sync();
       } else if (P.rewire) {
-        const float r = rrt_star_radius(gamma, n + 1, P.eta_m);
-        const float r2 = r * r;
-        near_r = r;
+        const float r2 = r2_ball;
+        near_r = r_ball;
         // in chunks of the team's size, compacted in index order
         for (int32_t c = 0; c < n; c += team.size()) {
           const int32_t i = c + team.lane();
