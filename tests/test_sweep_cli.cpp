@@ -439,7 +439,7 @@ TEST_F(SweepCli, FailureKeepsFinishedCellsAndResumeCompletesThem) {
   nlohmann::json a = nlohmann::json::parse(testing::read_text(out("f") + "/summary.json"));
   nlohmann::json b = nlohmann::json::parse(testing::read_text(out("clean") + "/summary.json"));
   for (nlohmann::json* s : {&a, &b}) {
-    for (const char* k : {"planning_ms_now", "planned_now", "threads"}) s->erase(k);
+    for (const char* k : {"planning_ms_now", "host_ms_now", "planned_now", "threads"}) s->erase(k);
     for (nlohmann::json& c : (*s)["cells"]) c.erase("plan_ms_mean");
   }
   EXPECT_EQ(a, b);

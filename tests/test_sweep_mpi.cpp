@@ -62,6 +62,7 @@ std::map<std::string, nlohmann::json> by_key(const std::vector<nlohmann::json>& 
 nlohmann::json summary_without_timing(const std::string& path, bool drop_planned_now = false) {
   nlohmann::json s = nlohmann::json::parse(testing::read_text(path));
   s.erase("planning_ms_now");
+  s.erase("host_ms_now");
   s.erase("threads");
   if (drop_planned_now) s.erase("planned_now");
   for (nlohmann::json& c : s["cells"]) c.erase("plan_ms_mean");

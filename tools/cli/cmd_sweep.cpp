@@ -252,6 +252,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     SweepRunPlanner planner(plan, shares0);
     SweepProgress progress(progress_wanted(plan.progress, plan.quiet), todo_cells, todo_runs);
     int cells_done = 0;
+    double cell_calls_ms = 0.0;  // rank 0's time in planner.cell
     for (size_t c = 0; c < cells.size(); ++c) {
       if (todo[c].empty()) continue;
       const auto t0 = std::chrono::steady_clock::now();
@@ -271,10 +272,16 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
         if (r == 0) {
           try {
             test_hook_fail_after_first_cell(0, cells_done);
+            const auto b0 = std::chrono::steady_clock::now();
             const CellRuns res = planner.cell(c);
             batch_ms = res.wall_ms;
+            const auto b1 = std::chrono::steady_clock::now();
             lines = run_lines(res.runs);
             parsed = records_of_runs(res.runs);
+            cell_calls_ms += std::chrono::duration<double, std::milli>(b1 - b0).count();
+            totals.storing_ms_now +=
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b1)
+                    .count();
           } catch (const std::exception& e) {
             error = e.what();
           }
@@ -298,11 +305,15 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
           continue;
         }
         try {
+          const auto s0 = std::chrono::steady_clock::now();
           if (r != 0) parsed = records_of_lines(lines);
           for (size_t i = 0; i < lines.size(); ++i) {
             runs << lines[i] << "\n";
             records[parsed[i].first] = std::move(parsed[i].second);
           }
+          totals.storing_ms_now +=
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - s0)
+                  .count();
         } catch (const std::exception& e) {
           if (!many) throw;
           std::fprintf(stderr, "error: rank 0 cannot store the runs of rank %d: %s\n", r, e.what());
@@ -335,9 +346,11 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
       progress.cell_done(int64_t(todo[c].size()));
     }
     progress.finish();
+    totals.batch_host_ms_now = cell_calls_ms - planner.planning_ms();
   }
 
   // the reports, from every record
+  const auto reports_start = std::chrono::steady_clock::now();
   const nlohmann::json summary =
       sweep_summary(plan, records, totals, plan.quiet ? nullptr : stdout);
   AtomicFileSet files;
@@ -354,12 +367,19 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     if (!f) throw std::runtime_error("cannot write " + path);
   }
   files.commit();
-  if (!plan.quiet)
+  if (!plan.quiet) {
     std::printf("\n%lld runs planned now in %.1f ms on %s%s; wrote %s, %s and %zu OMPL logs\n",
                 static_cast<long long>(totals.planned_now), totals.planning_ms_now,
                 backend_name(plan.backend),
                 many ? (" x " + std::to_string(ranks.size()) + " ranks").c_str() : "",
                 runs_path.c_str(), summary_path.c_str(), plan.maps.size());
+    std::printf(
+        "host time on rank 0: %.1f ms around the planning (worlds, buffers, copies, records), "
+        "%.1f ms storing the runs, %.1f ms writing the reports\n",
+        totals.batch_host_ms_now, totals.storing_ms_now,
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - reports_start)
+            .count());
+  }
   if (!failures.empty()) {
     int64_t lost = 0;
     std::string what;

@@ -100,8 +100,11 @@ CellRuns SweepRunPlanner::cell(size_t c) {
     return out;
   }
   const SweepCell& cell = cells_[c];
-  if (!plan_.fuse_maps || plan_.maps[cell.map].is_family)
-    return plan_cell_runs(plan_, cell, shares_[c], worlds_);
+  if (!plan_.fuse_maps || plan_.maps[cell.map].is_family) {
+    CellRuns out = plan_cell_runs(plan_, cell, shares_[c], worlds_);
+    planning_ms_ += out.wall_ms;
+    return out;
+  }
   // this cell and the later cells of its map (cells are map-major), as one batch
   std::vector<size_t> group;
   for (size_t k = c; k < cells_.size() && cells_[k].map == cell.map; ++k)
@@ -116,6 +119,7 @@ CellRuns SweepRunPlanner::cell(size_t c) {
   if (problems.empty()) return CellRuns{};
   const PlanBatchResult res =
       plan_batch(plan_.backend, worlds_.view(), problems, plan_.base, kinds);
+  planning_ms_ += res.wall_ms;
   const double per_plan = res.wall_ms / double(problems.size());
   CellRuns first;
   size_t offset = 0;

@@ -53,6 +53,8 @@ class SweepRunPlanner {
   // shares[c]: the run indices of cell c this process plans (empty: none)
   SweepRunPlanner(const SweepPlan& plan, std::vector<std::vector<int64_t>> shares);
   CellRuns cell(size_t c);
+  // the planning time of every batch planned so far (plan_batch's wall_ms)
+  double planning_ms() const { return planning_ms_; }
 
  private:
   const SweepPlan& plan_;
@@ -60,6 +62,7 @@ class SweepRunPlanner {
   std::vector<std::vector<int64_t>> shares_;
   SweepWorlds worlds_;
   std::map<size_t, CellRuns> ready_;  // planned with an earlier cell of the same map
+  double planning_ms_ = 0.0;
 };
 
 }  // namespace aerobatch::cli

@@ -19,6 +19,10 @@ struct SweepTotals {
   // their batches' planning time (one process), or the cells' wall time on rank 0 (MPI ranks)
   double planning_ms_now = 0.0;
   int threads = 0;  // CPU threads per process (0 on the GPU)
+  // rank 0's host time around the planning: building worlds, tree buffers, copies and the run
+  // records in its batches (their time minus the planning), and storing every rank's records
+  // (runs.jsonl and the in-memory table the reports come from)
+  double batch_host_ms_now = 0.0, storing_ms_now = 0.0;
 };
 
 // The summary object; prints the table and the comparisons to `table` unless it is null.
