@@ -152,14 +152,16 @@ void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t 
     throw std::invalid_argument("signed_edt: the cluster method does not support this grid");
 #if AEROBATCH_WITH_CUDA
   if (method == EdtMethod::kFusedCluster) {
-    detail::signed_edt_fused_cluster_cuda(occupancy, esdf, n_envs, shape, resolution_m);
+    detail::signed_edt_fused_cluster_cuda(occupancy, esdf, n_envs, shape, resolution_m,
+                                          detail::cluster_default_variant(shape));
     return;
   }
   // kAuto: the cluster kernel where the grid and device allow it (2.9x faster than the slab
   // kernel on an H200, bitwise equal: bench/RESULTS.md), else the slab kernel, else portable
   if (backend == Backend::kCuda && method == EdtMethod::kAuto &&
       fused_cluster_edt_supported(shape)) {
-    detail::signed_edt_fused_cluster_cuda(occupancy, esdf, n_envs, shape, resolution_m);
+    detail::signed_edt_fused_cluster_cuda(occupancy, esdf, n_envs, shape, resolution_m,
+                                          detail::cluster_default_variant(shape));
     return;
   }
   if (backend == Backend::kCuda && method != EdtMethod::kPortable && fused_edt_supported(shape)) {

@@ -48,14 +48,20 @@ enum class ClusterZPass {
   kLocalEnvelope,  // the same copy, then Meijster's envelope per z-column (a thread a column)
 };
 struct ClusterVariant {
-  ClusterZPass z_pass = ClusterZPass::kLocalColumns;
+  // the envelope: 11.8 ms against the search's 13.5 for 4096 forest worlds on an H100, bitwise
+  // equal (bench/RESULTS.md)
+  ClusterZPass z_pass = ClusterZPass::kLocalEnvelope;
   int max_cluster = 8;          // blocks per world at most: 8 is portable, up to 16 on sm_90
   bool stage_occupancy = true;  // the block's occupancy in one burst of 16-byte loads first
-  bool pass1_tables = false;    // pass 1 from warp-uniform tables (opt-in: not yet run on a GPU)
+  bool pass1_tables = false;    // pass 1 from warp-uniform tables (13.1 ms against 13.5 alone;
+                                // with the envelope not yet timed)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant());
+// The default form for `shape`: ClusterVariant(), with the search z pass where the envelope's
+// column stacks do not fit (nz > 255, or their shared memory); bitwise the same field either way.
+ClusterVariant cluster_default_variant(GridShape shape);
 // Every form but the default, each with a short name (`key`, for JSON) and a label.
 struct NamedClusterVariant {
   const char* key;
@@ -63,17 +69,20 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(5);
+  std::vector<NamedClusterVariant> v(6);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
-  v[1] = {"cluster16", "<= 16 blocks", {}};
-  v[1].variant.max_cluster = 16;
-  v[2] = {"unstaged", "unstaged occ", {}};
-  v[2].variant.stage_occupancy = false;
-  v[3] = {"envelope_z", "envelope z", {}};
-  v[3].variant.z_pass = ClusterZPass::kLocalEnvelope;
+  v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
+  v[1].variant.z_pass = ClusterZPass::kLocalColumns;
+  v[2] = {"cluster16", "<= 16 blocks", {}};
+  v[2].variant.max_cluster = 16;
+  v[3] = {"unstaged", "unstaged occ", {}};
+  v[3].variant.stage_occupancy = false;
   v[4] = {"pass1_tables", "pass 1 tables", {}};
   v[4].variant.pass1_tables = true;
+  v[5] = {"columns_tables", "search z + tables", {}};
+  v[5].variant.z_pass = ClusterZPass::kLocalColumns;
+  v[5].variant.pass1_tables = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

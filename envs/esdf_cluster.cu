@@ -14,9 +14,10 @@
 // f(p) + (u - p)^2, searched outward from u and stopped once (u - p)^2 alone reaches the best
 // value found. The result is the same integer as the envelope's, so the floats are bit-identical
 // to the portable passes (tests/test_gpu_equivalence.cpp). The cost grows with the distances (an
-// empty world scans whole lines), and lanes of a warp wait for its longest search; the
-// kLocalEnvelope form of pass 3 (short z-columns, 36 warps per SM) is the envelope's second try,
-// timed beside the search by bench_esdf.
+// empty world scans whole lines), and lanes of a warp wait for its longest search. For pass 3
+// the envelope came back: z-columns are short (24 voxels) and a thread per column with 36 warps
+// per SM hides its chain, so kLocalEnvelope is the default form (11.8 ms against the search's
+// 13.5 on an H100, bench/RESULTS.md); passes 1 and 2 keep the search.
 //
 // Shared memory per block, uint16 per voxel, bit 15 = occupied, bits 0-14 = the squared distance
 // (voxels^2) to the nearest voxel of the other class so far, clamped to no_seed:
@@ -377,6 +378,14 @@ bool fused_cluster_edt_supported(GridShape s) {
 }
 
 namespace detail {
+
+ClusterVariant cluster_default_variant(GridShape shape) {
+  ClusterVariant v;
+  // the envelope's column stacks need nz <= 255 and their shared memory; else the search
+  if (shape.nz > 255 || cluster_layout(shape, smem_limit(), v.max_cluster, shape.nz).cluster <= 0)
+    v.z_pass = ClusterZPass::kLocalColumns;
+  return v;
+}
 
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,

@@ -472,6 +472,45 @@ TEST_F(SweepCli, MapBatchesGiveTheRecordsOfCellBatches) {
   expect_failure(bad, "--batch");
 }
 
+// --overlap on (the cuda default): the next named map's batch is planned on a second thread while
+// this one's records are built; the records are those of cell batches, also when a resume starts
+// in the middle of the sweep and a family map sits between named ones.
+TEST_F(SweepCli, OverlapPlansTheNextMapAheadWithTheSameRecords) {
+  const std::vector<std::string> args = {
+      "sweep",      "--maps",      "window,empty:2,empty,forest_sparse",
+      "--planners", "rrt,rrtstar", "--seeds",
+      "5:8",        "--iters",     "300",
+      "--backend",  "cpu",         "--quiet"};
+  std::vector<std::string> cell = args, ahead = args;
+  cell.insert(cell.end(), {"--batch", "cell", "--overlap", "off", "--out", out("cell")});
+  ahead.insert(ahead.end(), {"--batch", "map", "--overlap", "on", "--out", out("ahead")});
+  for (const auto& a : {cell, ahead}) {
+    const testing::CliRun r = run(a);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const std::vector<nlohmann::json> ref = runs_without_timing(out("cell") + "/runs.jsonl");
+  ASSERT_EQ(ref.size(), size_t(2 * 3 * (1 + 2 + 1 + 1)));
+  EXPECT_EQ(runs_without_timing(out("ahead") + "/runs.jsonl"), ref);
+  // keep the first 8 runs (window's, and part of the family's), resume the rest ahead
+  {
+    const std::string text = testing::read_text(out("ahead") + "/runs.jsonl");
+    size_t end = 0;
+    for (int line = 0; line < 8; ++line) end = text.find('\n', end) + 1;
+    std::ofstream f(out("ahead") + "/runs.jsonl", std::ios::trunc);
+    f << text.substr(0, end);
+  }
+  std::vector<std::string> resume = ahead;
+  resume.push_back("--resume");
+  const testing::CliRun r = run(resume);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(runs_without_timing(out("ahead") + "/runs.jsonl"), ref);
+  std::filesystem::remove_all(out("cell"));
+  std::filesystem::remove_all(out("ahead"));
+  std::vector<std::string> bad = args;
+  bad.insert(bad.end(), {"--overlap", "sometimes", "--out", out("bad")});
+  expect_failure(bad, "--overlap");
+}
+
 // --near k-nearest: every rewiring run plans with the k(n) nearest nodes, exactly as `aerobatch
 // plan --k-nearest` plans the same seed, and not as the ball does; the mode is in every record,
 // in summary.json and in the OMPL log.

@@ -164,7 +164,7 @@ TEST_F(SweepMpi, RanksWriteWhatOneProcessWrites) {
   }
   // each rank's shares of a named map's planners in one batch (the CUDA default): the same runs
   std::vector<std::string> fused = sweep(out("np2map"));
-  fused.insert(fused.end(), {"--batch", "map"});
+  fused.insert(fused.end(), {"--batch", "map", "--overlap", "on"});
   const testing::CliRun f = mpirun(2, fused);
   ASSERT_EQ(f.exit_code, 0) << f.command << "\n" << f.err;
   EXPECT_EQ(runs_without_timing(out("np2map") + "/runs.jsonl"), ref);

@@ -456,6 +456,9 @@ void add_sweep_command(CLI::App& app) {
                   "cell: a batch per map x planner; map: a named map's planners in one batch "
                   "(fills a GPU; plan_ms is then the map batch's time per run); auto (default): "
                   "map on the cuda backend, cell on the cpu");
+  cmd->add_option("--overlap", args->overlap,
+                  "with --batch map: plan the next named map on a second thread while this "
+                  "one's records are built: on, off, or auto (default: on the cuda backend)");
   cmd->add_flag("--resume", args->resume, "skip the runs already in DIR/runs.jsonl");
   cmd->add_flag("--quiet", args->quiet, "print nothing on success (no progress bar)");
   cmd->add_flag("--progress", args->progress,

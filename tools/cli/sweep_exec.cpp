@@ -92,7 +92,69 @@ CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::ve
 SweepRunPlanner::SweepRunPlanner(const SweepPlan& plan, std::vector<std::vector<int64_t>> shares)
     : plan_(plan), cells_(plan.cells()), shares_(std::move(shares)), worlds_(plan) {}
 
+std::vector<size_t> SweepRunPlanner::map_group(size_t c, std::vector<PlanProblem>* problems,
+                                               std::vector<PlannerKind>* kinds) {
+  std::vector<size_t> group;
+  for (size_t k = c; k < cells_.size() && cells_[k].map == cells_[c].map; ++k)
+    if (!shares_[k].empty()) group.push_back(k);
+  for (size_t k : group) {
+    const std::vector<PlanProblem> p = worlds_.problems(cells_[k], shares_[k]);
+    problems->insert(problems->end(), p.begin(), p.end());
+    kinds->insert(kinds->end(), p.size(), cells_[k].planner);
+  }
+  return group;
+}
+
+void SweepRunPlanner::prefetch_after(size_t c) {
+  if (!plan_.plan_ahead) return;
+  size_t n = c;
+  while (n < cells_.size() && cells_[n].map == cells_[c].map) ++n;
+  while (n < cells_.size() && shares_[n].empty()) ++n;
+  if (n == cells_.size() || plan_.maps[cells_[n].map].is_family) return;
+  // the problems (and the map's world) here; the planning on the other thread
+  std::vector<PlanProblem> problems;
+  std::vector<PlannerKind> kinds;
+  std::vector<size_t> group = map_group(n, &problems, &kinds);
+  const EsdfBatchView view = worlds_.view();
+  next_cell_ = n;
+  next_ =
+      std::async(std::launch::async, [this, view, group = std::move(group),
+                                      problems = std::move(problems), kinds = std::move(kinds)]() {
+        MapBatch b;
+        b.group = group;
+        b.result = plan_batch(plan_.backend, view, problems, plan_.base, kinds);
+        return b;
+      });
+}
+
+CellRuns SweepRunPlanner::records(MapBatch& batch, size_t c) {
+  const PlanBatchResult& res = batch.result;
+  planning_ms_ += res.wall_ms;
+  size_t planned = 0;
+  for (size_t k : batch.group) planned += shares_[k].size();
+  const double per_plan = planned > 0 ? res.wall_ms / double(planned) : 0.0;
+  CellRuns mine;
+  size_t offset = 0;
+  for (size_t k : batch.group) {
+    CellRuns r;
+    r.runs = records_of(plan_, cells_[k], shares_[k], res.runs, offset, per_plan);
+    r.wall_ms = per_plan * double(shares_[k].size());
+    offset += shares_[k].size();
+    if (k == c)
+      mine = std::move(r);
+    else
+      ready_[k] = std::move(r);
+  }
+  return mine;
+}
+
 CellRuns SweepRunPlanner::cell(size_t c) {
+  // a batch planned ahead for another cell than this one: its records first, so that no world
+  // is rebuilt while it plans
+  if (next_.valid() && next_cell_ != c) {
+    MapBatch ahead = next_.get();
+    ready_[next_cell_] = records(ahead, next_cell_);
+  }
   auto done = ready_.find(c);
   if (done != ready_.end()) {
     CellRuns out = std::move(done->second);
@@ -105,35 +167,20 @@ CellRuns SweepRunPlanner::cell(size_t c) {
     planning_ms_ += out.wall_ms;
     return out;
   }
-  // this cell and the later cells of its map (cells are map-major), as one batch
-  std::vector<size_t> group;
-  for (size_t k = c; k < cells_.size() && cells_[k].map == cell.map; ++k)
-    if (!shares_[k].empty()) group.push_back(k);
-  std::vector<PlanProblem> problems;
-  std::vector<PlannerKind> kinds;
-  for (size_t k : group) {
-    const std::vector<PlanProblem> p = worlds_.problems(cells_[k], shares_[k]);
-    problems.insert(problems.end(), p.begin(), p.end());
-    kinds.insert(kinds.end(), p.size(), cells_[k].planner);
+  // this cell and the later cells of its map (cells are map-major), as one batch: planned ahead
+  // (prefetch_after) or now
+  MapBatch batch;
+  if (next_.valid()) {
+    batch = next_.get();
+  } else {
+    std::vector<PlanProblem> problems;
+    std::vector<PlannerKind> kinds;
+    batch.group = map_group(c, &problems, &kinds);
+    if (problems.empty()) return CellRuns{};
+    batch.result = plan_batch(plan_.backend, worlds_.view(), problems, plan_.base, kinds);
   }
-  if (problems.empty()) return CellRuns{};
-  const PlanBatchResult res =
-      plan_batch(plan_.backend, worlds_.view(), problems, plan_.base, kinds);
-  planning_ms_ += res.wall_ms;
-  const double per_plan = res.wall_ms / double(problems.size());
-  CellRuns first;
-  size_t offset = 0;
-  for (size_t k : group) {
-    CellRuns r;
-    r.runs = records_of(plan_, cells_[k], shares_[k], res.runs, offset, per_plan);
-    r.wall_ms = per_plan * double(shares_[k].size());
-    offset += shares_[k].size();
-    if (k == c)
-      first = std::move(r);
-    else
-      ready_[k] = std::move(r);
-  }
-  return first;
+  prefetch_after(c);
+  return records(batch, c);
 }
 
 }  // namespace aerobatch::cli

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <future>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 
 #include "envs/maps/named_maps.h"
 #include "envs/world_batch.h"
+#include "planners/rrt.h"
 #include "tools/cli/sweep_plan.h"
 
 namespace aerobatch::cli {
@@ -48,6 +50,11 @@ CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::ve
 // map's shares and keeps the other cells' records until they are asked for. Every record is the
 // one the cell alone gives, but for plan_ms: the map batch's time per run, the same for every
 // planner of the map. Family maps, and --batch cell, plan each cell alone.
+//
+// With SweepPlan::plan_ahead (the default on the CUDA backend) the next named map's batch is
+// planned on a second host thread while this one's records are built, so the GPU plans while the
+// host works. A batch's results do not depend on when it runs. At most one batch is in flight,
+// and it is collected before any other world is built.
 class SweepRunPlanner {
  public:
   // shares[c]: the run indices of cell c this process plans (empty: none)
@@ -57,12 +64,27 @@ class SweepRunPlanner {
   double planning_ms() const { return planning_ms_; }
 
  private:
+  // a named map's batch: the cells planned together (map-major, from the first asked for)
+  struct MapBatch {
+    std::vector<size_t> group;
+    PlanBatchResult result;
+  };
+  // the cells of c's map from c on with a share, and their problems and planner kinds
+  std::vector<size_t> map_group(size_t c, std::vector<PlanProblem>* problems,
+                                std::vector<PlannerKind>* kinds);
+  // starts planning the next named map after c's map on another thread (nothing if none)
+  void prefetch_after(size_t c);
+  // the batch's records: c's returned, its other cells' kept in ready_
+  CellRuns records(MapBatch& batch, size_t c);
+
   const SweepPlan& plan_;
   std::vector<SweepCell> cells_;
   std::vector<std::vector<int64_t>> shares_;
   SweepWorlds worlds_;
   std::map<size_t, CellRuns> ready_;  // planned with an earlier cell of the same map
   double planning_ms_ = 0.0;
+  size_t next_cell_ = SIZE_MAX;  // the first cell of the batch in flight
+  std::future<MapBatch> next_;
 };
 
 }  // namespace aerobatch::cli

@@ -204,6 +204,9 @@ SweepPlan make_sweep_plan(const SweepArgs& a, int ranks) {
   if (a.batch != "auto" && a.batch != "cell" && a.batch != "map")
     throw InputError("--batch", aerobatch::quoted(a.batch), "auto, cell or map");
   p.fuse_maps = a.batch == "map" || (a.batch == "auto" && p.backend == Backend::kCuda);
+  if (a.overlap != "auto" && a.overlap != "on" && a.overlap != "off")
+    throw InputError("--overlap", aerobatch::quoted(a.overlap), "auto, on or off");
+  p.plan_ahead = a.overlap == "on" || (a.overlap == "auto" && p.backend == Backend::kCuda);
 
   // each cell is one batch (per rank): refuse before any output exists
   int64_t most_worlds = 1;

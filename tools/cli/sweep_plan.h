@@ -34,7 +34,7 @@ namespace aerobatch::cli {
 struct SweepArgs {
   std::string maps = "empty,forest_sparse,forest_dense,window", planners = "rrt,rrtstar,informed",
               seeds = "1000:1040", iters = "4000", margin = "0", backend = "auto", world_seed = "0",
-              out, config, batch = "auto", near = "ball", k_scale = "1.1";
+              out, config, batch = "auto", overlap = "auto", near = "ball", k_scale = "1.1";
   bool resume = false, quiet = false, progress = false;
   std::set<std::string> given;        // fields set explicitly on the command line ("maps"...)
   std::set<std::string> from_config;  // fields apply_sweep_config filled
@@ -82,6 +82,9 @@ struct SweepPlan {
   bool resume = false, quiet = false, progress = false;
   // a named map's cells planned as one batch (--batch map; auto: on the CUDA backend)
   bool fuse_maps = false;
+  // the next named map's batch planned on another thread while this one's records are built
+  // (--overlap on; auto: on the CUDA backend, where the GPU plans while the CPU builds records)
+  bool plan_ahead = false;
 
   // "ball" or "k-nearest": base.k_nearest as --near and runs.jsonl spell it
   const char* near_name() const { return base.k_nearest ? "k-nearest" : "ball"; }
