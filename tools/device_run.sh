@@ -55,17 +55,26 @@ done
 # The sweep of issue 4 end to end on the cuda backend (worlds, plans, every file written), and a
 # digest of its runs (tools/runs_digest.py) to compare with a CPU sweep's: AEROBATCH_SWEEP_SEEDS
 # is FIRST:END for `--seeds`. The runs themselves are too large to bring back; the digest is not.
+# AEROBATCH_SWEEP_VARIANTS: extra flags per run, ';'-separated (one run each, e.g. "--overlap on;
+# --overlap off"); one plain run without it.
 if [ -n "${AEROBATCH_SWEEP_SEEDS:-}" ]; then
-  stage "aerobatch sweep --seeds $AEROBATCH_SWEEP_SEEDS --backend cuda"
-  sweep_dir=$(mktemp -d)
-  start_ns=$(date +%s%N)
-  build-dev/aerobatch sweep --maps empty,forest_sparse,forest_dense,window \
-    --planners rrt,rrtstar,informed --seeds "$AEROBATCH_SWEEP_SEEDS" --iters 4000 \
-    --backend cuda --quiet --out "$sweep_dir" >"$out/sweep_table.txt" 2>"$out/sweep_err.txt"
-  echo "sweep rc=$? wall $(( ($(date +%s%N) - start_ns) / 1000000 )) ms" | tee "$out/sweep_time.txt"
-  cp "$sweep_dir/summary.json" "$out/sweep_summary.json" 2>/dev/null
-  python3 tools/runs_digest.py "$sweep_dir/runs.jsonl" | tee "$out/sweep_digest.txt" | tail -1
-  rm -rf "$sweep_dir"
+  IFS=';' read -ra sweep_variants <<<"${AEROBATCH_SWEEP_VARIANTS:- }"
+  v=0
+  for extra in "${sweep_variants[@]}"; do
+    v=$((v + 1))
+    stage "aerobatch sweep --seeds $AEROBATCH_SWEEP_SEEDS --backend cuda $extra"
+    sweep_dir=$(mktemp -d)
+    start_ns=$(date +%s%N)
+    build-dev/aerobatch sweep --maps empty,forest_sparse,forest_dense,window \
+      --planners rrt,rrtstar,informed --seeds "$AEROBATCH_SWEEP_SEEDS" --iters 4000 \
+      --backend cuda --quiet $extra --out "$sweep_dir" >"$out/sweep${v}_table.txt" 2>"$out/sweep${v}_err.txt"
+    echo "sweep [$extra] rc=$? wall $(( ($(date +%s%N) - start_ns) / 1000000 )) ms" | tee "$out/sweep${v}_time.txt"
+    cp "$sweep_dir/summary.json" "$out/sweep${v}_summary.json" 2>/dev/null
+    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print('planning_ms_now', s.get('planning_ms_now'), 'host_ms_now', s.get('host_ms_now'))" \
+      "$out/sweep${v}_summary.json" 2>&1 | tee -a "$out/sweep${v}_time.txt"
+    python3 tools/runs_digest.py "$sweep_dir/runs.jsonl" | tee "$out/sweep${v}_digest.txt" | tail -1
+    rm -rf "$sweep_dir"
+  done
 fi
 
 # Nsight Compute: AEROBATCH_NCU="BENCH|ARGS|KERNEL_REGEX|LAUNCHES;..." profiles, per entry, that
