@@ -280,6 +280,29 @@ AB_HD_INLINE bool pair_less(float v, int32_t i, float bv, int32_t bi) {
   return v < bv || (v == bv && i < bi);
 }
 
+// The tree scans visit kScanDepth chunks of the team's size at a time, every distance of the batch
+// computed (its loads issued) before any is visited. A visit may store to the near buffers, which
+// a compiler must assume alias the tree's coordinates, so chunk by chunk each chunk's loads would
+// wait behind the previous chunk's stores: a memory latency per 32 nodes on a warp. Lane l of
+// the team takes node c + l of chunk c; visit(i, d2) is called on every lane for every slot
+// (i >= n past the end, with d2 = kNoCost), so it may hold team collectives.
+constexpr int32_t kScanDepth = 4;
+
+template <class Team, class D2, class Visit>
+AB_HD_INLINE void scan_nodes(const Team& team, int32_t n, const D2& d2_of, const Visit& visit) {
+  const int32_t step = team.size();
+  for (int32_t c0 = 0; c0 < n; c0 += kScanDepth * step) {
+    float d2[kScanDepth];
+    AB_UNROLL
+    for (int32_t u = 0; u < kScanDepth; ++u) {
+      const int32_t i = c0 + u * step + team.lane();
+      d2[u] = i < n ? d2_of(i) : kNoCost;
+    }
+    AB_UNROLL
+    for (int32_t u = 0; u < kScanDepth; ++u) visit(c0 + u * step + team.lane(), d2[u]);
+  }
+}
+
 struct TreeView {
   float *x, *y, *z, *cost;
   int32_t *parent, *first_child, *next_sibling;
@@ -412,12 +435,11 @@ struct RrtBody {
       int32_t near_i = 0;
       float best_d2 = kNoCost;
       int32_t n_ball = 0;  // nodes within r_ball of x_rand, in the near buffers in index order
+      // in index order within each lane (ties keep the lowest index), the ball compacted in
+      // index order
+      const auto d2_xr = [&](int32_t i) { return dist2(i, base, ns, xr); };
       if (ball) {
-        // in chunks of the team's size (lane l takes node c + l, the nodes of the strided loop
-        // below in the same order), compacted in index order
-        for (int32_t c = 0; c < n; c += team.size()) {
-          const int32_t i = c + team.lane();
-          const float d2 = i < n ? dist2(i, base, ns, xr) : kNoCost;
+        scan_nodes(team, n, d2_xr, [&](int32_t i, float d2) {
           if (d2 < best_d2) {
             best_d2 = d2;
             near_i = i;
@@ -430,15 +452,14 @@ struct RrtBody {
             T.near_d[base + slot * ns] = sqrt_rn(d2);
           }
           n_ball += count;
-        }
+        });
       } else {
-        for (int32_t i = team.lane(); i < n; i += team.size()) {
-          const float d2 = dist2(i, base, ns, xr);
+        scan_nodes(team, n, d2_xr, [&](int32_t i, float d2) {
           if (d2 < best_d2) {
             best_d2 = d2;
             near_i = i;
           }
-        }
+        });
       }
       team.min_pair(&best_d2, &near_i);
       const float d_near = sqrt_rn(best_d2);
@@ -476,19 +497,19 @@ struct RrtBody {
       } else if (P.rewire) {
         const float r2 = r2_ball;
         near_r = r_ball;
-        // in chunks of the team's size, compacted in index order
-        for (int32_t c = 0; c < n; c += team.size()) {
-          const int32_t i = c + team.lane();
-          const float d2 = i < n ? dist2(i, base, ns, x_new) : 0.0f;
-          const bool in = i < n && d2 <= r2;
-          int32_t count = 0;
-          const int32_t slot = n_near + team.rank_of(in, &count);
-          if (in) {
-            T.near_idx[base + slot * ns] = i;
-            T.near_d[base + slot * ns] = sqrt_rn(d2);
-          }
-          n_near += count;
-        }
+        // compacted in index order
+        scan_nodes(
+            team, n, [&](int32_t i) { return dist2(i, base, ns, x_new); },
+            [&](int32_t i, float d2) {
+              const bool in = i < n && d2 <= r2;
+              int32_t count = 0;
+              const int32_t slot = n_near + team.rank_of(in, &count);
+              if (in) {
+                T.near_idx[base + slot * ns] = i;
+                T.near_d[base + slot * ns] = sqrt_rn(d2);
+              }
+              n_near += count;
+            });
         team.sync();
       }
       if (P.rewire) {

@@ -253,6 +253,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     SweepProgress progress(progress_wanted(plan.progress, plan.quiet), todo_cells, todo_runs);
     int cells_done = 0;
     double cell_calls_ms = 0.0;  // rank 0's time in planner.cell
+    totals.setup_ms_now = program_elapsed_ms();
     for (size_t c = 0; c < cells.size(); ++c) {
       if (todo[c].empty()) continue;
       const auto t0 = std::chrono::steady_clock::now();
@@ -349,22 +350,25 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     totals.batch_host_ms_now = cell_calls_ms - planner.planning_ms();
   }
 
-  // the reports, from every record
+  // the reports, from every record: the OMPL logs first, so that summary.json can say their time
   const auto reports_start = std::chrono::steady_clock::now();
-  const nlohmann::json summary =
-      sweep_summary(plan, records, totals, plan.quiet ? nullptr : stdout);
   AtomicFileSet files;
-  {
-    std::ofstream f(files.temp_path_for(summary_path));
-    f << summary.dump(2) << "\n";
-    if (!f) throw std::runtime_error("cannot write " + summary_path);
-  }
   const OmplLogContext ctx{host_name(), started_at, setup_text(a), totals.threads};
   for (size_t m = 0; m < plan.maps.size(); ++m) {
     const std::string path = ompl_log_path(plan, plan.maps[m]);
     std::ofstream f(files.temp_path_for(path));
     write_ompl_log(f, plan, m, records, ctx);
     if (!f) throw std::runtime_error("cannot write " + path);
+  }
+  totals.ompl_logs_ms_now =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - reports_start)
+          .count();
+  const nlohmann::json summary =
+      sweep_summary(plan, records, totals, plan.quiet ? nullptr : stdout);
+  {
+    std::ofstream f(files.temp_path_for(summary_path));
+    f << summary.dump(2) << "\n";
+    if (!f) throw std::runtime_error("cannot write " + summary_path);
   }
   files.commit();
   if (!plan.quiet) {
@@ -374,9 +378,10 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
                 many ? (" x " + std::to_string(ranks.size()) + " ranks").c_str() : "",
                 runs_path.c_str(), summary_path.c_str(), plan.maps.size());
     std::printf(
-        "host time on rank 0: %.1f ms around the planning (worlds, buffers, copies, records), "
-        "%.1f ms storing the runs, %.1f ms writing the reports\n",
-        totals.batch_host_ms_now, totals.storing_ms_now,
+        "host time on rank 0: %.1f ms before the first batch, %.1f ms around the planning "
+        "(worlds, buffers, copies, records), %.1f ms storing the runs, %.1f ms writing the "
+        "reports\n",
+        totals.setup_ms_now, totals.batch_host_ms_now, totals.storing_ms_now,
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - reports_start)
             .count());
   }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 
 namespace aerobatch::cli {
 
@@ -12,5 +13,8 @@ void add_render_command(CLI::App& app);
 void add_plan_command(CLI::App& app);
 void add_sweep_command(CLI::App& app);
 void add_track_command(CLI::App& app);
+
+// Milliseconds since main() began (for the host-time fields of a sweep's summary).
+double program_elapsed_ms();
 
 }  // namespace aerobatch::cli

@@ -10,6 +10,8 @@
 #include "tools/cli/commands.h"
 
 namespace {
+const std::chrono::steady_clock::time_point program_start = std::chrono::steady_clock::now();
+
 std::string one_line(std::string s) {
   for (char& c : s)
     if (c == '\n' || c == '\r') c = ' ';
@@ -17,6 +19,11 @@ std::string one_line(std::string s) {
   return s;
 }
 }  // namespace
+
+double aerobatch::cli::program_elapsed_ms() {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - program_start)
+      .count();
+}
 
 int main(int argc, char** argv) {
   CLI::App app{"aerobatch: GPU-batched worlds, distance fields and planning for quadrotors"};

@@ -38,8 +38,10 @@ nlohmann::json sweep_summary(const SweepPlan& plan, const RunRecords& records,
   summary["seeds"] = {plan.seed_first, plan.seed_end};
   summary["planned_now"] = totals.planned_now;
   summary["planning_ms_now"] = totals.planning_ms_now;
-  summary["host_ms_now"] = {{"batches_minus_planning", totals.batch_host_ms_now},
-                            {"storing", totals.storing_ms_now}};
+  summary["host_ms_now"] = {{"setup", totals.setup_ms_now},
+                            {"batches_minus_planning", totals.batch_host_ms_now},
+                            {"storing", totals.storing_ms_now},
+                            {"ompl_logs", totals.ompl_logs_ms_now}};
   bool families = false;
   for (const SweepMap& m : plan.maps) families = families || m.is_family;
   if (families) summary["world_seed"] = plan.world_seed;

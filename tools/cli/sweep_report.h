@@ -23,6 +23,9 @@ struct SweepTotals {
   // records in its batches (their time minus the planning), and storing every rank's records
   // (runs.jsonl and the in-memory table the reports come from)
   double batch_host_ms_now = 0.0, storing_ms_now = 0.0;
+  // from the program's start to the first batch (parsing, checks, device start), and writing
+  // the OMPL logs
+  double setup_ms_now = 0.0, ompl_logs_ms_now = 0.0;
 };
 
 // The summary object; prints the table and the comparisons to `table` unless it is null.
