@@ -8,9 +8,15 @@
 #if defined(__CUDACC__)
 #define AB_HD __host__ __device__
 #define AB_HD_INLINE __host__ __device__ __forceinline__
-#define AB_UNROLL _Pragma("unroll")  // before a loop of constant trip count, in shared code
 #else
 #define AB_HD
 #define AB_HD_INLINE inline
+#endif
+
+// Before a loop of constant trip count in shared code: unrolled in the device pass (the host
+// compilers do it themselves at -O3 and would warn of an unknown pragma).
+#if defined(__CUDA_ARCH__)
+#define AB_UNROLL _Pragma("unroll")
+#else
 #define AB_UNROLL
 #endif
