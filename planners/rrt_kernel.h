@@ -444,14 +444,7 @@ struct RrtBody {
             best_d2 = d2;
             near_i = i;
           }
-          const bool in = i < n && d2 <= r2_ball;
-          int32_t count = 0;
-          const int32_t slot = n_ball + team.rank_of(in, &count);
-          if (in) {
-            T.near_idx[base + slot * ns] = i;
-            T.near_d[base + slot * ns] = sqrt_rn(d2);
-          }
-          n_ball += count;
+          gather_ball(team, i, n, d2, r2_ball, base, ns, &n_ball);
         });
       } else {
         scan_nodes(team, n, d2_xr, [&](int32_t i, float d2) {
@@ -500,16 +493,7 @@ struct RrtBody {
         // compacted in index order
         scan_nodes(
             team, n, [&](int32_t i) { return dist2(i, base, ns, x_new); },
-            [&](int32_t i, float d2) {
-              const bool in = i < n && d2 <= r2;
-              int32_t count = 0;
-              const int32_t slot = n_near + team.rank_of(in, &count);
-              if (in) {
-                T.near_idx[base + slot * ns] = i;
-                T.near_d[base + slot * ns] = sqrt_rn(d2);
-              }
-              n_near += count;
-            });
+            [&](int32_t i, float d2) { gather_ball(team, i, n, d2, r2, base, ns, &n_near); });
         team.sync();
       }
       if (P.rewire) {
@@ -626,6 +610,20 @@ struct RrtBody {
   AB_HD_INLINE Vec3 node(int32_t i, int64_t base, int64_t ns) const {
     const int64_t o = base + i * ns;
     return make_vec3(tree.x[o], tree.y[o], tree.z[o]);
+  }
+  // Node i (of n, at squared distance d2) joins the near buffers when d2 <= r2: slot *n_in plus
+  // its rank among the team's members of this chunk, so the set stays in index order.
+  template <class Team>
+  AB_HD_INLINE void gather_ball(const Team& team, int32_t i, int32_t n, float d2, float r2,
+                                int64_t base, int64_t ns, int32_t* n_in) const {
+    const bool in = i < n && d2 <= r2;
+    int32_t count = 0;
+    const int32_t slot = *n_in + team.rank_of(in, &count);
+    if (in) {
+      tree.near_idx[base + slot * ns] = i;
+      tree.near_d[base + slot * ns] = sampling_detail::sqrt_rn(d2);
+    }
+    *n_in += count;
   }
   AB_HD_INLINE float dist2(int32_t i, int64_t base, int64_t ns, Vec3 p) const {
     const int64_t o = base + i * ns;
