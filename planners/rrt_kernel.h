@@ -280,13 +280,14 @@ AB_HD_INLINE bool pair_less(float v, int32_t i, float bv, int32_t bi) {
   return v < bv || (v == bv && i < bi);
 }
 
-// The tree scans visit kScanDepth chunks of the team's size at a time, every distance of the batch
-// computed (its loads issued) before any is visited. A visit may store to the near buffers, which
-// a compiler must assume alias the tree's coordinates, so chunk by chunk each chunk's loads would
-// wait behind the previous chunk's stores: a memory latency per 32 nodes on a warp. Lane l of
-// the team takes node c + l of chunk c; visit(i, d2) is called on every lane for every slot
-// (i >= n past the end, with d2 = kNoCost), so it may hold team collectives.
-constexpr int32_t kScanDepth = 4;
+// The tree scans: lane l of the team takes node c + l of chunk c; visit(i, d2) is called on every
+// lane for every slot (i >= n past the end, with d2 = kNoCost), so it may hold team collectives.
+// kScanDepth chunks have their distances computed before any is visited. Depth 4 (every load of a
+// batch issued before the near-buffer stores, which the compiler must assume alias the tree)
+// took the warp kernel from 128 to 150 registers, 16 to 12 warps an SM, and was 9 % slower on an
+// H100 (10.33 s against 9.49 s for the 120,000 plans, bench/RESULTS.md); on the CPU it changed
+// nothing. So 1: the plain loop.
+constexpr int32_t kScanDepth = 1;
 
 template <class Team, class D2, class Visit>
 AB_HD_INLINE void scan_nodes(const Team& team, int32_t n, const D2& d2_of, const Visit& visit) {

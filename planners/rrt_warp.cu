@@ -14,6 +14,9 @@ namespace {
 
 constexpr unsigned kFullMask = 0xffffffffu;
 constexpr int kWarpsPerBlock = 4;
+// 4 blocks (16 warps) an SM, so at most 128 registers a thread: the kernel is latency-bound, and
+// the same code at 150 registers (12 warps) was 9 % slower on an H100 (bench/RESULTS.md)
+constexpr int kMinBlocksPerSm = 4;
 
 struct WarpTeam {
   __device__ __forceinline__ int32_t lane() const { return int32_t(threadIdx.x) & 31; }
@@ -41,7 +44,8 @@ struct WarpTeam {
   __device__ __forceinline__ float broadcast(float v) const { return __shfl_sync(kFullMask, v, 0); }
 };
 
-__global__ void __launch_bounds__(32 * kWarpsPerBlock) rrt_warp_kernel(RrtBody body, int64_t n) {
+__global__ void __launch_bounds__(32 * kWarpsPerBlock, kMinBlocksPerSm)
+    rrt_warp_kernel(RrtBody body, int64_t n) {
   const int64_t stride = int64_t(gridDim.x) * kWarpsPerBlock;
   for (int64_t e = int64_t(blockIdx.x) * kWarpsPerBlock + (threadIdx.x >> 5); e < n; e += stride)
     body.run(e, WarpTeam{});
