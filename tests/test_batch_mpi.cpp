@@ -266,6 +266,45 @@ TEST_F(BatchMpi, AKilledRankKeepsTheFinishedChunksAndResumeCompletesThem) {
   }
 }
 
+// A partial output that is not intact (its tensor cut short, or its log gone) is refused by
+// --resume with one error naming it, and left as it is; nothing else is written.
+TEST_F(BatchMpi, ResumeRefusesADamagedPartialOutput) {
+  std::vector<std::string> full = kWorlds;
+  full.insert(full.end(), {"--quiet", "--out", out("d.npy")});
+  const testing::CliRun failed = mpirun(3, full, "AEROBATCH_TEST_FAIL_RANK=1");
+  ASSERT_EQ(failed.exit_code, 1) << failed.err;
+  const std::string data = out("d.npy.partial"), log = out("d.npy.partial.jsonl");
+  ASSERT_TRUE(exists(data) && exists(log));
+  full.push_back("--resume");
+  const auto expect_refused = [&](const std::string& what) {
+    SCOPED_TRACE(what);
+    const testing::CliRun r = run(full);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_EQ(r.err.rfind("error: --resume", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find("intact partial output"), std::string::npos) << r.err;
+    EXPECT_FALSE(exists(out("d.npy")));
+    EXPECT_FALSE(exists(out("d.json")));
+  };
+  const uint64_t size = std::filesystem::file_size(data);
+  std::filesystem::copy_file(data, in("d.partial.copy"));
+  std::filesystem::resize_file(data, size - 4);
+  expect_refused("the tensor cut short");
+  EXPECT_EQ(std::filesystem::file_size(data), size - 4);
+  std::filesystem::copy_file(in("d.partial.copy"), data,
+                             std::filesystem::copy_options::overwrite_existing);
+  const std::string kept = testing::read_text(log);
+  std::filesystem::remove(log);
+  expect_refused("the log gone");
+  {
+    std::ofstream f(log);
+    f << kept;
+  }
+  const testing::CliRun resumed = run(full);  // restored: it completes
+  EXPECT_EQ(resumed.exit_code, 0) << resumed.err;
+  run_one(kWorlds, "one", ".npy");
+  expect_same_as("d", "one", {".npy", ".json"});
+}
+
 TEST_F(BatchMpi, BadInputIsRankZerosOneError) {
   std::vector<std::string> args = kWorlds;
   args.insert(args.end(), {"--resolution", "-1", "--out", out("b.npy")});
