@@ -266,6 +266,19 @@ TEST_F(BatchMpi, AKilledRankKeepsTheFinishedChunksAndResumeCompletesThem) {
   }
 }
 
+// When no chunk was stored (the one rank with envs failed), nothing exists to resume: the error
+// says so and out/ stays empty.
+TEST_F(BatchMpi, AFailureBeforeAnyChunkWritesNothing) {
+  std::vector<std::string> args = kWorlds;
+  args[4] = "1";  // one env: rank 0's; rank 1 holds none
+  args.insert(args.end(), {"--quiet", "--out", out("n.npy")});
+  const testing::CliRun r = mpirun(2, args, "AEROBATCH_TEST_FAIL_RANK=0");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(r.err.rfind("error: rank 0 failed on envs 0..0 of 1", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("nothing was written"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries("out").empty()) << "out/ is not empty";
+}
+
 // A partial output that is not intact (its tensor cut short, or its log gone) is refused by
 // --resume with one error naming it, and left as it is; nothing else is written.
 TEST_F(BatchMpi, ResumeRefusesADamagedPartialOutput) {

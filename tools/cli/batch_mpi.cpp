@@ -242,6 +242,8 @@ void throw_rank_failures(const std::vector<RankFailure>& failures, int64_t n, in
     what += (what.empty() ? "" : "; ") + std::string("rank ") + std::to_string(f.rank) +
             " failed on " + describe_ranges(f.lost, n) + " (" + f.what + ")";
   }
+  // nothing stored: no partial output exists (its files come with the first chunk)
+  if (kept == 0) throw std::runtime_error(what + "; nothing was written");
   throw std::runtime_error(what + "; the " + std::to_string(kept) + " envs computed are kept in " +
                            kept_in + ": run the same command with --resume to compute the " +
                            std::to_string(lost) + " missing");

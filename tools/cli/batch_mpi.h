@@ -73,7 +73,8 @@ std::string encode_ranges(const std::vector<EnvRange>& ranges);
 std::vector<EnvRange> decode_ranges(const std::string& text);
 
 // Throws std::runtime_error naming each failed rank, its lost envs and its error, what is kept
-// in `kept_in` (`kept` of `n` envs) and that --resume completes it.
+// in `kept_in` (`kept` of `n` envs) and that --resume completes it; with nothing kept, that
+// nothing was written.
 [[noreturn]] void throw_rank_failures(const std::vector<RankFailure>& failures, int64_t n,
                                       int64_t kept, const std::string& kept_in);
 
