@@ -82,7 +82,9 @@ fi
 # many launches of the kernels matching the regex in one run of the bench (--set full)
 if [ -n "${AEROBATCH_NCU:-}" ] && command -v ncu >/dev/null; then
   IFS=';' read -ra ncu_entries <<<"$AEROBATCH_NCU"
+  ni=0
   for entry in "${ncu_entries[@]}"; do
+    ni=$((ni + 1))
     # BENCH and ARGS are the first two fields, LAUNCHES the last; the regex is all between, so
     # it may hold "|" itself (depth_(tiled|texture))
     nb=${entry%%|*}
@@ -91,23 +93,24 @@ if [ -n "${AEROBATCH_NCU:-}" ] && command -v ncu >/dev/null; then
     rest=${rest#*|}
     ncount=${rest##*|}
     nregex=${rest%|*}
+    tag="${nb}_$ni"  # several entries may profile the same bench
     stage "ncu $nb /$nregex/"
-    # AEROBATCH_NCU_SOURCE=1: also keep the report and its per-source-line counters (ncu_BENCH_source.csv)
+    # AEROBATCH_NCU_SOURCE=1: also keep the report and its per-source-line counters (ncu_BENCH_N_source.csv)
     report=()
-    [ -n "${AEROBATCH_NCU_SOURCE:-}" ] && report=(-o "$out/ncu_$nb" -f)
+    [ -n "${AEROBATCH_NCU_SOURCE:-}" ] && report=(-o "$out/ncu_$tag" -f)
     timeout "${AEROBATCH_NCU_TIMEOUT:-240}" ncu --clock-control none --set full "${report[@]}" \
       -k "regex:${nregex:-.}" -c "${ncount:-3}" "build-dev/bench/$nb" $nargs \
-      --json "$out/ncu_$nb.json" >"$out/ncu_$nb.txt" 2>&1
+      --json "$out/ncu_$tag.json" >"$out/ncu_$tag.txt" 2>&1
     echo "ncu rc=$?"
     if [ -n "${AEROBATCH_NCU_SOURCE:-}" ]; then
-      ncu --import "$out/ncu_$nb.ncu-rep" --page details >>"$out/ncu_$nb.txt" 2>&1
-      ncu --import "$out/ncu_$nb.ncu-rep" --page source --csv --print-source cuda \
-        >"$out/ncu_${nb}_source.csv" 2>&1 || echo "source page: rc=$?"
-      ncu --import "$out/ncu_$nb.ncu-rep" --page source --csv --print-source sass \
-        >"$out/ncu_${nb}_sass.csv" 2>&1 || echo "sass page: rc=$?"
+      ncu --import "$out/ncu_$tag.ncu-rep" --page details >>"$out/ncu_$tag.txt" 2>&1
+      ncu --import "$out/ncu_$tag.ncu-rep" --page source --csv --print-source cuda \
+        >"$out/ncu_${tag}_source.csv" 2>&1 || echo "source page: rc=$?"
+      ncu --import "$out/ncu_$tag.ncu-rep" --page source --csv --print-source sass \
+        >"$out/ncu_${tag}_sass.csv" 2>&1 || echo "sass page: rc=$?"
     fi
     grep -E "^  [a-z_]+.*\(|Duration|Memory Throughput|DRAM Throughput|L1/TEX Hit|L2 Hit|Achieved Occupancy|Registers Per|Compute \(SM\) Th|Warp Cycles Per Issued|Issue Slots Busy" \
-      "$out/ncu_$nb.txt" | head -80
+      "$out/ncu_$tag.txt" | head -80
   done
 fi
 
