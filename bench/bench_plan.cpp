@@ -3,7 +3,8 @@
 // 1. Edge checks per second: --edges random edges of length up to 2 m over --worlds dense-forest
 //    worlds (family forest, spacing 3.5), one check_edges call, median of --reps after a warm-up,
 //    on the GPU when one is present and always on the CPU backend (the baseline); the GPU's
-//    verdicts, free lengths and sample counts are compared with the CPU's bit for bit.
+//    verdicts, free lengths and sample counts are compared with the CPU's bit for bit. Beside it
+//    the ceiling of bench/field_gather.h: the same field samples, independent of each other.
 // 2. The sweep: the 4 named maps x 3 planners x K seeds at --iters iterations, each cell one
 //    batch (as `aerobatch sweep`), timed once per backend (K = --seeds, default 1000 on the GPU
 //    and --cpu-seeds, default 40, on the CPU). On the GPU also fused: a map's 3 planners x K seeds
@@ -24,6 +25,7 @@
 
 #include <omp.h>
 #include "bench/bench_timing.h"
+#include "bench/field_gather.h"
 #include "envs/families/params.h"
 #include "envs/maps/named_maps.h"
 #include "envs/world_batch.h"
@@ -65,6 +67,10 @@ struct EdgeBench {
   bench::Stats stats;
   EdgeResults results;
   double samples_per_edge = 0.0, free_fraction = 0.0;
+  // the ceiling (bench/field_gather.h): each edge's own sample count, then the mean count on
+  // every edge (no lane waits for a longer edge)
+  bench::Stats gather_own_counts, gather_mean_count;
+  int32_t mean_count = 0;
 };
 
 EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps) {
@@ -91,6 +97,15 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   }
   out.samples_per_edge = s / double(n);
   out.free_fraction = f / double(n);
+  Buffer<float> dsum(b, n);
+  const EdgeBatchView view{da.data(), db.data(), denv.data(), n};
+  out.gather_own_counts = bench::time_reps(b, reps, [&] {
+    bench::gather_field_along_edges(b, batch.view(), view, dsamples.data(), 0, dsum.data());
+  });
+  out.mean_count = std::max(1, int32_t(out.samples_per_edge + 0.5));
+  out.gather_mean_count = bench::time_reps(b, reps, [&] {
+    bench::gather_field_along_edges(b, batch.view(), view, nullptr, out.mean_count, dsum.data());
+  });
   return out;
 }
 
@@ -236,6 +251,16 @@ int main(int argc, char** argv) {
     std::printf("%-20s %10lld %10.3f %10.3f %10.3f %14.4g %10.2f %7.1f%%\n",
                 (name + " " + order).c_str(), static_cast<long long>(n), r.stats.median_ms,
                 r.stats.min_ms, r.stats.max_ms, rate, r.samples_per_edge, 100.0 * r.free_fraction);
+    // the gather ceiling in field samples per second, beside the checker's own sample rate
+    const double samples = r.samples_per_edge * double(n);
+    const double check_sps = samples / (r.stats.median_ms * 1e-3);
+    const double own_sps = samples / (r.gather_own_counts.median_ms * 1e-3);
+    const double mean_sps =
+        double(r.mean_count) * double(n) / (r.gather_mean_count.median_ms * 1e-3);
+    std::printf("  field samples/s: checker %.4g; ceiling, independent samples, own counts %.4g "
+                "(%.3f ms), %d on every edge %.4g (%.3f ms); checker at %.0f %% of the first\n",
+                check_sps, own_sps, r.gather_own_counts.median_ms, r.mean_count, mean_sps,
+                r.gather_mean_count.median_ms, 100.0 * check_sps / own_sps);
     edge_json.push_back({{"backend", name},
                          {"order", order},
                          {"edges", n},
@@ -244,7 +269,10 @@ int main(int argc, char** argv) {
                          {"max_ms", r.stats.max_ms},
                          {"edges_per_s", rate},
                          {"samples_per_edge", r.samples_per_edge},
-                         {"free_fraction", r.free_fraction}});
+                         {"free_fraction", r.free_fraction},
+                         {"gather_own_counts_median_ms", r.gather_own_counts.median_ms},
+                         {"gather_mean_count", r.mean_count},
+                         {"gather_mean_count_median_ms", r.gather_mean_count.median_ms}});
   };
   for (const std::string order : {"interleaved", "grouped"}) {
     if (edge_order != "both" && edge_order != order) continue;
