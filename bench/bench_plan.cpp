@@ -223,6 +223,11 @@ int main(int argc, char** argv) {
                  "fused GPU sweep, warp kernel with the grid: 4 blocks an SM (128 registers, the "
                  "default), 3 (168 registers, no spill) or both")
       ->check(CLI::IsMember({"4", "3", "both"}));
+  std::string near_checks = "chunked";
+  app.add_option("--near-checks", near_checks,
+                 "fused GPU sweep, warp kernel with the grid: RRT*'s near-set edges checked a "
+                 "warp's worth at once (chunked, the default), one at a time (serial) or both")
+      ->check(CLI::IsMember({"chunked", "serial", "both"}));
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
 
@@ -257,10 +262,11 @@ int main(int argc, char** argv) {
     const double own_sps = samples / (r.gather_own_counts.median_ms * 1e-3);
     const double mean_sps =
         double(r.mean_count) * double(n) / (r.gather_mean_count.median_ms * 1e-3);
-    std::printf("  field samples/s: checker %.4g; ceiling, independent samples, own counts %.4g "
-                "(%.3f ms), %d on every edge %.4g (%.3f ms); checker at %.0f %% of the first\n",
-                check_sps, own_sps, r.gather_own_counts.median_ms, r.mean_count, mean_sps,
-                r.gather_mean_count.median_ms, 100.0 * check_sps / own_sps);
+    std::printf(
+        "  field samples/s: checker %.4g; ceiling, independent samples, own counts %.4g "
+        "(%.3f ms), %d on every edge %.4g (%.3f ms); checker at %.0f %% of the first\n",
+        check_sps, own_sps, r.gather_own_counts.median_ms, r.mean_count, mean_sps,
+        r.gather_mean_count.median_ms, 100.0 * check_sps / own_sps);
     edge_json.push_back({{"backend", name},
                          {"order", order},
                          {"edges", n},
@@ -323,7 +329,8 @@ int main(int argc, char** argv) {
         std::string name;
         PlanKernel kernel;
         bool node_grid;
-        const char* blocks_per_sm = "4";  // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
+        const char* blocks_per_sm = "4";      // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
+        const char* near_checks = "chunked";  // AEROBATCH_NEAR_CHECKS for the warp kernel
       };
       std::vector<Form> fused_kernels;
       for (const char* k : {"warp", "thread"}) {
@@ -334,6 +341,9 @@ int main(int argc, char** argv) {
           fused_kernels.push_back({std::string(k) + " grid", kernel, true});
         if (scans != "brute" && kernel == PlanKernel::kWarp && warp_blocks != "4")
           fused_kernels.push_back({std::string(k) + " grid 3/SM", kernel, true, "3"});
+        if (scans != "brute" && kernel == PlanKernel::kWarp && near_checks != "chunked")
+          fused_kernels.push_back({std::string(k) + " grid serial", kernel, true,
+                                   warp_blocks == "3" ? "3" : "4", "serial"});
         if (scans != "grid") fused_kernels.push_back({std::string(k) + " brute", kernel, false});
       }
       std::vector<PlanStats> first;
@@ -341,9 +351,11 @@ int main(int argc, char** argv) {
         if (gpu_sweep == "cells") break;
         const std::string& kname = form.name;
         setenv("AEROBATCH_WARP_BLOCKS_PER_SM", form.blocks_per_sm, 1);
+        setenv("AEROBATCH_NEAR_CHECKS", form.near_checks, 1);
         const SweepBench fused =
             bench_sweep_fused(Backend::kCuda, seeds, iters, form.kernel, form.node_grid);
         unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
+        unsetenv("AEROBATCH_NEAR_CHECKS");
         const bool vs_cells = gpu_sweep == "both";
         bool same = true;
         const std::vector<PlanStats>& ref = vs_cells ? per_cell.stats : first;

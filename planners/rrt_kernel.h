@@ -315,6 +315,42 @@ AB_HD_INLINE bool pair_less(float v, int32_t i, float bv, int32_t bi) {
   return v < bv || (v == bv && i < bi);
 }
 
+// Near-set edge checks a chunk at a time. RRT*'s two loops over the near set (the cheapest free
+// parent, then rewiring) take the near nodes in index order and check an edge only if it still
+// lowers a cost when its turn comes. A team checks team.size() of them at once: each lane the one
+// candidate of the chunk that lowers the cost as it stands at the chunk's start (costs only drop
+// as a loop runs, so these include every check the loop will ask for); the loop then replays the
+// chunk in order, every lane alike, and takes each verdict it asks for from the lane that made
+// it, counting the check only then. Verdicts, counts and choices are the one-at-a-time loop's; a
+// team of one checks exactly what that loop asks for. A warp traces up to 32 near edges side by
+// side instead of one after another.
+struct NearChecks {
+  int32_t verdict = -1;  // this lane's check: -1 none, 0 blocked, 1 free
+  int32_t samples = 0;
+
+  template <class Field>
+  AB_HD_INLINE void check(const Field& f, Vec3 a, Vec3 b, float clearance, int32_t max_steps) {
+    const EdgeCheckResult r = check_edge(f, a, b, clearance, max_steps);
+    verdict = r.free ? 1 : 0;
+    samples = r.samples;
+  }
+  // the verdict on edge a-b, the chunk's candidate `slot`, counted in *st; every lane calls it
+  template <class Team, class Field>
+  AB_HD_INLINE bool free(const Team& team, int32_t slot, const Field& f, Vec3 a, Vec3 b,
+                         float clearance, int32_t max_steps, PlanStats* st) const {
+    int32_t v = team.shfl(verdict, slot);
+    int32_t n = team.shfl(samples, slot);
+    if (v < 0) {  // not checked at the chunk's start (see above: cannot happen); checked now
+      const EdgeCheckResult r = check_edge(f, a, b, clearance, max_steps);
+      v = r.free ? 1 : 0;
+      n = r.samples;
+    }
+    ++st->edge_checks;
+    st->distance_queries += n;
+    return v == 1;
+  }
+};
+
 // The tree scans: lane l of the team takes node c + l of chunk c; visit(i, d2) is called on every
 // lane for every slot (i >= n past the end, with d2 = kNoCost), so it may hold team collectives.
 // kScanDepth chunks have their distances computed before any is visited. Depth 4 (every load of a
@@ -367,6 +403,9 @@ struct RrtBody {
   // rewire and informed flags, so planners can share a launch (the sweep runs a map's cells
   // together). Null: params' flags for every env.
   const int32_t* variant = nullptr;
+  // Near-set edges checked at once by a team (NearChecks): 0 = the team's size; 1 = one at a
+  // time (the form before NearChecks, kept to time against: AEROBATCH_NEAR_CHECKS=serial).
+  int32_t near_chunk = 0;
 
   AB_HD void operator()(int64_t e) const { run(e, SoloTeam{}); }
 
@@ -385,6 +424,8 @@ struct RrtBody {
     const int64_t base = e * T.env_stride;
     const int64_t ns = T.node_stride;
     const NodeGridGeom geom = node_grid_geom(pr.box_lo_m, pr.box_hi_m, P.eta_m);
+    const int32_t chunk_size =
+        near_chunk > 0 && near_chunk < team.size() ? near_chunk : team.size();
     const bool use_grid = T.grid.enabled() && geom.usable;
     const int64_t cell_base = e * int64_t(kNodeGridMaxCells + 1);
     int32_t n_indexed = 0;  // nodes 0..n_indexed-1 are in the grid
@@ -603,14 +644,26 @@ struct RrtBody {
         team.sync();
       }
       if (P.rewire) {
-        for (int32_t k = 0; k < n_near; ++k) {
-          const int32_t j = T.near_idx[base + k * ns];
-          if (j == near_i) continue;
-          const float c = T.cost[base + j * ns] + T.near_d[base + k * ns];
-          if (!(c < c_new)) continue;
-          if (edge_free(field, node(j, base, ns), x_new, clearance, &st)) {
-            parent = j;
-            c_new = c;
+        // the cheapest free parent, in index order: checked a chunk at a time (NearChecks)
+        for (int32_t k0 = 0; k0 < n_near; k0 += chunk_size) {
+          NearChecks chunk;
+          const int32_t k_mine = k0 + team.lane();
+          if (team.lane() < chunk_size && k_mine < n_near) {
+            const int32_t j = T.near_idx[base + k_mine * ns];
+            if (j != near_i && T.cost[base + j * ns] + T.near_d[base + k_mine * ns] < c_new)
+              chunk.check(field, node(j, base, ns), x_new, clearance, params.max_trace_steps);
+          }
+          const int32_t k_end = k0 + chunk_size < n_near ? k0 + chunk_size : n_near;
+          for (int32_t k = k0; k < k_end; ++k) {
+            const int32_t j = T.near_idx[base + k * ns];
+            if (j == near_i) continue;
+            const float c = T.cost[base + j * ns] + T.near_d[base + k * ns];
+            if (!(c < c_new)) continue;
+            if (chunk.free(team, k - k0, field, node(j, base, ns), x_new, clearance,
+                           params.max_trace_steps, &st)) {
+              parent = j;
+              c_new = c;
+            }
           }
         }
       }
@@ -655,25 +708,39 @@ struct RrtBody {
         best_cost = c_new;
       }
       if (P.rewire) {
-        for (int32_t k = 0; k < n_near; ++k) {
-          const int32_t j = T.near_idx[base + k * ns];
-          if (j == parent) continue;
-          const float c = c_new + T.near_d[base + k * ns];
-          if (!(c < T.cost[base + j * ns])) continue;
-          if (!edge_free(field, x_new, node(j, base, ns), clearance, &st)) continue;
-          if (ev_slot >= 0) {
-            PlanEvent ev = make_plan_event(kEventRewire, it + 1);
-            ev.node = j;
-            ev.parent = id;
-            ev.aux = T.parent[base + j * ns];
-            ev.cost = c;
-            sink.push(ev_slot, &n_ev, ev);
+        for (int32_t k0 = 0; k0 < n_near; k0 += chunk_size) {
+          // the chunk's candidates as the costs stand now: rewiring only lowers costs, so every
+          // edge the in-order loop below asks for is among them
+          NearChecks chunk;
+          const int32_t k_mine = k0 + team.lane();
+          if (team.lane() < chunk_size && k_mine < n_near) {
+            const int32_t j = T.near_idx[base + k_mine * ns];
+            if (j != parent && c_new + T.near_d[base + k_mine * ns] < T.cost[base + j * ns])
+              chunk.check(field, x_new, node(j, base, ns), clearance, params.max_trace_steps);
           }
-          team.sync();  // every lane has read j's old cost
-          if (lead) reparent(j, id, base, ns, c);
-          team.sync();  // later near nodes may lie in j's subtree: read their new costs
-          ++st.rewires;
-          rescan = true;
+          const int32_t k_end = k0 + chunk_size < n_near ? k0 + chunk_size : n_near;
+          for (int32_t k = k0; k < k_end; ++k) {
+            const int32_t j = T.near_idx[base + k * ns];
+            if (j == parent) continue;
+            const float c = c_new + T.near_d[base + k * ns];
+            if (!(c < T.cost[base + j * ns])) continue;
+            if (!chunk.free(team, k - k0, field, x_new, node(j, base, ns), clearance,
+                            params.max_trace_steps, &st))
+              continue;
+            if (ev_slot >= 0) {
+              PlanEvent ev = make_plan_event(kEventRewire, it + 1);
+              ev.node = j;
+              ev.parent = id;
+              ev.aux = T.parent[base + j * ns];
+              ev.cost = c;
+              sink.push(ev_slot, &n_ev, ev);
+            }
+            team.sync();  // every lane has read j's old cost
+            if (lead) reparent(j, id, base, ns, c);
+            team.sync();  // later near nodes may lie in j's subtree: read their new costs
+            ++st.rewires;
+            rescan = true;
+          }
         }
       }
       if (rescan) {
