@@ -71,6 +71,10 @@ struct EdgeBench {
   // every edge (no lane waits for a longer edge)
   bench::Stats gather_own_counts, gather_mean_count;
   int32_t mean_count = 0;
+  // the checker without its one-cell memo (EdgeCheckParams::cell_memo), and whether its results
+  // are the memo's bit for bit
+  bench::Stats no_memo;
+  bool no_memo_same = false;
 };
 
 EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps) {
@@ -97,6 +101,15 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   }
   out.samples_per_edge = s / double(n);
   out.free_fraction = f / double(n);
+  EdgeCheckParams plain = p;
+  plain.cell_memo = false;
+  out.no_memo = bench::time_reps(b, reps, [&] {
+    check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
+                EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, plain);
+  });
+  out.no_memo_same = dfree.to_host() == out.results.free &&
+                     dlen.to_host() == out.results.free_length_m &&
+                     dsamples.to_host() == out.results.samples;
   Buffer<float> dsum(b, n);
   const EdgeBatchView view{da.data(), db.data(), denv.data(), n};
   out.gather_own_counts = bench::time_reps(b, reps, [&] {
@@ -267,6 +280,10 @@ int main(int argc, char** argv) {
         "(%.3f ms), %d on every edge %.4g (%.3f ms); checker at %.0f %% of the first\n",
         check_sps, own_sps, r.gather_own_counts.median_ms, r.mean_count, mean_sps,
         r.gather_mean_count.median_ms, 100.0 * check_sps / own_sps);
+    std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
+                r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
+                r.no_memo_same ? "yes" : "NO");
+    if (!r.no_memo_same) rc = 1;
     edge_json.push_back({{"backend", name},
                          {"order", order},
                          {"edges", n},
@@ -278,7 +295,9 @@ int main(int argc, char** argv) {
                          {"free_fraction", r.free_fraction},
                          {"gather_own_counts_median_ms", r.gather_own_counts.median_ms},
                          {"gather_mean_count", r.mean_count},
-                         {"gather_mean_count_median_ms", r.gather_mean_count.median_ms}});
+                         {"gather_mean_count_median_ms", r.gather_mean_count.median_ms},
+                         {"no_memo_median_ms", r.no_memo.median_ms},
+                         {"no_memo_same", r.no_memo_same}});
   };
   for (const std::string order : {"interleaved", "grouped"}) {
     if (edge_order != "both" && edge_order != order) continue;

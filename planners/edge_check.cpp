@@ -16,10 +16,14 @@ struct EdgeBody {
   EdgeResultView out;
   float clearance_m;
   int32_t max_steps;
+  bool cell_memo;
 
   AB_HD void operator()(int64_t i) const {
     const EsdfEnvField<> field = esdf_env_field<>(worlds, edges.env[i]);
-    const EdgeCheckResult r = check_edge(field, edges.a[i], edges.b[i], clearance_m, max_steps);
+    const EdgeCheckResult r =
+        cell_memo
+            ? check_edge(EsdfCellMemoField<>{field}, edges.a[i], edges.b[i], clearance_m, max_steps)
+            : check_edge(field, edges.a[i], edges.b[i], clearance_m, max_steps);
     out.free[i] = r.free ? 1 : 0;
     out.free_length_m[i] = r.free_length_m;
     out.samples[i] = r.samples;
@@ -38,7 +42,7 @@ void validate(const EdgeCheckParams& p) {
 void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchView& edges,
                  const EdgeResultView& out, const EdgeCheckParams& params) {
   validate(params);
-  EdgeBody body{worlds, edges, out, params.clearance_m(), params.max_steps};
+  EdgeBody body{worlds, edges, out, params.clearance_m(), params.max_steps, params.cell_memo};
   parallel_for(backend, edges.count, body);
   detail::backend_synchronize(backend);
 }

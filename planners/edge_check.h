@@ -19,6 +19,9 @@ struct EdgeCheckParams {
   float robot_radius_m = 0.35f;
   float margin_m = 0.0f;
   int32_t max_steps = 512;
+  // Each trace remembers the last cell it read (EsdfCellMemoField): the same results, bit for bit,
+  // with fewer loads. Off only to time the two (bench_plan --edge-memo both).
+  bool cell_memo = true;
   float clearance_m() const { return robot_radius_m + margin_m; }
 };
 

@@ -1,6 +1,7 @@
 // Batched edge checks: never "free" where dense sampling of the interpolant (1/64 voxel, double,
 // tests/support/dense_edge_check) finds the clearance violated, over >= 1e5 random, grazing and
-// thin-wall edges; the verdict does not depend on the endpoint order; the batch does not matter.
+// thin-wall edges; the verdict does not depend on the endpoint order; the batch does not matter;
+// the traces' one-cell memo changes no bit.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -223,14 +224,18 @@ TEST(EdgeCheck, DirectionIndependentAndBatchIndependent) {
     EXPECT_EQ(one.free_length_m[0], fwd.free_length_m[i]);
     EXPECT_EQ(one.samples[0], fwd.samples[i]);
   }
-  // on every backend the same bits
+  // on every backend the same bits, with and without the one-cell memo
+  EdgeCheckParams plain = p;
+  plain.cell_memo = false;
   for (Backend other : testing::backends_under_test()) {
-    if (other == b) continue;
     const Worlds wo = forest_batch(other);
-    const EdgeResults o = check_edges_host(other, view_of(wo), e.a, e.b, e.env, p);
-    EXPECT_EQ(o.free, fwd.free);
-    EXPECT_EQ(o.free_length_m, fwd.free_length_m);
-    EXPECT_EQ(o.samples, fwd.samples);
+    for (const EdgeCheckParams& q : {p, plain}) {
+      if (other == b && q.cell_memo) continue;
+      const EdgeResults o = check_edges_host(other, view_of(wo), e.a, e.b, e.env, q);
+      EXPECT_EQ(o.free, fwd.free);
+      EXPECT_EQ(o.free_length_m, fwd.free_length_m);
+      EXPECT_EQ(o.samples, fwd.samples);
+    }
   }
 }
 

@@ -118,6 +118,44 @@ TEST(RenderTrace, EsdfFieldEqualsTrilinearSampleBitForBit) {
   }
 }
 
+// The one-cell memo of the edge checks answers any sequence of points as the plain field does:
+// random walks of steps from 1/100 voxel (mostly the same cell: the memo's path) to several
+// voxels (cell changes, faces, the clamped outside), walks across the grid's corners (the same
+// base corner outside and inside), and two memos of different envs interleaved.
+TEST(RenderTrace, CellMemoFieldEqualsThePlainFieldOnAnySequence) {
+  RandomWorld w = random_world(0.08, 5);
+  const EsdfBatchView v = w.view();
+  ASSERT_GE(v.n_envs, 2);
+  const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
+  const float res = v.resolution_m;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> ux(lo.x - 2 * res, hi.x + 2 * res),
+      uy(lo.y - 2 * res, hi.y + 2 * res), uz(lo.z - 2 * res, hi.z + 2 * res), u(-1.0f, 1.0f);
+  int64_t same_cell = 0, samples = 0;
+  for (float step : {0.01f, 0.2f, 1.0f, 4.0f}) {
+    const EsdfCellMemoField<> m0{esdf_env_field(v, 0)}, m1{esdf_env_field(v, 1)};
+    const EsdfEnvField<> f0 = esdf_env_field(v, 0), f1 = esdf_env_field(v, 1);
+    Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
+    const float* last = nullptr;
+    for (int i = 0; i < 50000; ++i) {
+      p = p + make_vec3(u(rng), u(rng), u(rng)) * (step * res);
+      if (i % 1000 == 0) p = make_vec3(ux(rng), uy(rng), uz(rng));
+      // every other restart on a corner of the grid, low or high: the walk crosses between the
+      // clamped outside and the first cell in, which share their base corner
+      if (i % 2000 == 500)
+        p = (i % 4000 == 500 ? lo : hi) + make_vec3(u(rng), u(rng), u(rng)) * (0.1f * res);
+      const bool second = i % 7 == 3;
+      const float a = second ? m1(p) : m0(p), b = second ? f1(p) : f0(p);
+      ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "step " << step << " sample " << i;
+      const float* c = f0.cell(p).c000;
+      same_cell += !second && c == last;
+      if (!second) last = c;
+      ++samples;
+    }
+  }
+  EXPECT_GT(same_cell, samples / 5);  // the memo's path was taken often
+}
+
 TEST(RenderTrace, ClipRayToBoxMatchesDoubleSlabs) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(-3.0f, 3.0f);
