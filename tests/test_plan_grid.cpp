@@ -197,7 +197,8 @@ TEST(NodeGrid, PlansAreTheBruteForcePlansForOtherStepsAndNearSets) {
 }
 
 // The CUDA kernels with the grid (the default) against the CPU's brute force, for the same
-// variants: the warp's bitonic sort and ballot-compacted gathers included.
+// variants: the warp's bitonic sort, ballot-compacted gathers and chunked near-set checks
+// (NearChecks) included.
 TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
   if (!cuda_available()) GTEST_SKIP() << "no CUDA backend or device";
   const MapWorld cpu_world = build_named_map(Backend::kCpu, NamedMap::kForestSparse);
@@ -212,13 +213,17 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       p.node_grid = false;
       const PlanBatchResult ref = plan_batch(Backend::kCpu, cpu_world.view(), problems, p);
       p.node_grid = true;
-      // the thread kernel, and the warp kernel in both of its launch-bound forms
-      for (const char* form : {"thread", "4", "3"}) {
-        const bool warp = std::string(form) != "thread";
-        if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", form, 1);
+      // the thread kernel, the warp kernel in both of its launch-bound forms, and the warp
+      // kernel with RRT*'s near-set edges checked one at a time (the default: a chunk of 32)
+      for (const char* form : {"thread", "4", "3", "serial"}) {
+        const std::string f = form;
+        const bool warp = f != "thread";
+        if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", f == "serial" ? "4" : form, 1);
+        if (f == "serial") setenv("AEROBATCH_NEAR_CHECKS", "serial", 1);
         const PlanBatchResult got = plan_batch(Backend::kCuda, gpu_world.view(), problems, p,
                                                warp ? PlanKernel::kWarp : PlanKernel::kThread);
         unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
+        unsetenv("AEROBATCH_NEAR_CHECKS");
         for (size_t e = 0; e < problems.size(); ++e) {
           SCOPED_TRACE(std::string(planner_name(k)) + " eta " + std::to_string(eta) + " form " +
                        form + " env " + std::to_string(e));
@@ -232,6 +237,11 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       plan_batch(Backend::kCuda, gpu_world.view(), problems, PlannerParams(), PlanKernel::kWarp),
       InputError);
   unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
+  setenv("AEROBATCH_NEAR_CHECKS", "parallel", 1);
+  EXPECT_THROW(
+      plan_batch(Backend::kCuda, gpu_world.view(), problems, PlannerParams(), PlanKernel::kWarp),
+      InputError);
+  unsetenv("AEROBATCH_NEAR_CHECKS");
 }
 
 }  // namespace
