@@ -356,7 +356,8 @@ int main(int argc, char** argv) {
         if (kernels != "both" && kernels != k) continue;
         const PlanKernel kernel =
             std::string(k) == "warp" ? PlanKernel::kWarp : PlanKernel::kThread;
-        if (scans != "brute" && (kernel == PlanKernel::kThread || warp_blocks != "3"))
+        if (scans != "brute" &&
+            (kernel == PlanKernel::kThread || (warp_blocks != "3" && near_checks != "serial")))
           fused_kernels.push_back({std::string(k) + " grid", kernel, true});
         if (scans != "brute" && kernel == PlanKernel::kWarp && warp_blocks != "4")
           fused_kernels.push_back({std::string(k) + " grid 3/SM", kernel, true, "3"});

@@ -20,7 +20,7 @@ struct EdgeCheckParams {
   float margin_m = 0.0f;
   int32_t max_steps = 512;
   // Each trace remembers the last cell it read (EsdfCellMemoField): the same results, bit for bit,
-  // with fewer loads. Off only to time the two (bench_plan --edge-memo both).
+  // with fewer loads. Off only to time the two (bench_plan times both and compares them).
   bool cell_memo = true;
   float clearance_m() const { return robot_radius_m + margin_m; }
 };
