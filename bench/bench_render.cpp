@@ -3,7 +3,7 @@
 //   W1  --count envs (4096), each its own forest world (defaults, spacing 3.5), one 64x48 camera,
 //       90 deg HFOV, 20 m range, at the scenario start looking at the goal: rays/s and ms per
 //       batch, mean field samples ("steps") per ray, estimated bytes per ray (8 corners x 4 B per
-//       sample).
+//       sample, 1 B per bound step).
 //   W2  1920x1080 frames: --w2-envs envs (16) x 1 camera in one launch; ms per frame = batch
 //       time / envs.
 // Each GPU stage: CUDA-event median, min and max of --reps runs after a warm-up, for the tiled
@@ -11,7 +11,9 @@
 // copy bandwidth measured in the same run gives the floor of the output writes and the time the
 // corner traffic would take if every sample missed the caches. The CPU backend renders a
 // sub-batch of the same worlds (same process), and the GPU images of that sub-batch are compared
-// with the CPU's bit for bit (depth, status, sample counts). Without a GPU only the CPU rows run.
+// with the CPU's bit for bit (depth, status, sample counts). The bounded march (the 8-bit cell
+// bounds of envs/cell_bound.h far from surfaces) runs beside the exact one on both backends, with
+// its depth error against it ray by ray. Without a GPU only the CPU rows run.
 // Table on stdout, JSON to --json.
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -25,6 +27,7 @@
 #include <vector>
 
 #include "bench/bench_timing.h"
+#include "envs/cell_bound.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
@@ -50,7 +53,7 @@ struct Frames {
   WorldBatch batch;
   Buffer<float> poses, depth;
   Buffer<uint8_t> status;
-  Buffer<uint16_t> samples;
+  Buffer<uint16_t> samples, bound_samples;
   int64_t rays = 0;
 
   Frames(Backend b, const WorldSpec& spec, int64_t count, int64_t pixels_per_env)
@@ -59,44 +62,50 @@ struct Frames {
         depth(b, count * pixels_per_env),
         status(b, count * pixels_per_env),
         samples(b, count * pixels_per_env),
+        bound_samples(b, count * pixels_per_env),
         rays(count * pixels_per_env) {}
 
-  void render(const DepthRenderConfig& c, DepthKernel kernel, bool with_stats) {
+  void render(const DepthRenderConfig& c, DepthKernel kernel, bool with_stats,
+              const CellBoundBatchView& bound = {}) {
     DepthOutputs out;
     out.depth_m = depth.data();
     if (with_stats) {
       out.status = status.data();
       out.samples = samples.data();
+      out.bound_samples = bound_samples.data();
+      bound_samples.fill_bytes(0);  // the exact march writes none
     }
-    render_depth(batch.backend(), batch.view(), poses.data(), c, 0, 0, out, kernel);
+    render_depth(batch.backend(), batch.view(), poses.data(), c, 0, 0, out, kernel, bound);
   }
 };
 
 struct RayStats {
-  double mean_samples = 0, valid = 0, no_hit = 0, max_steps = 0;
+  double mean_samples = 0, mean_bound_samples = 0, valid = 0, no_hit = 0, max_steps = 0;
 };
 
-RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_t>& samples) {
+RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_t>& samples,
+                   const std::vector<uint16_t>& bound_samples = {}) {
   RayStats r;
-  double s = 0;
+  double s = 0, bs = 0;
   int64_t valid = 0, no_hit = 0, max_steps = 0;
   for (size_t i = 0; i < status.size(); ++i) {
     s += samples[i];
+    if (!bound_samples.empty()) bs += bound_samples[i];
     valid += status[i] == kDepthValid;
     no_hit += status[i] == kDepthNoHit;
     max_steps += status[i] == kDepthMaxSteps;
   }
   const double n = double(status.size());
   r.mean_samples = s / n;
+  r.mean_bound_samples = bs / n;
   r.valid = double(valid) / n;
   r.no_hit = double(no_hit) / n;
   r.max_steps = double(max_steps) / n;
   return r;
 }
 
-#if AEROBATCH_WITH_CUDA
-// The fast mode against the exact mode, ray by ray: rays whose status differs, and the absolute
-// depth difference over rays valid in both (mean, 99th percentile, largest).
+// A mode (fast, bounded) against the exact mode, ray by ray: rays whose status differs, and the
+// absolute depth difference over rays valid in both (mean, 99th percentile, largest).
 struct FastError {
   double status_differs = 0, mean_abs_m = 0, p99_abs_m = 0, max_abs_m = 0;
   int64_t both_valid = 0;
@@ -131,8 +140,6 @@ FastError fast_error(const std::vector<float>& exact_depth,
   return e;
 }
 
-#endif
-
 template <class T>
 bool same_prefix(const std::vector<T>& a, const std::vector<T>& b, size_t n) {
   return a.size() >= n && b.size() >= n && std::memcmp(a.data(), b.data(), n * sizeof(T)) == 0;
@@ -147,6 +154,8 @@ int main(int argc, char** argv) {
   double hfov = 90.0, max_range = 20.0;
   std::string family = "forest", json_path = "bench_render.json";
   std::vector<std::string> params;
+  float bound_quantum = 1.0f / 16.0f, bound_switch = 1.0f;
+  bool bounded = true;
   app.add_option("--count", count, "W1 envs on the GPU (default 4096)");
   app.add_option("--cpu-count", cpu_count, "W1 envs for the CPU baseline (default 32)");
   app.add_option("--width", width, "W1 image width (default 64)");
@@ -160,6 +169,11 @@ int main(int argc, char** argv) {
   app.add_option("--reps", reps, "timed repetitions per GPU stage (default 20)");
   app.add_option("--family", family, "world family (default forest)");
   app.add_option("--param", params, "family parameters NAME=VALUE");
+  app.add_option("--bound-quantum", bound_quantum,
+                 "bounded march: code quantum, voxels (default 1/16)");
+  app.add_option("--bound-switch", bound_switch,
+                 "bounded march: exact samples below this bound, voxels (default 1)");
+  app.add_flag("!--no-bounded", bounded, "skip the bounded march rows");
   app.add_option("--json", json_path, "JSON output (default bench_render.json)");
   CLI11_PARSE(app, argc, argv);
 
@@ -185,19 +199,19 @@ int main(int argc, char** argv) {
   const double bw = gpu ? copy_bandwidth_gbps(reps) : 0.0;
   out["copy_bandwidth_gbps"] = bw;
   if (gpu) std::printf("copy bandwidth (read + write): %.0f GB/s\n", bw);
-  std::printf("%-36s %9s %9s %9s %10s %9s %9s %10s %9s\n", "stage", "median ms", "min ms", "max ms",
-              "M rays/s", "ms/frame", "samp/ray", "B/ray", "x floor");
+  std::printf("%-36s %9s %9s %9s %10s %9s %9s %9s %10s %9s\n", "stage", "median ms", "min ms",
+              "max ms", "M rays/s", "ms/frame", "samp/ray", "bnd/ray", "B/ray", "x floor");
 
   int rc = 0;
   const auto row = [&](const std::string& name, const Stats& st, double rays, double frames,
                        const RayStats& rs) {
-    const double bytes_per_ray = 32.0 * rs.mean_samples;
+    const double bytes_per_ray = 32.0 * rs.mean_samples + rs.mean_bound_samples;
     // floor: the 4 B per ray the image must write; "if uncached": all corner reads from DRAM
     const double floor_ms = bw > 0 ? rays * 4.0 / (bw * 1e6) : 0.0;
     const double uncached_ms = bw > 0 ? rays * (bytes_per_ray + 4.0) / (bw * 1e6) : 0.0;
-    std::printf("%-36s %9.3f %9.3f %9.3f %10.1f %9.3f %9.1f %10.0f %9.1f\n", name.c_str(),
+    std::printf("%-36s %9.3f %9.3f %9.3f %10.1f %9.3f %9.1f %9.1f %10.0f %9.1f\n", name.c_str(),
                 st.median_ms, st.min_ms, st.max_ms, rays / (st.median_ms * 1e3),
-                st.median_ms / frames, rs.mean_samples, bytes_per_ray,
+                st.median_ms / frames, rs.mean_samples, rs.mean_bound_samples, bytes_per_ray,
                 floor_ms > 0 ? st.median_ms / floor_ms : 0.0);
     out["stages"][name] = {{"median_ms", st.median_ms},
                            {"min_ms", st.min_ms},
@@ -206,6 +220,7 @@ int main(int argc, char** argv) {
                            {"mrays_per_s", rays / (st.median_ms * 1e3)},
                            {"ms_per_frame", st.median_ms / frames},
                            {"mean_samples_per_ray", rs.mean_samples},
+                           {"mean_bound_samples_per_ray", rs.mean_bound_samples},
                            {"corner_bytes_per_ray", bytes_per_ray},
                            {"valid_fraction", rs.valid},
                            {"no_hit_fraction", rs.no_hit},
@@ -222,14 +237,59 @@ int main(int argc, char** argv) {
   };
   const std::vector<Workload> workloads = {{"W1", count, cpu_count, width, height},
                                            {"W2", w2_envs, w2_cpu_envs, w2_width, w2_height}};
+  // the bounded march against the exact images of the same frames: error, and its own bits kept
+  struct Bounded {
+    std::vector<float> depth;
+    std::vector<uint8_t> status;
+    std::vector<uint16_t> samples, bound_samples;
+  };
+  const auto run_bounded = [&](Frames& f, const DepthRenderConfig& c, DepthKernel kernel,
+                               const std::string& name, const std::string& wl_name,
+                               const std::vector<float>& exact_depth,
+                               const std::vector<uint8_t>& exact_status, int n_reps,
+                               double frames) {
+    const Backend b = f.batch.backend();
+    const auto t0 = std::chrono::steady_clock::now();
+    const CellBounds bounds(b, f.batch.view(), bound_quantum);
+    const double build_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    f.depth.fill_bytes(0xFF);
+    f.status.fill_bytes(0xFF);
+    f.samples.fill_bytes(0xFF);
+    f.render(c, kernel, true, bounds.view());
+    Bounded r{f.depth.to_host(), f.status.to_host(), f.samples.to_host(),
+              f.bound_samples.to_host()};
+    const RayStats rs = ray_stats(r.status, r.samples, r.bound_samples);
+    const Stats st = time_reps(b, n_reps, [&] { f.render(c, kernel, false, bounds.view()); });
+    row(name, st, double(f.rays), frames, rs);
+    const FastError e = fast_error(exact_depth, exact_status, r.depth, r.status);
+    std::printf(
+        "%s bounded vs exact (%s): codes %.1f MB built in %.1f ms; status differs on %.4f%% of "
+        "rays; |depth diff| over %lld rays valid in both: mean %.2e m, p99 %.2e m, max %.2e m\n",
+        wl_name.c_str(), backend_name(b), double(bounds.codes().bytes()) / 1e6, build_ms,
+        100.0 * e.status_differs, static_cast<long long>(e.both_valid), e.mean_abs_m, e.p99_abs_m,
+        e.max_abs_m);
+    out[wl_name][std::string("bounded_") + backend_name(b)] = {
+        {"codes_bytes", bounds.codes().bytes()},
+        {"build_ms", build_ms},
+        {"status_differs", e.status_differs},
+        {"both_valid", e.both_valid},
+        {"mean_abs_m", e.mean_abs_m},
+        {"p99_abs_m", e.p99_abs_m},
+        {"max_abs_m", e.max_abs_m}};
+    return r;
+  };
+
   for (const Workload& wl : workloads) {
-    const DepthRenderConfig c =
+    DepthRenderConfig c =
         single_camera_config(pinhole_from_hfov(wl.w, wl.h, hfov), 0.0f, float(max_range));
+    c.bound_switch_voxels = bound_switch;
     const int64_t px = int64_t(wl.w) * wl.h;
     const std::string size = std::to_string(wl.w) + "x" + std::to_string(wl.h);
     std::vector<float> gpu_depth;
     std::vector<uint8_t> gpu_status;
     std::vector<uint16_t> gpu_samples;
+    Bounded gpu_bounded;
     if (gpu && wl.gpu_envs > 0) {
       Frames f(Backend::kCuda, spec, wl.gpu_envs, px);
       f.render(c, DepthKernel::kTiled, true);
@@ -305,6 +365,11 @@ int main(int argc, char** argv) {
           double(f.rays), double(wl.gpu_envs), rs);
       f.render(c, DepthKernel::kPortable, true);
       check_same_as_tiled("tiled_equals_portable", "tiled == portable");
+      if (bounded)
+        gpu_bounded =
+            run_bounded(f, c, DepthKernel::kTiled,
+                        wl.name + " gpu tiled bounded " + std::to_string(wl.gpu_envs) + "x" + size,
+                        wl.name, gpu_depth, gpu_status, reps, double(wl.gpu_envs));
     }
     if (wl.cpu_envs > 0) {
       Frames f(Backend::kCpu, spec, wl.cpu_envs, px);
@@ -328,13 +393,31 @@ int main(int argc, char** argv) {
                     static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
         if (!same) rc = 1;
       }
+      if (bounded) {
+        const Bounded cb =
+            run_bounded(f, c, DepthKernel::kPortable,
+                        wl.name + " cpu bounded " + std::to_string(wl.cpu_envs) + "x" + size,
+                        wl.name, cpu_depth, cpu_status, cpu_reps, double(wl.cpu_envs));
+        if (!gpu_bounded.depth.empty()) {
+          const size_t n = size_t(f.rays);
+          const bool same = same_prefix(cb.depth, gpu_bounded.depth, n) &&
+                            same_prefix(cb.status, gpu_bounded.status, n) &&
+                            same_prefix(cb.samples, gpu_bounded.samples, n) &&
+                            same_prefix(cb.bound_samples, gpu_bounded.bound_samples, n);
+          out[wl.name]["bounded_gpu_equals_cpu"] = same;
+          std::printf("%s bounded gpu == cpu bitwise on the first %lld envs: %s\n", wl.name.c_str(),
+                      static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
+          if (!same) rc = 1;
+        }
+      }
     }
   }
   out["cpu_threads"] = describe_backend_location(false);
   std::printf("cpu backend: %s\n", describe_backend_location(false).c_str());
   std::printf(
-      "(samp/ray: field samples per ray, march + probes + bisection; B/ray: 8 corners x "
-      "4 B per sample; x floor: median over the 4 B/ray output write at copy bandwidth)\n");
+      "(samp/ray: field samples per ray, march + probes + bisection; bnd/ray: march steps on the "
+      "cell bounds; B/ray: 8 corners x 4 B per sample + 1 B per bound step; x floor: median over "
+      "the 4 B/ray output write at copy bandwidth)\n");
   std::ofstream(json_path) << out.dump(2) << "\n";
   return rc;
 }

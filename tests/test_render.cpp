@@ -34,16 +34,20 @@
 // Batching: an env's image (noise included) is the same rendered in a batch of 8 or alone, and
 // run to run. Edge cases: a camera inside an obstacle, on the grid's boundary, outside it looking
 // in or out, below min range, beyond max range, out of steps, a NaN pose. GPU == CPU bit for bit
-// (portable and tiled kernels) where CUDA is present. Every output is poisoned before each run.
+// (portable and tiled kernels) where CUDA is present. The accuracy, crossing, edge-case and
+// GPU == CPU checks run for both marches: exact, and on the 8-bit cell bounds far from surfaces.
+// Every output is poisoned before each run.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "envs/cell_bound.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
@@ -121,39 +125,50 @@ std::vector<Scene> analytic_scenes() {
 struct Rendered {
   std::vector<float> depth;
   std::vector<uint8_t> status;
-  std::vector<uint16_t> samples;
+  std::vector<uint16_t> samples, bound_samples;
 };
+
+// The two marches every guarantee is checked for: on the exact field all the way, and on the 8-bit
+// cell bounds far from surfaces (envs/cell_bound.h).
+enum class March { kExact, kBounded };
+constexpr March kMarches[] = {March::kExact, March::kBounded};
+const char* march_name(March m) { return m == March::kExact ? "exact march" : "bounded march"; }
 
 Rendered render_on(Backend b, const std::vector<float>& field, int64_t n_envs, GridShape shape,
                    float res, Vec3 origin, const std::vector<float>& poses,
                    const DepthRenderConfig& config, uint64_t first_env = 0, uint32_t frame = 0,
-                   DepthKernel kernel = DepthKernel::kAuto) {
+                   DepthKernel kernel = DepthKernel::kAuto, March march = March::kExact) {
   const Buffer<float> d_field = buffer_from_host(b, field);
   const Buffer<float> d_poses = buffer_from_host(b, poses);
   const int64_t n = n_envs * int64_t(config.cameras.size()) * config.cameras[0].intrinsics.width *
                     config.cameras[0].intrinsics.height;
   Buffer<float> depth(b, n);
   Buffer<uint8_t> status(b, n);
-  Buffer<uint16_t> samples(b, n);
+  Buffer<uint16_t> samples(b, n), bound_samples(b, n);
   depth.fill_bytes(0xFF);
   status.fill_bytes(0xFF);
   samples.fill_bytes(0xFF);
+  bound_samples.fill_bytes(0xFF);
   EsdfBatchView v;
   v.distance_m = d_field.data();
   v.n_envs = n_envs;
   v.shape = shape;
   v.resolution_m = res;
   v.origin_m = origin;
+  std::unique_ptr<CellBounds> bounds;
+  if (march == March::kBounded) bounds = std::make_unique<CellBounds>(b, v, 1.0f / 16.0f);
   render_depth(b, v, d_poses.data(), config, first_env, frame,
-               DepthOutputs{depth.data(), status.data(), samples.data()}, kernel);
-  return {depth.to_host(), status.to_host(), samples.to_host()};
+               DepthOutputs{depth.data(), status.data(), samples.data(), bound_samples.data()},
+               kernel, bounds ? bounds->view() : CellBoundBatchView{});
+  return {depth.to_host(), status.to_host(), samples.to_host(), bound_samples.to_host()};
 }
 
-Rendered render_analytic(Backend b, const AnalyticBatch& a, const DepthRenderConfig& config) {
+Rendered render_analytic(Backend b, const AnalyticBatch& a, const DepthRenderConfig& config,
+                         March march = March::kExact) {
   const testing::GridFrame& g = a.grid;
   return render_on(b, a.field, a.n_envs(), GridShape{g.nx, g.ny, g.nz}, float(g.resolution_m),
                    make_vec3(float(g.origin_m.x), float(g.origin_m.y), float(g.origin_m.z)),
-                   a.poses, config);
+                   a.poses, config, 0, 0, DepthKernel::kAuto, march);
 }
 
 // Every pixel written, finite, and nonzero exactly when valid.
@@ -262,107 +277,108 @@ TEST(Render, AnalyticScenesMatchClosedFormAndDenseMarch) {
     }
   }
 
-  for (Backend b : testing::backends_under_test()) {
-    SCOPED_TRACE(backend_name(b));
-    const Rendered out = render_analytic(b, a, config);
-    expect_well_formed(out, backend_name(b));
-    int64_t hits = 0, on_crossing = 0, closed_checked = 0, interior_checked = 0, exhausted = 0;
-    double max_err_plane = 0, max_err_face = 0, max_err_sphere = 0;
-    for (int64_t i = 0; i < n_rays; ++i) {
-      const PixelRef& r = ref[size_t(i)];
-      const int64_t e = i / per_env;
-      const AnalyticShape& s = a.shapes[size_t(e)];
-      const uint8_t st = out.status[size_t(i)];
-      const double t = out.depth[size_t(i)];
-      ASSERT_TRUE(st == kDepthValid || st == kDepthNoHit || st == kDepthMaxSteps)
-          << "ray " << i << " status " << int(st);
-      if (st == kDepthMaxSteps) {
-        // a ray crawling along a surface just outside the hit threshold: rare, and only grazing
-        ++exhausted;
-        EXPECT_LT(r.cos_incidence, 0.2) << "ray " << i;
-        continue;
+  for (Backend b : testing::backends_under_test())
+    for (March march : kMarches) {
+      SCOPED_TRACE(std::string(backend_name(b)) + ", " + march_name(march));
+      const Rendered out = render_analytic(b, a, config, march);
+      expect_well_formed(out, backend_name(b));
+      int64_t hits = 0, on_crossing = 0, closed_checked = 0, interior_checked = 0, exhausted = 0;
+      double max_err_plane = 0, max_err_face = 0, max_err_sphere = 0;
+      for (int64_t i = 0; i < n_rays; ++i) {
+        const PixelRef& r = ref[size_t(i)];
+        const int64_t e = i / per_env;
+        const AnalyticShape& s = a.shapes[size_t(e)];
+        const uint8_t st = out.status[size_t(i)];
+        const double t = out.depth[size_t(i)];
+        ASSERT_TRUE(st == kDepthValid || st == kDepthNoHit || st == kDepthMaxSteps)
+            << "ray " << i << " status " << int(st);
+        if (st == kDepthMaxSteps) {
+          // a ray crawling along a surface just outside the hit threshold: rare, and only grazing
+          ++exhausted;
+          EXPECT_LT(r.cos_incidence, 0.2) << "ray " << i;
+          continue;
+        }
+        // (1) never past the first crossing, and on it away from grazing
+        const double t_stop = st == kDepthValid ? t : r.t_end;
+        if (r.t_deep >= 0.0) {
+          ASSERT_LE(t_stop, r.t_deep + tol_march) << "env " << e << " ray " << i;
+        }
+        // surfaces the interpolant must show: the sphere of radius R - delta, the box faces away
+        // from their edges (exact there), the half space anywhere in the grid (exact)
+        const bool must_hit =
+            r.t_true >= 0.0 &&
+            ((s.kind == testing::ShapeKind::kSphere && r.t_inner >= 0.0 && r.t_inner < r.t_end) ||
+             (s.kind == testing::ShapeKind::kBox && r.face_interior) ||
+             (s.kind == testing::ShapeKind::kHalfSpace && r.t_true < r.t_end - 1e-3));
+        if (st != kDepthValid) {
+          // nothing missed: no real crossing before the ray leaves the grid
+          EXPECT_TRUE(r.t_deep < 0.0 || r.t_deep > r.t_end - tol_march) << "ray " << i;
+          EXPECT_FALSE(must_hit && r.cos_incidence > 0.2)
+              << "missed a surface, ray " << i << " t_true " << r.t_true << " cos "
+              << r.cos_incidence << " t_end " << r.t_end;
+          continue;
+        }
+        ++hits;
+        const RayD ray =
+            pixel_ray(a.poses.data() + e * 7, k, int(i % k.width), int((i % per_env) / k.width));
+        const Vec3d p_hit = ray.origin + ray.dir * t;
+        const bool crossing = r.t_zero >= 0.0 && std::fabs(t - r.t_zero) <= tol_march;
+        if (crossing) {
+          ++on_crossing;
+        } else {
+          // a threshold hit: the interpolant at the hit reads within the threshold
+          const double at = testing::trilinear_reference(a.env_field(e), g, p_hit);
+          EXPECT_LT(at, hit_m + 1e-5) << "ray " << i;
+          EXPECT_GT(at, -1e-5) << "ray " << i;
+        }
+        // (2) the closed form. Convexity (I f >= f): every hit lies within the threshold of the
+        // true surface or inside it; for the sphere, never deeper than delta
+        const double f_true = s.signed_distance(p_hit);
+        EXPECT_LT(f_true, (crossing ? 0.0 : hit_m) + tau) << "ray " << i;
+        if (s.kind == testing::ShapeKind::kSphere) {
+          const double delta = 3.0 * h * h / (8.0 * (s.radius - std::sqrt(3.0) * h));
+          EXPECT_GT(f_true, -delta - tau) << "sphere ray " << i;
+          max_err_sphere = std::max(max_err_sphere, -f_true);
+        }
+        if (!crossing || r.t_true < 0.0 || r.cos_incidence < 0.2) continue;
+        ++closed_checked;
+        switch (s.kind) {
+          case testing::ShapeKind::kHalfSpace:
+            EXPECT_NEAR(t, r.t_true, 2e-5 / r.cos_incidence) << "plane ray " << i;
+            max_err_plane = std::max(max_err_plane, std::fabs(t - r.t_true));
+            break;
+          case testing::ShapeKind::kSphere:
+            EXPECT_GE(t, r.t_true - tau) << "sphere ray " << i;
+            ASSERT_GE(r.t_inner, 0.0) << "a non-grazing ray misses the inner sphere, ray " << i;
+            EXPECT_LE(t, r.t_inner + tau) << "sphere ray " << i;
+            break;
+          case testing::ShapeKind::kBox:
+            EXPECT_GE(t, r.t_true - tau) << "box ray " << i;
+            if (r.face_interior) {
+              EXPECT_NEAR(t, r.t_true, 2e-5 / r.cos_incidence) << "box face ray " << i;
+              max_err_face = std::max(max_err_face, std::fabs(t - r.t_true));
+              ++interior_checked;
+            }
+            break;
+        }
       }
-      // (1) never past the first crossing, and on it away from grazing
-      const double t_stop = st == kDepthValid ? t : r.t_end;
-      if (r.t_deep >= 0.0) {
-        ASSERT_LE(t_stop, r.t_deep + tol_march) << "env " << e << " ray " << i;
-      }
-      // surfaces the interpolant must show: the sphere of radius R - delta, the box faces away
-      // from their edges (exact there), the half space anywhere in the grid (exact)
-      const bool must_hit =
-          r.t_true >= 0.0 &&
-          ((s.kind == testing::ShapeKind::kSphere && r.t_inner >= 0.0 && r.t_inner < r.t_end) ||
-           (s.kind == testing::ShapeKind::kBox && r.face_interior) ||
-           (s.kind == testing::ShapeKind::kHalfSpace && r.t_true < r.t_end - 1e-3));
-      if (st != kDepthValid) {
-        // nothing missed: no real crossing before the ray leaves the grid
-        EXPECT_TRUE(r.t_deep < 0.0 || r.t_deep > r.t_end - tol_march) << "ray " << i;
-        EXPECT_FALSE(must_hit && r.cos_incidence > 0.2)
-            << "missed a surface, ray " << i << " t_true " << r.t_true << " cos " << r.cos_incidence
-            << " t_end " << r.t_end;
-        continue;
-      }
-      ++hits;
-      const RayD ray =
-          pixel_ray(a.poses.data() + e * 7, k, int(i % k.width), int((i % per_env) / k.width));
-      const Vec3d p_hit = ray.origin + ray.dir * t;
-      const bool crossing = r.t_zero >= 0.0 && std::fabs(t - r.t_zero) <= tol_march;
-      if (crossing) {
-        ++on_crossing;
-      } else {
-        // a threshold hit: the interpolant at the hit reads within the threshold
-        const double at = testing::trilinear_reference(a.env_field(e), g, p_hit);
-        EXPECT_LT(at, hit_m + 1e-5) << "ray " << i;
-        EXPECT_GT(at, -1e-5) << "ray " << i;
-      }
-      // (2) the closed form. Convexity (I f >= f): every hit lies within the threshold of the
-      // true surface or inside it; for the sphere, never deeper than delta
-      const double f_true = s.signed_distance(p_hit);
-      EXPECT_LT(f_true, (crossing ? 0.0 : hit_m) + tau) << "ray " << i;
-      if (s.kind == testing::ShapeKind::kSphere) {
-        const double delta = 3.0 * h * h / (8.0 * (s.radius - std::sqrt(3.0) * h));
-        EXPECT_GT(f_true, -delta - tau) << "sphere ray " << i;
-        max_err_sphere = std::max(max_err_sphere, -f_true);
-      }
-      if (!crossing || r.t_true < 0.0 || r.cos_incidence < 0.2) continue;
-      ++closed_checked;
-      switch (s.kind) {
-        case testing::ShapeKind::kHalfSpace:
-          EXPECT_NEAR(t, r.t_true, 2e-5 / r.cos_incidence) << "plane ray " << i;
-          max_err_plane = std::max(max_err_plane, std::fabs(t - r.t_true));
-          break;
-        case testing::ShapeKind::kSphere:
-          EXPECT_GE(t, r.t_true - tau) << "sphere ray " << i;
-          ASSERT_GE(r.t_inner, 0.0) << "a non-grazing ray misses the inner sphere, ray " << i;
-          EXPECT_LE(t, r.t_inner + tau) << "sphere ray " << i;
-          break;
-        case testing::ShapeKind::kBox:
-          EXPECT_GE(t, r.t_true - tau) << "box ray " << i;
-          if (r.face_interior) {
-            EXPECT_NEAR(t, r.t_true, 2e-5 / r.cos_incidence) << "box face ray " << i;
-            max_err_face = std::max(max_err_face, std::fabs(t - r.t_true));
-            ++interior_checked;
-          }
-          break;
-      }
+      std::printf(
+          "%s: %lld rays, %lld hits (%lld on the dense crossing), %lld out of steps, %lld "
+          "closed-form checks (%lld box-face interior); max |error| plane %.2e m, box face "
+          "%.2e m, sphere (depth inside) %.2e m (bound %.2e m)\n",
+          backend_name(b), static_cast<long long>(n_rays), static_cast<long long>(hits),
+          static_cast<long long>(on_crossing), static_cast<long long>(exhausted),
+          static_cast<long long>(closed_checked), static_cast<long long>(interior_checked),
+          max_err_plane, max_err_face, max_err_sphere,
+          3.0 * h * h / (8.0 * (1.5 - std::sqrt(3.0) * h)));
+      EXPECT_GT(hits, n_rays / 4);
+      EXPECT_LT(exhausted, n_rays / 1000);
+      EXPECT_GT(on_crossing, hits * 99 / 100);
+      EXPECT_GT(closed_checked, n_rays / 3);
+      EXPECT_GT(interior_checked, 3000);
+      // the sphere bound is not vacuous: the interpolant's surface does sit inside the sphere
+      EXPECT_GT(max_err_sphere, 1e-4);
     }
-    std::printf(
-        "%s: %lld rays, %lld hits (%lld on the dense crossing), %lld out of steps, %lld "
-        "closed-form checks (%lld box-face interior); max |error| plane %.2e m, box face "
-        "%.2e m, sphere (depth inside) %.2e m (bound %.2e m)\n",
-        backend_name(b), static_cast<long long>(n_rays), static_cast<long long>(hits),
-        static_cast<long long>(on_crossing), static_cast<long long>(exhausted),
-        static_cast<long long>(closed_checked), static_cast<long long>(interior_checked),
-        max_err_plane, max_err_face, max_err_sphere,
-        3.0 * h * h / (8.0 * (1.5 - std::sqrt(3.0) * h)));
-    EXPECT_GT(hits, n_rays / 4);
-    EXPECT_LT(exhausted, n_rays / 1000);
-    EXPECT_GT(on_crossing, hits * 99 / 100);
-    EXPECT_GT(closed_checked, n_rays / 3);
-    EXPECT_GT(interior_checked, 3000);
-    // the sphere bound is not vacuous: the interpolant's surface does sit inside the sphere
-    EXPECT_GT(max_err_sphere, 1e-4);
-  }
 }
 
 TEST(Render, DepthIsRangeTimesTheAxisCosine) {
@@ -472,17 +488,21 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
     DepthRenderConfig c = noisy_config(width, 37);
     c.cameras.push_back(c.cameras[0]);
     c.cameras[1].T_body_camera.rotation = Quat{0.70710678f, 0.0f, 0.0f, 0.70710678f};
-    const Rendered cpu =
-        render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses, c, 0, 1);
-    for (DepthKernel kernel :
-         {DepthKernel::kPortable, DepthKernel::kTiled, DepthKernel::kChunked}) {
-      const Rendered gpu = render_on(Backend::kCuda, f.field, 6, v.shape, v.resolution_m,
-                                     v.origin_m, f.poses, c, 0, 1, kernel);
-      const std::string name =
-          std::to_string(width) + " wide, kernel " + std::to_string(static_cast<int>(kernel));
-      ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
-      ASSERT_EQ(cpu.status, gpu.status) << name;
-      ASSERT_EQ(cpu.samples, gpu.samples) << name;
+    for (March march : kMarches) {
+      const Rendered cpu = render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m,
+                                     f.poses, c, 0, 1, DepthKernel::kAuto, march);
+      for (DepthKernel kernel :
+           {DepthKernel::kPortable, DepthKernel::kTiled, DepthKernel::kChunked}) {
+        const Rendered gpu = render_on(Backend::kCuda, f.field, 6, v.shape, v.resolution_m,
+                                       v.origin_m, f.poses, c, 0, 1, kernel, march);
+        const std::string name = std::to_string(width) + " wide, kernel " +
+                                 std::to_string(static_cast<int>(kernel)) + ", " +
+                                 march_name(march);
+        ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
+        ASSERT_EQ(cpu.status, gpu.status) << name;
+        ASSERT_EQ(cpu.samples, gpu.samples) << name;
+        ASSERT_EQ(cpu.bound_samples, gpu.bound_samples) << name;
+      }
     }
   }
 }
@@ -498,29 +518,32 @@ TEST(Render, ForestWorldsNeverPassTheFirstCrossing) {
   const testing::GridFrame g{v.shape.nx, v.shape.ny, v.shape.nz, double(v.resolution_m),
                              to_d(v.origin_m)};
   const double tol = c.probe_voxels * v.resolution_m / 64.0 + 5e-5;
-  for (Backend b : testing::backends_under_test()) {
-    const Rendered out = render_on(b, f.field, 4, v.shape, v.resolution_m, v.origin_m, f.poses, c);
-    expect_well_formed(out, backend_name(b));
-    int64_t valid = 0, max_steps = 0;
-    for (size_t i = 0; i < out.depth.size(); ++i) {
-      const int64_t e = int64_t(i) / (64 * 48);
-      const RayD ray = pixel_ray(f.poses.data() + e * 7, k, int(i % 64), int((i / 64) % 48));
-      double t0 = 0, t1 = 0;
-      if (!testing::ray_box_span(ray.origin, ray.dir, g.origin_m, g.high_m(), 20.0, &t0, &t1))
-        continue;
-      const testing::DenseMarch m =
-          testing::dense_march(f.field.data() + e * v.shape.voxels(), g, ray.origin, ray.dir, t0,
-                               t1, v.resolution_m / 16.0, 1e-5);
-      const double t_stop = out.status[i] == kDepthValid ? out.depth[i] : t1;
-      if (m.t_deep >= 0.0) {
-        ASSERT_LE(t_stop, m.t_deep + tol) << backend_name(b) << " ray " << i;
+  for (Backend b : testing::backends_under_test())
+    for (March march : kMarches) {
+      SCOPED_TRACE(march_name(march));
+      const Rendered out = render_on(b, f.field, 4, v.shape, v.resolution_m, v.origin_m, f.poses, c,
+                                     0, 0, DepthKernel::kAuto, march);
+      expect_well_formed(out, backend_name(b));
+      int64_t valid = 0, max_steps = 0;
+      for (size_t i = 0; i < out.depth.size(); ++i) {
+        const int64_t e = int64_t(i) / (64 * 48);
+        const RayD ray = pixel_ray(f.poses.data() + e * 7, k, int(i % 64), int((i / 64) % 48));
+        double t0 = 0, t1 = 0;
+        if (!testing::ray_box_span(ray.origin, ray.dir, g.origin_m, g.high_m(), 20.0, &t0, &t1))
+          continue;
+        const testing::DenseMarch m =
+            testing::dense_march(f.field.data() + e * v.shape.voxels(), g, ray.origin, ray.dir, t0,
+                                 t1, v.resolution_m / 16.0, 1e-5);
+        const double t_stop = out.status[i] == kDepthValid ? out.depth[i] : t1;
+        if (m.t_deep >= 0.0) {
+          ASSERT_LE(t_stop, m.t_deep + tol) << backend_name(b) << " ray " << i;
+        }
+        valid += out.status[i] == kDepthValid;
+        max_steps += out.status[i] == kDepthMaxSteps;
       }
-      valid += out.status[i] == kDepthValid;
-      max_steps += out.status[i] == kDepthMaxSteps;
+      EXPECT_GT(valid, int64_t(out.depth.size() / 2));
+      EXPECT_LE(max_steps, int64_t(out.depth.size() / 1000));
     }
-    EXPECT_GT(valid, int64_t(out.depth.size() / 2));
-    EXPECT_LE(max_steps, int64_t(out.depth.size() / 1000));
-  }
 }
 
 // ---- edge cases ---------------------------------------------------------------------------------
@@ -536,12 +559,14 @@ int64_t count_status(const Rendered& r, uint8_t s) {
 TEST(Render, CameraInsideAnObstacleReadsNoReturnEverywhere) {
   const AnalyticBatch a = sphere_with_camera(make_vec3(0.3f, 0.1f, 0.0f), make_vec3(3, 0, 0));
   const DepthRenderConfig c = single_camera_config(pinhole_from_hfov(40, 30, 90.0), 0.0f, 20.0f);
-  for (Backend b : testing::backends_under_test()) {
-    const Rendered r = render_analytic(b, a, c);
-    expect_well_formed(r, "inside");
-    EXPECT_EQ(count_status(r, kDepthCameraInside), 40 * 30);
-    for (int64_t i = 0; i < 40 * 30; ++i) EXPECT_LE(r.samples[size_t(i)], 1);
-  }
+  for (Backend b : testing::backends_under_test())
+    for (March march : kMarches) {
+      const Rendered r = render_analytic(b, a, c, march);
+      expect_well_formed(r, "inside");
+      EXPECT_EQ(count_status(r, kDepthCameraInside), 40 * 30) << march_name(march);
+      for (int64_t i = 0; i < 40 * 30; ++i)
+        EXPECT_LE(r.samples[size_t(i)] + r.bound_samples[size_t(i)], 1);
+    }
 }
 
 TEST(Render, CamerasOnTheBoundaryAndOutsideTheGrid) {
@@ -551,27 +576,29 @@ TEST(Render, CamerasOnTheBoundaryAndOutsideTheGrid) {
   DepthRenderConfig c = single_camera_config(pinhole_from_hfov(48, 36, 60.0), 0.0f, 20.0f);
   c.measure = DepthMeasure::kAlongRay;
   const AnalyticShape sphere = AnalyticShape::sphere({0.05, -0.1, 0.15}, 1.5);
-  for (Backend b : testing::backends_under_test()) {
-    SCOPED_TRACE(backend_name(b));
-    // on the low x face looking in, outside the grid looking in: the sphere at its closed form
-    for (float x : {x_lo, x_lo - 2.0f}) {
-      const AnalyticBatch a = sphere_with_camera(make_vec3(x, -0.1f, 0.15f), centre);
-      const Rendered r = render_analytic(b, a, c);
-      expect_well_formed(r, "looking in");
-      const int64_t centre_px = 18 * 48 + 24;
-      ASSERT_EQ(r.status[size_t(centre_px)], kDepthValid);
-      const RayD ray = pixel_ray(a.poses.data(), c.cameras[0].intrinsics, 24, 18);
-      EXPECT_NEAR(r.depth[size_t(centre_px)], sphere.ray_entry(ray.origin, ray.dir), 5e-3);
-      EXPECT_GT(count_status(r, kDepthValid), 48 * 36 / 4);
+  for (Backend b : testing::backends_under_test())
+    for (March march : kMarches) {
+      SCOPED_TRACE(std::string(backend_name(b)) + ", " + march_name(march));
+      // on the low x face looking in, outside the grid looking in: the sphere at its closed form
+      for (float x : {x_lo, x_lo - 2.0f}) {
+        const AnalyticBatch a = sphere_with_camera(make_vec3(x, -0.1f, 0.15f), centre);
+        const Rendered r = render_analytic(b, a, c, march);
+        expect_well_formed(r, "looking in");
+        const int64_t centre_px = 18 * 48 + 24;
+        ASSERT_EQ(r.status[size_t(centre_px)], kDepthValid);
+        const RayD ray = pixel_ray(a.poses.data(), c.cameras[0].intrinsics, 24, 18);
+        EXPECT_NEAR(r.depth[size_t(centre_px)], sphere.ray_entry(ray.origin, ray.dir), 5e-3);
+        EXPECT_GT(count_status(r, kDepthValid), 48 * 36 / 4);
+      }
+      // on the high x face and outside it, looking out: nothing
+      for (float x : {x_hi, x_hi + 1.0f}) {
+        const AnalyticBatch a =
+            sphere_with_camera(make_vec3(x, 0.0f, 0.0f), make_vec3(x + 5, 0, 0));
+        const Rendered r = render_analytic(b, a, c, march);
+        expect_well_formed(r, "looking out");
+        EXPECT_EQ(count_status(r, kDepthNoHit), 48 * 36) << x;
+      }
     }
-    // on the high x face and outside it, looking out: nothing
-    for (float x : {x_hi, x_hi + 1.0f}) {
-      const AnalyticBatch a = sphere_with_camera(make_vec3(x, 0.0f, 0.0f), make_vec3(x + 5, 0, 0));
-      const Rendered r = render_analytic(b, a, c);
-      expect_well_formed(r, "looking out");
-      EXPECT_EQ(count_status(r, kDepthNoHit), 48 * 36) << x;
-    }
-  }
 }
 
 TEST(Render, EnteringTheGridThroughAnObstacleHitsAtTheFace) {
@@ -583,15 +610,17 @@ TEST(Render, EnteringTheGridThroughAnObstacleHitsAtTheFace) {
   const AnalyticBatch a = analytic_batch({{plane, eye, eye + make_vec3(1, 0, 0)}});
   DepthRenderConfig c = single_camera_config(pinhole_from_hfov(8, 8, 10.0), 0.0f, 20.0f);
   c.measure = DepthMeasure::kAlongRay;
-  for (Backend b : testing::backends_under_test()) {
-    const Rendered r = render_analytic(b, a, c);
-    expect_well_formed(r, "entering");
-    for (int64_t i = 0; i < 64; ++i) {
-      const RayD ray = pixel_ray(a.poses.data(), c.cameras[0].intrinsics, int(i % 8), int(i / 8));
-      ASSERT_EQ(r.status[size_t(i)], kDepthValid) << i;
-      EXPECT_NEAR(r.depth[size_t(i)], 1.0 / ray.dir.x, 1e-5) << i;
+  for (Backend b : testing::backends_under_test())
+    for (March march : kMarches) {
+      SCOPED_TRACE(march_name(march));
+      const Rendered r = render_analytic(b, a, c, march);
+      expect_well_formed(r, "entering");
+      for (int64_t i = 0; i < 64; ++i) {
+        const RayD ray = pixel_ray(a.poses.data(), c.cameras[0].intrinsics, int(i % 8), int(i / 8));
+        ASSERT_EQ(r.status[size_t(i)], kDepthValid) << i;
+        EXPECT_NEAR(r.depth[size_t(i)], 1.0 / ray.dir.x, 1e-5) << i;
+      }
     }
-  }
 }
 
 TEST(Render, RangeLimitsStepBudgetAndBadPoses) {

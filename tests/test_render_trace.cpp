@@ -4,10 +4,12 @@
 //  * kInvSqrt3 does not exceed 1 / sqrt(3), nor inv_l1_lipschitz(d) 1 / |d|_1, so a stride never
 //    exceeds the gradient bound;
 //  * clip_ray_to_box against a double-precision slab reference;
-//  * sphere_trace on real (random-occupancy) ESDFs never passes the interpolant's first zero
-//    crossing (a dense double-precision march of an independent interpolant is the reference),
-//    finds it to within the refinement's bracket, reports a start inside an obstacle, and stops
-//    within its step budget;
+//  * the 8-bit cell bounds never exceed the interpolant (trilinear.h's, not the renderer's) at any
+//    point of their cell, and are tight to two quanta;
+//  * sphere_trace on real (random-occupancy) ESDFs, exact and bounded, never passes the
+//    interpolant's first zero crossing (a dense double-precision march of an independent
+//    interpolant is the reference), finds it to within the refinement's bracket, reports a start
+//    inside an obstacle, and stops within its step budget;
 //  * rigid transforms (rotation matrices orthonormal for unnormalised quaternions, composition),
 //    the pinhole directions and pose_looking_at.
 #include <gtest/gtest.h>
@@ -18,12 +20,15 @@
 #include <random>
 #include <vector>
 
+#include "envs/cell_bound.h"
 #include "envs/esdf.h"
 #include "envs/sensors/camera_pose.h"
 #include "host/buffer.h"
+#include "host/error.h"
 #include "kernels/esdf/trilinear.h"
 #include "kernels/render/pinhole.h"
 #include "kernels/render/rigid_transform.h"
+#include "kernels/trace/cell_bound.h"
 #include "kernels/trace/esdf_field.h"
 #include "kernels/trace/ray_box.h"
 #include "kernels/trace/sphere_trace.h"
@@ -204,73 +209,155 @@ SphereTraceParams trace_params(float res) {
 // Random rays from free points of random worlds: the trace never goes past the first point where
 // the (double) interpolant reads below -1e-5 m, and matches its first zero crossing; with the
 // uniform 1 / sqrt(3) stride and with the renderer's per-ray 1 / |d|_1 stride.
+TEST(RenderTrace, CellBoundsNeverExceedTheInterpolantInTheirCell) {
+  int64_t points = 0, cells = 0, saturated = 0;
+  for (double density : {0.0, 0.02, 0.3, 1.0}) {
+    const RandomWorld w = random_world(density, uint32_t(1000 * density) + 7);
+    const EsdfBatchView v = w.view();
+    for (float quantum_voxels : {1.0f / 16.0f, 1.0f / 256.0f, 1.0f}) {
+      const CellBounds bounds(Backend::kCpu, v, quantum_voxels);
+      const std::vector<uint8_t> code = bounds.codes().to_host();
+      ASSERT_EQ(int64_t(code.size()), v.n_envs * v.shape.voxels());
+      const double q = bounds.quantum_m();
+      std::mt19937 rng(uint32_t(quantum_voxels * 4096));
+      std::uniform_real_distribution<float> u(0.0f, 1.0f);
+      const GridShape s = v.shape;
+      for (int64_t env = 0; env < v.n_envs; ++env)
+        for (int32_t k = 0; k < s.nz; ++k)
+          for (int32_t j = 0; j < s.ny; ++j)
+            for (int32_t i = 0; i < s.nx; ++i) {
+              const uint8_t c = code[size_t(env * s.voxels() + s.index(i, j, k))];
+              const float bound = float(c) * bounds.quantum_m();
+              // the cell's corners, clamped as the interpolant clamps them
+              double lo = 1e30;
+              const float* f = w.field.data() + env * s.voxels();
+              for (int dz = 0; dz < 2; ++dz)
+                for (int dy = 0; dy < 2; ++dy)
+                  for (int dx = 0; dx < 2; ++dx)
+                    lo = std::min(
+                        lo, double(f[s.index(std::min(i + dx, s.nx - 1), std::min(j + dy, s.ny - 1),
+                                             std::min(k + dz, s.nz - 1))]));
+              ++cells;
+              if (c == kCellBoundMaxCode) {
+                ++saturated;
+              } else if (lo > 0.0) {
+                ASSERT_GT(double(c) * q + 2.0 * q, lo) << "a loose code at " << i << " " << j;
+              }
+              // code 0 claims nothing (the march reads the field there); no point reads the
+              // cells of the last row, column or plane
+              if (c == 0 || i == s.nx - 1 || j == s.ny - 1 || k == s.nz - 1) continue;
+              // points of the cell (its corners and faces included) through trilinear.h
+              for (int n = 0; n < 12; ++n) {
+                float fx = u(rng), fy = u(rng), fz = u(rng);
+                if (n < 8) fx = float(n & 1), fy = float((n >> 1) & 1), fz = float((n >> 2) & 1);
+                const Vec3 p = v.origin_m + make_vec3(float(i) + fx, float(j) + fy, float(k) + fz) *
+                                                v.resolution_m;
+                // a point on the far face may belong to the next cell: test only its own
+                const EsdfCell cell = esdf_env_field(v, env).cell(p);
+                if (cell.c000 != v.env(env) + s.index(i, j, k)) continue;
+                ASSERT_LE(bound, sample_distance(v, env, p))
+                    << "density " << density << " cell " << i << " " << j << " " << k;
+                ++points;
+              }
+            }
+    }
+  }
+  std::printf("cells %lld (%lld saturated), points %lld\n", static_cast<long long>(cells),
+              static_cast<long long>(saturated), static_cast<long long>(points));
+  EXPECT_GT(points, 100000);
+  // all-free and all-occupied worlds read the cap everywhere: saturated, or 0
+  const float corners[8] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
+  EXPECT_EQ(cell_bound_code(corners, 0.125f), 3);  // 4 quanta exactly: one guarded step down
+  const float negative[8] = {-0.1f, 2.0f, 2.0f, 2.0f, 2.0f, 2.0f, 2.0f, 2.0f};
+  EXPECT_EQ(cell_bound_code(negative, 0.125f), 0);
+  const float nan_corner[8] = {NAN, 2.0f, 2.0f, 2.0f, 2.0f, 2.0f, 2.0f, 2.0f};
+  EXPECT_EQ(cell_bound_code(nan_corner, 0.125f), 0);
+  EXPECT_THROW(CellBounds(Backend::kCpu, random_world(0.1, 3).view(), 0.0f), InputError);
+  EXPECT_THROW(CellBounds(Backend::kCpu, random_world(0.1, 3).view(), 1.5f), InputError);
+}
+
 TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
   const float kDeep = 1e-5f;
-  int64_t rays = 0, hits = 0, exact = 0, threshold_hits = 0, max_steps = 0;
-  for (bool per_ray : {false, true})
-    for (double density : {0.01, 0.05, 0.2}) {
-      const RandomWorld w = random_world(density, uint32_t(100 * density) + 1);
-      const EsdfBatchView v = w.view();
-      const testing::GridFrame g = w.frame();
-      const SphereTraceParams p = trace_params(w.resolution_m);
-      const double tol = p.probe_m / 64.0 + 2e-5;  // the last bracket, plus float evaluation
-      const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
-      std::mt19937 rng(uint32_t(density * 1000));
-      std::uniform_real_distribution<float> ux(lo.x, hi.x), uy(lo.y, hi.y), uz(lo.z, hi.z),
-          un(-1.0f, 1.0f);
-      for (int64_t env = 0; env < w.n_envs; ++env) {
-        const EsdfEnvField<> f = esdf_env_field(v, env);
-        const float* field = w.field.data() + env * w.shape.voxels();
-        for (int i = 0; i < 20000; ++i) {
-          const Vec3 o = make_vec3(ux(rng), uy(rng), uz(rng));
-          Vec3 d = make_vec3(un(rng), un(rng), un(rng));
-          if (!(norm(d) > 0.1f)) continue;
-          d = d * (1.0f / norm(d));
-          float t_begin = 0.0f, t_end = 0.0f;
-          ASSERT_TRUE(clip_ray_to_box(o, d, lo, hi, 30.0f, &t_begin, &t_end));
-          SphereTraceParams pr = p;
-          if (per_ray) pr.inv_lipschitz = inv_l1_lipschitz(d);
-          const TraceResult r = sphere_trace(f, o, d, t_begin, t_end, pr);
-          const testing::DenseMarch ref = testing::dense_march(field, g, to_d(o), to_d(d), t_begin,
-                                                               t_end, w.resolution_m / 16.0, kDeep);
-          ++rays;
-          ASSERT_LE(r.samples, p.max_steps + 3 + p.refine_steps);
-          if (r.status == TraceStatus::kStartInside) {
-            EXPECT_LE(ref.value_at_start, 1e-5) << "inside, but the reference reads free";
-            continue;
-          }
-          ASSERT_GT(ref.value_at_start, -1e-5) << "free start, reference inside";
-          if (r.status == TraceStatus::kMaxSteps) {
-            ++max_steps;
-            continue;
-          }
-          const double t_stop = r.status == TraceStatus::kHit ? r.t_m : t_end;
-          if (ref.t_deep >= 0.0) {
-            ASSERT_LE(t_stop, ref.t_deep + tol)
-                << "passed the first crossing: density " << density << " ray " << i;
-          }
-          if (r.status == TraceStatus::kMiss) {
-            EXPECT_TRUE(ref.t_zero < 0.0 || ref.t_zero > t_end - tol || ref.t_deep < 0.0)
-                << "missed a crossing at " << ref.t_zero << ", ray " << i;
-            continue;
-          }
-          ++hits;
-          if (ref.t_zero >= 0.0 && std::fabs(r.t_m - ref.t_zero) <= tol) {
-            ++exact;
-          } else {
-            // a threshold hit: short of the crossing, the interpolant within the threshold there
-            const double at_hit = testing::trilinear_reference(field, g, to_d(o) + to_d(d) * r.t_m);
-            EXPECT_LT(at_hit, p.hit_threshold_m + 1e-5) << "ray " << i;
-            EXPECT_GT(at_hit, -1e-5) << "ray " << i;
-            ++threshold_hits;
+  int64_t rays = 0, hits = 0, exact = 0, threshold_hits = 0, max_steps = 0, bound_steps = 0;
+  for (bool bounded : {false, true})
+    for (bool per_ray : {false, true})
+      for (double density : {0.01, 0.05, 0.2}) {
+        const RandomWorld w = random_world(density, uint32_t(100 * density) + 1);
+        const EsdfBatchView v = w.view();
+        const testing::GridFrame g = w.frame();
+        SphereTraceParams p = trace_params(w.resolution_m);
+        p.bound_switch_m = 0.25f * w.resolution_m;
+        const CellBounds bounds(Backend::kCpu, v, 1.0f / 16.0f);
+        const double tol = p.probe_m / 64.0 + 2e-5;  // the last bracket, plus float evaluation
+        const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
+        std::mt19937 rng(uint32_t(density * 1000));
+        std::uniform_real_distribution<float> ux(lo.x, hi.x), uy(lo.y, hi.y), uz(lo.z, hi.z),
+            un(-1.0f, 1.0f);
+        for (int64_t env = 0; env < w.n_envs; ++env) {
+          const EsdfEnvField<> f = esdf_env_field(v, env);
+          const float* field = w.field.data() + env * w.shape.voxels();
+          for (int i = 0; i < 20000; ++i) {
+            const Vec3 o = make_vec3(ux(rng), uy(rng), uz(rng));
+            Vec3 d = make_vec3(un(rng), un(rng), un(rng));
+            if (!(norm(d) > 0.1f)) continue;
+            d = d * (1.0f / norm(d));
+            float t_begin = 0.0f, t_end = 0.0f;
+            ASSERT_TRUE(clip_ray_to_box(o, d, lo, hi, 30.0f, &t_begin, &t_end));
+            SphereTraceParams pr = p;
+            if (per_ray) pr.inv_lipschitz = inv_l1_lipschitz(d);
+            const TraceResult r =
+                bounded ? sphere_trace(EsdfBoundedField<>(f, bounds.view().env(env, v.shape),
+                                                          bounds.quantum_m()),
+                                       o, d, t_begin, t_end, pr)
+                        : sphere_trace(f, o, d, t_begin, t_end, pr);
+            const testing::DenseMarch ref = testing::dense_march(
+                field, g, to_d(o), to_d(d), t_begin, t_end, w.resolution_m / 16.0, kDeep);
+            ++rays;
+            ASSERT_LE(r.samples + r.bound_samples, p.max_steps + 3 + p.refine_steps);
+            if (!bounded) {
+              ASSERT_EQ(r.bound_samples, 0);
+            }
+            bound_steps += r.bound_samples;
+            if (r.status == TraceStatus::kStartInside) {
+              EXPECT_LE(ref.value_at_start, 1e-5) << "inside, but the reference reads free";
+              continue;
+            }
+            ASSERT_GT(ref.value_at_start, -1e-5) << "free start, reference inside";
+            if (r.status == TraceStatus::kMaxSteps) {
+              ++max_steps;
+              continue;
+            }
+            const double t_stop = r.status == TraceStatus::kHit ? r.t_m : t_end;
+            if (ref.t_deep >= 0.0) {
+              ASSERT_LE(t_stop, ref.t_deep + tol)
+                  << "passed the first crossing: density " << density << " ray " << i;
+            }
+            if (r.status == TraceStatus::kMiss) {
+              EXPECT_TRUE(ref.t_zero < 0.0 || ref.t_zero > t_end - tol || ref.t_deep < 0.0)
+                  << "missed a crossing at " << ref.t_zero << ", ray " << i;
+              continue;
+            }
+            ++hits;
+            if (ref.t_zero >= 0.0 && std::fabs(r.t_m - ref.t_zero) <= tol) {
+              ++exact;
+            } else {
+              // a threshold hit: short of the crossing, the interpolant within the threshold there
+              const double at_hit =
+                  testing::trilinear_reference(field, g, to_d(o) + to_d(d) * r.t_m);
+              EXPECT_LT(at_hit, p.hit_threshold_m + 1e-5) << "ray " << i;
+              EXPECT_GT(at_hit, -1e-5) << "ray " << i;
+              ++threshold_hits;
+            }
           }
         }
       }
-    }
-  std::printf("rays %lld, hits %lld: on the crossing %lld, threshold hits %lld, max steps %lld\n",
-              static_cast<long long>(rays), static_cast<long long>(hits),
-              static_cast<long long>(exact), static_cast<long long>(threshold_hits),
-              static_cast<long long>(max_steps));
+  std::printf(
+      "rays %lld, hits %lld: on the crossing %lld, threshold hits %lld, max steps %lld; bound "
+      "steps %lld\n",
+      static_cast<long long>(rays), static_cast<long long>(hits), static_cast<long long>(exact),
+      static_cast<long long>(threshold_hits), static_cast<long long>(max_steps),
+      static_cast<long long>(bound_steps));
+  EXPECT_GT(bound_steps, rays / 4);  // the bounded half marched on its bounds
   // isolated voxels are a stress case: small blobs make near misses within the threshold common
   EXPECT_GT(hits, rays / 4);
   EXPECT_GT(exact, hits * 90 / 100);

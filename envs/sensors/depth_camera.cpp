@@ -34,11 +34,17 @@ struct PortableDepthBody {
     const int32_t cam = int32_t(image - env * params.cameras);
     const float* q = poses + env * 7;
     const RigidTransform T_world_body = pose_from_floats(q[0], q[1], q[2], q[3], q[4], q[5], q[6]);
-    const DepthPixel px = render_depth_pixel(esdf_env_field(field, env), box_lo_m, box_hi_m,
-                                             T_world_body, params, env, cam, u, v);
+    const EsdfEnvField<> exact = esdf_env_field(field, env);
+    const DepthPixel px =
+        params.bound.code
+            ? render_depth_pixel(EsdfBoundedField<>(exact, params.bound.env(env, field.shape),
+                                                    params.bound.quantum_m),
+                                 box_lo_m, box_hi_m, T_world_body, params, env, cam, u, v)
+            : render_depth_pixel(exact, box_lo_m, box_hi_m, T_world_body, params, env, cam, u, v);
     out.depth_m[ray] = px.value_m;
     if (out.status) out.status[ray] = px.status;
     if (out.samples) out.samples[ray] = px.samples;
+    if (out.bound_samples) out.bound_samples[ray] = px.bound_samples;
   }
 };
 
@@ -153,6 +159,9 @@ void validate_depth_config(const DepthRenderConfig& config) {
     throw InputError("max_steps", std::to_string(config.max_steps), "1..4096");
   if (config.refine_steps < 0 || config.refine_steps > 32)
     throw InputError("refine_steps", std::to_string(config.refine_steps), "0..32");
+  if (!(std::isfinite(config.bound_switch_voxels) && config.bound_switch_voxels > 0.0f &&
+        config.bound_switch_voxels <= 64.0f))
+    throw InputError("bound_switch_voxels", text(config.bound_switch_voxels), "(0, 64] voxels");
 }
 
 DepthRenderParams depth_render_params(const DepthRenderConfig& config, float resolution_m,
@@ -172,6 +181,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.trace.probe_m = config.probe_voxels * resolution_m;
   p.trace.max_steps = config.max_steps;
   p.trace.refine_steps = config.refine_steps;
+  p.trace.bound_switch_m = config.bound_switch_voxels * resolution_m;
   p.per_ray_lipschitz = config.per_ray_lipschitz;
   p.first_env_index = first_env_index;
   p.frame = frame;
@@ -180,9 +190,12 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
 
 void render_depth(Backend backend, const EsdfBatchView& field, const float* poses_world_body,
                   const DepthRenderConfig& config, uint64_t first_env_index, uint32_t frame,
-                  const DepthOutputs& out, DepthKernel kernel) {
-  const DepthRenderParams params =
+                  const DepthOutputs& out, DepthKernel kernel, const CellBoundBatchView& bound) {
+  DepthRenderParams params =
       depth_render_params(config, field.resolution_m, first_env_index, frame);
+  if (bound.code && !(bound.quantum_m > 0.0f))
+    throw std::invalid_argument("render_depth: cell bounds with a quantum <= 0");
+  params.bound = bound;
   if (field.n_envs <= 0) return;
   if (!out.depth_m || !poses_world_body || !field.distance_m)
     throw std::invalid_argument("render_depth: null field, poses or depth output");

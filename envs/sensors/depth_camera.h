@@ -53,6 +53,9 @@ struct DepthRenderConfig {
   // stride = field / (|dir_x| + |dir_y| + |dir_z|) per ray (sound: each partial derivative of the
   // interpolant is at most 1), instead of field / sqrt(3) for every ray
   bool per_ray_lipschitz = true;
+  // with cell bounds (render_depth's `bound`): stride on the bound while it reads at least this,
+  // the exact field below it (kernels/trace/cell_bound.h)
+  float bound_switch_voxels = 1.0f;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.
@@ -73,6 +76,7 @@ struct DepthOutputs {
   float* depth_m = nullptr;
   uint8_t* status = nullptr;
   uint16_t* samples = nullptr;
+  uint16_t* bound_samples = nullptr;  // march steps on the cell bounds, optional
 };
 
 enum class DepthKernel {
@@ -86,10 +90,14 @@ enum class DepthKernel {
 
 // Renders every camera of every env of `field` (poses_world_body: (field.n_envs, 7) on
 // `backend`) in one launch and waits for it. Env e keys its noise as env first_env_index + e, so
-// an env's image depends on its index, never on the batch it is rendered in.
+// an env's image depends on its index, never on the batch it is rendered in. With `bound` (the
+// field's CellBounds, envs/cell_bound.h) the march strides on the 8-bit cell bounds far from
+// surfaces: same guarantee, fewer float reads, depths within the refinement's bracket of the
+// exact march's (not bit for bit: the march lands elsewhere); GPU == CPU bit for bit either way.
 void render_depth(Backend backend, const EsdfBatchView& field, const float* poses_world_body,
                   const DepthRenderConfig& config, uint64_t first_env_index, uint32_t frame,
-                  const DepthOutputs& out, DepthKernel kernel = DepthKernel::kAuto);
+                  const DepthOutputs& out, DepthKernel kernel = DepthKernel::kAuto,
+                  const CellBoundBatchView& bound = {});
 
 // The same for a WorldBatch: allocates the (N, cameras, H, W) tensor on the batch's backend
 // (poses on that backend too, N * 7 floats) and keys the noise by each world's index.

@@ -33,10 +33,29 @@ struct LdgLoad {
   }
 };
 
+struct LdgByteLoad {
+  AB_HD_INLINE uint8_t operator()(const uint8_t* p) const {
+#if defined(__CUDA_ARCH__)
+    return __ldg(p);
+#else
+    return *p;
+#endif
+  }
+};
+
 struct ExactFieldOf {
   EsdfBatchView field;
   __device__ __forceinline__ EsdfEnvField<LdgLoad> operator()(int64_t env) const {
     return esdf_env_field<LdgLoad>(field, env);
+  }
+};
+
+struct BoundedFieldOf {
+  EsdfBatchView field;
+  CellBoundBatchView bound;
+  __device__ __forceinline__ EsdfBoundedField<LdgLoad, LdgByteLoad> operator()(int64_t env) const {
+    return EsdfBoundedField<LdgLoad, LdgByteLoad>(esdf_env_field<LdgLoad>(field, env),
+                                                  bound.env(env, field.shape), bound.quantum_m);
   }
 };
 
@@ -48,8 +67,12 @@ __global__ void __launch_bounds__(32 * kWarpsPerBlock)
   for (int64_t tile = int64_t(blockIdx.x) * kWarpsPerBlock + threadIdx.y; tile < n_tiles;
        tile += stride) {
     const int64_t image = tile / tiles_per_image;
-    render_tile(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, tiles_x, image,
-                int32_t(tile - image * tiles_per_image));
+    const int32_t t = int32_t(tile - image * tiles_per_image);
+    if (params.bound.code)
+      render_tile(BoundedFieldOf{field, params.bound}, box_lo_m, box_hi_m, poses, params, out,
+                  tiles_x, image, t);
+    else
+      render_tile(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, tiles_x, image, t);
   }
 }
 
@@ -59,8 +82,12 @@ __global__ void __launch_bounds__(32 * kChunkWarps)
     depth_chunk_kernel(EsdfBatchView field, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
                        TileGrid g) {
-  render_chunks(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, g.tiles_x,
-                g.tiles_per_image, g.chunks_per_image, g.n_chunks);
+  if (params.bound.code)
+    render_chunks(BoundedFieldOf{field, params.bound}, box_lo_m, box_hi_m, poses, params, out,
+                  g.tiles_x, g.tiles_per_image, g.chunks_per_image, g.n_chunks);
+  else
+    render_chunks(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, g.tiles_x,
+                  g.tiles_per_image, g.chunks_per_image, g.n_chunks);
 }
 
 }  // namespace

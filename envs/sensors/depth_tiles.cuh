@@ -40,6 +40,7 @@ __device__ __forceinline__ void render_tile(const FieldOf& field_of, const Vec3&
   out.depth_m[ray] = px.value_m;
   if (out.status) out.status[ray] = px.status;
   if (out.samples) out.samples[ray] = px.samples;
+  if (out.bound_samples) out.bound_samples[ray] = px.bound_samples;
 }
 
 // A block per chunk of kChunkTiles consecutive tiles of one image, so that the rays of one env

@@ -25,6 +25,7 @@
 #include "kernels/render/depth_noise.h"
 #include "kernels/render/pinhole.h"
 #include "kernels/render/rigid_transform.h"
+#include "kernels/trace/cell_bound.h"
 #include "kernels/trace/ray_box.h"
 #include "kernels/trace/sphere_trace.h"
 
@@ -64,12 +65,14 @@ struct DepthRenderParams {
   bool per_ray_lipschitz = true;  // stride by 1 / |dir|_1 instead of trace.inv_lipschitz
   uint64_t first_env_index = 0;   // env e of the launch keys its noise as env first + e
   uint32_t frame = 0;
+  CellBoundBatchView bound;  // code set: the march strides on these bounds far from surfaces
 };
 
 struct DepthPixel {
   float value_m = kDepthNoReturn;
   uint8_t status = kDepthNoHit;
-  uint16_t samples = 0;  // field evaluations spent on this ray
+  uint16_t samples = 0;        // field evaluations spent on this ray
+  uint16_t bound_samples = 0;  // march steps on the cell bounds (bounded march only)
 };
 
 AB_HD_INLINE bool finite_float(float x) { return x - x == 0.0f; }  // false for inf and NaN
@@ -122,6 +125,7 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
   if (p.per_ray_lipschitz) trace.inv_lipschitz = inv_l1_lipschitz(dir_world);
   const TraceResult hit = sphere_trace(field, origin_world, dir_world, t_begin, t_end, trace);
   out.samples = uint16_t(hit.samples < 65535 ? hit.samples : 65535);
+  out.bound_samples = uint16_t(hit.bound_samples < 65535 ? hit.bound_samples : 65535);
   if (hit.status == TraceStatus::kMiss) {
     out.status = kDepthNoHit;
     return out;

@@ -123,8 +123,9 @@ struct EsdfCellMemoField {
   mutable float corners[8] = {};
 
   AB_HD_INLINE explicit EsdfCellMemoField(const EsdfEnvField<Load>& f) : field(f) {}
-  AB_HD_INLINE float operator()(Vec3 p) const {
-    const EsdfCell k = field.cell(p);
+  AB_HD_INLINE float operator()(Vec3 p) const { return at(field.cell(p)); }
+  // the value at a point already located
+  AB_HD_INLINE float at(const EsdfCell& k) const {
     if (k.c000 != memo) {
       field.load_corners(k, corners);
       memo = k.c000;

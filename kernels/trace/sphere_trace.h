@@ -31,10 +31,18 @@
 //                 march stopped (a lower bound on the first crossing).
 // `samples` counts every field evaluation (march, probes and bisection), for cost accounting: at
 // most max_steps + 3 + refine_steps.
+//
+// Bounded fields (kernels/trace/cell_bound.h: a field with march_sample(p, switch_m)) march on a
+// cheap lower bound of the field while it reads at least bound_switch_m, striding by bound / L,
+// which is never longer than value / L and so just as sound; below the switch the step is the
+// exact one above, so hits, probes and refinement are unchanged. Those steps count in
+// `bound_samples`, not `samples`, and toward max_steps like any other march step.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
+#include <utility>
 
 #include "kernels/core/host_device.h"
 #include "kernels/core/vec3.h"
@@ -62,6 +70,7 @@ struct SphereTraceParams {
   float probe_m = 0.0f;             // how far past a threshold hit the crossing is looked for
   int32_t max_steps = 256;          // march samples, at most
   int32_t refine_steps = 6;         // bisection steps on a found bracket
+  float bound_switch_m = 0.0f;      // bounded fields: march on the bound while it reads >= this
 };
 
 enum class TraceStatus : uint8_t { kHit = 0, kMiss = 1, kStartInside = 2, kMaxSteps = 3 };
@@ -70,28 +79,50 @@ struct TraceResult {
   float t_m = 0.0f;
   TraceStatus status = TraceStatus::kMiss;
   int32_t samples = 0;
+  int32_t bound_samples = 0;  // march steps taken on a bounded field's bound
 };
+
+namespace sphere_trace_detail {
+template <class Field, class = void>
+struct HasMarchSample : std::false_type {};
+template <class Field>
+struct HasMarchSample<Field,
+                      decltype(void(std::declval<const Field&>().march_sample(Vec3{}, 0.0f)))>
+    : std::true_type {};
+}  // namespace sphere_trace_detail
 
 AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + dir * t; }
 
 // Traces origin + t * dir for t in [t_begin, t_end]; dir should be unit length (the stride
-// assumes the field's Lipschitz bound per metre of t). Field: `float operator()(Vec3) const`.
+// assumes the field's Lipschitz bound per metre of t). Field: `float operator()(Vec3) const`, and
+// optionally `MarchSample march_sample(Vec3, float switch_m) const` (then bound_switch_m > 0).
 template <class Field>
 AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
                                       float t_end, const SphereTraceParams& p) {
   TraceResult r;
   float t = t_begin;
   for (int32_t step = 0; step < p.max_steps; ++step) {
-    const float d = field(ray_point(origin, dir, t));
-    ++r.samples;
-    if (!(d > 0.0f)) {
+    float d;
+    bool exact = true;
+    if constexpr (sphere_trace_detail::HasMarchSample<Field>::value) {
+      const auto s = field.march_sample(ray_point(origin, dir, t), p.bound_switch_m);
+      d = s.value_m;
+      exact = s.exact;
+    } else {
+      d = field(ray_point(origin, dir, t));
+    }
+    if (exact)
+      ++r.samples;
+    else
+      ++r.bound_samples;  // d >= bound_switch_m > 0: a stride, never a hit
+    if (exact && !(d > 0.0f)) {
       // at the start: inside (or on) a surface; later only when a stride lands exactly on the
       // crossing (rounding), which is the crossing itself
       r.t_m = t;
       r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
       return r;
     }
-    if (d < p.hit_threshold_m) {
+    if (exact && d < p.hit_threshold_m) {
       r.status = TraceStatus::kHit;
       r.t_m = t;
       // probe ahead for a sign change; t_lo is the last point known to read > 0

@@ -1,0 +1,109 @@
+// An 8-bit lower bound of the trilinear ESDF per cell, for marching through free space with one
+// byte a step instead of eight float corners (ARCHITECTURE.md: a reduced-precision copy that rounds
+// conservatively).
+//
+// Cell (i, j, k) is the one whose base corner is voxel (i, j, k): corners i..i+1, j..j+1, k..k+1,
+// clamped to the grid, exactly the eight that EsdfEnvField::cell() reads for a point in it. Its
+// code is floor(min corner / quantum), 0..255, rounded down far enough that code * quantum is
+// below the float interpolant anywhere in the cell (see cell_bound_code). A march that strides by
+// bound / L instead of value / L is then as sound as the exact one: the interpolant is at least
+// the bound at p, and it cannot fall faster than L along the ray.
+//
+// The bound is coarser than the value (the lowest corner, and a quantum), so its strides are
+// shorter; it is used while it reads at least `switch_m` (far from surfaces), and the exact field
+// takes over near them, where the hit, its probes and its refinement are the exact march's.
+#pragma once
+
+#include <cfloat>
+#include <cmath>
+#include <cstdint>
+
+#include "kernels/core/host_device.h"
+#include "kernels/esdf/grid.h"
+#include "kernels/trace/esdf_field.h"
+
+namespace aerobatch {
+
+constexpr int32_t kCellBoundMaxCode = 255;
+
+// The codes of a batch: one byte per cell, laid out like the field, (n_envs, nz, ny, nx).
+struct CellBoundBatchView {
+  const uint8_t* code = nullptr;  // null: no bound, exact samples only
+  float quantum_m = 0.0f;
+
+  AB_HD_INLINE const uint8_t* env(int64_t e, GridShape s) const { return code + e * s.voxels(); }
+};
+
+// The code of a cell from its eight corners (any order). The float blend of EsdfEnvField rounds
+// each of its seven lerps; a lerp result can sit a few ulps of the larger corner below the smaller
+// one when the two differ by more than a factor of two (the difference is then inexact). The
+// guard, 16 FLT_EPSILON of the corners' magnitudes, covers the seven roundings with room, and the
+// final check makes the code's own product code * quantum (the form the march reads) no larger
+// than the guarded minimum.
+AB_HD_INLINE uint8_t cell_bound_code(const float* c, float quantum_m) {
+  float lo = c[0], hi = fabsf(c[0]);
+  for (int i = 1; i < 8; ++i) {
+    lo = c[i] < lo ? c[i] : lo;
+    hi = fabsf(c[i]) > hi ? fabsf(c[i]) : hi;
+  }
+  const float guarded = lo - 16.0f * FLT_EPSILON * hi;
+  if (!(guarded > 0.0f)) return 0;  // also NaN
+  float q = floorf(guarded / quantum_m);
+  if (!(q < float(kCellBoundMaxCode))) q = float(kCellBoundMaxCode);
+  int32_t code = int32_t(q);
+  while (code > 0 && float(code) * quantum_m > guarded) --code;
+  return uint8_t(code);
+}
+
+// The code of cell (i, j, k) of one env's field.
+AB_HD_INLINE uint8_t cell_bound_code_at(const float* env_field, GridShape s, int32_t i, int32_t j,
+                                        int32_t k, float quantum_m) {
+  const int32_t i1 = i + 1 < s.nx ? i + 1 : i, j1 = j + 1 < s.ny ? j + 1 : j;
+  const int32_t k1 = k + 1 < s.nz ? k + 1 : k;
+  const float c[8] = {env_field[s.index(i, j, k)],   env_field[s.index(i1, j, k)],
+                      env_field[s.index(i, j1, k)],  env_field[s.index(i1, j1, k)],
+                      env_field[s.index(i, j, k1)],  env_field[s.index(i1, j, k1)],
+                      env_field[s.index(i, j1, k1)], env_field[s.index(i1, j1, k1)]};
+  return cell_bound_code(c, quantum_m);
+}
+
+// What sphere_trace asks of a bounded field at each march point: the bound where it is at least
+// the switch (a coarse stride), else the exact value.
+struct MarchSample {
+  float value_m = 0.0f;
+  bool exact = true;
+};
+
+struct PlainByteLoad {
+  AB_HD_INLINE uint8_t operator()(const uint8_t* p) const { return *p; }
+};
+
+// One env's field with its cells' bounds, for one trace at a time. operator() is the plain
+// field's value, bit for bit, through the one-cell memo of EsdfCellMemoField: the probes and
+// bisections near a hit mostly read one cell, so its corners load once. march_sample locates the
+// cell once and reads its byte, and its corners only when the bound is below the switch.
+template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
+struct EsdfBoundedField {
+  EsdfCellMemoField<Load> exact;
+  const uint8_t* code = nullptr;  // this env's codes
+  float quantum_m = 0.0f;
+
+  AB_HD_INLINE EsdfBoundedField(const EsdfEnvField<Load>& field, const uint8_t* env_code,
+                                float quantum)
+      : exact(field), code(env_code), quantum_m(quantum) {}
+  AB_HD_INLINE float operator()(Vec3 p) const { return exact(p); }
+  AB_HD_INLINE MarchSample march_sample(Vec3 p, float switch_m) const {
+    const EsdfCell k = exact.field.cell(p);
+    const ByteLoad load;
+    MarchSample s;
+    s.value_m = float(load(code + (k.c000 - exact.field.distance_m))) * quantum_m;
+    if (s.value_m >= switch_m) {
+      s.exact = false;
+      return s;
+    }
+    s.value_m = exact.at(k);
+    return s;
+  }
+};
+
+}  // namespace aerobatch
