@@ -154,7 +154,8 @@ int main(int argc, char** argv) {
   double hfov = 90.0, max_range = 20.0;
   std::string family = "forest", json_path = "bench_render.json";
   std::vector<std::string> params;
-  float bound_quantum = 1.0f / 16.0f, bound_switch = 1.0f;
+  float bound_quantum = 1.0f / 16.0f;
+  std::vector<float> bound_switches = {0.25f, 1.0f};
   bool bounded = true;
   app.add_option("--count", count, "W1 envs on the GPU (default 4096)");
   app.add_option("--cpu-count", cpu_count, "W1 envs for the CPU baseline (default 32)");
@@ -171,8 +172,9 @@ int main(int argc, char** argv) {
   app.add_option("--param", params, "family parameters NAME=VALUE");
   app.add_option("--bound-quantum", bound_quantum,
                  "bounded march: code quantum, voxels (default 1/16)");
-  app.add_option("--bound-switch", bound_switch,
-                 "bounded march: exact samples below this bound, voxels (default 1)");
+  app.add_option("--bound-switch", bound_switches,
+                 "bounded march: exact samples below this bound, voxels; one row each "
+                 "(default 0.25 1)");
   app.add_flag("!--no-bounded", bounded, "skip the bounded march rows");
   app.add_option("--json", json_path, "JSON output (default bench_render.json)");
   CLI11_PARSE(app, argc, argv);
@@ -243,12 +245,16 @@ int main(int argc, char** argv) {
     std::vector<uint8_t> status;
     std::vector<uint16_t> samples, bound_samples;
   };
-  const auto run_bounded = [&](Frames& f, const DepthRenderConfig& c, DepthKernel kernel,
-                               const std::string& name, const std::string& wl_name,
+  const auto run_bounded = [&](Frames& f, DepthRenderConfig c, float switch_voxels,
+                               DepthKernel kernel, std::string name, const std::string& wl_name,
                                const std::vector<float>& exact_depth,
                                const std::vector<uint8_t>& exact_status, int n_reps,
                                double frames) {
     const Backend b = f.batch.backend();
+    c.bound_switch_voxels = switch_voxels;
+    char tag[32];
+    std::snprintf(tag, sizeof tag, "switch %g", double(switch_voxels));
+    name += std::string(" ") + tag;
     const auto t0 = std::chrono::steady_clock::now();
     const CellBounds bounds(b, f.batch.view(), bound_quantum);
     const double build_ms =
@@ -264,12 +270,13 @@ int main(int argc, char** argv) {
     row(name, st, double(f.rays), frames, rs);
     const FastError e = fast_error(exact_depth, exact_status, r.depth, r.status);
     std::printf(
-        "%s bounded vs exact (%s): codes %.1f MB built in %.1f ms; status differs on %.4f%% of "
+        "%s bounded (%s) vs exact (%s): codes %.1f MB built in %.1f ms; status differs on %.4f%% "
+        "of "
         "rays; |depth diff| over %lld rays valid in both: mean %.2e m, p99 %.2e m, max %.2e m\n",
-        wl_name.c_str(), backend_name(b), double(bounds.codes().bytes()) / 1e6, build_ms,
+        wl_name.c_str(), tag, backend_name(b), double(bounds.codes().bytes()) / 1e6, build_ms,
         100.0 * e.status_differs, static_cast<long long>(e.both_valid), e.mean_abs_m, e.p99_abs_m,
         e.max_abs_m);
-    out[wl_name][std::string("bounded_") + backend_name(b)] = {
+    out[wl_name][std::string("bounded_") + backend_name(b) + " " + tag] = {
         {"codes_bytes", bounds.codes().bytes()},
         {"build_ms", build_ms},
         {"status_differs", e.status_differs},
@@ -283,13 +290,12 @@ int main(int argc, char** argv) {
   for (const Workload& wl : workloads) {
     DepthRenderConfig c =
         single_camera_config(pinhole_from_hfov(wl.w, wl.h, hfov), 0.0f, float(max_range));
-    c.bound_switch_voxels = bound_switch;
     const int64_t px = int64_t(wl.w) * wl.h;
     const std::string size = std::to_string(wl.w) + "x" + std::to_string(wl.h);
     std::vector<float> gpu_depth;
     std::vector<uint8_t> gpu_status;
     std::vector<uint16_t> gpu_samples;
-    Bounded gpu_bounded;
+    std::vector<Bounded> gpu_bounded;  // per switch
     if (gpu && wl.gpu_envs > 0) {
       Frames f(Backend::kCuda, spec, wl.gpu_envs, px);
       f.render(c, DepthKernel::kTiled, true);
@@ -365,11 +371,11 @@ int main(int argc, char** argv) {
           double(f.rays), double(wl.gpu_envs), rs);
       f.render(c, DepthKernel::kPortable, true);
       check_same_as_tiled("tiled_equals_portable", "tiled == portable");
-      if (bounded)
-        gpu_bounded =
-            run_bounded(f, c, DepthKernel::kTiled,
+      for (float sw : bounded ? bound_switches : std::vector<float>{})
+        gpu_bounded.push_back(
+            run_bounded(f, c, sw, DepthKernel::kTiled,
                         wl.name + " gpu tiled bounded " + std::to_string(wl.gpu_envs) + "x" + size,
-                        wl.name, gpu_depth, gpu_status, reps, double(wl.gpu_envs));
+                        wl.name, gpu_depth, gpu_status, reps, double(wl.gpu_envs)));
     }
     if (wl.cpu_envs > 0) {
       Frames f(Backend::kCpu, spec, wl.cpu_envs, px);
@@ -393,19 +399,21 @@ int main(int argc, char** argv) {
                     static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
         if (!same) rc = 1;
       }
-      if (bounded) {
+      for (size_t k = 0; bounded && k < bound_switches.size(); ++k) {
         const Bounded cb =
-            run_bounded(f, c, DepthKernel::kPortable,
+            run_bounded(f, c, bound_switches[k], DepthKernel::kPortable,
                         wl.name + " cpu bounded " + std::to_string(wl.cpu_envs) + "x" + size,
                         wl.name, cpu_depth, cpu_status, cpu_reps, double(wl.cpu_envs));
-        if (!gpu_bounded.depth.empty()) {
+        if (k < gpu_bounded.size()) {
+          const Bounded& g = gpu_bounded[k];
           const size_t n = size_t(f.rays);
-          const bool same = same_prefix(cb.depth, gpu_bounded.depth, n) &&
-                            same_prefix(cb.status, gpu_bounded.status, n) &&
-                            same_prefix(cb.samples, gpu_bounded.samples, n) &&
-                            same_prefix(cb.bound_samples, gpu_bounded.bound_samples, n);
-          out[wl.name]["bounded_gpu_equals_cpu"] = same;
-          std::printf("%s bounded gpu == cpu bitwise on the first %lld envs: %s\n", wl.name.c_str(),
+          const bool same = same_prefix(cb.depth, g.depth, n) &&
+                            same_prefix(cb.status, g.status, n) &&
+                            same_prefix(cb.samples, g.samples, n) &&
+                            same_prefix(cb.bound_samples, g.bound_samples, n);
+          out[wl.name]["bounded_gpu_equals_cpu"].push_back(same);
+          std::printf("%s bounded (switch %g) gpu == cpu bitwise on the first %lld envs: %s\n",
+                      wl.name.c_str(), double(bound_switches[k]),
                       static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
           if (!same) rc = 1;
         }
@@ -416,7 +424,8 @@ int main(int argc, char** argv) {
   std::printf("cpu backend: %s\n", describe_backend_location(false).c_str());
   std::printf(
       "(samp/ray: field samples per ray, march + probes + bisection; bnd/ray: march steps on the "
-      "cell bounds; B/ray: 8 corners x 4 B per sample + 1 B per bound step; x floor: median over "
+      "cell bounds; B/ray: 8 corners x 4 B per sample (at most: the bounded march reuses a cell's "
+      "corners) + 1 B per bound step; x floor: median over "
       "the 4 B/ray output write at copy bandwidth)\n");
   std::ofstream(json_path) << out.dump(2) << "\n";
   return rc;
