@@ -123,6 +123,9 @@ TEST_F(RenderCli, BadInputIsRefusedWithOneLineNamingTheFlag) {
   expect_error(with(base, {"--param", "spacing=-3"}), "--param spacing");
   expect_error(with(base, {"--bogus", "1"}), "--bogus", false);
   expect_error(with(base, {"--backend", "gpu"}), "--backend");
+  expect_error(with(base, {"--march", "coarse"}), "--march");
+  if (cuda_available())
+    expect_error(with(base, {"--march", "bounded", "--fast", "float"}), "--march");
   if (!cuda_available()) expect_error(with(base, {"--backend", "cuda"}), "--backend");
   expect_error(
       {"render", "--family", "tree", "--width", "16", "--height", "12", "--hfov", "90", "--out", x},
@@ -258,6 +261,24 @@ TEST_F(RenderCli, SeveralCamerasFirstSlicesAndExplicitPosesAgree) {
   EXPECT_TRUE(fs::exists(out("w_000001.png")));
   const std::vector<float> f_first = floats(read_out(out("first.npy")));
   EXPECT_EQ(std::memcmp(f_first.data(), f1.data() + 200, 200 * 4), 0);
+  // --march bounded: the same images to within the refinement's bracket, and its mode recorded
+  ASSERT_EQ(run(with(common, {"--count", "3", "--march", "bounded", "--out", out("bounded.npy")}))
+                .exit_code,
+            0);
+  const std::vector<float> f_bounded = floats(read_out(out("bounded.npy")));
+  ASSERT_EQ(f_bounded.size(), f1.size());
+  // (a hit on the crossing moves within its last bracket; a threshold hit, grazing a surface,
+  // within the probes' reach)
+  int64_t both = 0, close = 0;
+  for (size_t i = 0; i < f1.size(); ++i) {
+    if (f1[i] == 0.0f || f_bounded[i] == 0.0f) continue;  // a no-return status may differ
+    ++both;
+    close += std::fabs(f_bounded[i] - f1[i]) < 1e-4f;
+    EXPECT_NEAR(f_bounded[i], f1[i], 0.05) << i;
+  }
+  EXPECT_GT(both, int64_t(f1.size() / 2));
+  EXPECT_GE(close, both * 95 / 100);
+  EXPECT_EQ(nlohmann::json::parse(read_text(out("bounded.json")))["depth_mode"], "bounded");
   // the default poses, given back explicitly, render the same images
   const nlohmann::json doc = nlohmann::json::parse(read_text(out("one.json")));
   std::vector<float> poses;

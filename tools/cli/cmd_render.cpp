@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "envs/cell_bound.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
@@ -47,18 +48,37 @@ struct RenderArgs {
   std::string cameras = "0";
   std::string noise_sigma = "0", noise_growth = "0", dropout = "0", quantisation = "0";
   std::string noise_seed = "0", frame = "0";
-  std::string backend = "auto", fast = "off", png, out;
+  std::string backend = "auto", fast = "off", march = "exact", png, out;
   bool quiet = false, resume = false;
   std::string inputs;  // the options that decide the results (a partial output records them)
 };
 
 // --fast: the exact mode (the default) or the CUDA-only fast mode's texel precision
-// (envs/sensors/depth_texture.h).
-enum class DepthMode { kExact, kFastFloat, kFastHalf };
+// (envs/sensors/depth_texture.h); --march bounded: the exact mode marching on the 8-bit cell
+// bounds far from surfaces (envs/cell_bound.h), on either backend.
+enum class DepthMode { kExact, kBounded, kFastFloat, kFastHalf };
 
 const char* depth_mode_name(DepthMode m) {
-  return m == DepthMode::kFastFloat ? "fast-float"
-                                    : (m == DepthMode::kFastHalf ? "fast-half" : "exact");
+  switch (m) {
+    case DepthMode::kFastFloat: return "fast-float";
+    case DepthMode::kFastHalf: return "fast-half";
+    case DepthMode::kBounded: return "bounded";
+    default: return "exact";
+  }
+}
+
+// The cell bounds' quantum: 1/16 voxel (3.1 cm at 0.5 m; codes saturate at 15.9 voxels).
+constexpr float kBoundQuantumVoxels = 1.0f / 16.0f;
+
+// --march on top of --fast's mode: bounded only with the exact mode.
+DepthMode parse_march(const std::string& text, DepthMode fast_mode) {
+  if (text != "exact" && text != "bounded")
+    throw InputError("--march", quoted(text), "exact or bounded");
+  if (text == "exact") return fast_mode;
+  if (fast_mode != DepthMode::kExact)
+    throw InputError("--march", quoted(text),
+                     "exact with --fast float or half (the fast mode marches on its texture)");
+  return DepthMode::kBounded;
 }
 
 // ", fast-half" in the summary line; nothing for the exact mode (its line is unchanged)
@@ -272,7 +292,7 @@ RenderJob parse_render(const RenderArgs& a) {
   j.k = k;
   j.frame = frame;
   j.backend = parse_backend(a.backend);
-  j.mode = parse_fast(a.fast, j.backend, a.backend);
+  j.mode = parse_march(a.march, parse_fast(a.fast, j.backend, a.backend));
   j.cams = int(config.cameras.size());
   j.pixels_per_env = int64_t(j.cams) * width * height;
   j.request =
@@ -335,14 +355,22 @@ nlohmann::json render_doc(const RenderArgs& a, const RenderJob& j,
 
 // Renders every camera of every env of `batch` (poses_world_body: (batch.size(), 7) on its
 // backend; env e keyed as env first + e) into `out` in the job's mode, and returns the render's
-// milliseconds. The fast mode first copies the batch's field into its texture atlas (not timed,
-// as in bench_render; the atlas refuses a batch whose copy does not fit).
+// milliseconds. The fast mode first copies the batch's field into its texture atlas, the bounded
+// march builds the field's cell bounds (neither timed, as in bench_render; the atlas refuses a
+// batch whose copy does not fit).
 double render_batch(const RenderJob& j, const WorldBatch& batch, const float* poses_world_body,
                     uint64_t first, const DepthOutputs& out) {
   Timer timer(j.backend);
   if (j.mode == DepthMode::kExact) {
     timer.start();
     render_depth(j.backend, batch.view(), poses_world_body, j.config, first, j.frame, out);
+    return timer.stop_ms();
+  }
+  if (j.mode == DepthMode::kBounded) {
+    const CellBounds bounds(j.backend, batch.view(), kBoundQuantumVoxels);
+    timer.start();
+    render_depth(j.backend, batch.view(), poses_world_body, j.config, first, j.frame, out,
+                 DepthKernel::kAuto, bounds.view());
     return timer.stop_ms();
   }
 #if AEROBATCH_WITH_CUDA
@@ -615,6 +643,10 @@ void add_render_command(CLI::App& app) {
                   "off (default: the exact mode), float or half: the opt-in fast mode (texture "
                   "atlas, hardware trilinear filtering), CUDA only; its error against the exact "
                   "mode is in bench/RESULTS.md");
+  cmd->add_option("--march", args->march,
+                  "exact (default) or bounded: stride on 8-bit lower bounds of the field far "
+                  "from surfaces (same guarantee, fewer field reads; depths within the "
+                  "refinement's bracket of the exact march's), either backend");
   cmd->add_option("--png", args->png,
                   "write PREFIX_WWWWWW.png per env (W = world index): cameras side by side, near "
                   "red, far blue, no return black");
