@@ -17,16 +17,25 @@ struct EdgeBody {
   float clearance_m;
   int32_t max_steps;
   bool cell_memo;
+  CellBoundBatchView bound;
+  float bound_switch_m;
 
+  AB_HD EdgeCheckResult check(int64_t i) const {
+    const int32_t env = edges.env[i];
+    const EsdfEnvField<> field = esdf_env_field<>(worlds, env);
+    if (bound.code)
+      return check_edge(EsdfBoundedField<>(field, bound.env(env, worlds.shape), bound.quantum_m),
+                        edges.a[i], edges.b[i], clearance_m, max_steps, bound_switch_m);
+    if (cell_memo)
+      return check_edge(EsdfCellMemoField<>{field}, edges.a[i], edges.b[i], clearance_m, max_steps);
+    return check_edge(field, edges.a[i], edges.b[i], clearance_m, max_steps);
+  }
   AB_HD void operator()(int64_t i) const {
-    const EsdfEnvField<> field = esdf_env_field<>(worlds, edges.env[i]);
-    const EdgeCheckResult r =
-        cell_memo
-            ? check_edge(EsdfCellMemoField<>{field}, edges.a[i], edges.b[i], clearance_m, max_steps)
-            : check_edge(field, edges.a[i], edges.b[i], clearance_m, max_steps);
+    const EdgeCheckResult r = check(i);
     out.free[i] = r.free ? 1 : 0;
     out.free_length_m[i] = r.free_length_m;
     out.samples[i] = r.samples;
+    if (out.bound_samples) out.bound_samples[i] = r.bound_samples;
   }
 };
 
@@ -35,6 +44,11 @@ void validate(const EdgeCheckParams& p) {
     throw InputError("robot_radius", std::to_string(p.robot_radius_m), ">= 0");
   if (!(p.margin_m >= 0.0f)) throw InputError("margin", std::to_string(p.margin_m), ">= 0");
   if (p.max_steps < 1) throw InputError("max_steps", std::to_string(p.max_steps), ">= 1");
+  // a switch far below the clearance's float spacing could make a bound stride of zero
+  if (p.bound.code && !(p.bound_switch_m >= 1e-3f && p.bound_switch_m <= 1e3f))
+    throw InputError("bound_switch", std::to_string(p.bound_switch_m), "[0.001, 1000] metres");
+  if (p.bound.code && !(p.bound.quantum_m > 0.0f))
+    throw InputError("bound.quantum", std::to_string(p.bound.quantum_m), "> 0 metres");
 }
 
 }  // namespace
@@ -42,7 +56,14 @@ void validate(const EdgeCheckParams& p) {
 void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchView& edges,
                  const EdgeResultView& out, const EdgeCheckParams& params) {
   validate(params);
-  EdgeBody body{worlds, edges, out, params.clearance_m(), params.max_steps, params.cell_memo};
+  EdgeBody body{worlds,
+                edges,
+                out,
+                params.clearance_m(),
+                params.max_steps,
+                params.cell_memo,
+                params.bound,
+                params.bound_switch_m};
   parallel_for(backend, edges.count, body);
   detail::backend_synchronize(backend);
 }
@@ -63,13 +84,15 @@ EdgeResults check_edges_host(Backend backend, const EsdfBatchView& worlds,
   Buffer<int32_t> d_env = buffer_from_host(backend, env);
   Buffer<uint8_t> d_free(backend, n);
   Buffer<float> d_len(backend, n);
-  Buffer<int32_t> d_samples(backend, n);
+  Buffer<int32_t> d_samples(backend, n), d_bound_samples(backend, n);
   check_edges(backend, worlds, EdgeBatchView{d_a.data(), d_b.data(), d_env.data(), n},
-              EdgeResultView{d_free.data(), d_len.data(), d_samples.data()}, params);
+              EdgeResultView{d_free.data(), d_len.data(), d_samples.data(), d_bound_samples.data()},
+              params);
   EdgeResults r;
   r.free = d_free.to_host();
   r.free_length_m = d_len.to_host();
   r.samples = d_samples.to_host();
+  r.bound_samples = d_bound_samples.to_host();
   return r;
 }
 

@@ -12,6 +12,7 @@
 #include "host/buffer.h"
 #include "kernels/core/vec3.h"
 #include "kernels/esdf/grid.h"
+#include "kernels/trace/cell_bound.h"
 
 namespace aerobatch {
 
@@ -22,6 +23,12 @@ struct EdgeCheckParams {
   // Each trace remembers the last cell it read (EsdfCellMemoField): the same results, bit for bit,
   // with fewer loads. Off only to time the two (bench_plan times both and compares them).
   bool cell_memo = true;
+  // With the worlds' cell bounds (envs/cell_bound.h): march on the 8-bit bounds while their slack
+  // is at least bound_switch_m, the exact field below it. Same guarantee (a bound stride is never
+  // longer than the exact one); verdicts and blocking points may differ from the exact march's
+  // where a sample lands elsewhere (a few in 10^5 random edges disagree, bench/RESULTS.md).
+  CellBoundBatchView bound;
+  float bound_switch_m = 0.2f;
   float clearance_m() const { return robot_radius_m + margin_m; }
 };
 
@@ -34,9 +41,10 @@ struct EdgeBatchView {
 };
 
 struct EdgeResultView {
-  uint8_t* free = nullptr;         // 1 free, 0 blocked
-  float* free_length_m = nullptr;  // see planners/edge_trace.h
-  int32_t* samples = nullptr;      // distance queries
+  uint8_t* free = nullptr;           // 1 free, 0 blocked
+  float* free_length_m = nullptr;    // see planners/edge_trace.h
+  int32_t* samples = nullptr;        // distance queries
+  int32_t* bound_samples = nullptr;  // march steps on the cell bounds (optional)
 };
 
 // Runs on `backend`; every pointer must live in that backend's memory. Throws InputError for a
@@ -48,7 +56,7 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
 struct EdgeResults {
   std::vector<uint8_t> free;
   std::vector<float> free_length_m;
-  std::vector<int32_t> samples;
+  std::vector<int32_t> samples, bound_samples;
 };
 
 // Host convenience: copies the edges to `backend`, checks them, copies the results back.

@@ -38,6 +38,7 @@
 #include "kernels/core/host_device.h"
 #include "kernels/core/sampling.h"
 #include "kernels/core/vec3.h"
+#include "kernels/trace/cell_bound.h"
 #include "kernels/trace/esdf_field.h"
 #include "kernels/trace/sphere_trace.h"
 
@@ -49,7 +50,8 @@ constexpr int32_t kEdgeDefaultMaxSteps = 512;
 struct EdgeCheckResult {
   bool free = false;
   float free_length_m = 0.0f;
-  int32_t samples = 0;  // field evaluations (distance queries)
+  int32_t samples = 0;        // field evaluations (distance queries)
+  int32_t bound_samples = 0;  // march steps on a bounded field's bound
 };
 
 namespace edge_trace_detail {
@@ -64,19 +66,34 @@ AB_HD_INLINE bool after(Vec3 a, Vec3 b) {
   return float_to_bits(a.z) > float_to_bits(b.z);
 }
 
-template <class Field>
+template <class Field, bool kBounded = sphere_trace_detail::HasMarchSample<Field>::value>
 struct SlackField {
   Field field;
   float clearance_m;
   AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
 };
 
+// A bounded field's bound minus the clearance is a bound of the slack (kernels/trace/cell_bound.h)
+template <class Field>
+struct SlackField<Field, true> {
+  Field field;
+  float clearance_m;
+  AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
+  AB_HD_INLINE MarchSample march_sample(Vec3 p, float switch_m) const {
+    MarchSample s = field.march_sample(p, switch_m + clearance_m);
+    s.value_m = s.value_m - clearance_m;
+    return s;
+  }
+};
+
 }  // namespace edge_trace_detail
 
 // Checks the segment a-b against `field` (a distance functor, e.g. EsdfEnvField) at clearance_m.
+// A bounded field (kernels/trace/cell_bound.h) marches on its bound while the bound's slack is at
+// least bound_switch_m (> 0 then).
 template <class Field>
 AB_HD_INLINE EdgeCheckResult check_edge(const Field& field, Vec3 a, Vec3 b, float clearance_m,
-                                        int32_t max_steps) {
+                                        int32_t max_steps, float bound_switch_m = 0.0f) {
   using sampling_detail::sqrt_rn;
   const bool swapped = edge_trace_detail::after(a, b);
   const Vec3 p0 = swapped ? b : a;
@@ -99,8 +116,10 @@ AB_HD_INLINE EdgeCheckResult check_edge(const Field& field, Vec3 a, Vec3 b, floa
   tp.probe_m = 0.0f;  // no refinement: the first sample below the threshold is the blocking point
   tp.max_steps = max_steps;
   tp.refine_steps = 0;
+  tp.bound_switch_m = bound_switch_m;
   const TraceResult tr = sphere_trace(slack, p0, dir, 0.0f, length, tp);
   out.samples = tr.samples;
+  out.bound_samples = tr.bound_samples;
   out.free = tr.status == TraceStatus::kMiss;
   if (out.free) {
     out.free_length_m = length;

@@ -1,7 +1,8 @@
 // Batched edge checks: never "free" where dense sampling of the interpolant (1/64 voxel, double,
 // tests/support/dense_edge_check) finds the clearance violated, over >= 1e5 random, grazing and
-// thin-wall edges; the verdict does not depend on the endpoint order; the batch does not matter;
-// the traces' one-cell memo changes no bit.
+// thin-wall edges, for the exact march and for the march on the 8-bit cell bounds; the verdict
+// does not depend on the endpoint order; the batch does not matter; the traces' one-cell memo
+// changes no bit; the bounded march agrees with the exact one on all but a few in 10^4 edges.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -9,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "envs/cell_bound.h"
 #include "envs/maps/named_maps.h"
 #include "planners/edge_check.h"
 #include "tests/support/backends.h"
@@ -116,16 +118,38 @@ TEST(EdgeCheck, SoundOnForestsIncludingGrazing) {
   for (const auto& h : w.host) grids.push_back(DenseGrid{h.data(), 80, 80, 24, 0.5, {0, 0, 0}});
   const EdgeSet e = forest_edges(80000, 99);
   ASSERT_GE(e.a.size(), 100000u);
-  EdgeCheckParams p;
-  const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
-  const int64_t free = expect_sound(e, r, grids, p.clearance_m());
-  // the set is not trivial: both verdicts occur, also among the grazing edges
-  EXPECT_GT(free, 20000);
-  EXPECT_LT(free, int64_t(e.a.size()) - 10000);
-  int64_t grazing_free = 0;
-  for (size_t i = 80000; i < e.a.size(); ++i) grazing_free += r.free[i];
-  EXPECT_GT(grazing_free, 1000);
-  EXPECT_LT(grazing_free, int64_t(e.a.size()) - 80000 - 1000);
+  const CellBounds bounds(b, view_of(w), 1.0f / 16.0f);
+  EdgeResults exact;
+  for (bool bounded : {false, true}) {
+    SCOPED_TRACE(bounded ? "bounded march" : "exact march");
+    EdgeCheckParams p;
+    if (bounded) p.bound = bounds.view();
+    const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
+    const int64_t free = expect_sound(e, r, grids, p.clearance_m());
+    // the set is not trivial: both verdicts occur, also among the grazing edges
+    EXPECT_GT(free, 20000);
+    EXPECT_LT(free, int64_t(e.a.size()) - 10000);
+    int64_t grazing_free = 0;
+    for (size_t i = 80000; i < e.a.size(); ++i) grazing_free += r.free[i];
+    EXPECT_GT(grazing_free, 1000);
+    EXPECT_LT(grazing_free, int64_t(e.a.size()) - 80000 - 1000);
+    if (!bounded) {
+      exact = r;
+      continue;
+    }
+    // the bound took strides, and fewer field samples were needed; verdicts differ only where a
+    // sample lands elsewhere on a grazing edge
+    int64_t strides = 0, samples = 0, exact_samples = 0, differ = 0;
+    for (size_t i = 0; i < e.a.size(); ++i) {
+      strides += r.bound_samples[i];
+      samples += r.samples[i];
+      exact_samples += exact.samples[i];
+      differ += r.free[i] != exact.free[i];
+    }
+    EXPECT_GT(strides, int64_t(e.a.size()));
+    EXPECT_LT(samples, exact_samples);
+    EXPECT_LE(differ, int64_t(e.a.size() / 1000));
+  }
 }
 
 TEST(EdgeCheck, SoundOnTheWindowsThinWall) {
@@ -145,14 +169,17 @@ TEST(EdgeCheck, SoundOnTheWindowsThinWall) {
     e.b.push_back(make_vec3(float(20 + half), float(y1), float(z1)));
     e.env.push_back(0);
   }
-  for (float margin : {0.0f, 0.13f}) {
-    EdgeCheckParams p;
-    p.margin_m = margin;
-    const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
-    const int64_t free = expect_sound(e, r, grids, p.clearance_m());
-    EXPECT_GT(free, 100);
-    EXPECT_LT(free, 39000);
-  }
+  const CellBounds bounds(b, w.view(), 1.0f / 16.0f);
+  for (bool bounded : {false, true})
+    for (float margin : {0.0f, 0.13f}) {
+      EdgeCheckParams p;
+      p.margin_m = margin;
+      if (bounded) p.bound = bounds.view();
+      const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
+      const int64_t free = expect_sound(e, r, grids, p.clearance_m());
+      EXPECT_GT(free, 100);
+      EXPECT_LT(free, 39000);
+    }
 }
 
 TEST(EdgeCheck, SoundWithMarginAgainstTheVoxelObstacles) {
@@ -168,33 +195,39 @@ TEST(EdgeCheck, SoundWithMarginAgainstTheVoxelObstacles) {
       e.b.push_back(all.b[i]);
       e.env.push_back(0);
     }
-  EdgeCheckParams p;
-  p.margin_m = 0.13f;
-  const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
-  // occupied columns (the forest is full height): distance from a point to a voxel square in xy
-  std::vector<std::array<int, 2>> cols;
-  for (int j = 0; j < 80; ++j)
-    for (int i = 0; i < 80; ++i)
-      if (occ[size_t(j * 80 + i)]) cols.push_back({i, j});
-  int64_t checked = 0;
-  for (size_t k = 0; k < e.a.size(); ++k) {
-    if (!r.free[k]) continue;
-    const std::array<double, 3> a = d3(e.a[k]), bb = d3(e.b[k]);
-    const double len = std::hypot(bb[0] - a[0], bb[1] - a[1], bb[2] - a[2]);
-    const int n = std::max(1, int(std::ceil(len / 0.01)));
-    double worst = 1e9;
-    for (int s = 0; s <= n; ++s) {
-      const double t = double(s) / n, x = a[0] + (bb[0] - a[0]) * t, y = a[1] + (bb[1] - a[1]) * t;
-      for (const auto& c : cols) {
-        const double dx = std::max(0.0, std::fabs(x - c[0] * 0.5) - 0.25);
-        const double dy = std::max(0.0, std::fabs(y - c[1] * 0.5) - 0.25);
-        worst = std::min(worst, std::hypot(dx, dy));
+  const CellBounds bounds(b, w.view(), 1.0f / 16.0f);
+  for (bool bounded : {false, true}) {
+    SCOPED_TRACE(bounded ? "bounded march" : "exact march");
+    EdgeCheckParams p;
+    p.margin_m = 0.13f;
+    if (bounded) p.bound = bounds.view();
+    const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
+    // occupied columns (the forest is full height): distance from a point to a voxel square in xy
+    std::vector<std::array<int, 2>> cols;
+    for (int j = 0; j < 80; ++j)
+      for (int i = 0; i < 80; ++i)
+        if (occ[size_t(j * 80 + i)]) cols.push_back({i, j});
+    int64_t checked = 0;
+    for (size_t k = 0; k < e.a.size(); ++k) {
+      if (!r.free[k]) continue;
+      const std::array<double, 3> a = d3(e.a[k]), bb = d3(e.b[k]);
+      const double len = std::hypot(bb[0] - a[0], bb[1] - a[1], bb[2] - a[2]);
+      const int n = std::max(1, int(std::ceil(len / 0.01)));
+      double worst = 1e9;
+      for (int s = 0; s <= n; ++s) {
+        const double t = double(s) / n, x = a[0] + (bb[0] - a[0]) * t,
+                     y = a[1] + (bb[1] - a[1]) * t;
+        for (const auto& c : cols) {
+          const double dx = std::max(0.0, std::fabs(x - c[0] * 0.5) - 0.25);
+          const double dy = std::max(0.0, std::fabs(y - c[1] * 0.5) - 0.25);
+          worst = std::min(worst, std::hypot(dx, dy));
+        }
       }
+      ASSERT_GE(worst, 0.35 - 0.01) << "edge " << k;  // 0.01 m: the sampling spacing
+      if (++checked >= 1500) break;
     }
-    ASSERT_GE(worst, 0.35 - 0.01) << "edge " << k;  // 0.01 m: the sampling spacing
-    if (++checked >= 1500) break;
+    EXPECT_GT(checked, 200);
   }
-  EXPECT_GT(checked, 200);
 }
 
 TEST(EdgeCheck, DirectionIndependentAndBatchIndependent) {
@@ -227,6 +260,14 @@ TEST(EdgeCheck, DirectionIndependentAndBatchIndependent) {
   // on every backend the same bits, with and without the one-cell memo
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
+  const CellBounds cpu_bounds(b, view_of(w), 1.0f / 16.0f);
+  EdgeCheckParams bounded = p;
+  bounded.bound = cpu_bounds.view();
+  const EdgeResults bfwd = check_edges_host(b, view_of(w), e.a, e.b, e.env, bounded);
+  const EdgeResults brev = check_edges_host(b, view_of(w), e.b, e.a, e.env, bounded);
+  EXPECT_EQ(bfwd.free, brev.free);
+  EXPECT_EQ(bfwd.samples, brev.samples);
+  EXPECT_EQ(bfwd.bound_samples, brev.bound_samples);
   for (Backend other : testing::backends_under_test()) {
     const Worlds wo = forest_batch(other);
     for (const EdgeCheckParams& q : {p, plain}) {
@@ -236,6 +277,16 @@ TEST(EdgeCheck, DirectionIndependentAndBatchIndependent) {
       EXPECT_EQ(o.free_length_m, fwd.free_length_m);
       EXPECT_EQ(o.samples, fwd.samples);
     }
+    if (other == b) continue;
+    const CellBounds other_bounds(other, view_of(wo), 1.0f / 16.0f);
+    EXPECT_EQ(other_bounds.codes().to_host(), cpu_bounds.codes().to_host());
+    EdgeCheckParams q = bounded;
+    q.bound = other_bounds.view();
+    const EdgeResults o = check_edges_host(other, view_of(wo), e.a, e.b, e.env, q);
+    EXPECT_EQ(o.free, bfwd.free);
+    EXPECT_EQ(o.free_length_m, bfwd.free_length_m);
+    EXPECT_EQ(o.samples, bfwd.samples);
+    EXPECT_EQ(o.bound_samples, bfwd.bound_samples);
   }
 }
 
