@@ -15,6 +15,7 @@
 // Prints a table and writes --json.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -26,6 +27,7 @@
 #include <omp.h>
 #include "bench/bench_timing.h"
 #include "bench/field_gather.h"
+#include "envs/cell_bound.h"
 #include "envs/families/params.h"
 #include "envs/maps/named_maps.h"
 #include "envs/world_batch.h"
@@ -75,6 +77,13 @@ struct EdgeBench {
   // are the memo's bit for bit
   bench::Stats no_memo;
   bool no_memo_same = false;
+  // the march on the 8-bit cell bounds (EdgeCheckParams::bound): its time, the field samples and
+  // bound strides it takes, where its verdicts differ from the exact march's, and its results
+  double bounds_build_ms = 0.0;
+  bench::Stats bounded;
+  double bounded_samples_per_edge = 0.0, bounded_strides_per_edge = 0.0;
+  int64_t bounded_verdicts_differ = 0;
+  EdgeResults bounded_results;
 };
 
 EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps) {
@@ -110,6 +119,34 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   out.no_memo_same = dfree.to_host() == out.results.free &&
                      dlen.to_host() == out.results.free_length_m &&
                      dsamples.to_host() == out.results.samples;
+  {
+    const auto t0 = std::chrono::steady_clock::now();
+    const CellBounds bounds(b, batch.view(), 1.0f / 16.0f);
+    out.bounds_build_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    EdgeCheckParams bp = p;
+    bp.bound = bounds.view();
+    Buffer<int32_t> dstrides(b, n);
+    const EdgeResultView rv{dfree.data(), dlen.data(), dsamples.data(), dstrides.data()};
+    out.bounded = bench::time_reps(b, reps, [&] {
+      check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n}, rv, bp);
+    });
+    EdgeResults& br = out.bounded_results;
+    br.free = dfree.to_host();
+    br.free_length_m = dlen.to_host();
+    br.samples = dsamples.to_host();
+    br.bound_samples = dstrides.to_host();
+    double bs = 0.0, bst = 0.0;
+    for (int64_t i = 0; i < n; ++i) {
+      bs += br.samples[size_t(i)];
+      bst += br.bound_samples[size_t(i)];
+      out.bounded_verdicts_differ += br.free[size_t(i)] != out.results.free[size_t(i)];
+    }
+    out.bounded_samples_per_edge = bs / double(n);
+    out.bounded_strides_per_edge = bst / double(n);
+  }
+  // the exact results back in place for the gather's sample counts
+  dsamples = buffer_from_host(b, out.results.samples);
   Buffer<float> dsum(b, n);
   const EdgeBatchView view{da.data(), db.data(), denv.data(), n};
   out.gather_own_counts = bench::time_reps(b, reps, [&] {
@@ -284,6 +321,12 @@ int main(int argc, char** argv) {
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");
     if (!r.no_memo_same) rc = 1;
+    std::printf(
+        "  bounded march: %.3f ms (%.4g edges/s), %.2f field samples and %.2f bound strides an "
+        "edge; verdicts differ from the exact march on %lld edges; bounds built in %.1f ms\n",
+        r.bounded.median_ms, double(n) / (r.bounded.median_ms * 1e-3), r.bounded_samples_per_edge,
+        r.bounded_strides_per_edge, static_cast<long long>(r.bounded_verdicts_differ),
+        r.bounds_build_ms);
     edge_json.push_back({{"backend", name},
                          {"order", order},
                          {"edges", n},
@@ -297,7 +340,12 @@ int main(int argc, char** argv) {
                          {"gather_mean_count", r.mean_count},
                          {"gather_mean_count_median_ms", r.gather_mean_count.median_ms},
                          {"no_memo_median_ms", r.no_memo.median_ms},
-                         {"no_memo_same", r.no_memo_same}});
+                         {"no_memo_same", r.no_memo_same},
+                         {"bounded_median_ms", r.bounded.median_ms},
+                         {"bounded_samples_per_edge", r.bounded_samples_per_edge},
+                         {"bounded_strides_per_edge", r.bounded_strides_per_edge},
+                         {"bounded_verdicts_differ", r.bounded_verdicts_differ},
+                         {"bounds_build_ms", r.bounds_build_ms}});
   };
   for (const std::string order : {"interleaved", "grouped"}) {
     if (edge_order != "both" && edge_order != order) continue;
@@ -319,6 +367,15 @@ int main(int argc, char** argv) {
                 static_cast<long long>(cpu_edges), order.c_str(), same ? "yes" : "NO");
     out["edges_gpu_equals_cpu_" + order] = same;
     if (!same) rc = 1;
+    bool bounded_same = true;
+    const EdgeResults &gb = g.bounded_results, &cb = cpu.bounded_results;
+    for (size_t i = 0; i < cpu_set.a.size() && bounded_same; ++i)
+      bounded_same = gb.free[i] == cb.free[i] && gb.free_length_m[i] == cb.free_length_m[i] &&
+                     gb.samples[i] == cb.samples[i] && gb.bound_samples[i] == cb.bound_samples[i];
+    std::printf("bounded march gpu == cpu bitwise on the first %lld %s edges: %s\n",
+                static_cast<long long>(cpu_edges), order.c_str(), bounded_same ? "yes" : "NO");
+    out["bounded_edges_gpu_equals_cpu_" + order] = bounded_same;
+    if (!bounded_same) rc = 1;
   }
   out["edge_checks"] = edge_json;
 
