@@ -155,7 +155,7 @@ int main(int argc, char** argv) {
   std::string family = "forest", json_path = "bench_render.json";
   std::vector<std::string> params;
   float bound_quantum = 1.0f / 16.0f;
-  std::vector<float> bound_switches = {0.25f, 1.0f};
+  std::vector<float> bound_switches = {0.25f, 1.0f};  // the default, and a wider exact band
   bool bounded = true;
   app.add_option("--count", count, "W1 envs on the GPU (default 4096)");
   app.add_option("--cpu-count", cpu_count, "W1 envs for the CPU baseline (default 32)");

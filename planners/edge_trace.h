@@ -79,9 +79,12 @@ struct SlackField<Field, true> {
   Field field;
   float clearance_m;
   AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
-  AB_HD_INLINE MarchSample march_sample(Vec3 p, float switch_m) const {
-    MarchSample s = field.march_sample(p, switch_m + clearance_m);
+  AB_HD_INLINE MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const {
+    MarchSample s = field.march_sample(p, inv_dir, switch_m + clearance_m);
     s.value_m = s.value_m - clearance_m;
+    // the cell's bound as a bound of the slack: none where it is below the clearance
+    s.bound_m = s.bound_m - clearance_m;
+    if (!(s.bound_m > 0.0f)) s.bound_m = 0.0f, s.reach_m = 0.0f;
     return s;
   }
 };

@@ -276,6 +276,45 @@ TEST(RenderTrace, CellBoundsNeverExceedTheInterpolantInTheirCell) {
   EXPECT_THROW(CellBounds(Backend::kCpu, random_world(0.1, 3).view(), 1.5f), InputError);
 }
 
+// The stride a bound makes first runs to the cell's exit: never past it (in double), and not
+// much short of it.
+TEST(RenderTrace, CellExitNeverOvershootsTheCell) {
+  const RandomWorld w = random_world(0.05, 11);
+  const EsdfBatchView v = w.view();
+  const CellBounds bounds(Backend::kCpu, v, 1.0f / 16.0f);
+  const EsdfBoundedField<> f(esdf_env_field(v, 0), bounds.view().env(0, v.shape),
+                             bounds.quantum_m());
+  const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> ux(lo.x, hi.x), uy(lo.y, hi.y), uz(lo.z, hi.z),
+      un(-1.0f, 1.0f);
+  const double res = v.resolution_m;
+  for (int i = 0; i < 200000; ++i) {
+    const Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
+    Vec3 d = make_vec3(un(rng), un(rng), i % 7 == 0 ? 0.0f : un(rng));  // some with dz = 0
+    if (!(norm(d) > 0.1f)) continue;
+    d = d * (1.0f / norm(d));
+    const EsdfCell k = f.exact.field.cell(p);
+    const float e = f.cell_exit_m(k, make_vec3(1.0f / d.x, 1.0f / d.y, 1.0f / d.z));
+    ASSERT_GE(e, 0.0f);
+    // the cell's box in metres, from its base corner's index
+    const int64_t base = k.c000 - v.env(0);
+    const int64_t ci = base % v.shape.nx, cj = (base / v.shape.nx) % v.shape.ny,
+                  ck = base / (int64_t(v.shape.nx) * v.shape.ny);
+    const double box_lo[3] = {v.origin_m.x + ci * res, v.origin_m.y + cj * res,
+                              v.origin_m.z + ck * res};
+    const double pd[3] = {p.x, p.y, p.z}, dd[3] = {d.x, d.y, d.z};
+    double exit = 1e30;
+    for (int a = 0; a < 3; ++a) {
+      if (dd[a] > 0) exit = std::min(exit, (box_lo[a] + res - pd[a]) / dd[a]);
+      if (dd[a] < 0) exit = std::min(exit, (box_lo[a] - pd[a]) / dd[a]);
+    }
+    exit = std::max(exit, 0.0);
+    ASSERT_LE(double(e), exit + 1e-6) << "past the cell's exit, point " << i;
+    ASSERT_GE(double(e), exit * 0.9999 - 1e-6) << "well short of the exit, point " << i;
+  }
+}
+
 TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
   const float kDeep = 1e-5f;
   int64_t rays = 0, hits = 0, exact = 0, threshold_hits = 0, max_steps = 0, bound_steps = 0;

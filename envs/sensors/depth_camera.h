@@ -54,8 +54,10 @@ struct DepthRenderConfig {
   // interpolant is at most 1), instead of field / sqrt(3) for every ray
   bool per_ray_lipschitz = true;
   // with cell bounds (render_depth's `bound`): stride on the bound while it reads at least this,
-  // the exact field below it (kernels/trace/cell_bound.h)
-  float bound_switch_voxels = 1.0f;
+  // the exact field below it (kernels/trace/cell_bound.h). A cell whose corners are all free
+  // reads at least 0.5 voxel (the half-voxel correction) less a quantum, so 1/4 voxel marches on
+  // the bounds everywhere but in the cells that touch an obstacle.
+  float bound_switch_voxels = 0.25f;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.

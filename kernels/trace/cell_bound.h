@@ -9,9 +9,11 @@
 // bound / L instead of value / L is then as sound as the exact one: the interpolant is at least
 // the bound at p, and it cannot fall faster than L along the ray.
 //
-// The bound is coarser than the value (the lowest corner, and a quantum), so its strides are
-// shorter; it is used while it reads at least `switch_m` (far from surfaces), and the exact field
-// takes over near them, where the hit, its probes and its refinement are the exact march's.
+// The bound holds on the whole cell, so a stride from a point in it can first go to where the ray
+// leaves the cell and then bound / L further: the interpolant is at least the bound at that exit
+// point. The bound is coarser than the value (the lowest corner, and a quantum); it is used while
+// it reads at least `switch_m` (far from surfaces), and the exact field takes over near them, where
+// the hit, its probes and its refinement are the exact march's.
 #pragma once
 
 #include <cfloat>
@@ -72,6 +74,9 @@ AB_HD_INLINE uint8_t cell_bound_code_at(const float* env_field, GridShape s, int
 struct MarchSample {
   float value_m = 0.0f;
   bool exact = true;
+  // the cell's bound (value_m itself when !exact) and how far along the ray the cell, where it
+  // holds, goes on; 0 and 0 where the bound claims nothing
+  float bound_m = 0.0f, reach_m = 0.0f;
 };
 
 struct PlainByteLoad {
@@ -92,17 +97,38 @@ struct EsdfBoundedField {
                                 float quantum)
       : exact(field), code(env_code), quantum_m(quantum) {}
   AB_HD_INLINE float operator()(Vec3 p) const { return exact(p); }
-  AB_HD_INLINE MarchSample march_sample(Vec3 p, float switch_m) const {
+  // inv_dir: 1 / the ray's direction, per axis (inf for a zero component)
+  AB_HD_INLINE MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const {
     const EsdfCell k = exact.field.cell(p);
     const ByteLoad load;
     MarchSample s;
-    s.value_m = float(load(code + (k.c000 - exact.field.distance_m))) * quantum_m;
-    if (s.value_m >= switch_m) {
+    const uint8_t c = load(code + (k.c000 - exact.field.distance_m));
+    s.bound_m = float(c) * quantum_m;
+    if (c > 0) s.reach_m = cell_exit_m(k, inv_dir);
+    if (s.bound_m >= switch_m) {
       s.exact = false;
+      s.value_m = s.bound_m;
       return s;
     }
     s.value_m = exact.at(k);
     return s;
+  }
+
+  // Distance along the ray from the located point to where it leaves the cell, rounded down by
+  // 2^-16 of itself (more than the few ulps its float evaluation can be off). An axis the grid
+  // has one voxel along (offset 0) never ends the cell: the field is constant along it.
+  AB_HD_INLINE float cell_exit_m(const EsdfCell& k, Vec3 inv_dir) const {
+    const float res = exact.field.resolution_m;
+    const auto axis = [res](float w, int64_t offset, float inv) {
+      if (offset == 0) return INFINITY;
+      const float gap = inv > 0.0f ? 1.0f - w : w;  // in voxels, >= 0
+      return gap > 0.0f ? gap * res * fabsf(inv) : 0.0f;
+    };
+    const float ex = axis(k.wx, k.dx, inv_dir.x), ey = axis(k.wy, k.dy, inv_dir.y);
+    const float ez = axis(k.wz, k.dz, inv_dir.z);
+    float e = ex < ey ? ex : ey;
+    e = e < ez ? e : ez;
+    return e * 0.99998474121093750f;  // 1 - 2^-16
   }
 };
 

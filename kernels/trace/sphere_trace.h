@@ -32,10 +32,11 @@
 // `samples` counts every field evaluation (march, probes and bisection), for cost accounting: at
 // most max_steps + 3 + refine_steps.
 //
-// Bounded fields (kernels/trace/cell_bound.h: a field with march_sample(p, switch_m)) march on a
-// cheap lower bound of the field while it reads at least bound_switch_m, striding by bound / L,
-// which is never longer than value / L and so just as sound; below the switch the step is the
-// exact one above, so hits, probes and refinement are unchanged. Those steps count in
+// Bounded fields (kernels/trace/cell_bound.h: a field with march_sample(p, inv_dir, switch_m))
+// march on a cheap lower bound of the field while it reads at least bound_switch_m. A bound b
+// that holds on a region the ray stays in for reach_m makes the stride reach_m + b / L: positive
+// up to the region's exit, and from there on by the Lipschitz argument. Below the switch the step
+// is the exact one above, so hits, probes and refinement are unchanged. Those steps count in
 // `bound_samples`, not `samples`, and toward max_steps like any other march step.
 #pragma once
 
@@ -86,28 +87,33 @@ namespace sphere_trace_detail {
 template <class Field, class = void>
 struct HasMarchSample : std::false_type {};
 template <class Field>
-struct HasMarchSample<Field,
-                      decltype(void(std::declval<const Field&>().march_sample(Vec3{}, 0.0f)))>
-    : std::true_type {};
+struct HasMarchSample<Field, decltype(void(std::declval<const Field&>().march_sample(
+                                 Vec3{}, Vec3{}, 0.0f)))> : std::true_type {};
 }  // namespace sphere_trace_detail
 
 AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + dir * t; }
 
 // Traces origin + t * dir for t in [t_begin, t_end]; dir should be unit length (the stride
 // assumes the field's Lipschitz bound per metre of t). Field: `float operator()(Vec3) const`, and
-// optionally `MarchSample march_sample(Vec3, float switch_m) const` (then bound_switch_m > 0).
+// optionally `MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const` (then
+// bound_switch_m > 0).
 template <class Field>
 AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
                                       float t_end, const SphereTraceParams& p) {
   TraceResult r;
   float t = t_begin;
+  constexpr bool kBounded = sphere_trace_detail::HasMarchSample<Field>::value;
+  Vec3 inv_dir;
+  if constexpr (kBounded) inv_dir = make_vec3(1.0f / dir.x, 1.0f / dir.y, 1.0f / dir.z);
   for (int32_t step = 0; step < p.max_steps; ++step) {
-    float d;
+    float d, bound = 0.0f, reach = 0.0f;
     bool exact = true;
-    if constexpr (sphere_trace_detail::HasMarchSample<Field>::value) {
-      const auto s = field.march_sample(ray_point(origin, dir, t), p.bound_switch_m);
+    if constexpr (kBounded) {
+      const auto s = field.march_sample(ray_point(origin, dir, t), inv_dir, p.bound_switch_m);
       d = s.value_m;
       exact = s.exact;
+      bound = s.bound_m;
+      reach = s.reach_m;
     } else {
       d = field(ray_point(origin, dir, t));
     }
@@ -162,7 +168,13 @@ AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir,
       r.t_m = t_lo + (t_hi - t_lo) * (d_lo / (d_lo - d_hi));
       return r;
     }
-    const float t_next = t + d * p.inv_lipschitz;
+    float stride = d * p.inv_lipschitz;
+    if constexpr (kBounded) {
+      // the cell's bound carries to its exit: the longer of the two sound strides
+      const float via_cell = reach + bound * p.inv_lipschitz;
+      stride = exact ? (via_cell > stride ? via_cell : stride) : via_cell;
+    }
+    const float t_next = t + stride;
     if (t_next > t_end) {
       r.t_m = t_end;
       r.status = TraceStatus::kMiss;
