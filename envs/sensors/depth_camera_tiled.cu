@@ -59,35 +59,59 @@ struct BoundedFieldOf {
   }
 };
 
+// FieldOf: ExactFieldOf or BoundedFieldOf, one kernel each (the bounded march's extra state would
+// otherwise set the registers of both).
+template <class FieldOf>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
-    depth_tiled_kernel(EsdfBatchView field, Vec3 box_lo_m, Vec3 box_hi_m,
+    depth_tiled_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
                        int32_t tiles_x, int32_t tiles_per_image, int64_t n_tiles) {
   const int64_t stride = int64_t(gridDim.x) * kWarpsPerBlock;
   for (int64_t tile = int64_t(blockIdx.x) * kWarpsPerBlock + threadIdx.y; tile < n_tiles;
        tile += stride) {
     const int64_t image = tile / tiles_per_image;
-    const int32_t t = int32_t(tile - image * tiles_per_image);
-    if (params.bound.code)
-      render_tile(BoundedFieldOf{field, params.bound}, box_lo_m, box_hi_m, poses, params, out,
-                  tiles_x, image, t);
-    else
-      render_tile(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, tiles_x, image, t);
+    render_tile(field_of, box_lo_m, box_hi_m, poses, params, out, tiles_x, image,
+                int32_t(tile - image * tiles_per_image));
   }
 }
 
 // One env's rays in one SM's L1 instead of spread over a few dozen SMs (a 64 x 48 image is one
 // chunk); launched with the L1 carveout at its largest: the kernel uses no shared memory.
+template <class FieldOf>
 __global__ void __launch_bounds__(32 * kChunkWarps)
-    depth_chunk_kernel(EsdfBatchView field, Vec3 box_lo_m, Vec3 box_hi_m,
+    depth_chunk_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
                        TileGrid g) {
-  if (params.bound.code)
-    render_chunks(BoundedFieldOf{field, params.bound}, box_lo_m, box_hi_m, poses, params, out,
-                  g.tiles_x, g.tiles_per_image, g.chunks_per_image, g.n_chunks);
-  else
-    render_chunks(ExactFieldOf{field}, box_lo_m, box_hi_m, poses, params, out, g.tiles_x,
-                  g.tiles_per_image, g.chunks_per_image, g.n_chunks);
+  render_chunks(field_of, box_lo_m, box_hi_m, poses, params, out, g.tiles_x, g.tiles_per_image,
+                g.chunks_per_image, g.n_chunks);
+}
+
+template <class FieldOf>
+void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* poses_world_body,
+            const DepthRenderParams& params, const DepthOutputs& out, bool chunked) {
+  const TileGrid g = tile_grid(params, field.n_envs);
+  if (g.n_tiles <= 0) return;
+  // enough blocks to fill the device a few times over; the loops stride over the rest
+  const int64_t limit = int64_t(detail::cuda_grid_size_limit()) * 2;
+  if (chunked) {
+    static const bool carveout_set = [] {
+      AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(depth_chunk_kernel<FieldOf>,
+                                                cudaFuncAttributePreferredSharedMemoryCarveout, 0));
+      return true;
+    }();
+    (void)carveout_set;
+    const int blocks = int(g.n_chunks < limit ? g.n_chunks : limit);
+    depth_chunk_kernel<<<blocks, dim3(32, kChunkWarps)>>>(field_of, grid_centres_low_m(field),
+                                                          grid_centres_high_m(field),
+                                                          poses_world_body, params, out, g);
+  } else {
+    const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
+    const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
+    depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(
+        field_of, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params,
+        out, g.tiles_x, g.tiles_per_image, g.n_tiles);
+  }
+  AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 
 }  // namespace
@@ -97,29 +121,10 @@ namespace detail {
 void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
                              const DepthRenderParams& params, const DepthOutputs& out,
                              bool chunked) {
-  const TileGrid g = tile_grid(params, field.n_envs);
-  if (g.n_tiles <= 0) return;
-  // enough blocks to fill the device a few times over; the loops stride over the rest
-  const int64_t limit = int64_t(cuda_grid_size_limit()) * 2;
-  if (chunked) {
-    static const bool carveout_set = [] {
-      AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(depth_chunk_kernel,
-                                                cudaFuncAttributePreferredSharedMemoryCarveout, 0));
-      return true;
-    }();
-    (void)carveout_set;
-    const int blocks = int(g.n_chunks < limit ? g.n_chunks : limit);
-    depth_chunk_kernel<<<blocks, dim3(32, kChunkWarps)>>>(field, grid_centres_low_m(field),
-                                                          grid_centres_high_m(field),
-                                                          poses_world_body, params, out, g);
-  } else {
-    const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
-    const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
-    depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(
-        field, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params, out,
-        g.tiles_x, g.tiles_per_image, g.n_tiles);
-  }
-  AEROBATCH_CUDA_CHECK_LAUNCH();
+  if (params.bound.code)
+    launch(BoundedFieldOf{field, params.bound}, field, poses_world_body, params, out, chunked);
+  else
+    launch(ExactFieldOf{field}, field, poses_world_body, params, out, chunked);
 }
 
 }  // namespace detail
