@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -155,7 +156,9 @@ int main(int argc, char** argv) {
   std::string family = "forest", json_path = "bench_render.json";
   std::vector<std::string> params;
   float bound_quantum = 1.0f / 16.0f;
-  std::vector<float> bound_switches = {0.25f, 1.0f};  // the default, and a wider exact band
+  // bounded forms, SWITCH[:solve] in voxels: the default (cells that touch an obstacle solved),
+  // the same marched through those cells, and a wider band of exact samples
+  std::vector<std::string> bounded_forms = {"0.25:solve", "0.25", "1"};
   bool bounded = true;
   app.add_option("--count", count, "W1 envs on the GPU (default 4096)");
   app.add_option("--cpu-count", cpu_count, "W1 envs for the CPU baseline (default 32)");
@@ -172,9 +175,9 @@ int main(int argc, char** argv) {
   app.add_option("--param", params, "family parameters NAME=VALUE");
   app.add_option("--bound-quantum", bound_quantum,
                  "bounded march: code quantum, voxels (default 1/16)");
-  app.add_option("--bound-switch", bound_switches,
-                 "bounded march: exact samples below this bound, voxels; one row each "
-                 "(default 0.25 1)");
+  app.add_option("--bounded-forms", bounded_forms,
+                 "bounded march rows, SWITCH[:solve] (switch in voxels; solve: solve for the "
+                 "crossing in cells that touch an obstacle); default 0.25:solve 0.25 1");
   app.add_flag("!--no-bounded", bounded, "skip the bounded march rows");
   app.add_option("--json", json_path, "JSON output (default bench_render.json)");
   CLI11_PARSE(app, argc, argv);
@@ -245,15 +248,35 @@ int main(int argc, char** argv) {
     std::vector<uint8_t> status;
     std::vector<uint16_t> samples, bound_samples;
   };
-  const auto run_bounded = [&](Frames& f, DepthRenderConfig c, float switch_voxels,
-                               DepthKernel kernel, std::string name, const std::string& wl_name,
+  struct BoundedForm {
+    float switch_voxels;
+    bool solve;
+  };
+  std::vector<BoundedForm> forms;
+  for (const std::string& text : bounded_forms) {
+    const size_t colon = text.find(':');
+    const std::string rest = colon == std::string::npos ? "" : text.substr(colon + 1);
+    char* end = nullptr;
+    const float sw = std::strtof(text.c_str(), &end);
+    if (end != text.c_str() + (colon == std::string::npos ? text.size() : colon) || !(sw > 0.0f) ||
+        (!rest.empty() && rest != "solve")) {
+      std::fprintf(stderr, "error: --bounded-forms: got %s; allowed: SWITCH or SWITCH:solve\n",
+                   text.c_str());
+      return 2;
+    }
+    forms.push_back({sw, rest == "solve"});
+  }
+  const auto run_bounded = [&](Frames& f, DepthRenderConfig c, BoundedForm form, DepthKernel kernel,
+                               std::string name, const std::string& wl_name,
                                const std::vector<float>& exact_depth,
                                const std::vector<uint8_t>& exact_status, int n_reps,
                                double frames) {
     const Backend b = f.batch.backend();
-    c.bound_switch_voxels = switch_voxels;
-    char tag[32];
-    std::snprintf(tag, sizeof tag, "switch %g", double(switch_voxels));
+    c.bound_switch_voxels = form.switch_voxels;
+    c.solve_surface_cells = form.solve;
+    char tag[48];
+    std::snprintf(tag, sizeof tag, "switch %g%s", double(form.switch_voxels),
+                  form.solve ? " solved" : "");
     name += std::string(" ") + tag;
     const auto t0 = std::chrono::steady_clock::now();
     const CellBounds bounds(b, f.batch.view(), bound_quantum);
@@ -371,9 +394,9 @@ int main(int argc, char** argv) {
           double(f.rays), double(wl.gpu_envs), rs);
       f.render(c, DepthKernel::kPortable, true);
       check_same_as_tiled("tiled_equals_portable", "tiled == portable");
-      for (float sw : bounded ? bound_switches : std::vector<float>{})
+      for (const BoundedForm& form : bounded ? forms : std::vector<BoundedForm>{})
         gpu_bounded.push_back(
-            run_bounded(f, c, sw, DepthKernel::kTiled,
+            run_bounded(f, c, form, DepthKernel::kTiled,
                         wl.name + " gpu tiled bounded " + std::to_string(wl.gpu_envs) + "x" + size,
                         wl.name, gpu_depth, gpu_status, reps, double(wl.gpu_envs)));
     }
@@ -399,9 +422,9 @@ int main(int argc, char** argv) {
                     static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
         if (!same) rc = 1;
       }
-      for (size_t k = 0; bounded && k < bound_switches.size(); ++k) {
+      for (size_t k = 0; bounded && k < forms.size(); ++k) {
         const Bounded cb =
-            run_bounded(f, c, bound_switches[k], DepthKernel::kPortable,
+            run_bounded(f, c, forms[k], DepthKernel::kPortable,
                         wl.name + " cpu bounded " + std::to_string(wl.cpu_envs) + "x" + size,
                         wl.name, cpu_depth, cpu_status, cpu_reps, double(wl.cpu_envs));
         if (k < gpu_bounded.size()) {
@@ -412,8 +435,8 @@ int main(int argc, char** argv) {
                             same_prefix(cb.samples, g.samples, n) &&
                             same_prefix(cb.bound_samples, g.bound_samples, n);
           out[wl.name]["bounded_gpu_equals_cpu"].push_back(same);
-          std::printf("%s bounded (switch %g) gpu == cpu bitwise on the first %lld envs: %s\n",
-                      wl.name.c_str(), double(bound_switches[k]),
+          std::printf("%s bounded (%s) gpu == cpu bitwise on the first %lld envs: %s\n",
+                      wl.name.c_str(), bounded_forms[k].c_str(),
                       static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
           if (!same) rc = 1;
         }

@@ -130,9 +130,13 @@ struct Rendered {
 
 // The two marches every guarantee is checked for: on the exact field all the way, and on the 8-bit
 // cell bounds far from surfaces (envs/cell_bound.h).
-enum class March { kExact, kBounded };
-constexpr March kMarches[] = {March::kExact, March::kBounded};
-const char* march_name(March m) { return m == March::kExact ? "exact march" : "bounded march"; }
+// kBoundedSolve: the bounded march solving for the crossing in the cells that touch an obstacle.
+enum class March { kExact, kBounded, kBoundedSolve };
+constexpr March kMarches[] = {March::kExact, March::kBounded, March::kBoundedSolve};
+const char* march_name(March m) {
+  return m == March::kExact ? "exact march"
+                            : (m == March::kBounded ? "bounded march" : "bounded march, solved");
+}
 
 Rendered render_on(Backend b, const std::vector<float>& field, int64_t n_envs, GridShape shape,
                    float res, Vec3 origin, const std::vector<float>& poses,
@@ -156,8 +160,10 @@ Rendered render_on(Backend b, const std::vector<float>& field, int64_t n_envs, G
   v.resolution_m = res;
   v.origin_m = origin;
   std::unique_ptr<CellBounds> bounds;
-  if (march == March::kBounded) bounds = std::make_unique<CellBounds>(b, v, 1.0f / 16.0f);
-  render_depth(b, v, d_poses.data(), config, first_env, frame,
+  if (march != March::kExact) bounds = std::make_unique<CellBounds>(b, v, 1.0f / 16.0f);
+  DepthRenderConfig c = config;
+  c.solve_surface_cells = march == March::kBoundedSolve;
+  render_depth(b, v, d_poses.data(), c, first_env, frame,
                DepthOutputs{depth.data(), status.data(), samples.data(), bound_samples.data()},
                kernel, bounds ? bounds->view() : CellBoundBatchView{});
   return {depth.to_host(), status.to_host(), samples.to_host(), bound_samples.to_host()};

@@ -267,14 +267,14 @@ TEST_F(RenderCli, SeveralCamerasFirstSlicesAndExplicitPosesAgree) {
             0);
   const std::vector<float> f_bounded = floats(read_out(out("bounded.npy")));
   ASSERT_EQ(f_bounded.size(), f1.size());
-  // (a hit on the crossing moves within its last bracket; a threshold hit, grazing a surface,
-  // within the probes' reach)
+  // (a hit on the crossing moves within its last bracket; an exact march's threshold hit,
+  // grazing a surface without crossing it, is passed by the bounded march's solve, which may then
+  // hit a surface farther on: tests/test_render.cpp holds both marches to the interpolant)
   int64_t both = 0, close = 0;
   for (size_t i = 0; i < f1.size(); ++i) {
     if (f1[i] == 0.0f || f_bounded[i] == 0.0f) continue;  // a no-return status may differ
     ++both;
     close += std::fabs(f_bounded[i] - f1[i]) < 1e-4f;
-    EXPECT_NEAR(f_bounded[i], f1[i], 0.05) << i;
   }
   EXPECT_GT(both, int64_t(f1.size() / 2));
   EXPECT_GE(close, both * 95 / 100);

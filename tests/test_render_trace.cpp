@@ -6,7 +6,10 @@
 //  * clip_ray_to_box against a double-precision slab reference;
 //  * the 8-bit cell bounds never exceed the interpolant (trilinear.h's, not the renderer's) at any
 //    point of their cell, and are tight to two quanta;
-//  * sphere_trace on real (random-occupancy) ESDFs, exact and bounded, never passes the
+//  * the crossing solved inside a cell (kernels/trace/cell_crossing.h) against a dense double
+//    march of the trilinear blend;
+//  * sphere_trace on real (random-occupancy) ESDFs, exact, bounded and bounded with the cells
+//    that touch an obstacle solved, never passes the
 //    interpolant's first zero crossing (a dense double-precision march of an independent
 //    interpolant is the reference), finds it to within the refinement's bracket, reports a start
 //    inside an obstacle, and stops within its step budget;
@@ -29,6 +32,7 @@
 #include "kernels/render/pinhole.h"
 #include "kernels/render/rigid_transform.h"
 #include "kernels/trace/cell_bound.h"
+#include "kernels/trace/cell_crossing.h"
 #include "kernels/trace/esdf_field.h"
 #include "kernels/trace/ray_box.h"
 #include "kernels/trace/sphere_trace.h"
@@ -276,6 +280,68 @@ TEST(RenderTrace, CellBoundsNeverExceedTheInterpolantInTheirCell) {
   EXPECT_THROW(CellBounds(Backend::kCpu, random_world(0.1, 3).view(), 1.5f), InputError);
 }
 
+// The crossing solved inside one cell against a dense double march of the trilinear blend (the
+// definition, not the cubic's coefficients): found exactly when the blend falls to <= 0 on the
+// segment, away from tangency, and then at its first crossing.
+TEST(RenderTrace, CellCrossingIsTheBlendsFirstZeroCrossing) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f), corner(-1.0f, 1.0f), dirs(-1.0f, 1.0f);
+  int64_t found = 0, checked = 0, tangent = 0;
+  for (int i = 0; i < 100000; ++i) {
+    float c[8];
+    for (float& x : c) x = corner(rng);
+    // start on a face or inside, heading anywhere; the segment runs to the cell's exit
+    const double u0 = u(rng), v0 = u(rng), w0 = u(rng);
+    double d[3] = {dirs(rng), dirs(rng), dirs(rng)};
+    const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (n < 0.1) continue;
+    for (double& x : d) x /= n;
+    const double p0[3] = {u0, v0, w0};
+    double h = 1e30;
+    for (int a = 0; a < 3; ++a) {
+      if (d[a] > 0) h = std::min(h, (1.0 - p0[a]) / d[a]);
+      if (d[a] < 0) h = std::min(h, -p0[a] / d[a]);
+    }
+    const auto blend = [&](double s) {
+      const double x = u0 + d[0] * s, y = v0 + d[1] * s, z = w0 + d[2] * s;
+      const double c00 = c[0] + (c[1] - c[0]) * x, c10 = c[2] + (c[3] - c[2]) * x;
+      const double c01 = c[4] + (c[5] - c[4]) * x, c11 = c[6] + (c[7] - c[6]) * x;
+      const double c0 = c00 + (c10 - c00) * y, c1 = c01 + (c11 - c01) * y;
+      return c0 + (c1 - c0) * z;
+    };
+    if (!(blend(0.0) > 1e-5)) continue;  // starts on or inside the surface: not this check
+    // the dense reference: the first s with blend <= 0, bisected; the smallest value on the way
+    const int steps = 4000;
+    double ref = -1.0, min_value = 1e30;
+    for (int k = 1; k <= steps && ref < 0.0; ++k) {
+      const double s = h * k / steps, v = blend(s);
+      min_value = std::min(min_value, v);
+      if (v <= 0.0) {
+        double a = h * (k - 1) / steps, b = s;
+        for (int it = 0; it < 60; ++it) (blend(0.5 * (a + b)) > 0.0 ? a : b) = 0.5 * (a + b);
+        ref = b;
+      }
+    }
+    const CellCrossing x = first_crossing_in_cell(c, float(u0), float(v0), float(w0), float(d[0]),
+                                                  float(d[1]), float(d[2]), float(h));
+    if (std::fabs(min_value) < 1e-4) {  // grazing: either answer is within rounding
+      ++tangent;
+      continue;
+    }
+    ++checked;
+    ASSERT_EQ(x.found, ref >= 0.0) << "case " << i << ", min " << min_value;
+    if (x.found) {
+      ++found;
+      ASSERT_NEAR(x.s, ref, 2e-5 + h / steps) << "case " << i;
+    }
+  }
+  std::printf("cells %lld (%lld with a crossing), %lld grazing skipped\n",
+              static_cast<long long>(checked), static_cast<long long>(found),
+              static_cast<long long>(tangent));
+  EXPECT_GT(found, 1000);
+  EXPECT_GT(checked - found, 1000);
+}
+
 // The stride a bound makes first runs to the cell's exit: never past it (in double), and not
 // much short of it.
 TEST(RenderTrace, CellExitNeverOvershootsTheCell) {
@@ -318,7 +384,7 @@ TEST(RenderTrace, CellExitNeverOvershootsTheCell) {
 TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
   const float kDeep = 1e-5f;
   int64_t rays = 0, hits = 0, exact = 0, threshold_hits = 0, max_steps = 0, bound_steps = 0;
-  for (bool bounded : {false, true})
+  for (int mode : {0, 1, 2})  // exact; bounded; bounded, solving in cells that touch an obstacle
     for (bool per_ray : {false, true})
       for (double density : {0.01, 0.05, 0.2}) {
         const RandomWorld w = random_world(density, uint32_t(100 * density) + 1);
@@ -326,6 +392,8 @@ TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
         const testing::GridFrame g = w.frame();
         SphereTraceParams p = trace_params(w.resolution_m);
         p.bound_switch_m = 0.25f * w.resolution_m;
+        p.solve_surface_cells = mode == 2;
+        const bool bounded = mode > 0;
         const CellBounds bounds(Backend::kCpu, v, 1.0f / 16.0f);
         const double tol = p.probe_m / 64.0 + 2e-5;  // the last bracket, plus float evaluation
         const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
@@ -380,11 +448,16 @@ TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
             if (ref.t_zero >= 0.0 && std::fabs(r.t_m - ref.t_zero) <= tol) {
               ++exact;
             } else {
-              // a threshold hit: short of the crossing, the interpolant within the threshold there
+              // a threshold hit: short of the crossing, the interpolant within the threshold
+              // there. The solved march has none: its hits off the reference's crossing are
+              // touches of the surface the reference's h / 16 steps stepped over, and read zero
               const double at_hit =
                   testing::trilinear_reference(field, g, to_d(o) + to_d(d) * r.t_m);
               EXPECT_LT(at_hit, p.hit_threshold_m + 1e-5) << "ray " << i;
               EXPECT_GT(at_hit, -1e-5) << "ray " << i;
+              if (mode == 2) {
+                EXPECT_LT(std::fabs(at_hit), 2e-5) << "a solved hit off the surface, ray " << i;
+              }
               ++threshold_hits;
             }
           }

@@ -58,6 +58,11 @@ struct DepthRenderConfig {
   // reads at least 0.5 voxel (the half-voxel correction) less a quantum, so 1/4 voxel marches on
   // the bounds everywhere but in the cells that touch an obstacle.
   float bound_switch_voxels = 0.25f;
+  // with cell bounds: in the cells that touch an obstacle, solve for the ray's first crossing
+  // from the cell's corners (kernels/trace/cell_crossing.h) instead of the exact march's
+  // threshold, probes and bisections. A hit is then always on the interpolant's zero set; a ray
+  // that only comes within the threshold of a surface (the exact march's "threshold hit") passes.
+  bool solve_surface_cells = true;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.

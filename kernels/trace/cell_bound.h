@@ -22,6 +22,7 @@
 
 #include "kernels/core/host_device.h"
 #include "kernels/esdf/grid.h"
+#include "kernels/trace/cell_crossing.h"
 #include "kernels/trace/esdf_field.h"
 
 namespace aerobatch {
@@ -77,6 +78,10 @@ struct MarchSample {
   // the cell's bound (value_m itself when !exact) and how far along the ray the cell, where it
   // holds, goes on; 0 and 0 where the bound claims nothing
   float bound_m = 0.0f, reach_m = 0.0f;
+  // march_solve in a cell that touches an obstacle: the cell's crossing was solved for
+  // (kernels/trace/cell_crossing.h); t_m is the crossing, or past the cell where it has none
+  bool solved = false, crossing = false;
+  float t_m = 0.0f;
 };
 
 struct PlainByteLoad {
@@ -114,10 +119,52 @@ struct EsdfBoundedField {
     return s;
   }
 
+  // march_sample, except in a cell that touches an obstacle (code 0): there the ray's first
+  // crossing inside the cell is solved for from its corners, on [t, min(cell exit, t_end)]. Where
+  // there is none the march goes on from just past the cell, so that it never locates the same
+  // cell again; a crossing in that sliver (2^-20 voxel plus a few ulps of t) is at the float
+  // positions' own precision.
+  AB_HD_INLINE MarchSample march_solve(Vec3 p, Vec3 dir, Vec3 inv_dir, float t, float t_end,
+                                       float switch_m) const {
+    const EsdfCell k = exact.field.cell(p);
+    const ByteLoad load;
+    const uint8_t c = load(code + (k.c000 - exact.field.distance_m));
+    MarchSample s;
+    if (c > 0) {
+      s.bound_m = float(c) * quantum_m;
+      s.reach_m = cell_exit_m(k, inv_dir);
+      if (s.bound_m >= switch_m) {
+        s.exact = false;
+        s.value_m = s.bound_m;
+      } else {
+        s.value_m = exact.at(k);
+      }
+      return s;
+    }
+    float corners[8];
+    exact.field.load_corners(k, corners);
+    const float res = exact.field.resolution_m;
+    const float exit = cell_exit_raw_m(k, inv_dir);
+    const float left = t_end - t;
+    const CellCrossing x = first_crossing_in_cell(
+        corners, k.wx, k.wy, k.wz, k.dx != 0 ? dir.x / res : 0.0f, k.dy != 0 ? dir.y / res : 0.0f,
+        k.dz != 0 ? dir.z / res : 0.0f, exit < left ? exit : left);
+    s.solved = true;
+    s.crossing = x.found;
+    // past the exit by 2^-20 voxel plus 2^-21 of t (a few ulps of t): the next point is located
+    // in the next cell, and t always grows
+    s.t_m =
+        x.found ? t + x.s : t + (exit + (res * 9.5367431640625e-07f + t * 4.76837158203125e-07f));
+    return s;
+  }
+
   // Distance along the ray from the located point to where it leaves the cell, rounded down by
   // 2^-16 of itself (more than the few ulps its float evaluation can be off). An axis the grid
   // has one voxel along (offset 0) never ends the cell: the field is constant along it.
   AB_HD_INLINE float cell_exit_m(const EsdfCell& k, Vec3 inv_dir) const {
+    return cell_exit_raw_m(k, inv_dir) * 0.99998474121093750f;  // 1 - 2^-16
+  }
+  AB_HD_INLINE float cell_exit_raw_m(const EsdfCell& k, Vec3 inv_dir) const {
     const float res = exact.field.resolution_m;
     const auto axis = [res](float w, int64_t offset, float inv) {
       if (offset == 0) return INFINITY;
@@ -126,9 +173,8 @@ struct EsdfBoundedField {
     };
     const float ex = axis(k.wx, k.dx, inv_dir.x), ey = axis(k.wy, k.dy, inv_dir.y);
     const float ez = axis(k.wz, k.dz, inv_dir.z);
-    float e = ex < ey ? ex : ey;
-    e = e < ez ? e : ez;
-    return e * 0.99998474121093750f;  // 1 - 2^-16
+    const float e = ex < ey ? ex : ey;
+    return e < ez ? e : ez;
   }
 };
 

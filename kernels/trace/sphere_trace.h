@@ -72,6 +72,9 @@ struct SphereTraceParams {
   int32_t max_steps = 256;          // march samples, at most
   int32_t refine_steps = 6;         // bisection steps on a found bracket
   float bound_switch_m = 0.0f;      // bounded fields: march on the bound while it reads >= this
+  // bounded fields with march_solve: in cells that touch an obstacle, solve for the crossing
+  // from the cell's corners (no threshold, probes or bisection samples)
+  bool solve_surface_cells = false;
 };
 
 enum class TraceStatus : uint8_t { kHit = 0, kMiss = 1, kStartInside = 2, kMaxSteps = 3 };
@@ -89,6 +92,11 @@ struct HasMarchSample : std::false_type {};
 template <class Field>
 struct HasMarchSample<Field, decltype(void(std::declval<const Field&>().march_sample(
                                  Vec3{}, Vec3{}, 0.0f)))> : std::true_type {};
+template <class Field, class = void>
+struct HasMarchSolve : std::false_type {};
+template <class Field>
+struct HasMarchSolve<Field, decltype(void(std::declval<const Field&>().march_solve(
+                                Vec3{}, Vec3{}, Vec3{}, 0.0f, 0.0f, 0.0f)))> : std::true_type {};
 }  // namespace sphere_trace_detail
 
 AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + dir * t; }
@@ -109,7 +117,29 @@ AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir,
     float d, bound = 0.0f, reach = 0.0f;
     bool exact = true;
     if constexpr (kBounded) {
-      const auto s = field.march_sample(ray_point(origin, dir, t), inv_dir, p.bound_switch_m);
+      const Vec3 at = ray_point(origin, dir, t);
+      MarchSample s;
+      if constexpr (sphere_trace_detail::HasMarchSolve<Field>::value) {
+        s = p.solve_surface_cells ? field.march_solve(at, dir, inv_dir, t, t_end, p.bound_switch_m)
+                                  : field.march_sample(at, inv_dir, p.bound_switch_m);
+      } else {
+        s = field.march_sample(at, inv_dir, p.bound_switch_m);
+      }
+      if (s.solved) {
+        ++r.samples;
+        if (s.crossing) {
+          r.t_m = s.t_m < t_end ? s.t_m : t_end;
+          r.status = step == 0 && s.t_m == t ? TraceStatus::kStartInside : TraceStatus::kHit;
+          return r;
+        }
+        if (s.t_m > t_end) {
+          r.t_m = t_end;
+          r.status = TraceStatus::kMiss;
+          return r;
+        }
+        t = s.t_m;
+        continue;
+      }
       d = s.value_m;
       exact = s.exact;
       bound = s.bound_m;
