@@ -98,9 +98,11 @@ enum class DepthKernel {
 // Renders every camera of every env of `field` (poses_world_body: (field.n_envs, 7) on
 // `backend`) in one launch and waits for it. Env e keys its noise as env first_env_index + e, so
 // an env's image depends on its index, never on the batch it is rendered in. With `bound` (the
-// field's CellBounds, envs/cell_bound.h) the march strides on the 8-bit cell bounds far from
-// surfaces: same guarantee, fewer float reads, depths within the refinement's bracket of the
-// exact march's (not bit for bit: the march lands elsewhere); GPU == CPU bit for bit either way.
+// field's CellBounds, envs/cell_bound.h) the march strides on the 8-bit cell bounds through cells
+// that touch no obstacle and (config.solve_surface_cells) solves for the crossing in those that
+// do: the same guarantee with far fewer float reads; depths agree with the exact march's to its
+// refinement (not bit for bit), except where the exact march stops at a threshold hit on a
+// grazed surface that the solve passes. GPU == CPU bit for bit either way.
 void render_depth(Backend backend, const EsdfBatchView& field, const float* poses_world_body,
                   const DepthRenderConfig& config, uint64_t first_env_index, uint32_t frame,
                   const DepthOutputs& out, DepthKernel kernel = DepthKernel::kAuto,

@@ -644,9 +644,10 @@ void add_render_command(CLI::App& app) {
                   "atlas, hardware trilinear filtering), CUDA only; its error against the exact "
                   "mode is in bench/RESULTS.md");
   cmd->add_option("--march", args->march,
-                  "exact (default) or bounded: stride on 8-bit lower bounds of the field far "
-                  "from surfaces (same guarantee, fewer field reads; depths within the "
-                  "refinement's bracket of the exact march's), either backend");
+                  "exact (default) or bounded: stride on 8-bit lower bounds of the field through "
+                  "cells that touch no obstacle and solve for the crossing in those that do (the "
+                  "same guarantee, far fewer field reads; a ray that only grazes a surface within "
+                  "the exact mode's 1/128-voxel threshold passes it), either backend");
   cmd->add_option("--png", args->png,
                   "write PREFIX_WWWWWW.png per env (W = world index): cameras side by side, near "
                   "red, far blue, no return black");
