@@ -23,18 +23,10 @@ namespace {
 using namespace depth_tiles;
 constexpr int kWarpsPerBlock = 4;
 
+// Loads through the read-only data cache: the field's floats and the bounds' bytes alike.
 struct LdgLoad {
-  AB_HD_INLINE float operator()(const float* p) const {
-#if defined(__CUDA_ARCH__)
-    return __ldg(p);
-#else
-    return *p;
-#endif
-  }
-};
-
-struct LdgByteLoad {
-  AB_HD_INLINE uint8_t operator()(const uint8_t* p) const {
+  template <class T>
+  AB_HD_INLINE T operator()(const T* p) const {
 #if defined(__CUDA_ARCH__)
     return __ldg(p);
 #else
@@ -53,9 +45,9 @@ struct ExactFieldOf {
 struct BoundedFieldOf {
   EsdfBatchView field;
   CellBoundBatchView bound;
-  __device__ __forceinline__ EsdfBoundedField<LdgLoad, LdgByteLoad> operator()(int64_t env) const {
-    return EsdfBoundedField<LdgLoad, LdgByteLoad>(esdf_env_field<LdgLoad>(field, env),
-                                                  bound.env(env, field.shape), bound.quantum_m);
+  __device__ __forceinline__ EsdfBoundedField<LdgLoad, LdgLoad> operator()(int64_t env) const {
+    return EsdfBoundedField<LdgLoad, LdgLoad>(esdf_env_field<LdgLoad>(field, env),
+                                              bound.env(env, field.shape), bound.quantum_m);
   }
 };
 
