@@ -6,11 +6,13 @@
 // t, so f(s) = D + C s + B s^2 + A s^3 with s = t - t0 (Marmitt et al., "Fast and accurate
 // ray-voxel intersection techniques for iso-surface ray tracing", 2004). Its critical points (the
 // roots of the quadratic f') split [0, h] into at most three monotone pieces; the first piece whose
-// far end reads <= 0 holds the first crossing, which kIterations bisections and a secant step
-// locate to well under a micrometre for cells of a metre. Everything is + - * / and sqrt, so CPU
-// and GPU give the same bits. Values come from the polynomial, not from the renderer's seven
-// lerps: they agree to float rounding of the corners (about 1e-7 m), so a surface grazed to within
-// that may be seen by one and missed by the other.
+// far end reads <= 0 holds the first crossing. kIterations (10) bisections leave a bracket of
+// 1/1024 of the segment and a secant step inside it the crossing (its error is of the order of
+// the bracket squared times f''/f': under a micrometre on a 0.5 m voxel where the ray meets the
+// surface at all steeply; 16 bisections changed no test and cost 5 % of the CPU's render time).
+// Everything is + - * / and sqrt, so CPU and GPU give the same bits. Values come from the
+// polynomial, not from the renderer's seven lerps: they agree to float rounding of the corners
+// (about 1e-7 m), so a surface grazed to within that may be seen by one and missed by the other.
 #pragma once
 
 #include <cstdint>
@@ -38,7 +40,7 @@ struct Cubic {
 // s in [0, h].
 AB_HD_INLINE CellCrossing first_crossing_in_cell(const float* c, float u0, float v0, float w0,
                                                  float du, float dv, float dw, float h) {
-  constexpr int32_t kIterations = 16;
+  constexpr int32_t kIterations = 10;
   const float k0 = c[0], k1 = c[1] - c[0], k2 = c[2] - c[0], k3 = c[4] - c[0];
   const float k4 = (c[3] - c[1]) - (c[2] - c[0]);
   const float k5 = (c[5] - c[1]) - (c[4] - c[0]);
