@@ -37,7 +37,11 @@
 // that holds on a region the ray stays in for reach_m makes the stride reach_m + b / L: positive
 // up to the region's exit, and from there on by the Lipschitz argument. Below the switch the step
 // is the exact one above, so hits, probes and refinement are unchanged. Those steps count in
-// `bound_samples`, not `samples`, and toward max_steps like any other march step.
+// `bound_samples`, not `samples`, and toward max_steps like any other march step. With
+// solve_surface_cells and a field that has march_solve, a cell where the bound claims nothing (it
+// touches an obstacle) is solved instead: its first crossing is the hit (kernels/trace/
+// cell_crossing.h: on the interpolant's zero set, no threshold), or the march goes on past the
+// cell; a solve counts as one sample and one step.
 #pragma once
 
 #include <cmath>
@@ -104,7 +108,7 @@ AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + di
 // Traces origin + t * dir for t in [t_begin, t_end]; dir should be unit length (the stride
 // assumes the field's Lipschitz bound per metre of t). Field: `float operator()(Vec3) const`, and
 // optionally `MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const` (then
-// bound_switch_m > 0).
+// bound_switch_m > 0) and `MarchSample march_solve(p, dir, inv_dir, t, t_end, switch_m) const`.
 template <class Field>
 AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
                                       float t_end, const SphereTraceParams& p) {
