@@ -278,7 +278,10 @@ TEST_F(RenderCli, SeveralCamerasFirstSlicesAndExplicitPosesAgree) {
   }
   EXPECT_GT(both, int64_t(f1.size() / 2));
   EXPECT_GE(close, both * 95 / 100);
-  EXPECT_EQ(nlohmann::json::parse(read_text(out("bounded.json")))["depth_mode"], "bounded");
+  const nlohmann::json bounded_doc = nlohmann::json::parse(read_text(out("bounded.json")));
+  EXPECT_EQ(bounded_doc["depth_mode"], "bounded");
+  EXPECT_EQ(bounded_doc["bounded_march"]["bound_quantum_voxels"], 0.0625);
+  EXPECT_EQ(bounded_doc["bounded_march"]["solve_surface_cells"], true);
   // the default poses, given back explicitly, render the same images
   const nlohmann::json doc = nlohmann::json::parse(read_text(out("one.json")));
   std::vector<float> poses;

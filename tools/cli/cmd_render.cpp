@@ -321,6 +321,10 @@ nlohmann::json render_doc(const RenderArgs& a, const RenderJob& j,
   doc["measure"] =
       a.measure == "range" ? "range along the pixel's ray" : "depth along the optical axis";
   doc["depth_mode"] = depth_mode_name(j.mode);
+  if (j.mode == DepthMode::kBounded)
+    doc["bounded_march"] = {{"bound_quantum_voxels", kBoundQuantumVoxels},
+                            {"bound_switch_voxels", config.bound_switch_voxels},
+                            {"solve_surface_cells", config.solve_surface_cells}};
   doc["no_return_value"] = kDepthNoReturn;
   doc["no_return_means"] =
       "no surface within [min_range, max_range] inside the grid, camera inside an obstacle, "
