@@ -12,8 +12,9 @@
 // The bound holds on the whole cell, so a stride from a point in it can first go to where the ray
 // leaves the cell and then bound / L further: the interpolant is at least the bound at that exit
 // point. The bound is coarser than the value (the lowest corner, and a quantum); it is used while
-// it reads at least `switch_m` (far from surfaces), and the exact field takes over near them, where
-// the hit, its probes and its refinement are the exact march's.
+// it reads at least `switch_m` (far from surfaces). Below that the exact field takes over: either
+// the exact march's samples (march_sample), or, in a cell that touches an obstacle, the ray's
+// crossing solved from the cell's corners (march_solve, kernels/trace/cell_crossing.h).
 #pragma once
 
 #include <cfloat>
@@ -105,18 +106,7 @@ struct EsdfBoundedField {
   // inv_dir: 1 / the ray's direction, per axis (inf for a zero component)
   AB_HD_INLINE MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const {
     const EsdfCell k = exact.field.cell(p);
-    const ByteLoad load;
-    MarchSample s;
-    const uint8_t c = load(code + (k.c000 - exact.field.distance_m));
-    s.bound_m = float(c) * quantum_m;
-    if (c > 0) s.reach_m = cell_exit_m(k, inv_dir);
-    if (s.bound_m >= switch_m) {
-      s.exact = false;
-      s.value_m = s.bound_m;
-      return s;
-    }
-    s.value_m = exact.at(k);
-    return s;
+    return sample_located(k, code_of(k), inv_dir, switch_m);
   }
 
   // march_sample, except in a cell that touches an obstacle (code 0): there the ray's first
@@ -127,20 +117,8 @@ struct EsdfBoundedField {
   AB_HD_INLINE MarchSample march_solve(Vec3 p, Vec3 dir, Vec3 inv_dir, float t, float t_end,
                                        float switch_m) const {
     const EsdfCell k = exact.field.cell(p);
-    const ByteLoad load;
-    const uint8_t c = load(code + (k.c000 - exact.field.distance_m));
-    MarchSample s;
-    if (c > 0) {
-      s.bound_m = float(c) * quantum_m;
-      s.reach_m = cell_exit_m(k, inv_dir);
-      if (s.bound_m >= switch_m) {
-        s.exact = false;
-        s.value_m = s.bound_m;
-      } else {
-        s.value_m = exact.at(k);
-      }
-      return s;
-    }
+    const uint8_t c = code_of(k);
+    if (c > 0) return sample_located(k, c, inv_dir, switch_m);
     float corners[8];
     exact.field.load_corners(k, corners);
     const float res = exact.field.resolution_m;
@@ -149,12 +127,32 @@ struct EsdfBoundedField {
     const CellCrossing x = first_crossing_in_cell(
         corners, k.wx, k.wy, k.wz, k.dx != 0 ? dir.x / res : 0.0f, k.dy != 0 ? dir.y / res : 0.0f,
         k.dz != 0 ? dir.z / res : 0.0f, exit < left ? exit : left);
+    MarchSample s;
     s.solved = true;
     s.crossing = x.found;
     // past the exit by 2^-20 voxel plus 2^-21 of t (a few ulps of t): the next point is located
     // in the next cell, and t always grows
     s.t_m =
         x.found ? t + x.s : t + (exit + (res * 9.5367431640625e-07f + t * 4.76837158203125e-07f));
+    return s;
+  }
+
+  AB_HD_INLINE uint8_t code_of(const EsdfCell& k) const {
+    const ByteLoad load;
+    return load(code + (k.c000 - exact.field.distance_m));
+  }
+  // the bound of located cell k (code c) where it reaches the switch, else the exact value
+  AB_HD_INLINE MarchSample sample_located(const EsdfCell& k, uint8_t c, Vec3 inv_dir,
+                                          float switch_m) const {
+    MarchSample s;
+    s.bound_m = float(c) * quantum_m;
+    if (c > 0) s.reach_m = cell_exit_m(k, inv_dir);
+    if (s.bound_m >= switch_m) {
+      s.exact = false;
+      s.value_m = s.bound_m;
+      return s;
+    }
+    s.value_m = exact.at(k);
     return s;
   }
 
