@@ -132,6 +132,19 @@ int main(int argc, char** argv) {
                     m == gpu_cluster.size() ? "yes" : "NO");
         if (m != gpu_cluster.size()) rc = 1;
       }
+      // The default split by pass: the kernel stopped after pass 1 and after pass 2, each prefix
+      // storing its planes as the full kernel stores the field (not the field: no check).
+      // Differences between the rows are the passes' own time.
+      for (int last = 1; last <= 2; ++last) {
+        detail::ClusterVariant v = detail::cluster_default_variant(s);
+        v.last_pass = last;
+        const Stats st = time_reps(Backend::kCuda, reps, [&] {
+          detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,
+                                                spec.resolution_m, v);
+        });
+        row(last == 1 ? "gpu cluster default, pass 1 only" : "gpu cluster default, passes 1-2", st,
+            voxels, voxels * 5.0 / (bw * 1e6));
+      }
 #endif
     }
     esdf.fill_bytes(0xFF);

@@ -55,6 +55,8 @@ struct ClusterVariant {
   bool stage_occupancy = true;  // the block's occupancy in one burst of 16-byte loads first
   bool pass1_tables = false;    // pass 1 from warp-uniform tables (13.1 ms against 13.5 alone;
                                 // with the envelope not yet timed)
+  int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
+                      // the field; bench_esdf times the prefixes to split the kernel by pass)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,

@@ -217,6 +217,18 @@ struct BoxWalk {
   }
 };
 
+// The block's planes as a pass before the last leaves them, to device memory (bench_esdf's
+// per-pass timings, ClusterVariant::last_pass): the same stores as the full kernel's, so that
+// the difference between two prefixes is the work of the passes between them.
+__device__ void store_planes(const uint16_t* entries, float* out, int n, int32_t no_seed,
+                             float resolution_m, float cap_m) {
+  for (int v = threadIdx.x; v < n; v += kThreads) {
+    const uint16_t e = entries[v];
+    out[v] =
+        signed_distance_m(e & kMaxNoSeed, (e & kOccupiedBit) != 0, no_seed, resolution_m, cap_m);
+  }
+}
+
 // kZ (envs/esdf.h): kLocalColumns and kLocalEnvelope copy, after pass 2, whole z-columns of the
 // block's share of the plane from the cluster (16-byte DSMEM loads) and run pass 3 on local shared
 // memory: an outward search per voxel, or Meijster's envelope per column (a thread a column, its
@@ -227,8 +239,8 @@ template <ClusterZPass kZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, int planes_per_block, int column_share, int line1_elems,
-                              bool stage_occupancy, bool row_tables, float resolution_m,
-                              float cap_m) {
+                              bool stage_occupancy, bool row_tables, int last_pass,
+                              float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
@@ -266,6 +278,11 @@ __global__ void __launch_bounds__(kThreads)
   else
     pass1_rows_by_scan(occ, line1, s, planes, warp, lane, no_seed);
   __syncthreads();
+  float* out = esdf + env * s.voxels();
+  if (last_pass == 1) {  // timing only: the field as pass 1 left it
+    store_planes(line1, out + int64_t(z0) * plane, planes * plane, no_seed, resolution_m, cap_m);
+    return;
+  }
 
   // pass 2, along y: each voxel searches its y-line outward from itself
   {
@@ -277,9 +294,12 @@ __global__ void __launch_bounds__(kThreads)
       plane2[v] = uint16_t(cls | line_search(column, s.nx, at.y, s.ny, cls, own & kMaxNoSeed));
     }
   }
+  if (last_pass == 2) {  // timing only: no block reads another's planes, so none waits
+    store_planes(plane2, out + int64_t(z0) * plane, planes * plane, no_seed, resolution_m, cap_m);
+    return;
+  }
   cluster.sync();  // every block's plane2 is complete and visible to the cluster
 
-  float* out = esdf + env * s.voxels();
   if constexpr (kZ != ClusterZPass::kRemoteVoxels) {
     // gather whole z-columns of in-plane positions [c0, c0 + nc) from the cluster into line1,
     // laid out [z][column_share], then search them in local shared memory
@@ -392,6 +412,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
                                    const ClusterVariant& variant) {
   if (variant.max_cluster < 1 || variant.max_cluster > 16)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
+  if (variant.last_pass < 1 || variant.last_pass > 3)
+    throw std::invalid_argument("signed_edt_fused_cluster_cuda: last_pass outside 1..3");
   const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
@@ -422,10 +444,10 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   attribute[0].val.clusterDim.z = 1;
   config.attrs = attribute;
   config.numAttrs = 1;
-  AEROBATCH_CUDA_CHECK(
-      cudaLaunchKernelEx(&config, kernel, occupancy, esdf, shape, layout.planes_per_block,
-                         layout.column_share, int(layout.line1_elems), variant.stage_occupancy,
-                         variant.pass1_tables, resolution_m, esdf_cap_m(shape, resolution_m)));
+  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(
+      &config, kernel, occupancy, esdf, shape, layout.planes_per_block, layout.column_share,
+      int(layout.line1_elems), variant.stage_occupancy, variant.pass1_tables, variant.last_pass,
+      resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

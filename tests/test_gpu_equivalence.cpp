@@ -4,6 +4,7 @@
 // where this build or machine has no CUDA.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <random>
 #include <stdexcept>
@@ -16,6 +17,7 @@
 #include "envs/world_batch.h"
 #include "host/backend.h"
 #include "host/buffer.h"
+#include "kernels/esdf/edt_line.h"
 
 namespace aerobatch {
 namespace {
@@ -193,6 +195,59 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
                      std::string("mixed cluster"));
     expect_cluster_variants_exact(ref, occ, n_envs, s, 0.25f, "mixed");
   }
+}
+
+// bench_esdf splits the cluster kernel's time by pass from its prefixes (ClusterVariant::
+// last_pass): stopped after pass 1 it must store the 1-D transform along x, after pass 2 the 2-D
+// transform of each z-plane, both brute force here (nearest other-class voxel in the row or plane).
+TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
+#if AEROBATCH_WITH_CUDA
+  const float res = 0.25f;
+  for (GridShape s : {GridShape{37, 53, 29}, GridShape{80, 80, 24}}) {
+    if (!fused_cluster_edt_supported(s)) continue;
+    const int64_t n_envs = 3;
+    const std::vector<uint8_t> occ =
+        random_occupancy(n_envs * s.voxels(), 0.05, 77u + uint32_t(s.nx));
+    Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
+    Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
+    const int32_t no_seed = s.no_seed_squared();
+    for (int last = 1; last <= 2; ++last) {
+      detail::ClusterVariant v = detail::cluster_default_variant(s);
+      v.last_pass = last;
+      d_out.fill_bytes(0xFF);  // NaN
+      detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v);
+      const std::vector<float> got = d_out.to_host();
+      std::vector<float> want(got.size());
+      for (int64_t e = 0; e < n_envs; ++e)
+        for (int z = 0; z < s.nz; ++z)
+          for (int y = 0; y < s.ny; ++y)
+            for (int x = 0; x < s.nx; ++x) {
+              const auto at = [&](int xx, int yy) {
+                return ((e * s.nz + z) * s.ny + yy) * int64_t(s.nx) + xx;
+              };
+              const bool mine = occ[size_t(at(x, y))] != 0;
+              int32_t best = no_seed;
+              for (int yy = last == 1 ? y : 0; yy <= (last == 1 ? y : s.ny - 1); ++yy)
+                for (int xx = 0; xx < s.nx; ++xx)
+                  if ((occ[size_t(at(xx, yy))] != 0) != mine)
+                    best = std::min(best, (xx - x) * (xx - x) + (yy - y) * (yy - y));
+              want[size_t(at(x, y))] =
+                  signed_distance_m(best, mine, no_seed, res, esdf_cap_m(s, res));
+            }
+      EXPECT_SAME_BITS(want, got,
+                       "cluster stopped after pass " + std::to_string(last) + ", " +
+                           std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
+                           std::to_string(s.nz));
+    }
+    detail::ClusterVariant bad;
+    bad.last_pass = 4;
+    EXPECT_THROW(
+        detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, bad),
+        std::invalid_argument);
+  }
+#else
+  GTEST_SKIP() << "no cluster kernel in this build";
+#endif
 }
 
 // ---- field queries ------------------------------------------------------------------------------
