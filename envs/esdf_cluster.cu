@@ -46,6 +46,7 @@ constexpr int kPortableCluster = 8;  // the cluster size every sm_90 device acce
 constexpr int kMaxRowWords = 4;      // rows of up to 128 voxels as a 128-bit mask
 constexpr uint16_t kOccupiedBit = 0x8000;
 constexpr int32_t kMaxNoSeed = 0x7FFF;
+constexpr int kTileX = 8, kTileY = 4;  // pass 2's warp tiles (ClusterVariant::pass2_tiles)
 
 struct ClusterLayout {
   int cluster = 0;  // blocks per world
@@ -239,7 +240,7 @@ template <ClusterZPass kZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, int planes_per_block, int column_share, int line1_elems,
-                              bool stage_occupancy, bool row_tables, int last_pass,
+                              bool stage_occupancy, bool row_tables, bool y_tiles, int last_pass,
                               float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
   cg::cluster_group cluster = cg::this_cluster();
@@ -285,7 +286,25 @@ __global__ void __launch_bounds__(kThreads)
   }
 
   // pass 2, along y: each voxel searches its y-line outward from itself
-  {
+  if (y_tiles) {
+    // a warp per 8 x 4 tile of a plane: 32 neighbours end their searches at similar steps, so
+    // lanes wait less for the warp's longest (on forest worlds 4.06 steps a warp on average
+    // against 5.56 for 32 voxels of a row, and 2.06 a voxel); at nx = 80 a tile's four rows of
+    // 16 B lie in distinct banks
+    const int tiles_x = (s.nx + kTileX - 1) / kTileX, tiles_y = (s.ny + kTileY - 1) / kTileY;
+    const int plane_tiles = tiles_x * tiles_y;
+    for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
+      const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
+      const int x = (t - pz * plane_tiles - ty * tiles_x) * kTileX + (lane % kTileX);
+      const int y = ty * kTileY + lane / kTileX;
+      if (x >= s.nx || y >= s.ny) continue;
+      const uint16_t* column = line1 + pz * plane + x;
+      const uint16_t own = column[y * s.nx];
+      const uint16_t cls = own & kOccupiedBit;
+      plane2[pz * plane + y * s.nx + x] =
+          uint16_t(cls | line_search(column, s.nx, y, s.ny, cls, own & kMaxNoSeed));
+    }
+  } else {
     BoxWalk at(threadIdx.x, kThreads, s.nx, s.ny);
     for (int v = threadIdx.x; v < planes * plane; v += kThreads, at.advance()) {
       const uint16_t* column = line1 + at.z * plane + at.x;
@@ -295,6 +314,7 @@ __global__ void __launch_bounds__(kThreads)
     }
   }
   if (last_pass == 2) {  // timing only: no block reads another's planes, so none waits
+    __syncthreads();
     store_planes(plane2, out + int64_t(z0) * plane, planes * plane, no_seed, resolution_m, cap_m);
     return;
   }
@@ -446,8 +466,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   config.numAttrs = 1;
   AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(
       &config, kernel, occupancy, esdf, shape, layout.planes_per_block, layout.column_share,
-      int(layout.line1_elems), variant.stage_occupancy, variant.pass1_tables, variant.last_pass,
-      resolution_m, esdf_cap_m(shape, resolution_m)));
+      int(layout.line1_elems), variant.stage_occupancy, variant.pass1_tables, variant.pass2_tiles,
+      variant.last_pass, resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 
