@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "bench/bench_timing.h"
+#include "bench/render_footprint.h"
 #include "envs/cell_bound.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
@@ -310,6 +311,34 @@ int main(int argc, char** argv) {
     return r;
   };
 
+  // Bytes a ray asks for and the distinct sectors an image touches (bench/render_footprint.h);
+  // with a GPU, those sectors for the GPU's images at copy bandwidth: the DRAM floor of the march
+  // for a cache that holds one image's working set.
+  const auto footprint = [&](const std::string& name, const Frames& f, const DepthRenderConfig& c,
+                             const CellBoundBatchView& bound, int64_t envs, int64_t gpu_images) {
+    const bench::RenderFootprint fp =
+        bench::render_footprint(f.batch.view(), f.poses.data(), c, bound, envs);
+    const double sector_bytes = 32.0 * (fp.float_sectors_per_image + fp.code_sectors_per_image);
+    const double rays_per_image = double(fp.rays) / double(std::max<int64_t>(fp.images, 1));
+    const double floor_ms = bw > 0 ? double(gpu_images) * sector_bytes / (bw * 1e6) : 0.0;
+    std::printf(
+        "%s footprint (%lld images replayed): requested %.0f B/ray of corners + %.1f B/ray of "
+        "codes; distinct sectors %.0f KB an image (%.1f B/ray)",
+        name.c_str(), static_cast<long long>(fp.images), fp.float_bytes_per_ray,
+        fp.code_bytes_per_ray, sector_bytes / 1024.0, sector_bytes / rays_per_image);
+    if (floor_ms > 0)
+      std::printf("; %lld images from DRAM: %.3f ms", static_cast<long long>(gpu_images), floor_ms);
+    std::printf("\n");
+    out["footprint"][name] = {{"images_replayed", fp.images},
+                              {"requested_corner_bytes_per_ray", fp.float_bytes_per_ray},
+                              {"requested_code_bytes_per_ray", fp.code_bytes_per_ray},
+                              {"float_sectors_per_image", fp.float_sectors_per_image},
+                              {"code_sectors_per_image", fp.code_sectors_per_image},
+                              {"sector_bytes_per_ray", sector_bytes / rays_per_image},
+                              {"gpu_images", gpu_images},
+                              {"dram_floor_ms", floor_ms}};
+  };
+
   for (const Workload& wl : workloads) {
     DepthRenderConfig c =
         single_camera_config(pinhole_from_hfov(wl.w, wl.h, hfov), 0.0f, float(max_range));
@@ -421,6 +450,19 @@ int main(int argc, char** argv) {
         std::printf("%s gpu == cpu bitwise on the first %lld envs: %s\n", wl.name.c_str(),
                     static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
         if (!same) rc = 1;
+      }
+      // the memory each march asks for, replayed on the CPU over its envs (fewer for W2)
+      const int64_t fp_envs = std::min<int64_t>(wl.cpu_envs, px > 100000 ? 1 : 32);
+      footprint(wl.name + " exact", f, c, {}, fp_envs, wl.gpu_envs);
+      for (const BoundedForm& form : bounded ? forms : std::vector<BoundedForm>{}) {
+        DepthRenderConfig cf = c;
+        cf.bound_switch_voxels = form.switch_voxels;
+        cf.solve_surface_cells = form.solve;
+        const CellBounds bounds(Backend::kCpu, f.batch.view(), bound_quantum);
+        char tag[48];
+        std::snprintf(tag, sizeof tag, " bounded switch %g%s", double(form.switch_voxels),
+                      form.solve ? " solved" : "");
+        footprint(wl.name + tag, f, cf, bounds.view(), fp_envs, wl.gpu_envs);
       }
       for (size_t k = 0; bounded && k < forms.size(); ++k) {
         const Bounded cb =

@@ -1,0 +1,103 @@
+#include "bench/render_footprint.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include "kernels/trace/esdf_field.h"
+
+namespace aerobatch::bench {
+
+namespace {
+
+// The image being replayed on this thread: a flag per 32-byte sector of its env's field and
+// codes, set by every load.
+struct Recorder {
+  uint64_t float_first = 0, code_first = 0;  // the env's first sectors
+  std::vector<uint8_t> float_seen, code_seen;
+  int64_t float_loads = 0, code_loads = 0;
+};
+thread_local Recorder* recorder = nullptr;
+
+uint64_t sector(const void* p) { return uint64_t(reinterpret_cast<uintptr_t>(p)) / 32; }
+
+struct RecordingLoad {
+  float operator()(const float* p) const {
+    recorder->float_seen[size_t(sector(p) - recorder->float_first)] = 1;
+    ++recorder->float_loads;
+    return *p;
+  }
+};
+struct RecordingByteLoad {
+  uint8_t operator()(const uint8_t* p) const {
+    recorder->code_seen[size_t(sector(p) - recorder->code_first)] = 1;
+    ++recorder->code_loads;
+    return *p;
+  }
+};
+
+int64_t count_set(const std::vector<uint8_t>& v) {
+  return std::count(v.begin(), v.end(), uint8_t(1));
+}
+
+}  // namespace
+
+RenderFootprint render_footprint(const EsdfBatchView& field, const float* poses_world_body,
+                                 const DepthRenderConfig& config, const CellBoundBatchView& bound,
+                                 int64_t envs) {
+  DepthRenderParams params = depth_render_params(config, field.resolution_m, 0, 0);
+  params.bound = bound;
+  const Vec3 lo = grid_centres_low_m(field), hi = grid_centres_high_m(field);
+  const int64_t images = std::min(envs, field.n_envs) * params.cameras;
+  const size_t n = static_cast<size_t>(images);
+  std::vector<int64_t> float_loads(n), code_loads(n), float_sectors(n), code_sectors(n);
+#pragma omp parallel for schedule(dynamic)
+  for (int64_t image = 0; image < images; ++image) {
+    const int64_t env = image / params.cameras;
+    const int64_t voxels = field.shape.voxels();
+    Recorder r;
+    const float* env_field = field.distance_m + env * voxels;
+    r.float_first = sector(env_field);
+    r.float_seen.assign(size_t(sector(env_field + voxels - 1) - r.float_first + 1), 0);
+    if (bound.code) {
+      const uint8_t* env_code = bound.env(env, field.shape);
+      r.code_first = sector(env_code);
+      r.code_seen.assign(size_t(sector(env_code + voxels - 1) - r.code_first + 1), 0);
+    }
+    recorder = &r;
+    const int32_t cam = int32_t(image - env * params.cameras);
+    const float* q = poses_world_body + env * 7;
+    const RigidTransform T = pose_from_floats(q[0], q[1], q[2], q[3], q[4], q[5], q[6]);
+    const EsdfEnvField<RecordingLoad> exact = esdf_env_field<RecordingLoad>(field, env);
+    for (int32_t v = 0; v < params.height; ++v)
+      for (int32_t u = 0; u < params.width; ++u) {
+        if (bound.code)
+          render_depth_pixel(EsdfBoundedField<RecordingLoad, RecordingByteLoad>(
+                                 exact, bound.env(env, field.shape), bound.quantum_m),
+                             lo, hi, T, params, env, cam, u, v);
+        else
+          render_depth_pixel(exact, lo, hi, T, params, env, cam, u, v);
+      }
+    float_loads[size_t(image)] = r.float_loads;
+    code_loads[size_t(image)] = r.code_loads;
+    float_sectors[size_t(image)] = count_set(r.float_seen);
+    code_sectors[size_t(image)] = count_set(r.code_seen);
+    recorder = nullptr;
+  }
+  RenderFootprint f;
+  f.images = images;
+  f.rays = images * params.height * params.width;
+  double fl = 0, cl = 0, fs = 0, cs = 0;  // summed in image order: the same figures every run
+  for (size_t i = 0; i < n; ++i)
+    fl += double(float_loads[i]), cl += double(code_loads[i]), fs += double(float_sectors[i]),
+        cs += double(code_sectors[i]);
+  if (f.rays > 0) {
+    f.float_bytes_per_ray = 4.0 * fl / double(f.rays);
+    f.code_bytes_per_ray = cl / double(f.rays);
+    f.float_sectors_per_image = fs / double(images);
+    f.code_sectors_per_image = cs / double(images);
+  }
+  return f;
+}
+
+}  // namespace aerobatch::bench
