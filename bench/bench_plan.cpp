@@ -26,6 +26,7 @@
 
 #include <omp.h>
 #include "bench/bench_timing.h"
+#include "bench/edge_footprint.h"
 #include "bench/field_gather.h"
 #include "envs/cell_bound.h"
 #include "envs/families/params.h"
@@ -84,6 +85,8 @@ struct EdgeBench {
   double bounded_samples_per_edge = 0.0, bounded_strides_per_edge = 0.0;
   int64_t bounded_verdicts_differ = 0;
   EdgeResults bounded_results;
+  // on the CPU: what the exact (memo) and bounded marches ask of memory (bench/edge_footprint.h)
+  bench::EdgeFootprint exact_footprint, bounded_footprint;
 };
 
 EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps) {
@@ -144,6 +147,10 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     }
     out.bounded_samples_per_edge = bs / double(n);
     out.bounded_strides_per_edge = bst / double(n);
+    if (b == Backend::kCpu) {
+      out.exact_footprint = bench::edge_footprint(batch.view(), e.a, e.b, e.env, p);
+      out.bounded_footprint = bench::edge_footprint(batch.view(), e.a, e.b, e.env, bp);
+    }
   }
   // the exact results back in place for the gather's sample counts
   dsamples = buffer_from_host(b, out.results.samples);
@@ -354,6 +361,30 @@ int main(int argc, char** argv) {
     const Edges cpu_set = random_edges(cpu_edges, worlds, spec, per_world);
     const EdgeBench cpu = bench_edges(Backend::kCpu, spec, worlds, cpu_set, reps);
     row("cpu", order, cpu_edges, cpu);
+    // the footprints, and what they come to at the GPU's edge count: past L1 when no edge shares
+    // a sector with another, and from DRAM when L2 holds a world while its edges run
+    for (const bool bnd : {false, true}) {
+      const bench::EdgeFootprint& fp = bnd ? cpu.bounded_footprint : cpu.exact_footprint;
+      const double past_l1_gb = fp.sectors_per_edge * 32.0 * double(edges) / 1e9;
+      const double dram_mb = fp.sectors_per_world * 32.0 * double(worlds) / 1e6;
+      std::printf(
+          "  footprint, %s march (%lld edges over %lld worlds replayed): requested %.0f B of "
+          "corners + %.1f B of codes an edge; %.1f distinct sectors an edge alone, %.0f KB a "
+          "world; %lld edges: %.1f GB past L1 if no edge shares a sector, %.0f MB of worlds\n",
+          bnd ? "bounded" : "exact", static_cast<long long>(fp.edges),
+          static_cast<long long>(fp.worlds), fp.float_bytes_per_edge, fp.code_bytes_per_edge,
+          fp.sectors_per_edge, fp.sectors_per_world * 32.0 / 1024.0, static_cast<long long>(edges),
+          past_l1_gb, dram_mb);
+      out[std::string("edge_footprint_") + (bnd ? "bounded_" : "exact_") + order] = {
+          {"edges_replayed", fp.edges},
+          {"worlds_replayed", fp.worlds},
+          {"requested_corner_bytes_per_edge", fp.float_bytes_per_edge},
+          {"requested_code_bytes_per_edge", fp.code_bytes_per_edge},
+          {"sectors_per_edge_alone", fp.sectors_per_edge},
+          {"sectors_per_world", fp.sectors_per_world},
+          {"gpu_edges_past_l1_gb", past_l1_gb},
+          {"gpu_worlds_mb", dram_mb}};
+    }
     if (!gpu) continue;
     const Edges gpu_set = random_edges(edges, worlds, spec, per_world);
     const EdgeBench g = bench_edges(Backend::kCuda, spec, worlds, gpu_set, reps);

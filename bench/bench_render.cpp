@@ -323,15 +323,17 @@ int main(int argc, char** argv) {
     const double floor_ms = bw > 0 ? double(gpu_images) * sector_bytes / (bw * 1e6) : 0.0;
     std::printf(
         "%s footprint (%lld images replayed): requested %.0f B/ray of corners + %.1f B/ray of "
-        "codes; distinct sectors %.0f KB an image (%.1f B/ray)",
+        "codes; %.1f sectors a ray alone; distinct sectors %.0f KB an image (%.1f B/ray)",
         name.c_str(), static_cast<long long>(fp.images), fp.float_bytes_per_ray,
-        fp.code_bytes_per_ray, sector_bytes / 1024.0, sector_bytes / rays_per_image);
+        fp.code_bytes_per_ray, fp.sectors_per_ray, sector_bytes / 1024.0,
+        sector_bytes / rays_per_image);
     if (floor_ms > 0)
       std::printf("; %lld images from DRAM: %.3f ms", static_cast<long long>(gpu_images), floor_ms);
     std::printf("\n");
     out["footprint"][name] = {{"images_replayed", fp.images},
                               {"requested_corner_bytes_per_ray", fp.float_bytes_per_ray},
                               {"requested_code_bytes_per_ray", fp.code_bytes_per_ray},
+                              {"sectors_per_ray_alone", fp.sectors_per_ray},
                               {"float_sectors_per_image", fp.float_sectors_per_image},
                               {"code_sectors_per_image", fp.code_sectors_per_image},
                               {"sector_bytes_per_ray", sector_bytes / rays_per_image},

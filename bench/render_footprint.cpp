@@ -4,43 +4,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "bench/recording_load.h"
 #include "kernels/trace/esdf_field.h"
 
 namespace aerobatch::bench {
-
-namespace {
-
-// The image being replayed on this thread: a flag per 32-byte sector of its env's field and
-// codes, set by every load.
-struct Recorder {
-  uint64_t float_first = 0, code_first = 0;  // the env's first sectors
-  std::vector<uint8_t> float_seen, code_seen;
-  int64_t float_loads = 0, code_loads = 0;
-};
-thread_local Recorder* recorder = nullptr;
-
-uint64_t sector(const void* p) { return uint64_t(reinterpret_cast<uintptr_t>(p)) / 32; }
-
-struct RecordingLoad {
-  float operator()(const float* p) const {
-    recorder->float_seen[size_t(sector(p) - recorder->float_first)] = 1;
-    ++recorder->float_loads;
-    return *p;
-  }
-};
-struct RecordingByteLoad {
-  uint8_t operator()(const uint8_t* p) const {
-    recorder->code_seen[size_t(sector(p) - recorder->code_first)] = 1;
-    ++recorder->code_loads;
-    return *p;
-  }
-};
-
-int64_t count_set(const std::vector<uint8_t>& v) {
-  return std::count(v.begin(), v.end(), uint8_t(1));
-}
-
-}  // namespace
 
 RenderFootprint render_footprint(const EsdfBatchView& field, const float* poses_world_body,
                                  const DepthRenderConfig& config, const CellBoundBatchView& bound,
@@ -51,20 +18,15 @@ RenderFootprint render_footprint(const EsdfBatchView& field, const float* poses_
   const int64_t images = std::min(envs, field.n_envs) * params.cameras;
   const size_t n = static_cast<size_t>(images);
   std::vector<int64_t> float_loads(n), code_loads(n), float_sectors(n), code_sectors(n);
+  std::vector<int64_t> ray_sectors(n);  // summed over the image's rays
 #pragma omp parallel for schedule(dynamic)
   for (int64_t image = 0; image < images; ++image) {
     const int64_t env = image / params.cameras;
-    const int64_t voxels = field.shape.voxels();
-    Recorder r;
-    const float* env_field = field.distance_m + env * voxels;
-    r.float_first = sector(env_field);
-    r.float_seen.assign(size_t(sector(env_field + voxels - 1) - r.float_first + 1), 0);
-    if (bound.code) {
-      const uint8_t* env_code = bound.env(env, field.shape);
-      r.code_first = sector(env_code);
-      r.code_seen.assign(size_t(sector(env_code + voxels - 1) - r.code_first + 1), 0);
-    }
-    recorder = &r;
+    LoadRecorder r;
+    r.watch(field.distance_m + env * field.shape.voxels(),
+            bound.code ? bound.env(env, field.shape) : nullptr, field.shape.voxels());
+    r.keep_trail = true;
+    active_recorder = &r;
     const int32_t cam = int32_t(image - env * params.cameras);
     const float* q = poses_world_body + env * 7;
     const RigidTransform T = pose_from_floats(q[0], q[1], q[2], q[3], q[4], q[5], q[6]);
@@ -77,23 +39,25 @@ RenderFootprint render_footprint(const EsdfBatchView& field, const float* poses_
                              lo, hi, T, params, env, cam, u, v);
         else
           render_depth_pixel(exact, lo, hi, T, params, env, cam, u, v);
+        ray_sectors[size_t(image)] += r.take_trail();
       }
     float_loads[size_t(image)] = r.float_loads;
     code_loads[size_t(image)] = r.code_loads;
-    float_sectors[size_t(image)] = count_set(r.float_seen);
-    code_sectors[size_t(image)] = count_set(r.code_seen);
-    recorder = nullptr;
+    float_sectors[size_t(image)] = LoadRecorder::count(r.float_seen);
+    code_sectors[size_t(image)] = LoadRecorder::count(r.code_seen);
+    active_recorder = nullptr;
   }
   RenderFootprint f;
   f.images = images;
   f.rays = images * params.height * params.width;
-  double fl = 0, cl = 0, fs = 0, cs = 0;  // summed in image order: the same figures every run
+  double fl = 0, cl = 0, fs = 0, cs = 0, rs = 0;  // summed in image order: the same every run
   for (size_t i = 0; i < n; ++i)
     fl += double(float_loads[i]), cl += double(code_loads[i]), fs += double(float_sectors[i]),
-        cs += double(code_sectors[i]);
+        cs += double(code_sectors[i]), rs += double(ray_sectors[i]);
   if (f.rays > 0) {
     f.float_bytes_per_ray = 4.0 * fl / double(f.rays);
     f.code_bytes_per_ray = cl / double(f.rays);
+    f.sectors_per_ray = rs / double(f.rays);
     f.float_sectors_per_image = fs / double(images);
     f.code_sectors_per_image = cs / double(images);
   }
