@@ -380,6 +380,17 @@ int main(int argc, char** argv) {
       };
       f.render(c, DepthKernel::kChunked, true);
       check_same_as_tiled("chunked_equals_tiled", "chunked == tiled");
+      // the exact march without its one-cell memo (DepthRenderConfig::cell_memo): same bits
+      {
+        DepthRenderConfig plain = c;
+        plain.cell_memo = false;
+        const Stats st =
+            time_reps(Backend::kCuda, reps, [&] { f.render(plain, DepthKernel::kTiled, false); });
+        row(wl.name + " gpu tiled, no cell memo " + std::to_string(wl.gpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.gpu_envs), rs);
+        f.render(plain, DepthKernel::kTiled, true);
+        check_same_as_tiled("no_memo_equals_tiled", "tiled without the memo == tiled");
+      }
 #if AEROBATCH_WITH_CUDA
       // the fast mode: the atlas built once (timed on the host clock), then renders
       for (const DepthFieldPrecision prec :
@@ -443,6 +454,23 @@ int main(int argc, char** argv) {
           time_reps(Backend::kCpu, cpu_reps, [&] { f.render(c, DepthKernel::kPortable, false); });
       row(wl.name + " cpu " + std::to_string(wl.cpu_envs) + "x" + size, cpu, double(f.rays),
           double(wl.cpu_envs), rs);
+      {
+        DepthRenderConfig plain = c;
+        plain.cell_memo = false;
+        const Stats st = time_reps(Backend::kCpu, cpu_reps,
+                                   [&] { f.render(plain, DepthKernel::kPortable, false); });
+        row(wl.name + " cpu, no cell memo " + std::to_string(wl.cpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.cpu_envs), rs);
+        f.render(plain, DepthKernel::kPortable, true);
+        const size_t n = size_t(f.rays);
+        const bool same = same_prefix(f.depth.to_host(), cpu_depth, n) &&
+                          same_prefix(f.status.to_host(), cpu_status, n) &&
+                          same_prefix(f.samples.to_host(), cpu_samples, n);
+        out[wl.name]["cpu_no_memo_equals_memo"] = same;
+        std::printf("%s cpu without the memo == with it bitwise: %s\n", wl.name.c_str(),
+                    same ? "yes" : "NO");
+        if (!same) rc = 1;
+      }
       if (!gpu_depth.empty()) {
         const size_t n = size_t(f.rays);
         const bool same = same_prefix(cpu_depth, gpu_depth, n) &&
@@ -456,6 +484,11 @@ int main(int argc, char** argv) {
       // the memory each march asks for, replayed on the CPU over its envs (fewer for W2)
       const int64_t fp_envs = std::min<int64_t>(wl.cpu_envs, px > 100000 ? 1 : 32);
       footprint(wl.name + " exact", f, c, {}, fp_envs, wl.gpu_envs);
+      {
+        DepthRenderConfig plain = c;
+        plain.cell_memo = false;
+        footprint(wl.name + " exact, no cell memo", f, plain, {}, fp_envs, wl.gpu_envs);
+      }
       for (const BoundedForm& form : bounded ? forms : std::vector<BoundedForm>{}) {
         DepthRenderConfig cf = c;
         cf.bound_switch_voxels = form.switch_voxels;
@@ -491,7 +524,7 @@ int main(int argc, char** argv) {
   std::printf("cpu backend: %s\n", describe_backend_location(false).c_str());
   std::printf(
       "(samp/ray: field samples per ray, march + probes + bisection; bnd/ray: march steps on the "
-      "cell bounds; B/ray: 8 corners x 4 B per sample (at most: the bounded march reuses a cell's "
+      "cell bounds; B/ray: 8 corners x 4 B per sample (at most: the memo reuses a cell's "
       "corners) + 1 B per bound step; x floor: median over "
       "the 4 B/ray output write at copy bandwidth)\n");
   std::ofstream(json_path) << out.dump(2) << "\n";

@@ -37,6 +37,9 @@ RenderFootprint render_footprint(const EsdfBatchView& field, const float* poses_
           render_depth_pixel(EsdfBoundedField<RecordingLoad, RecordingByteLoad>(
                                  exact, bound.env(env, field.shape), bound.quantum_m),
                              lo, hi, T, params, env, cam, u, v);
+        else if (params.cell_memo)
+          render_depth_pixel(EsdfCellMemoField<RecordingLoad>(exact), lo, hi, T, params, env, cam,
+                             u, v);
         else
           render_depth_pixel(exact, lo, hi, T, params, env, cam, u, v);
         ray_sectors[size_t(image)] += r.take_trail();

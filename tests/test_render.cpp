@@ -513,6 +513,43 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
   }
 }
 
+// The exact march's one-cell memo (DepthRenderConfig::cell_memo, the default) only skips loads of
+// corners it holds already: every image, status and sample count is the plain march's, bit for
+// bit, on every backend and kernel.
+TEST(Render, CellMemoChangesNoBitOfAnImage) {
+  const ForestBatch f = forest(Backend::kCpu, 6);
+  const EsdfBatchView v = f.batch.view();
+  DepthRenderConfig memo = noisy_config(61, 37);
+  memo.cameras.push_back(memo.cameras[0]);
+  memo.cameras[1].T_body_camera.rotation = Quat{0.70710678f, 0.0f, 0.0f, 0.70710678f};
+  ASSERT_TRUE(memo.cell_memo);  // the default
+  DepthRenderConfig plain = memo;
+  plain.cell_memo = false;
+  const Rendered ref =
+      render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses, plain);
+  int64_t hits = 0;
+  for (uint8_t st : ref.status) hits += st == kDepthValid;
+  ASSERT_GT(hits, int64_t(ref.status.size() / 10));  // the images see trees
+  for (Backend b : testing::backends_under_test()) {
+    const std::vector<DepthKernel> kernels =
+        b == Backend::kCuda ? std::vector<DepthKernel>{DepthKernel::kPortable, DepthKernel::kTiled,
+                                                       DepthKernel::kChunked}
+                            : std::vector<DepthKernel>{DepthKernel::kPortable};
+    for (DepthKernel kernel : kernels) {
+      for (const DepthRenderConfig* c : {&memo, &plain}) {
+        const std::string name = std::string(backend_name(b)) + ", kernel " +
+                                 std::to_string(static_cast<int>(kernel)) +
+                                 (c->cell_memo ? ", memo" : ", plain");
+        const Rendered r = render_on(b, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses,
+                                     *c, 0, 0, kernel);
+        ASSERT_EQ(std::memcmp(ref.depth.data(), r.depth.data(), ref.depth.size() * 4), 0) << name;
+        ASSERT_EQ(ref.status, r.status) << name;
+        ASSERT_EQ(ref.samples, r.samples) << name;
+      }
+    }
+  }
+}
+
 // The real ESDF of forest worlds: the trace never passes the interpolant's first crossing, steps
 // are almost never exhausted, and some of the image hits trees.
 TEST(Render, ForestWorldsNeverPassTheFirstCrossing) {

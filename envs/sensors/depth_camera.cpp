@@ -40,6 +40,9 @@ struct PortableDepthBody {
             ? render_depth_pixel(EsdfBoundedField<>(exact, params.bound.env(env, field.shape),
                                                     params.bound.quantum_m),
                                  box_lo_m, box_hi_m, T_world_body, params, env, cam, u, v)
+        : params.cell_memo
+            ? render_depth_pixel(EsdfCellMemoField<>(exact), box_lo_m, box_hi_m, T_world_body,
+                                 params, env, cam, u, v)
             : render_depth_pixel(exact, box_lo_m, box_hi_m, T_world_body, params, env, cam, u, v);
     out.depth_m[ray] = px.value_m;
     if (out.status) out.status[ray] = px.status;
@@ -184,6 +187,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.trace.solve_surface_cells = config.solve_surface_cells;
   p.trace.bound_switch_m = config.bound_switch_voxels * resolution_m;
   p.per_ray_lipschitz = config.per_ray_lipschitz;
+  p.cell_memo = config.cell_memo;
   p.first_env_index = first_env_index;
   p.frame = frame;
   return p;

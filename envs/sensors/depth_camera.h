@@ -63,6 +63,11 @@ struct DepthRenderConfig {
   // threshold, probes and bisections. A hit is then always on the interpolant's zero set; a ray
   // that only comes within the threshold of a surface (the exact march's "threshold hit") passes.
   bool solve_surface_cells = true;
+  // the exact march through a one-cell memo (EsdfCellMemoField): a sample in the cell of the one
+  // before it reuses its eight corners instead of loading them again. The same values, bit for
+  // bit, with about half the corner loads on dense-forest W1 rays (bench/RESULTS.md); off only to
+  // time the two.
+  bool cell_memo = true;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.

@@ -42,6 +42,13 @@ struct ExactFieldOf {
   }
 };
 
+struct MemoFieldOf {
+  EsdfBatchView field;
+  __device__ __forceinline__ EsdfCellMemoField<LdgLoad> operator()(int64_t env) const {
+    return EsdfCellMemoField<LdgLoad>(esdf_env_field<LdgLoad>(field, env));
+  }
+};
+
 struct BoundedFieldOf {
   EsdfBatchView field;
   CellBoundBatchView bound;
@@ -51,8 +58,8 @@ struct BoundedFieldOf {
   }
 };
 
-// FieldOf: ExactFieldOf or BoundedFieldOf, one kernel each (the bounded march's extra state would
-// otherwise set the registers of both).
+// FieldOf: ExactFieldOf, MemoFieldOf or BoundedFieldOf, one kernel each (the memo's and the
+// bounded march's extra state would otherwise set the registers of all).
 template <class FieldOf>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_tiled_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
@@ -115,6 +122,8 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
                              bool chunked) {
   if (params.bound.code)
     launch(BoundedFieldOf{field, params.bound}, field, poses_world_body, params, out, chunked);
+  else if (params.cell_memo)
+    launch(MemoFieldOf{field}, field, poses_world_body, params, out, chunked);
   else
     launch(ExactFieldOf{field}, field, poses_world_body, params, out, chunked);
 }

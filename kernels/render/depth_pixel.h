@@ -66,6 +66,7 @@ struct DepthRenderParams {
   uint64_t first_env_index = 0;   // env e of the launch keys its noise as env first + e
   uint32_t frame = 0;
   CellBoundBatchView bound;  // code set: the march strides on these bounds far from surfaces
+  bool cell_memo = true;     // exact march: consecutive samples in one cell load its corners once
 };
 
 struct DepthPixel {
