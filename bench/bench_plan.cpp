@@ -70,6 +70,14 @@ struct EdgeBench {
   bench::Stats stats;
   EdgeResults results;
   double samples_per_edge = 0.0, free_fraction = 0.0;
+  // the mean over warps of 32 consecutive edges of the warp's longest trace: what a warp pays
+  // for in lockstep, against samples_per_edge
+  double warp_max_samples = 0.0;
+  struct TwoRounds {
+    int32_t k;
+    double lockstep_samples_per_edge, unfinished_fraction;
+  };
+  std::vector<TwoRounds> two_round_lockstep;
   // the ceiling (bench/field_gather.h): each edge's own sample count, then the mean count on
   // every edge (no lane waits for a longer edge)
   bench::Stats gather_own_counts, gather_mean_count;
@@ -112,6 +120,36 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     f += out.results.free[size_t(i)];
   }
   out.samples_per_edge = s / double(n);
+  double warp_max = 0.0;
+  for (int64_t w = 0; w < n; w += 32) {
+    int32_t m = 0;
+    for (int64_t i = w; i < std::min(n, w + 32); ++i)
+      m = std::max(m, out.results.samples[size_t(i)]);
+    warp_max += m;
+  }
+  out.warp_max_samples = warp_max / double((n + 31) / 32);
+  // the same in two rounds: every edge traced up to k samples, then the unfinished ones, packed
+  // in index order, traced to the end (lockstep samples per edge over both rounds)
+  for (int32_t k : {4, 8, 16}) {
+    double first = 0.0, second = 0.0;
+    std::vector<int32_t> rest;
+    for (int64_t w = 0; w < n; w += 32) {
+      int32_t m = 0;
+      for (int64_t i = w; i < std::min(n, w + 32); ++i) {
+        const int32_t s_i = out.results.samples[size_t(i)];
+        m = std::max(m, std::min(s_i, k));
+        if (s_i > k) rest.push_back(s_i - k);
+      }
+      first += m;
+    }
+    for (size_t w = 0; w < rest.size(); w += 32) {
+      int32_t m = 0;
+      for (size_t i = w; i < std::min(rest.size(), w + 32); ++i) m = std::max(m, rest[i]);
+      second += m;
+    }
+    out.two_round_lockstep.push_back(
+        {k, 32.0 * (first + second) / double(n), double(rest.size()) / double(n)});
+  }
   out.free_fraction = f / double(n);
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
@@ -324,6 +362,15 @@ int main(int argc, char** argv) {
         "(%.3f ms), %d on every edge %.4g (%.3f ms); checker at %.0f %% of the first\n",
         check_sps, own_sps, r.gather_own_counts.median_ms, r.mean_count, mean_sps,
         r.gather_mean_count.median_ms, 100.0 * check_sps / own_sps);
+    std::printf(
+        "  lockstep: %.2f samples for the longest of 32 consecutive edges, %.2fx the mean\n",
+        r.warp_max_samples, r.warp_max_samples / r.samples_per_edge);
+    for (const auto& t : r.two_round_lockstep)
+      std::printf(
+          "    in two rounds split at %d samples (%.1f %% of edges go on): %.2f lockstep samples "
+          "per 32 edges, %.2fx the mean\n",
+          t.k, 100.0 * t.unfinished_fraction, t.lockstep_samples_per_edge,
+          t.lockstep_samples_per_edge / r.samples_per_edge);
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");
@@ -342,6 +389,7 @@ int main(int argc, char** argv) {
                          {"max_ms", r.stats.max_ms},
                          {"edges_per_s", rate},
                          {"samples_per_edge", r.samples_per_edge},
+                         {"warp_max_samples_per_edge", r.warp_max_samples},
                          {"free_fraction", r.free_fraction},
                          {"gather_own_counts_median_ms", r.gather_own_counts.median_ms},
                          {"gather_mean_count", r.mean_count},

@@ -91,46 +91,84 @@ struct SlackField<Field, true> {
 
 }  // namespace edge_trace_detail
 
+// One edge's trace as a resumable state. check_edge runs it to its end in one go; the CUDA edge
+// kernel (planners/edge_check_lanes.cu) advances it a few steps at a time on lanes that take a new
+// edge as soon as theirs ends, so that a warp does not wait for its longest edge. A trace resumed
+// where it stopped takes the same samples at the same points as one run straight through (each
+// step of sphere_trace depends only on t), so the result is the same bits either way.
+struct EdgeTrace {
+  Vec3 p0, dir;  // from the canonical first endpoint
+  float length_m = 0.0f, t_m = 0.0f;
+  bool swapped = false, done = false;
+  SphereTraceParams params;
+  EdgeCheckResult result;  // final once done
+};
+
+AB_HD_INLINE EdgeTrace edge_trace_begin(Vec3 a, Vec3 b, int32_t max_steps,
+                                        float bound_switch_m = 0.0f) {
+  using sampling_detail::sqrt_rn;
+  EdgeTrace e;
+  e.swapped = edge_trace_detail::after(a, b);
+  e.p0 = e.swapped ? b : a;
+  const Vec3 p1 = e.swapped ? a : b;
+  const Vec3 delta = p1 - e.p0;
+  e.length_m = sqrt_rn(dot(delta, delta));
+  if (!(e.length_m > 0.0f)) return e;  // a point: one sample decides
+  e.dir = delta * (1.0f / e.length_m);
+  SphereTraceParams& tp = e.params;
+  tp.inv_lipschitz = inv_l1_lipschitz(e.dir);
+  tp.hit_threshold_m = kEdgeMinSlackM;
+  tp.probe_m = 0.0f;  // no refinement: the first sample below the threshold is the blocking point
+  tp.max_steps = max_steps;
+  tp.refine_steps = 0;
+  tp.bound_switch_m = bound_switch_m;
+  return e;
+}
+
+// Up to `steps` more march steps of e (every step is one sample or one bound stride).
+template <class Field>
+AB_HD_INLINE void edge_trace_advance(EdgeTrace& e, const Field& field, float clearance_m,
+                                     int32_t steps) {
+  const edge_trace_detail::SlackField<Field> slack{field, clearance_m};
+  EdgeCheckResult& out = e.result;
+  if (!(e.length_m > 0.0f)) {
+    const float s = slack(e.p0);
+    out.samples = 1;
+    out.free = s >= kEdgeMinSlackM;
+    out.free_length_m = 0.0f;
+    e.done = true;
+    return;
+  }
+  const int32_t left = e.params.max_steps - (out.samples + out.bound_samples);
+  SphereTraceParams tp = e.params;
+  tp.max_steps = steps < left ? steps : left;
+  const TraceResult tr = sphere_trace(slack, e.p0, e.dir, e.t_m, e.length_m, tp);
+  out.samples += tr.samples;
+  out.bound_samples += tr.bound_samples;
+  if (tr.status == TraceStatus::kMaxSteps && tp.max_steps < left) {
+    e.t_m = tr.t_m;  // the next sample's point: the trace goes on from there
+    return;
+  }
+  // a stop (kStartInside on a resumed trace is a hit at its first sample: blocked there too)
+  e.done = true;
+  out.free = tr.status == TraceStatus::kMiss;
+  if (out.free) {
+    out.free_length_m = e.length_m;
+  } else {
+    const float t = tr.t_m < e.length_m ? tr.t_m : e.length_m;
+    out.free_length_m = e.swapped ? e.length_m - t : t;
+  }
+}
+
 // Checks the segment a-b against `field` (a distance functor, e.g. EsdfEnvField) at clearance_m.
 // A bounded field (kernels/trace/cell_bound.h) marches on its bound while the bound's slack is at
 // least bound_switch_m (> 0 then).
 template <class Field>
 AB_HD_INLINE EdgeCheckResult check_edge(const Field& field, Vec3 a, Vec3 b, float clearance_m,
                                         int32_t max_steps, float bound_switch_m = 0.0f) {
-  using sampling_detail::sqrt_rn;
-  const bool swapped = edge_trace_detail::after(a, b);
-  const Vec3 p0 = swapped ? b : a;
-  const Vec3 p1 = swapped ? a : b;
-  const Vec3 delta = p1 - p0;
-  const float length = sqrt_rn(dot(delta, delta));
-  EdgeCheckResult out;
-  const edge_trace_detail::SlackField<Field> slack{field, clearance_m};
-  if (!(length > 0.0f)) {  // a point
-    const float s = slack(p0);
-    out.samples = 1;
-    out.free = s >= kEdgeMinSlackM;
-    out.free_length_m = 0.0f;
-    return out;
-  }
-  const Vec3 dir = delta * (1.0f / length);
-  SphereTraceParams tp;
-  tp.inv_lipschitz = inv_l1_lipschitz(dir);
-  tp.hit_threshold_m = kEdgeMinSlackM;
-  tp.probe_m = 0.0f;  // no refinement: the first sample below the threshold is the blocking point
-  tp.max_steps = max_steps;
-  tp.refine_steps = 0;
-  tp.bound_switch_m = bound_switch_m;
-  const TraceResult tr = sphere_trace(slack, p0, dir, 0.0f, length, tp);
-  out.samples = tr.samples;
-  out.bound_samples = tr.bound_samples;
-  out.free = tr.status == TraceStatus::kMiss;
-  if (out.free) {
-    out.free_length_m = length;
-  } else {
-    const float t = tr.t_m < length ? tr.t_m : length;
-    out.free_length_m = swapped ? length - t : t;
-  }
-  return out;
+  EdgeTrace e = edge_trace_begin(a, b, max_steps, bound_switch_m);
+  edge_trace_advance(e, field, clearance_m, max_steps);
+  return e.result;
 }
 
 }  // namespace aerobatch

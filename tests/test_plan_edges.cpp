@@ -13,6 +13,7 @@
 #include "envs/cell_bound.h"
 #include "envs/maps/named_maps.h"
 #include "planners/edge_check.h"
+#include "planners/edge_trace.h"
 #include "tests/support/backends.h"
 #include "tests/support/dense_edge_check.h"
 
@@ -288,6 +289,47 @@ TEST(EdgeCheck, DirectionIndependentAndBatchIndependent) {
     EXPECT_EQ(o.samples, bfwd.samples);
     EXPECT_EQ(o.bound_samples, bfwd.bound_samples);
   }
+}
+
+// A trace advanced a few steps at a time (as the CUDA kernel's refilling lanes run it) takes the
+// same samples at the same points as one run straight through: the same result, bit for bit, for
+// every chunk size, on the exact field, through the memo, and on the bounded march; a step budget
+// that runs out mid-chunk too.
+TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
+  const Worlds w = forest_batch(Backend::kCpu);
+  const EsdfBatchView v = view_of(w);
+  const EdgeSet e = forest_edges(6000, 11);
+  const CellBounds bounds(Backend::kCpu, v, 1.0f / 16.0f);
+  const float clearance = EdgeCheckParams().clearance_m();
+  const auto same = [](const EdgeCheckResult& x, const EdgeCheckResult& y) {
+    return x.free == y.free && x.free_length_m == y.free_length_m && x.samples == y.samples &&
+           x.bound_samples == y.bound_samples;
+  };
+  int64_t resumed = 0, budget_out = 0;
+  for (size_t i = 0; i < e.a.size(); ++i) {
+    const EsdfEnvField<> f = esdf_env_field<>(v, e.env[i]);
+    const EsdfBoundedField<> bf(f, bounds.view().env(e.env[i], v.shape), bounds.quantum_m());
+    for (int32_t max_steps : {kEdgeDefaultMaxSteps, 9}) {
+      const EdgeCheckResult ref = check_edge(f, e.a[i], e.b[i], clearance, max_steps);
+      const EdgeCheckResult bref = check_edge(bf, e.a[i], e.b[i], clearance, max_steps, 0.2f);
+      budget_out += max_steps == 9 && ref.samples == 9 && !ref.free;
+      for (int32_t chunk = 1; chunk <= 7; chunk += 2) {
+        EdgeTrace x = edge_trace_begin(e.a[i], e.b[i], max_steps);
+        EdgeTrace m = x;
+        EdgeTrace bx = edge_trace_begin(e.a[i], e.b[i], max_steps, 0.2f);
+        int32_t rounds = 0;
+        while (!x.done) edge_trace_advance(x, f, clearance, chunk), ++rounds;
+        while (!m.done) edge_trace_advance(m, EsdfCellMemoField<>(f), clearance, chunk);
+        while (!bx.done) edge_trace_advance(bx, bf, clearance, chunk);
+        resumed += rounds > 1;
+        ASSERT_TRUE(same(x.result, ref)) << "edge " << i << ", chunks of " << chunk;
+        ASSERT_TRUE(same(m.result, ref)) << "edge " << i << ", memo, chunks of " << chunk;
+        ASSERT_TRUE(same(bx.result, bref)) << "edge " << i << ", bounded, chunks of " << chunk;
+      }
+    }
+  }
+  EXPECT_GT(resumed, int64_t(e.a.size()));  // most edges really were resumed
+  EXPECT_GT(budget_out, 0);                 // and some ran out of their 9 steps
 }
 
 TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
