@@ -73,11 +73,11 @@ struct EdgeBench {
   // the mean over warps of 32 consecutive edges of the warp's longest trace: what a warp pays
   // for in lockstep, against samples_per_edge
   double warp_max_samples = 0.0;
-  struct TwoRounds {
-    int32_t k;
-    double lockstep_samples_per_edge, unfinished_fraction;
+  struct LaneLockstep {
+    int32_t steps_a_round;
+    double lockstep_samples, rounds;  // per 32 edges
   };
-  std::vector<TwoRounds> two_round_lockstep;
+  std::vector<LaneLockstep> lane_lockstep;
   // the ceiling (bench/field_gather.h): each edge's own sample count, then the mean count on
   // every edge (no lane waits for a longer edge)
   bench::Stats gather_own_counts, gather_mean_count;
@@ -86,6 +86,9 @@ struct EdgeBench {
   // are the memo's bit for bit
   bench::Stats no_memo;
   bool no_memo_same = false;
+  // CUDA: a thread per edge (EdgeCheckParams::lane_steps = 0) against the refilling lanes
+  bench::Stats thread_per_edge;
+  bool thread_per_edge_same = false;
   // the march on the 8-bit cell bounds (EdgeCheckParams::bound): its time, the field samples and
   // bound strides it takes, where its verdicts differ from the exact march's, and its results
   double bounds_build_ms = 0.0;
@@ -128,27 +131,33 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     warp_max += m;
   }
   out.warp_max_samples = warp_max / double((n + 31) / 32);
-  // the same in two rounds: every edge traced up to k samples, then the unfinished ones, packed
-  // in index order, traced to the end (lockstep samples per edge over both rounds)
-  for (int32_t k : {4, 8, 16}) {
-    double first = 0.0, second = 0.0;
-    std::vector<int32_t> rest;
-    for (int64_t w = 0; w < n; w += 32) {
+  // a warp whose lanes take the next edge as soon as theirs ends, advancing `k` steps a round
+  // (planners/edge_check_lanes.cu), simulated over the edges in index order: lockstep samples per
+  // 32 edges (each round costs the most steps any lane takes in it) and rounds per 32 edges
+  for (int32_t k : {1, 2, 4, 8}) {
+    std::vector<int32_t> lane(32, 0);
+    int64_t next = 0, rounds = 0;
+    double cost = 0.0;
+    const auto refill = [&](int32_t& r) {
+      r = next < n ? std::max(1, int32_t(out.results.samples[size_t(next)])) : 0;
+      if (next < n) ++next;
+    };
+    for (int32_t& r : lane) refill(r);
+    for (bool busy = true; busy;) {
       int32_t m = 0;
-      for (int64_t i = w; i < std::min(n, w + 32); ++i) {
-        const int32_t s_i = out.results.samples[size_t(i)];
-        m = std::max(m, std::min(s_i, k));
-        if (s_i > k) rest.push_back(s_i - k);
+      busy = false;
+      for (int32_t& r : lane) {
+        if (r == 0) continue;
+        const int32_t step = std::min(r, k);
+        m = std::max(m, step);
+        r -= step;
+        if (r == 0) refill(r);
       }
-      first += m;
+      for (int32_t r : lane) busy = busy || r > 0;
+      cost += m;
+      ++rounds;
     }
-    for (size_t w = 0; w < rest.size(); w += 32) {
-      int32_t m = 0;
-      for (size_t i = w; i < std::min(rest.size(), w + 32); ++i) m = std::max(m, rest[i]);
-      second += m;
-    }
-    out.two_round_lockstep.push_back(
-        {k, 32.0 * (first + second) / double(n), double(rest.size()) / double(n)});
+    out.lane_lockstep.push_back({k, 32.0 * cost / double(n), 32.0 * double(rounds) / double(n)});
   }
   out.free_fraction = f / double(n);
   EdgeCheckParams plain = p;
@@ -160,6 +169,18 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   out.no_memo_same = dfree.to_host() == out.results.free &&
                      dlen.to_host() == out.results.free_length_m &&
                      dsamples.to_host() == out.results.samples;
+  if (b == Backend::kCuda) {
+    EdgeCheckParams one = p;
+    one.lane_steps = 0;
+    dfree.fill_bytes(0xFF);
+    out.thread_per_edge = bench::time_reps(b, reps, [&] {
+      check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
+                  EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, one);
+    });
+    out.thread_per_edge_same = dfree.to_host() == out.results.free &&
+                               dlen.to_host() == out.results.free_length_m &&
+                               dsamples.to_host() == out.results.samples;
+  }
   {
     const auto t0 = std::chrono::steady_clock::now();
     const CellBounds bounds(b, batch.view(), 1.0f / 16.0f);
@@ -365,12 +386,19 @@ int main(int argc, char** argv) {
     std::printf(
         "  lockstep: %.2f samples for the longest of 32 consecutive edges, %.2fx the mean\n",
         r.warp_max_samples, r.warp_max_samples / r.samples_per_edge);
-    for (const auto& t : r.two_round_lockstep)
+    for (const auto& t : r.lane_lockstep)
       std::printf(
-          "    in two rounds split at %d samples (%.1f %% of edges go on): %.2f lockstep samples "
-          "per 32 edges, %.2fx the mean\n",
-          t.k, 100.0 * t.unfinished_fraction, t.lockstep_samples_per_edge,
-          t.lockstep_samples_per_edge / r.samples_per_edge);
+          "    lanes refilled as their edges end, %d steps a round: %.2f lockstep samples and %.1f "
+          "rounds per 32 edges, %.2fx the mean\n",
+          t.steps_a_round, t.lockstep_samples, t.rounds, t.lockstep_samples / r.samples_per_edge);
+    if (r.thread_per_edge.median_ms > 0) {
+      std::printf(
+          "  a thread per edge (lanes not refilled): %.3f ms (%.4g edges/s), results the "
+          "same: %s\n",
+          r.thread_per_edge.median_ms, double(n) / (r.thread_per_edge.median_ms * 1e-3),
+          r.thread_per_edge_same ? "yes" : "NO");
+      if (!r.thread_per_edge_same) rc = 1;
+    }
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");
@@ -396,6 +424,8 @@ int main(int argc, char** argv) {
                          {"gather_mean_count_median_ms", r.gather_mean_count.median_ms},
                          {"no_memo_median_ms", r.no_memo.median_ms},
                          {"no_memo_same", r.no_memo_same},
+                         {"thread_per_edge_median_ms", r.thread_per_edge.median_ms},
+                         {"thread_per_edge_same", r.thread_per_edge_same},
                          {"bounded_median_ms", r.bounded.median_ms},
                          {"bounded_samples_per_edge", r.bounded_samples_per_edge},
                          {"bounded_strides_per_edge", r.bounded_strides_per_edge},

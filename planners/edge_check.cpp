@@ -4,40 +4,11 @@
 
 #include "host/error.h"
 #include "host/parallel_for.h"
-#include "planners/edge_trace.h"
+#include "planners/edge_check_body.h"
 
 namespace aerobatch {
 
 namespace {
-
-struct EdgeBody {
-  EsdfBatchView worlds;
-  EdgeBatchView edges;
-  EdgeResultView out;
-  float clearance_m;
-  int32_t max_steps;
-  bool cell_memo;
-  CellBoundBatchView bound;
-  float bound_switch_m;
-
-  AB_HD EdgeCheckResult check(int64_t i) const {
-    const int32_t env = edges.env[i];
-    const EsdfEnvField<> field = esdf_env_field<>(worlds, env);
-    if (bound.code)
-      return check_edge(EsdfBoundedField<>(field, bound.env(env, worlds.shape), bound.quantum_m),
-                        edges.a[i], edges.b[i], clearance_m, max_steps, bound_switch_m);
-    if (cell_memo)
-      return check_edge(EsdfCellMemoField<>{field}, edges.a[i], edges.b[i], clearance_m, max_steps);
-    return check_edge(field, edges.a[i], edges.b[i], clearance_m, max_steps);
-  }
-  AB_HD void operator()(int64_t i) const {
-    const EdgeCheckResult r = check(i);
-    out.free[i] = r.free ? 1 : 0;
-    out.free_length_m[i] = r.free_length_m;
-    out.samples[i] = r.samples;
-    if (out.bound_samples) out.bound_samples[i] = r.bound_samples;
-  }
-};
 
 void validate(const EdgeCheckParams& p) {
   if (!(p.robot_radius_m >= 0.0f))
@@ -47,6 +18,8 @@ void validate(const EdgeCheckParams& p) {
   // a switch far below the clearance's float spacing could make a bound stride of zero
   if (p.bound.code && !(p.bound_switch_m >= 1e-3f && p.bound_switch_m <= 1e3f))
     throw InputError("bound_switch", std::to_string(p.bound_switch_m), "[0.001, 1000] metres");
+  if (p.lane_steps < 0 || p.lane_steps > 64)
+    throw InputError("lane_steps", std::to_string(p.lane_steps), "0 (off) .. 64");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", std::to_string(p.bound.quantum_m), "> 0 metres");
 }
@@ -56,14 +29,20 @@ void validate(const EdgeCheckParams& p) {
 void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchView& edges,
                  const EdgeResultView& out, const EdgeCheckParams& params) {
   validate(params);
-  EdgeBody body{worlds,
-                edges,
-                out,
-                params.clearance_m(),
-                params.max_steps,
-                params.cell_memo,
-                params.bound,
-                params.bound_switch_m};
+  const detail::EdgeBody body{worlds,
+                              edges,
+                              out,
+                              params.clearance_m(),
+                              params.max_steps,
+                              params.cell_memo,
+                              params.bound,
+                              params.bound_switch_m};
+#if AEROBATCH_WITH_CUDA
+  if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
+    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps);
+    return;
+  }
+#endif
   parallel_for(backend, edges.count, body);
   detail::backend_synchronize(backend);
 }

@@ -29,8 +29,16 @@ struct EdgeCheckParams {
   // where a sample lands elsewhere (a few in 10^5 random edges disagree, bench/RESULTS.md).
   CellBoundBatchView bound;
   float bound_switch_m = 0.2f;
+  // CUDA, batches of kLaneMinEdges or more: lanes that take the next edge when theirs ends,
+  // advancing their traces this many steps a round (planners/edge_check_lanes.cu), instead of a
+  // thread per edge whose warp waits for its longest trace. The same results, bit for bit; 0 is
+  // a thread per edge (bench_plan times the two).
+  int32_t lane_steps = 2;
   float clearance_m() const { return robot_radius_m + margin_m; }
 };
+
+// Smaller batches run a thread per edge: the refilling kernel's counter costs an allocation.
+constexpr int64_t kLaneMinEdges = 32768;
 
 // Edges in the worlds' backend memory: a[i], b[i] endpoints, env[i] in [0, worlds.n_envs).
 struct EdgeBatchView {

@@ -12,6 +12,7 @@
 
 #include "envs/cell_bound.h"
 #include "envs/maps/named_maps.h"
+#include "host/error.h"
 #include "planners/edge_check.h"
 #include "planners/edge_trace.h"
 #include "tests/support/backends.h"
@@ -332,6 +333,33 @@ TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
   EXPECT_GT(budget_out, 0);                 // and some ran out of their 9 steps
 }
 
+// On CUDA, batches of kLaneMinEdges or more run on lanes that refill (planners/
+// edge_check_lanes.cu): for every round length, and with a thread per edge, on the exact and the
+// bounded march, the CPU's results bit for bit.
+TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
+  const EdgeSet e = forest_edges(kLaneMinEdges + 12345, 5);
+  const Worlds cpu = forest_batch(Backend::kCpu), gpu = forest_batch(Backend::kCuda);
+  const CellBounds cpu_bounds(Backend::kCpu, view_of(cpu), 1.0f / 16.0f);
+  const CellBounds gpu_bounds(Backend::kCuda, view_of(gpu), 1.0f / 16.0f);
+  for (const bool bounded : {false, true}) {
+    EdgeCheckParams p;
+    if (bounded) p.bound = cpu_bounds.view();
+    const EdgeResults ref = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
+    if (bounded) p.bound = gpu_bounds.view();
+    for (const int32_t steps : {0, 1, 2, 7, 64}) {
+      p.lane_steps = steps;
+      const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+      const std::string what =
+          std::string(bounded ? "bounded" : "exact") + ", lane_steps " + std::to_string(steps);
+      EXPECT_EQ(r.free, ref.free) << what;
+      EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
+      EXPECT_EQ(r.samples, ref.samples) << what;
+      EXPECT_EQ(r.bound_samples, ref.bound_samples) << what;
+    }
+  }
+}
+
 TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   const Backend b = Backend::kCpu;
   const MapWorld w = build_named_map(b, NamedMap::kWindow);
@@ -347,6 +375,10 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), std::exception);
   p = EdgeCheckParams();
   EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {3}, p), std::exception);
+  for (const int32_t steps : {-1, 65}) {
+    p.lane_steps = steps;
+    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << steps;
+  }
 }
 
 }  // namespace

@@ -1,0 +1,60 @@
+// The batched edge checker's per-edge work (planners/edge_check.h), shared by the one-thread-per-
+// edge parallel_for of either backend and the CUDA kernel whose lanes refill
+// (planners/edge_check_lanes.cu): which field an edge traces, where its trace begins, one advance
+// of it, and where its result goes. Internal to planners/.
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/core/host_device.h"
+#include "planners/edge_check.h"
+#include "planners/edge_trace.h"
+
+namespace aerobatch::detail {
+
+struct EdgeBody {
+  EsdfBatchView worlds;
+  EdgeBatchView edges;
+  EdgeResultView out;
+  float clearance_m;
+  int32_t max_steps;
+  bool cell_memo;
+  CellBoundBatchView bound;
+  float bound_switch_m;
+
+  AB_HD_INLINE EdgeTrace begin(int64_t i) const {
+    return edge_trace_begin(edges.a[i], edges.b[i], max_steps, bound.code ? bound_switch_m : 0.0f);
+  }
+  // up to `steps` more steps of edge i's trace, through the field its params name
+  AB_HD_INLINE void advance(EdgeTrace& e, int64_t i, int32_t steps) const {
+    const int32_t env = edges.env[i];
+    const EsdfEnvField<> field = esdf_env_field<>(worlds, env);
+    if (bound.code)
+      edge_trace_advance(e,
+                         EsdfBoundedField<>(field, bound.env(env, worlds.shape), bound.quantum_m),
+                         clearance_m, steps);
+    else if (cell_memo)
+      edge_trace_advance(e, EsdfCellMemoField<>(field), clearance_m, steps);
+    else
+      edge_trace_advance(e, field, clearance_m, steps);
+  }
+  AB_HD_INLINE void store(int64_t i, const EdgeCheckResult& r) const {
+    out.free[i] = r.free ? 1 : 0;
+    out.free_length_m[i] = r.free_length_m;
+    out.samples[i] = r.samples;
+    if (out.bound_samples) out.bound_samples[i] = r.bound_samples;
+  }
+  // the whole check of edge i in one go: check_edge's result, bit for bit
+  AB_HD void operator()(int64_t i) const {
+    EdgeTrace e = begin(i);
+    advance(e, i, max_steps);
+    store(i, e.result);
+  }
+};
+
+#if AEROBATCH_WITH_CUDA
+// body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps);
+#endif
+
+}  // namespace aerobatch::detail

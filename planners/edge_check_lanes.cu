@@ -1,0 +1,67 @@
+// The batched edge checker on CUDA with lanes that refill: each lane of a warp holds one edge's
+// trace (EdgeTrace, planners/edge_trace.h), advances it a few steps a round, and takes the next
+// unchecked edge from a global counter as soon as its own ends. One thread per edge makes a warp
+// wait for its longest trace: on dense forests the longest of 32 edges takes 6.6x the mean's
+// samples (bench_plan), near-tangent edges crawling at slack just above the threshold. Here a warp
+// pays about the mean, plus a round's overhead (a ballot, sometimes an atomic, the trace's
+// prologue) every `steps` steps. A resumed trace takes the same samples at the same points as one
+// run straight through, so every result is the one-thread-per-edge kernel's bit for bit, whichever
+// lane took which edge in which order (tests/test_plan_edges.cpp on the cuda backend).
+#include <cuda_runtime.h>
+
+#include "host/buffer.h"
+#include "host/cuda_check.h"
+#include "host/parallel_for.h"
+#include "planners/edge_check_body.h"
+
+namespace aerobatch::detail {
+
+namespace {
+
+constexpr int kThreads = 256;
+
+__global__ void __launch_bounds__(kThreads)
+    edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
+  const unsigned lane = threadIdx.x & 31u;
+  int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
+  EdgeTrace e;
+  for (;;) {
+    const unsigned want = __ballot_sync(0xFFFFFFFFu, i < 0);
+    if (want) {  // one atomic per warp for all its lanes that want an edge
+      const int leader = __ffs(int(want)) - 1;
+      unsigned long long base = 0;
+      if (int(lane) == leader) base = atomicAdd(next, (unsigned long long)__popc(int(want)));
+      base = __shfl_sync(0xFFFFFFFFu, base, leader);
+      if (i < 0) {
+        i = int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
+        if (i < n) e = body.begin(i);
+      }
+    }
+    const bool busy = i < n;
+    if (!__any_sync(0xFFFFFFFFu, busy)) return;
+    if (busy) {
+      body.advance(e, i, steps);
+      if (e.done) {
+        body.store(i, e.result);
+        i = -1;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps) {
+  if (n <= 0) return;
+  Buffer<unsigned long long> next(Backend::kCuda, 1);
+  next.fill_bytes(0);
+  // resident warps take edges until none are left; more blocks than fit only start late
+  const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
+  const int64_t limit = cuda_grid_size_limit();
+  const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
+  edge_lanes_kernel<<<blocks, kThreads>>>(body, n, next.data(), steps);
+  AEROBATCH_CUDA_CHECK_LAUNCH();
+  AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
+}
+
+}  // namespace aerobatch::detail
