@@ -106,6 +106,36 @@ RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_
   return r;
 }
 
+// What a warp of the tiled kernel waits for: the mean over its 8 x 4 pixel tiles of the most
+// march steps (samples + bound strides) any ray of the tile takes, against the mean ray's.
+struct Lockstep {
+  double tile_max = 0, mean = 0;
+};
+Lockstep tile_lockstep(const std::vector<uint16_t>& samples,
+                       const std::vector<uint16_t>& bound_samples, int w, int h) {
+  Lockstep l;
+  const int64_t px = int64_t(w) * h, images = int64_t(samples.size()) / px;
+  double sum_max = 0, sum = 0;
+  int64_t tiles = 0;
+  const auto steps = [&](size_t i) {
+    return int32_t(samples[i]) + (bound_samples.empty() ? 0 : int32_t(bound_samples[i]));
+  };
+  for (int64_t img = 0; img < images; ++img)
+    for (int ty = 0; ty < h; ty += 4)
+      for (int tx = 0; tx < w; tx += 8) {
+        int32_t m = 0;
+        for (int y = ty; y < std::min(h, ty + 4); ++y)
+          for (int x = tx; x < std::min(w, tx + 8); ++x)
+            m = std::max(m, steps(size_t(img * px + int64_t(y) * w + x)));
+        sum_max += m;
+        ++tiles;
+      }
+  for (size_t i = 0; i < samples.size(); ++i) sum += steps(i);
+  l.tile_max = tiles > 0 ? sum_max / double(tiles) : 0.0;
+  l.mean = samples.empty() ? 0.0 : sum / double(samples.size());
+  return l;
+}
+
 // A mode (fast, bounded) against the exact mode, ray by ray: rays whose status differs, and the
 // absolute depth difference over rays valid in both (mean, 99th percentile, largest).
 struct FastError {
@@ -292,6 +322,15 @@ int main(int argc, char** argv) {
     const RayStats rs = ray_stats(r.status, r.samples, r.bound_samples);
     const Stats st = time_reps(b, n_reps, [&] { f.render(c, kernel, false, bounds.view()); });
     row(name, st, double(f.rays), frames, rs);
+    if (b == Backend::kCpu) {
+      const int64_t px = int64_t(f.rays) / int64_t(frames);
+      const int w = c.cameras[0].intrinsics.width, h = int(px / w);
+      const Lockstep l = tile_lockstep(r.samples, r.bound_samples, w, h);
+      std::printf(
+          "%s bounded (%s) lockstep: %.1f steps for the longest ray of an 8 x 4 tile, "
+          "%.2fx the mean %.1f\n",
+          wl_name.c_str(), tag, l.tile_max, l.tile_max / l.mean, l.mean);
+    }
     const FastError e = fast_error(exact_depth, exact_status, r.depth, r.status);
     std::printf(
         "%s bounded (%s) vs exact (%s): codes %.1f MB built in %.1f ms; status differs on %.4f%% "
@@ -454,6 +493,14 @@ int main(int argc, char** argv) {
           time_reps(Backend::kCpu, cpu_reps, [&] { f.render(c, DepthKernel::kPortable, false); });
       row(wl.name + " cpu " + std::to_string(wl.cpu_envs) + "x" + size, cpu, double(f.rays),
           double(wl.cpu_envs), rs);
+      {
+        const Lockstep l = tile_lockstep(cpu_samples, {}, wl.w, wl.h);
+        std::printf(
+            "%s exact lockstep: %.1f steps for the longest ray of an 8 x 4 tile, %.2fx the "
+            "mean %.1f\n",
+            wl.name.c_str(), l.tile_max, l.tile_max / l.mean, l.mean);
+        out[wl.name]["exact_tile_lockstep"] = {{"tile_max_steps", l.tile_max}, {"mean", l.mean}};
+      }
       {
         DepthRenderConfig plain = c;
         plain.cell_memo = false;
