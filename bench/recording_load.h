@@ -18,6 +18,12 @@ struct LoadRecorder {
   int64_t float_loads = 0, code_loads = 0;
 
   static uint64_t sector(const void* p) { return uint64_t(reinterpret_cast<uintptr_t>(p)) / 32; }
+  void note_in(const void* p, uint64_t first, std::vector<uint8_t>& seen, int64_t& loads) {
+    const uint64_t s = sector(p);
+    seen[size_t(s - first)] = 1;
+    if (keep_trail) trail.push_back(s);
+    ++loads;
+  }
 
   // One env's field (and codes, or null) of `voxels` each; the flags cleared.
   void watch(const float* field, const uint8_t* code, int64_t voxels) {
@@ -37,6 +43,8 @@ struct LoadRecorder {
     trail.clear();
     return n;
   }
+  void note(const float* p) { note_in(p, float_first, float_seen, float_loads); }
+  void note(const uint8_t* p) { note_in(p, code_first, code_seen, code_loads); }
   static int64_t count(const std::vector<uint8_t>& seen) {
     return std::count(seen.begin(), seen.end(), uint8_t(1));
   }
@@ -44,25 +52,15 @@ struct LoadRecorder {
 
 inline thread_local LoadRecorder* active_recorder = nullptr;
 
-struct RecordingLoad {
-  float operator()(const float* p) const {
-    LoadRecorder& r = *active_recorder;
-    const uint64_t s = LoadRecorder::sector(p);
-    r.float_seen[size_t(s - r.float_first)] = 1;
-    if (r.keep_trail) r.trail.push_back(s);
-    ++r.float_loads;
+// A load of T (float corners or uint8 codes) that notes its sector in the active recorder.
+template <class T>
+struct RecordingLoadOf {
+  T operator()(const T* p) const {
+    active_recorder->note(p);
     return *p;
   }
 };
-struct RecordingByteLoad {
-  uint8_t operator()(const uint8_t* p) const {
-    LoadRecorder& r = *active_recorder;
-    const uint64_t s = LoadRecorder::sector(p);
-    r.code_seen[size_t(s - r.code_first)] = 1;
-    if (r.keep_trail) r.trail.push_back(s);
-    ++r.code_loads;
-    return *p;
-  }
-};
+using RecordingLoad = RecordingLoadOf<float>;
+using RecordingByteLoad = RecordingLoadOf<uint8_t>;
 
 }  // namespace aerobatch::bench
