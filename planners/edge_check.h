@@ -1,8 +1,10 @@
-// Batched edge checking: many edges over many envs of one ESDF batch in one parallel_for, on
-// either backend. Each edge is checked by check_edge() of planners/edge_trace.h, whose header
-// states the guarantee (sound against the trilinear interpolant; against the voxel obstacle set
-// when margin >= 0.26 voxel), what "blocked" means (slack < 1e-3 m, or the step budget exhausted)
-// and what free_length_m means for a blocked edge. Results are functions of the unordered pair.
+// Batched edge checking: many edges over many envs of one ESDF batch in one launch, on either
+// backend (a parallel_for, or on CUDA for large batches lanes that refill, with the same results:
+// planners/edge_check_lanes.cu). Each edge is checked by check_edge() of planners/edge_trace.h,
+// whose header states the guarantee (sound against the trilinear interpolant; against the voxel
+// obstacle set when margin >= 0.26 voxel), what "blocked" means (slack < 1e-3 m, or the step budget
+// exhausted) and what free_length_m means for a blocked edge. Results are functions of the
+// unordered pair.
 #pragma once
 
 #include <cstdint>
