@@ -3,7 +3,7 @@
 #include <vector>
 
 #include "bench/recording_load.h"
-#include "planners/edge_trace.h"
+#include "planners/edge_check_body.h"
 
 namespace aerobatch::bench {
 
@@ -17,6 +17,9 @@ EdgeFootprint edge_footprint(const EsdfBatchView& worlds, const std::vector<Vec3
   std::vector<int64_t> float_loads(n_worlds), code_loads(n_worlds), edge_sectors(n_worlds),
       world_sectors(n_worlds);
   const CellBoundBatchView& bound = params.bound;
+  // check_edges' own per-edge body, reading through the recording loads
+  const auto body = detail::edge_body<RecordingLoad, RecordingByteLoad>(
+      worlds, EdgeBatchView{a.data(), b.data(), env.data(), int64_t(env.size())}, {}, params);
 #pragma omp parallel for schedule(dynamic)
   for (int64_t w = 0; w < int64_t(n_worlds); ++w) {
     if (by_world[size_t(w)].empty()) continue;
@@ -25,17 +28,9 @@ EdgeFootprint edge_footprint(const EsdfBatchView& worlds, const std::vector<Vec3
             bound.code ? bound.env(w, worlds.shape) : nullptr, worlds.shape.voxels());
     r.keep_trail = true;
     active_recorder = &r;
-    const EsdfEnvField<RecordingLoad> field = esdf_env_field<RecordingLoad>(worlds, w);
     for (size_t i : by_world[size_t(w)]) {
-      if (bound.code)
-        check_edge(EsdfBoundedField<RecordingLoad, RecordingByteLoad>(
-                       field, bound.env(w, worlds.shape), bound.quantum_m),
-                   a[i], b[i], params.clearance_m(), params.max_steps, params.bound_switch_m);
-      else if (params.cell_memo)
-        check_edge(EsdfCellMemoField<RecordingLoad>{field}, a[i], b[i], params.clearance_m(),
-                   params.max_steps);
-      else
-        check_edge(field, a[i], b[i], params.clearance_m(), params.max_steps);
+      EdgeTrace e = body.begin(int64_t(i));
+      body.advance(e, int64_t(i), params.max_steps);
       edge_sectors[size_t(w)] += r.take_trail();
     }
     float_loads[size_t(w)] = r.float_loads;

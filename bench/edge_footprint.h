@@ -1,5 +1,6 @@
 // What the batched edge checker asks of memory, counted on the CPU: the edges replayed through
-// check_edge (planners/edge_trace.h) with loads that note each address (bench/recording_load.h).
+// check_edges' own per-edge body (planners/edge_check_body.h) with loads that note each address
+// (bench/recording_load.h).
 // Per edge, the bytes requested and the distinct 32-byte sectors it touches (its traffic past L1
 // when no other edge left them there); per world, the distinct sectors all its edges touch (the
 // DRAM traffic when L2 holds the world while its edges run).

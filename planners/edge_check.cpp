@@ -29,14 +29,7 @@ void validate(const EdgeCheckParams& p) {
 void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchView& edges,
                  const EdgeResultView& out, const EdgeCheckParams& params) {
   validate(params);
-  const detail::EdgeBody body{worlds,
-                              edges,
-                              out,
-                              params.clearance_m(),
-                              params.max_steps,
-                              params.cell_memo,
-                              params.bound,
-                              params.bound_switch_m};
+  const detail::EdgeBody body = detail::edge_body(worlds, edges, out, params);
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
     detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps);

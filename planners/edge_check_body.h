@@ -1,7 +1,8 @@
 // The batched edge checker's per-edge work (planners/edge_check.h), shared by the one-thread-per-
 // edge parallel_for of either backend and the CUDA kernel whose lanes refill
 // (planners/edge_check_lanes.cu): which field an edge traces, where its trace begins, one advance
-// of it, and where its result goes. Internal to planners/.
+// of it, and where its result goes. Internal to planners/ (and bench/edge_footprint.h, which
+// replays it with recording loads).
 #pragma once
 
 #include <cstdint>
@@ -12,7 +13,10 @@
 
 namespace aerobatch::detail {
 
-struct EdgeBody {
+// Load, ByteLoad: how the field's floats and the bounds' bytes are read (the kernels' plain
+// loads; bench/edge_footprint.h's recording ones).
+template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
+struct EdgeBodyOf {
   EsdfBatchView worlds;
   EdgeBatchView edges;
   EdgeResultView out;
@@ -22,21 +26,19 @@ struct EdgeBody {
   CellBoundBatchView bound;
   float bound_switch_m;
 
-  AB_HD_INLINE EdgeTrace begin(int64_t i) const {
-    return edge_trace_begin(edges.a[i], edges.b[i], max_steps, bound.code ? bound_switch_m : 0.0f);
-  }
+  AB_HD_INLINE EdgeTrace begin(int64_t i) const { return edge_trace_begin(edges.a[i], edges.b[i]); }
   // up to `steps` more steps of edge i's trace, through the field its params name
   AB_HD_INLINE void advance(EdgeTrace& e, int64_t i, int32_t steps) const {
     const int32_t env = edges.env[i];
-    const EsdfEnvField<> field = esdf_env_field<>(worlds, env);
+    const EsdfEnvField<Load> field = esdf_env_field<Load>(worlds, env);
     if (bound.code)
-      edge_trace_advance(e,
-                         EsdfBoundedField<>(field, bound.env(env, worlds.shape), bound.quantum_m),
-                         clearance_m, steps);
+      edge_trace_advance(
+          e, EsdfBoundedField<Load, ByteLoad>(field, bound.env(env, worlds.shape), bound.quantum_m),
+          clearance_m, max_steps, bound_switch_m, steps);
     else if (cell_memo)
-      edge_trace_advance(e, EsdfCellMemoField<>(field), clearance_m, steps);
+      edge_trace_advance(e, EsdfCellMemoField<Load>(field), clearance_m, max_steps, 0.0f, steps);
     else
-      edge_trace_advance(e, field, clearance_m, steps);
+      edge_trace_advance(e, field, clearance_m, max_steps, 0.0f, steps);
   }
   AB_HD_INLINE void store(int64_t i, const EdgeCheckResult& r) const {
     out.free[i] = r.free ? 1 : 0;
@@ -51,6 +53,14 @@ struct EdgeBody {
     store(i, e.result);
   }
 };
+using EdgeBody = EdgeBodyOf<>;
+
+// The body check_edges runs for these worlds, edges, results and params.
+template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
+EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
+                                     const EdgeResultView& out, const EdgeCheckParams& p) {
+  return {worlds, edges, out, p.clearance_m(), p.max_steps, p.cell_memo, p.bound, p.bound_switch_m};
+}
 
 #if AEROBATCH_WITH_CUDA
 // body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round

@@ -99,13 +99,12 @@ struct SlackField<Field, true> {
 struct EdgeTrace {
   Vec3 p0, dir;  // from the canonical first endpoint
   float length_m = 0.0f, t_m = 0.0f;
+  float inv_lipschitz = 0.0f;  // the stride per metre of slack along dir
   bool swapped = false, done = false;
-  SphereTraceParams params;
   EdgeCheckResult result;  // final once done
 };
 
-AB_HD_INLINE EdgeTrace edge_trace_begin(Vec3 a, Vec3 b, int32_t max_steps,
-                                        float bound_switch_m = 0.0f) {
+AB_HD_INLINE EdgeTrace edge_trace_begin(Vec3 a, Vec3 b) {
   using sampling_detail::sqrt_rn;
   EdgeTrace e;
   e.swapped = edge_trace_detail::after(a, b);
@@ -115,20 +114,16 @@ AB_HD_INLINE EdgeTrace edge_trace_begin(Vec3 a, Vec3 b, int32_t max_steps,
   e.length_m = sqrt_rn(dot(delta, delta));
   if (!(e.length_m > 0.0f)) return e;  // a point: one sample decides
   e.dir = delta * (1.0f / e.length_m);
-  SphereTraceParams& tp = e.params;
-  tp.inv_lipschitz = inv_l1_lipschitz(e.dir);
-  tp.hit_threshold_m = kEdgeMinSlackM;
-  tp.probe_m = 0.0f;  // no refinement: the first sample below the threshold is the blocking point
-  tp.max_steps = max_steps;
-  tp.refine_steps = 0;
-  tp.bound_switch_m = bound_switch_m;
+  e.inv_lipschitz = inv_l1_lipschitz(e.dir);
   return e;
 }
 
-// Up to `steps` more march steps of e (every step is one sample or one bound stride).
+// Up to `steps` more march steps of e (every step is one sample or one bound stride), of a trace
+// allowed max_steps in all; clearance_m, max_steps and bound_switch_m as for check_edge, the same
+// on every call.
 template <class Field>
 AB_HD_INLINE void edge_trace_advance(EdgeTrace& e, const Field& field, float clearance_m,
-                                     int32_t steps) {
+                                     int32_t max_steps, float bound_switch_m, int32_t steps) {
   const edge_trace_detail::SlackField<Field> slack{field, clearance_m};
   EdgeCheckResult& out = e.result;
   if (!(e.length_m > 0.0f)) {
@@ -139,9 +134,14 @@ AB_HD_INLINE void edge_trace_advance(EdgeTrace& e, const Field& field, float cle
     e.done = true;
     return;
   }
-  const int32_t left = e.params.max_steps - (out.samples + out.bound_samples);
-  SphereTraceParams tp = e.params;
+  const int32_t left = max_steps - (out.samples + out.bound_samples);
+  SphereTraceParams tp;
+  tp.inv_lipschitz = e.inv_lipschitz;
+  tp.hit_threshold_m = kEdgeMinSlackM;
+  tp.probe_m = 0.0f;  // no refinement: the first sample below the threshold is the blocking point
   tp.max_steps = steps < left ? steps : left;
+  tp.refine_steps = 0;
+  tp.bound_switch_m = bound_switch_m;
   const TraceResult tr = sphere_trace(slack, e.p0, e.dir, e.t_m, e.length_m, tp);
   out.samples += tr.samples;
   out.bound_samples += tr.bound_samples;
@@ -166,8 +166,8 @@ AB_HD_INLINE void edge_trace_advance(EdgeTrace& e, const Field& field, float cle
 template <class Field>
 AB_HD_INLINE EdgeCheckResult check_edge(const Field& field, Vec3 a, Vec3 b, float clearance_m,
                                         int32_t max_steps, float bound_switch_m = 0.0f) {
-  EdgeTrace e = edge_trace_begin(a, b, max_steps, bound_switch_m);
-  edge_trace_advance(e, field, clearance_m, max_steps);
+  EdgeTrace e = edge_trace_begin(a, b);
+  edge_trace_advance(e, field, clearance_m, max_steps, bound_switch_m, max_steps);
   return e.result;
 }
 

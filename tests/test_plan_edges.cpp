@@ -315,13 +315,13 @@ TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
       const EdgeCheckResult bref = check_edge(bf, e.a[i], e.b[i], clearance, max_steps, 0.2f);
       budget_out += max_steps == 9 && ref.samples == 9 && !ref.free;
       for (int32_t chunk = 1; chunk <= 7; chunk += 2) {
-        EdgeTrace x = edge_trace_begin(e.a[i], e.b[i], max_steps);
-        EdgeTrace m = x;
-        EdgeTrace bx = edge_trace_begin(e.a[i], e.b[i], max_steps, 0.2f);
+        EdgeTrace x = edge_trace_begin(e.a[i], e.b[i]);
+        EdgeTrace m = x, bx = x;
         int32_t rounds = 0;
-        while (!x.done) edge_trace_advance(x, f, clearance, chunk), ++rounds;
-        while (!m.done) edge_trace_advance(m, EsdfCellMemoField<>(f), clearance, chunk);
-        while (!bx.done) edge_trace_advance(bx, bf, clearance, chunk);
+        while (!x.done) edge_trace_advance(x, f, clearance, max_steps, 0.0f, chunk), ++rounds;
+        while (!m.done)
+          edge_trace_advance(m, EsdfCellMemoField<>(f), clearance, max_steps, 0.0f, chunk);
+        while (!bx.done) edge_trace_advance(bx, bf, clearance, max_steps, 0.2f, chunk);
         resumed += rounds > 1;
         ASSERT_TRUE(same(x.result, ref)) << "edge " << i << ", chunks of " << chunk;
         ASSERT_TRUE(same(m.result, ref)) << "edge " << i << ", memo, chunks of " << chunk;
