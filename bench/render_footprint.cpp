@@ -33,15 +33,8 @@ RenderFootprint render_footprint(const EsdfBatchView& field, const float* poses_
     const EsdfEnvField<RecordingLoad> exact = esdf_env_field<RecordingLoad>(field, env);
     for (int32_t v = 0; v < params.height; ++v)
       for (int32_t u = 0; u < params.width; ++u) {
-        if (bound.code)
-          render_depth_pixel(EsdfBoundedField<RecordingLoad, RecordingByteLoad>(
-                                 exact, bound.env(env, field.shape), bound.quantum_m),
-                             lo, hi, T, params, env, cam, u, v);
-        else if (params.cell_memo)
-          render_depth_pixel(EsdfCellMemoField<RecordingLoad>(exact), lo, hi, T, params, env, cam,
-                             u, v);
-        else
-          render_depth_pixel(exact, lo, hi, T, params, env, cam, u, v);
+        render_depth_pixel_on<RecordingLoad, RecordingByteLoad>(exact, field.shape, lo, hi, T,
+                                                                params, env, cam, u, v);
         ray_sectors[size_t(image)] += r.take_trail();
       }
     float_loads[size_t(image)] = r.float_loads;

@@ -34,16 +34,8 @@ struct PortableDepthBody {
     const int32_t cam = int32_t(image - env * params.cameras);
     const float* q = poses + env * 7;
     const RigidTransform T_world_body = pose_from_floats(q[0], q[1], q[2], q[3], q[4], q[5], q[6]);
-    const EsdfEnvField<> exact = esdf_env_field(field, env);
-    const DepthPixel px =
-        params.bound.code
-            ? render_depth_pixel(EsdfBoundedField<>(exact, params.bound.env(env, field.shape),
-                                                    params.bound.quantum_m),
-                                 box_lo_m, box_hi_m, T_world_body, params, env, cam, u, v)
-        : params.cell_memo
-            ? render_depth_pixel(EsdfCellMemoField<>(exact), box_lo_m, box_hi_m, T_world_body,
-                                 params, env, cam, u, v)
-            : render_depth_pixel(exact, box_lo_m, box_hi_m, T_world_body, params, env, cam, u, v);
+    const DepthPixel px = render_depth_pixel_on(esdf_env_field(field, env), field.shape, box_lo_m,
+                                                box_hi_m, T_world_body, params, env, cam, u, v);
     out.depth_m[ray] = px.value_m;
     if (out.status) out.status[ray] = px.status;
     if (out.samples) out.samples[ray] = px.samples;

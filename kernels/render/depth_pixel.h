@@ -168,4 +168,24 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
   return out;
 }
 
+// One pixel through the field its params name: the bounded march on params.bound's codes where
+// set, else the exact march, through the one-cell memo where params.cell_memo. Load and ByteLoad
+// read the field's floats and the codes (the portable body's plain loads; the bench's recording
+// ones). The tiled CUDA kernels make the same choice once per launch, a kernel per field type.
+template <class Load, class ByteLoad = PlainByteLoad>
+AB_HD_INLINE DepthPixel render_depth_pixel_on(const EsdfEnvField<Load>& exact, GridShape shape,
+                                              Vec3 box_lo_m, Vec3 box_hi_m,
+                                              const RigidTransform& T_world_body,
+                                              const DepthRenderParams& p, int64_t env, int32_t cam,
+                                              int32_t u, int32_t v) {
+  if (p.bound.code)
+    return render_depth_pixel(
+        EsdfBoundedField<Load, ByteLoad>(exact, p.bound.env(env, shape), p.bound.quantum_m),
+        box_lo_m, box_hi_m, T_world_body, p, env, cam, u, v);
+  if (p.cell_memo)
+    return render_depth_pixel(EsdfCellMemoField<Load>(exact), box_lo_m, box_hi_m, T_world_body, p,
+                              env, cam, u, v);
+  return render_depth_pixel(exact, box_lo_m, box_hi_m, T_world_body, p, env, cam, u, v);
+}
+
 }  // namespace aerobatch
