@@ -57,6 +57,8 @@ struct ClusterVariant {
                                 // with the envelope not yet timed)
   bool pass2_tiles = false;     // pass 2 a warp per 8 x 4 tile of a plane rather than per 32
                                 // voxels of a row: 27 % fewer warp search steps on forests
+  bool pass2_pairs = false;     // pass 2 on two x-neighbours a thread as int16 halves (DPX
+                                // min-plus): even nx and nx^2 + ny^2 + nz^2 <= 16383 only
   int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
                       // the field; bench_esdf times the prefixes to split the kernel by pass)
 };
@@ -66,6 +68,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
 // The default form for `shape`: ClusterVariant(), with the search z pass where the envelope's
 // column stacks do not fit (nz > 255, or their shared memory); bitwise the same field either way.
 ClusterVariant cluster_default_variant(GridShape shape);
+// Whether ClusterVariant::pass2_pairs accepts `shape` (an even nx, squared distances in int16).
+bool cluster_pairs_supported(GridShape shape);
 // Every form but the default, each with a short name (`key`, for JSON) and a label.
 struct NamedClusterVariant {
   const char* key;
@@ -73,7 +77,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(7);
+  std::vector<NamedClusterVariant> v(9);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -89,6 +93,11 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[5].variant.pass1_tables = true;
   v[6] = {"pass2_tiles", "pass 2 tiles", {}};
   v[6].variant.pass2_tiles = true;
+  v[7] = {"pass2_pairs", "pass 2 pairs", {}};
+  v[7].variant.pass2_pairs = true;
+  v[8] = {"pairs_tables", "pass 2 pairs + tables", {}};
+  v[8].variant.pass2_pairs = true;
+  v[8].variant.pass1_tables = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

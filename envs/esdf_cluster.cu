@@ -28,11 +28,13 @@
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <string>
 
 #include "envs/esdf.h"
 #include "host/cuda_check.h"
 #include "host/device_info.h"
 #include "kernels/esdf/edt_line.h"
+#include "kernels/esdf/edt_pair_search.h"
 
 namespace aerobatch {
 
@@ -47,6 +49,7 @@ constexpr int kMaxRowWords = 4;      // rows of up to 128 voxels as a 128-bit ma
 constexpr uint16_t kOccupiedBit = 0x8000;
 constexpr int32_t kMaxNoSeed = 0x7FFF;
 constexpr int kTileX = 8, kTileY = 4;  // pass 2's warp tiles (ClusterVariant::pass2_tiles)
+constexpr int kPairTileX = 8;          // pass 2 on pairs: tiles of 8 pairs (16 voxels) x kTileY
 
 struct ClusterLayout {
   int cluster = 0;  // blocks per world
@@ -83,11 +86,18 @@ __device__ __forceinline__ uint32_t bits_above(int k) {
   return k < 0 ? ~0u : (k >= 31 ? 0u : ~((2u << k) - 1u));
 }
 
+// A pass 1 result as line1 stores it: class bit | value, or EdtPair16's encoding where pass 2
+// runs on pairs (ClusterVariant::pass2_pairs).
+__device__ __forceinline__ uint16_t entry(int32_t d2, bool occupied, bool pair_encoding) {
+  if (pair_encoding) return EdtPair16::encode(d2, occupied);
+  return uint16_t((occupied ? kOccupiedBit : 0) | d2);
+}
+
 // A warp per row, the row's occupancy as a 128-bit mask from coalesced loads; each lane scans
 // every word of the mask for its nearest other-class voxel on each side (the form checked on a
 // GPU; the table form below is opt-in until a GPU run checks it).
 __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
-                                   int warp, int lane, int32_t no_seed) {
+                                   int warp, int lane, int32_t no_seed, bool pair_encoding) {
   for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
     const uint8_t* r = occ + int64_t(row) * s.nx;
     uint32_t bits[kMaxRowWords];
@@ -118,7 +128,7 @@ __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShap
       int32_t d2 = no_seed;
       if (left >= 0) d2 = (x - left) * (x - left);
       if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
-      line1[row * s.nx + x] = uint16_t((mine[c] ? kOccupiedBit : 0) | d2);
+      line1[row * s.nx + x] = entry(d2, mine[c], pair_encoding);
     }
   }
 }
@@ -128,7 +138,7 @@ __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShap
 // the whole warp, so a lane finds its nearest other-class voxel from its own word and one table
 // entry a side, not by scanning every word.
 __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
-                                     int warp, int lane, int32_t no_seed) {
+                                     int warp, int lane, int32_t no_seed, bool pair_encoding) {
   for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
     const uint8_t* r = occ + int64_t(row) * s.nx;
     uint32_t occ_bits[kMaxRowWords], free_bits[kMaxRowWords];
@@ -171,7 +181,7 @@ __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridSh
       int32_t d2 = no_seed;
       if (left >= 0) d2 = (x - left) * (x - left);
       if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
-      line1[row * s.nx + x] = uint16_t((mine ? kOccupiedBit : 0) | d2);
+      line1[row * s.nx + x] = entry(d2, mine, pair_encoding);
     }
   }
 }
@@ -221,12 +231,12 @@ struct BoxWalk {
 // The block's planes as a pass before the last leaves them, to device memory (bench_esdf's
 // per-pass timings, ClusterVariant::last_pass): the same stores as the full kernel's, so that
 // the difference between two prefixes is the work of the passes between them.
-__device__ void store_planes(const uint16_t* entries, float* out, int n, int32_t no_seed,
-                             float resolution_m, float cap_m) {
+__device__ void store_planes(const uint16_t* entries, float* out, int n, bool pair_encoding,
+                             int32_t no_seed, float resolution_m, float cap_m) {
   for (int v = threadIdx.x; v < n; v += kThreads) {
     const uint16_t e = entries[v];
-    out[v] =
-        signed_distance_m(e & kMaxNoSeed, (e & kOccupiedBit) != 0, no_seed, resolution_m, cap_m);
+    const int32_t value = pair_encoding ? EdtPair16::value(e) : int32_t(e & kMaxNoSeed);
+    out[v] = signed_distance_m(value, (e & kOccupiedBit) != 0, no_seed, resolution_m, cap_m);
   }
 }
 
@@ -240,8 +250,8 @@ template <ClusterZPass kZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, int planes_per_block, int column_share, int line1_elems,
-                              bool stage_occupancy, bool row_tables, bool y_tiles, int last_pass,
-                              float resolution_m, float cap_m) {
+                              bool stage_occupancy, bool row_tables, bool y_tiles, bool y_pairs,
+                              int last_pass, float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
@@ -275,18 +285,37 @@ __global__ void __launch_bounds__(kThreads)
 
   // pass 1, along x: a warp per row
   if (row_tables)
-    pass1_rows_by_tables(occ, line1, s, planes, warp, lane, no_seed);
+    pass1_rows_by_tables(occ, line1, s, planes, warp, lane, no_seed, y_pairs);
   else
-    pass1_rows_by_scan(occ, line1, s, planes, warp, lane, no_seed);
+    pass1_rows_by_scan(occ, line1, s, planes, warp, lane, no_seed, y_pairs);
   __syncthreads();
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
-    store_planes(line1, out + int64_t(z0) * plane, planes * plane, no_seed, resolution_m, cap_m);
+    store_planes(line1, out + int64_t(z0) * plane, planes * plane, y_pairs, no_seed, resolution_m,
+                 cap_m);
     return;
   }
 
   // pass 2, along y: each voxel searches its y-line outward from itself
-  if (y_tiles) {
+  if (y_pairs) {
+    // two x-neighbours a thread, as the int16 halves of a word (kernels/esdf/edt_pair_search.h:
+    // a probe is one load, one XOR and one DPX add-max for both), a warp per tile of 8 pairs x 4
+    // rows (at nx = 80 the tile's four rows of 32 B lie in distinct banks); the host admits even
+    // nx only, so that every pair is one aligned word
+    const int pairs = s.nx / 2;
+    const int tiles_x = (pairs + kPairTileX - 1) / kPairTileX;
+    const int plane_tiles = tiles_x * ((s.ny + kTileY - 1) / kTileY);
+    for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
+      const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
+      const int px = (t - pz * plane_tiles - ty * tiles_x) * kPairTileX + (lane % kPairTileX);
+      const int y = ty * kTileY + lane / kPairTileX;
+      if (px >= pairs || y >= s.ny) continue;
+      const uint32_t* column = reinterpret_cast<const uint32_t*>(line1 + pz * plane) + px;
+      const uint32_t best = pair_line_search([&](int q) { return column[q]; }, y, s.ny, pairs);
+      reinterpret_cast<uint32_t*>(plane2 + pz * plane)[y * pairs + px] =
+          best | (column[y * pairs] & 0x80008000u);  // plane2's class bit | value, both halves
+    }
+  } else if (y_tiles) {
     // a warp per 8 x 4 tile of a plane: 32 neighbours end their searches at similar steps, so
     // lanes wait less for the warp's longest (on forest worlds 4.06 steps a warp on average
     // against 5.56 for 32 voxels of a row, and 2.06 a voxel); at nx = 80 a tile's four rows of
@@ -315,7 +344,8 @@ __global__ void __launch_bounds__(kThreads)
   }
   if (last_pass == 2) {  // timing only: no block reads another's planes, so none waits
     __syncthreads();
-    store_planes(plane2, out + int64_t(z0) * plane, planes * plane, no_seed, resolution_m, cap_m);
+    store_planes(plane2, out + int64_t(z0) * plane, planes * plane, false, no_seed, resolution_m,
+                 cap_m);
     return;
   }
   cluster.sync();  // every block's plane2 is complete and visible to the cluster
@@ -419,6 +449,10 @@ bool fused_cluster_edt_supported(GridShape s) {
 
 namespace detail {
 
+bool cluster_pairs_supported(GridShape shape) {
+  return shape.nx % 2 == 0 && shape.no_seed_squared() <= kPairMaxNoSeed;
+}
+
 ClusterVariant cluster_default_variant(GridShape shape) {
   ClusterVariant v;
   // the envelope's column stacks need nz <= 255 and their shared memory; else the search
@@ -434,6 +468,11 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
   if (variant.last_pass < 1 || variant.last_pass > 3)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: last_pass outside 1..3");
+  if (variant.pass2_pairs && !cluster_pairs_supported(shape))
+    throw std::invalid_argument(
+        "signed_edt_fused_cluster_cuda: pass 2 on pairs needs an even nx and nx^2 + ny^2 + nz^2 "
+        "<= " +
+        std::to_string(kPairMaxNoSeed));
   const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
@@ -467,7 +506,7 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(
       &config, kernel, occupancy, esdf, shape, layout.planes_per_block, layout.column_share,
       int(layout.line1_elems), variant.stage_occupancy, variant.pass1_tables, variant.pass2_tiles,
-      variant.last_pass, resolution_m, esdf_cap_m(shape, resolution_m)));
+      variant.pass2_pairs, variant.last_pass, resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

@@ -11,6 +11,7 @@
 #include "envs/esdf.h"
 #include "host/buffer.h"
 #include "kernels/esdf/edt_line.h"
+#include "kernels/esdf/edt_pair_search.h"
 #include "tests/support/backends.h"
 #include "tests/support/brute_force_edt.h"
 
@@ -127,6 +128,46 @@ TEST(EdtLine, CachedEnvelopeInPlaceEqualsBruteForce) {
         [&](int32_t p) { return line[size_t(p)]; }, stack.data(), 1,
         [&](int32_t u, bool, int32_t v) { line[size_t(u)] = v; });
     ASSERT_EQ(line, want) << "line of " << m << ", occupancy " << p_occ;
+  }
+}
+
+// The two-line search (the cluster kernel's pass 2 on pairs, as int16 halves): each half equals,
+// on every position of every line, the minimum over its own line computed here by brute force,
+// up to the largest squared distance the halves may carry and for lines of every class mix.
+TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int32_t n = 1 + int32_t(rng() % 128);
+    const double p_occ = double(rng() % 101) / 100.0;
+    const int32_t no_seed = trial % 5 == 0 ? kPairMaxNoSeed : 1 + int32_t(rng() % kPairMaxNoSeed);
+    std::vector<bool> occ[2];
+    std::vector<int32_t> in[2];
+    std::vector<uint32_t> words(static_cast<size_t>(n), 0u);
+    for (int h = 0; h < 2; ++h) {
+      occ[h].resize(size_t(n));
+      in[h].resize(size_t(n));
+      for (int32_t p = 0; p < n; ++p) {
+        occ[h][size_t(p)] = std::uniform_real_distribution<double>(0, 1)(rng) < p_occ;
+        in[h][size_t(p)] = (rng() % 4 == 0) ? no_seed : 1 + int32_t(rng() % uint32_t(no_seed));
+        const uint16_t e = EdtPair16::encode(in[h][size_t(p)], occ[h][size_t(p)]);
+        ASSERT_EQ(EdtPair16::value(e), in[h][size_t(p)]);
+        ASSERT_EQ(EdtPair16::occupied(e), occ[h][size_t(p)]);
+        words[size_t(p)] |= uint32_t(e) << (16 * h);
+      }
+    }
+    for (int32_t u = 0; u < n; ++u) {
+      const uint32_t got =
+          pair_line_search([&](int32_t q) { return words[size_t(q / 3)]; }, u, n, 3);
+      for (int h = 0; h < 2; ++h) {
+        int64_t best = in[h][size_t(u)];
+        for (int32_t p = 0; p < n; ++p) {
+          const int64_t f = occ[h][size_t(p)] == occ[h][size_t(u)] ? in[h][size_t(p)] : 0;
+          best = std::min<int64_t>(best, f + int64_t(u - p) * (u - p));
+        }
+        ASSERT_EQ(int64_t((got >> (16 * h)) & 0xFFFFu), best)
+            << "half " << h << " at " << u << " of a line of " << n << ", no_seed " << no_seed;
+      }
+    }
   }
 }
 

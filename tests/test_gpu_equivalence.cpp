@@ -119,6 +119,7 @@ void expect_cluster_variants_exact(const std::vector<float>& ref, const std::vec
   Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
   Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
   for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
+    if (v.variant.pass2_pairs && !detail::cluster_pairs_supported(s)) continue;
     d_out.fill_bytes(0xFF);  // NaN
     detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v.variant);
     EXPECT_SAME_BITS(ref, d_out.to_host(), name + ", cluster " + v.label);
@@ -133,7 +134,8 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const float res = 0.3f;
   int fused_cases = 0, cluster_cases = 0;
   for (GridShape s :
-       {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{80, 80, 24}, GridShape{1, 1, 1}}) {
+       {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{80, 80, 24},
+        GridShape{1, 1, 1}}) {  // 38 wide: pass 2 on pairs, its last tile of a row partial
     for (double density : {0.0, 0.01, 0.5, 0.99, 1.0}) {
       const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
                                std::to_string(s.nz) + " density " + std::to_string(density);
@@ -199,11 +201,12 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
 
 // bench_esdf splits the cluster kernel's time by pass from its prefixes (ClusterVariant::
 // last_pass): stopped after pass 1 it must store the 1-D transform along x, after pass 2 the 2-D
-// transform of each z-plane, both brute force here (nearest other-class voxel in the row or plane).
+// transform of each z-plane, both brute force here (nearest other-class voxel in the row or plane);
+// with pass 2 on pairs too, whose pass 1 stores another encoding.
 TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
 #if AEROBATCH_WITH_CUDA
   const float res = 0.25f;
-  for (GridShape s : {GridShape{37, 53, 29}, GridShape{80, 80, 24}}) {
+  for (GridShape s : {GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{80, 80, 24}}) {
     if (!fused_cluster_edt_supported(s)) continue;
     const int64_t n_envs = 3;
     const std::vector<uint8_t> occ =
@@ -211,9 +214,17 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
     Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
     Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
     const int32_t no_seed = s.no_seed_squared();
-    for (int last = 1; last <= 2; ++last) {
+    for (int form = 0; form < 4; ++form) {
+      const int last = 1 + form % 2;
       detail::ClusterVariant v = detail::cluster_default_variant(s);
       v.last_pass = last;
+      v.pass2_pairs = form >= 2;
+      if (v.pass2_pairs && !detail::cluster_pairs_supported(s)) {
+        EXPECT_THROW(
+            detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v),
+            std::invalid_argument);
+        continue;
+      }
       d_out.fill_bytes(0xFF);  // NaN
       detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v);
       const std::vector<float> got = d_out.to_host();
@@ -235,9 +246,9 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
                   signed_distance_m(best, mine, no_seed, res, esdf_cap_m(s, res));
             }
       EXPECT_SAME_BITS(want, got,
-                       "cluster stopped after pass " + std::to_string(last) + ", " +
-                           std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
-                           std::to_string(s.nz));
+                       std::string(v.pass2_pairs ? "pairs, " : "") + "cluster stopped after pass " +
+                           std::to_string(last) + ", " + std::to_string(s.nx) + "x" +
+                           std::to_string(s.ny) + "x" + std::to_string(s.nz));
     }
     detail::ClusterVariant bad;
     bad.last_pass = 4;

@@ -1,0 +1,99 @@
+// A later pass of the exact EDT on two neighbouring lines at once, as the 16-bit halves of 32-bit
+// words: Hopper's DPX instructions add and take a min or max of both halves in one instruction,
+// so a probe of the outward search (envs/esdf_cluster.cu) costs one load, one XOR and one
+// add-max for two voxels, where the one-voxel search spends about eight instructions on a probe.
+//
+// Encoding of a half (EdtPair16): the squared distance F (voxels^2, 0 <= F <= kPairMaxNoSeed) to
+// the nearest voxel of the other class so far, stored as F for a free voxel and as ~F (bit 15
+// set) for an occupied one. A voxel of class c reads entry e as `e ^ mask(c)`: F where e is of
+// class c, a negative int16 where e is a seed of c's field (the other class). max(t + k^2, k^2)
+// is then f(p) + k^2 with f = 0 at seeds, so no per-probe class test is needed.
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/core/host_device.h"
+
+namespace aerobatch {
+
+// Largest squared distance the halves carry: F + k^2 <= 2 * 16383 stays inside int16.
+constexpr int32_t kPairMaxNoSeed = 16383;
+
+struct EdtPair16 {
+  static AB_HD_INLINE uint16_t encode(int32_t squared, bool occupied) {
+    return occupied ? uint16_t(~uint32_t(squared)) : uint16_t(squared);
+  }
+  static AB_HD_INLINE bool occupied(uint16_t e) { return (e & 0x8000u) != 0; }
+  static AB_HD_INLINE int32_t value(uint16_t e) {
+    return occupied(e) ? int32_t(uint16_t(~e)) : int32_t(e);
+  }
+  // 0xFFFF in each half whose voxel is occupied: XORed with an entry, it reads that half's field
+  static AB_HD_INLINE uint32_t class_mask(uint32_t pair) {
+    return ((pair & 0x80008000u) >> 15) * 0xFFFFu;
+  }
+};
+
+namespace pair16 {
+
+#if defined(__CUDA_ARCH__)
+// per int16 half: max(a + b, c)
+__device__ __forceinline__ uint32_t add_max(uint32_t a, uint32_t b, uint32_t c) {
+  return __viaddmax_s16x2(a, b, c);
+}
+// per int16 half: min(a, b, c)
+__device__ __forceinline__ uint32_t min3(uint32_t a, uint32_t b, uint32_t c) {
+  return __vimin3_s16x2(a, b, c);
+}
+// some uint16 half of a is greater than the same half of b
+__device__ __forceinline__ bool any_greater(uint32_t a, uint32_t b) { return __vmaxu2(a, b) != b; }
+#else
+inline int32_t lo(uint32_t v) { return int16_t(uint16_t(v)); }
+inline int32_t hi(uint32_t v) { return int16_t(uint16_t(v >> 16)); }
+inline uint32_t join(int32_t l, int32_t h) {
+  return uint32_t(uint16_t(int16_t(l))) | (uint32_t(uint16_t(int16_t(h))) << 16);
+}
+inline int32_t max2(int32_t a, int32_t b) { return a > b ? a : b; }
+inline int32_t min2(int32_t a, int32_t b) { return a < b ? a : b; }
+// the same operations as the device's, int16 sums wrapping as theirs do
+inline uint32_t add_max(uint32_t a, uint32_t b, uint32_t c) {
+  return join(max2(int16_t(lo(a) + lo(b)), lo(c)), max2(int16_t(hi(a) + hi(b)), hi(c)));
+}
+inline uint32_t min3(uint32_t a, uint32_t b, uint32_t c) {
+  return join(min2(min2(lo(a), lo(b)), lo(c)), min2(min2(hi(a), hi(b)), hi(c)));
+}
+inline bool any_greater(uint32_t a, uint32_t b) {
+  return (a & 0xFFFFu) > (b & 0xFFFFu) || (a >> 16) > (b >> 16);
+}
+#endif
+
+}  // namespace pair16
+
+// For both halves of the pair at position u of a line of n words `stride` apart (`line(q)` reads
+// the word at offset q, a multiple of the stride; the halves are EdtPair16 entries of two
+// neighbouring lines): min_p f(p) + (u - p)^2 over the line, f read in the class of that half's
+// own voxel, searched outward from u and stopped once k^2 is no smaller than both halves' best.
+// Probes past an end are clamped to it (as the one-voxel search does: the end then counts at a
+// larger distance than it already did). Offsets step by the stride rather than being multiplied
+// out per probe. The result's halves are plain values, without class bits.
+template <class Line>
+AB_HD_INLINE uint32_t pair_line_search(const Line& line, int u, int n, int stride) {
+  int below = u * stride, above = below;
+  const int last = (n - 1) * stride;
+  const uint32_t own = line(below);
+  const uint32_t mask = EdtPair16::class_mask(own);
+  uint32_t best = own ^ mask;
+  const int reach = u > n - 1 - u ? u : n - 1 - u;
+  uint32_t k2 = 0;
+  for (int k = 1; k <= reach; ++k) {
+    k2 += uint32_t(2 * k - 1) * 0x10001u;  // k^2 in both halves
+    if (!pair16::any_greater(best, k2)) break;
+    below -= stride;
+    above += stride;
+    const uint32_t b = line(below > 0 ? below : 0) ^ mask;
+    const uint32_t a = line(above < last ? above : last) ^ mask;
+    best = pair16::min3(pair16::add_max(b, k2, k2), pair16::add_max(a, k2, k2), best);
+  }
+  return best;
+}
+
+}  // namespace aerobatch
