@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
 #if AEROBATCH_WITH_CUDA
       // the A/B: the kernel's other forms (envs/esdf.h), each checked against the default
       for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
-        if (v.variant.pass2_pairs && !detail::cluster_pairs_supported(s)) continue;
+        if (detail::uses_pairs(v.variant) && !detail::cluster_pairs_supported(s)) continue;
         esdf.fill_bytes(0xFF);
         const Stats st = time_reps(Backend::kCuda, reps, [&] {
           detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,

@@ -46,6 +46,8 @@ enum class ClusterZPass {
   kLocalColumns,   // one 16-byte bulk copy of whole z-columns into each block, then local search
   kRemoteVoxels,   // each voxel's search reads the other blocks' planes through DSMEM, one by one
   kLocalEnvelope,  // the same copy, then Meijster's envelope per z-column (a thread a column)
+  kLocalPairs,     // the same copy, then the outward search on two neighbouring columns a thread
+                   // as int16 halves (as pass2_pairs; the same shapes only)
 };
 struct ClusterVariant {
   // the envelope: 11.8 ms against the search's 13.5 for 4096 forest worlds on an H100, bitwise
@@ -68,8 +70,12 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
 // The default form for `shape`: ClusterVariant(), with the search z pass where the envelope's
 // column stacks do not fit (nz > 255, or their shared memory); bitwise the same field either way.
 ClusterVariant cluster_default_variant(GridShape shape);
-// Whether ClusterVariant::pass2_pairs accepts `shape` (an even nx, squared distances in int16).
+// Whether ClusterVariant::pass2_pairs and ClusterZPass::kLocalPairs accept `shape` (an even nx,
+// squared distances in int16).
 bool cluster_pairs_supported(GridShape shape);
+inline bool uses_pairs(const ClusterVariant& v) {
+  return v.pass2_pairs || v.z_pass == ClusterZPass::kLocalPairs;
+}
 // Every form but the default, each with a short name (`key`, for JSON) and a label.
 struct NamedClusterVariant {
   const char* key;
@@ -77,7 +83,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(9);
+  std::vector<NamedClusterVariant> v(10);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -98,6 +104,9 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[8] = {"pairs_tables", "pass 2 pairs + tables", {}};
   v[8].variant.pass2_pairs = true;
   v[8].variant.pass1_tables = true;
+  v[9] = {"pairs_yz", "pass 2 + 3 pairs", {}};
+  v[9].variant.pass2_pairs = true;
+  v[9].variant.z_pass = ClusterZPass::kLocalPairs;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

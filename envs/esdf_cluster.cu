@@ -372,7 +372,27 @@ __global__ void __launch_bounds__(kThreads)
             cluster.map_shared_rank(plane2, owner)[(z - owner * planes_per_block) * plane + c0 + j];
       }
     }
-    if constexpr (kZ == ClusterZPass::kLocalColumns) {
+    if constexpr (kZ == ClusterZPass::kLocalPairs) {
+      cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
+      __syncthreads();
+      // two neighbouring columns a thread (the host admits even nx only: nc and every share then
+      // hold whole pairs), their entries turned into EdtPair16's encoding as they are read
+      const int share_pairs = column_share / 2, nc_pairs = nc / 2;
+      const uint32_t* words = reinterpret_cast<const uint32_t*>(columns);
+      const auto pair_at = [&](int q) { return EdtPair16::from_class_bit(words[q]); };
+      BoxWalk at(threadIdx.x, kThreads, max(nc_pairs, 1), 1);
+      for (int v = threadIdx.x; v < s.nz * nc_pairs; v += kThreads, at.advance()) {
+        const uint32_t best =
+            pair_line_search([&](int q) { return pair_at(q + at.x); }, at.z, s.nz, share_pairs);
+        const uint32_t own = words[at.z * share_pairs + at.x];
+        float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;
+        o[0] = signed_distance_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0, no_seed,
+                                 resolution_m, cap_m);
+        o[1] = signed_distance_m(int32_t(best >> 16), (own & 0x80000000u) != 0, no_seed,
+                                 resolution_m, cap_m);
+      }
+      cluster.barrier_wait();  // keep this block's plane2 alive until the cluster has copied it
+    } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
       cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
       __syncthreads();
       BoxWalk at(threadIdx.x, kThreads, max(nc, 1), 1);
@@ -468,11 +488,12 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
   if (variant.last_pass < 1 || variant.last_pass > 3)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: last_pass outside 1..3");
-  if (variant.pass2_pairs && !cluster_pairs_supported(shape))
+  if (uses_pairs(variant) && !cluster_pairs_supported(shape))
     throw std::invalid_argument(
-        "signed_edt_fused_cluster_cuda: pass 2 on pairs needs an even nx and nx^2 + ny^2 + nz^2 "
+        "signed_edt_fused_cluster_cuda: passes on pairs need an even nx and nx^2 + ny^2 + nz^2 "
         "<= " +
-        std::to_string(kPairMaxNoSeed));
+        std::to_string(kPairMaxNoSeed) + ", got nx " + std::to_string(shape.nx) + " and " +
+        std::to_string(shape.no_seed_squared()));
   const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
@@ -483,10 +504,17 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: grid or batch outside the fused kernel");
-  const auto kernel = variant.z_pass == ClusterZPass::kLocalColumns
-                          ? cluster_signed_edt_kernel<ClusterZPass::kLocalColumns>
-                          : (envelope ? cluster_signed_edt_kernel<ClusterZPass::kLocalEnvelope>
-                                      : cluster_signed_edt_kernel<ClusterZPass::kRemoteVoxels>);
+  const auto kernel = [&] {
+    switch (variant.z_pass) {
+      case ClusterZPass::kLocalColumns:
+        return cluster_signed_edt_kernel<ClusterZPass::kLocalColumns>;
+      case ClusterZPass::kLocalEnvelope:
+        return cluster_signed_edt_kernel<ClusterZPass::kLocalEnvelope>;
+      case ClusterZPass::kLocalPairs: return cluster_signed_edt_kernel<ClusterZPass::kLocalPairs>;
+      case ClusterZPass::kRemoteVoxels: break;
+    }
+    return cluster_signed_edt_kernel<ClusterZPass::kRemoteVoxels>;
+  }();
   AEROBATCH_CUDA_CHECK(
       cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
   if (layout.cluster > kPortableCluster)  // up to 16 blocks on an H100 / H200, opted into

@@ -152,6 +152,8 @@ TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) {
         const uint16_t e = EdtPair16::encode(in[h][size_t(p)], occ[h][size_t(p)]);
         ASSERT_EQ(EdtPair16::value(e), in[h][size_t(p)]);
         ASSERT_EQ(EdtPair16::occupied(e), occ[h][size_t(p)]);
+        const uint32_t class_bit = uint32_t(in[h][size_t(p)]) | (occ[h][size_t(p)] ? 0x8000u : 0u);
+        ASSERT_EQ(EdtPair16::from_class_bit(class_bit << (16 * h)), uint32_t(e) << (16 * h));
         words[size_t(p)] |= uint32_t(e) << (16 * h);
       }
     }

@@ -119,7 +119,7 @@ void expect_cluster_variants_exact(const std::vector<float>& ref, const std::vec
   Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
   Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
   for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
-    if (v.variant.pass2_pairs && !detail::cluster_pairs_supported(s)) continue;
+    if (detail::uses_pairs(v.variant) && !detail::cluster_pairs_supported(s)) continue;
     d_out.fill_bytes(0xFF);  // NaN
     detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v.variant);
     EXPECT_SAME_BITS(ref, d_out.to_host(), name + ", cluster " + v.label);

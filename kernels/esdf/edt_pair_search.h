@@ -27,6 +27,11 @@ struct EdtPair16 {
   static AB_HD_INLINE int32_t value(uint16_t e) {
     return occupied(e) ? int32_t(uint16_t(~e)) : int32_t(e);
   }
+  // both halves of a word of entries `class bit 15 | value` (the cluster kernel's planes) in
+  // this encoding: an occupied half's value bits inverted
+  static AB_HD_INLINE uint32_t from_class_bit(uint32_t pair) {
+    return pair ^ (((pair & 0x80008000u) >> 15) * 0x7FFFu);
+  }
   // 0xFFFF in each half whose voxel is occupied: XORed with an entry, it reads that half's field
   static AB_HD_INLINE uint32_t class_mask(uint32_t pair) {
     return ((pair & 0x80008000u) >> 15) * 0xFFFFu;
