@@ -146,6 +146,16 @@ int main(int argc, char** argv) {
         row(last == 1 ? "gpu cluster default, pass 1 only" : "gpu cluster default, passes 1-2", st,
             voxels, voxels * 5.0 / (bw * 1e6));
       }
+      if (detail::cluster_pairs_supported(s)) {  // pass 2 on pairs alone: its row less pass 1's
+        detail::ClusterVariant v = detail::cluster_default_variant(s);
+        v.pass2_pairs = true;
+        v.last_pass = 2;
+        const Stats st = time_reps(Backend::kCuda, reps, [&] {
+          detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,
+                                                spec.resolution_m, v);
+        });
+        row("gpu cluster, passes 1-2, pass 2 pairs", st, voxels, voxels * 5.0 / (bw * 1e6));
+      }
 #endif
     }
     esdf.fill_bytes(0xFF);
