@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
 #if AEROBATCH_WITH_CUDA
       // the A/B: the kernel's other forms (envs/esdf.h), each checked against the default
       for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
-        if (detail::uses_pairs(v.variant) && !detail::cluster_pairs_supported(s)) continue;
+        if (!detail::cluster_packing_accepts(s, v.variant)) continue;
         esdf.fill_bytes(0xFF);
         const Stats st = time_reps(Backend::kCuda, reps, [&] {
           detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,
@@ -146,15 +146,18 @@ int main(int argc, char** argv) {
         row(last == 1 ? "gpu cluster default, pass 1 only" : "gpu cluster default, passes 1-2", st,
             voxels, voxels * 5.0 / (bw * 1e6));
       }
-      if (detail::cluster_pairs_supported(s)) {  // pass 2 on pairs alone: its row less pass 1's
+      for (int width : {2, 4}) {  // pass 2 packed alone: its row less pass 1's
         detail::ClusterVariant v = detail::cluster_default_variant(s);
-        v.pass2_pairs = true;
+        v.pass2_width = width;
         v.last_pass = 2;
+        if (!detail::cluster_packing_accepts(s, v)) continue;
         const Stats st = time_reps(Backend::kCuda, reps, [&] {
           detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,
                                                 spec.resolution_m, v);
         });
-        row("gpu cluster, passes 1-2, pass 2 pairs", st, voxels, voxels * 5.0 / (bw * 1e6));
+        row(width == 2 ? "gpu cluster, passes 1-2, pass 2 pairs"
+                       : "gpu cluster, passes 1-2, pass 2 quads",
+            st, voxels, voxels * 5.0 / (bw * 1e6));
       }
 #endif
     }

@@ -47,7 +47,7 @@ enum class ClusterZPass {
   kRemoteVoxels,   // each voxel's search reads the other blocks' planes through DSMEM, one by one
   kLocalEnvelope,  // the same copy, then Meijster's envelope per z-column (a thread a column)
   kLocalPairs,     // the same copy, then the outward search on two neighbouring columns a thread
-                   // as int16 halves (as pass2_pairs; the same shapes only)
+                   // as int16 halves (as pass2_width 2; the same shapes only)
 };
 struct ClusterVariant {
   // the envelope: 11.8 ms against the search's 13.5 for 4096 forest worlds on an H100, bitwise
@@ -59,10 +59,10 @@ struct ClusterVariant {
                                 // with the envelope not yet timed)
   bool pass2_tiles = false;     // pass 2 a warp per 8 x 4 tile of a plane rather than per 32
                                 // voxels of a row: 27 % fewer warp search steps on forests
-  bool pass2_pairs = false;     // pass 2 on two x-neighbours a thread as int16 halves (DPX
-                                // min-plus): even nx and nx^2 + ny^2 + nz^2 <= 16383 only
-  int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
-                      // the field; bench_esdf times the prefixes to split the kernel by pass)
+  int pass2_width = 1;  // voxels a thread in pass 2: 1, or 2 or 4 x-neighbours as int16 halves
+                        // (DPX min-plus; nx a multiple of it, nx^2 + ny^2 + nz^2 <= 16383)
+  int last_pass = 3;    // 1 or 2: stop after that pass and store its values (timing only: not
+                        // the field; bench_esdf times the prefixes to split the kernel by pass)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
@@ -70,12 +70,10 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
 // The default form for `shape`: ClusterVariant(), with the search z pass where the envelope's
 // column stacks do not fit (nz > 255, or their shared memory); bitwise the same field either way.
 ClusterVariant cluster_default_variant(GridShape shape);
-// Whether ClusterVariant::pass2_pairs and ClusterZPass::kLocalPairs accept `shape` (an even nx,
-// squared distances in int16).
-bool cluster_pairs_supported(GridShape shape);
-inline bool uses_pairs(const ClusterVariant& v) {
-  return v.pass2_pairs || v.z_pass == ClusterZPass::kLocalPairs;
-}
+// Whether `v`'s passes on int16 halves (pass2_width 2 or 4, ClusterZPass::kLocalPairs) accept
+// `shape`: nx a multiple of the voxels a thread takes, squared distances inside int16. True for a
+// variant with none.
+bool cluster_packing_accepts(GridShape shape, const ClusterVariant& v);
 // Every form but the default, each with a short name (`key`, for JSON) and a label.
 struct NamedClusterVariant {
   const char* key;
@@ -83,7 +81,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(10);
+  std::vector<NamedClusterVariant> v(11);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -100,13 +98,15 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[6] = {"pass2_tiles", "pass 2 tiles", {}};
   v[6].variant.pass2_tiles = true;
   v[7] = {"pass2_pairs", "pass 2 pairs", {}};
-  v[7].variant.pass2_pairs = true;
-  v[8] = {"pairs_tables", "pass 2 pairs + tables", {}};
-  v[8].variant.pass2_pairs = true;
-  v[8].variant.pass1_tables = true;
-  v[9] = {"pairs_yz", "pass 2 + 3 pairs", {}};
-  v[9].variant.pass2_pairs = true;
-  v[9].variant.z_pass = ClusterZPass::kLocalPairs;
+  v[7].variant.pass2_width = 2;
+  v[8] = {"pass2_quads", "pass 2 quads", {}};
+  v[8].variant.pass2_width = 4;
+  v[9] = {"quads_tables", "pass 2 quads + tables", {}};
+  v[9].variant.pass2_width = 4;
+  v[9].variant.pass1_tables = true;
+  v[10] = {"quads_pairs_z", "pass 2 quads, pass 3 pairs", {}};
+  v[10].variant.pass2_width = 4;
+  v[10].variant.z_pass = ClusterZPass::kLocalPairs;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

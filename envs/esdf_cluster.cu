@@ -48,8 +48,8 @@ constexpr int kPortableCluster = 8;  // the cluster size every sm_90 device acce
 constexpr int kMaxRowWords = 4;      // rows of up to 128 voxels as a 128-bit mask
 constexpr uint16_t kOccupiedBit = 0x8000;
 constexpr int32_t kMaxNoSeed = 0x7FFF;
-constexpr int kTileX = 8, kTileY = 4;  // pass 2's warp tiles (ClusterVariant::pass2_tiles)
-constexpr int kPairTileX = 8;          // pass 2 on pairs: tiles of 8 pairs (16 voxels) x kTileY
+constexpr int kTileX = 8, kTileY = 4;          // pass 2's warp tiles (ClusterVariant::pass2_tiles)
+constexpr int kPairTileX = 8, kQuadTileX = 4;  // pass 2 packed: tiles of 8 pairs, of 4 quads
 
 struct ClusterLayout {
   int cluster = 0;  // blocks per world
@@ -87,7 +87,7 @@ __device__ __forceinline__ uint32_t bits_above(int k) {
 }
 
 // A pass 1 result as line1 stores it: class bit | value, or EdtPair16's encoding where pass 2
-// runs on pairs (ClusterVariant::pass2_pairs).
+// runs on int16 halves (ClusterVariant::pass2_width 2 or 4).
 __device__ __forceinline__ uint16_t entry(int32_t d2, bool occupied, bool pair_encoding) {
   if (pair_encoding) return EdtPair16::encode(d2, occupied);
   return uint16_t((occupied ? kOccupiedBit : 0) | d2);
@@ -240,6 +240,35 @@ __device__ void store_planes(const uint16_t* entries, float* out, int n, bool pa
   }
 }
 
+// Pass 2 with 2 kWords x-neighbours a thread as int16 halves (kernels/esdf/edt_pair_search.h: a
+// probe is one load, one XOR and one DPX add-max per word), a warp per tile of kTileWords packs x
+// (32 / kTileWords) rows. Pairs take 8 x 4 and quads 4 x 8: at nx = 80 each tile row is 32 B and
+// four rows lie in distinct banks, so a half-warp's 8-byte loads do not conflict. The host admits
+// nx a multiple of the pack only, so that every pack is one aligned load.
+template <int kWords, int kTileWords>
+__device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape s, int planes,
+                             int warp, int lane) {
+  constexpr int kTileRows = 32 / kTileWords;
+  const int packs = s.nx / (2 * kWords), plane = s.nx * s.ny;
+  const int tiles_x = (packs + kTileWords - 1) / kTileWords;
+  const int plane_tiles = tiles_x * ((s.ny + kTileRows - 1) / kTileRows);
+  for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
+    const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
+    const int px = (t - pz * plane_tiles - ty * tiles_x) * kTileWords + (lane % kTileWords);
+    const int y = ty * kTileRows + lane / kTileWords;
+    if (px >= packs || y >= s.ny) continue;
+    using Pack = PackedWords<kWords>;
+    const Pack* column = reinterpret_cast<const Pack*>(line1 + pz * plane) + px;
+    const Pack best = packed_line_search<kWords>([&](int q) { return column[q]; }, y, s.ny, packs);
+    const Pack own = column[y * packs];
+    Pack put;
+#pragma unroll
+    for (int i = 0; i < kWords; ++i)  // plane2's class bit | value, every half
+      put.w[i] = best.w[i] | (own.w[i] & 0x80008000u);
+    reinterpret_cast<Pack*>(plane2 + pz * plane)[y * packs + px] = put;
+  }
+}
+
 // kZ (envs/esdf.h): kLocalColumns and kLocalEnvelope copy, after pass 2, whole z-columns of the
 // block's share of the plane from the cluster (16-byte DSMEM loads) and run pass 3 on local shared
 // memory: an outward search per voxel, or Meijster's envelope per column (a thread a column, its
@@ -250,7 +279,7 @@ template <ClusterZPass kZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, int planes_per_block, int column_share, int line1_elems,
-                              bool stage_occupancy, bool row_tables, bool y_tiles, bool y_pairs,
+                              bool stage_occupancy, bool row_tables, bool y_tiles, int y_width,
                               int last_pass, float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
   cg::cluster_group cluster = cg::this_cluster();
@@ -285,36 +314,22 @@ __global__ void __launch_bounds__(kThreads)
 
   // pass 1, along x: a warp per row
   if (row_tables)
-    pass1_rows_by_tables(occ, line1, s, planes, warp, lane, no_seed, y_pairs);
+    pass1_rows_by_tables(occ, line1, s, planes, warp, lane, no_seed, y_width > 1);
   else
-    pass1_rows_by_scan(occ, line1, s, planes, warp, lane, no_seed, y_pairs);
+    pass1_rows_by_scan(occ, line1, s, planes, warp, lane, no_seed, y_width > 1);
   __syncthreads();
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
-    store_planes(line1, out + int64_t(z0) * plane, planes * plane, y_pairs, no_seed, resolution_m,
-                 cap_m);
+    store_planes(line1, out + int64_t(z0) * plane, planes * plane, y_width > 1, no_seed,
+                 resolution_m, cap_m);
     return;
   }
 
   // pass 2, along y: each voxel searches its y-line outward from itself
-  if (y_pairs) {
-    // two x-neighbours a thread, as the int16 halves of a word (kernels/esdf/edt_pair_search.h:
-    // a probe is one load, one XOR and one DPX add-max for both), a warp per tile of 8 pairs x 4
-    // rows (at nx = 80 the tile's four rows of 32 B lie in distinct banks); the host admits even
-    // nx only, so that every pair is one aligned word
-    const int pairs = s.nx / 2;
-    const int tiles_x = (pairs + kPairTileX - 1) / kPairTileX;
-    const int plane_tiles = tiles_x * ((s.ny + kTileY - 1) / kTileY);
-    for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
-      const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
-      const int px = (t - pz * plane_tiles - ty * tiles_x) * kPairTileX + (lane % kPairTileX);
-      const int y = ty * kTileY + lane / kPairTileX;
-      if (px >= pairs || y >= s.ny) continue;
-      const uint32_t* column = reinterpret_cast<const uint32_t*>(line1 + pz * plane) + px;
-      const uint32_t best = pair_line_search([&](int q) { return column[q]; }, y, s.ny, pairs);
-      reinterpret_cast<uint32_t*>(plane2 + pz * plane)[y * pairs + px] =
-          best | (column[y * pairs] & 0x80008000u);  // plane2's class bit | value, both halves
-    }
+  if (y_width == 2) {
+    pass2_packed<1, kPairTileX>(line1, plane2, s, planes, warp, lane);
+  } else if (y_width == 4) {
+    pass2_packed<2, kQuadTileX>(line1, plane2, s, planes, warp, lane);
   } else if (y_tiles) {
     // a warp per 8 x 4 tile of a plane: 32 neighbours end their searches at similar steps, so
     // lanes wait less for the warp's longest (on forest worlds 4.06 steps a warp on average
@@ -379,11 +394,14 @@ __global__ void __launch_bounds__(kThreads)
       // hold whole pairs), their entries turned into EdtPair16's encoding as they are read
       const int share_pairs = column_share / 2, nc_pairs = nc / 2;
       const uint32_t* words = reinterpret_cast<const uint32_t*>(columns);
-      const auto pair_at = [&](int q) { return EdtPair16::from_class_bit(words[q]); };
+      const auto pair_at = [&](int q) {
+        return PackedWords<1>{{EdtPair16::from_class_bit(words[q])}};
+      };
       BoxWalk at(threadIdx.x, kThreads, max(nc_pairs, 1), 1);
       for (int v = threadIdx.x; v < s.nz * nc_pairs; v += kThreads, at.advance()) {
         const uint32_t best =
-            pair_line_search([&](int q) { return pair_at(q + at.x); }, at.z, s.nz, share_pairs);
+            packed_line_search<1>([&](int q) { return pair_at(q + at.x); }, at.z, s.nz, share_pairs)
+                .w[0];
         const uint32_t own = words[at.z * share_pairs + at.x];
         float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;
         o[0] = signed_distance_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0, no_seed,
@@ -469,8 +487,9 @@ bool fused_cluster_edt_supported(GridShape s) {
 
 namespace detail {
 
-bool cluster_pairs_supported(GridShape shape) {
-  return shape.nx % 2 == 0 && shape.no_seed_squared() <= kPairMaxNoSeed;
+bool cluster_packing_accepts(GridShape shape, const ClusterVariant& v) {
+  const int width = max(v.pass2_width, v.z_pass == ClusterZPass::kLocalPairs ? 2 : 1);
+  return width == 1 || (shape.nx % width == 0 && shape.no_seed_squared() <= kPairMaxNoSeed);
 }
 
 ClusterVariant cluster_default_variant(GridShape shape) {
@@ -488,10 +507,13 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
   if (variant.last_pass < 1 || variant.last_pass > 3)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: last_pass outside 1..3");
-  if (uses_pairs(variant) && !cluster_pairs_supported(shape))
+  if (variant.pass2_width != 1 && variant.pass2_width != 2 && variant.pass2_width != 4)
+    throw std::invalid_argument("signed_edt_fused_cluster_cuda: pass2_width " +
+                                std::to_string(variant.pass2_width) + " is not 1, 2 or 4");
+  if (!cluster_packing_accepts(shape, variant))
     throw std::invalid_argument(
-        "signed_edt_fused_cluster_cuda: passes on pairs need an even nx and nx^2 + ny^2 + nz^2 "
-        "<= " +
+        "signed_edt_fused_cluster_cuda: passes on int16 halves need nx a multiple of the voxels a "
+        "thread takes and nx^2 + ny^2 + nz^2 <= " +
         std::to_string(kPairMaxNoSeed) + ", got nx " + std::to_string(shape.nx) + " and " +
         std::to_string(shape.no_seed_squared()));
   const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
@@ -534,7 +556,7 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(
       &config, kernel, occupancy, esdf, shape, layout.planes_per_block, layout.column_share,
       int(layout.line1_elems), variant.stage_occupancy, variant.pass1_tables, variant.pass2_tiles,
-      variant.pass2_pairs, variant.last_pass, resolution_m, esdf_cap_m(shape, resolution_m)));
+      variant.pass2_width, variant.last_pass, resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

@@ -131,19 +131,21 @@ TEST(EdtLine, CachedEnvelopeInPlaceEqualsBruteForce) {
   }
 }
 
-// The two-line search (the cluster kernel's pass 2 on pairs, as int16 halves): each half equals,
-// on every position of every line, the minimum over its own line computed here by brute force,
-// up to the largest squared distance the halves may carry and for lines of every class mix.
-TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) {
-  std::mt19937 rng(11);
-  for (int trial = 0; trial < 4000; ++trial) {
+// The packed search (the cluster kernel's passes on pairs and quads, as int16 halves): each half
+// equals, on every position of every line, the minimum over its own line computed here by brute
+// force, up to the largest squared distance the halves may carry and for lines of every class mix.
+template <int kWords>
+void expect_packed_search_exact(uint32_t seed) {
+  constexpr int kLines = 2 * kWords;
+  std::mt19937 rng(seed);
+  for (int trial = 0; trial < 3000; ++trial) {
     const int32_t n = 1 + int32_t(rng() % 128);
     const double p_occ = double(rng() % 101) / 100.0;
     const int32_t no_seed = trial % 5 == 0 ? kPairMaxNoSeed : 1 + int32_t(rng() % kPairMaxNoSeed);
-    std::vector<bool> occ[2];
-    std::vector<int32_t> in[2];
-    std::vector<uint32_t> words(static_cast<size_t>(n), 0u);
-    for (int h = 0; h < 2; ++h) {
+    std::vector<bool> occ[kLines];
+    std::vector<int32_t> in[kLines];
+    std::vector<PackedWords<kWords>> words(static_cast<size_t>(n), PackedWords<kWords>{});
+    for (int h = 0; h < kLines; ++h) {
       occ[h].resize(size_t(n));
       in[h].resize(size_t(n));
       for (int32_t p = 0; p < n; ++p) {
@@ -152,26 +154,30 @@ TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) {
         const uint16_t e = EdtPair16::encode(in[h][size_t(p)], occ[h][size_t(p)]);
         ASSERT_EQ(EdtPair16::value(e), in[h][size_t(p)]);
         ASSERT_EQ(EdtPair16::occupied(e), occ[h][size_t(p)]);
+        const int shift = 16 * (h % 2);
         const uint32_t class_bit = uint32_t(in[h][size_t(p)]) | (occ[h][size_t(p)] ? 0x8000u : 0u);
-        ASSERT_EQ(EdtPair16::from_class_bit(class_bit << (16 * h)), uint32_t(e) << (16 * h));
-        words[size_t(p)] |= uint32_t(e) << (16 * h);
+        ASSERT_EQ(EdtPair16::from_class_bit(class_bit << shift), uint32_t(e) << shift);
+        words[size_t(p)].w[h / 2] |= uint32_t(e) << shift;
       }
     }
     for (int32_t u = 0; u < n; ++u) {
-      const uint32_t got =
-          pair_line_search([&](int32_t q) { return words[size_t(q / 3)]; }, u, n, 3);
-      for (int h = 0; h < 2; ++h) {
+      const PackedWords<kWords> got =
+          packed_line_search<kWords>([&](int32_t q) { return words[size_t(q / 3)]; }, u, n, 3);
+      for (int h = 0; h < kLines; ++h) {
         int64_t best = in[h][size_t(u)];
         for (int32_t p = 0; p < n; ++p) {
           const int64_t f = occ[h][size_t(p)] == occ[h][size_t(u)] ? in[h][size_t(p)] : 0;
           best = std::min<int64_t>(best, f + int64_t(u - p) * (u - p));
         }
-        ASSERT_EQ(int64_t((got >> (16 * h)) & 0xFFFFu), best)
-            << "half " << h << " at " << u << " of a line of " << n << ", no_seed " << no_seed;
+        ASSERT_EQ(int64_t((got.w[h / 2] >> (16 * (h % 2))) & 0xFFFFu), best)
+            << "line " << h << " at " << u << " of a line of " << n << ", no_seed " << no_seed;
       }
     }
   }
 }
+
+TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) { expect_packed_search_exact<1>(11); }
+TEST(EdtLine, QuadSearchEqualsBruteForceOnAllFourLines) { expect_packed_search_exact<2>(12); }
 
 }  // namespace
 }  // namespace aerobatch

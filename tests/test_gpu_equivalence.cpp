@@ -119,7 +119,7 @@ void expect_cluster_variants_exact(const std::vector<float>& ref, const std::vec
   Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
   Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
   for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
-    if (detail::uses_pairs(v.variant) && !detail::cluster_pairs_supported(s)) continue;
+    if (!detail::cluster_packing_accepts(s, v.variant)) continue;
     d_out.fill_bytes(0xFF);  // NaN
     detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v.variant);
     EXPECT_SAME_BITS(ref, d_out.to_host(), name + ", cluster " + v.label);
@@ -134,8 +134,8 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const float res = 0.3f;
   int fused_cases = 0, cluster_cases = 0;
   for (GridShape s :
-       {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{80, 80, 24},
-        GridShape{1, 1, 1}}) {  // 38 wide: pass 2 on pairs, its last tile of a row partial
+       {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{36, 53, 29},
+        GridShape{80, 80, 24}, GridShape{1, 1, 1}}) {  // 38, 36: packed pass 2, partial tiles
     for (double density : {0.0, 0.01, 0.5, 0.99, 1.0}) {
       const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
                                std::to_string(s.nz) + " density " + std::to_string(density);
@@ -206,7 +206,8 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
 TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
 #if AEROBATCH_WITH_CUDA
   const float res = 0.25f;
-  for (GridShape s : {GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{80, 80, 24}}) {
+  for (GridShape s : {GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{36, 53, 29},
+                      GridShape{80, 80, 24}}) {
     if (!fused_cluster_edt_supported(s)) continue;
     const int64_t n_envs = 3;
     const std::vector<uint8_t> occ =
@@ -214,12 +215,12 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
     Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
     Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
     const int32_t no_seed = s.no_seed_squared();
-    for (int form = 0; form < 4; ++form) {
+    for (int form = 0; form < 6; ++form) {  // pass 2 of 1, 2 and 4 voxels a thread
       const int last = 1 + form % 2;
       detail::ClusterVariant v = detail::cluster_default_variant(s);
       v.last_pass = last;
-      v.pass2_pairs = form >= 2;
-      if (v.pass2_pairs && !detail::cluster_pairs_supported(s)) {
+      v.pass2_width = 1 << (form / 2);
+      if (!detail::cluster_packing_accepts(s, v)) {
         EXPECT_THROW(
             detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v),
             std::invalid_argument);
@@ -246,9 +247,10 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
                   signed_distance_m(best, mine, no_seed, res, esdf_cap_m(s, res));
             }
       EXPECT_SAME_BITS(want, got,
-                       std::string(v.pass2_pairs ? "pairs, " : "") + "cluster stopped after pass " +
-                           std::to_string(last) + ", " + std::to_string(s.nx) + "x" +
-                           std::to_string(s.ny) + "x" + std::to_string(s.nz));
+                       "pass 2 width " + std::to_string(v.pass2_width) +
+                           ", cluster stopped after pass " + std::to_string(last) + ", " +
+                           std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
+                           std::to_string(s.nz));
     }
     detail::ClusterVariant bad;
     bad.last_pass = 4;

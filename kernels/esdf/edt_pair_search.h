@@ -1,7 +1,8 @@
-// A later pass of the exact EDT on two neighbouring lines at once, as the 16-bit halves of 32-bit
-// words: Hopper's DPX instructions add and take a min or max of both halves in one instruction,
-// so a probe of the outward search (envs/esdf_cluster.cu) costs one load, one XOR and one
-// add-max for two voxels, where the one-voxel search spends about eight instructions on a probe.
+// A later pass of the exact EDT on two (or four) neighbouring lines at once, as the 16-bit halves
+// of 32-bit words: Hopper's DPX instructions add and take a min or max of both halves in one
+// instruction, so a probe of the outward search (envs/esdf_cluster.cu) costs one load, one XOR and
+// one add-max for two voxels, where the one-voxel search spends about eight instructions on a
+// probe.
 //
 // Encoding of a half (EdtPair16): the squared distance F (voxels^2, 0 <= F <= kPairMaxNoSeed) to
 // the nearest voxel of the other class so far, stored as F for a free voxel and as ~F (bit 15
@@ -49,6 +50,8 @@ __device__ __forceinline__ uint32_t add_max(uint32_t a, uint32_t b, uint32_t c) 
 __device__ __forceinline__ uint32_t min3(uint32_t a, uint32_t b, uint32_t c) {
   return __vimin3_s16x2(a, b, c);
 }
+// per uint16 half: max(a, b)
+__device__ __forceinline__ uint32_t max_u(uint32_t a, uint32_t b) { return __vmaxu2(a, b); }
 // some uint16 half of a is greater than the same half of b
 __device__ __forceinline__ bool any_greater(uint32_t a, uint32_t b) { return __vmaxu2(a, b) != b; }
 #else
@@ -66,6 +69,11 @@ inline uint32_t add_max(uint32_t a, uint32_t b, uint32_t c) {
 inline uint32_t min3(uint32_t a, uint32_t b, uint32_t c) {
   return join(min2(min2(lo(a), lo(b)), lo(c)), min2(min2(hi(a), hi(b)), hi(c)));
 }
+inline uint32_t max_u(uint32_t a, uint32_t b) {
+  const uint32_t l = uint32_t(max2(int32_t(a & 0xFFFFu), int32_t(b & 0xFFFFu)));
+  const uint32_t h = uint32_t(max2(int32_t(a >> 16), int32_t(b >> 16)));
+  return l | (h << 16);
+}
 inline bool any_greater(uint32_t a, uint32_t b) {
   return (a & 0xFFFFu) > (b & 0xFFFFu) || (a >> 16) > (b >> 16);
 }
@@ -73,30 +81,47 @@ inline bool any_greater(uint32_t a, uint32_t b) {
 
 }  // namespace pair16
 
-// For both halves of the pair at position u of a line of n words `stride` apart (`line(q)` reads
-// the word at offset q, a multiple of the stride; the halves are EdtPair16 entries of two
-// neighbouring lines): min_p f(p) + (u - p)^2 over the line, f read in the class of that half's
-// own voxel, searched outward from u and stopped once k^2 is no smaller than both halves' best.
-// Probes past an end are clamped to it (as the one-voxel search does: the end then counts at a
-// larger distance than it already did). Offsets step by the stride rather than being multiplied
-// out per probe. The result's halves are plain values, without class bits.
-template <class Line>
-AB_HD_INLINE uint32_t pair_line_search(const Line& line, int u, int n, int stride) {
+// kWords words of EdtPair16 halves: 2 kWords neighbouring lines searched together.
+template <int kWords>
+struct alignas(4 * kWords) PackedWords {  // aligned: one load of all kWords
+  uint32_t w[kWords];
+};
+
+// For every half of the kWords words at position u of a line of n positions `stride` apart
+// (`line(q)` reads the PackedWords at offset q, a multiple of the stride; the halves are
+// EdtPair16 entries of 2 kWords neighbouring lines): min_p f(p) + (u - p)^2 over its line, f read
+// in the class of that half's own voxel, searched outward from u and stopped once k^2 is no
+// smaller than every half's best. Probes past an end are clamped to it (as the one-voxel search
+// does: the end then counts at a larger distance than it already did). Offsets step by the
+// stride rather than being multiplied out per probe. The result's halves are plain values,
+// without class bits.
+template <int kWords, class Line>
+AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride) {
   int below = u * stride, above = below;
   const int last = (n - 1) * stride;
-  const uint32_t own = line(below);
-  const uint32_t mask = EdtPair16::class_mask(own);
-  uint32_t best = own ^ mask;
+  const PackedWords<kWords> own = line(below);
+  PackedWords<kWords> mask, best;
+  AB_UNROLL
+  for (int i = 0; i < kWords; ++i) {
+    mask.w[i] = EdtPair16::class_mask(own.w[i]);
+    best.w[i] = own.w[i] ^ mask.w[i];
+  }
   const int reach = u > n - 1 - u ? u : n - 1 - u;
   uint32_t k2 = 0;
   for (int k = 1; k <= reach; ++k) {
     k2 += uint32_t(2 * k - 1) * 0x10001u;  // k^2 in both halves
-    if (!pair16::any_greater(best, k2)) break;
+    uint32_t top = best.w[0];
+    AB_UNROLL
+    for (int i = 1; i < kWords; ++i) top = pair16::max_u(top, best.w[i]);
+    if (!pair16::any_greater(top, k2)) break;
     below -= stride;
     above += stride;
-    const uint32_t b = line(below > 0 ? below : 0) ^ mask;
-    const uint32_t a = line(above < last ? above : last) ^ mask;
-    best = pair16::min3(pair16::add_max(b, k2, k2), pair16::add_max(a, k2, k2), best);
+    const PackedWords<kWords> b = line(below > 0 ? below : 0);
+    const PackedWords<kWords> a = line(above < last ? above : last);
+    AB_UNROLL
+    for (int i = 0; i < kWords; ++i)
+      best.w[i] = pair16::min3(pair16::add_max(b.w[i] ^ mask.w[i], k2, k2),
+                               pair16::add_max(a.w[i] ^ mask.w[i], k2, k2), best.w[i]);
   }
   return best;
 }
