@@ -61,8 +61,10 @@ struct ClusterVariant {
                                 // voxels of a row: 27 % fewer warp search steps on forests
   int pass2_width = 1;  // voxels a thread in pass 2: 1, or 2 or 4 x-neighbours as int16 halves
                         // (DPX min-plus; nx a multiple of it, nx^2 + ny^2 + nz^2 <= 16383)
-  int last_pass = 3;    // 1 or 2: stop after that pass and store its values (timing only: not
-                        // the field; bench_esdf times the prefixes to split the kernel by pass)
+  bool distance_table = false;  // stores read the metres of squared distances below 1024 from a
+                                // table in shared memory (the same floats) instead of a sqrt each
+  int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
+                      // the field; bench_esdf times the prefixes to split the kernel by pass)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
@@ -81,7 +83,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(11);
+  std::vector<NamedClusterVariant> v(13);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -107,6 +109,11 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[10] = {"quads_pairs_z", "pass 2 quads, pass 3 pairs", {}};
   v[10].variant.pass2_width = 4;
   v[10].variant.z_pass = ClusterZPass::kLocalPairs;
+  v[11] = {"distance_table", "distance table", {}};
+  v[11].variant.distance_table = true;
+  v[12] = {"quads_table", "pass 2 quads + distance table", {}};
+  v[12].variant.pass2_width = 4;
+  v[12].variant.distance_table = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -49,6 +49,7 @@ constexpr int kMaxRowWords = 4;      // rows of up to 128 voxels as a 128-bit ma
 constexpr uint16_t kOccupiedBit = 0x8000;
 constexpr int32_t kMaxNoSeed = 0x7FFF;
 constexpr int kTileX = 8, kTileY = 4;          // pass 2's warp tiles (ClusterVariant::pass2_tiles)
+constexpr int kDistanceTable = 1024;           // squared distances whose metres a table holds
 constexpr int kPairTileX = 8, kQuadTileX = 4;  // pass 2 packed: tiles of 8 pairs, of 4 quads
 
 struct ClusterLayout {
@@ -56,13 +57,16 @@ struct ClusterLayout {
   int planes_per_block = 0;
   int column_share = 0;    // in-plane positions whose z-columns a block owns in pass 3
   size_t line1_elems = 0;  // line1 after pass 1, then the block's z-columns in pass 3
+  size_t table_elems = 0;  // where the distance table starts, in uint16 elements (0: no table)
   size_t bytes = 0;        // dynamic shared memory per block
 };
 
 size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
 
 // stack_words: 32-bit words of envelope stack per thread that plane2's space must hold (0: none).
-ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, int stack_words) {
+// table: room for the kDistanceTable floats of ClusterVariant::distance_table after plane2.
+ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, int stack_words,
+                             bool table) {
   ClusterLayout l;
   if (s.nx > 32 * kMaxRowWords || s.no_seed_squared() > kMaxNoSeed) return l;
   const int ppb = (s.nz + max_cluster - 1) / max_cluster;
@@ -74,6 +78,10 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   l.line1_elems = round_up8(std::max(ppb * plane, size_t(s.nz) * l.column_share));
   const size_t plane2_elems = std::max(ppb * plane, size_t(2) * stack_words * kThreads);
   l.bytes = (l.line1_elems + plane2_elems) * sizeof(uint16_t);
+  if (table) {
+    l.table_elems = l.line1_elems + round_up8(plane2_elems);
+    l.bytes = l.table_elems * sizeof(uint16_t) + kDistanceTable * sizeof(float);
+  }
   if (l.bytes > smem_limit) return ClusterLayout{};
   return l;
 }
@@ -228,15 +236,32 @@ struct BoxWalk {
   }
 };
 
+// A squared distance and class to signed metres: signed_distance_m, or, where the block holds the
+// table (ClusterVariant::distance_table), its entry for the squared distances below
+// kDistanceTable: the same floats (the table is filled by signed_distance_m, and the occupied
+// side is the free side's negation in both), without a square root per voxel.
+struct SignedMetres {
+  const float* table;  // nullptr: none
+  int32_t no_seed;
+  float resolution_m, cap_m;
+  __device__ float operator()(int32_t squared, bool occupied) const {
+    if (table != nullptr && squared < kDistanceTable) {
+      const float d = table[squared];
+      return occupied ? -d : d;
+    }
+    return signed_distance_m(squared, occupied, no_seed, resolution_m, cap_m);
+  }
+};
+
 // The block's planes as a pass before the last leaves them, to device memory (bench_esdf's
 // per-pass timings, ClusterVariant::last_pass): the same stores as the full kernel's, so that
 // the difference between two prefixes is the work of the passes between them.
 __device__ void store_planes(const uint16_t* entries, float* out, int n, bool pair_encoding,
-                             int32_t no_seed, float resolution_m, float cap_m) {
+                             const SignedMetres& to_m) {
   for (int v = threadIdx.x; v < n; v += kThreads) {
     const uint16_t e = entries[v];
     const int32_t value = pair_encoding ? EdtPair16::value(e) : int32_t(e & kMaxNoSeed);
-    out[v] = signed_distance_m(value, (e & kOccupiedBit) != 0, no_seed, resolution_m, cap_m);
+    out[v] = to_m(value, (e & kOccupiedBit) != 0);
   }
 }
 
@@ -278,10 +303,14 @@ __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape 
 template <ClusterZPass kZ>
 __global__ void __launch_bounds__(kThreads)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
-                              GridShape s, int planes_per_block, int column_share, int line1_elems,
-                              bool stage_occupancy, bool row_tables, bool y_tiles, int y_width,
-                              int last_pass, float resolution_m, float cap_m) {
+                              GridShape s, ClusterLayout layout, detail::ClusterVariant form,
+                              float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
+  const int planes_per_block = layout.planes_per_block, column_share = layout.column_share;
+  const int line1_elems = int(layout.line1_elems);
+  const bool stage_occupancy = form.stage_occupancy, row_tables = form.pass1_tables;
+  const bool y_tiles = form.pass2_tiles;
+  const int y_width = form.pass2_width, last_pass = form.last_pass;
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
   const int64_t env = blockIdx.x / cluster.num_blocks();
@@ -293,6 +322,11 @@ __global__ void __launch_bounds__(kThreads)
   const int32_t no_seed = s.no_seed_squared();
   const uint8_t* occ = occupancy + env * s.voxels() + int64_t(z0) * plane;
   const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
+  float* table = layout.table_elems ? reinterpret_cast<float*>(smem + layout.table_elems) : nullptr;
+  if (table)  // read only after the barriers below
+    for (int v = threadIdx.x; v < kDistanceTable; v += kThreads)
+      table[v] = signed_distance_m(v, false, no_seed, resolution_m, cap_m);
+  const SignedMetres to_m{table, no_seed, resolution_m, cap_m};
 
   // The block's occupancy planes, one byte a voxel, into plane2's space (pass 2 overwrites it):
   // all of it in flight at once as 16-byte loads, where pass 1 reading device memory row by row
@@ -320,8 +354,7 @@ __global__ void __launch_bounds__(kThreads)
   __syncthreads();
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
-    store_planes(line1, out + int64_t(z0) * plane, planes * plane, y_width > 1, no_seed,
-                 resolution_m, cap_m);
+    store_planes(line1, out + int64_t(z0) * plane, planes * plane, y_width > 1, to_m);
     return;
   }
 
@@ -359,8 +392,7 @@ __global__ void __launch_bounds__(kThreads)
   }
   if (last_pass == 2) {  // timing only: no block reads another's planes, so none waits
     __syncthreads();
-    store_planes(plane2, out + int64_t(z0) * plane, planes * plane, false, no_seed, resolution_m,
-                 cap_m);
+    store_planes(plane2, out + int64_t(z0) * plane, planes * plane, false, to_m);
     return;
   }
   cluster.sync();  // every block's plane2 is complete and visible to the cluster
@@ -404,10 +436,8 @@ __global__ void __launch_bounds__(kThreads)
                 .w[0];
         const uint32_t own = words[at.z * share_pairs + at.x];
         float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;
-        o[0] = signed_distance_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0, no_seed,
-                                 resolution_m, cap_m);
-        o[1] = signed_distance_m(int32_t(best >> 16), (own & 0x80000000u) != 0, no_seed,
-                                 resolution_m, cap_m);
+        o[0] = to_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
+        o[1] = to_m(int32_t(best >> 16), (own & 0x80000000u) != 0);
       }
       cluster.barrier_wait();  // keep this block's plane2 alive until the cluster has copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
@@ -419,8 +449,7 @@ __global__ void __launch_bounds__(kThreads)
         const uint16_t own = column[at.z * column_share];
         const uint16_t cls = own & kOccupiedBit;
         const int32_t best = line_search(column, column_share, at.z, s.nz, cls, own & kMaxNoSeed);
-        out[int64_t(at.z) * plane + c0 + at.x] =
-            signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
+        out[int64_t(at.z) * plane + c0 + at.x] = to_m(best, cls != 0);
       }
       cluster.barrier_wait();  // keep this block's plane2 alive until the cluster has copied it
     } else {
@@ -439,8 +468,7 @@ __global__ void __launch_bounds__(kThreads)
       BoxWalk at(threadIdx.x, kThreads, max(nc, 1), 1);
       for (int v = threadIdx.x; v < s.nz * nc; v += kThreads, at.advance()) {
         const uint16_t e = columns[at.z * column_share + at.x];
-        out[int64_t(at.z) * plane + c0 + at.x] = signed_distance_m(
-            e & kMaxNoSeed, (e & kOccupiedBit) != 0, no_seed, resolution_m, cap_m);
+        out[int64_t(at.z) * plane + c0 + at.x] = to_m(e & kMaxNoSeed, (e & kOccupiedBit) != 0);
       }
     }
   } else {
@@ -469,8 +497,7 @@ __global__ void __launch_bounds__(kThreads)
               field_value(remote[(zz - owner * planes_per_block) * plane + in_plane], cls) + k * k);
         }
       }
-      out[int64_t(z) * plane + in_plane] =
-          signed_distance_m(best, cls != 0, no_seed, resolution_m, cap_m);
+      out[int64_t(z) * plane + in_plane] = to_m(best, cls != 0);
     }
     cluster.sync();  // keep this block's shared memory alive until the cluster has read it
   }
@@ -482,7 +509,7 @@ size_t smem_limit() { return size_t(device_info().max_shared_per_block_optin); }
 
 bool fused_cluster_edt_supported(GridShape s) {
   if (!device_info().present || device_info().compute_major < 9) return false;  // clusters: sm_90+
-  return cluster_layout(s, smem_limit(), kPortableCluster, 0).cluster > 0;
+  return cluster_layout(s, smem_limit(), kPortableCluster, 0, false).cluster > 0;
 }
 
 namespace detail {
@@ -495,7 +522,8 @@ bool cluster_packing_accepts(GridShape shape, const ClusterVariant& v) {
 ClusterVariant cluster_default_variant(GridShape shape) {
   ClusterVariant v;
   // the envelope's column stacks need nz <= 255 and their shared memory; else the search
-  if (shape.nz > 255 || cluster_layout(shape, smem_limit(), v.max_cluster, shape.nz).cluster <= 0)
+  if (shape.nz > 255 ||
+      cluster_layout(shape, smem_limit(), v.max_cluster, shape.nz, false).cluster <= 0)
     v.z_pass = ClusterZPass::kLocalColumns;
   return v;
 }
@@ -520,8 +548,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: the envelope z pass needs nz <= 255");
-  const ClusterLayout layout =
-      cluster_layout(shape, smem_limit(), variant.max_cluster, envelope ? shape.nz : 0);
+  const ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster,
+                                              envelope ? shape.nz : 0, variant.distance_table);
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
@@ -553,10 +581,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   attribute[0].val.clusterDim.z = 1;
   config.attrs = attribute;
   config.numAttrs = 1;
-  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(
-      &config, kernel, occupancy, esdf, shape, layout.planes_per_block, layout.column_share,
-      int(layout.line1_elems), variant.stage_occupancy, variant.pass1_tables, variant.pass2_tiles,
-      variant.pass2_width, variant.last_pass, resolution_m, esdf_cap_m(shape, resolution_m)));
+  AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(&config, kernel, occupancy, esdf, shape, layout, variant,
+                                          resolution_m, esdf_cap_m(shape, resolution_m)));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

@@ -179,5 +179,21 @@ void expect_packed_search_exact(uint32_t seed) {
 TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) { expect_packed_search_exact<1>(11); }
 TEST(EdtLine, QuadSearchEqualsBruteForceOnAllFourLines) { expect_packed_search_exact<2>(12); }
 
+// The cluster kernel's distance table (ClusterVariant::distance_table) holds the free side's
+// metres and negates them for occupied voxels: that must be the occupied side's float exactly,
+// for every squared distance, inside and past the no-seed cap.
+TEST(EdtLine, OccupiedMetresAreTheFreeMetresNegated) {
+  for (const float res : {0.05f, 0.3f, 0.5f, 1.7f})
+    for (const int32_t no_seed : {3, 700, 13376}) {
+      const float cap = std::sqrt(float(no_seed)) * res;
+      for (int32_t v = 0; v < 1024; ++v) {
+        const float free_m = signed_distance_m(v, false, no_seed, res, cap);
+        const float occupied_m = signed_distance_m(v, true, no_seed, res, cap);
+        ASSERT_EQ(std::signbit(-free_m), std::signbit(occupied_m)) << v;
+        ASSERT_EQ(-free_m, occupied_m) << "squared " << v << ", resolution " << res;
+      }
+    }
+}
+
 }  // namespace
 }  // namespace aerobatch
