@@ -1,6 +1,6 @@
 add_executable(bench_esdf bench_esdf.cpp)
 target_link_libraries(bench_esdf PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json CLI11::CLI11)
-add_executable(bench_render bench_render.cpp render_footprint.cpp)
+add_executable(bench_render bench_render.cpp render_footprint.cpp render_warp_requests.cpp)
 target_link_libraries(bench_render PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json CLI11::CLI11)
 # the edge checker's gather ceiling launches a kernel, so it compiles as CUDA where CUDA is on
 set_source_files_properties(field_gather.cpp PROPERTIES LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})

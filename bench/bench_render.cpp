@@ -29,6 +29,7 @@
 
 #include "bench/bench_timing.h"
 #include "bench/render_footprint.h"
+#include "bench/render_warp_requests.h"
 #include "envs/cell_bound.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
@@ -353,6 +354,41 @@ int main(int argc, char** argv) {
   // Bytes a ray asks for and the distinct sectors an image touches (bench/render_footprint.h);
   // with a GPU, those sectors for the GPU's images at copy bandwidth: the DRAM floor of the march
   // for a cache that holds one image's working set.
+  // The exact march's requests to L1 warp by warp, in three layouts of the corners
+  // (bench/render_warp_requests.h), and the time they take the GPU's rays at one line a cycle
+  // per SM (an H100's 132 SMs where no GPU is present), per GHz of SM clock.
+  const auto warp_requests = [&](const std::string& name, const Frames& f,
+                                 const DepthRenderConfig& c, int64_t envs, double gpu_rays) {
+    const bench::RenderWarpRequests w =
+        bench::render_warp_requests(f.batch.view(), f.poses.data(), c, envs);
+    const int sms = dev.present ? dev.multiprocessors : 132;
+    std::printf(
+        "%s warp requests (%lld images replayed, warps of 8 x 4 rays): %.1f samples a "
+        "ray, %.1f in lockstep\n",
+        name.c_str(), static_cast<long long>(w.images), w.samples_per_ray,
+        w.lockstep_samples_per_ray);
+    for (int l = 0; l < bench::kCornerLayouts; ++l)
+      for (int m = 0; m < 2; ++m) {
+        const bench::WarpRequests& r = w.layout[l][m];
+        const double ms_ghz = r.lines_per_ray * gpu_rays / (double(sms) * 1e6);
+        std::printf(
+            "  %-36s %-9s %6.1f requests %6.1f lines %6.1f sectors a ray; "
+            "%.2f ms at 1 GHz on %d SMs\n",
+            bench::corner_layout_name(l), m ? "memo" : "no memo", r.requests_per_ray,
+            r.lines_per_ray, r.sectors_per_ray, ms_ghz, sms);
+        out["warp_requests"][name][std::to_string(l) + (m ? "_memo" : "_plain")] = {
+            {"layout", bench::corner_layout_name(l)},
+            {"memo", m != 0},
+            {"requests_per_ray", r.requests_per_ray},
+            {"lines_per_ray", r.lines_per_ray},
+            {"sectors_per_ray", r.sectors_per_ray},
+            {"ms_at_1ghz", ms_ghz},
+            {"sms", sms}};
+      }
+    out["warp_requests"][name]["samples_per_ray"] = w.samples_per_ray;
+    out["warp_requests"][name]["lockstep_samples_per_ray"] = w.lockstep_samples_per_ray;
+  };
+
   const auto footprint = [&](const std::string& name, const Frames& f, const DepthRenderConfig& c,
                              const CellBoundBatchView& bound, int64_t envs, int64_t gpu_images) {
     const bench::RenderFootprint fp =
@@ -536,6 +572,9 @@ int main(int argc, char** argv) {
         plain.cell_memo = false;
         footprint(wl.name + " exact, no cell memo", f, plain, {}, fp_envs, wl.gpu_envs);
       }
+      warp_requests(
+          wl.name, f, c, fp_envs,
+          double(wl.gpu_envs) * double(f.rays) / double(std::max<int64_t>(wl.cpu_envs, 1)));
       for (const BoundedForm& form : bounded ? forms : std::vector<BoundedForm>{}) {
         DepthRenderConfig cf = c;
         cf.bound_switch_voxels = form.switch_voxels;

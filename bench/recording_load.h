@@ -14,7 +14,8 @@ struct LoadRecorder {
   uint64_t float_first = 0, code_first = 0;    // the watched env's first 32-byte sectors
   std::vector<uint8_t> float_seen, code_seen;  // a flag per sector, set by every load
   std::vector<uint64_t> trail;                 // every sector loaded, with keep_trail
-  bool keep_trail = false;
+  std::vector<uintptr_t> addresses;            // every float address loaded, with keep_addresses
+  bool keep_trail = false, keep_addresses = false;
   int64_t float_loads = 0, code_loads = 0;
 
   static uint64_t sector(const void* p) { return uint64_t(reinterpret_cast<uintptr_t>(p)) / 32; }
@@ -43,7 +44,10 @@ struct LoadRecorder {
     trail.clear();
     return n;
   }
-  void note(const float* p) { note_in(p, float_first, float_seen, float_loads); }
+  void note(const float* p) {
+    if (keep_addresses) addresses.push_back(reinterpret_cast<uintptr_t>(p));
+    note_in(p, float_first, float_seen, float_loads);
+  }
   void note(const uint8_t* p) { note_in(p, code_first, code_seen, code_loads); }
   static int64_t count(const std::vector<uint8_t>& seen) {
     return std::count(seen.begin(), seen.end(), uint8_t(1));

@@ -8,11 +8,11 @@
 #include <cstdint>
 
 #include "envs/sensors/depth_camera.h"
+#include "envs/sensors/depth_tiles_shape.h"
 #include "kernels/render/depth_pixel.h"
 
 namespace aerobatch::depth_tiles {
 
-constexpr int kTileW = 8, kTileH = 4;  // one warp
 constexpr int kChunkWarps = 8;
 constexpr int kChunkTiles = 96;  // a 64 x 48 image
 

@@ -1,0 +1,149 @@
+#include "bench/render_warp_requests.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "bench/recording_load.h"
+#include "envs/sensors/depth_tiles_shape.h"
+#include "kernels/trace/esdf_field.h"
+
+namespace aerobatch::bench {
+
+namespace {
+
+using Sample =
+    std::array<uint64_t, 8>;  // corner offsets in floats from the env's field, c000..c111
+
+struct Counts {
+  int64_t requests = 0, lines = 0, sectors = 0;
+};
+
+// One request: the distinct lines and sectors of `bytes` (offsets in bytes from a 128 B aligned
+// base), n of them.
+void count_request(std::vector<uint64_t>& bytes, Counts& c) {
+  if (bytes.empty()) return;
+  ++c.requests;
+  std::vector<uint64_t> lines(bytes.size()), sectors(bytes.size());
+  for (size_t i = 0; i < bytes.size(); ++i) lines[i] = bytes[i] / 128, sectors[i] = bytes[i] / 32;
+  std::sort(lines.begin(), lines.end());
+  std::sort(sectors.begin(), sectors.end());
+  c.lines += std::unique(lines.begin(), lines.end()) - lines.begin();
+  c.sectors += std::unique(sectors.begin(), sectors.end()) - sectors.begin();
+  bytes.clear();
+}
+
+// The requests of a sample in `layout`, and the byte offset of each.
+int requests_of(int layout) { return layout == kFloatField ? 8 : (layout == kCornerPairs ? 4 : 2); }
+uint64_t request_bytes(int layout, const Sample& s, int slot) {
+  switch (layout) {
+    case kFloatField: return 4 * s[size_t(slot)];
+    case kCornerPairs: return 8 * s[size_t(slot == 0 ? 0 : (slot == 1 ? 1 : (slot == 2 ? 4 : 5)))];
+    case kCornerQuads: return 16 * s[slot == 0 ? 0 : 1];  // voxel c000, then its +x neighbour
+    default: return 32 * s[0] + 16 * uint64_t(slot);      // the cell's record, two halves
+  }
+}
+
+}  // namespace
+
+const char* corner_layout_name(int layout) {
+  switch (layout) {
+    case kFloatField: return "float field (8 x 4 B)";
+    case kCornerPairs: return "corner pairs (4 x 8 B, 2x memory)";
+    case kCornerQuads: return "corner quads (2 x 16 B, 4x memory)";
+    default: return "cell records (2 x 16 B, 8x memory)";
+  }
+}
+
+RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float* poses_world_body,
+                                        const DepthRenderConfig& config, int64_t envs) {
+  DepthRenderConfig plain = config;
+  plain.cell_memo = false;  // every sample loads its eight corners, so samples can be told apart
+  // (and with no cell bounds in the params, the march is the exact one)
+  const DepthRenderParams params = depth_render_params(plain, field.resolution_m, 0, 0);
+  const Vec3 lo = grid_centres_low_m(field), hi = grid_centres_high_m(field);
+  const int64_t images = std::min(envs, field.n_envs) * params.cameras;
+  const int32_t tiles_x = (params.width + depth_tiles::kTileW - 1) / depth_tiles::kTileW;
+  const int32_t tiles_y = (params.height + depth_tiles::kTileH - 1) / depth_tiles::kTileH;
+  const size_t n = static_cast<size_t>(images);
+  std::vector<std::array<std::array<Counts, 2>, kCornerLayouts>> per_image(n);
+  std::vector<int64_t> samples(n, 0), lockstep(n, 0);
+#pragma omp parallel for schedule(dynamic)
+  for (int64_t image = 0; image < images; ++image) {
+    const int64_t env = image / params.cameras;
+    const int32_t cam = int32_t(image - env * params.cameras);
+    const float* base = field.distance_m + env * field.shape.voxels();
+    LoadRecorder r;
+    r.watch(base, nullptr, field.shape.voxels());
+    r.keep_addresses = true;
+    active_recorder = &r;
+    const float* q = poses_world_body + env * 7;
+    const RigidTransform T = pose_from_floats(q[0], q[1], q[2], q[3], q[4], q[5], q[6]);
+    const EsdfEnvField<RecordingLoad> exact = esdf_env_field<RecordingLoad>(field, env);
+    auto& counts = per_image[size_t(image)];
+    std::vector<std::vector<Sample>> lanes(32);
+    std::vector<uint64_t> bytes;
+    for (int32_t t = 0; t < tiles_x * tiles_y; ++t) {
+      const int32_t ty = t / tiles_x, tx = t - ty * tiles_x;
+      size_t longest = 0;
+      for (int lane = 0; lane < 32; ++lane) {
+        lanes[size_t(lane)].clear();
+        const int32_t u = tx * depth_tiles::kTileW + lane % depth_tiles::kTileW;
+        const int32_t v = ty * depth_tiles::kTileH + lane / depth_tiles::kTileW;
+        if (u >= params.width || v >= params.height) continue;
+        render_depth_pixel_on<RecordingLoad, RecordingByteLoad>(exact, field.shape, lo, hi, T,
+                                                                params, env, cam, u, v);
+        for (size_t i = 0; i + 8 <= r.addresses.size(); i += 8) {
+          Sample s;
+          for (size_t c = 0; c < 8; ++c)
+            s[c] = uint64_t((r.addresses[i + c] - reinterpret_cast<uintptr_t>(base)) / 4);
+          lanes[size_t(lane)].push_back(s);
+        }
+        r.addresses.clear();
+        samples[size_t(image)] += int64_t(lanes[size_t(lane)].size());
+        longest = std::max(longest, lanes[size_t(lane)].size());
+      }
+      lockstep[size_t(image)] += int64_t(longest);
+      for (size_t i = 0; i < longest; ++i)
+        for (int layout = 0; layout < kCornerLayouts; ++layout)
+          for (int memo = 0; memo < 2; ++memo)
+            for (int slot = 0; slot < requests_of(layout); ++slot) {
+              for (const std::vector<Sample>& l : lanes) {
+                if (i >= l.size()) continue;                            // this lane's ray has ended
+                if (memo && i > 0 && l[i][0] == l[i - 1][0]) continue;  // the memo's cell
+                bytes.push_back(request_bytes(layout, l[i], slot));
+              }
+              count_request(bytes, counts[size_t(layout)][size_t(memo)]);
+            }
+    }
+    active_recorder = nullptr;
+  }
+  RenderWarpRequests w;
+  w.images = images;
+  w.rays = images * params.width * params.height;
+  if (w.rays == 0) return w;
+  double s = 0, ls = 0;
+  std::array<std::array<Counts, 2>, kCornerLayouts> sum{};
+  for (size_t i = 0; i < n; ++i) {  // in image order: the same sums every run
+    s += double(samples[i]), ls += double(lockstep[i]);
+    for (int l = 0; l < kCornerLayouts; ++l)
+      for (int m = 0; m < 2; ++m) {
+        sum[size_t(l)][size_t(m)].requests += per_image[i][size_t(l)][size_t(m)].requests;
+        sum[size_t(l)][size_t(m)].lines += per_image[i][size_t(l)][size_t(m)].lines;
+        sum[size_t(l)][size_t(m)].sectors += per_image[i][size_t(l)][size_t(m)].sectors;
+      }
+  }
+  const double rays = double(w.rays);
+  w.samples_per_ray = s / rays;
+  w.lockstep_samples_per_ray = 32.0 * ls / rays;
+  for (int l = 0; l < kCornerLayouts; ++l)
+    for (int m = 0; m < 2; ++m) {
+      const Counts& c = sum[size_t(l)][size_t(m)];
+      w.layout[l][m] = {double(c.requests) / rays, double(c.lines) / rays,
+                        double(c.sectors) / rays};
+    }
+  return w;
+}
+
+}  // namespace aerobatch::bench
