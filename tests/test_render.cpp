@@ -44,10 +44,12 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "envs/cell_bound.h"
+#include "envs/corner_quads.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
@@ -131,11 +133,18 @@ struct Rendered {
 // The two marches every guarantee is checked for: on the exact field all the way, and on the 8-bit
 // cell bounds far from surfaces (envs/cell_bound.h).
 // kBoundedSolve: the bounded march solving for the crossing in the cells that touch an obstacle.
-enum class March { kExact, kBounded, kBoundedSolve };
-constexpr March kMarches[] = {March::kExact, March::kBounded, March::kBoundedSolve};
+// kExactQuads: the exact march reading its corners from CornerQuads (the same images, bit for bit)
+enum class March { kExact, kBounded, kBoundedSolve, kExactQuads };
+constexpr March kMarches[] = {March::kExact, March::kBounded, March::kBoundedSolve,
+                              March::kExactQuads};
 const char* march_name(March m) {
-  return m == March::kExact ? "exact march"
-                            : (m == March::kBounded ? "bounded march" : "bounded march, solved");
+  switch (m) {
+    case March::kExact: return "exact march";
+    case March::kBounded: return "bounded march";
+    case March::kBoundedSolve: return "bounded march, solved";
+    case March::kExactQuads: break;
+  }
+  return "exact march, corner quads";
 }
 
 Rendered render_on(Backend b, const std::vector<float>& field, int64_t n_envs, GridShape shape,
@@ -160,12 +169,16 @@ Rendered render_on(Backend b, const std::vector<float>& field, int64_t n_envs, G
   v.resolution_m = res;
   v.origin_m = origin;
   std::unique_ptr<CellBounds> bounds;
-  if (march != March::kExact) bounds = std::make_unique<CellBounds>(b, v, 1.0f / 16.0f);
+  std::unique_ptr<CornerQuads> quads;
+  if (march == March::kBounded || march == March::kBoundedSolve)
+    bounds = std::make_unique<CellBounds>(b, v, 1.0f / 16.0f);
+  if (march == March::kExactQuads) quads = std::make_unique<CornerQuads>(b, v);
   DepthRenderConfig c = config;
   c.solve_surface_cells = march == March::kBoundedSolve;
   render_depth(b, v, d_poses.data(), c, first_env, frame,
                DepthOutputs{depth.data(), status.data(), samples.data(), bound_samples.data()},
-               kernel, bounds ? bounds->view() : CellBoundBatchView{});
+               kernel, bounds ? bounds->view() : CellBoundBatchView{},
+               quads ? quads->view() : CornerQuadBatchView{});
   return {depth.to_host(), status.to_host(), samples.to_host(), bound_samples.to_host()};
 }
 
@@ -546,6 +559,70 @@ TEST(Render, CellMemoChangesNoBitOfAnImage) {
         ASSERT_EQ(ref.status, r.status) << name;
         ASSERT_EQ(ref.samples, r.samples) << name;
       }
+    }
+  }
+}
+
+// The exact march reading its corners from corner quads gives every image, status and sample
+// count of the float field's march, bit for bit, with and without the memo, on every backend and
+// kernel: on forest worlds, and on random fields one voxel deep along y or z (whose quads'
+// clamped neighbours are then the cells' far corners).
+TEST(Render, CornerQuadsChangeNoBitOfAnImage) {
+  const ForestBatch f = forest(Backend::kCpu, 6);
+  const EsdfBatchView fv = f.batch.view();
+  struct FieldScene {
+    std::string name;
+    std::vector<float> field, poses;
+    int64_t n_envs;
+    GridShape shape;
+    float res;
+    Vec3 origin;
+  };
+  std::vector<FieldScene> scenes{
+      {"forest", f.field, f.poses, 6, fv.shape, fv.resolution_m, fv.origin_m}};
+  std::mt19937 rng(5);
+  for (GridShape s : {GridShape{13, 1, 7}, GridShape{9, 6, 1}, GridShape{1, 5, 4}}) {
+    FieldScene sc{
+        "random " + std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" + std::to_string(s.nz),
+        std::vector<float>(size_t(2 * s.voxels())),
+        {},
+        2,
+        s,
+        0.5f,
+        make_vec3(0, 0, 0)};
+    for (float& x : sc.field) x = std::uniform_real_distribution<float>(-0.3f, 2.0f)(rng);
+    for (int e = 0; e < 2; ++e)  // at the grid's low corner, looking along its diagonal
+      for (float x : {-0.2f, -0.1f, -0.3f, 0.9238795f, 0.0f, 0.0f, 0.3826834f})
+        sc.poses.push_back(x);
+    scenes.push_back(sc);
+  }
+  DepthRenderConfig memo = noisy_config(61, 37);
+  DepthRenderConfig plain = memo;
+  plain.cell_memo = false;
+  for (const FieldScene& sc : scenes) {
+    const Rendered ref =
+        render_on(Backend::kCpu, sc.field, sc.n_envs, sc.shape, sc.res, sc.origin, sc.poses, plain);
+    int64_t hits = 0;
+    for (uint8_t st : ref.status) hits += st == kDepthValid;
+    if (sc.name == "forest") {
+      ASSERT_GT(hits, int64_t(ref.status.size() / 10));  // the images see trees
+    }
+    for (Backend b : testing::backends_under_test()) {
+      const std::vector<DepthKernel> kernels =
+          b == Backend::kCuda ? std::vector<DepthKernel>{DepthKernel::kPortable,
+                                                         DepthKernel::kTiled, DepthKernel::kChunked}
+                              : std::vector<DepthKernel>{DepthKernel::kPortable};
+      for (DepthKernel kernel : kernels)
+        for (const DepthRenderConfig* c : {&memo, &plain}) {
+          const std::string name = sc.name + ", " + backend_name(b) + ", kernel " +
+                                   std::to_string(static_cast<int>(kernel)) +
+                                   (c->cell_memo ? ", memo" : ", plain");
+          const Rendered r = render_on(b, sc.field, sc.n_envs, sc.shape, sc.res, sc.origin,
+                                       sc.poses, *c, 0, 0, kernel, March::kExactQuads);
+          ASSERT_EQ(std::memcmp(ref.depth.data(), r.depth.data(), ref.depth.size() * 4), 0) << name;
+          ASSERT_EQ(ref.status, r.status) << name;
+          ASSERT_EQ(ref.samples, r.samples) << name;
+        }
     }
   }
 }

@@ -187,12 +187,14 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
 
 void render_depth(Backend backend, const EsdfBatchView& field, const float* poses_world_body,
                   const DepthRenderConfig& config, uint64_t first_env_index, uint32_t frame,
-                  const DepthOutputs& out, DepthKernel kernel, const CellBoundBatchView& bound) {
+                  const DepthOutputs& out, DepthKernel kernel, const CellBoundBatchView& bound,
+                  const CornerQuadBatchView& quads) {
   DepthRenderParams params =
       depth_render_params(config, field.resolution_m, first_env_index, frame);
   if (bound.code && !(bound.quantum_m > 0.0f))
     throw std::invalid_argument("render_depth: cell bounds with a quantum <= 0");
   params.bound = bound;
+  params.quads = quads;
   if (field.n_envs <= 0) return;
   if (!out.depth_m || !poses_world_body || !field.distance_m)
     throw std::invalid_argument("render_depth: null field, poses or depth output");

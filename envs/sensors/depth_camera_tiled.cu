@@ -35,6 +35,18 @@ struct LdgLoad {
   }
 };
 
+// CornerQuads through the read-only data cache, as one 16-byte load.
+struct LdgQuadLoad {
+  AB_HD_INLINE CornerQuad operator()(const CornerQuad* p) const {
+#if defined(__CUDA_ARCH__)
+    const float4 q = __ldg(reinterpret_cast<const float4*>(p));
+    return CornerQuad{q.x, q.y, q.z, q.w};
+#else
+    return *p;
+#endif
+  }
+};
+
 struct ExactFieldOf {
   EsdfBatchView field;
   __device__ __forceinline__ EsdfEnvField<LdgLoad> operator()(int64_t env) const {
@@ -58,8 +70,23 @@ struct BoundedFieldOf {
   }
 };
 
-// FieldOf: ExactFieldOf, MemoFieldOf or BoundedFieldOf, one kernel each (the memo's and the
-// bounded march's extra state would otherwise set the registers of all).
+template <bool kMemo>
+struct QuadFieldOf {
+  EsdfBatchView field;
+  CornerQuadBatchView quads;
+  using Quad = EsdfCornerQuadField<LdgQuadLoad, LdgLoad>;
+  __device__ __forceinline__ auto operator()(int64_t env) const {
+    const Quad q =
+        esdf_corner_quad_field<LdgQuadLoad>(esdf_env_field<LdgLoad>(field, env), quads, env);
+    if constexpr (kMemo)
+      return CellMemoOf<Quad>(q);
+    else
+      return q;
+  }
+};
+
+// FieldOf: ExactFieldOf, MemoFieldOf, QuadFieldOf or BoundedFieldOf, one kernel each (the memo's
+// and the bounded march's extra state would otherwise set the registers of all).
 template <class FieldOf>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_tiled_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
@@ -122,6 +149,10 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
                              bool chunked) {
   if (params.bound.code)
     launch(BoundedFieldOf{field, params.bound}, field, poses_world_body, params, out, chunked);
+  else if (params.quads.quads && params.cell_memo)
+    launch(QuadFieldOf<true>{field, params.quads}, field, poses_world_body, params, out, chunked);
+  else if (params.quads.quads)
+    launch(QuadFieldOf<false>{field, params.quads}, field, poses_world_body, params, out, chunked);
   else if (params.cell_memo)
     launch(MemoFieldOf{field}, field, poses_world_body, params, out, chunked);
   else

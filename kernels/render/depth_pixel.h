@@ -26,6 +26,7 @@
 #include "kernels/render/pinhole.h"
 #include "kernels/render/rigid_transform.h"
 #include "kernels/trace/cell_bound.h"
+#include "kernels/trace/esdf_corner_quads.h"
 #include "kernels/trace/ray_box.h"
 #include "kernels/trace/sphere_trace.h"
 
@@ -65,8 +66,9 @@ struct DepthRenderParams {
   bool per_ray_lipschitz = true;  // stride by 1 / |dir|_1 instead of trace.inv_lipschitz
   uint64_t first_env_index = 0;   // env e of the launch keys its noise as env first + e
   uint32_t frame = 0;
-  CellBoundBatchView bound;  // code set: the march strides on these bounds far from surfaces
-  bool cell_memo = true;     // exact march: consecutive samples in one cell load its corners once
+  CellBoundBatchView bound;   // code set: the march strides on these bounds far from surfaces
+  bool cell_memo = true;      // exact march: consecutive samples in one cell load its corners once
+  CornerQuadBatchView quads;  // set: the exact march reads each sample's corners as two quads
 };
 
 struct DepthPixel {
@@ -169,10 +171,11 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
 }
 
 // One pixel through the field its params name: the bounded march on params.bound's codes where
-// set, else the exact march, through the one-cell memo where params.cell_memo. Load and ByteLoad
-// read the field's floats and the codes (the portable body's plain loads; the bench's recording
-// ones). The tiled CUDA kernels make the same choice once per launch, a kernel per field type.
-template <class Load, class ByteLoad = PlainByteLoad>
+// set, else the exact march, its corners from params.quads where set, through the one-cell memo
+// where params.cell_memo. Load, ByteLoad and QuadLoad read the field's floats, the codes and the
+// quads (the portable body's plain loads; the bench's recording ones). The tiled CUDA kernels
+// make the same choice once per launch, a kernel per field type.
+template <class Load, class ByteLoad = PlainByteLoad, class QuadLoad = PlainQuadLoad>
 AB_HD_INLINE DepthPixel render_depth_pixel_on(const EsdfEnvField<Load>& exact, GridShape shape,
                                               Vec3 box_lo_m, Vec3 box_hi_m,
                                               const RigidTransform& T_world_body,
@@ -182,6 +185,14 @@ AB_HD_INLINE DepthPixel render_depth_pixel_on(const EsdfEnvField<Load>& exact, G
     return render_depth_pixel(
         EsdfBoundedField<Load, ByteLoad>(exact, p.bound.env(env, shape), p.bound.quantum_m),
         box_lo_m, box_hi_m, T_world_body, p, env, cam, u, v);
+  if (p.quads.quads) {
+    const EsdfCornerQuadField<QuadLoad, Load> q =
+        esdf_corner_quad_field<QuadLoad>(exact, p.quads, env);
+    if (p.cell_memo)
+      return render_depth_pixel(CellMemoOf<EsdfCornerQuadField<QuadLoad, Load>>(q), box_lo_m,
+                                box_hi_m, T_world_body, p, env, cam, u, v);
+    return render_depth_pixel(q, box_lo_m, box_hi_m, T_world_body, p, env, cam, u, v);
+  }
   if (p.cell_memo)
     return render_depth_pixel(EsdfCellMemoField<Load>(exact), box_lo_m, box_hi_m, T_world_body, p,
                               env, cam, u, v);

@@ -53,6 +53,16 @@ struct EsdfCell {
   float wx = 0.0f, wy = 0.0f, wz = 0.0f;
 };
 
+// The interpolant from a cell's corners (c000, c100, c010, c110, c001, c101, c011, c111) along x
+// first, then y, then z: trilinear.h's order, so every field type gives its floats.
+AB_HD_INLINE float blend_corners(const float* c, const EsdfCell& k) {
+  const float wx = k.wx, wy = k.wy, wz = k.wz;
+  const float c00 = c[0] + (c[1] - c[0]) * wx, c10 = c[2] + (c[3] - c[2]) * wx;
+  const float c01 = c[4] + (c[5] - c[4]) * wx, c11 = c[6] + (c[7] - c[6]) * wx;
+  const float c0 = c00 + (c10 - c00) * wy, c1 = c01 + (c11 - c01) * wy;
+  return c0 + (c1 - c0) * wz;
+}
+
 template <class Load = PlainLoad>
 struct EsdfEnvField {
   const float* distance_m = nullptr;  // this env's (nz, ny, nx) field
@@ -92,37 +102,30 @@ struct EsdfEnvField {
     c[4] = load(p + k.dz), c[5] = load(p + k.dz + k.dx);
     c[6] = load(p + k.dz + k.dy), c[7] = load(p + k.dz + k.dy + k.dx);
   }
-  AB_HD_INLINE static float blend(const float* c, const EsdfCell& k) {
-    const float wx = k.wx, wy = k.wy, wz = k.wz;
-    // along x first, then y, then z: trilinear.h's order
-    const float c00 = c[0] + (c[1] - c[0]) * wx, c10 = c[2] + (c[3] - c[2]) * wx;
-    const float c01 = c[4] + (c[5] - c[4]) * wx, c11 = c[6] + (c[7] - c[6]) * wx;
-    const float c0 = c00 + (c10 - c00) * wy, c1 = c01 + (c11 - c01) * wy;
-    return c0 + (c1 - c0) * wz;
-  }
 
   AB_HD_INLINE float operator()(Vec3 p) const {
     const EsdfCell k = cell(p);
     float c[8];
     load_corners(k, c);
-    return blend(c, k);
+    return blend_corners(c, k);
   }
 };
 
-// EsdfEnvField with a one-cell memo, for one trace at a time: consecutive samples of a trace often
+// A field with a one-cell memo, for one trace at a time: consecutive samples of a trace often
 // read the same cell (53 % of the samples of 200,000 random edges of up to 2 m in dense-forest
 // worlds of 0.5 m voxels), and then its eight corners are the ones already loaded. Same corners,
-// same arithmetic: every value is bit for bit EsdfEnvField's, with fewer loads. The memo is keyed
-// by the base corner's address alone: the offsets to the other seven are fixed per grid (one voxel
-// along every axis of more than one voxel; a clamped point reads the first or last cell, whose
-// base it shares with the points just inside), so any sequence of points is answered right.
-template <class Load = PlainLoad>
-struct EsdfCellMemoField {
-  EsdfEnvField<Load> field;
+// same arithmetic: every value is bit for bit the inner field's, with fewer loads. The memo is
+// keyed by the base corner's address alone: the offsets to the other seven are fixed per grid (one
+// voxel along every axis of more than one voxel; a clamped point reads the first or last cell,
+// whose base it shares with the points just inside), so any sequence of points is answered right.
+// Field: `EsdfCell cell(Vec3) const` and `void load_corners(const EsdfCell&, float*) const`.
+template <class Field>
+struct CellMemoOf {
+  Field field;
   mutable const float* memo = nullptr;  // base corner of `corners`; null: empty
   mutable float corners[8] = {};
 
-  AB_HD_INLINE explicit EsdfCellMemoField(const EsdfEnvField<Load>& f) : field(f) {}
+  AB_HD_INLINE explicit CellMemoOf(const Field& f) : field(f) {}
   AB_HD_INLINE float operator()(Vec3 p) const { return at(field.cell(p)); }
   // the value at a point already located
   AB_HD_INLINE float at(const EsdfCell& k) const {
@@ -130,9 +133,11 @@ struct EsdfCellMemoField {
       field.load_corners(k, corners);
       memo = k.c000;
     }
-    return EsdfEnvField<Load>::blend(corners, k);
+    return blend_corners(corners, k);
   }
 };
+template <class Load = PlainLoad>
+using EsdfCellMemoField = CellMemoOf<EsdfEnvField<Load>>;
 
 template <class Load = PlainLoad>
 AB_HD_INLINE EsdfEnvField<Load> esdf_env_field(const EsdfBatchView& v, int64_t env) {
