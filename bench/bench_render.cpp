@@ -31,6 +31,7 @@
 #include "bench/render_footprint.h"
 #include "bench/render_warp_requests.h"
 #include "envs/cell_bound.h"
+#include "envs/corner_quads.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
@@ -69,7 +70,7 @@ struct Frames {
         rays(count * pixels_per_env) {}
 
   void render(const DepthRenderConfig& c, DepthKernel kernel, bool with_stats,
-              const CellBoundBatchView& bound = {}) {
+              const CellBoundBatchView& bound = {}, const CornerQuadBatchView& quads = {}) {
     DepthOutputs out;
     out.depth_m = depth.data();
     if (with_stats) {
@@ -78,7 +79,7 @@ struct Frames {
       out.bound_samples = bound_samples.data();
       bound_samples.fill_bytes(0);  // the exact march writes none
     }
-    render_depth(batch.backend(), batch.view(), poses.data(), c, 0, 0, out, kernel, bound);
+    render_depth(batch.backend(), batch.view(), poses.data(), c, 0, 0, out, kernel, bound, quads);
   }
 };
 
@@ -465,6 +466,32 @@ int main(int argc, char** argv) {
             double(f.rays), double(wl.gpu_envs), rs);
         f.render(plain, DepthKernel::kTiled, true);
         check_same_as_tiled("no_memo_equals_tiled", "tiled without the memo == tiled");
+      }
+      // the exact march on corner quads (envs/corner_quads.h: 4x the field's memory, built
+      // once and timed on the host clock), with and without the memo: same bits
+      {
+        const auto t0 = std::chrono::steady_clock::now();
+        const CornerQuads quads(Backend::kCuda, f.batch.view());
+        const double build_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count();
+        std::printf("%s corner quads: %.1f MB built in %.1f ms\n", wl.name.c_str(),
+                    double(quads.quads().bytes()) / 1e6, build_ms);
+        out[wl.name]["corner_quads"] = {{"bytes", quads.quads().bytes()}, {"build_ms", build_ms}};
+        for (const bool memo : {true, false}) {
+          DepthRenderConfig cq = c;
+          cq.cell_memo = memo;
+          const Stats st = time_reps(Backend::kCuda, reps, [&] {
+            f.render(cq, DepthKernel::kTiled, false, {}, quads.view());
+          });
+          row(wl.name + " gpu tiled, corner quads" + (memo ? "" : ", no memo") + " " +
+                  std::to_string(wl.gpu_envs) + "x" + size,
+              st, double(f.rays), double(wl.gpu_envs), rs);
+          f.render(cq, DepthKernel::kTiled, true, {}, quads.view());
+          check_same_as_tiled(memo ? "quads_equals_tiled" : "quads_no_memo_equals_tiled",
+                              memo ? "tiled on corner quads == tiled"
+                                   : "tiled on corner quads without the memo == tiled");
+        }
       }
 #if AEROBATCH_WITH_CUDA
       // the fast mode: the atlas built once (timed on the host clock), then renders
