@@ -29,6 +29,7 @@
 #include "bench/edge_footprint.h"
 #include "bench/field_gather.h"
 #include "envs/cell_bound.h"
+#include "envs/corner_quads.h"
 #include "envs/families/params.h"
 #include "envs/maps/named_maps.h"
 #include "envs/world_batch.h"
@@ -89,6 +90,10 @@ struct EdgeBench {
   // CUDA: a thread per edge (EdgeCheckParams::lane_steps = 0) against the refilling lanes
   bench::Stats thread_per_edge;
   bool thread_per_edge_same = false;
+  // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
+  double quads_build_ms = 0.0;
+  bench::Stats quads;
+  bool quads_same = false;
   // the march on the 8-bit cell bounds (EdgeCheckParams::bound): its time, the field samples and
   // bound strides it takes, where its verdicts differ from the exact march's, and its results
   double bounds_build_ms = 0.0;
@@ -169,6 +174,22 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   out.no_memo_same = dfree.to_host() == out.results.free &&
                      dlen.to_host() == out.results.free_length_m &&
                      dsamples.to_host() == out.results.samples;
+  {
+    const auto t0 = std::chrono::steady_clock::now();
+    const CornerQuads quads(b, batch.view());
+    out.quads_build_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    EdgeCheckParams qp = p;
+    qp.quads = quads.view();
+    dfree.fill_bytes(0xFF);
+    out.quads = bench::time_reps(b, reps, [&] {
+      check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
+                  EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, qp);
+    });
+    out.quads_same = dfree.to_host() == out.results.free &&
+                     dlen.to_host() == out.results.free_length_m &&
+                     dsamples.to_host() == out.results.samples;
+  }
   if (b == Backend::kCuda) {
     EdgeCheckParams one = p;
     one.lane_steps = 0;
@@ -404,6 +425,11 @@ int main(int argc, char** argv) {
                 r.no_memo_same ? "yes" : "NO");
     if (!r.no_memo_same) rc = 1;
     std::printf(
+        "  on corner quads (built in %.1f ms): %.3f ms (%.4g edges/s), results the same: %s\n",
+        r.quads_build_ms, r.quads.median_ms, double(n) / (r.quads.median_ms * 1e-3),
+        r.quads_same ? "yes" : "NO");
+    if (!r.quads_same) rc = 1;
+    std::printf(
         "  bounded march: %.3f ms (%.4g edges/s), %.2f field samples and %.2f bound strides an "
         "edge; verdicts differ from the exact march on %lld edges; bounds built in %.1f ms\n",
         r.bounded.median_ms, double(n) / (r.bounded.median_ms * 1e-3), r.bounded_samples_per_edge,
@@ -426,6 +452,9 @@ int main(int argc, char** argv) {
                          {"no_memo_same", r.no_memo_same},
                          {"thread_per_edge_median_ms", r.thread_per_edge.median_ms},
                          {"thread_per_edge_same", r.thread_per_edge_same},
+                         {"quads_build_ms", r.quads_build_ms},
+                         {"quads_median_ms", r.quads.median_ms},
+                         {"quads_same", r.quads_same},
                          {"bounded_median_ms", r.bounded.median_ms},
                          {"bounded_samples_per_edge", r.bounded_samples_per_edge},
                          {"bounded_strides_per_edge", r.bounded_strides_per_edge},

@@ -15,6 +15,7 @@
 #include "kernels/core/vec3.h"
 #include "kernels/esdf/grid.h"
 #include "kernels/trace/cell_bound.h"
+#include "kernels/trace/esdf_corner_quads.h"
 
 namespace aerobatch {
 
@@ -36,6 +37,9 @@ struct EdgeCheckParams {
   // thread per edge whose warp waits for its longest trace. The same results, bit for bit; 0 is
   // a thread per edge (bench_plan times the two).
   int32_t lane_steps = 2;
+  // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
+  // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
+  CornerQuadBatchView quads;
   float clearance_m() const { return robot_radius_m + margin_m; }
 };
 

@@ -25,6 +25,7 @@ struct EdgeBodyOf {
   bool cell_memo;
   CellBoundBatchView bound;
   float bound_switch_m;
+  CornerQuadBatchView quads;
 
   AB_HD_INLINE EdgeTrace begin(int64_t i) const { return edge_trace_begin(edges.a[i], edges.b[i]); }
   // up to `steps` more steps of edge i's trace, through the field its params name
@@ -35,7 +36,15 @@ struct EdgeBodyOf {
       edge_trace_advance(
           e, EsdfBoundedField<Load, ByteLoad>(field, bound.env(env, worlds.shape), bound.quantum_m),
           clearance_m, max_steps, bound_switch_m, steps);
-    else if (cell_memo)
+    else if (quads.quads) {
+      const EsdfCornerQuadField<PlainQuadLoad, Load> q =
+          esdf_corner_quad_field<PlainQuadLoad>(field, quads, env);
+      if (cell_memo)
+        edge_trace_advance(e, CellMemoOf<EsdfCornerQuadField<PlainQuadLoad, Load>>(q), clearance_m,
+                           max_steps, 0.0f, steps);
+      else
+        edge_trace_advance(e, q, clearance_m, max_steps, 0.0f, steps);
+    } else if (cell_memo)
       edge_trace_advance(e, EsdfCellMemoField<Load>(field), clearance_m, max_steps, 0.0f, steps);
     else
       edge_trace_advance(e, field, clearance_m, max_steps, 0.0f, steps);
@@ -59,7 +68,8 @@ using EdgeBody = EdgeBodyOf<>;
 template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
 EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                                      const EdgeResultView& out, const EdgeCheckParams& p) {
-  return {worlds, edges, out, p.clearance_m(), p.max_steps, p.cell_memo, p.bound, p.bound_switch_m};
+  return {worlds,           edges,  out, p.clearance_m(), p.max_steps, p.cell_memo, p.bound,
+          p.bound_switch_m, p.quads};
 }
 
 #if AEROBATCH_WITH_CUDA

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "envs/cell_bound.h"
+#include "envs/corner_quads.h"
 #include "envs/maps/named_maps.h"
 #include "host/error.h"
 #include "planners/edge_check.h"
@@ -357,6 +358,32 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
       EXPECT_EQ(r.samples, ref.samples) << what;
       EXPECT_EQ(r.bound_samples, ref.bound_samples) << what;
     }
+  }
+}
+
+// The exact march reading its corners from corner quads (EdgeCheckParams::quads) gives every
+// verdict, free length and sample count of the float field's, bit for bit: with and without the
+// memo, on every backend, and on CUDA a thread per edge and refilling lanes alike.
+TEST(EdgeCheck, CornerQuadsChangeNoResult) {
+  const EdgeSet e = forest_edges(kLaneMinEdges + 777, 9);
+  const Worlds cpu = forest_batch(Backend::kCpu);
+  const EdgeResults ref = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, {});
+  for (Backend b : testing::backends_under_test()) {
+    const Worlds w = forest_batch(b);
+    const CornerQuads quads(b, view_of(w));
+    for (const bool memo : {true, false})
+      for (const int32_t steps : {0, 2}) {
+        EdgeCheckParams p;
+        p.quads = quads.view();
+        p.cell_memo = memo;
+        p.lane_steps = steps;
+        const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
+        const std::string what = std::string(backend_name(b)) + (memo ? ", memo" : ", plain") +
+                                 ", lane_steps " + std::to_string(steps);
+        EXPECT_EQ(r.free, ref.free) << what;
+        EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
+        EXPECT_EQ(r.samples, ref.samples) << what;
+      }
   }
 }
 
