@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "envs/families/family.h"
 #include "envs/families/params.h"
 #include "envs/field_query.h"
 #include "envs/world_batch.h"
@@ -265,6 +266,50 @@ TEST(Worlds, SparseForestHasFewerObstaclesThanDense) {
     const double fs = obstacle_fraction(generate_host(b, sparse, 0, 8));
     EXPECT_LT(fs, fd) << backend_name(b);
     EXPECT_GT(fs, 0.0) << backend_name(b);
+  }
+}
+
+// A batch's forest is generated from a table of its columns (evaluated once per column): every
+// voxel must still be what the family's own per-voxel rule gives, the trees vertical (a column's
+// voxels below the height agree outside the keep-out balls) and nothing above the height, for
+// trees lower than the grid and an odd spacing, on every backend.
+TEST(Worlds, ForestFromItsColumnTableIsThePerVoxelRule) {
+  WorldSpec spec = spec_of(Family::kForest, 9);
+  set_family_param(spec, "height=4.3");
+  set_family_param(spec, "spacing=2.1");
+  const GridShape s = spec.shape;
+  const uint64_t first = 17;
+  const int64_t count = 5;
+  for (Backend b : testing::backends_under_test()) {
+    const HostWorlds h = generate_host(b, spec, first, count);
+    int64_t occupied = 0, above = 0;
+    for (int64_t e = 0; e < count; ++e) {
+      const Scenario sc = family_scenario(spec, first + uint64_t(e));
+      for (int32_t j = 0; j < s.ny; ++j)
+        for (int32_t i = 0; i < s.nx; ++i) {
+          int column = -1;  // the column's value below the height, outside the keep-out balls
+          for (int32_t k = 0; k < s.nz; ++k) {
+            const uint8_t got = h.occupancy[size_t(e * h.voxels + s.index(i, j, k))];
+            ASSERT_EQ(got, family_occupied(spec, first + uint64_t(e), sc, i, j, k) ? 1 : 0)
+                << backend_name(b) << " world " << e << " voxel " << i << "," << j << "," << k;
+            occupied += got;
+            const Vec3 p = spec.voxel_centre_m(i, j, k);
+            const Vec3 ds = p - sc.start_m, dg = p - sc.goal_m;
+            const float r = scenario_keep_out_m(spec);
+            if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) continue;
+            if (p.z - spec.low_m().z > 4.3f) {
+              ++above;
+              ASSERT_EQ(got, 0) << "above the trees";
+            } else if (column < 0) {
+              column = got;
+            } else {
+              ASSERT_EQ(int(got), column) << "a tree that is not vertical";
+            }
+          }
+        }
+    }
+    EXPECT_GT(occupied, 0) << backend_name(b);
+    EXPECT_GT(above, 0) << backend_name(b);
   }
 }
 

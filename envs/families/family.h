@@ -86,12 +86,17 @@ AB_HD_INLINE float scenario_keep_out_m(const WorldSpec& w) {
   return w.clearance_m + 1.5f * w.resolution_m;
 }
 
+// forest_columns: for a forest world, forest_column_occupied at every voxel column (j * nx + i,
+// 0 or 1), which a batch's generation evaluates once per column instead of once per voxel; null:
+// evaluated here. The same occupancy either way.
 AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s, int32_t i,
-                                  int32_t j, int32_t k) {
+                                  int32_t j, int32_t k, const uint8_t* forest_columns = nullptr) {
   const Vec3 p = w.voxel_centre_m(i, j, k);
   const float r = scenario_keep_out_m(w);
   const Vec3 ds = p - s.start_m, dg = p - s.goal_m;
   if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) return false;
+  if (w.family == Family::kForest && forest_columns)
+    return forest_occupied_given_column(w, p, forest_columns[j * w.shape.nx + i] != 0);
   return family_geometry_occupied(w, world, p);
 }
 

@@ -34,16 +34,17 @@ AB_HD_INLINE Cylinder forest_cylinder(const WorldSpec& w, uint64_t world, int32_
   return c;
 }
 
-AB_HD_INLINE bool forest_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
+// Whether the point (x, y) of the ground lies inside one of world k's cylinders: the forest's
+// occupancy below the trees' height, the same at every z.
+AB_HD_INLINE bool forest_column_occupied(const WorldSpec& w, uint64_t world, float x, float y) {
   const ForestParams& f = w.forest;
   const Vec3 lo = w.low_m(), hi = w.high_m();
-  if (p.z - lo.z > f.height_m) return false;
   const int32_t cells_x = forest_cells(f.first_x_m, hi.x - lo.x, f);
   const int32_t cells_y = forest_cells(f.first_y_m, hi.y - lo.y, f);
   const float reach = f.jitter_m + f.radius_max_m;  // farthest a cylinder reaches from its cell
   // cells whose centre lies within `reach` of p, per axis
-  const float ux = (p.x - lo.x - f.first_x_m) / f.spacing_m;
-  const float uy = (p.y - lo.y - f.first_y_m) / f.spacing_m;
+  const float ux = (x - lo.x - f.first_x_m) / f.spacing_m;
+  const float uy = (y - lo.y - f.first_y_m) / f.spacing_m;
   const float ru = reach / f.spacing_m;
   int32_t a0 = int32_t(ceilf(ux - ru)), a1 = int32_t(floorf(ux + ru));
   int32_t b0 = int32_t(ceilf(uy - ru)), b1 = int32_t(floorf(uy + ru));
@@ -54,11 +55,21 @@ AB_HD_INLINE bool forest_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
   for (int32_t a = a0; a <= a1; ++a) {
     for (int32_t b = b0; b <= b1; ++b) {
       const Cylinder c = forest_cylinder(w, world, a, b, cells_y);
-      const float dx = p.x - c.x_m, dy = p.y - c.y_m;
+      const float dx = x - c.x_m, dy = y - c.y_m;
       if (dx * dx + dy * dy <= c.radius_m * c.radius_m) return true;
     }
   }
   return false;
+}
+
+// Below the trees' height, the column's occupancy (forest_column_occupied, or a table of it).
+AB_HD_INLINE bool forest_occupied_given_column(const WorldSpec& w, Vec3 p, bool column_occupied) {
+  return !(p.z - w.low_m().z > w.forest.height_m) && column_occupied;
+}
+
+AB_HD_INLINE bool forest_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
+  if (p.z - w.low_m().z > w.forest.height_m) return false;
+  return forest_column_occupied(w, world, p.x, p.y);
 }
 
 }  // namespace aerobatch
