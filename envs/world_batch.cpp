@@ -17,30 +17,28 @@ struct OccupancyBody {
   WorldSpec spec;
   uint64_t first;
   uint8_t* occupancy;
-  const uint8_t* forest_columns;  // (count, ny, nx) for a forest batch, else null
+  const float* columns;  // (count, ny, nx) family_column entries for a family with columns, or null
 
   AB_HD void operator()(int64_t env, int32_t plane, int32_t i) const {
     const int32_t k = plane / spec.shape.ny, j = plane - k * spec.shape.ny;
     const uint64_t world = first + uint64_t(env);
     const Scenario s = family_scenario(spec, world);
-    const int64_t columns = int64_t(spec.shape.nx) * spec.shape.ny;
+    const int64_t per_env = int64_t(spec.shape.nx) * spec.shape.ny;
     occupancy[env * spec.shape.voxels() + int64_t(plane) * spec.shape.nx + i] =
-        family_occupied(spec, world, s, i, j, k,
-                        forest_columns ? forest_columns + env * columns : nullptr)
-            ? 1
-            : 0;
+        family_occupied(spec, world, s, i, j, k, columns ? columns + env * per_env : nullptr) ? 1
+                                                                                              : 0;
   }
 };
 
-// Whether column (i, j) of forest world first + env lies in a cylinder, at (env, j, i).
-struct ForestColumnBody {
+// family_column of column (i, j) of world first + env, at (env, j, i).
+struct ColumnBody {
   WorldSpec spec;
   uint64_t first;
-  uint8_t* columns;
+  float* columns;
   AB_HD void operator()(int64_t env, int32_t j, int32_t i) const {
     const Vec3 p = spec.voxel_centre_m(i, j, 0);  // x and y do not depend on the plane
     columns[(env * spec.shape.ny + j) * spec.shape.nx + i] =
-        forest_column_occupied(spec, first + uint64_t(env), p.x, p.y) ? 1 : 0;
+        family_column(spec, first + uint64_t(env), p.x, p.y);
   }
 };
 
@@ -104,18 +102,20 @@ uint64_t WorldBatch::bytes_per_world(GridShape shape) {
 
 void generate_occupancy(Backend backend, const WorldSpec& spec, uint64_t first, int64_t count,
                         uint8_t* occupancy) {
-  // A forest's cylinders are vertical: its columns are evaluated once each, not once per voxel
-  // (their Philox draws and divisions were most of the generation's work, bench/RESULTS.md).
-  Buffer<uint8_t> columns;
-  if (spec.family == Family::kForest) {
+  // Trees, buildings and maze walls are vertical: their columns are evaluated once each, not
+  // once per voxel (Philox draws and divisions were most of the generation's work,
+  // bench/RESULTS.md).
+  Buffer<float> columns;
+  if (family_has_columns(spec)) {
     const std::string request = std::to_string(count) + " worlds";
     require_memory(backend,
-                   checked_mul(uint64_t(count), uint64_t(spec.shape.nx) * uint64_t(spec.shape.ny),
+                   checked_mul(uint64_t(count),
+                               uint64_t(spec.shape.nx) * uint64_t(spec.shape.ny) * sizeof(float),
                                "--count", request),
                    "--count", request);
-    columns = Buffer<uint8_t>(backend, count * int64_t(spec.shape.nx) * spec.shape.ny);
+    columns = Buffer<float>(backend, count * int64_t(spec.shape.nx) * spec.shape.ny);
     parallel_for_rows(backend, count, spec.shape.ny, spec.shape.nx,
-                      ForestColumnBody{spec, first, columns.data()});
+                      ColumnBody{spec, first, columns.data()});
   }
   parallel_for_rows(backend, count, spec.shape.nz * spec.shape.ny, spec.shape.nx,
                     OccupancyBody{spec, first, occupancy, columns.data()});

@@ -269,47 +269,58 @@ TEST(Worlds, SparseForestHasFewerObstaclesThanDense) {
   }
 }
 
-// A batch's forest is generated from a table of its columns (evaluated once per column): every
-// voxel must still be what the family's own per-voxel rule gives, the trees vertical (a column's
-// voxels below the height agree outside the keep-out balls) and nothing above the height, for
-// trees lower than the grid and an odd spacing, on every backend.
-TEST(Worlds, ForestFromItsColumnTableIsThePerVoxelRule) {
-  WorldSpec spec = spec_of(Family::kForest, 9);
-  set_family_param(spec, "height=4.3");
-  set_family_param(spec, "spacing=2.1");
-  const GridShape s = spec.shape;
-  const uint64_t first = 17;
-  const int64_t count = 5;
-  for (Backend b : testing::backends_under_test()) {
-    const HostWorlds h = generate_host(b, spec, first, count);
-    int64_t occupied = 0, above = 0;
-    for (int64_t e = 0; e < count; ++e) {
-      const Scenario sc = family_scenario(spec, first + uint64_t(e));
-      for (int32_t j = 0; j < s.ny; ++j)
-        for (int32_t i = 0; i < s.nx; ++i) {
-          int column = -1;  // the column's value below the height, outside the keep-out balls
-          for (int32_t k = 0; k < s.nz; ++k) {
-            const uint8_t got = h.occupancy[size_t(e * h.voxels + s.index(i, j, k))];
-            ASSERT_EQ(got, family_occupied(spec, first + uint64_t(e), sc, i, j, k) ? 1 : 0)
-                << backend_name(b) << " world " << e << " voxel " << i << "," << j << "," << k;
-            occupied += got;
-            const Vec3 p = spec.voxel_centre_m(i, j, k);
-            const Vec3 ds = p - sc.start_m, dg = p - sc.goal_m;
-            const float r = scenario_keep_out_m(spec);
-            if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) continue;
-            if (p.z - spec.low_m().z > 4.3f) {
-              ++above;
-              ASSERT_EQ(got, 0) << "above the trees";
-            } else if (column < 0) {
-              column = got;
-            } else {
-              ASSERT_EQ(int(got), column) << "a tree that is not vertical";
+// Forests, boxes and mazes are generated from a table of their columns (evaluated once per
+// column): every voxel must still be what the family's own per-voxel rule gives, on every backend,
+// and (outside the keep-out balls) a column's occupied voxels must be what the geometry says of
+// columns: a forest's all of its voxels below the trees' height and none above, a building's a
+// run from the ground up, a maze's all or none. Trees lower than the grid and an odd spacing;
+// odd grid sizes for boxes and mazes.
+TEST(Worlds, ColumnTablesGiveThePerVoxelRule) {
+  WorldSpec forest = spec_of(Family::kForest, 9);
+  set_family_param(forest, "height=4.3");
+  set_family_param(forest, "spacing=2.1");
+  WorldSpec boxes = spec_of(Family::kBoxes, 4), maze = spec_of(Family::kMaze, 8);
+  boxes.shape = GridShape{91, 67, 19};
+  maze.shape = GridShape{77, 93, 9};
+  for (const WorldSpec& spec : {forest, boxes, maze}) {
+    const GridShape s = spec.shape;
+    const uint64_t first = 17;
+    const int64_t count = 4;
+    for (Backend b : testing::backends_under_test()) {
+      const std::string name = label(spec.family, b);
+      const HostWorlds h = generate_host(b, spec, first, count);
+      int64_t occupied = 0, above = 0;
+      for (int64_t e = 0; e < count; ++e) {
+        const Scenario sc = family_scenario(spec, first + uint64_t(e));
+        for (int32_t j = 0; j < s.ny; ++j)
+          for (int32_t i = 0; i < s.nx; ++i) {
+            int below = -1;  // the column's voxel below this one, outside the keep-out balls
+            for (int32_t k = 0; k < s.nz; ++k) {
+              const uint8_t got = h.occupancy[size_t(e * h.voxels + s.index(i, j, k))];
+              ASSERT_EQ(got, family_occupied(spec, first + uint64_t(e), sc, i, j, k) ? 1 : 0)
+                  << name << " world " << e << " voxel " << i << "," << j << "," << k;
+              occupied += got;
+              const Vec3 p = spec.voxel_centre_m(i, j, k);
+              const Vec3 ds = p - sc.start_m, dg = p - sc.goal_m;
+              const float r = scenario_keep_out_m(spec);
+              if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) continue;
+              if (spec.family == Family::kForest && p.z - spec.low_m().z > 4.3f) {
+                ++above;
+                ASSERT_EQ(got, 0) << name << ": above the trees";
+              } else if (below >= 0 && spec.family == Family::kBoxes) {
+                ASSERT_LE(int(got), below) << name << ": a building with a hole";
+              } else if (below >= 0) {
+                ASSERT_EQ(int(got), below) << name << ": not vertical";
+              }
+              if (!(spec.family == Family::kForest && p.z - spec.low_m().z > 4.3f)) below = got;
             }
           }
-        }
+      }
+      EXPECT_GT(occupied, 0) << name;
+      if (spec.family == Family::kForest) {
+        EXPECT_GT(above, 0) << name;
+      }
     }
-    EXPECT_GT(occupied, 0) << backend_name(b);
-    EXPECT_GT(above, 0) << backend_name(b);
   }
 }
 

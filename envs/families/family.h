@@ -86,17 +86,40 @@ AB_HD_INLINE float scenario_keep_out_m(const WorldSpec& w) {
   return w.clearance_m + 1.5f * w.resolution_m;
 }
 
-// forest_columns: for a forest world, forest_column_occupied at every voxel column (j * nx + i,
-// 0 or 1), which a batch's generation evaluates once per column instead of once per voxel; null:
-// evaluated here. The same occupancy either way.
+// Families whose occupancy is a property of the ground point (x, y) and a rule in z (vertical
+// trees, buildings standing on the ground, full-height maze walls): a batch's generation
+// evaluates them once per voxel column instead of once per voxel.
+AB_HD_INLINE bool family_has_columns(const WorldSpec& w) {
+  return w.family == Family::kForest || w.family == Family::kBoxes || w.family == Family::kMaze;
+}
+// Column (x, y) of world k of such a family: 1 or 0 (occupied) for forest and maze, the
+// building's top (boxes_column_top) for boxes.
+AB_HD_INLINE float family_column(const WorldSpec& w, uint64_t world, float x, float y) {
+  switch (w.family) {
+    case Family::kForest: return forest_column_occupied(w, world, x, y) ? 1.0f : 0.0f;
+    case Family::kBoxes: return boxes_column_top(w, world, x, y);
+    default: return maze_occupied(w, world, make_vec3(x, y, 0.0f)) ? 1.0f : 0.0f;
+  }
+}
+// The geometry at p from its column's entry: the family's own rule in z, so the same as
+// family_geometry_occupied at p.
+AB_HD_INLINE bool family_occupied_given_column(const WorldSpec& w, Vec3 p, float column) {
+  switch (w.family) {
+    case Family::kForest: return forest_occupied_given_column(w, p, column != 0.0f);
+    case Family::kBoxes: return p.z - w.low_m().z < column;
+    default: return column != 0.0f;
+  }
+}
+
+// columns: for a family with columns, family_column at every voxel column of the world (j * nx +
+// i), or null: evaluated here. The same occupancy either way.
 AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s, int32_t i,
-                                  int32_t j, int32_t k, const uint8_t* forest_columns = nullptr) {
+                                  int32_t j, int32_t k, const float* columns = nullptr) {
   const Vec3 p = w.voxel_centre_m(i, j, k);
   const float r = scenario_keep_out_m(w);
   const Vec3 ds = p - s.start_m, dg = p - s.goal_m;
   if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) return false;
-  if (w.family == Family::kForest && forest_columns)
-    return forest_occupied_given_column(w, p, forest_columns[j * w.shape.nx + i] != 0);
+  if (columns) return family_occupied_given_column(w, p, columns[j * w.shape.nx + i]);
   return family_geometry_occupied(w, world, p);
 }
 
