@@ -17,15 +17,8 @@ struct CellBoundBody {
   uint8_t* code;
 
   AB_HD void operator()(int64_t v) const {
-    const GridShape s = field.shape;
-    const int64_t plane = int64_t(s.nx) * s.ny;
-    const int64_t env = v / s.voxels();
-    const int64_t in_env = v - env * s.voxels();
-    const int32_t k = int32_t(in_env / plane);
-    const int64_t rest = in_env - k * plane;
-    const int32_t j = int32_t(rest / s.nx);
-    const int32_t i = int32_t(rest - int64_t(j) * s.nx);
-    code[v] = cell_bound_code_at(field.env(env), s, i, j, k, quantum_m);
+    const BatchVoxel at = field.shape.batch_voxel(v);
+    code[v] = cell_bound_code_at(field.env(at.env), field.shape, at.i, at.j, at.k, quantum_m);
   }
 };
 

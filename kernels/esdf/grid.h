@@ -11,12 +11,31 @@
 
 namespace aerobatch {
 
+// A voxel of a batch: its env and its (i, j, k) there.
+struct BatchVoxel {
+  int64_t env;
+  int32_t i, j, k;
+};
+
 struct GridShape {
   int32_t nx = 0, ny = 0, nz = 0;
 
   AB_HD_INLINE int64_t voxels() const { return int64_t(nx) * ny * nz; }
   AB_HD_INLINE int64_t index(int32_t i, int32_t j, int32_t k) const {
     return (int64_t(k) * ny + j) * nx + i;
+  }
+  // The voxel at flat index v of a batch of (n_envs, nz, ny, nx): env * voxels() + index()'s
+  // inverse.
+  AB_HD_INLINE BatchVoxel batch_voxel(int64_t v) const {
+    const int64_t plane = int64_t(nx) * ny;
+    BatchVoxel b;
+    b.env = v / voxels();
+    const int64_t in_env = v - b.env * voxels();
+    b.k = int32_t(in_env / plane);
+    const int64_t rest = in_env - b.k * plane;
+    b.j = int32_t(rest / nx);
+    b.i = int32_t(rest - int64_t(b.j) * nx);
+    return b;
   }
   // Strictly greater than any squared centre-to-centre distance inside the grid, in voxels^2:
   // the finite stand-in for "no seed" in the transform, and the base of the documented cap.
