@@ -165,15 +165,20 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     out.lane_lockstep.push_back({k, 32.0 * cost / double(n), 32.0 * double(rounds) / double(n)});
   }
   out.free_fraction = f / double(n);
+  // another form of the exact checker: its time, and whether its results are the default's bit
+  // for bit (the outputs poisoned first)
+  const auto time_same = [&](const EdgeCheckParams& q, bench::Stats& time, bool& same) {
+    dfree.fill_bytes(0xFF);
+    time = bench::time_reps(b, reps, [&] {
+      check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
+                  EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, q);
+    });
+    same = dfree.to_host() == out.results.free && dlen.to_host() == out.results.free_length_m &&
+           dsamples.to_host() == out.results.samples;
+  };
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
-  out.no_memo = bench::time_reps(b, reps, [&] {
-    check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
-                EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, plain);
-  });
-  out.no_memo_same = dfree.to_host() == out.results.free &&
-                     dlen.to_host() == out.results.free_length_m &&
-                     dsamples.to_host() == out.results.samples;
+  time_same(plain, out.no_memo, out.no_memo_same);
   {
     const auto t0 = std::chrono::steady_clock::now();
     const CornerQuads quads(b, batch.view());
@@ -181,26 +186,12 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     EdgeCheckParams qp = p;
     qp.quads = quads.view();
-    dfree.fill_bytes(0xFF);
-    out.quads = bench::time_reps(b, reps, [&] {
-      check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
-                  EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, qp);
-    });
-    out.quads_same = dfree.to_host() == out.results.free &&
-                     dlen.to_host() == out.results.free_length_m &&
-                     dsamples.to_host() == out.results.samples;
+    time_same(qp, out.quads, out.quads_same);
   }
   if (b == Backend::kCuda) {
     EdgeCheckParams one = p;
     one.lane_steps = 0;
-    dfree.fill_bytes(0xFF);
-    out.thread_per_edge = bench::time_reps(b, reps, [&] {
-      check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
-                  EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, one);
-    });
-    out.thread_per_edge_same = dfree.to_host() == out.results.free &&
-                               dlen.to_host() == out.results.free_length_m &&
-                               dsamples.to_host() == out.results.samples;
+    time_same(one, out.thread_per_edge, out.thread_per_edge_same);
   }
   {
     const auto t0 = std::chrono::steady_clock::now();
