@@ -20,17 +20,20 @@ struct Counts {
   int64_t requests = 0, lines = 0, sectors = 0;
 };
 
-// One request: the distinct lines and sectors of `bytes` (offsets in bytes from a 128 B aligned
-// base), n of them.
+// The distinct units of `unit` bytes among `bytes` (sorted in place).
+int64_t distinct(std::vector<uint64_t>& bytes, uint64_t unit) {
+  for (uint64_t& b : bytes) b = b / unit * unit;
+  std::sort(bytes.begin(), bytes.end());
+  return std::unique(bytes.begin(), bytes.end()) - bytes.begin();
+}
+
+// One request: the distinct 32 B sectors, then 128 B lines, of `bytes` (offsets in bytes from a
+// 128 B aligned base); `bytes` is cleared for the next.
 void count_request(std::vector<uint64_t>& bytes, Counts& c) {
   if (bytes.empty()) return;
   ++c.requests;
-  std::vector<uint64_t> lines(bytes.size()), sectors(bytes.size());
-  for (size_t i = 0; i < bytes.size(); ++i) lines[i] = bytes[i] / 128, sectors[i] = bytes[i] / 32;
-  std::sort(lines.begin(), lines.end());
-  std::sort(sectors.begin(), sectors.end());
-  c.lines += std::unique(lines.begin(), lines.end()) - lines.begin();
-  c.sectors += std::unique(sectors.begin(), sectors.end()) - sectors.begin();
+  c.sectors += distinct(bytes, 32);
+  c.lines += distinct(bytes, 128);  // sectors' starts map to their lines' as the bytes' would
   bytes.clear();
 }
 

@@ -35,8 +35,13 @@ AB_HD_INLINE float boxes_column_top(const WorldSpec& w, uint64_t world, float x,
   return fx >= x0 && fx < x1 && fy >= y0 && fy < y1 ? height : -INFINITY;
 }
 
+// The point p under its column's top (boxes_column_top, or a table of it).
+AB_HD_INLINE bool boxes_occupied_given_column(const WorldSpec& w, Vec3 p, float column_top) {
+  return p.z - w.low_m().z < column_top;
+}
+
 AB_HD_INLINE bool boxes_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
-  return p.z - w.low_m().z < boxes_column_top(w, world, p.x, p.y);
+  return boxes_occupied_given_column(w, p, boxes_column_top(w, world, p.x, p.y));
 }
 
 }  // namespace aerobatch

@@ -98,16 +98,17 @@ AB_HD_INLINE float family_column(const WorldSpec& w, uint64_t world, float x, fl
   switch (w.family) {
     case Family::kForest: return forest_column_occupied(w, world, x, y) ? 1.0f : 0.0f;
     case Family::kBoxes: return boxes_column_top(w, world, x, y);
-    default: return maze_occupied(w, world, make_vec3(x, y, 0.0f)) ? 1.0f : 0.0f;
+    default: break;  // the maze: no other family has columns (family_has_columns)
   }
+  return maze_occupied(w, world, make_vec3(x, y, 0.0f)) ? 1.0f : 0.0f;  // walls span every z
 }
 // The geometry at p from its column's entry: the family's own rule in z, so the same as
 // family_geometry_occupied at p.
 AB_HD_INLINE bool family_occupied_given_column(const WorldSpec& w, Vec3 p, float column) {
   switch (w.family) {
     case Family::kForest: return forest_occupied_given_column(w, p, column != 0.0f);
-    case Family::kBoxes: return p.z - w.low_m().z < column;
-    default: return column != 0.0f;
+    case Family::kBoxes: return boxes_occupied_given_column(w, p, column);
+    default: return column != 0.0f;  // maze
   }
 }
 
