@@ -1,7 +1,7 @@
 // The corner quads of a batch's ESDF (kernels/trace/esdf_corner_quads.h), built on the field's
 // backend in one pass: 16 bytes a voxel, from which the exact march reads a sample's eight corners
-// in two loads. Opt-in (render_depth's `quads`): 4x the field's memory for fewer L1 requests, the
-// same images bit for bit.
+// in two loads. Opt-in (render_depth's `quads`, EdgeCheckParams::quads): 4x the field's memory for
+// fewer L1 requests, the same images and edge verdicts bit for bit.
 #pragma once
 
 #include "host/backend.h"
