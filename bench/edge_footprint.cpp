@@ -30,7 +30,8 @@ EdgeFootprint edge_footprint(const EsdfBatchView& worlds, const std::vector<Vec3
     active_recorder = &r;
     for (size_t i : by_world[size_t(w)]) {
       EdgeTrace e = body.begin(int64_t(i));
-      body.advance(e, int64_t(i), params.max_steps);
+      CellMemo memo;
+      body.advance(e, int64_t(i), params.max_steps, memo);
       edge_sectors[size_t(w)] += r.take_trail();
     }
     float_loads[size_t(w)] = r.float_loads;

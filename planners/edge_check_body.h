@@ -28,26 +28,34 @@ struct EdgeBodyOf {
   CornerQuadBatchView quads;
 
   AB_HD_INLINE EdgeTrace begin(int64_t i) const { return edge_trace_begin(edges.a[i], edges.b[i]); }
-  // up to `steps` more steps of edge i's trace, through the field its params name
-  AB_HD_INLINE void advance(EdgeTrace& e, int64_t i, int32_t steps) const {
+  // up to `steps` more steps of edge i's trace, through the field its params name; `memo` is the
+  // cell memo's state (with cell_memo), carried from round to round and edge to edge by a lane
+  // that pauses its traces (any state of this batch's fields gives the same results)
+  AB_HD_INLINE void advance(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
     const int32_t env = edges.env[i];
     const EsdfEnvField<Load> field = esdf_env_field<Load>(worlds, env);
-    if (bound.code)
+    if (bound.code) {
       edge_trace_advance(
           e, EsdfBoundedField<Load, ByteLoad>(field, bound.env(env, worlds.shape), bound.quantum_m),
           clearance_m, max_steps, bound_switch_m, steps);
-    else if (quads.quads) {
-      const EsdfCornerQuadField<PlainQuadLoad, Load> q =
-          esdf_corner_quad_field<PlainQuadLoad>(field, quads, env);
+    } else if (quads.quads) {
+      using Quads = EsdfCornerQuadField<PlainQuadLoad, Load>;
+      const Quads q = esdf_corner_quad_field<PlainQuadLoad>(field, quads, env);
       if (cell_memo)
-        edge_trace_advance(e, CellMemoOf<EsdfCornerQuadField<PlainQuadLoad, Load>>(q), clearance_m,
-                           max_steps, 0.0f, steps);
+        advance_memo(e, CellMemoOf<Quads>(q, memo), steps, memo);
       else
         edge_trace_advance(e, q, clearance_m, max_steps, 0.0f, steps);
-    } else if (cell_memo)
-      edge_trace_advance(e, EsdfCellMemoField<Load>(field), clearance_m, max_steps, 0.0f, steps);
-    else
+    } else if (cell_memo) {
+      advance_memo(e, EsdfCellMemoField<Load>(field, memo), steps, memo);
+    } else {
       edge_trace_advance(e, field, clearance_m, max_steps, 0.0f, steps);
+    }
+  }
+  template <class MemoField>
+  AB_HD_INLINE void advance_memo(EdgeTrace& e, const MemoField& f, int32_t steps,
+                                 CellMemo& memo) const {
+    edge_trace_advance(e, f, clearance_m, max_steps, 0.0f, steps);
+    memo = f.memo;
   }
   AB_HD_INLINE void store(int64_t i, const EdgeCheckResult& r) const {
     out.free[i] = r.free ? 1 : 0;
@@ -58,7 +66,8 @@ struct EdgeBodyOf {
   // the whole check of edge i in one go: check_edge's result, bit for bit
   AB_HD void operator()(int64_t i) const {
     EdgeTrace e = begin(i);
-    advance(e, i, max_steps);
+    CellMemo memo;
+    advance(e, i, max_steps, memo);
     store(i, e.result);
   }
 };

@@ -25,6 +25,7 @@ __global__ void __launch_bounds__(kThreads)
   const unsigned lane = threadIdx.x & 31u;
   int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
   EdgeTrace e;
+  CellMemo memo;  // the lane's, across rounds and edges: a round's first sample often hits it
   for (;;) {
     const unsigned want = __ballot_sync(0xFFFFFFFFu, i < 0);
     if (want) {  // one atomic per warp for all its lanes that want an edge
@@ -40,7 +41,7 @@ __global__ void __launch_bounds__(kThreads)
     const bool busy = i < n;
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
-      body.advance(e, i, steps);
+      body.advance(e, i, steps, memo);
       if (e.done) {
         body.store(i, e.result);
         i = -1;

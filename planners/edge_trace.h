@@ -66,9 +66,11 @@ AB_HD_INLINE bool after(Vec3 a, Vec3 b) {
   return float_to_bits(a.z) > float_to_bits(b.z);
 }
 
+// The field by reference: a field with a memo (CellMemoOf) leaves its state in the caller's object,
+// which the edge checker's refilling lanes carry to the trace's next round.
 template <class Field, bool kBounded = sphere_trace_detail::HasMarchSample<Field>::value>
 struct SlackField {
-  Field field;
+  const Field& field;
   float clearance_m;
   AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
 };
@@ -76,7 +78,7 @@ struct SlackField {
 // A bounded field's bound minus the clearance is a bound of the slack (kernels/trace/cell_bound.h)
 template <class Field>
 struct SlackField<Field, true> {
-  Field field;
+  const Field& field;
   float clearance_m;
   AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
   AB_HD_INLINE MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const {

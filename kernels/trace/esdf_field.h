@@ -111,29 +111,39 @@ struct EsdfEnvField {
   }
 };
 
+// The one-cell memo's state: the base corner of the cell last read (null: none) and its corners.
+// The key is the corner's address in the batch tensor, so it names the env as well as the cell:
+// state carried from one trace to the next (the edge checker's refilling lanes, which pause a
+// trace every few steps and take another edge when one ends) answers every later point right.
+struct CellMemo {
+  const float* key = nullptr;
+  float corners[8] = {};
+};
+
 // A field with a one-cell memo, for one trace at a time: consecutive samples of a trace often
 // read the same cell (53 % of the samples of 200,000 random edges of up to 2 m in dense-forest
 // worlds of 0.5 m voxels), and then its eight corners are the ones already loaded. Same corners,
 // same arithmetic: every value is bit for bit the inner field's, with fewer loads. The memo is
 // keyed by the base corner's address alone: the offsets to the other seven are fixed per grid (one
 // voxel along every axis of more than one voxel; a clamped point reads the first or last cell,
-// whose base it shares with the points just inside), so any sequence of points is answered right.
+// whose base it shares with the points just inside), so any sequence of points is answered right,
+// from any state a field of the same batch left.
 // Field: `EsdfCell cell(Vec3) const` and `void load_corners(const EsdfCell&, float*) const`.
 template <class Field>
 struct CellMemoOf {
   Field field;
-  mutable const float* memo = nullptr;  // base corner of `corners`; null: empty
-  mutable float corners[8] = {};
+  mutable CellMemo memo;
 
-  AB_HD_INLINE explicit CellMemoOf(const Field& f) : field(f) {}
+  AB_HD_INLINE explicit CellMemoOf(const Field& f, const CellMemo& m = CellMemo())
+      : field(f), memo(m) {}
   AB_HD_INLINE float operator()(Vec3 p) const { return at(field.cell(p)); }
   // the value at a point already located
   AB_HD_INLINE float at(const EsdfCell& k) const {
-    if (k.c000 != memo) {
-      field.load_corners(k, corners);
-      memo = k.c000;
+    if (k.c000 != memo.key) {
+      field.load_corners(k, memo.corners);
+      memo.key = k.c000;
     }
-    return blend_corners(corners, k);
+    return blend_corners(memo.corners, k);
   }
 };
 template <class Load = PlainLoad>
