@@ -296,7 +296,8 @@ TEST(EdgeCheck, DirectionIndependentAndBatchIndependent) {
 // A trace advanced a few steps at a time (as the CUDA kernel's refilling lanes run it) takes the
 // same samples at the same points as one run straight through: the same result, bit for bit, for
 // every chunk size, on the exact field, through the memo, and on the bounded march; a step budget
-// that runs out mid-chunk too.
+// that runs out mid-chunk too. The memo's state carried from round to round and from edge to edge
+// across worlds, as a lane carries it, changes no result either.
 TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
   const Worlds w = forest_batch(Backend::kCpu);
   const EsdfBatchView v = view_of(w);
@@ -307,8 +308,10 @@ TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
     return x.free == y.free && x.free_length_m == y.free_length_m && x.samples == y.samples &&
            x.bound_samples == y.bound_samples;
   };
-  int64_t resumed = 0, budget_out = 0;
+  int64_t resumed = 0, budget_out = 0, worlds_changed = 0;
+  CellMemo carried;  // one lane's, through every edge below
   for (size_t i = 0; i < e.a.size(); ++i) {
+    worlds_changed += i > 0 && e.env[i] != e.env[i - 1];
     const EsdfEnvField<> f = esdf_env_field<>(v, e.env[i]);
     const EsdfBoundedField<> bf(f, bounds.view().env(e.env[i], v.shape), bounds.quantum_m());
     for (int32_t max_steps : {kEdgeDefaultMaxSteps, 9}) {
@@ -317,21 +320,28 @@ TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
       budget_out += max_steps == 9 && ref.samples == 9 && !ref.free;
       for (int32_t chunk = 1; chunk <= 7; chunk += 2) {
         EdgeTrace x = edge_trace_begin(e.a[i], e.b[i]);
-        EdgeTrace m = x, bx = x;
+        EdgeTrace m = x, bx = x, c = x;
         int32_t rounds = 0;
         while (!x.done) edge_trace_advance(x, f, clearance, max_steps, 0.0f, chunk), ++rounds;
         while (!m.done)
           edge_trace_advance(m, EsdfCellMemoField<>(f), clearance, max_steps, 0.0f, chunk);
         while (!bx.done) edge_trace_advance(bx, bf, clearance, max_steps, 0.2f, chunk);
+        while (!c.done) {
+          const EsdfCellMemoField<> cm(f, carried);
+          edge_trace_advance(c, cm, clearance, max_steps, 0.0f, chunk);
+          carried = cm.memo;
+        }
         resumed += rounds > 1;
         ASSERT_TRUE(same(x.result, ref)) << "edge " << i << ", chunks of " << chunk;
         ASSERT_TRUE(same(m.result, ref)) << "edge " << i << ", memo, chunks of " << chunk;
         ASSERT_TRUE(same(bx.result, bref)) << "edge " << i << ", bounded, chunks of " << chunk;
+        ASSERT_TRUE(same(c.result, ref)) << "edge " << i << ", carried memo, chunks of " << chunk;
       }
     }
   }
   EXPECT_GT(resumed, int64_t(e.a.size()));  // most edges really were resumed
   EXPECT_GT(budget_out, 0);                 // and some ran out of their 9 steps
+  EXPECT_GT(worlds_changed, 1000);          // the carried memo crossed worlds, often
 }
 
 // On CUDA, batches of kLaneMinEdges or more run on lanes that refill (planners/
