@@ -255,7 +255,7 @@ bool same_run(const PlanStats& a, const PlanStats& b) {
 
 // One launch per map: every planner x seed of the map together.
 SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, PlanKernel kernel,
-                             bool node_grid) {
+                             bool node_grid, bool cell_memo) {
   SweepBench out;
   for (NamedMap m : all_named_maps()) {
     const MapWorld w = build_named_map(b, m);
@@ -269,6 +269,7 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, PlanKernel
     PlannerParams p;
     p.iterations = iters;
     p.node_grid = node_grid;
+    p.cell_memo = cell_memo;
     const PlanBatchResult r = plan_batch(b, w.view(), problems, p, kinds, kernel);
     out.total_ms += r.wall_ms;
     out.plans += int64_t(problems.size());
@@ -277,10 +278,10 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, PlanKernel
                          {"planners", "rrt,rrtstar,informed"},
                          {"seeds", seeds},
                          {"ms", r.wall_ms}});
-    std::printf("  %-8s %-14s fused %-6s %-5s %6lld plans %10.1f ms %8.3f ms/plan\n",
+    std::printf("  %-8s %-14s fused %-6s %-5s%s %6lld plans %10.1f ms %8.3f ms/plan\n",
                 backend_name(b), named_map_name(m),
                 kernel == PlanKernel::kThread ? "thread" : "warp", node_grid ? "grid" : "brute",
-                static_cast<long long>(problems.size()), r.wall_ms,
+                cell_memo ? " memo" : "", static_cast<long long>(problems.size()), r.wall_ms,
                 r.wall_ms / double(problems.size()));
   }
   return out;
@@ -356,6 +357,10 @@ int main(int argc, char** argv) {
                  "fused GPU sweep, warp kernel with the grid: RRT*'s near-set edges checked a "
                  "warp's worth at once (chunked, the default), one at a time (serial) or both")
       ->check(CLI::IsMember({"chunked", "serial", "both"}));
+  bool plan_memo = false;
+  app.add_flag("--plan-memo", plan_memo,
+               "fused GPU sweep: also the warp kernel with the grid tracing its edges through the "
+               "one-cell memo (PlannerParams::cell_memo; the same results)");
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
 
@@ -536,6 +541,7 @@ int main(int argc, char** argv) {
         bool node_grid;
         const char* blocks_per_sm = "4";      // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
         const char* near_checks = "chunked";  // AEROBATCH_NEAR_CHECKS for the warp kernel
+        bool cell_memo = false;
       };
       std::vector<Form> fused_kernels;
       for (const char* k : {"warp", "thread"}) {
@@ -550,6 +556,9 @@ int main(int argc, char** argv) {
         if (scans != "brute" && kernel == PlanKernel::kWarp && near_checks != "chunked")
           fused_kernels.push_back({std::string(k) + " grid serial", kernel, true,
                                    warp_blocks == "3" ? "3" : "4", "serial"});
+        if (scans != "brute" && kernel == PlanKernel::kWarp && plan_memo)
+          fused_kernels.push_back(
+              {std::string(k) + " grid memo", kernel, true, "4", "chunked", true});
         if (scans != "grid") fused_kernels.push_back({std::string(k) + " brute", kernel, false});
       }
       std::vector<PlanStats> first;
@@ -558,8 +567,8 @@ int main(int argc, char** argv) {
         const std::string& kname = form.name;
         setenv("AEROBATCH_WARP_BLOCKS_PER_SM", form.blocks_per_sm, 1);
         setenv("AEROBATCH_NEAR_CHECKS", form.near_checks, 1);
-        const SweepBench fused =
-            bench_sweep_fused(Backend::kCuda, seeds, iters, form.kernel, form.node_grid);
+        const SweepBench fused = bench_sweep_fused(Backend::kCuda, seeds, iters, form.kernel,
+                                                   form.node_grid, form.cell_memo);
         unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
         unsetenv("AEROBATCH_NEAR_CHECKS");
         const bool vs_cells = gpu_sweep == "both";

@@ -96,6 +96,9 @@ struct PlannerParams {
   // prune the nearest and near-ball scans with a grid over the box (planners/node_grid.h):
   // speed only, every result is bitwise the same either way
   bool node_grid = true;
+  // trace edges through the one-cell memo (kernels/trace/esdf_field.h CellMemoOf): speed only,
+  // every result is bitwise the same either way (fewer loads a trace, a few more registers)
+  bool cell_memo = false;
 };
 
 struct PlanProblem {
@@ -315,6 +318,16 @@ AB_HD_INLINE bool pair_less(float v, int32_t i, float bv, int32_t bi) {
   return v < bv || (v == bv && i < bi);
 }
 
+// An edge of the planner's, through the one-cell memo where asked: the same result either way.
+template <bool kMemo, class Field>
+AB_HD_INLINE EdgeCheckResult plan_edge(const Field& f, Vec3 a, Vec3 b, float clearance,
+                                       int32_t max_steps) {
+  if constexpr (kMemo)
+    return check_edge(CellMemoOf<Field>(f), a, b, clearance, max_steps);
+  else
+    return check_edge(f, a, b, clearance, max_steps);
+}
+
 // Near-set edge checks a chunk at a time. RRT*'s two loops over the near set (the cheapest free
 // parent, then rewiring) take the near nodes in index order and check an edge only if it still
 // lowers a cost when its turn comes. A team checks team.size() of them at once: each lane the one
@@ -328,20 +341,20 @@ struct NearChecks {
   int32_t verdict = -1;  // this lane's check: -1 none, 0 blocked, 1 free
   int32_t samples = 0;
 
-  template <class Field>
+  template <bool kMemo, class Field>
   AB_HD_INLINE void check(const Field& f, Vec3 a, Vec3 b, float clearance, int32_t max_steps) {
-    const EdgeCheckResult r = check_edge(f, a, b, clearance, max_steps);
+    const EdgeCheckResult r = plan_edge<kMemo>(f, a, b, clearance, max_steps);
     verdict = r.free ? 1 : 0;
     samples = r.samples;
   }
   // the verdict on edge a-b, the chunk's candidate `slot`, counted in *st; every lane calls it
-  template <class Team, class Field>
+  template <bool kMemo, class Team, class Field>
   AB_HD_INLINE bool free(const Team& team, int32_t slot, const Field& f, Vec3 a, Vec3 b,
                          float clearance, int32_t max_steps, PlanStats* st) const {
     int32_t v = team.shfl(verdict, slot);
     int32_t n = team.shfl(samples, slot);
     if (v < 0) {  // not checked at the chunk's start (see above: cannot happen); checked now
-      const EdgeCheckResult r = check_edge(f, a, b, clearance, max_steps);
+      const EdgeCheckResult r = plan_edge<kMemo>(f, a, b, clearance, max_steps);
       v = r.free ? 1 : 0;
       n = r.samples;
     }
@@ -407,9 +420,15 @@ struct RrtBody {
   // time (the form before NearChecks, kept to time against: AEROBATCH_NEAR_CHECKS=serial).
   int32_t near_chunk = 0;
 
-  AB_HD void operator()(int64_t e) const { run(e, SoloTeam{}); }
+  AB_HD void operator()(int64_t e) const {
+    if (params.cell_memo)
+      run<true>(e, SoloTeam{});
+    else
+      run<false>(e, SoloTeam{});
+  }
 
-  template <class Team>
+  // kMemo: params.cell_memo, fixed at compile time so that the plain kernel keeps its registers
+  template <bool kMemo, class Team>
   AB_HD void run(int64_t e, const Team& team) const {
     using namespace sampling_detail;
     const PlanProblem pr = problems[e];
@@ -597,7 +616,7 @@ struct RrtBody {
       const Vec3 xn = node(near_i, base, ns);
       const Vec3 x_new = d_near > P.eta_m ? xn + (xr - xn) * (P.eta_m / d_near) : xr;
       // (4) edge check
-      if (!edge_free(field, xn, x_new, clearance, &st)) {
+      if (!edge_free<kMemo>(field, xn, x_new, clearance, &st)) {
         if (ev_slot >= 0) log_miss(sink, ev_slot, &n_ev, kEventBlocked, it + 1, near_i, x_new);
         continue;
       }
@@ -651,7 +670,8 @@ struct RrtBody {
           if (team.lane() < chunk_size && k_mine < n_near) {
             const int32_t j = T.near_idx[base + k_mine * ns];
             if (j != near_i && T.cost[base + j * ns] + T.near_d[base + k_mine * ns] < c_new)
-              chunk.check(field, node(j, base, ns), x_new, clearance, params.max_trace_steps);
+              chunk.check<kMemo>(field, node(j, base, ns), x_new, clearance,
+                                 params.max_trace_steps);
           }
           const int32_t k_end = k0 + chunk_size < n_near ? k0 + chunk_size : n_near;
           for (int32_t k = k0; k < k_end; ++k) {
@@ -659,8 +679,8 @@ struct RrtBody {
             if (j == near_i) continue;
             const float c = T.cost[base + j * ns] + T.near_d[base + k * ns];
             if (!(c < c_new)) continue;
-            if (chunk.free(team, k - k0, field, node(j, base, ns), x_new, clearance,
-                           params.max_trace_steps, &st)) {
+            if (chunk.free<kMemo>(team, k - k0, field, node(j, base, ns), x_new, clearance,
+                                  params.max_trace_steps, &st)) {
               parent = j;
               c_new = c;
             }
@@ -716,7 +736,8 @@ struct RrtBody {
           if (team.lane() < chunk_size && k_mine < n_near) {
             const int32_t j = T.near_idx[base + k_mine * ns];
             if (j != parent && c_new + T.near_d[base + k_mine * ns] < T.cost[base + j * ns])
-              chunk.check(field, x_new, node(j, base, ns), clearance, params.max_trace_steps);
+              chunk.check<kMemo>(field, x_new, node(j, base, ns), clearance,
+                                 params.max_trace_steps);
           }
           const int32_t k_end = k0 + chunk_size < n_near ? k0 + chunk_size : n_near;
           for (int32_t k = k0; k < k_end; ++k) {
@@ -724,8 +745,8 @@ struct RrtBody {
             if (j == parent) continue;
             const float c = c_new + T.near_d[base + k * ns];
             if (!(c < T.cost[base + j * ns])) continue;
-            if (!chunk.free(team, k - k0, field, x_new, node(j, base, ns), clearance,
-                            params.max_trace_steps, &st))
+            if (!chunk.free<kMemo>(team, k - k0, field, x_new, node(j, base, ns), clearance,
+                                   params.max_trace_steps, &st))
               continue;
             if (ev_slot >= 0) {
               PlanEvent ev = make_plan_event(kEventRewire, it + 1);
@@ -808,10 +829,10 @@ struct RrtBody {
   AB_HD_INLINE static bool inside(Vec3 p, Vec3 lo, Vec3 hi) {
     return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
   }
-  template <class Field>
+  template <bool kMemo, class Field>
   AB_HD_INLINE bool edge_free(const Field& f, Vec3 a, Vec3 b, float clearance,
                               PlanStats* st) const {
-    const EdgeCheckResult r = check_edge(f, a, b, clearance, params.max_trace_steps);
+    const EdgeCheckResult r = plan_edge<kMemo>(f, a, b, clearance, params.max_trace_steps);
     ++st->edge_checks;
     st->distance_queries += r.samples;
     return r.free;

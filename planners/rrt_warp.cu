@@ -126,12 +126,21 @@ struct WarpTeam {
   }
 };
 
-template <int MinBlocksPerSm>
+// kMemo: body.params.cell_memo (a kernel of its own, so that the plain one keeps its registers)
+template <int MinBlocksPerSm, bool kMemo>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock, MinBlocksPerSm)
     rrt_warp_kernel(RrtBody body, int64_t n) {
   const int64_t stride = int64_t(gridDim.x) * kWarpsPerBlock;
   for (int64_t e = int64_t(blockIdx.x) * kWarpsPerBlock + (threadIdx.x >> 5); e < n; e += stride)
-    body.run(e, WarpTeam{});
+    body.run<kMemo>(e, WarpTeam{});
+}
+
+template <int MinBlocksPerSm>
+void launch_rrt_warp(const RrtBody& body, int64_t n, int blocks) {
+  if (body.params.cell_memo)
+    rrt_warp_kernel<MinBlocksPerSm, true><<<blocks, 32 * kWarpsPerBlock>>>(body, n);
+  else
+    rrt_warp_kernel<MinBlocksPerSm, false><<<blocks, 32 * kWarpsPerBlock>>>(body, n);
 }
 
 }  // namespace
@@ -156,9 +165,9 @@ void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
   if (form != "3" && form != "4")
     throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3 or 4 (unset: 4)");
   if (form == "3")
-    rrt_warp_kernel<3><<<blocks, 32 * kWarpsPerBlock>>>(body, n);
+    launch_rrt_warp<3>(body, n, blocks);
   else
-    rrt_warp_kernel<kMinBlocksPerSm><<<blocks, 32 * kWarpsPerBlock>>>(body, n);
+    launch_rrt_warp<kMinBlocksPerSm>(body, n, blocks);
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

@@ -17,6 +17,7 @@
 #include "planners/stats.h"
 #include "tests/support/backends.h"
 #include "tests/support/dense_edge_check.h"
+#include "tests/support/plan_compare.h"
 
 namespace aerobatch {
 namespace {
@@ -261,21 +262,47 @@ TEST(PlanReproducibility, CudaThreadAndWarpKernelsEqualCpu) {
       p.k_nearest = v.k_nearest;
       p.goal_tolerance_m = v.tolerance_m;
       const PlanBatchResult ref = plan_batch(Backend::kCpu, cpu_world.view(), batch, p);
-      for (PlanKernel k : {PlanKernel::kThread, PlanKernel::kWarp}) {
-        const PlanBatchResult got = plan_batch(Backend::kCuda, gpu_world.view(), batch, p, k);
-        for (size_t e = 0; e < batch.size(); ++e) {
-          SCOPED_TRACE(std::string(planner_name(v.kind)) + (v.k_nearest ? " k-nearest" : "") +
-                       " tolerance " + std::to_string(v.tolerance_m) + " kernel " +
-                       std::to_string(int(k)) + " env " + std::to_string(e));
-          expect_same(got.runs[e], ref.runs[e]);
+      for (PlanKernel k : {PlanKernel::kThread, PlanKernel::kWarp})
+        for (const bool memo : {false, true}) {  // the memo changes no result either
+          PlannerParams q = p;
+          q.cell_memo = memo;
+          const PlanBatchResult got = plan_batch(Backend::kCuda, gpu_world.view(), batch, q, k);
+          for (size_t e = 0; e < batch.size(); ++e) {
+            SCOPED_TRACE(std::string(planner_name(v.kind)) + (v.k_nearest ? " k-nearest" : "") +
+                         " tolerance " + std::to_string(v.tolerance_m) + " kernel " +
+                         std::to_string(int(k)) + (memo ? " memo" : "") + " env " +
+                         std::to_string(e));
+            expect_same(got.runs[e], ref.runs[e]);
+          }
         }
-      }
     }
   }
   const MapWorld w = build_named_map(Backend::kCpu, NamedMap::kEmpty);
   EXPECT_THROW(plan_batch(Backend::kCpu, w.view(), {problem_for_map(w, 1)}, PlannerParams(),
                           PlanKernel::kWarp),
                std::invalid_argument);
+}
+
+// Edges traced through the one-cell memo (PlannerParams::cell_memo): every event of every plan
+// the same, on every map and planner, the k-nearest near set too.
+TEST(PlanReproducibility, CellMemoChangesNoEvent) {
+  for (NamedMap m : all_named_maps()) {
+    const MapWorld w = build_named_map(Backend::kCpu, m);
+    std::vector<PlanProblem> problems;
+    for (int s = 0; s < 3; ++s) problems.push_back(problem_for_map(w, 9100 + s));
+    for (PlannerKind k : {PlannerKind::kRrt, PlannerKind::kRrtStar, PlannerKind::kInformed})
+      for (const bool k_nearest : {false, true}) {
+        if (k_nearest && k == PlannerKind::kRrt) continue;
+        PlannerParams plain = params_for(k);
+        plain.iterations = 1200;
+        plain.k_nearest = k_nearest;
+        PlannerParams memo = plain;
+        memo.cell_memo = true;
+        testing::expect_same_logged_plans(
+            w, problems, plain, memo,
+            std::string(named_map_name(m)) + " " + planner_name(k) + (k_nearest ? " k" : ""));
+      }
+  }
 }
 
 // Planners sharing a launch (the sweep's per-map batches): each run is bitwise the run of its

@@ -132,27 +132,13 @@ TEST(NodeGrid, BoxesOfNonFiniteOrHugeExtentKeepTheBruteForceScans) {
   EXPECT_LE(g.cells(), kNodeGridMaxCells);
 }
 
-// grid on and off, event by event (every node's parent, near-set size and cost, every rewire)
+// grid on and off, event by event
 void expect_same_logged_plans(const MapWorld& w, const std::vector<PlanProblem>& problems,
                               PlannerParams p, const std::string& what) {
-  PlanEventRequest req;
-  for (size_t i = 0; i < problems.size(); ++i) req.problems.push_back(int64_t(i));
-  req.capacity = 4 * (p.iterations + 1) + 64;
-  std::vector<PlanEventLog> grid_logs, brute_logs;
+  PlannerParams brute = p;
   p.node_grid = true;
-  const PlanBatchResult grid = plan_batch(Backend::kCpu, w.view(), problems, p, req, &grid_logs);
-  p.node_grid = false;
-  const PlanBatchResult brute = plan_batch(Backend::kCpu, w.view(), problems, p, req, &brute_logs);
-  for (size_t e = 0; e < problems.size(); ++e) {
-    SCOPED_TRACE(what + " run " + std::to_string(e));
-    testing::expect_same_run(grid.runs[e], brute.runs[e]);
-    const PlanEventLog &a = grid_logs[e], &b = brute_logs[e];
-    ASSERT_EQ(a.produced, b.produced);
-    ASSERT_EQ(a.events.size(), b.events.size());
-    ASSERT_LE(a.produced, int64_t(a.capacity));
-    for (size_t k = 0; k < a.events.size(); ++k)
-      ASSERT_EQ(std::memcmp(&a.events[k], &b.events[k], sizeof(PlanEvent)), 0) << "event " << k;
-  }
+  brute.node_grid = false;
+  testing::expect_same_logged_plans(w, problems, p, brute, what);
 }
 
 TEST(NodeGrid, PlansAreTheBruteForcePlansEventByEvent) {
