@@ -46,6 +46,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "envs/cell_bound.h"
@@ -510,13 +511,21 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
     for (March march : kMarches) {
       const Rendered cpu = render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m,
                                      f.poses, c, 0, 1, DepthKernel::kAuto, march);
-      for (DepthKernel kernel :
-           {DepthKernel::kPortable, DepthKernel::kTiled, DepthKernel::kChunked}) {
+      // the lanes kernel for rounds of 1, 2 (the default) and 7 steps
+      for (const auto& [kernel, lane_steps] :
+           std::vector<std::pair<DepthKernel, int32_t>>{{DepthKernel::kPortable, 2},
+                                                        {DepthKernel::kTiled, 2},
+                                                        {DepthKernel::kChunked, 2},
+                                                        {DepthKernel::kLanes, 1},
+                                                        {DepthKernel::kLanes, 2},
+                                                        {DepthKernel::kLanes, 7}}) {
+        DepthRenderConfig lc = c;
+        lc.lane_steps = lane_steps;
         const Rendered gpu = render_on(Backend::kCuda, f.field, 6, v.shape, v.resolution_m,
-                                       v.origin_m, f.poses, c, 0, 1, kernel, march);
+                                       v.origin_m, f.poses, lc, 0, 1, kernel, march);
         const std::string name = std::to_string(width) + " wide, kernel " +
-                                 std::to_string(static_cast<int>(kernel)) + ", " +
-                                 march_name(march);
+                                 std::to_string(static_cast<int>(kernel)) + ", lane steps " +
+                                 std::to_string(lane_steps) + ", " + march_name(march);
         ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
         ASSERT_EQ(cpu.status, gpu.status) << name;
         ASSERT_EQ(cpu.samples, gpu.samples) << name;
@@ -524,6 +533,78 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
       }
     }
   }
+}
+
+// A ray advanced a few march steps at a time, as the CUDA lanes kernel runs it, with the field's
+// memo state carried from round to round and from ray to ray across worlds, gives the pixel of one
+// run straight through, bit for bit: on every march, for rounds of 1 to 7 steps, with a step
+// budget that runs out mid-round, and with no hit threshold (the march then stops only where a
+// sample reads <= 0, often the first sample of a round: a hit, never "started inside").
+TEST(Render, ResumedRaysEqualOneRunStraightThrough) {
+  const ForestBatch f = forest(Backend::kCpu, 4);
+  const EsdfBatchView v = f.batch.view();
+  const CellBounds bounds(Backend::kCpu, v, 1.0f / 16.0f);
+  const CornerQuads quads(Backend::kCpu, v);
+  const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
+  const int w = 64, h = 48;
+  int64_t resumed = 0, out_of_steps = 0, hits = 0;
+  for (const auto& [max_steps, threshold] :
+       {std::pair<int32_t, bool>{256, true}, {9, true}, {256, false}})
+    for (March march : kMarches) {
+      DepthRenderConfig c = noisy_config(w, h);
+      c.max_steps = max_steps;
+      c.solve_surface_cells = march == March::kBoundedSolve;
+      DepthRenderParams p = depth_render_params(c, v.resolution_m, 0, 1);
+      if (!threshold) p.trace.hit_threshold_m = 0.0f;
+      if (march == March::kBounded || march == March::kBoundedSolve) p.bound = bounds.view();
+      if (march == March::kExactQuads) p.quads = quads.view();
+      // the field the lanes kernel builds for env e each round, the memo's state carried in
+      CellMemo carried;
+      const auto advance = [&](DepthRay& r, int64_t e, int32_t steps) {
+        const auto go = [&](auto field) {
+          CellMemo* m = memo_state(field);
+          ASSERT_NE(m, nullptr);
+          *m = carried;
+          depth_ray_advance(r, field, p, steps);
+          carried = *m;
+        };
+        const EsdfEnvField<> exact = esdf_env_field<>(v, e);
+        if (p.bound.code)
+          go(EsdfBoundedField<>(exact, p.bound.env(e, v.shape), p.bound.quantum_m));
+        else if (p.quads.quads)
+          go(CellMemoOf<EsdfCornerQuadField<PlainQuadLoad>>(
+              esdf_corner_quad_field<PlainQuadLoad>(exact, p.quads, e)));
+        else
+          go(EsdfCellMemoField<>(exact));
+      };
+      for (const int32_t steps : {1, 2, 7})
+        for (int32_t pixel = 0; pixel < w * h; ++pixel)
+          for (int64_t e = 0; e < 4; ++e) {  // every ray in another world than the one before
+            const int32_t u = pixel % w, vv = pixel / w;
+            const float* q = f.poses.data() + e * 7;
+            const RigidTransform T = pose_from_floats(q[0], q[1], q[2], q[3], q[4], q[5], q[6]);
+            const DepthPixel ref =
+                render_depth_pixel_on(esdf_env_field<>(v, e), v.shape, lo, hi, T, p, e, 0, u, vv);
+            DepthRay r = depth_ray_begin(lo, hi, T, p, 0, u, vv);
+            int32_t rounds = 0;
+            while (!r.done) advance(r, e, steps), ++rounds;
+            const DepthPixel got = depth_ray_pixel(r, p, e, 0, u, vv);
+            const std::string what =
+                std::string(march_name(march)) + ", max steps " + std::to_string(max_steps) +
+                (threshold ? "" : ", no threshold") + ", rounds of " + std::to_string(steps) +
+                ", env " + std::to_string(e) + ", pixel " + std::to_string(pixel);
+            ASSERT_EQ(std::memcmp(&got.value_m, &ref.value_m, sizeof(float)), 0) << what;
+            ASSERT_EQ(got.status, ref.status) << what;
+            ASSERT_EQ(got.samples, ref.samples) << what;
+            ASSERT_EQ(got.bound_samples, ref.bound_samples) << what;
+            resumed += rounds > 1;
+            out_of_steps += ref.status == kDepthMaxSteps;
+            hits += ref.status == kDepthValid;
+          }
+    }
+  EXPECT_GT(resumed, int64_t(w * h));  // most rays really were resumed
+  EXPECT_GT(out_of_steps, 0);          // some ran out of their 9 steps
+  EXPECT_GT(hits, int64_t(w * h));     // and many hit trees
 }
 
 // The exact march's one-cell memo (DepthRenderConfig::cell_memo, the default) only skips loads of
@@ -546,7 +627,7 @@ TEST(Render, CellMemoChangesNoBitOfAnImage) {
   for (Backend b : testing::backends_under_test()) {
     const std::vector<DepthKernel> kernels =
         b == Backend::kCuda ? std::vector<DepthKernel>{DepthKernel::kPortable, DepthKernel::kTiled,
-                                                       DepthKernel::kChunked}
+                                                       DepthKernel::kChunked, DepthKernel::kLanes}
                             : std::vector<DepthKernel>{DepthKernel::kPortable};
     for (DepthKernel kernel : kernels) {
       for (const DepthRenderConfig* c : {&memo, &plain}) {
@@ -609,9 +690,10 @@ TEST(Render, CornerQuadsChangeNoBitOfAnImage) {
     }
     for (Backend b : testing::backends_under_test()) {
       const std::vector<DepthKernel> kernels =
-          b == Backend::kCuda ? std::vector<DepthKernel>{DepthKernel::kPortable,
-                                                         DepthKernel::kTiled, DepthKernel::kChunked}
-                              : std::vector<DepthKernel>{DepthKernel::kPortable};
+          b == Backend::kCuda
+              ? std::vector<DepthKernel>{DepthKernel::kPortable, DepthKernel::kTiled,
+                                         DepthKernel::kChunked, DepthKernel::kLanes}
+              : std::vector<DepthKernel>{DepthKernel::kPortable};
       for (DepthKernel kernel : kernels)
         for (const DepthRenderConfig* c : {&memo, &plain}) {
           const std::string name = sc.name + ", " + backend_name(b) + ", kernel " +

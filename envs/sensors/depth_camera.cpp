@@ -154,6 +154,8 @@ void validate_depth_config(const DepthRenderConfig& config) {
     throw InputError("max_steps", std::to_string(config.max_steps), "1..4096");
   if (config.refine_steps < 0 || config.refine_steps > 32)
     throw InputError("refine_steps", std::to_string(config.refine_steps), "0..32");
+  if (config.lane_steps < 1 || config.lane_steps > 64)
+    throw InputError("lane_steps", std::to_string(config.lane_steps), "1..64");
   if (!(std::isfinite(config.bound_switch_voxels) && config.bound_switch_voxels > 0.0f &&
         config.bound_switch_voxels <= 64.0f))
     throw InputError("bound_switch_voxels", text(config.bound_switch_voxels), "(0, 64] voxels");
@@ -198,15 +200,17 @@ void render_depth(Backend backend, const EsdfBatchView& field, const float* pose
   if (field.n_envs <= 0) return;
   if (!out.depth_m || !poses_world_body || !field.distance_m)
     throw std::invalid_argument("render_depth: null field, poses or depth output");
-  if ((kernel == DepthKernel::kTiled || kernel == DepthKernel::kChunked) &&
+  if ((kernel == DepthKernel::kTiled || kernel == DepthKernel::kChunked ||
+       kernel == DepthKernel::kLanes) &&
       backend != Backend::kCuda)
     throw std::invalid_argument(
-        "render_depth: the tiled and chunked kernels need the cuda backend");
+        "render_depth: the tiled, chunked and lanes kernels need the cuda backend");
   const bool tiled = backend == Backend::kCuda && kernel != DepthKernel::kPortable;
 #if AEROBATCH_WITH_CUDA
   if (tiled) {
     detail::render_depth_tiled_cuda(field, poses_world_body, params, out,
-                                    kernel == DepthKernel::kChunked);
+                                    kernel == DepthKernel::kAuto ? DepthKernel::kTiled : kernel,
+                                    config.lane_steps);
     detail::backend_synchronize(backend);
     return;
   }

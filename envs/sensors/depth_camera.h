@@ -68,6 +68,9 @@ struct DepthRenderConfig {
   // bit, with about half the corner loads on dense-forest W1 rays (bench/RESULTS.md); off only to
   // time the two.
   bool cell_memo = true;
+  // DepthKernel::kLanes: march steps a lane takes between looks for a new ray (1..64). Short
+  // rounds follow each ray's own length closely; each round costs a ballot and the field's setup.
+  int32_t lane_steps = 2;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.
@@ -98,6 +101,9 @@ enum class DepthKernel {
   kTiled,     // CUDA only: a warp per 8 x 4 pixel tile, read-only-cache loads; bit-identical
   kChunked,   // CUDA only: the tiled warps, a block per 96 tiles of one image (one env's rays
               // share one SM's L1); bit-identical
+  kLanes,     // CUDA only: warps whose lanes take the next ray as soon as theirs ends
+              // (config.lane_steps march steps a round), so a warp does not wait for its longest
+              // ray; bit-identical
 };
 
 // Renders every camera of every env of `field` (poses_world_body: (field.n_envs, 7) on
@@ -122,10 +128,11 @@ Buffer<float> render_depth(const WorldBatch& batch, const Buffer<float>& poses_w
 
 #if AEROBATCH_WITH_CUDA
 namespace detail {
+// kernel: kTiled, kChunked or kLanes (then lane_steps march steps a round)
 void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
                              const DepthRenderParams& params, const DepthOutputs& out,
-                             bool chunked);
-}
+                             DepthKernel kernel, int32_t lane_steps);
+}  // namespace detail
 #endif
 
 }  // namespace aerobatch

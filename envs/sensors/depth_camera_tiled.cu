@@ -12,6 +12,7 @@
 
 #include "envs/sensors/depth_camera.h"
 #include "envs/sensors/depth_tiles.cuh"
+#include "host/buffer.h"
 #include "host/cuda_check.h"
 #include "host/parallel_for.h"
 #include "kernels/trace/esdf_field.h"
@@ -112,14 +113,39 @@ __global__ void __launch_bounds__(32 * kChunkWarps)
                 g.chunks_per_image, g.n_chunks);
 }
 
+// Warps whose lanes refill (render_lanes); `next` counts the rays taken.
+template <class FieldOf>
+__global__ void __launch_bounds__(32 * kWarpsPerBlock)
+    depth_lanes_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
+                       const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
+                       TileGrid g, unsigned long long* next, int32_t steps) {
+  render_lanes(field_of, box_lo_m, box_hi_m, poses, params, out, g.tiles_x, g.tiles_per_image,
+               g.n_tiles, next, steps);
+}
+
 template <class FieldOf>
 void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* poses_world_body,
-            const DepthRenderParams& params, const DepthOutputs& out, bool chunked) {
+            const DepthRenderParams& params, const DepthOutputs& out, DepthKernel kernel,
+            int32_t lane_steps) {
   const TileGrid g = tile_grid(params, field.n_envs);
   if (g.n_tiles <= 0) return;
+  if (kernel == DepthKernel::kLanes) {
+    Buffer<unsigned long long> next(Backend::kCuda, 1);
+    next.fill_bytes(0);
+    // resident warps take rays until none are left; more blocks than fit only start late
+    const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
+    const int64_t fit = int64_t(detail::cuda_grid_size_limit());
+    const int blocks = int(blocks_needed < fit ? blocks_needed : fit);
+    depth_lanes_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(
+        field_of, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params,
+        out, g, next.data(), lane_steps);
+    AEROBATCH_CUDA_CHECK_LAUNCH();
+    AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
+    return;
+  }
   // enough blocks to fill the device a few times over; the loops stride over the rest
   const int64_t limit = int64_t(detail::cuda_grid_size_limit()) * 2;
-  if (chunked) {
+  if (kernel == DepthKernel::kChunked) {
     static const bool carveout_set = [] {
       AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(depth_chunk_kernel<FieldOf>,
                                                 cudaFuncAttributePreferredSharedMemoryCarveout, 0));
@@ -146,17 +172,20 @@ namespace detail {
 
 void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
                              const DepthRenderParams& params, const DepthOutputs& out,
-                             bool chunked) {
+                             DepthKernel kernel, int32_t lane_steps) {
+  const auto go = [&](const auto& field_of) {
+    launch(field_of, field, poses_world_body, params, out, kernel, lane_steps);
+  };
   if (params.bound.code)
-    launch(BoundedFieldOf{field, params.bound}, field, poses_world_body, params, out, chunked);
+    go(BoundedFieldOf{field, params.bound});
   else if (params.quads.quads && params.cell_memo)
-    launch(QuadFieldOf<true>{field, params.quads}, field, poses_world_body, params, out, chunked);
+    go(QuadFieldOf<true>{field, params.quads});
   else if (params.quads.quads)
-    launch(QuadFieldOf<false>{field, params.quads}, field, poses_world_body, params, out, chunked);
+    go(QuadFieldOf<false>{field, params.quads});
   else if (params.cell_memo)
-    launch(MemoFieldOf{field}, field, poses_world_body, params, out, chunked);
+    go(MemoFieldOf{field});
   else
-    launch(ExactFieldOf{field}, field, poses_world_body, params, out, chunked);
+    go(ExactFieldOf{field});
 }
 
 }  // namespace detail

@@ -1,6 +1,7 @@
 // The CUDA depth kernels' thread mapping, shared by the exact tiled kernels
 // (depth_camera_tiled.cu) and the texture fast mode (depth_texture.cu): a warp renders an 8 x 4
-// pixel tile; the chunked mapping gives a block kChunkTiles consecutive tiles of one image.
+// pixel tile; the chunked mapping gives a block kChunkTiles consecutive tiles of one image; the
+// lanes mapping lets each lane take the next ray as soon as its own ends.
 #pragma once
 
 #include <cuda_runtime.h>
@@ -15,6 +16,22 @@ namespace aerobatch::depth_tiles {
 
 constexpr int kChunkWarps = 8;
 constexpr int kChunkTiles = 96;  // a 64 x 48 image
+
+__device__ __forceinline__ RigidTransform load_pose(const float* __restrict__ poses, int64_t env) {
+  const float* q = poses + env * 7;
+  return pose_from_floats(__ldg(q), __ldg(q + 1), __ldg(q + 2), __ldg(q + 3), __ldg(q + 4),
+                          __ldg(q + 5), __ldg(q + 6));
+}
+
+__device__ __forceinline__ void store_pixel(const DepthRenderParams& params,
+                                            const DepthOutputs& out, int64_t image, int32_t u,
+                                            int32_t v, const DepthPixel& px) {
+  const int64_t ray = (image * params.height + v) * params.width + u;
+  out.depth_m[ray] = px.value_m;
+  if (out.status) out.status[ray] = px.status;
+  if (out.samples) out.samples[ray] = px.samples;
+  if (out.bound_samples) out.bound_samples[ray] = px.bound_samples;
+}
 
 // One warp renders tile t of image `image` (env * cameras + cam); field_of(env) gives the env's
 // field functor.
@@ -31,16 +48,10 @@ __device__ __forceinline__ void render_tile(const FieldOf& field_of, const Vec3&
   if (u >= params.width || v >= params.height) return;
   const int64_t env = image / params.cameras;
   const int32_t cam = int32_t(image - env * params.cameras);
-  const float* q = poses + env * 7;
-  const RigidTransform T_world_body = pose_from_floats(
-      __ldg(q), __ldg(q + 1), __ldg(q + 2), __ldg(q + 3), __ldg(q + 4), __ldg(q + 5), __ldg(q + 6));
+  const RigidTransform T_world_body = load_pose(poses, env);
   const DepthPixel px =
       render_depth_pixel(field_of(env), box_lo_m, box_hi_m, T_world_body, params, env, cam, u, v);
-  const int64_t ray = (image * params.height + v) * params.width + u;
-  out.depth_m[ray] = px.value_m;
-  if (out.status) out.status[ray] = px.status;
-  if (out.samples) out.samples[ray] = px.samples;
-  if (out.bound_samples) out.bound_samples[ray] = px.bound_samples;
+  store_pixel(params, out, image, u, v, px);
 }
 
 // A block per chunk of kChunkTiles consecutive tiles of one image, so that the rays of one env
@@ -58,6 +69,77 @@ __device__ __forceinline__ void render_chunks(const FieldOf& field_of, const Vec
     const int32_t end = min(first + kChunkTiles, tiles_per_image);
     for (int32_t t = first + int32_t(threadIdx.y); t < end; t += kChunkWarps)
       render_tile(field_of, box_lo_m, box_hi_m, poses, params, out, tiles_x, image, t);
+  }
+}
+
+// Lanes that refill. A tile's rays take different numbers of march steps (on the W1 forest
+// images its longest ray 1.76x the mean, bench/RESULTS.md) and a warp of one tile waits for the
+// longest. Here each lane holds one ray (DepthRay), advances it `steps` march steps a round, and
+// takes the next ray from the counter `next` as soon as its own ends: a warp pays about the mean
+// plus a round's overhead. Rays are numbered tile by tile (32 a tile, in the tiled kernel's lane
+// order, tiles of an image in order, images in order), so a warp starts on a tile and refills
+// from the tiles the counter has reached. The field's one-cell memo state (memo_state) stays with
+// the lane from round to round and ray to ray. Every pixel is render_depth_pixel's, bit for bit.
+template <class FieldOf>
+__device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3& box_lo_m,
+                                             const Vec3& box_hi_m, const float* __restrict__ poses,
+                                             const DepthRenderParams& params,
+                                             const DepthOutputs& out, int32_t tiles_x,
+                                             int32_t tiles_per_image, int64_t n_tiles,
+                                             unsigned long long* next, int32_t steps) {
+  constexpr unsigned kAll = 0xFFFFFFFFu;
+  const unsigned lane = threadIdx.x;
+  const int64_t n = n_tiles * 32;
+  int64_t i = -1;  // the lane's ray; -1: wants one; >= n: none left
+  int64_t image = 0, env = 0;
+  int32_t cam = 0, u = 0, v = 0;
+  bool in_image = false;
+  DepthRay r;
+  CellMemo memo;
+  for (;;) {
+    const unsigned want = __ballot_sync(kAll, i < 0);
+    if (want) {  // one atomic per warp for all its lanes that want a ray
+      const int leader = __ffs(int(want)) - 1;
+      unsigned long long base = 0;
+      if (int(lane) == leader) base = atomicAdd(next, (unsigned long long)__popc(int(want)));
+      base = __shfl_sync(kAll, base, leader);
+      if (i < 0) {
+        i = int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
+        if (i < n) {
+          const int64_t tile = i >> 5;
+          image = tile / tiles_per_image;
+          const int32_t t = int32_t(tile - image * tiles_per_image);
+          const int32_t ty = t / tiles_x, tx = t - ty * tiles_x;
+          const int l = int(i & 31);
+          u = tx * kTileW + l % kTileW;
+          v = ty * kTileH + l / kTileW;
+          env = image / params.cameras;
+          cam = int32_t(image - env * params.cameras);
+          in_image = u < params.width && v < params.height;
+          if (in_image) {
+            r = depth_ray_begin(box_lo_m, box_hi_m, load_pose(poses, env), params, cam, u, v);
+          } else {
+            r = DepthRay();
+            r.done = true;
+          }
+        }
+      }
+    }
+    const bool busy = i < n;
+    if (!__any_sync(kAll, busy)) return;
+    if (!busy) continue;
+    if (!r.done) {
+      auto field = field_of(env);
+      CellMemo* m = memo_state(field);
+      if (m) *m = memo;
+      depth_ray_advance(r, field, params, steps);
+      if (m) memo = *m;
+    }
+    if (r.done) {
+      if (in_image)
+        store_pixel(params, out, image, u, v, depth_ray_pixel(r, params, env, cam, u, v));
+      i = -1;
+    }
   }
 }
 

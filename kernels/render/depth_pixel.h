@@ -97,52 +97,101 @@ AB_HD_INLINE RigidTransform pose_from_floats(float x, float y, float z, float qw
   return T;
 }
 
-template <class Field>
-AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Vec3 box_hi_m,
-                                           const RigidTransform& T_world_body,
-                                           const DepthRenderParams& p, int64_t env, int32_t cam,
-                                           int32_t u, int32_t v) {
-  DepthPixel out;
+// One pixel's ray as a resumable trace. render_depth_pixel runs it to its end in one go; the
+// CUDA lanes kernel (envs/sensors/depth_camera_tiled.cu) advances it a few march steps at a time
+// on lanes that take the next ray as soon as theirs ends, so that a warp does not wait for its
+// longest ray. A trace resumed where it stopped takes the same samples at the same points as one
+// run straight through (each step of sphere_trace depends only on t), so the pixel is the same
+// bits either way.
+struct DepthRay {
+  Vec3 origin_m, dir;
+  float t_m = 0.0f, t_end_m = 0.0f;  // the next sample's t (the hit's once done), the far end
+  float axis_cos = 1.0f;             // converts range along the ray to depth along the axis
+  float inv_lipschitz = 0.0f;
+  int32_t samples = 0, bound_samples = 0;
+  TraceStatus status = TraceStatus::kMiss;  // the trace's, once done
+  uint8_t early = kDepthValid;              // not kDepthValid: decided before any trace
+  bool starts_at_camera = false;            // t_begin == 0: a start inside is the camera inside
+  bool done = false;
+};
+
+AB_HD_INLINE DepthRay depth_ray_begin(Vec3 box_lo_m, Vec3 box_hi_m,
+                                      const RigidTransform& T_world_body,
+                                      const DepthRenderParams& p, int32_t cam, int32_t u,
+                                      int32_t v) {
+  DepthRay r;
   if (!pose_usable(T_world_body)) {
-    out.status = kDepthBadPose;
-    return out;
+    r.early = kDepthBadPose;
+    r.done = true;
+    return r;
   }
   const DepthCameraModel& c = p.camera[cam];
   const RigidTransform T_world_camera = compose(T_world_body, c.T_body_camera);
-
   // the pixel's unit direction; its optical-axis component 1 / |dir| converts range to depth
   const Vec3 dir_camera = pixel_direction_camera(c.intrinsics, u, v);
   const float dir_norm = sqrtf(dot(dir_camera, dir_camera));
-  const float axis_cos = 1.0f / dir_norm;
-  const Vec3 dir_world = mat_mul(rotation_matrix(T_world_camera.rotation), dir_camera * axis_cos);
-  const Vec3 origin_world = T_world_camera.translation_m;
-  const bool along_axis = p.measure == DepthMeasure::kAlongAxis;
-  const float t_max = along_axis ? c.max_range_m * dir_norm : c.max_range_m;
+  r.axis_cos = 1.0f / dir_norm;
+  r.dir = mat_mul(rotation_matrix(T_world_camera.rotation), dir_camera * r.axis_cos);
+  r.origin_m = T_world_camera.translation_m;
+  const float t_max =
+      p.measure == DepthMeasure::kAlongAxis ? c.max_range_m * dir_norm : c.max_range_m;
+  float t_begin = 0.0f;
+  if (!clip_ray_to_box(r.origin_m, r.dir, box_lo_m, box_hi_m, t_max, &t_begin, &r.t_end_m)) {
+    r.early = kDepthNoHit;
+    r.done = true;
+    return r;
+  }
+  r.t_m = t_begin;
+  r.starts_at_camera = t_begin == 0.0f;
+  r.inv_lipschitz = p.per_ray_lipschitz ? inv_l1_lipschitz(r.dir) : p.trace.inv_lipschitz;
+  return r;
+}
 
-  float t_begin = 0.0f, t_end = 0.0f;
-  if (!clip_ray_to_box(origin_world, dir_world, box_lo_m, box_hi_m, t_max, &t_begin, &t_end)) {
+// Up to `steps` more march steps of r (each is one sample or one bound stride; a hit's probes
+// and bisections are taken in the step that finds it), of a trace allowed p.trace.max_steps.
+template <class Field>
+AB_HD_INLINE void depth_ray_advance(DepthRay& r, const Field& field, const DepthRenderParams& p,
+                                    int32_t steps) {
+  const int32_t taken = r.samples + r.bound_samples;  // march steps so far: no probes yet
+  const int32_t left = p.trace.max_steps - taken;
+  SphereTraceParams tp = p.trace;
+  tp.inv_lipschitz = r.inv_lipschitz;
+  tp.max_steps = steps < left ? steps : left;
+  const TraceResult tr = sphere_trace(field, r.origin_m, r.dir, r.t_m, r.t_end_m, tp);
+  r.samples += tr.samples;
+  r.bound_samples += tr.bound_samples;
+  r.t_m = tr.t_m;
+  if (tr.status == TraceStatus::kMaxSteps && tp.max_steps < left) return;  // goes on from t_m
+  r.done = true;
+  // a resumed trace's first sample inside is a hit there, as it is in one run straight through
+  r.status = tr.status == TraceStatus::kStartInside && taken > 0 ? TraceStatus::kHit : tr.status;
+}
+
+// The pixel of a finished ray: the reading with the sensor model applied.
+AB_HD_INLINE DepthPixel depth_ray_pixel(const DepthRay& r, const DepthRenderParams& p, int64_t env,
+                                        int32_t cam, int32_t u, int32_t v) {
+  DepthPixel out;
+  if (r.early != kDepthValid) {
+    out.status = r.early;
+    return out;
+  }
+  out.samples = uint16_t(r.samples < 65535 ? r.samples : 65535);
+  out.bound_samples = uint16_t(r.bound_samples < 65535 ? r.bound_samples : 65535);
+  if (r.status == TraceStatus::kMiss) {
     out.status = kDepthNoHit;
     return out;
   }
-  SphereTraceParams trace = p.trace;
-  if (p.per_ray_lipschitz) trace.inv_lipschitz = inv_l1_lipschitz(dir_world);
-  const TraceResult hit = sphere_trace(field, origin_world, dir_world, t_begin, t_end, trace);
-  out.samples = uint16_t(hit.samples < 65535 ? hit.samples : 65535);
-  out.bound_samples = uint16_t(hit.bound_samples < 65535 ? hit.bound_samples : 65535);
-  if (hit.status == TraceStatus::kMiss) {
-    out.status = kDepthNoHit;
-    return out;
-  }
-  if (hit.status == TraceStatus::kMaxSteps) {
+  if (r.status == TraceStatus::kMaxSteps) {
     out.status = kDepthMaxSteps;
     return out;
   }
-  if (hit.status == TraceStatus::kStartInside && t_begin == 0.0f) {
+  if (r.status == TraceStatus::kStartInside && r.starts_at_camera) {
     out.status = kDepthCameraInside;
     return out;
   }
   // a hit, or a ray from outside the grid entering where the field is <= 0: a hit at the face
-  const float true_value = along_axis ? hit.t_m * axis_cos : hit.t_m;
+  const DepthCameraModel& c = p.camera[cam];
+  const float true_value = p.measure == DepthMeasure::kAlongAxis ? r.t_m * r.axis_cos : r.t_m;
 
   float value = true_value, dropout_u = 1.0f;
   if (p.noise.random()) {
@@ -168,6 +217,16 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
   out.value_m = value;
   out.status = kDepthValid;
   return out;
+}
+
+template <class Field>
+AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Vec3 box_hi_m,
+                                           const RigidTransform& T_world_body,
+                                           const DepthRenderParams& p, int64_t env, int32_t cam,
+                                           int32_t u, int32_t v) {
+  DepthRay r = depth_ray_begin(box_lo_m, box_hi_m, T_world_body, p, cam, u, v);
+  if (!r.done) depth_ray_advance(r, field, p, p.trace.max_steps);
+  return depth_ray_pixel(r, p, env, cam, u, v);
 }
 
 // One pixel through the field its params name: the bounded march on params.bound's codes where

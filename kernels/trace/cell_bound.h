@@ -176,4 +176,9 @@ struct EsdfBoundedField {
   }
 };
 
+template <class Load, class ByteLoad>
+AB_HD_INLINE CellMemo* memo_state(EsdfBoundedField<Load, ByteLoad>& f) {
+  return &f.exact.memo;
+}
+
 }  // namespace aerobatch

@@ -149,6 +149,17 @@ struct CellMemoOf {
 template <class Load = PlainLoad>
 using EsdfCellMemoField = CellMemoOf<EsdfEnvField<Load>>;
 
+// A field's memo state, for a caller that carries it from one trace (or round of one) to the
+// next: null for a field without a memo.
+template <class Field>
+AB_HD_INLINE CellMemo* memo_state(Field&) {
+  return nullptr;
+}
+template <class Field>
+AB_HD_INLINE CellMemo* memo_state(CellMemoOf<Field>& f) {
+  return &f.memo;
+}
+
 template <class Load = PlainLoad>
 AB_HD_INLINE EsdfEnvField<Load> esdf_env_field(const EsdfBatchView& v, int64_t env) {
   EsdfEnvField<Load> f;
