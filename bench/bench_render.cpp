@@ -73,7 +73,10 @@ struct Frames {
               const CellBoundBatchView& bound = {}, const CornerQuadBatchView& quads = {}) {
     DepthOutputs out;
     out.depth_m = depth.data();
-    if (with_stats) {
+    if (with_stats) {  // a render that is checked: poisoned first, so a pixel left out shows
+      depth.fill_bytes(0xFF);
+      status.fill_bytes(0xFF);
+      samples.fill_bytes(0xFF);
       out.status = status.data();
       out.samples = samples.data();
       out.bound_samples = bound_samples.data();
@@ -456,6 +459,19 @@ int main(int argc, char** argv) {
       };
       f.render(c, DepthKernel::kChunked, true);
       check_same_as_tiled("chunked_equals_tiled", "chunked == tiled");
+      // lanes that refill (DepthKernel::kLanes), rounds of 1, 2 (the default) and 4 steps
+      for (const int32_t steps : {1, 2, 4}) {
+        DepthRenderConfig lc = c;
+        lc.lane_steps = steps;
+        const Stats st =
+            time_reps(Backend::kCuda, reps, [&] { f.render(lc, DepthKernel::kLanes, false); });
+        row(wl.name + " gpu lanes, " + std::to_string(steps) + " steps a round " +
+                std::to_string(wl.gpu_envs) + "x" + size,
+            st, double(f.rays), double(wl.gpu_envs), rs);
+        f.render(lc, DepthKernel::kLanes, true);
+        const std::string key = "lanes_" + std::to_string(steps) + "_equals_tiled";
+        check_same_as_tiled(key.c_str(), "lanes == tiled");
+      }
       // the exact march without its one-cell memo (DepthRenderConfig::cell_memo): same bits
       {
         DepthRenderConfig plain = c;
@@ -492,6 +508,14 @@ int main(int argc, char** argv) {
                               memo ? "tiled on corner quads == tiled"
                                    : "tiled on corner quads without the memo == tiled");
         }
+        // both: lanes that refill on corner quads, with the memo
+        const Stats st = time_reps(Backend::kCuda, reps, [&] {
+          f.render(c, DepthKernel::kLanes, false, {}, quads.view());
+        });
+        row(wl.name + " gpu lanes, corner quads " + std::to_string(wl.gpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.gpu_envs), rs);
+        f.render(c, DepthKernel::kLanes, true, {}, quads.view());
+        check_same_as_tiled("lanes_quads_equals_tiled", "lanes on corner quads == tiled");
       }
 #if AEROBATCH_WITH_CUDA
       // the fast mode: the atlas built once (timed on the host clock), then renders
