@@ -28,6 +28,7 @@
 #include "bench/bench_timing.h"
 #include "bench/edge_footprint.h"
 #include "bench/field_gather.h"
+#include "bench/lane_lockstep.h"
 #include "envs/cell_bound.h"
 #include "envs/corner_quads.h"
 #include "envs/families/params.h"
@@ -74,11 +75,7 @@ struct EdgeBench {
   // the mean over warps of 32 consecutive edges of the warp's longest trace: what a warp pays
   // for in lockstep, against samples_per_edge
   double warp_max_samples = 0.0;
-  struct LaneLockstep {
-    int32_t steps_a_round;
-    double lockstep_samples, rounds;  // per 32 edges
-  };
-  std::vector<LaneLockstep> lane_lockstep;
+  std::vector<bench::LaneLockstep> lane_lockstep;  // per 32 edges, in samples
   // the ceiling (bench/field_gather.h): each edge's own sample count, then the mean count on
   // every edge (no lane waits for a longer edge)
   bench::Stats gather_own_counts, gather_mean_count;
@@ -139,31 +136,8 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   // a warp whose lanes take the next edge as soon as theirs ends, advancing `k` steps a round
   // (planners/edge_check_lanes.cu), simulated over the edges in index order: lockstep samples per
   // 32 edges (each round costs the most steps any lane takes in it) and rounds per 32 edges
-  for (int32_t k : {1, 2, 4, 8}) {
-    std::vector<int32_t> lane(32, 0);
-    int64_t next = 0, rounds = 0;
-    double cost = 0.0;
-    const auto refill = [&](int32_t& r) {
-      r = next < n ? std::max(1, int32_t(out.results.samples[size_t(next)])) : 0;
-      if (next < n) ++next;
-    };
-    for (int32_t& r : lane) refill(r);
-    for (bool busy = true; busy;) {
-      int32_t m = 0;
-      busy = false;
-      for (int32_t& r : lane) {
-        if (r == 0) continue;
-        const int32_t step = std::min(r, k);
-        m = std::max(m, step);
-        r -= step;
-        if (r == 0) refill(r);
-      }
-      for (int32_t r : lane) busy = busy || r > 0;
-      cost += m;
-      ++rounds;
-    }
-    out.lane_lockstep.push_back({k, 32.0 * cost / double(n), 32.0 * double(rounds) / double(n)});
-  }
+  for (int32_t k : {1, 2, 4, 8})
+    out.lane_lockstep.push_back(bench::simulate_refilling_lanes(out.results.samples, k));
   out.free_fraction = f / double(n);
   // another form of the exact checker: its time, and whether its results are the default's bit
   // for bit (the outputs poisoned first)
@@ -407,7 +381,7 @@ int main(int argc, char** argv) {
       std::printf(
           "    lanes refilled as their edges end, %d steps a round: %.2f lockstep samples and %.1f "
           "rounds per 32 edges, %.2fx the mean\n",
-          t.steps_a_round, t.lockstep_samples, t.rounds, t.lockstep_samples / r.samples_per_edge);
+          t.steps_a_round, t.lockstep_steps, t.rounds, t.lockstep_steps / r.samples_per_edge);
     if (r.thread_per_edge.median_ms > 0) {
       std::printf(
           "  a thread per edge (lanes not refilled): %.3f ms (%.4g edges/s), results the "

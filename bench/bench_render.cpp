@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "bench/bench_timing.h"
+#include "bench/lane_lockstep.h"
 #include "bench/render_footprint.h"
 #include "bench/render_warp_requests.h"
 #include "envs/cell_bound.h"
@@ -115,6 +116,7 @@ RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_
 // march steps (samples + bound strides) any ray of the tile takes, against the mean ray's.
 struct Lockstep {
   double tile_max = 0, mean = 0;
+  std::vector<bench::LaneLockstep> lanes;  // DepthKernel::kLanes' schedule, per 32 rays
 };
 Lockstep tile_lockstep(const std::vector<uint16_t>& samples,
                        const std::vector<uint16_t>& bound_samples, int w, int h) {
@@ -138,6 +140,18 @@ Lockstep tile_lockstep(const std::vector<uint16_t>& samples,
   for (size_t i = 0; i < samples.size(); ++i) sum += steps(i);
   l.tile_max = tiles > 0 ? sum_max / double(tiles) : 0.0;
   l.mean = samples.empty() ? 0.0 : sum / double(samples.size());
+  // the rays in the lanes kernel's order: tile by tile, a tile's in its lanes' order. A hit's
+  // probes and bisections count as march steps here, though the kernel takes them in the round
+  // that finds the hit: the simulated lanes are a little too good
+  std::vector<int32_t> order;
+  order.reserve(samples.size());
+  for (int64_t img = 0; img < images; ++img)
+    for (int ty = 0; ty < h; ty += 4)
+      for (int tx = 0; tx < w; tx += 8)
+        for (int y = ty; y < std::min(h, ty + 4); ++y)
+          for (int x = tx; x < std::min(w, tx + 8); ++x)
+            order.push_back(steps(size_t(img * px + int64_t(y) * w + x)));
+  for (int32_t k : {1, 2, 4}) l.lanes.push_back(bench::simulate_refilling_lanes(order, k));
   return l;
 }
 
@@ -587,6 +601,15 @@ int main(int argc, char** argv) {
             "mean %.1f\n",
             wl.name.c_str(), l.tile_max, l.tile_max / l.mean, l.mean);
         out[wl.name]["exact_tile_lockstep"] = {{"tile_max_steps", l.tile_max}, {"mean", l.mean}};
+        for (const bench::LaneLockstep& t : l.lanes) {
+          std::printf(
+              "%s exact lockstep, lanes refilled, %d steps a round: %.1f steps and %.1f rounds "
+              "per 32 rays, %.2fx the mean\n",
+              wl.name.c_str(), t.steps_a_round, t.lockstep_steps, t.rounds,
+              t.lockstep_steps / l.mean);
+          out[wl.name]["exact_lanes_lockstep_" + std::to_string(t.steps_a_round)] = {
+              {"steps", t.lockstep_steps}, {"rounds", t.rounds}};
+        }
       }
       {
         DepthRenderConfig plain = c;
