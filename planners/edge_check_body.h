@@ -29,33 +29,36 @@ struct EdgeBodyOf {
 
   AB_HD_INLINE EdgeTrace begin(int64_t i) const { return edge_trace_begin(edges.a[i], edges.b[i]); }
   // up to `steps` more steps of edge i's trace, through the field its params name; `memo` is the
-  // cell memo's state (with cell_memo), carried from round to round and edge to edge by a lane
-  // that pauses its traces (any state of this batch's fields gives the same results)
+  // state of that field's one-cell memo (where it has one), carried from round to round and
+  // edge to edge by a lane that pauses its traces (any state of this batch's fields gives the
+  // same results)
   AB_HD_INLINE void advance(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
     const int32_t env = edges.env[i];
     const EsdfEnvField<Load> field = esdf_env_field<Load>(worlds, env);
+    using Quads = EsdfCornerQuadField<PlainQuadLoad, Load>;
     if (bound.code) {
-      edge_trace_advance(
+      advance_on(
           e, EsdfBoundedField<Load, ByteLoad>(field, bound.env(env, worlds.shape), bound.quantum_m),
-          clearance_m, max_steps, bound_switch_m, steps);
+          bound_switch_m, steps, memo);
     } else if (quads.quads) {
-      using Quads = EsdfCornerQuadField<PlainQuadLoad, Load>;
       const Quads q = esdf_corner_quad_field<PlainQuadLoad>(field, quads, env);
       if (cell_memo)
-        advance_memo(e, CellMemoOf<Quads>(q, memo), steps, memo);
+        advance_on(e, CellMemoOf<Quads>(q), 0.0f, steps, memo);
       else
-        edge_trace_advance(e, q, clearance_m, max_steps, 0.0f, steps);
+        advance_on(e, q, 0.0f, steps, memo);
     } else if (cell_memo) {
-      advance_memo(e, EsdfCellMemoField<Load>(field, memo), steps, memo);
+      advance_on(e, EsdfCellMemoField<Load>(field), 0.0f, steps, memo);
     } else {
-      edge_trace_advance(e, field, clearance_m, max_steps, 0.0f, steps);
+      advance_on(e, field, 0.0f, steps, memo);
     }
   }
-  template <class MemoField>
-  AB_HD_INLINE void advance_memo(EdgeTrace& e, const MemoField& f, int32_t steps,
-                                 CellMemo& memo) const {
-    edge_trace_advance(e, f, clearance_m, max_steps, 0.0f, steps);
-    memo = f.memo;
+  template <class Field>
+  AB_HD_INLINE void advance_on(EdgeTrace& e, Field f, float switch_m, int32_t steps,
+                               CellMemo& memo) const {
+    CellMemo* m = memo_state(f);
+    if (m) *m = memo;
+    edge_trace_advance(e, f, clearance_m, max_steps, switch_m, steps);
+    if (m) memo = *m;
   }
   AB_HD_INLINE void store(int64_t i, const EdgeCheckResult& r) const {
     out.free[i] = r.free ? 1 : 0;
