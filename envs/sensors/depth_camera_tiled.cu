@@ -119,8 +119,7 @@ __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_lanes_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
                        TileGrid g, unsigned long long* next, int32_t steps) {
-  render_lanes(field_of, box_lo_m, box_hi_m, poses, params, out, g.tiles_x, g.tiles_per_image,
-               g.n_tiles, next, steps);
+  render_lanes(field_of, box_lo_m, box_hi_m, poses, params, out, g, next, steps);
 }
 
 template <class FieldOf>

@@ -72,6 +72,24 @@ __device__ __forceinline__ void render_chunks(const FieldOf& field_of, const Vec
   }
 }
 
+// Tiles and chunks of one launch.
+struct TileGrid {
+  int32_t tiles_x = 0, tiles_per_image = 0, chunks_per_image = 0;
+  int64_t images = 0, n_tiles = 0, n_chunks = 0;
+};
+
+inline TileGrid tile_grid(const DepthRenderParams& params, int64_t n_envs) {
+  TileGrid g;
+  g.tiles_x = (params.width + kTileW - 1) / kTileW;
+  const int32_t tiles_y = (params.height + kTileH - 1) / kTileH;
+  g.tiles_per_image = g.tiles_x * tiles_y;
+  g.chunks_per_image = (g.tiles_per_image + kChunkTiles - 1) / kChunkTiles;
+  g.images = n_envs * params.cameras;
+  g.n_tiles = g.images * g.tiles_per_image;
+  g.n_chunks = g.images * g.chunks_per_image;
+  return g;
+}
+
 // Lanes that refill. A tile's rays take different numbers of march steps (on the W1 forest
 // images its longest ray 1.76x the mean, bench/RESULTS.md) and a warp of one tile waits for the
 // longest. Here each lane holds one ray (DepthRay), advances it `steps` march steps a round, and
@@ -84,12 +102,11 @@ template <class FieldOf>
 __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3& box_lo_m,
                                              const Vec3& box_hi_m, const float* __restrict__ poses,
                                              const DepthRenderParams& params,
-                                             const DepthOutputs& out, int32_t tiles_x,
-                                             int32_t tiles_per_image, int64_t n_tiles,
+                                             const DepthOutputs& out, const TileGrid& g,
                                              unsigned long long* next, int32_t steps) {
   constexpr unsigned kAll = 0xFFFFFFFFu;
   const unsigned lane = threadIdx.x;
-  const int64_t n = n_tiles * 32;
+  const int64_t n = g.n_tiles * 32;
   int64_t i = -1;  // the lane's ray; -1: wants one; >= n: none left
   int64_t image = 0, env = 0;
   int32_t cam = 0, u = 0, v = 0;
@@ -107,9 +124,9 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
         i = int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
         if (i < n) {
           const int64_t tile = i >> 5;
-          image = tile / tiles_per_image;
-          const int32_t t = int32_t(tile - image * tiles_per_image);
-          const int32_t ty = t / tiles_x, tx = t - ty * tiles_x;
+          image = tile / g.tiles_per_image;
+          const int32_t t = int32_t(tile - image * g.tiles_per_image);
+          const int32_t ty = t / g.tiles_x, tx = t - ty * g.tiles_x;
           const int l = int(i & 31);
           u = tx * kTileW + l % kTileW;
           v = ty * kTileH + l / kTileW;
@@ -141,24 +158,6 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
       i = -1;
     }
   }
-}
-
-// Tiles and chunks of one launch.
-struct TileGrid {
-  int32_t tiles_x = 0, tiles_per_image = 0, chunks_per_image = 0;
-  int64_t images = 0, n_tiles = 0, n_chunks = 0;
-};
-
-inline TileGrid tile_grid(const DepthRenderParams& params, int64_t n_envs) {
-  TileGrid g;
-  g.tiles_x = (params.width + kTileW - 1) / kTileW;
-  const int32_t tiles_y = (params.height + kTileH - 1) / kTileH;
-  g.tiles_per_image = g.tiles_x * tiles_y;
-  g.chunks_per_image = (g.tiles_per_image + kChunkTiles - 1) / kChunkTiles;
-  g.images = n_envs * params.cameras;
-  g.n_tiles = g.images * g.tiles_per_image;
-  g.n_chunks = g.images * g.chunks_per_image;
-  return g;
 }
 
 }  // namespace aerobatch::depth_tiles
