@@ -405,6 +405,22 @@ int main(int argc, char** argv) {
       }
     out["warp_requests"][name]["samples_per_ray"] = w.samples_per_ray;
     out["warp_requests"][name]["lockstep_samples_per_ray"] = w.lockstep_samples_per_ray;
+    std::printf("%s warp requests, lanes that refill (%d samples a round): %.1f in lockstep\n",
+                name.c_str(), bench::RenderWarpRequests::kLaneSteps,
+                w.lanes_lockstep_samples_per_ray);
+    for (int l = 0; l < bench::kCornerLayouts; ++l)
+      for (int m = 0; m < 2; ++m) {
+        const bench::WarpRequests& r = w.lanes[l][m];
+        const double ms_ghz = r.lines_per_ray * gpu_rays / (double(sms) * 1e6);
+        std::printf(
+            "  lanes, %-29s %-9s %6.1f requests %6.1f lines %6.1f sectors a ray; "
+            "%.2f ms at 1 GHz on %d SMs\n",
+            bench::corner_layout_name(l), m ? "memo" : "no memo", r.requests_per_ray,
+            r.lines_per_ray, r.sectors_per_ray, ms_ghz, sms);
+        out["warp_requests"][name]["lanes_" + std::to_string(l) + (m ? "_memo" : "_plain")] = {
+            {"lines_per_ray", r.lines_per_ray}, {"ms_at_1ghz", ms_ghz}};
+      }
+    out["warp_requests"][name]["lanes_lockstep_samples_per_ray"] = w.lanes_lockstep_samples_per_ray;
   };
 
   const auto footprint = [&](const std::string& name, const Frames& f, const DepthRenderConfig& c,

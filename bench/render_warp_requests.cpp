@@ -48,6 +48,57 @@ uint64_t request_bytes(int layout, const Sample& s, int slot) {
   }
 }
 
+// Every request of a sample step of the warp: for each layout, memo or not, and load slot, the
+// lanes whose ray has a sample `at[lane]` (ray_of[lane] < rays.size()).
+void count_step(const std::vector<std::vector<Sample>>& rays, const std::vector<size_t>& ray_of,
+                const std::vector<size_t>& at, std::vector<uint64_t>& bytes,
+                std::array<std::array<Counts, 2>, kCornerLayouts>& counts) {
+  for (int layout = 0; layout < kCornerLayouts; ++layout)
+    for (int memo = 0; memo < 2; ++memo)
+      for (int slot = 0; slot < requests_of(layout); ++slot) {
+        for (size_t lane = 0; lane < ray_of.size(); ++lane) {
+          if (ray_of[lane] >= rays.size()) continue;
+          const std::vector<Sample>& l = rays[ray_of[lane]];
+          const size_t i = at[lane];
+          if (i >= l.size()) continue;                            // this lane's ray has ended
+          if (memo && i > 0 && l[i][0] == l[i - 1][0]) continue;  // the memo's cell
+          bytes.push_back(request_bytes(layout, l[i], slot));
+        }
+        count_request(bytes, counts[size_t(layout)][size_t(memo)]);
+      }
+}
+
+// The lanes schedule over one image's rays (in the kernel's order): 32 lanes, rounds of `k`
+// samples, a lane that ends its ray taking the next at the round's end. Returns the lockstep
+// samples (each round costs its longest lane's).
+int64_t count_lanes(const std::vector<std::vector<Sample>>& rays, int k,
+                    std::array<std::array<Counts, 2>, kCornerLayouts>& counts) {
+  std::vector<size_t> ray_of(32), at(32, 0), step_at(32);
+  std::vector<uint64_t> bytes;
+  size_t next = 0;
+  for (size_t& r : ray_of) r = next++;
+  int64_t lockstep = 0;
+  for (;;) {
+    bool busy = false;
+    for (size_t r : ray_of) busy = busy || r < rays.size();
+    if (!busy) return lockstep;
+    size_t longest = 0;
+    for (size_t lane = 0; lane < 32; ++lane)
+      if (ray_of[lane] < rays.size())
+        longest = std::max(longest, std::min(size_t(k), rays[ray_of[lane]].size() - at[lane]));
+    for (size_t j = 0; j < longest; ++j) {
+      for (size_t lane = 0; lane < 32; ++lane) step_at[lane] = at[lane] + j;
+      count_step(rays, ray_of, step_at, bytes, counts);
+    }
+    lockstep += int64_t(std::max<size_t>(longest, 1));
+    for (size_t lane = 0; lane < 32; ++lane) {
+      if (ray_of[lane] >= rays.size()) continue;
+      at[lane] += size_t(k);
+      if (at[lane] >= rays[ray_of[lane]].size()) ray_of[lane] = next++, at[lane] = 0;
+    }
+  }
+}
+
 }  // namespace
 
 const char* corner_layout_name(int layout) {
@@ -70,8 +121,8 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
   const int32_t tiles_x = (params.width + depth_tiles::kTileW - 1) / depth_tiles::kTileW;
   const int32_t tiles_y = (params.height + depth_tiles::kTileH - 1) / depth_tiles::kTileH;
   const size_t n = static_cast<size_t>(images);
-  std::vector<std::array<std::array<Counts, 2>, kCornerLayouts>> per_image(n);
-  std::vector<int64_t> samples(n, 0), lockstep(n, 0);
+  std::vector<std::array<std::array<Counts, 2>, kCornerLayouts>> per_image(n), per_image_lanes(n);
+  std::vector<int64_t> samples(n, 0), lockstep(n, 0), lanes_lockstep(n, 0);
 #pragma omp parallel for schedule(dynamic)
   for (int64_t image = 0; image < images; ++image) {
     const int64_t env = image / params.cameras;
@@ -86,6 +137,7 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
     const EsdfEnvField<RecordingLoad> exact = esdf_env_field<RecordingLoad>(field, env);
     auto& counts = per_image[size_t(image)];
     std::vector<std::vector<Sample>> lanes(32);
+    std::vector<std::vector<Sample>> image_rays;  // every ray of the image, in the kernel's order
     std::vector<uint64_t> bytes;
     for (int32_t t = 0; t < tiles_x * tiles_y; ++t) {
       const int32_t ty = t / tiles_x, tx = t - ty * tiles_x;
@@ -94,7 +146,7 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
         lanes[size_t(lane)].clear();
         const int32_t u = tx * depth_tiles::kTileW + lane % depth_tiles::kTileW;
         const int32_t v = ty * depth_tiles::kTileH + lane / depth_tiles::kTileW;
-        if (u >= params.width || v >= params.height) continue;
+        if (u >= params.width || v >= params.height) continue;  // (no ray: the lanes skip it)
         render_depth_pixel_on<RecordingLoad, RecordingByteLoad>(exact, field.shape, lo, hi, T,
                                                                 params, env, cam, u, v);
         for (size_t i = 0; i + 8 <= r.addresses.size(); i += 8) {
@@ -106,45 +158,51 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
         r.addresses.clear();
         samples[size_t(image)] += int64_t(lanes[size_t(lane)].size());
         longest = std::max(longest, lanes[size_t(lane)].size());
+        image_rays.push_back(lanes[size_t(lane)]);
       }
       lockstep[size_t(image)] += int64_t(longest);
-      for (size_t i = 0; i < longest; ++i)
-        for (int layout = 0; layout < kCornerLayouts; ++layout)
-          for (int memo = 0; memo < 2; ++memo)
-            for (int slot = 0; slot < requests_of(layout); ++slot) {
-              for (const std::vector<Sample>& l : lanes) {
-                if (i >= l.size()) continue;                            // this lane's ray has ended
-                if (memo && i > 0 && l[i][0] == l[i - 1][0]) continue;  // the memo's cell
-                bytes.push_back(request_bytes(layout, l[i], slot));
-              }
-              count_request(bytes, counts[size_t(layout)][size_t(memo)]);
-            }
+      std::vector<size_t> ray_of(32), at(32);
+      for (size_t lane = 0; lane < 32; ++lane) ray_of[lane] = lane;
+      for (size_t i = 0; i < longest; ++i) {
+        std::fill(at.begin(), at.end(), i);
+        count_step(lanes, ray_of, at, bytes, counts);
+      }
     }
     active_recorder = nullptr;
+    lanes_lockstep[size_t(image)] =
+        count_lanes(image_rays, RenderWarpRequests::kLaneSteps, per_image_lanes[size_t(image)]);
   }
   RenderWarpRequests w;
   w.images = images;
   w.rays = images * params.width * params.height;
   if (w.rays == 0) return w;
-  double s = 0, ls = 0;
-  std::array<std::array<Counts, 2>, kCornerLayouts> sum{};
-  for (size_t i = 0; i < n; ++i) {  // in image order: the same sums every run
-    s += double(samples[i]), ls += double(lockstep[i]);
-    for (int l = 0; l < kCornerLayouts; ++l)
-      for (int m = 0; m < 2; ++m) {
-        sum[size_t(l)][size_t(m)].requests += per_image[i][size_t(l)][size_t(m)].requests;
-        sum[size_t(l)][size_t(m)].lines += per_image[i][size_t(l)][size_t(m)].lines;
-        sum[size_t(l)][size_t(m)].sectors += per_image[i][size_t(l)][size_t(m)].sectors;
+  double s = 0, ls = 0, lls = 0;
+  std::array<std::array<Counts, 2>, kCornerLayouts> sum{}, sum_lanes{};
+  const auto add = [](std::array<std::array<Counts, 2>, kCornerLayouts>& to,
+                      const std::array<std::array<Counts, 2>, kCornerLayouts>& from) {
+    for (size_t l = 0; l < size_t(kCornerLayouts); ++l)
+      for (size_t m = 0; m < 2; ++m) {
+        to[l][m].requests += from[l][m].requests;
+        to[l][m].lines += from[l][m].lines;
+        to[l][m].sectors += from[l][m].sectors;
       }
+  };
+  for (size_t i = 0; i < n; ++i) {  // in image order: the same sums every run
+    s += double(samples[i]), ls += double(lockstep[i]), lls += double(lanes_lockstep[i]);
+    add(sum, per_image[i]);
+    add(sum_lanes, per_image_lanes[i]);
   }
   const double rays = double(w.rays);
   w.samples_per_ray = s / rays;
   w.lockstep_samples_per_ray = 32.0 * ls / rays;
+  w.lanes_lockstep_samples_per_ray = 32.0 * lls / rays;
   for (int l = 0; l < kCornerLayouts; ++l)
     for (int m = 0; m < 2; ++m) {
       const Counts& c = sum[size_t(l)][size_t(m)];
       w.layout[l][m] = {double(c.requests) / rays, double(c.lines) / rays,
                         double(c.sectors) / rays};
+      const Counts& d = sum_lanes[size_t(l)][size_t(m)];
+      w.lanes[l][m] = {double(d.requests) / rays, double(d.lines) / rays, double(d.sectors) / rays};
     }
   return w;
 }

@@ -14,7 +14,10 @@
 //   kCornerQuads 16 bytes a voxel, its value and those of its +y, +z and +y+z neighbours: two
 //                16-byte loads a sample (the voxel and its +x neighbour), 4x the field's memory;
 //   kCellRecords 32 bytes a cell, its eight corners: two 16-byte loads of one sector, 8x.
-// The numbers are the layouts' requests, not a kernel's: only the first exists.
+// The numbers are the layouts' requests, not a kernel's: only the first exists. The lanes
+// schedule keeps a warp on one image's rays (the kernel's chunks of consecutive tiles; at a
+// chunk's end it goes on elsewhere, which the model does not follow), and a hit's probes and
+// bisections count as samples of their own rounds.
 #pragma once
 
 #include <cstdint>
@@ -42,6 +45,11 @@ struct RenderWarpRequests {
   double samples_per_ray = 0;
   double lockstep_samples_per_ray = 0;     // samples a warp steps through (its longest ray's), / 32
   WarpRequests layout[kCornerLayouts][2];  // [layout][0: no memo, 1: one-cell memo]
+  // the same for the lanes kernel's schedule (DepthKernel::kLanes): a warp whose lanes take an
+  // image's rays in order, each the next as soon as its own ends, rounds of kLaneSteps samples
+  static constexpr int kLaneSteps = 2;
+  double lanes_lockstep_samples_per_ray = 0;
+  WarpRequests lanes[kCornerLayouts][2];
 };
 
 // The exact march of `config` (its memo and bound settings ignored) over the first `envs` envs,

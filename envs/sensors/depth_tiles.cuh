@@ -93,11 +93,17 @@ inline TileGrid tile_grid(const DepthRenderParams& params, int64_t n_envs) {
 // Lanes that refill. A tile's rays take different numbers of march steps (on the W1 forest
 // images its longest ray 1.76x the mean, bench/RESULTS.md) and a warp of one tile waits for the
 // longest. Here each lane holds one ray (DepthRay), advances it `steps` march steps a round, and
-// takes the next ray from the counter `next` as soon as its own ends: a warp pays about the mean
-// plus a round's overhead. Rays are numbered tile by tile (32 a tile, in the tiled kernel's lane
-// order, tiles of an image in order, images in order), so a warp starts on a tile and refills
-// from the tiles the counter has reached. The field's one-cell memo state (memo_state) stays with
-// the lane from round to round and ray to ray. Every pixel is render_depth_pixel's, bit for bit.
+// takes the next ray as soon as its own ends: a warp pays about the mean plus a round's overhead.
+// Rays are numbered tile by tile (32 a tile, in the tiled kernel's lane order, tiles of an image
+// in order, images in order). A warp takes them from a chunk of kLaneChunkTiles consecutive tiles
+// of its own, and the next chunk from the global counter `next` when that one runs out: so a
+// warp's lanes hold neighbouring rays, whose loads share cache lines as a tile's do. (Taking
+// every ray from the global counter would give a warp's lanes rays of a dozen images at once,
+// each load a line of its own: about 3x the tiled kernel's lines a ray.) The field's one-cell
+// memo state (memo_state) stays with the lane from round to round and ray to ray. Every pixel is
+// render_depth_pixel's, bit for bit.
+constexpr int64_t kLaneChunkTiles = 4;
+
 template <class FieldOf>
 __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3& box_lo_m,
                                              const Vec3& box_hi_m, const float* __restrict__ poses,
@@ -107,7 +113,8 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
   constexpr unsigned kAll = 0xFFFFFFFFu;
   const unsigned lane = threadIdx.x;
   const int64_t n = g.n_tiles * 32;
-  int64_t i = -1;  // the lane's ray; -1: wants one; >= n: none left
+  int64_t i = -1;            // the lane's ray; -1: wants one; n: none left
+  int64_t pos = 0, end = 0;  // the warp's chunk: its rays not yet taken (the same on every lane)
   int64_t image = 0, env = 0;
   int32_t cam = 0, u = 0, v = 0;
   bool in_image = false;
@@ -115,13 +122,24 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
   CellMemo memo;
   for (;;) {
     const unsigned want = __ballot_sync(kAll, i < 0);
-    if (want) {  // one atomic per warp for all its lanes that want a ray
-      const int leader = __ffs(int(want)) - 1;
-      unsigned long long base = 0;
-      if (int(lane) == leader) base = atomicAdd(next, (unsigned long long)__popc(int(want)));
-      base = __shfl_sync(kAll, base, leader);
+    if (want) {
+      // the lanes that want a ray take the next ones of the warp's chunk [pos, end), in lane
+      // order; where it has too few, the rest come from a new chunk (one atomic for the warp)
+      const int64_t wanted = __popc(int(want)), rank = __popc(int(want & ((1u << lane) - 1u)));
+      const int64_t left = end - pos;
+      int64_t take = pos + rank;
+      if (left < wanted) {
+        unsigned long long base = 0;
+        if (lane == 0) base = atomicAdd(next, (unsigned long long)(kLaneChunkTiles * 32));
+        const int64_t fresh = int64_t(__shfl_sync(kAll, base, 0));
+        if (rank >= left) take = fresh + (rank - left);
+        pos = fresh + (wanted - left);
+        end = fresh + kLaneChunkTiles * 32;
+      } else {
+        pos += wanted;
+      }
       if (i < 0) {
-        i = int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
+        i = take < n ? take : n;
         if (i < n) {
           const int64_t tile = i >> 5;
           image = tile / g.tiles_per_image;
