@@ -405,22 +405,29 @@ int main(int argc, char** argv) {
       }
     out["warp_requests"][name]["samples_per_ray"] = w.samples_per_ray;
     out["warp_requests"][name]["lockstep_samples_per_ray"] = w.lockstep_samples_per_ray;
-    std::printf("%s warp requests, lanes that refill (%d samples a round): %.1f in lockstep\n",
-                name.c_str(), bench::RenderWarpRequests::kLaneSteps,
-                w.lanes_lockstep_samples_per_ray);
-    for (int l = 0; l < bench::kCornerLayouts; ++l)
-      for (int m = 0; m < 2; ++m) {
-        const bench::WarpRequests& r = w.lanes[l][m];
-        const double ms_ghz = r.lines_per_ray * gpu_rays / (double(sms) * 1e6);
-        std::printf(
-            "  lanes, %-29s %-9s %6.1f requests %6.1f lines %6.1f sectors a ray; "
-            "%.2f ms at 1 GHz on %d SMs\n",
-            bench::corner_layout_name(l), m ? "memo" : "no memo", r.requests_per_ray,
-            r.lines_per_ray, r.sectors_per_ray, ms_ghz, sms);
-        out["warp_requests"][name]["lanes_" + std::to_string(l) + (m ? "_memo" : "_plain")] = {
-            {"lines_per_ray", r.lines_per_ray}, {"ms_at_1ghz", ms_ghz}};
-      }
-    out["warp_requests"][name]["lanes_lockstep_samples_per_ray"] = w.lanes_lockstep_samples_per_ray;
+    for (int form = 0; form < 2; ++form) {
+      const int at = bench::RenderWarpRequests::kRefillAt[form];
+      const std::string key = "lanes_refill_at_" + std::to_string(at);
+      std::printf(
+          "%s warp requests, lanes that refill (%d samples a round, once %d lanes wait): %.1f in "
+          "lockstep\n",
+          name.c_str(), bench::RenderWarpRequests::kLaneSteps, at,
+          w.lanes_lockstep_samples_per_ray[form]);
+      for (int l = 0; l < bench::kCornerLayouts; ++l)
+        for (int m = 0; m < 2; ++m) {
+          const bench::WarpRequests& r = w.lanes[form][l][m];
+          const double ms_ghz = r.lines_per_ray * gpu_rays / (double(sms) * 1e6);
+          std::printf(
+              "  lanes, %-29s %-9s %6.1f requests %6.1f lines %6.1f sectors a ray; "
+              "%.2f ms at 1 GHz on %d SMs\n",
+              bench::corner_layout_name(l), m ? "memo" : "no memo", r.requests_per_ray,
+              r.lines_per_ray, r.sectors_per_ray, ms_ghz, sms);
+          out["warp_requests"][name][key][std::to_string(l) + (m ? "_memo" : "_plain")] = {
+              {"lines_per_ray", r.lines_per_ray}, {"ms_at_1ghz", ms_ghz}};
+        }
+      out["warp_requests"][name][key]["lockstep_samples_per_ray"] =
+          w.lanes_lockstep_samples_per_ray[form];
+    }
   };
 
   const auto footprint = [&](const std::string& name, const Frames& f, const DepthRenderConfig& c,
@@ -489,17 +496,22 @@ int main(int argc, char** argv) {
       };
       f.render(c, DepthKernel::kChunked, true);
       check_same_as_tiled("chunked_equals_tiled", "chunked == tiled");
-      // lanes that refill (DepthKernel::kLanes), rounds of 1, 2 (the default) and 4 steps
-      for (const int32_t steps : {1, 2, 4}) {
+      // lanes that refill (DepthKernel::kLanes): rounds of 1, 2 (the default) and 4 steps
+      // refilled at once, and rounds of 2 refilled once 16 lanes wait
+      for (const auto& [steps, refill_at] :
+           std::vector<std::pair<int32_t, int32_t>>{{1, 1}, {2, 1}, {4, 1}, {2, 16}}) {
         DepthRenderConfig lc = c;
         lc.lane_steps = steps;
+        lc.lane_refill_at = refill_at;
         const Stats st =
             time_reps(Backend::kCuda, reps, [&] { f.render(lc, DepthKernel::kLanes, false); });
-        row(wl.name + " gpu lanes, " + std::to_string(steps) + " steps a round " +
-                std::to_string(wl.gpu_envs) + "x" + size,
-            st, double(f.rays), double(wl.gpu_envs), rs);
+        const std::string form =
+            std::to_string(steps) + " steps a round, refill at " + std::to_string(refill_at);
+        row(wl.name + " gpu lanes, " + form + " " + std::to_string(wl.gpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.gpu_envs), rs);
         f.render(lc, DepthKernel::kLanes, true);
-        const std::string key = "lanes_" + std::to_string(steps) + "_equals_tiled";
+        const std::string key =
+            "lanes_" + std::to_string(steps) + "_" + std::to_string(refill_at) + "_equals_tiled";
         check_same_as_tiled(key.c_str(), "lanes == tiled");
       }
       // the exact march without its one-cell memo (DepthRenderConfig::cell_memo): same bits

@@ -69,16 +69,23 @@ void count_step(const std::vector<std::vector<Sample>>& rays, const std::vector<
 }
 
 // The lanes schedule over one image's rays (in the kernel's order): 32 lanes, rounds of `k`
-// samples, a lane that ends its ray taking the next at the round's end. Returns the lockstep
-// samples (each round costs its longest lane's).
-int64_t count_lanes(const std::vector<std::vector<Sample>>& rays, int k,
+// samples; at a round's end, once `refill_at` lanes or more have ended their rays (or all that
+// still have one), each of those takes the next ray. Returns the lockstep samples (each round
+// costs its longest lane's).
+int64_t count_lanes(const std::vector<std::vector<Sample>>& rays, int k, int refill_at,
                     std::array<std::array<Counts, 2>, kCornerLayouts>& counts) {
+  const size_t kIdle = rays.size() + 1;  // a lane whose ray has ended, waiting for the next
   std::vector<size_t> ray_of(32), at(32, 0), step_at(32);
   std::vector<uint64_t> bytes;
   size_t next = 0;
-  for (size_t& r : ray_of) r = next++;
+  for (size_t& r : ray_of) r = next < rays.size() ? next++ : rays.size();
   int64_t lockstep = 0;
   for (;;) {
+    int idle = 0, working = 0;
+    for (size_t r : ray_of) idle += r == kIdle, working += r < rays.size();
+    if (idle > 0 && (idle >= refill_at || working == 0))
+      for (size_t lane = 0; lane < 32; ++lane)
+        if (ray_of[lane] == kIdle) ray_of[lane] = next < rays.size() ? next++ : rays.size();
     bool busy = false;
     for (size_t r : ray_of) busy = busy || r < rays.size();
     if (!busy) return lockstep;
@@ -94,7 +101,7 @@ int64_t count_lanes(const std::vector<std::vector<Sample>>& rays, int k,
     for (size_t lane = 0; lane < 32; ++lane) {
       if (ray_of[lane] >= rays.size()) continue;
       at[lane] += size_t(k);
-      if (at[lane] >= rays[ray_of[lane]].size()) ray_of[lane] = next++, at[lane] = 0;
+      if (at[lane] >= rays[ray_of[lane]].size()) ray_of[lane] = kIdle, at[lane] = 0;
     }
   }
 }
@@ -121,8 +128,11 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
   const int32_t tiles_x = (params.width + depth_tiles::kTileW - 1) / depth_tiles::kTileW;
   const int32_t tiles_y = (params.height + depth_tiles::kTileH - 1) / depth_tiles::kTileH;
   const size_t n = static_cast<size_t>(images);
-  std::vector<std::array<std::array<Counts, 2>, kCornerLayouts>> per_image(n), per_image_lanes(n);
-  std::vector<int64_t> samples(n, 0), lockstep(n, 0), lanes_lockstep(n, 0);
+  using LayoutCounts = std::array<std::array<Counts, 2>, kCornerLayouts>;
+  std::vector<LayoutCounts> per_image(n);
+  std::vector<std::array<LayoutCounts, 2>> per_image_lanes(n);  // per refill threshold
+  std::vector<int64_t> samples(n, 0), lockstep(n, 0);
+  std::vector<std::array<int64_t, 2>> lanes_lockstep(n, {0, 0});
 #pragma omp parallel for schedule(dynamic)
   for (int64_t image = 0; image < images; ++image) {
     const int64_t env = image / params.cameras;
@@ -169,15 +179,18 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
       }
     }
     active_recorder = nullptr;
-    lanes_lockstep[size_t(image)] =
-        count_lanes(image_rays, RenderWarpRequests::kLaneSteps, per_image_lanes[size_t(image)]);
+    for (size_t f = 0; f < 2; ++f)
+      lanes_lockstep[size_t(image)][f] =
+          count_lanes(image_rays, RenderWarpRequests::kLaneSteps, RenderWarpRequests::kRefillAt[f],
+                      per_image_lanes[size_t(image)][f]);
   }
   RenderWarpRequests w;
   w.images = images;
   w.rays = images * params.width * params.height;
   if (w.rays == 0) return w;
-  double s = 0, ls = 0, lls = 0;
-  std::array<std::array<Counts, 2>, kCornerLayouts> sum{}, sum_lanes{};
+  double s = 0, ls = 0, lls[2] = {0, 0};
+  LayoutCounts sum{};
+  std::array<LayoutCounts, 2> sum_lanes{};
   const auto add = [](std::array<std::array<Counts, 2>, kCornerLayouts>& to,
                       const std::array<std::array<Counts, 2>, kCornerLayouts>& from) {
     for (size_t l = 0; l < size_t(kCornerLayouts); ++l)
@@ -188,21 +201,27 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
       }
   };
   for (size_t i = 0; i < n; ++i) {  // in image order: the same sums every run
-    s += double(samples[i]), ls += double(lockstep[i]), lls += double(lanes_lockstep[i]);
+    s += double(samples[i]), ls += double(lockstep[i]);
     add(sum, per_image[i]);
-    add(sum_lanes, per_image_lanes[i]);
+    for (size_t f = 0; f < 2; ++f) {
+      lls[f] += double(lanes_lockstep[i][f]);
+      add(sum_lanes[f], per_image_lanes[i][f]);
+    }
   }
   const double rays = double(w.rays);
   w.samples_per_ray = s / rays;
   w.lockstep_samples_per_ray = 32.0 * ls / rays;
-  w.lanes_lockstep_samples_per_ray = 32.0 * lls / rays;
+  for (size_t f = 0; f < 2; ++f) w.lanes_lockstep_samples_per_ray[f] = 32.0 * lls[f] / rays;
   for (int l = 0; l < kCornerLayouts; ++l)
     for (int m = 0; m < 2; ++m) {
       const Counts& c = sum[size_t(l)][size_t(m)];
       w.layout[l][m] = {double(c.requests) / rays, double(c.lines) / rays,
                         double(c.sectors) / rays};
-      const Counts& d = sum_lanes[size_t(l)][size_t(m)];
-      w.lanes[l][m] = {double(d.requests) / rays, double(d.lines) / rays, double(d.sectors) / rays};
+      for (size_t f = 0; f < 2; ++f) {
+        const Counts& d = sum_lanes[f][size_t(l)][size_t(m)];
+        w.lanes[f][l][m] = {double(d.requests) / rays, double(d.lines) / rays,
+                            double(d.sectors) / rays};
+      }
     }
   return w;
 }

@@ -46,10 +46,12 @@ struct RenderWarpRequests {
   double lockstep_samples_per_ray = 0;     // samples a warp steps through (its longest ray's), / 32
   WarpRequests layout[kCornerLayouts][2];  // [layout][0: no memo, 1: one-cell memo]
   // the same for the lanes kernel's schedule (DepthKernel::kLanes): a warp whose lanes take an
-  // image's rays in order, each the next as soon as its own ends, rounds of kLaneSteps samples
+  // image's rays in order, rounds of kLaneSteps samples, lanes whose rays have ended taking the
+  // next ones once kRefillAt[f] of them wait (DepthRenderConfig::lane_refill_at)
   static constexpr int kLaneSteps = 2;
-  double lanes_lockstep_samples_per_ray = 0;
-  WarpRequests lanes[kCornerLayouts][2];
+  static constexpr int kRefillAt[2] = {1, 16};
+  double lanes_lockstep_samples_per_ray[2] = {0, 0};
+  WarpRequests lanes[2][kCornerLayouts][2];
 };
 
 // The exact march of `config` (its memo and bound settings ignored) over the first `envs` envs,

@@ -511,21 +511,28 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
     for (March march : kMarches) {
       const Rendered cpu = render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m,
                                      f.poses, c, 0, 1, DepthKernel::kAuto, march);
-      // the lanes kernel for rounds of 1, 2 (the default) and 7 steps
-      for (const auto& [kernel, lane_steps] :
-           std::vector<std::pair<DepthKernel, int32_t>>{{DepthKernel::kPortable, 2},
-                                                        {DepthKernel::kTiled, 2},
-                                                        {DepthKernel::kChunked, 2},
-                                                        {DepthKernel::kLanes, 1},
-                                                        {DepthKernel::kLanes, 2},
-                                                        {DepthKernel::kLanes, 7}}) {
+      // the lanes kernel for rounds of 1, 2 (the default) and 7 steps, refilled at once, and
+      // once 16 or all 32 lanes wait
+      struct Form {
+        DepthKernel kernel;
+        int32_t lane_steps, refill_at;
+      };
+      for (const Form& form :
+           {Form{DepthKernel::kPortable, 2, 1}, Form{DepthKernel::kTiled, 2, 1},
+            Form{DepthKernel::kChunked, 2, 1}, Form{DepthKernel::kLanes, 1, 1},
+            Form{DepthKernel::kLanes, 2, 1}, Form{DepthKernel::kLanes, 7, 1},
+            Form{DepthKernel::kLanes, 2, 16}, Form{DepthKernel::kLanes, 3, 32}}) {
+        const DepthKernel kernel = form.kernel;
+        const int32_t lane_steps = form.lane_steps;
         DepthRenderConfig lc = c;
         lc.lane_steps = lane_steps;
+        lc.lane_refill_at = form.refill_at;
         const Rendered gpu = render_on(Backend::kCuda, f.field, 6, v.shape, v.resolution_m,
                                        v.origin_m, f.poses, lc, 0, 1, kernel, march);
         const std::string name = std::to_string(width) + " wide, kernel " +
                                  std::to_string(static_cast<int>(kernel)) + ", lane steps " +
-                                 std::to_string(lane_steps) + ", " + march_name(march);
+                                 std::to_string(lane_steps) + ", refill at " +
+                                 std::to_string(form.refill_at) + ", " + march_name(march);
         ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
         ASSERT_EQ(cpu.status, gpu.status) << name;
         ASSERT_EQ(cpu.samples, gpu.samples) << name;
@@ -964,6 +971,16 @@ TEST(Render, BadConfigurationsAreRefusedNamingTheField) {
   x = c;
   x.max_steps = 0;
   expect_field(x, "max_steps");
+  for (const int32_t bad : {0, 65}) {
+    x = c;
+    x.lane_steps = bad;
+    expect_field(x, "lane_steps");
+  }
+  for (const int32_t bad : {0, 33}) {
+    x = c;
+    x.lane_refill_at = bad;
+    expect_field(x, "lane_refill_at");
+  }
   for (double hfov : {0.0, 180.0, -10.0, 200.0, std::nan("")}) {
     EXPECT_THROW(pinhole_from_hfov(32, 24, hfov), InputError) << hfov;
   }

@@ -156,6 +156,8 @@ void validate_depth_config(const DepthRenderConfig& config) {
     throw InputError("refine_steps", std::to_string(config.refine_steps), "0..32");
   if (config.lane_steps < 1 || config.lane_steps > 64)
     throw InputError("lane_steps", std::to_string(config.lane_steps), "1..64");
+  if (config.lane_refill_at < 1 || config.lane_refill_at > 32)
+    throw InputError("lane_refill_at", std::to_string(config.lane_refill_at), "1..32");
   if (!(std::isfinite(config.bound_switch_voxels) && config.bound_switch_voxels > 0.0f &&
         config.bound_switch_voxels <= 64.0f))
     throw InputError("bound_switch_voxels", text(config.bound_switch_voxels), "(0, 64] voxels");
@@ -210,7 +212,7 @@ void render_depth(Backend backend, const EsdfBatchView& field, const float* pose
   if (tiled) {
     detail::render_depth_tiled_cuda(field, poses_world_body, params, out,
                                     kernel == DepthKernel::kAuto ? DepthKernel::kTiled : kernel,
-                                    config.lane_steps);
+                                    config.lane_steps, config.lane_refill_at);
     detail::backend_synchronize(backend);
     return;
   }

@@ -71,6 +71,10 @@ struct DepthRenderConfig {
   // DepthKernel::kLanes: march steps a lane takes between looks for a new ray (1..64). Short
   // rounds follow each ray's own length closely; each round costs a ballot and the field's setup.
   int32_t lane_steps = 2;
+  // DepthKernel::kLanes: lanes whose rays have ended take new ones once this many wait (1..32; 1:
+  // at once). Rays started together sample together and share cache lines; one at a time, the
+  // lockstep is shortest but lines are shared least (bench/RESULTS.md).
+  int32_t lane_refill_at = 1;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.
@@ -128,10 +132,11 @@ Buffer<float> render_depth(const WorldBatch& batch, const Buffer<float>& poses_w
 
 #if AEROBATCH_WITH_CUDA
 namespace detail {
-// kernel: kTiled, kChunked or kLanes (then lane_steps march steps a round)
+// kernel: kTiled, kChunked or kLanes (then lane_steps march steps a round, refills once
+// lane_refill_at lanes wait)
 void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
                              const DepthRenderParams& params, const DepthOutputs& out,
-                             DepthKernel kernel, int32_t lane_steps);
+                             DepthKernel kernel, int32_t lane_steps, int32_t lane_refill_at);
 }  // namespace detail
 #endif
 

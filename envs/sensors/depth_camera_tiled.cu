@@ -118,14 +118,14 @@ template <class FieldOf>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_lanes_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
-                       TileGrid g, unsigned long long* next, int32_t steps) {
-  render_lanes(field_of, box_lo_m, box_hi_m, poses, params, out, g, next, steps);
+                       TileGrid g, unsigned long long* next, int32_t steps, int32_t refill_at) {
+  render_lanes(field_of, box_lo_m, box_hi_m, poses, params, out, g, next, steps, refill_at);
 }
 
 template <class FieldOf>
 void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* poses_world_body,
             const DepthRenderParams& params, const DepthOutputs& out, DepthKernel kernel,
-            int32_t lane_steps) {
+            int32_t lane_steps, int32_t lane_refill_at) {
   const TileGrid g = tile_grid(params, field.n_envs);
   if (g.n_tiles <= 0) return;
   if (kernel == DepthKernel::kLanes) {
@@ -137,7 +137,7 @@ void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* po
     const int blocks = int(blocks_needed < fit ? blocks_needed : fit);
     depth_lanes_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(
         field_of, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params,
-        out, g, next.data(), lane_steps);
+        out, g, next.data(), lane_steps, lane_refill_at);
     AEROBATCH_CUDA_CHECK_LAUNCH();
     AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
     return;
@@ -171,9 +171,9 @@ namespace detail {
 
 void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_world_body,
                              const DepthRenderParams& params, const DepthOutputs& out,
-                             DepthKernel kernel, int32_t lane_steps) {
+                             DepthKernel kernel, int32_t lane_steps, int32_t lane_refill_at) {
   const auto go = [&](const auto& field_of) {
-    launch(field_of, field, poses_world_body, params, out, kernel, lane_steps);
+    launch(field_of, field, poses_world_body, params, out, kernel, lane_steps, lane_refill_at);
   };
   if (params.bound.code)
     go(BoundedFieldOf{field, params.bound});

@@ -93,7 +93,8 @@ inline TileGrid tile_grid(const DepthRenderParams& params, int64_t n_envs) {
 // Lanes that refill. A tile's rays take different numbers of march steps (on the W1 forest
 // images its longest ray 1.76x the mean, bench/RESULTS.md) and a warp of one tile waits for the
 // longest. Here each lane holds one ray (DepthRay), advances it `steps` march steps a round, and
-// takes the next ray as soon as its own ends: a warp pays about the mean plus a round's overhead.
+// takes the next ray once its own has ended and `refill_at` lanes wait (1: at once): a warp pays
+// about the mean plus a round's overhead.
 // Rays are numbered tile by tile (32 a tile, in the tiled kernel's lane order, tiles of an image
 // in order, images in order). A warp takes them from a chunk of kLaneChunkTiles consecutive tiles
 // of its own, and the next chunk from the global counter `next` when that one runs out: so a
@@ -109,7 +110,8 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
                                              const Vec3& box_hi_m, const float* __restrict__ poses,
                                              const DepthRenderParams& params,
                                              const DepthOutputs& out, const TileGrid& g,
-                                             unsigned long long* next, int32_t steps) {
+                                             unsigned long long* next, int32_t steps,
+                                             int32_t refill_at) {
   constexpr unsigned kAll = 0xFFFFFFFFu;
   const unsigned lane = threadIdx.x;
   const int64_t n = g.n_tiles * 32;
@@ -122,7 +124,10 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
   CellMemo memo;
   for (;;) {
     const unsigned want = __ballot_sync(kAll, i < 0);
-    if (want) {
+    // refill once refill_at lanes wait (or no lane works): rays started together march together
+    // and share cache lines, rays started one by one do not (bench/RESULTS.md)
+    const unsigned working = __ballot_sync(kAll, i >= 0 && i < n);
+    if (want && (__popc(int(want)) >= refill_at || !working)) {
       // the lanes that want a ray take the next ones of the warp's chunk [pos, end), in lane
       // order; where it has too few, the rest come from a new chunk (one atomic for the warp)
       const int64_t wanted = __popc(int(want)), rank = __popc(int(want & ((1u << lane) - 1u)));
@@ -160,9 +165,8 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
         }
       }
     }
-    const bool busy = i < n;
-    if (!__any_sync(kAll, busy)) return;
-    if (!busy) continue;
+    if (!__any_sync(kAll, i < n)) return;  // a lane still waiting (i < 0) gets a ray or n
+    if (!(i >= 0 && i < n)) continue;
     if (!r.done) {
       auto field = field_of(env);
       CellMemo* m = memo_state(field);
