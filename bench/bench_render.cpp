@@ -385,48 +385,41 @@ int main(int argc, char** argv) {
         "ray, %.1f in lockstep\n",
         name.c_str(), static_cast<long long>(w.images), w.samples_per_ray,
         w.lockstep_samples_per_ray);
-    for (int l = 0; l < bench::kCornerLayouts; ++l)
-      for (int m = 0; m < 2; ++m) {
-        const bench::WarpRequests& r = w.layout[l][m];
-        const double ms_ghz = r.lines_per_ray * gpu_rays / (double(sms) * 1e6);
-        std::printf(
-            "  %-36s %-9s %6.1f requests %6.1f lines %6.1f sectors a ray; "
-            "%.2f ms at 1 GHz on %d SMs\n",
-            bench::corner_layout_name(l), m ? "memo" : "no memo", r.requests_per_ray,
-            r.lines_per_ray, r.sectors_per_ray, ms_ghz, sms);
-        out["warp_requests"][name][std::to_string(l) + (m ? "_memo" : "_plain")] = {
-            {"layout", bench::corner_layout_name(l)},
-            {"memo", m != 0},
-            {"requests_per_ray", r.requests_per_ray},
-            {"lines_per_ray", r.lines_per_ray},
-            {"sectors_per_ray", r.sectors_per_ray},
-            {"ms_at_1ghz", ms_ghz},
-            {"sms", sms}};
-      }
+    // a row and a JSON entry (under j) per layout, memo or not
+    const auto layout_rows = [&](const bench::WarpRequests(&t)[bench::kCornerLayouts][2],
+                                 const std::string& prefix, nlohmann::json& j) {
+      for (int l = 0; l < bench::kCornerLayouts; ++l)
+        for (int m = 0; m < 2; ++m) {
+          const bench::WarpRequests& r = t[l][m];
+          const double ms_ghz = r.lines_per_ray * gpu_rays / (double(sms) * 1e6);
+          std::printf(
+              "  %-36s %-9s %6.1f requests %6.1f lines %6.1f sectors a ray; "
+              "%.2f ms at 1 GHz on %d SMs\n",
+              (prefix + bench::corner_layout_name(l)).c_str(), m ? "memo" : "no memo",
+              r.requests_per_ray, r.lines_per_ray, r.sectors_per_ray, ms_ghz, sms);
+          j[std::to_string(l) + (m ? "_memo" : "_plain")] = {
+              {"layout", bench::corner_layout_name(l)},
+              {"memo", m != 0},
+              {"requests_per_ray", r.requests_per_ray},
+              {"lines_per_ray", r.lines_per_ray},
+              {"sectors_per_ray", r.sectors_per_ray},
+              {"ms_at_1ghz", ms_ghz},
+              {"sms", sms}};
+        }
+    };
+    layout_rows(w.layout, "", out["warp_requests"][name]);
     out["warp_requests"][name]["samples_per_ray"] = w.samples_per_ray;
     out["warp_requests"][name]["lockstep_samples_per_ray"] = w.lockstep_samples_per_ray;
     for (int form = 0; form < 2; ++form) {
       const int at = bench::RenderWarpRequests::kRefillAt[form];
-      const std::string key = "lanes_refill_at_" + std::to_string(at);
+      nlohmann::json& j = out["warp_requests"][name]["lanes_refill_at_" + std::to_string(at)];
       std::printf(
           "%s warp requests, lanes that refill (%d samples a round, once %d lanes wait): %.1f in "
           "lockstep\n",
           name.c_str(), bench::RenderWarpRequests::kLaneSteps, at,
           w.lanes_lockstep_samples_per_ray[form]);
-      for (int l = 0; l < bench::kCornerLayouts; ++l)
-        for (int m = 0; m < 2; ++m) {
-          const bench::WarpRequests& r = w.lanes[form][l][m];
-          const double ms_ghz = r.lines_per_ray * gpu_rays / (double(sms) * 1e6);
-          std::printf(
-              "  lanes, %-29s %-9s %6.1f requests %6.1f lines %6.1f sectors a ray; "
-              "%.2f ms at 1 GHz on %d SMs\n",
-              bench::corner_layout_name(l), m ? "memo" : "no memo", r.requests_per_ray,
-              r.lines_per_ray, r.sectors_per_ray, ms_ghz, sms);
-          out["warp_requests"][name][key][std::to_string(l) + (m ? "_memo" : "_plain")] = {
-              {"lines_per_ray", r.lines_per_ray}, {"ms_at_1ghz", ms_ghz}};
-        }
-      out["warp_requests"][name][key]["lockstep_samples_per_ray"] =
-          w.lanes_lockstep_samples_per_ray[form];
+      layout_rows(w.lanes[form], "lanes, ", j);
+      j["lockstep_samples_per_ray"] = w.lanes_lockstep_samples_per_ray[form];
     }
   };
 
