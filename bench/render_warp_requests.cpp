@@ -149,6 +149,8 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
     std::vector<std::vector<Sample>> lanes(32);
     std::vector<std::vector<Sample>> image_rays;  // every ray of the image, in the kernel's order
     std::vector<uint64_t> bytes;
+    std::vector<size_t> ray_of(32), at(32);  // a tile's lanes: lane l holds lanes[l]
+    for (size_t lane = 0; lane < 32; ++lane) ray_of[lane] = lane;
     for (int32_t t = 0; t < tiles_x * tiles_y; ++t) {
       const int32_t ty = t / tiles_x, tx = t - ty * tiles_x;
       size_t longest = 0;
@@ -171,8 +173,6 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
         image_rays.push_back(lanes[size_t(lane)]);
       }
       lockstep[size_t(image)] += int64_t(longest);
-      std::vector<size_t> ray_of(32), at(32);
-      for (size_t lane = 0; lane < 32; ++lane) ray_of[lane] = lane;
       for (size_t i = 0; i < longest; ++i) {
         std::fill(at.begin(), at.end(), i);
         count_step(lanes, ray_of, at, bytes, counts);

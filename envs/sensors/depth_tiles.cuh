@@ -126,8 +126,8 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
     const unsigned want = __ballot_sync(kAll, i < 0);
     // refill once refill_at lanes wait (or no lane works): rays started together march together
     // and share cache lines, rays started one by one do not (bench/RESULTS.md)
-    const unsigned working = __ballot_sync(kAll, i >= 0 && i < n);
-    if (want && (__popc(int(want)) >= refill_at || !working)) {
+    // (want is the same on every lane, so the second ballot is taken by all or none)
+    if (want && (__popc(int(want)) >= refill_at || !__ballot_sync(kAll, i >= 0 && i < n))) {
       // the lanes that want a ray take the next ones of the warp's chunk [pos, end), in lane
       // order; where it has too few, the rest come from a new chunk (one atomic for the warp)
       const int64_t wanted = __popc(int(want)), rank = __popc(int(want & ((1u << lane) - 1u)));
