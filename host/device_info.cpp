@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <fstream>
+
 #include "host/cuda_check.h"
 
 namespace aerobatch {
@@ -37,6 +39,19 @@ DeviceInfo device_info() {
   info = cached;
 #endif
   return info;
+}
+
+std::string cpu_model_name() {
+  std::ifstream in("/proc/cpuinfo");
+  const std::string key = "model name";
+  for (std::string line; std::getline(in, line);) {
+    if (line.compare(0, key.size(), key) != 0) continue;
+    const size_t colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    const size_t start = line.find_first_not_of(" \t", colon + 1);
+    if (start != std::string::npos) return line.substr(start);
+  }
+  return "unknown";
 }
 
 std::string describe_backend_location(bool cuda) {

@@ -19,6 +19,9 @@ struct DeviceInfo {
 
 DeviceInfo device_info();  // present == false without CUDA or without a device
 
+// The host CPU's model name ("AMD EPYC ..."), from /proc/cpuinfo; "unknown" where there is none.
+std::string cpu_model_name();
+
 // A one-line description of where a backend runs ("cuda: NVIDIA H100 ..., 132 SMs" or "cpu: 2
 // threads").
 std::string describe_backend_location(bool cuda);

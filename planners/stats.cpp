@@ -55,4 +55,19 @@ PairedDiff paired_diff(const std::vector<double>& a, const std::vector<double>& 
   return p;
 }
 
+WelchDiff welch_diff(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() < 2 || b.size() < 2) throw std::invalid_argument("welch_diff: fewer than 2 values");
+  const MeanCi ma = mean_ci(a), mb = mean_ci(b);
+  const double va = ma.sd * ma.sd / double(ma.n), vb = mb.sd * mb.sd / double(mb.n);
+  WelchDiff w;
+  w.diff = ma.mean - mb.mean;
+  w.se = std::sqrt(va + vb);
+  if (!(w.se > 0.0)) return w;  // both constant: no interval
+  const double den = va * va / double(ma.n - 1) + vb * vb / double(mb.n - 1);
+  w.df = int64_t(std::floor((va + vb) * (va + vb) / den));
+  w.half_width = t_quantile_975(w.df) * w.se;
+  w.t = w.diff / w.se;
+  return w;
+}
+
 }  // namespace aerobatch

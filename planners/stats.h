@@ -28,4 +28,15 @@ struct PairedDiff {
 
 PairedDiff paired_diff(const std::vector<double>& a, const std::vector<double>& b);
 
+// Two independent samples (Welch): mean(a) - mean(b), its standard error, the
+// Welch-Satterthwaite degrees of freedom (rounded down: a wider interval) and the 95 % half
+// width t_{0.975, df} * se. For samples with no pairing, such as two planners' runs drawn from
+// unrelated random streams.
+struct WelchDiff {
+  double diff = 0.0, se = 0.0, half_width = 0.0, t = 0.0;
+  int64_t df = 0;
+};
+
+WelchDiff welch_diff(const std::vector<double>& a, const std::vector<double>& b);
+
 }  // namespace aerobatch

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "kernels/core/det_math.h"
@@ -132,6 +133,20 @@ TEST(PlanStats, TQuantile) {
   const PairedDiff d = paired_diff({3, 4, 6}, {1, 2, 3});
   EXPECT_NEAR(d.diff.mean, 7.0 / 3.0, 1e-12);
   EXPECT_GT(d.t, 0.0);
+}
+
+// By hand: a = {1, 2, 3, 4} (mean 2.5, variance 5/3), b = {2, 4, 6} (mean 4, variance 4):
+// se^2 = (5/3)/4 + 4/3 = 1.75, df = 1.75^2 / ((5/12)^2 / 3 + (4/3)^2 / 2) = 3.23 -> 3.
+TEST(PlanStats, WelchDifference) {
+  const WelchDiff w = welch_diff({1, 2, 3, 4}, {2, 4, 6});
+  EXPECT_NEAR(w.diff, -1.5, 1e-12);
+  EXPECT_NEAR(w.se, std::sqrt(1.75), 1e-12);
+  EXPECT_EQ(w.df, 3);
+  EXPECT_NEAR(w.half_width, 3.182 * std::sqrt(1.75), 1e-9);
+  EXPECT_NEAR(w.t, -1.5 / std::sqrt(1.75), 1e-12);
+  // equal variances and sizes: df = 2 (n - 1)
+  EXPECT_EQ(welch_diff({1, 2, 3}, {4, 5, 6}).df, 4);
+  EXPECT_THROW(welch_diff({1}, {2, 3}), std::invalid_argument);
 }
 
 }  // namespace

@@ -5,9 +5,10 @@
 #   bash tools/setup.sh
 #
 # apt packages: build-essential cmake libgtest-dev libcli11-dev nlohmann-json3-dev
-# libopenmpi-dev openmpi-bin (OpenMP comes with g++'s libgomp; CUDA is optional:
+# libopenmpi-dev openmpi-bin libompl-dev (OpenMP comes with g++'s libgomp; CUDA is optional:
 # AEROBATCH_CUDA=AUTO uses nvcc when found; MPI is optional to the build, AEROBATCH_MPI=AUTO, but
-# installed here so that the MPI sweep tests run in CI).
+# installed here so that the MPI sweep tests run in CI; OMPL only builds bench/bench_ompl, the
+# peer planners run beside ours, and is installed so that CI builds and runs it).
 # Missing packages are installed with `apt-get install -y --no-install-recommends`, as root or
 # through sudo; `apt-get update` runs only when something is to be installed.
 set -euo pipefail
@@ -15,7 +16,7 @@ export DEBIAN_FRONTEND=noninteractive
 
 readonly CMAKE_MIN=3.24
 readonly PACKAGES=(build-essential cmake libgtest-dev libcli11-dev nlohmann-json3-dev
-  libopenmpi-dev openmpi-bin)
+  libopenmpi-dev openmpi-bin libompl-dev)
 
 say() { echo "setup: $*"; }
 die() { echo "setup: error: $*" >&2; exit 1; }
