@@ -5,32 +5,40 @@
 // host (planners/rrt.h), addressed as node * node_stride + env * env_stride (env-major on the CPU
 // for cache locality, node-major on the GPU so a warp's envs coalesce; arithmetic is identical).
 //
-// Per iteration: (1) sample: with probability goal_bias the goal; else, once a solution of cost c
-// exists and `informed` is set, uniform in the informed prolate spheroid; else uniform in the box
-// of voxel centres. (2) nearest node (squared distance, lowest index on ties): the brute-force
-// answer, found among the nodes of the 3 x 3 x 3 grid cells around the sample where that is
-// provably the same (planners/node_grid.h), by a scan of every node otherwise.
-// (3) steer: at most eta toward the sample. (4) edge check nearest -> new (planners/edge_trace.h).
-// With `rewire`: near set = nodes within r(n) of the new point, n = tree size including it;
-// choose the cheapest free parent among them (edges checked lazily, only where they would lower the
-// cost), then rewire every near node whose cost drops through the new node (strictly), with costs
-// of the rewired subtree recomputed from their parents (child lists, stackless traversal).
+// Per iteration: (1) sample: while no node lies in the goal region, with probability goal_bias the
+// goal (as OMPL does: once one does, a goal sample only re-adds a point already reached, a wasted
+// iteration: 5 % of them here, worth 0.1 to 0.3 m of mean cost at 4000 iterations against OMPL's
+// planners in the same process, bench/RESULTS.md); else, once a solution of cost c exists and
+// `informed` is set, uniform in the informed prolate spheroid; else uniform in the box of voxel
+// centres. The draw that decides is taken either way, so the stream does not shift. (2) nearest
+// node (squared distance, lowest index on ties): the brute-force answer, found among the nodes of
+// the 3 x 3 x 3 grid cells around the sample where that is provably the same
+// (planners/node_grid.h), by a scan of every node otherwise. (3) steer: at most eta toward the
+// sample. (4) edge check nearest -> new (planners/edge_trace.h). With `rewire`: near set = nodes
+// within r(n) of the new point, n = tree size including it; choose the cheapest free parent among
+// them (edges checked lazily, only where they would lower the cost), then rewire every near node
+// whose cost drops through the new node (strictly), with costs of the rewired subtree recomputed
+// from their parents (child lists, stackless traversal).
 //
 // Solution: a node within goal_tolerance_m of the goal; the cost is the path length to that node
 // (the best such node after each iteration; ties keep the lowest index).
 //
-// Informed set. A node x can only lead to a better solution if |x - start| + max(0, |x - goal| -
-// tol) <= c_best, which implies |x - start| + |x - goal| <= c_best + tol: the spheroid sampled has
-// transverse diameter c = c_best + tol (a superset of the exact informed set with a goal region,
-// so no improving sample is excluded), foci start and goal, c_min = |goal - start|, semi-axes c / 2
-// and sqrt(c^2 - c_min^2) / 2. A unit-ball draw (uniform_in_unit_ball) is scaled by the semi-axes
-// and mapped by the Householder reflection H = I - 2 v v^T / (v^T v) taking the x axis onto the
-// start-goal direction (+ - * / sqrt only; a reflection rather than a rotation, which gives the
-// same distribution because the scaled ball is symmetric about its axes). The target is the
-// spheroid intersected with the sampling box: when the spheroid's volume is at most the box's, it
-// is sampled directly and draws outside the box are redrawn; otherwise (a wide spheroid in a flat
-// box, as in the forests early on) the box is sampled and draws outside the spheroid redrawn, as
-// Gammell et al. do. Both are uniform on the intersection. After kInformedAttempts (32) failed
+// Informed set: the prolate spheroid of Gammell et al. (2014) and OMPL, transverse diameter c =
+// c_best with the goal point as a focus. With a goal region it leaves out some improving samples
+// (a node x can improve on c_best wherever |x - start| + max(0, |x - goal| - tol) < c_best, which
+// the spheroid of diameter c_best + tol holds), but it draws 1.6x more densely where paths improve
+// most: the superset cost Informed RRT* 0.84 m of mean cost in the window map at 4000 iterations
+// against OMPL's planner, and ours with c_best is 0.5 m better than OMPL's there (10,000 seeds,
+// bench/RESULTS.md). Once c_best < c_min (only with a goal region) the spheroid is empty, and the
+// superset c = c_best + tol is drawn from instead. Foci start and goal, c_min = |goal - start|,
+// semi-axes c / 2 and sqrt(c^2 - c_min^2) / 2. A unit-ball draw (uniform_in_unit_ball) is scaled by
+// the semi-axes and mapped by the Householder reflection H = I - 2 v v^T / (v^T v) taking the x
+// axis onto the start-goal direction (+ - * / sqrt only; a reflection rather than a rotation, which
+// gives the same distribution because the scaled ball is symmetric about its axes). The target is
+// the spheroid intersected with the sampling box: when the spheroid's volume is at most the box's,
+// it is sampled directly and draws outside the box are redrawn; otherwise (a wide spheroid in a
+// flat box, as in the forests early on) the box is sampled and draws outside the spheroid redrawn,
+// as Gammell et al. do. Both are uniform on the intersection. After kInformedAttempts (32) failed
 // draws a plain uniform box sample is taken (never a biased one).
 //
 // RRT* radius r(n) = min(eta, gamma_scale * gamma* * (log n / n)^(1/3)), gamma* = (2 (1 +
@@ -511,10 +519,10 @@ struct RrtBody {
       // (1) sample
       const Philox4x32Counter blk = rs.draw4(pr.stream_index, draw++);
       Vec3 xr;
-      if (uniform_float(blk.v[3]) < P.goal_bias) {
+      if (n_goal == 0 && uniform_float(blk.v[3]) < P.goal_bias) {  // goal region still empty
         xr = goal;
       } else if (P.informed && best >= 0) {
-        const float c = best_cost + tol;
+        const float c = best_cost >= c_min ? best_cost : best_cost + tol;  // see the top
         const float c2 = c * c - c_min * c_min;
         const float r1 = 0.5f * c, r2 = 0.5f * sqrt_rn(c2 > 0.0f ? c2 : 0.0f);
         // draw from the smaller of the two sets, reject by the other
