@@ -7,8 +7,8 @@
 //
 // Per iteration: (1) sample: while no node lies in the goal region, with probability goal_bias the
 // goal (as OMPL does: once one does, a goal sample only re-adds a point already reached, a wasted
-// iteration: 5 % of them here, worth 0.1 to 0.3 m of mean cost at 4000 iterations against OMPL's
-// planners in the same process, bench/RESULTS.md); else, once a solution of cost c exists and
+// iteration: 5 % of them here, worth 0.17 to 0.25 m of RRT*'s mean cost at 4000 iterations against
+// OMPL's planner in the same process, bench/RESULTS.md); else, once a solution of cost c exists and
 // `informed` is set, uniform in the informed prolate spheroid; else uniform in the box of voxel
 // centres. The draw that decides is taken either way, so the stream does not shift. (2) nearest
 // node (squared distance, lowest index on ties): the brute-force answer, found among the nodes of
@@ -28,7 +28,7 @@
 // (a node x can improve on c_best wherever |x - start| + max(0, |x - goal| - tol) < c_best, which
 // the spheroid of diameter c_best + tol holds), but it draws 1.6x more densely where paths improve
 // most: the superset cost Informed RRT* 0.84 m of mean cost in the window map at 4000 iterations
-// against OMPL's planner, and ours with c_best is 0.5 m better than OMPL's there (10,000 seeds,
+// against OMPL's planner, and ours with c_best is 0.32 m better than OMPL's there (10,000 seeds,
 // bench/RESULTS.md). Once c_best < c_min (only with a goal region) the spheroid is empty, and the
 // superset c = c_best + tol is drawn from instead. Foci start and goal, c_min = |goal - start|,
 // semi-axes c / 2 and sqrt(c^2 - c_min^2) / 2. A unit-ball draw (uniform_in_unit_ball) is scaled by
