@@ -27,6 +27,9 @@ if(TARGET bench_ompl AND AEROBATCH_BUILD_TESTS)
   add_test(NAME BenchOmpl.RefusesEmptySeedRange COMMAND bench_ompl --seeds 5:5)
   set_tests_properties(BenchOmpl.RefusesEmptySeedRange PROPERTIES LABELS cpu
     PASS_REGULAR_EXPRESSION "error: --seeds: got '5:5'; allowed: FIRST:END")
+  add_test(NAME BenchOmpl.RefusesASignedSeed COMMAND bench_ompl --seeds 0:-1)
+  set_tests_properties(BenchOmpl.RefusesASignedSeed PROPERTIES LABELS cpu
+    PASS_REGULAR_EXPRESSION "error: --seeds: got '0:-1'; allowed: FIRST:END")
   add_test(NAME BenchOmpl.RefusesAnUnwritableJsonPath COMMAND bench_ompl --maps empty --seeds 0:1
     --iters 10 --json ${CMAKE_CURRENT_BINARY_DIR}/no-such-directory/out.json)
   set_tests_properties(BenchOmpl.RefusesAnUnwritableJsonPath PROPERTIES LABELS cpu

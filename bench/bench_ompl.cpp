@@ -190,14 +190,23 @@ nlohmann::json to_json(const Summary& s) {
           {"mean_iterations", s.mean_iterations}};
 }
 
-// "FIRST:END", END > FIRST >= 0
+// "FIRST:END": decimal digits only (no sign, so "0:-1" cannot wrap to a huge range), FIRST < END,
+// at most 1,000,000 seeds (the sweep's limit)
 std::pair<uint64_t, uint64_t> parse_seeds(const std::string& text) {
+  const auto refuse = [&] {
+    return InputError("--seeds", aerobatch::quoted(text),
+                      "FIRST:END with 0 <= FIRST < END and at most 1000000 seeds");
+  };
   const size_t colon = text.find(':');
-  unsigned long long first = 0, end = 0;
-  char tail = 0;
-  if (colon == std::string::npos ||
-      std::sscanf(text.c_str(), "%llu:%llu%c", &first, &end, &tail) != 2 || !(end > first))
-    throw InputError("--seeds", aerobatch::quoted(text), "FIRST:END with 0 <= FIRST < END");
+  if (colon == std::string::npos) throw refuse();
+  const auto number = [&](const std::string& part) {
+    if (part.empty() || part.size() > 19 ||
+        part.find_first_not_of("0123456789") != std::string::npos)
+      throw refuse();
+    return uint64_t(std::stoull(part));
+  };
+  const uint64_t first = number(text.substr(0, colon)), end = number(text.substr(colon + 1));
+  if (!(first < end) || end - first > 1000000) throw refuse();
   return {first, end};
 }
 
