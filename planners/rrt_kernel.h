@@ -16,9 +16,10 @@
 // (planners/node_grid.h), by a scan of every node otherwise. (3) steer: at most eta toward the
 // sample. (4) edge check nearest -> new (planners/edge_trace.h). With `rewire`: near set = nodes
 // within r(n) of the new point, n = tree size including it; choose the cheapest free parent among
-// them (edges checked lazily, only where they would lower the cost), then rewire every near node
-// whose cost drops through the new node (strictly), with costs of the rewired subtree recomputed
-// from their parents (child lists, stackless traversal).
+// them (candidates taken by the cost through them, as OMPL does, so that only edges up to the
+// first free one are checked), then rewire every near node whose cost drops through the new node
+// (strictly, in index order), with costs of the rewired subtree recomputed from their parents
+// (child lists, stackless traversal).
 //
 // Solution: a node within goal_tolerance_m of the goal; the cost is the path length to that node
 // (the best such node after each iteration; ties keep the lowest index).
@@ -336,11 +337,12 @@ AB_HD_INLINE EdgeCheckResult plan_edge(const Field& f, Vec3 a, Vec3 b, float cle
     return check_edge(f, a, b, clearance, max_steps);
 }
 
-// Near-set edge checks a chunk at a time. RRT*'s two loops over the near set (the cheapest free
-// parent, then rewiring) take the near nodes in index order and check an edge only if it still
-// lowers a cost when its turn comes. A team checks team.size() of them at once: each lane the one
-// candidate of the chunk that lowers the cost as it stands at the chunk's start (costs only drop
-// as a loop runs, so these include every check the loop will ask for); the loop then replays the
+// Near-set edge checks a chunk at a time. RRT*'s two loops over the near set each check an edge
+// only where it would lower a cost when its turn comes: the parent loop takes its candidates by
+// the cost through them and stops at the first free one (near_parent_chunk), the rewiring loop
+// takes the near nodes in index order. A team checks team.size() of them at once: each lane one
+// candidate of the chunk that the loop may ask for (in the rewiring loop, one that lowers the cost
+// as it stands at the chunk's start: costs only drop as the loop runs); the loop then replays the
 // chunk in order, every lane alike, and takes each verdict it asks for from the lane that made
 // it, counting the check only then. Verdicts, counts and choices are the one-at-a-time loop's; a
 // team of one checks exactly what that loop asks for. A warp traces up to 32 near edges side by
@@ -671,28 +673,32 @@ struct RrtBody {
         team.sync();
       }
       if (P.rewire) {
-        // the cheapest free parent, in index order: checked a chunk at a time (NearChecks)
-        for (int32_t k0 = 0; k0 < n_near; k0 += chunk_size) {
+        // The cheapest free parent: the candidates by the cost through them, a chunk at a time
+        // (NearChecks), until one is free. The index-order loop that checks every candidate still
+        // below the best cost found ends with the same parent (the free candidate of least (cost,
+        // slot)) but checks 4 to 20 % more edges at 4000 iterations (bench/RESULTS.md).
+        const float c_nearest = c_new;
+        float last_c = -1.0f;  // before every candidate: costs are >= 0
+        int32_t last_k = -1;
+        for (bool free_found = false; !free_found;) {
+          int32_t k_mine = -1;
+          const int32_t got = next_parent_candidates(team, base, ns, n_near, near_i, c_nearest,
+                                                     chunk_size, &last_c, &last_k, &k_mine);
           NearChecks chunk;
-          const int32_t k_mine = k0 + team.lane();
-          if (team.lane() < chunk_size && k_mine < n_near) {
-            const int32_t j = T.near_idx[base + k_mine * ns];
-            if (j != near_i && T.cost[base + j * ns] + T.near_d[base + k_mine * ns] < c_new)
-              chunk.check<kMemo>(field, node(j, base, ns), x_new, clearance,
-                                 params.max_trace_steps);
-          }
-          const int32_t k_end = k0 + chunk_size < n_near ? k0 + chunk_size : n_near;
-          for (int32_t k = k0; k < k_end; ++k) {
+          if (k_mine >= 0)
+            chunk.check<kMemo>(field, node(T.near_idx[base + k_mine * ns], base, ns), x_new,
+                               clearance, params.max_trace_steps);
+          for (int32_t slot = 0; slot < got && !free_found; ++slot) {
+            const int32_t k = team.shfl(k_mine, slot);
             const int32_t j = T.near_idx[base + k * ns];
-            if (j == near_i) continue;
-            const float c = T.cost[base + j * ns] + T.near_d[base + k * ns];
-            if (!(c < c_new)) continue;
-            if (chunk.free<kMemo>(team, k - k0, field, node(j, base, ns), x_new, clearance,
+            if (chunk.free<kMemo>(team, slot, field, node(j, base, ns), x_new, clearance,
                                   params.max_trace_steps, &st)) {
               parent = j;
-              c_new = c;
+              c_new = T.cost[base + j * ns] + T.near_d[base + k * ns];
+              free_found = true;
             }
           }
+          if (got < chunk_size) break;
         }
       }
       // add the node
@@ -875,6 +881,40 @@ struct RrtBody {
     }
     if (write) history[e * int64_t(params.max_history) + slot] = HistoryEntry{it, cost};
   }
+  // The parent loop's next chunk: near slots k, other than the nearest node's, whose cost through
+  // them c = cost(j) + |j - x_new| is below c_nearest (the cost through the nearest node), in
+  // (c, k) order after (*last_c, *last_k). Lane s gets the s-th in *k_mine (-1 past the last);
+  // returns how many there are and moves (*last_c, *last_k) to the last. One min-pair scan of the
+  // near set each: the loop mostly stops within its first chunk, and a chunk of a warp is seldom
+  // full.
+  template <class Team>
+  AB_HD_INLINE int32_t next_parent_candidates(const Team& team, int64_t base, int64_t ns,
+                                              int32_t n_near, int32_t near_i, float c_nearest,
+                                              int32_t chunk_size, float* last_c, int32_t* last_k,
+                                              int32_t* k_mine) const {
+    const TreeView& T = tree;
+    int32_t got = 0;
+    for (; got < chunk_size; ++got) {
+      float bc = kNoCost;
+      int32_t bk = INT32_MAX;
+      for (int32_t k = team.lane(); k < n_near; k += team.size()) {
+        const int32_t j = T.near_idx[base + k * ns];
+        if (j == near_i) continue;
+        const float c = T.cost[base + j * ns] + T.near_d[base + k * ns];
+        if (c < c_nearest && pair_less(*last_c, *last_k, c, k) && pair_less(c, k, bc, bk)) {
+          bc = c;
+          bk = k;
+        }
+      }
+      team.min_pair(&bc, &bk);
+      if (bk == INT32_MAX) break;
+      if (team.lane() == got) *k_mine = bk;
+      *last_c = bc;
+      *last_k = bk;
+    }
+    return got;
+  }
+
   // j's parent becomes p with cost c; the subtree below j gets its costs recomputed
   AB_HD_INLINE void reparent(int32_t j, int32_t p, int64_t base, int64_t ns, float c) const {
     const TreeView& T = tree;

@@ -4,13 +4,16 @@
 // in any batch and on every backend.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "envs/maps/named_maps.h"
 #include "host/error.h"
+#include "planners/edge_check.h"
 #include "planners/plan_events.h"
 #include "planners/rrt.h"
 #include "tests/support/backends.h"
@@ -79,84 +82,88 @@ struct Replay {
   float best_cost = kNoCost;
   int64_t nodes = 0, rewires = 0, blocked = 0, duplicates = 0;
   std::vector<HistoryEntry> best_changes;
+  int32_t last_iteration = 0;
+  void apply(const PlanEvent& ev, const PlannerParams& params);
 };
+
+void Replay::apply(const PlanEvent& ev, const PlannerParams& params) {
+  Replay& r = *this;
+  EXPECT_GE(ev.iteration, last_iteration) << "records are in iteration order";
+  last_iteration = ev.iteration;
+  switch (ev.type) {
+    case kEventNode: {
+      const Vec3 p = make_vec3(ev.x, ev.y, ev.z);
+      EXPECT_EQ(ev.node, int32_t(r.pos.size()));
+      if (ev.node == 0) {
+        EXPECT_EQ(ev.parent, -1);
+        EXPECT_EQ(ev.cost, 0.0f);
+      } else {
+        EXPECT_TRUE(ev.parent >= 0 && ev.parent < ev.node);
+        EXPECT_TRUE(
+            same_bits(ev.cost, r.cost[size_t(ev.parent)] + edge_cost(p, r.pos[size_t(ev.parent)])))
+            << "node " << ev.node;
+        if (params.rewire && params.k_nearest) {
+          const int32_t k = rrt_star_k(double(params.k_scale), ev.node + 1);
+          EXPECT_EQ(ev.n_near, k < ev.node ? k : ev.node) << "node " << ev.node;
+        }
+        if (params.rewire && !params.k_nearest) {
+          EXPECT_LE(ev.radius, params.eta_m);
+        }
+        if (!params.rewire) {
+          EXPECT_EQ(ev.n_near, 0);
+        }
+        r.children[size_t(ev.parent)].push_back(ev.node);
+      }
+      r.pos.push_back(p);
+      r.parent.push_back(ev.parent);
+      r.cost.push_back(ev.cost);
+      r.children.emplace_back();
+      ++r.nodes;
+      break;
+    }
+    case kEventRewire: {
+      const size_t j = size_t(ev.node);
+      EXPECT_EQ(r.parent[j], ev.aux) << "old parent of " << ev.node;
+      EXPECT_TRUE(same_bits(
+          ev.cost, r.cost[size_t(ev.parent)] + edge_cost(r.pos[j], r.pos[size_t(ev.parent)])));
+      EXPECT_LT(ev.cost, r.cost[j]);
+      auto& siblings = r.children[size_t(ev.aux)];
+      for (size_t i = 0; i < siblings.size(); ++i)
+        if (siblings[i] == ev.node) {
+          siblings.erase(siblings.begin() + long(i));
+          break;
+        }
+      r.children[size_t(ev.parent)].push_back(ev.node);
+      r.parent[j] = ev.parent;
+      r.cost[j] = ev.cost;
+      std::vector<int32_t> stack(r.children[j].begin(), r.children[j].end());
+      while (!stack.empty()) {
+        const int32_t c = stack.back();
+        stack.pop_back();
+        const int32_t p = r.parent[size_t(c)];
+        r.cost[size_t(c)] = r.cost[size_t(p)] + edge_cost(r.pos[size_t(c)], r.pos[size_t(p)]);
+        for (int32_t g : r.children[size_t(c)]) stack.push_back(g);
+      }
+      ++r.rewires;
+      break;
+    }
+    case kEventBest:
+      EXPECT_TRUE(same_bits(ev.cost, r.cost[size_t(ev.node)])) << "best " << ev.node;
+      EXPECT_LE(ev.cost, r.best_cost);
+      r.best = ev.node;
+      r.best_cost = ev.cost;
+      if (r.best_changes.empty() || ev.cost < r.best_changes.back().cost_m)
+        r.best_changes.push_back(HistoryEntry{ev.iteration, ev.cost});
+      break;
+    case kEventBlocked: ++r.blocked; break;
+    case kEventDuplicate: ++r.duplicates; break;
+    default: ADD_FAILURE() << "unknown record type " << ev.type;
+  }
+}
 
 Replay replay(const PlanEventLog& log, const PlannerParams& params) {
   Replay r;
-  int32_t last_iteration = 0;
-  for (const PlanEvent& ev : log.events) {
-    EXPECT_GE(ev.iteration, last_iteration) << "records are in iteration order";
-    last_iteration = ev.iteration;
-    switch (ev.type) {
-      case kEventNode: {
-        const Vec3 p = make_vec3(ev.x, ev.y, ev.z);
-        EXPECT_EQ(ev.node, int32_t(r.pos.size()));
-        if (ev.node == 0) {
-          EXPECT_EQ(ev.parent, -1);
-          EXPECT_EQ(ev.cost, 0.0f);
-        } else {
-          EXPECT_TRUE(ev.parent >= 0 && ev.parent < ev.node);
-          EXPECT_TRUE(same_bits(ev.cost,
-                                r.cost[size_t(ev.parent)] + edge_cost(p, r.pos[size_t(ev.parent)])))
-              << "node " << ev.node;
-          if (params.rewire && params.k_nearest) {
-            const int32_t k = rrt_star_k(double(params.k_scale), ev.node + 1);
-            EXPECT_EQ(ev.n_near, k < ev.node ? k : ev.node) << "node " << ev.node;
-          }
-          if (params.rewire && !params.k_nearest) {
-            EXPECT_LE(ev.radius, params.eta_m);
-          }
-          if (!params.rewire) {
-            EXPECT_EQ(ev.n_near, 0);
-          }
-          r.children[size_t(ev.parent)].push_back(ev.node);
-        }
-        r.pos.push_back(p);
-        r.parent.push_back(ev.parent);
-        r.cost.push_back(ev.cost);
-        r.children.emplace_back();
-        ++r.nodes;
-        break;
-      }
-      case kEventRewire: {
-        const size_t j = size_t(ev.node);
-        EXPECT_EQ(r.parent[j], ev.aux) << "old parent of " << ev.node;
-        EXPECT_TRUE(same_bits(
-            ev.cost, r.cost[size_t(ev.parent)] + edge_cost(r.pos[j], r.pos[size_t(ev.parent)])));
-        EXPECT_LT(ev.cost, r.cost[j]);
-        auto& siblings = r.children[size_t(ev.aux)];
-        for (size_t i = 0; i < siblings.size(); ++i)
-          if (siblings[i] == ev.node) {
-            siblings.erase(siblings.begin() + long(i));
-            break;
-          }
-        r.children[size_t(ev.parent)].push_back(ev.node);
-        r.parent[j] = ev.parent;
-        r.cost[j] = ev.cost;
-        std::vector<int32_t> stack(r.children[j].begin(), r.children[j].end());
-        while (!stack.empty()) {
-          const int32_t c = stack.back();
-          stack.pop_back();
-          const int32_t p = r.parent[size_t(c)];
-          r.cost[size_t(c)] = r.cost[size_t(p)] + edge_cost(r.pos[size_t(c)], r.pos[size_t(p)]);
-          for (int32_t g : r.children[size_t(c)]) stack.push_back(g);
-        }
-        ++r.rewires;
-        break;
-      }
-      case kEventBest:
-        EXPECT_TRUE(same_bits(ev.cost, r.cost[size_t(ev.node)])) << "best " << ev.node;
-        EXPECT_LE(ev.cost, r.best_cost);
-        r.best = ev.node;
-        r.best_cost = ev.cost;
-        if (r.best_changes.empty() || ev.cost < r.best_changes.back().cost_m)
-          r.best_changes.push_back(HistoryEntry{ev.iteration, ev.cost});
-        break;
-      case kEventBlocked: ++r.blocked; break;
-      case kEventDuplicate: ++r.duplicates; break;
-      default: ADD_FAILURE() << "unknown record type " << ev.type;
-    }
-  }
+  for (const PlanEvent& ev : log.events) r.apply(ev, params);
   return r;
 }
 
@@ -225,6 +232,122 @@ TEST(PlanEvents, LoggingChangesNoResultAndReplayRebuildsTheTree) {
         EXPECT_EQ(log.capacity, default_event_capacity(p));
         expect_replay_matches(log, logged.runs[size_t(log.problem)], p);
       }
+    }
+  }
+}
+
+// The squared distance as the planner computes it: float, in this order.
+float planner_d2(Vec3 a, Vec3 b) {
+  const float dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+  return dx * dx + dy * dy + dz * dz;
+}
+
+// Every RRT* iteration redone by brute force on the tree the log has built so far, with the edge
+// checker as the only oracle: the near set (every node within the logged radius, or the logged
+// number of nearest nodes, ties to the lower index), the parent (the free candidate of least cost
+// through it, ties to the lower index; the nearest node if none is free), the rewires (near nodes
+// in index order whose cost drops through the new node at their turn, where the edge is free),
+// and the edges a planner checks when it checks no edge it can do without: the nearest one, the
+// parent candidates by cost until the first free one, each rewire candidate at its turn. The
+// planner's records and its edge-check count must be exactly these. (The count fails with the
+// parent loop before, which took the candidates in index order.)
+TEST(PlanEvents, ParentsRewiresAndEdgeChecksMatchABruteForceReplay) {
+  for (NamedMap m : {NamedMap::kForestDense, NamedMap::kWindow}) {
+    const MapWorld w = build_named_map(Backend::kCpu, m);
+    const std::vector<PlanProblem> batch = {problem_for_map(w, 6100), problem_for_map(w, 6101)};
+    for (const Variant& v : kVariants) {
+      if (v.kind == PlannerKind::kRrt) continue;
+      SCOPED_TRACE(std::string(named_map_name(m)) + " " + v.name);
+      const PlannerParams p = params_of(v, 1000);
+      EdgeCheckParams ep;
+      ep.robot_radius_m = p.robot_radius_m;
+      ep.margin_m = p.margin_m;
+      ep.max_steps = p.max_trace_steps;
+      const auto edge_free = [&](Vec3 a, Vec3 b) {
+        return check_edges_host(Backend::kCpu, w.view(), {a}, {b}, {0}, ep).free[0] == 1;
+      };
+      PlanEventRequest req;
+      req.problems = {0, 1};
+      std::vector<PlanEventLog> logs;
+      const PlanBatchResult res = plan_batch(Backend::kCpu, w.view(), batch, p, req, &logs);
+      int64_t multi_candidate = 0;  // iterations with two or more parent candidates
+      for (const PlanEventLog& log : logs) {
+        SCOPED_TRACE("problem " + std::to_string(log.problem));
+        ASSERT_TRUE(log.complete());
+        const std::vector<PlanEvent>& evs = log.events;
+        Replay r;
+        int64_t checks = 0;
+        for (size_t i = 0; i < evs.size();) {
+          const PlanEvent& ev = evs[i];
+          if (ev.type == kEventBlocked) ++checks;  // the nearest edge
+          if (ev.type != kEventNode || ev.node == 0) {
+            r.apply(ev, p);
+            ++i;
+            continue;
+          }
+          SCOPED_TRACE("node " + std::to_string(ev.node));
+          const Vec3 x = make_vec3(ev.x, ev.y, ev.z);
+          ++checks;  // the nearest edge, free
+          const int32_t n = int32_t(r.pos.size());
+          std::vector<float> d2(size_t(n), 0.0f);
+          for (int32_t q = 0; q < n; ++q) d2[size_t(q)] = planner_d2(r.pos[size_t(q)], x);
+          std::vector<int32_t> near;  // in index order
+          if (v.k_nearest) {
+            std::vector<int32_t> by_distance(static_cast<size_t>(n));
+            for (int32_t q = 0; q < n; ++q) by_distance[size_t(q)] = q;
+            std::stable_sort(by_distance.begin(), by_distance.end(),
+                             [&](int32_t a, int32_t b) { return d2[size_t(a)] < d2[size_t(b)]; });
+            near.assign(by_distance.begin(), by_distance.begin() + std::min(ev.n_near, n));
+            std::sort(near.begin(), near.end());
+          } else {
+            for (int32_t q = 0; q < n; ++q)
+              if (d2[size_t(q)] <= ev.radius * ev.radius) near.push_back(q);
+          }
+          ASSERT_EQ(int32_t(near.size()), ev.n_near);
+          const int32_t nearest = ev.aux;
+          const float c_nearest = r.cost[size_t(nearest)] + std::sqrt(d2[size_t(nearest)]);
+          std::vector<std::pair<float, int32_t>> candidates;
+          for (int32_t q : near) {
+            const float c = r.cost[size_t(q)] + std::sqrt(d2[size_t(q)]);
+            if (q != nearest && c < c_nearest) candidates.emplace_back(c, q);
+          }
+          std::sort(candidates.begin(), candidates.end());
+          if (candidates.size() >= 2) ++multi_candidate;
+          int32_t parent = nearest;
+          float c_new = c_nearest;
+          for (const auto& [c, q] : candidates) {
+            ++checks;
+            if (edge_free(r.pos[size_t(q)], x)) {
+              parent = q;
+              c_new = c;
+              break;
+            }
+          }
+          ASSERT_EQ(ev.parent, parent);
+          ASSERT_TRUE(same_bits(ev.cost, c_new));
+          r.apply(ev, p);
+          ++i;
+          for (int32_t q : near) {
+            if (q == parent) continue;
+            const float c = c_new + std::sqrt(d2[size_t(q)]);
+            if (!(c < r.cost[size_t(q)])) continue;
+            ++checks;
+            if (!edge_free(x, r.pos[size_t(q)])) continue;
+            ASSERT_LT(i, evs.size());
+            const PlanEvent& rw = evs[i];
+            ASSERT_EQ(rw.type, kEventRewire) << "no rewire of " << q;
+            ASSERT_EQ(rw.node, q);
+            ASSERT_EQ(rw.parent, ev.node);
+            ASSERT_TRUE(same_bits(rw.cost, c));
+            r.apply(rw, p);
+            ++i;
+          }
+          ASSERT_FALSE(i < evs.size() && evs[i].type == kEventRewire)
+              << "rewire of " << evs[i].node << " not expected";
+        }
+        EXPECT_EQ(checks, res.runs[size_t(log.problem)].stats.edge_checks);
+      }
+      EXPECT_GT(multi_candidate, 10) << "the parent order was hardly exercised";
     }
   }
 }
