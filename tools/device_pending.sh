@@ -5,7 +5,8 @@
 # pass 2 on tiles, the planner sweep with the node grid, near-check chunks, the edge memo and
 # both launch bounds, the sweep end to end, and the GPU == CPU tests of all of it. About 9
 # minutes on an H100; `tools/device_run.sh` does the work, this only chooses its stages. Run it at the repository
-# root of the GPU machine (with .deps/root carried where that machine has no network).
+# root of the GPU machine (with .deps/root carried where that machine has no network), or with
+# AEROBATCH_PREBUILT=.devbin after tools/device_pack.sh here (.devbin carried: no build there).
 set -uo pipefail
 export AEROBATCH_BUILD_TARGETS="aerobatch_cli bench_plan bench_render bench_esdf test_plan \
 test_plan_grid test_plan_edges test_render test_render_trace test_render_cli test_gpu_equivalence test_worlds"
@@ -19,4 +20,6 @@ export AEROBATCH_ARGS_bench_plan="--edges 100000000 --worlds 4096 --seeds 10000 
 --edge-order grouped"
 export AEROBATCH_SWEEP_SEEDS=0:10000 AEROBATCH_SWEEP_VARIANTS="--overlap on"
 export AEROBATCH_SKIP_SANITIZER=1
+# tools/device_pack.sh builds these targets elsewhere when asked for them this way
+[ -n "${AEROBATCH_PRINT_TARGETS:-}" ] && { echo "$AEROBATCH_BUILD_TARGETS"; exit 0; }
 exec timeout "${AEROBATCH_PENDING_TIMEOUT:-580}" bash "$(dirname "$0")/device_run.sh"

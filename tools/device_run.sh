@@ -2,7 +2,8 @@
 # One full pass on a GPU machine: configure and build the CUDA configuration, run the whole test
 # suite (the gpu label checks GPU == CPU), the benchmarks, then compute-sanitizer on the GPU tests.
 # Logs and JSON go to $OUT (or ./device-out). Header-only dependencies that machine lacks can be
-# unpacked under .deps/root (see README "Developing").
+# unpacked under .deps/root (see README "Developing"). AEROBATCH_PREBUILT=DIR takes the build
+# from a pack of tools/device_pack.sh instead of configuring and building.
 set -uo pipefail
 # everything is logged to a scratch folder and packed into one archive under $OUT at the end
 final_out=${OUT:-device-out}
@@ -15,15 +16,33 @@ prefix=""
 [ -d .deps/root/usr ] && prefix="-DCMAKE_PREFIX_PATH=$PWD/.deps/root/usr"
 stage() { pack; echo "== $* ($(date +%T))"; }
 
-stage configure
-# AEROBATCH_CMAKE_ARGS: extra configure flags (e.g. -DCMAKE_CUDA_FLAGS=-lineinfo for ncu's source view)
-cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release $prefix ${AEROBATCH_CMAKE_ARGS:-} \
-  >"$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
-stage build
-# AEROBATCH_BUILD_TARGETS: only these targets (a short call), else everything
-targets=""
-for t in ${AEROBATCH_BUILD_TARGETS:-}; do targets="$targets --target $t"; done
-cmake --build build-dev -j"$(nproc)" $targets >"$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
+if [ -n "${AEROBATCH_PREBUILT:-}" ]; then
+  # built elsewhere by tools/device_pack.sh: unpack, and make the path it was built at (which the
+  # CTest files and the CLI tests name) lead to this checkout
+  pack_dir=$AEROBATCH_PREBUILT
+  stage "prebuilt ($(tr '\n' ' ' <"$pack_dir/COMMIT"))"
+  rm -rf build-dev
+  tar -xzf "$pack_dir/build-dev.tar.gz" || { echo "error: cannot unpack $pack_dir/build-dev.tar.gz"; exit 1; }
+  built_at=$(cat "$pack_dir/BUILD_ROOT")
+  if [ "$(cd "$built_at" 2>/dev/null && pwd -P)" != "$(pwd -P)" ]; then
+    if [ -e "$built_at" ] || [ -L "$built_at" ]; then
+      echo "error: the pack was built at $built_at, which exists here and is not this checkout"
+      exit 1
+    fi
+    mkdir -p "$(dirname "$built_at")" && ln -s "$PWD" "$built_at" || exit 1
+  fi
+  export LD_LIBRARY_PATH="$PWD/$pack_dir/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+else
+  stage configure
+  # AEROBATCH_CMAKE_ARGS: extra configure flags (e.g. -DCMAKE_CUDA_FLAGS=-lineinfo for ncu's source view)
+  cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release $prefix ${AEROBATCH_CMAKE_ARGS:-} \
+    >"$out/configure.log" 2>&1 || { tail -30 "$out/configure.log"; exit 1; }
+  stage build
+  # AEROBATCH_BUILD_TARGETS: only these targets (a short call), else everything
+  targets=""
+  for t in ${AEROBATCH_BUILD_TARGETS:-}; do targets="$targets --target $t"; done
+  cmake --build build-dev -j"$(nproc)" $targets >"$out/build.log" 2>&1 || { grep -E "error" "$out/build.log" | head -30; exit 1; }
+fi
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$out/gpu.txt"
 
 stage tests

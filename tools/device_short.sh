@@ -2,7 +2,8 @@
 # The short form of tools/device_pending.sh, for a session with little device time left (about
 # 7 minutes on an H100): the GPU == CPU tests of the EDT, the edge checks and the renders, then
 # bench_esdf (every cluster form and the pass prefixes), bench_plan's edge checks alone (refilling
-# lanes against a thread per edge) and bench_render, without the planner sweep.
+# lanes against a thread per edge) and bench_render, without the planner sweep. Its targets are
+# among tools/device_pack.sh's, so AEROBATCH_PREBUILT=.devbin works here too.
 set -uo pipefail
 export AEROBATCH_BUILD_TARGETS="bench_plan bench_render bench_esdf test_plan_edges test_render \
 test_render_trace test_gpu_equivalence test_worlds"
