@@ -26,7 +26,7 @@ struct CellBoundBody {
 
 CellBounds::CellBounds(Backend backend, const EsdfBatchView& field, float quantum_voxels) {
   if (!(std::isfinite(quantum_voxels) && quantum_voxels > 0.0f && quantum_voxels <= 1.0f))
-    throw InputError("bound_quantum_voxels", std::to_string(quantum_voxels), "(0, 1] voxels");
+    throw InputError("bound_quantum_voxels", number_text(quantum_voxels), "(0, 1] voxels");
   quantum_m_ = quantum_voxels * field.resolution_m;
   const int64_t n = field.n_envs * field.shape.voxels();
   const std::string request = std::to_string(field.n_envs) + " envs";

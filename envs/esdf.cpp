@@ -85,7 +85,7 @@ void check_shape(GridShape shape, float resolution_m) {
         "1.." + std::to_string(kMaxGridEdge) + " voxels per axis");
   }
   if (!(resolution_m > 0.0f) || !(resolution_m < 1e30f)) {
-    throw InputError("resolution", std::to_string(resolution_m), "a finite number > 0 (metres)");
+    throw InputError("resolution", number_text(resolution_m), "a finite number > 0 (metres)");
   }
 }
 

@@ -80,18 +80,17 @@ void validate_world_spec(const WorldSpec& spec) {
     throw InputError("--dims", dims_text(s),
                      "2.." + std::to_string(kMaxGridEdge) + " voxels per axis");
   if (!finite_positive(spec.resolution_m))
-    throw InputError("--resolution", std::to_string(spec.resolution_m),
+    throw InputError("--resolution", number_text(spec.resolution_m),
                      "a finite number > 0 (metres)");
   if (!(std::isfinite(spec.clearance_m) && spec.clearance_m >= 0.0f))
-    throw InputError("clearance", std::to_string(spec.clearance_m),
-                     "a finite number >= 0 (metres)");
+    throw InputError("clearance", number_text(spec.clearance_m), "a finite number >= 0 (metres)");
   // the scenario needs room for its clearance on every axis
   const Vec3 extent = spec.high_m() - spec.low_m();
   const float need = 2.0f * spec.clearance_m;
   if (extent.x < need || extent.y < need || extent.z < need) {
     throw InputError(
-        "--dims", dims_text(s) + " at " + std::to_string(spec.resolution_m) + " m",
-        "a grid at least 2 x clearance (" + std::to_string(need) + " m) wide on every axis");
+        "--dims", dims_text(s) + " at " + number_text(spec.resolution_m) + " m",
+        "a grid at least 2 x clearance (" + number_text(need) + " m) wide on every axis");
   }
 }
 

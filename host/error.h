@@ -2,8 +2,10 @@
 // value that was given and what is allowed, so the CLI can print it as one line.
 #pragma once
 
+#include <charconv>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace aerobatch {
 
@@ -22,6 +24,22 @@ class InputError : public std::runtime_error {
  private:
   std::string field_, value_, allowed_;
 };
+
+// A number for an error message: the shortest text that reads back as the same value (1e-30,
+// 0.35, nan), where std::to_string's six fixed decimals print 1e-30 as 0.000000 and 4000 as
+// 4000.000000.
+inline std::string number_text(double v) {
+  char buf[32];
+  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+}
+inline std::string number_text(float v) {
+  char buf[32];
+  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+}
+template <class T, std::enable_if_t<std::is_integral_v<T>, int> = 0>
+std::string number_text(T v) {
+  return std::to_string(v);
+}
 
 // Quotes a user-given string for an error message.
 inline std::string quoted(const std::string& s) { return "'" + s + "'"; }

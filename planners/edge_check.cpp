@@ -12,16 +12,16 @@ namespace {
 
 void validate(const EdgeCheckParams& p) {
   if (!(p.robot_radius_m >= 0.0f))
-    throw InputError("robot_radius", std::to_string(p.robot_radius_m), ">= 0");
-  if (!(p.margin_m >= 0.0f)) throw InputError("margin", std::to_string(p.margin_m), ">= 0");
+    throw InputError("robot_radius", number_text(p.robot_radius_m), ">= 0");
+  if (!(p.margin_m >= 0.0f)) throw InputError("margin", number_text(p.margin_m), ">= 0");
   if (p.max_steps < 1) throw InputError("max_steps", std::to_string(p.max_steps), ">= 1");
   // a switch far below the clearance's float spacing could make a bound stride of zero
   if (p.bound.code && !(p.bound_switch_m >= 1e-3f && p.bound_switch_m <= 1e3f))
-    throw InputError("bound_switch", std::to_string(p.bound_switch_m), "[0.001, 1000] metres");
+    throw InputError("bound_switch", number_text(p.bound_switch_m), "[0.001, 1000] metres");
   if (p.lane_steps < 0 || p.lane_steps > 64)
     throw InputError("lane_steps", std::to_string(p.lane_steps), "0 (off) .. 64");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
-    throw InputError("bound.quantum", std::to_string(p.bound.quantum_m), "> 0 metres");
+    throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
 }
 
 }  // namespace

@@ -73,22 +73,23 @@ std::vector<PlanProblem> problems_for_batch(const WorldBatch& batch, uint64_t se
 }
 
 void validate_planner_params(const PlannerParams& p) {
-  auto num = [](double v) { return std::to_string(v); };
   if (p.iterations < 1 || p.iterations > 1000000)
-    throw InputError("iterations", num(p.iterations), "1..1000000");
-  if (!(p.eta_m > 0.0f)) throw InputError("eta", num(p.eta_m), "> 0");
+    throw InputError("iterations", number_text(p.iterations), "1..1000000");
+  if (!(p.eta_m > 0.0f)) throw InputError("eta", number_text(p.eta_m), "> 0");
   if (!(p.goal_bias >= 0.0f && p.goal_bias <= 1.0f))
-    throw InputError("goal_bias", num(p.goal_bias), "0..1");
+    throw InputError("goal_bias", number_text(p.goal_bias), "0..1");
   if (!(p.goal_tolerance_m >= 0.0f))
-    throw InputError("goal_tolerance", num(p.goal_tolerance_m), ">= 0");
-  if (!(p.robot_radius_m >= 0.0f)) throw InputError("robot_radius", num(p.robot_radius_m), ">= 0");
-  if (!(p.margin_m >= 0.0f)) throw InputError("margin", num(p.margin_m), ">= 0");
-  if (!(p.gamma_scale > 1.0f)) throw InputError("gamma_scale", num(p.gamma_scale), "> 1");
+    throw InputError("goal_tolerance", number_text(p.goal_tolerance_m), ">= 0");
+  if (!(p.robot_radius_m >= 0.0f))
+    throw InputError("robot_radius", number_text(p.robot_radius_m), ">= 0");
+  if (!(p.margin_m >= 0.0f)) throw InputError("margin", number_text(p.margin_m), ">= 0");
+  if (!(p.gamma_scale > 1.0f)) throw InputError("gamma_scale", number_text(p.gamma_scale), "> 1");
   if (!(p.k_scale > 1.0f && p.k_scale <= 1000.0f))
-    throw InputError("k_scale", num(p.k_scale), "> 1 and <= 1000");
-  if (p.max_waypoints < 2) throw InputError("max_waypoints", num(p.max_waypoints), ">= 2");
-  if (p.max_history < 1) throw InputError("max_history", num(p.max_history), ">= 1");
-  if (p.max_trace_steps < 1) throw InputError("max_trace_steps", num(p.max_trace_steps), ">= 1");
+    throw InputError("k_scale", number_text(p.k_scale), "> 1 and <= 1000");
+  if (p.max_waypoints < 2) throw InputError("max_waypoints", number_text(p.max_waypoints), ">= 2");
+  if (p.max_history < 1) throw InputError("max_history", number_text(p.max_history), ">= 1");
+  if (p.max_trace_steps < 1)
+    throw InputError("max_trace_steps", number_text(p.max_trace_steps), ">= 1");
 }
 
 uint64_t plan_batch_bytes(int64_t n_plans, const PlannerParams& params, const std::string& field,

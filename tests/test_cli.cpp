@@ -62,6 +62,8 @@ TEST_F(Cli, WorldsErrors) {
   expect_error(with({"--dims", "80,80,3"}), "--dims");
   for (const char* r : {"0", "-1", "nan", "inf", "1e-50", "abc"})
     expect_error(with({"--resolution", r}), "--resolution");
+  // positive but too fine for the scenario: the message gives the value, not 0.000000
+  expect_error(with({"--resolution", "1e-30"}), "--dims: got 80,80,24 at 1e-30 m");
   expect_error(with({"--seed", "-1"}), "--seed");
   expect_error(with({"--seed", "18446744073709551616"}), "--seed");
   expect_error(with({"--first", "-1"}), "--first");

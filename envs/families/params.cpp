@@ -76,12 +76,6 @@ const std::vector<ParamDef>& param_table() {
 
 bool applies(const ParamDef& d, Family f) { return d.any || d.family == f; }
 
-std::string number_text(float v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", double(v));
-  return buf;
-}
-
 }  // namespace
 
 const char* family_name(Family f) {

@@ -98,8 +98,8 @@ uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& r
       const float k_scale = float(j.value("k_scale", 1.1));
       if (plan.base.k_nearest && k_scale != plan.base.k_scale)
         throw InputError(
-            "--k-scale", std::to_string(plan.base.k_scale),
-            "the k scale of the runs in " + path + " (" + std::to_string(k_scale) + ")");
+            "--k-scale", aerobatch::number_text(plan.base.k_scale),
+            "the k scale of the runs in " + path + " (" + aerobatch::number_text(k_scale) + ")");
       records[key_of_record(j)] = record_of(j);
     } catch (const nlohmann::json::exception&) {
       throw InputError(path, "line " + std::to_string(line_no),
