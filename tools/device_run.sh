@@ -31,7 +31,8 @@ if [ -n "${AEROBATCH_PREBUILT:-}" ]; then
     fi
     mkdir -p "$(dirname "$built_at")" && ln -s "$PWD" "$built_at" || exit 1
   fi
-  export LD_LIBRARY_PATH="$PWD/$pack_dir/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  case "$pack_dir" in /*) pack_lib=$pack_dir/lib ;; *) pack_lib=$PWD/$pack_dir/lib ;; esac
+  export LD_LIBRARY_PATH="$pack_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 else
   stage configure
   # AEROBATCH_CMAKE_ARGS: extra configure flags (e.g. -DCMAKE_CUDA_FLAGS=-lineinfo for ncu's source view)
