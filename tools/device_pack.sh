@@ -6,6 +6,8 @@
 # its own checkout). A GPU call then spends its time measuring, not compiling.
 #
 #   bash tools/device_pack.sh [TARGET...]    # default: the targets of tools/device_pending.sh
+#   bash tools/device_pack.sh --all          # every program: the whole suite (25 MiB), for
+#                                            # tools/device_run.sh with AEROBATCH_PREBUILT
 #   # then, on the GPU machine, with .devbin carried:
 #   AEROBATCH_PREBUILT=.devbin bash tools/device_pending.sh
 #
@@ -15,13 +17,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
 command -v nvcc >/dev/null || { echo "device_pack: error: nvcc not found (PATH)" >&2; exit 1; }
-targets=("$@")
-if [ ${#targets[@]} -eq 0 ]; then
-  read -ra targets <<<"$(AEROBATCH_PRINT_TARGETS=1 bash tools/device_pending.sh)"
-fi
 prefix=()
 [ -d .deps/root/usr ] && prefix=(-DCMAKE_PREFIX_PATH="$root/.deps/root/usr")
 cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release "${prefix[@]}" >/dev/null
+targets=("$@")
+if [ "${targets[*]}" = "--all" ]; then
+  read -ra targets <<<"$(cmake --build build-dev --target help | sed -n 's/^\.\.\. //p' |
+    grep -E '^(test_|bench_|aerobatch_cli$)' | tr '\n' ' ')"
+elif [ ${#targets[@]} -eq 0 ]; then
+  read -ra targets <<<"$(AEROBATCH_PRINT_TARGETS=1 bash tools/device_pending.sh)"
+fi
 build_args=()
 for t in "${targets[@]}"; do build_args+=(--target "$t"); done
 cmake --build build-dev -j"$(nproc)" "${build_args[@]}"
