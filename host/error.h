@@ -28,17 +28,15 @@ class InputError : public std::runtime_error {
 // A number for an error message: the shortest text that reads back as the same value (1e-30,
 // 0.35, nan), where std::to_string's six fixed decimals print 1e-30 as 0.000000 and 4000 as
 // 4000.000000.
-inline std::string number_text(double v) {
-  char buf[32];
-  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
-}
-inline std::string number_text(float v) {
-  char buf[32];
-  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
-}
-template <class T, std::enable_if_t<std::is_integral_v<T>, int> = 0>
+template <class T>
 std::string number_text(T v) {
-  return std::to_string(v);
+  static_assert(std::is_arithmetic_v<T>, "number_text takes a number");
+  if constexpr (std::is_integral_v<T>) {
+    return std::to_string(v);
+  } else {
+    char buf[32];
+    return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+  }
 }
 
 // Quotes a user-given string for an error message.
