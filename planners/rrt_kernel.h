@@ -68,11 +68,11 @@ AB_HD_INLINE EdgeCheckResult plan_edge(const Field& f, Vec3 a, Vec3 b, float cle
 
 // Near-set edge checks a chunk at a time. RRT*'s two loops over the near set each check an edge
 // only where it would lower a cost when its turn comes: the parent loop takes its candidates by
-// the cost through them and stops at the first free one (near_parent_chunk), the rewiring loop
-// takes the near nodes in index order. A team checks team.size() of them at once: each lane one
-// candidate of the chunk that the loop may ask for (in the rewiring loop, one that lowers the cost
-// as it stands at the chunk's start: costs only drop as the loop runs); the loop then replays the
-// chunk in order, every lane alike, and takes each verdict it asks for from the lane that made
+// the cost through them and stops at the first free one (next_parent_candidates), the rewiring
+// loop takes the near nodes in index order. A team checks team.size() of them at once: each lane
+// one candidate of the chunk that the loop may ask for (in the rewiring loop, one that lowers the
+// cost as it stands at the chunk's start: costs only drop as the loop runs); the loop then replays
+// the chunk in order, every lane alike, and takes each verdict it asks for from the lane that made
 // it, counting the check only then. Verdicts, counts and choices are the one-at-a-time loop's; a
 // team of one checks exactly what that loop asks for. A warp traces up to 32 near edges side by
 // side instead of one after another.
