@@ -354,24 +354,14 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
   const auto reports_start = std::chrono::steady_clock::now();
   AtomicFileSet files;
   const OmplLogContext ctx{host_name(), started_at, setup_text(a), totals.threads};
-  // a map's log is independent of the others': one thread each
-  std::vector<std::string> log_paths, log_temps, log_errors(plan.maps.size());
-  for (size_t m = 0; m < plan.maps.size(); ++m) {
-    log_paths.push_back(ompl_log_path(plan, plan.maps[m]));
-    log_temps.push_back(files.temp_path_for(log_paths.back()));
+  // one map at a time: write_ompl_log formats a map's runs on all the CPU's threads (a thread per
+  // map used 4 of the GPU machine's 16)
+  for (const SweepMap& m : plan.maps) {
+    const std::string path = ompl_log_path(plan, m);
+    std::ofstream f(files.temp_path_for(path));
+    write_ompl_log(f, plan, size_t(&m - plan.maps.data()), records, ctx);
+    if (!f) throw std::runtime_error("cannot write " + path);
   }
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int64_t m = 0; m < int64_t(plan.maps.size()); ++m) {
-    try {
-      std::ofstream f(log_temps[size_t(m)]);
-      write_ompl_log(f, plan, size_t(m), records, ctx);
-      if (!f) log_errors[size_t(m)] = "cannot write " + log_paths[size_t(m)];
-    } catch (const std::exception& e) {
-      log_errors[size_t(m)] = e.what();
-    }
-  }
-  for (const std::string& e : log_errors)
-    if (!e.empty()) throw std::runtime_error(e);
   totals.ompl_logs_ms_now =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - reports_start)
           .count();

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <map>
+#include <iterator>
 #include <vector>
 
 #include "tools/cli/plan_json.h"
@@ -50,6 +50,21 @@ std::string integer(int64_t v) { return std::to_string(v); }
 std::string planner_label(PlannerKind k) { return std::string("aerobatch_") + planner_name(k); }
 
 constexpr int kStatusTimeout = 4, kStatusExact = 6;
+
+// a run's properties, sorted by name as OMPL writes them
+const char* const kRunProperties[] = {"distance queries INTEGER",
+                                      "edge checks INTEGER",
+                                      "first solution iteration INTEGER",
+                                      "graph states INTEGER",
+                                      "iterations INTEGER",
+                                      "rewires INTEGER",
+                                      "seed INTEGER",
+                                      "solution length REAL",
+                                      "solution segments INTEGER",
+                                      "solved BOOLEAN",
+                                      "status ENUM",
+                                      "time REAL",
+                                      "world INTEGER"};
 const char* const kStatusEnum =
     "status|Unknown status|Invalid start|Invalid goal|Unrecognized goal type|Timeout|"
     "Approximate solution|Exact solution|Crash|Abort|Infeasible";
@@ -127,7 +142,7 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
     out << common.size() << " common properties\n";
     for (const auto& kv : common) out << kv.first << " = " << kv.second << "\n";
 
-    // run properties, sorted by name as OMPL writes them
+    // the cell's runs present
     std::vector<const RunRecord*> runs;
     std::vector<int64_t> run_index;
     for (int64_t r = 0; r < c.runs; ++r) {
@@ -136,36 +151,49 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
       runs.push_back(&it->second);
       run_index.push_back(r);
     }
-    std::vector<std::map<std::string, std::string>> rows;
-    for (size_t i = 0; i < runs.size(); ++i) {
-      const RunRecord& rec = *runs[i];
-      std::map<std::string, std::string> row;
-      row["distance queries INTEGER"] = integer(rec.distance_queries);
-      row["edge checks INTEGER"] = integer(rec.edge_checks);
-      row["first solution iteration INTEGER"] =
-          rec.first_solution_iteration >= 0 ? integer(rec.first_solution_iteration) : "";
-      row["graph states INTEGER"] = integer(rec.nodes);
-      row["iterations INTEGER"] = integer(rec.iterations);
-      row["rewires INTEGER"] = integer(rec.rewires);
-      row["seed INTEGER"] = std::to_string(plan.seed_of(run_index[i]));
-      row["solution length REAL"] = rec.success ? real(rec.cost) : "";
-      row["solution segments INTEGER"] =
-          rec.success ? integer(std::max<int64_t>(rec.path_points - 1, 0)) : "";
-      row["solved BOOLEAN"] = rec.success ? "1" : "0";
-      row["status ENUM"] = integer(rec.success ? kStatusExact : kStatusTimeout);
-      row["time REAL"] = real(rec.plan_ms / 1000.0);
-      row["world INTEGER"] = std::to_string(plan.world_of(run_index[i]));
-      rows.push_back(std::move(row));
+    // one run's row and progress line each, formatted on all the CPU's threads (a map of a
+    // 10,000-seed sweep holds 30,000 runs and millions of progress samples), written in run order
+    const int64_t n = int64_t(runs.size());
+    std::vector<std::string> row_text(runs.size()), progress_text(runs.size());
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) {
+      const RunRecord& rec = *runs[size_t(i)];
+      const int64_t r = run_index[size_t(i)];
+      // the values in kRunProperties' order
+      const std::string values[] = {
+          integer(rec.distance_queries),
+          integer(rec.edge_checks),
+          rec.first_solution_iteration >= 0 ? integer(rec.first_solution_iteration) : "",
+          integer(rec.nodes),
+          integer(rec.iterations),
+          integer(rec.rewires),
+          std::to_string(plan.seed_of(r)),
+          rec.success ? real(rec.cost) : "",
+          rec.success ? integer(std::max<int64_t>(rec.path_points - 1, 0)) : "",
+          rec.success ? "1" : "0",
+          integer(rec.success ? kStatusExact : kStatusTimeout),
+          real(rec.plan_ms / 1000.0),
+          std::to_string(plan.world_of(r))};
+      static_assert(std::size(values) == std::size(kRunProperties), "a value per property");
+      std::string& row = row_text[size_t(i)];
+      for (const std::string& v : values) row.append(v).append("; ");
+      const double per_iteration_s =
+          rec.iterations > 0 ? rec.plan_ms / 1000.0 / double(rec.iterations) : 0.0;
+      std::string& progress = progress_text[size_t(i)];
+      for (const auto& h : rec.history)
+        progress.append(real(h.second))
+            .append(",")
+            .append(integer(h.first))
+            .append(",")
+            .append(real(per_iteration_s * double(h.first)))
+            .append(",;");
     }
-    std::map<std::string, std::string> names;
-    if (!rows.empty()) names = rows.front();
-    out << names.size() << " properties for each run\n";
-    for (const auto& kv : names) out << kv.first << "\n";
-    out << rows.size() << " runs\n";
-    for (const auto& row : rows) {
-      for (const auto& kv : row) out << kv.second << "; ";
-      out << "\n";
-    }
+    // OMPL writes no property names for a planner without runs
+    out << (runs.empty() ? 0 : std::size(kRunProperties)) << " properties for each run\n";
+    if (!runs.empty())
+      for (const char* name : kRunProperties) out << name << "\n";
+    out << runs.size() << " runs\n";
+    for (const std::string& row : row_text) out << row << "\n";
 
     // progress: one sample per improvement of the best cost (OMPL writes none without runs)
     if (runs.empty()) {
@@ -175,14 +203,7 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
     out << "3 progress properties for each run\n"
         << "best cost REAL\niterations INTEGER\ntime REAL\n";
     out << runs.size() << " runs\n";
-    for (const RunRecord* rec : runs) {
-      const double per_iteration_s =
-          rec->iterations > 0 ? rec->plan_ms / 1000.0 / double(rec->iterations) : 0.0;
-      for (const auto& h : rec->history)
-        out << real(h.second) << "," << integer(h.first) << ","
-            << real(per_iteration_s * double(h.first)) << ",;";
-      out << "\n";
-    }
+    for (const std::string& progress : progress_text) out << progress << "\n";
     out << ".\n";
   }
 }
