@@ -1,5 +1,6 @@
 #include "tools/cli/ompl_log.h"
 
+#include <omp.h>
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -151,49 +152,56 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
       runs.push_back(&it->second);
       run_index.push_back(r);
     }
-    // one run's row and progress line each, formatted on all the CPU's threads (a map of a
-    // 10,000-seed sweep holds 30,000 runs and millions of progress samples), written in run order
+    // the rows and progress lines formatted on all the CPU's threads, a block of runs each (a
+    // map of a 10,000-seed sweep holds 30,000 runs and millions of progress samples), written in
+    // run order
     const int64_t n = int64_t(runs.size());
-    std::vector<std::string> row_text(runs.size()), progress_text(runs.size());
-#pragma omp parallel for schedule(static)
-    for (int64_t i = 0; i < n; ++i) {
-      const RunRecord& rec = *runs[size_t(i)];
-      const int64_t r = run_index[size_t(i)];
-      // the values in kRunProperties' order
-      const std::string values[] = {
-          integer(rec.distance_queries),
-          integer(rec.edge_checks),
-          rec.first_solution_iteration >= 0 ? integer(rec.first_solution_iteration) : "",
-          integer(rec.nodes),
-          integer(rec.iterations),
-          integer(rec.rewires),
-          std::to_string(plan.seed_of(r)),
-          rec.success ? real(rec.cost) : "",
-          rec.success ? integer(std::max<int64_t>(rec.path_points - 1, 0)) : "",
-          rec.success ? "1" : "0",
-          integer(rec.success ? kStatusExact : kStatusTimeout),
-          real(rec.plan_ms / 1000.0),
-          std::to_string(plan.world_of(r))};
-      static_assert(std::size(values) == std::size(kRunProperties), "a value per property");
-      std::string& row = row_text[size_t(i)];
-      for (const std::string& v : values) row.append(v).append("; ");
-      const double per_iteration_s =
-          rec.iterations > 0 ? rec.plan_ms / 1000.0 / double(rec.iterations) : 0.0;
-      std::string& progress = progress_text[size_t(i)];
-      for (const auto& h : rec.history)
-        progress.append(real(h.second))
-            .append(",")
-            .append(integer(h.first))
-            .append(",")
-            .append(real(per_iteration_s * double(h.first)))
-            .append(",;");
+    const int64_t blocks = std::min<int64_t>(n, 4 * int64_t(omp_get_max_threads()));
+    std::vector<std::string> row_text(size_t(std::max<int64_t>(blocks, 0))),
+        progress_text(row_text.size());
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int64_t b = 0; b < blocks; ++b) {
+      std::string& rows = row_text[size_t(b)];
+      std::string& progress = progress_text[size_t(b)];
+      for (int64_t i = n * b / blocks; i < n * (b + 1) / blocks; ++i) {
+        const RunRecord& rec = *runs[size_t(i)];
+        const int64_t r = run_index[size_t(i)];
+        // the values in kRunProperties' order
+        const std::string values[] = {
+            integer(rec.distance_queries),
+            integer(rec.edge_checks),
+            rec.first_solution_iteration >= 0 ? integer(rec.first_solution_iteration) : "",
+            integer(rec.nodes),
+            integer(rec.iterations),
+            integer(rec.rewires),
+            std::to_string(plan.seed_of(r)),
+            rec.success ? real(rec.cost) : "",
+            rec.success ? integer(std::max<int64_t>(rec.path_points - 1, 0)) : "",
+            rec.success ? "1" : "0",
+            integer(rec.success ? kStatusExact : kStatusTimeout),
+            real(rec.plan_ms / 1000.0),
+            std::to_string(plan.world_of(r))};
+        static_assert(std::size(values) == std::size(kRunProperties), "a value per property");
+        for (const std::string& v : values) rows.append(v).append("; ");
+        rows += '\n';
+        const double per_iteration_s =
+            rec.iterations > 0 ? rec.plan_ms / 1000.0 / double(rec.iterations) : 0.0;
+        for (const auto& h : rec.history)
+          progress.append(real(h.second))
+              .append(",")
+              .append(integer(h.first))
+              .append(",")
+              .append(real(per_iteration_s * double(h.first)))
+              .append(",;");
+        progress += '\n';
+      }
     }
     // OMPL writes no property names for a planner without runs
     out << (runs.empty() ? 0 : std::size(kRunProperties)) << " properties for each run\n";
     if (!runs.empty())
       for (const char* name : kRunProperties) out << name << "\n";
     out << runs.size() << " runs\n";
-    for (const std::string& row : row_text) out << row << "\n";
+    for (const std::string& rows : row_text) out << rows;
 
     // progress: one sample per improvement of the best cost (OMPL writes none without runs)
     if (runs.empty()) {
@@ -203,7 +211,7 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
     out << "3 progress properties for each run\n"
         << "best cost REAL\niterations INTEGER\ntime REAL\n";
     out << runs.size() << " runs\n";
-    for (const std::string& progress : progress_text) out << progress << "\n";
+    for (const std::string& progress : progress_text) out << progress;
     out << ".\n";
   }
 }
