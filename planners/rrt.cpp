@@ -172,9 +172,9 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
 
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params,
-                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs) {
-  return plan_batch_impl(backend, worlds, problems, params, events, logs, nullptr,
-                         PlanKernel::kAuto);
+                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs,
+                           PlanKernel kernel) {
+  return plan_batch_impl(backend, worlds, problems, params, events, logs, nullptr, kernel);
 }
 
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
@@ -197,6 +197,8 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
   validate_planner_params(params);
   if (kernel == PlanKernel::kWarp && backend != Backend::kCuda)
     throw std::invalid_argument("plan_batch: the warp kernel needs the cuda backend");
+  if (kernel == PlanKernel::kLockstep && backend != Backend::kCpu)
+    throw std::invalid_argument("plan_batch: the lockstep kernel needs the cpu backend");
   const bool warp =
       kernel == PlanKernel::kWarp || (kernel == PlanKernel::kAuto && backend == Backend::kCuda);
   validate_event_request(events, int64_t(problems.size()));
@@ -281,15 +283,19 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
                kinds ? d_variant.data() : nullptr};
   detail::backend_synchronize(backend);
   const auto t0 = std::chrono::steady_clock::now();
+  if (kernel == PlanKernel::kLockstep) {
+    detail::plan_lockstep_cpu(body, n);
+  } else {
 #if AEROBATCH_WITH_CUDA
-  if (warp)
-    detail::plan_warp_cuda(body, n);
-  else
-    parallel_for(backend, n, body);
+    if (warp)
+      detail::plan_warp_cuda(body, n);
+    else
+      parallel_for(backend, n, body);
 #else
-  (void)warp;
-  parallel_for(backend, n, body);
+    (void)warp;
+    parallel_for(backend, n, body);
 #endif
+  }
   detail::backend_synchronize(backend);
   const auto t1 = std::chrono::steady_clock::now();
   out.wall_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();

@@ -32,6 +32,11 @@ enum class PlanKernel {
             // bitwise equal: bench/RESULTS.md), kThread on the cpu
   kThread,  // one thread per plan (parallel_for), trees node-major so a warp's plans coalesce
   kWarp,    // CUDA only: one warp per plan, the tree scans split over its lanes, trees env-major
+  // CPU only: the warp kernel's body on warps emulated in lockstep (planners/lockstep_warp.h),
+  // to check its team code without a GPU: plan e's lanes run forward, in reverse or shuffled
+  // between collectives (e mod 3), so a read that misses a sync shows as a result that differs
+  // from kThread's, and lanes that diverge throw LockstepDivergence. Hundreds of times slower.
+  kLockstep,
 };
 
 struct PlanResult {
@@ -56,7 +61,8 @@ PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
 // never changes a result: every run is bitwise the one plan_batch gives without it.
 PlanBatchResult plan_batch(Backend backend, const EsdfBatchView& worlds,
                            const std::vector<PlanProblem>& problems, const PlannerParams& params,
-                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs);
+                           const PlanEventRequest& events, std::vector<PlanEventLog>* logs,
+                           PlanKernel kernel = PlanKernel::kAuto);
 
 // Planners mixed in one launch: problem i runs with `params` but as planner kinds[i] (its rewire
 // and informed flags; kinds.size() == problems.size(), else InputError). Each run is bitwise the
@@ -84,10 +90,11 @@ std::vector<PlanProblem> problems_for_batch(const WorldBatch& batch, uint64_t se
 // Throws InputError naming the parameter that is out of range.
 void validate_planner_params(const PlannerParams& p);
 
-#if AEROBATCH_WITH_CUDA
 namespace detail {
+#if AEROBATCH_WITH_CUDA
 void plan_warp_cuda(const RrtBody& body, int64_t n);  // planners/rrt_warp.cu
-}
 #endif
+void plan_lockstep_cpu(const RrtBody& body, int64_t n);  // planners/rrt_lockstep.cpp
+}  // namespace detail
 
 }  // namespace aerobatch

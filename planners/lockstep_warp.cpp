@@ -1,0 +1,278 @@
+#include "planners/lockstep_warp.h"
+
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <new>
+
+#include "planners/plan_team.h"
+
+namespace aerobatch {
+
+namespace {
+
+// the warp whose lane is starting (makecontext passes only ints): one per host thread
+thread_local LockstepWarp* t_starting_warp = nullptr;
+
+}  // namespace
+
+LaneOrder forward_lanes() {
+  LaneOrder o{};
+  for (int32_t l = 0; l < 32; ++l) o[size_t(l)] = l;
+  return o;
+}
+
+LaneOrder reverse_lanes() {
+  LaneOrder o{};
+  for (int32_t l = 0; l < 32; ++l) o[size_t(l)] = 31 - l;
+  return o;
+}
+
+LaneOrder shuffled_lanes(uint64_t key) {
+  LaneOrder o = forward_lanes();
+  uint64_t s = key;
+  for (int32_t i = 31; i > 0; --i) {  // Fisher-Yates on splitmix64
+    s += 0x9E3779B97F4A7C15ull;
+    uint64_t z = s;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    std::swap(o[size_t(i)], o[size_t(z % uint64_t(i + 1))]);
+  }
+  return o;
+}
+
+LockstepWarp::LockstepWarp(size_t stack_bytes) {
+  const size_t page = size_t(sysconf(_SC_PAGESIZE));
+  stack_bytes_ = (stack_bytes + page - 1) / page * page;
+  map_bytes_ = stack_bytes_ + page;
+  for (void*& s : stacks_) {
+    void* m = mmap(nullptr, map_bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (m == MAP_FAILED) {
+      for (void*& t : stacks_)
+        if (t) munmap(t, map_bytes_);
+      throw std::bad_alloc();
+    }
+    // the lowest page faults instead of a stack overflow writing past the stack
+    mprotect(m, page, PROT_NONE);
+    s = m;
+  }
+}
+
+LockstepWarp::~LockstepWarp() {
+  for (void* s : stacks_)
+    if (s) munmap(s, map_bytes_);
+}
+
+void LockstepWarp::lane_entry() {
+  LockstepWarp* w = t_starting_warp;
+  const int32_t lane = w->starting_lane_;
+  std::exception_ptr thrown;
+  try {
+    (*w->body_)(LockstepTeam(w, lane));
+  } catch (...) {
+    thrown = std::current_exception();
+  }
+  // outside the handler: leaving one by a context switch would leave the exception in this
+  // thread's C++ runtime as still being handled
+  if (thrown) w->fail(thrown);
+  w->done_[size_t(lane)] = true;
+  w->pass_on(lane, /*finished=*/true);
+}
+
+void LockstepWarp::fail(std::exception_ptr e) {
+  failure_ = e;
+  setcontext(&scheduler_);  // no lane runs on
+  std::abort();             // setcontext returns only when it fails
+}
+
+void LockstepWarp::pass_on(int32_t lane, bool finished) {
+  int32_t pos = position_[size_t(lane)] + 1;
+  if (pos == kLanes) {  // the round is complete: every lane has reached this collective or its end
+    const std::string divergence = round_divergence();
+    if (!divergence.empty()) fail(std::make_exception_ptr(LockstepDivergence(divergence)));
+    if (done_[0]) setcontext(&scheduler_);  // every lane finished
+    ++collectives_;
+    pos = 0;
+  }
+  const int32_t next = order_[size_t(pos)];
+  if (!started_[size_t(next)]) {
+    started_[size_t(next)] = true;
+    starting_lane_ = next;
+  }
+  if (finished)
+    setcontext(&lanes_[size_t(next)]);  // this lane's context is not resumed again
+  else
+    swapcontext(&lanes_[size_t(lane)], &lanes_[size_t(next)]);
+}
+
+const char* LockstepWarp::op_name(Op op) {
+  switch (op) {
+    case Op::kSync: return "sync";
+    case Op::kMinPair: return "min_pair";
+    case Op::kBallot: return "rank_of";
+    case Op::kBroadcastInt: return "broadcast(int)";
+    case Op::kBroadcastFloat: return "broadcast(float)";
+    case Op::kShfl: return "shfl";
+    case Op::kInclusiveSum: return "inclusive_sum";
+    case Op::kPeers: return "peers";
+    case Op::kSegment: return "segment_of";
+    case Op::kSortPairs: return "sort_pairs";
+  }
+  return "?";
+}
+
+std::string LockstepWarp::round_divergence() const {
+  const auto where = [&](int32_t l) {
+    return "lane " + std::to_string(l) +
+           (done_[size_t(l)] ? std::string(" finished")
+                             : std::string(" waits at ") + op_name(op_[size_t(l)])) +
+           " after " + std::to_string(passed_[size_t(l)]) + " collectives";
+  };
+  for (int32_t l = 1; l < kLanes; ++l) {
+    const bool same = done_[size_t(l)] == done_[0] && passed_[size_t(l)] == passed_[0] &&
+                      (done_[0] || op_[size_t(l)] == op_[0]);
+    if (!same) return "lockstep warp: lanes diverged: " + where(0) + ", " + where(l);
+  }
+  return "";
+}
+
+void LockstepWarp::run(const std::function<void(const LockstepTeam&)>& body,
+                       const LaneOrder& order) {
+  std::array<bool, kLanes> seen{};
+  for (int32_t l : order) {
+    if (l < 0 || l >= kLanes || seen[size_t(l)])
+      throw std::invalid_argument("lockstep warp: the lane order is not a permutation of 0..31");
+    seen[size_t(l)] = true;
+  }
+  body_ = &body;
+  order_ = order;
+  for (int32_t p = 0; p < kLanes; ++p) position_[size_t(order[size_t(p)])] = p;
+  failure_ = nullptr;
+  collectives_ = 0;
+  passed_.fill(0);
+  done_.fill(false);
+  started_.fill(false);
+  const size_t guard = map_bytes_ - stack_bytes_;
+  for (int32_t l = 0; l < kLanes; ++l) {
+    ucontext_t& c = lanes_[size_t(l)];
+    getcontext(&c);
+    c.uc_stack.ss_sp = static_cast<char*>(stacks_[size_t(l)]) + guard;
+    c.uc_stack.ss_size = stack_bytes_;
+    c.uc_link = &scheduler_;
+    makecontext(&c, &LockstepWarp::lane_entry, 0);
+  }
+  // the lanes pass control to each other in order (two context switches a collective and lane
+  // through a scheduler took twice as long); the last one to finish, or a failure, comes back
+  t_starting_warp = this;
+  started_[size_t(order[0])] = true;
+  starting_lane_ = order[0];
+  swapcontext(&scheduler_, &lanes_[size_t(order[0])]);
+  body_ = nullptr;
+  if (failure_) std::rethrow_exception(failure_);
+}
+
+const LockstepWarp::Slot* LockstepWarp::exchange(int32_t lane, Op op, Slot mine) {
+  const int64_t k = passed_[size_t(lane)];
+  Slot* round = slots_[k & 1];
+  round[lane] = mine;
+  op_[size_t(lane)] = op;
+  pass_on(lane, /*finished=*/false);
+  passed_[size_t(lane)] = k + 1;
+  return round;
+}
+
+void LockstepTeam::sync() const { warp_->exchange(lane_, LockstepWarp::Op::kSync, {}); }
+
+void LockstepTeam::min_pair(float* v, int32_t* i) const {
+  const LockstepWarp::Slot* s = warp_->exchange(lane_, LockstepWarp::Op::kMinPair, {*v, *i, 0});
+  float bv = s[0].f;
+  int32_t bi = s[0].a;
+  for (int32_t l = 1; l < 32; ++l)
+    if (pair_less(s[l].f, s[l].a, bv, bi)) {
+      bv = s[l].f;
+      bi = s[l].a;
+    }
+  *v = bv;
+  *i = bi;
+}
+
+int32_t LockstepTeam::rank_of(bool pred, int32_t* count) const {
+  const LockstepWarp::Slot* s =
+      warp_->exchange(lane_, LockstepWarp::Op::kBallot, {0.0f, pred ? 1 : 0, 0});
+  int32_t below = 0, all = 0;
+  for (int32_t l = 0; l < 32; ++l) {
+    all += s[l].a;
+    if (l < lane_) below += s[l].a;
+  }
+  *count = all;
+  return below;
+}
+
+int32_t LockstepTeam::broadcast(int32_t v) const {
+  return warp_->exchange(lane_, LockstepWarp::Op::kBroadcastInt, {0.0f, v, 0})[0].a;
+}
+
+float LockstepTeam::broadcast(float v) const {
+  return warp_->exchange(lane_, LockstepWarp::Op::kBroadcastFloat, {v, 0, 0})[0].f;
+}
+
+int32_t LockstepTeam::shfl(int32_t v, int32_t src) const {
+  // __shfl_sync reads lane src modulo the warp's width
+  return warp_->exchange(lane_, LockstepWarp::Op::kShfl, {0.0f, v, 0})[src & 31].a;
+}
+
+int32_t LockstepTeam::inclusive_sum(int32_t v) const {
+  const LockstepWarp::Slot* s =
+      warp_->exchange(lane_, LockstepWarp::Op::kInclusiveSum, {0.0f, v, 0});
+  uint32_t sum = 0;  // wraps as the shuffles' int adds do
+  for (int32_t l = 0; l <= lane_; ++l) sum += uint32_t(s[l].a);
+  return int32_t(sum);
+}
+
+void LockstepTeam::peers(int32_t key, int32_t* rank, int32_t* count, int32_t* leader) const {
+  const LockstepWarp::Slot* s = warp_->exchange(lane_, LockstepWarp::Op::kPeers, {0.0f, key, 0});
+  *rank = 0;
+  *count = 0;
+  *leader = -1;
+  for (int32_t l = 0; l < 32; ++l) {
+    if (s[l].a != key) continue;
+    if (*leader < 0) *leader = l;
+    if (l < lane_) ++*rank;
+    ++*count;
+  }
+}
+
+int32_t LockstepTeam::segment_of(int32_t t, int32_t incl) const {
+  const LockstepWarp::Slot* s = warp_->exchange(lane_, LockstepWarp::Op::kSegment, {0.0f, incl, 0});
+  int32_t n = 0;
+  for (int32_t l = 0; l < 32; ++l) {
+    if (l > 0 && s[l].a < s[l - 1].a)
+      throw LockstepDivergence("lockstep warp: segment_of: incl decreases from lane " +
+                               std::to_string(l - 1) + " (" + std::to_string(s[l - 1].a) +
+                               ") to lane " + std::to_string(l) + " (" + std::to_string(s[l].a) +
+                               ")");
+    n += s[l].a <= t;
+  }
+  return n < 31 ? n : 31;
+}
+
+bool LockstepTeam::sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns,
+                              int32_t m) const {
+  if (m > 64) return false;
+  if (m <= 1) return true;
+  // every lane has read its slots before any is written (WarpTeam: its loads, then a shuffle)
+  const LockstepWarp::Slot* s =
+      warp_->exchange(lane_, LockstepWarp::Op::kSortPairs, {0.0f, m, base});
+  for (int32_t l = 1; l < 32; ++l)
+    if (s[l].a != m || s[l].b != base)
+      throw LockstepDivergence("lockstep warp: sort_pairs: lane " + std::to_string(l) +
+                               " sorts other slots than lane 0");
+  if (leader()) SoloTeam{}.sort_pairs(idx, dist, base, ns, m);
+  warp_->exchange(lane_, LockstepWarp::Op::kSortPairs, {0.0f, m, base});
+  return true;
+}
+
+}  // namespace aerobatch

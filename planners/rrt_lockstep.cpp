@@ -1,0 +1,46 @@
+// PlanKernel::kLockstep: the warp kernel's body (planners/rrt_warp.cu) on warps emulated on the
+// CPU (planners/lockstep_warp.h), a warp per plan, the plans on the OpenMP threads.
+#include <omp.h>
+
+#include <exception>
+
+#include "planners/lockstep_warp.h"
+#include "planners/rrt.h"
+#include "planners/rrt_kernel.h"
+
+namespace aerobatch::detail {
+
+LaneOrder lockstep_lane_order(int64_t e) {
+  switch (e % 3) {
+    case 0: return forward_lanes();
+    case 1: return reverse_lanes();
+    default: return shuffled_lanes(uint64_t(e));
+  }
+}
+
+void plan_lockstep_cpu(const RrtBody& body, int64_t n) {
+  std::exception_ptr failure;
+#pragma omp parallel
+  {
+    LockstepWarp warp;
+#pragma omp for schedule(dynamic, 1)
+    for (int64_t e = 0; e < n; ++e) {
+      try {
+        warp.run(
+            [&](const LockstepTeam& team) {
+              if (body.params.cell_memo)
+                body.run<true>(e, team);
+              else
+                body.run<false>(e, team);
+            },
+            lockstep_lane_order(e));
+      } catch (...) {
+#pragma omp critical(aerobatch_lockstep_failure)
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace aerobatch::detail
