@@ -77,23 +77,23 @@ void LockstepWarp::lane_entry() {
   }
   // outside the handler: leaving one by a context switch would leave the exception in this
   // thread's C++ runtime as still being handled
-  if (thrown) w->fail(thrown);
+  if (thrown) {
+    w->failure_ = std::move(thrown);
+    w->stop();
+  }
   w->done_[size_t(lane)] = true;
   w->pass_on(lane, /*finished=*/true);
 }
 
-void LockstepWarp::fail(std::exception_ptr e) {
-  failure_ = e;
-  setcontext(&scheduler_);  // no lane runs on
-  std::abort();             // setcontext returns only when it fails
+void LockstepWarp::stop() {
+  setcontext(&scheduler_);
+  std::abort();  // setcontext returns only when it fails
 }
 
 void LockstepWarp::pass_on(int32_t lane, bool finished) {
   int32_t pos = position_[size_t(lane)] + 1;
   if (pos == kLanes) {  // the round is complete: every lane has reached this collective or its end
-    const std::string divergence = round_divergence();
-    if (!divergence.empty()) fail(std::make_exception_ptr(LockstepDivergence(divergence)));
-    if (done_[0]) setcontext(&scheduler_);  // every lane finished
+    if (round_diverged() || done_[0]) stop();  // a divergence, or every lane finished
     ++collectives_;
     pos = 0;
   }
@@ -124,7 +124,7 @@ const char* LockstepWarp::op_name(Op op) {
   return "?";
 }
 
-std::string LockstepWarp::round_divergence() const {
+bool LockstepWarp::round_diverged() {
   const auto where = [&](int32_t l) {
     return "lane " + std::to_string(l) +
            (done_[size_t(l)] ? std::string(" finished")
@@ -134,9 +134,13 @@ std::string LockstepWarp::round_divergence() const {
   for (int32_t l = 1; l < kLanes; ++l) {
     const bool same = done_[size_t(l)] == done_[0] && passed_[size_t(l)] == passed_[0] &&
                       (done_[0] || op_[size_t(l)] == op_[0]);
-    if (!same) return "lockstep warp: lanes diverged: " + where(0) + ", " + where(l);
+    if (!same) {
+      failure_ = std::make_exception_ptr(
+          LockstepDivergence("lockstep warp: lanes diverged: " + where(0) + ", " + where(l)));
+      return true;
+    }
   }
-  return "";
+  return false;
 }
 
 void LockstepWarp::run(const std::function<void(const LockstepTeam&)>& body,

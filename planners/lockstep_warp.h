@@ -18,9 +18,9 @@
 // What it cannot show: every collective here orders memory as __syncwarp does, while CUDA's
 // shuffles, ballots and matches formally do not; so a read and another lane's write that only a
 // shuffle separates pass. (Of the planner's explicit syncs, five removed one at a time changed no
-// result here: each write they guard is behind some other collective as well.) Nor does it model
-// the GPU's memory system or timing: it checks the team code's logic and its control flow, which is
-// what a GPU == CPU test checks, without the GPU.
+// result here: each write they guard is behind some other collective as well.) It checks the team
+// code's logic and control flow; WarpTeam's own shuffles, nvcc's code and the GPU are still the
+// GPU tests' to check.
 #pragma once
 
 #include <array>
@@ -84,7 +84,9 @@ class LockstepWarp {
   LockstepWarp& operator=(const LockstepWarp&) = delete;
 
   // Runs body(team) on every lane to its end. Throws LockstepDivergence (above), or what the
-  // body threw on a lane, after which no lane runs on.
+  // body threw on a lane, after which no lane runs on: the other lanes' frames are abandoned,
+  // not unwound, so a body holds nothing across a collective that needs destroying (a planner
+  // body holds only numbers).
   void run(const std::function<void(const LockstepTeam&)>& body, const LaneOrder& order);
 
   // the collectives every lane has passed in the last run
@@ -117,10 +119,12 @@ class LockstepWarp {
   // hands control to the next lane in order (at a round's end, after checking it): `finished`,
   // from a lane that has run its body to the end
   void pass_on(int32_t lane, bool finished);
-  // stops every lane and makes run() throw e
-  [[noreturn]] void fail(std::exception_ptr e);
-  // empty where every lane waits at the same collective, or every lane has finished
-  std::string round_divergence() const;
+  // returns to run(), which throws failure_ if set; no lane runs on. (It switches away from
+  // frames that are never unwound: whatever a caller must destroy is destroyed before.)
+  [[noreturn]] void stop();
+  // false where every lane waits at the same collective, or every lane has finished; else sets
+  // failure_ to the LockstepDivergence that says how they differ
+  bool round_diverged();
 
   size_t stack_bytes_;
   size_t map_bytes_;
