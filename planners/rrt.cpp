@@ -1,6 +1,8 @@
 #include "planners/rrt.h"
 
 #include <chrono>
+#include <cstdlib>
+#include <string>
 
 #include "host/buffer.h"
 #include "host/error.h"
@@ -152,6 +154,18 @@ struct PackRunsBody {
 };
 
 }  // namespace
+
+namespace detail {
+
+int32_t near_chunk_from_environment() {
+  const char* near = std::getenv("AEROBATCH_NEAR_CHECKS");
+  const std::string form = near ? near : "chunked";
+  if (form != "chunked" && form != "serial")
+    throw InputError("AEROBATCH_NEAR_CHECKS", quoted(form), "chunked or serial (unset: chunked)");
+  return form == "serial" ? 1 : 0;
+}
+
+}  // namespace detail
 
 namespace {
 

@@ -95,6 +95,10 @@ namespace detail {
 void plan_warp_cuda(const RrtBody& body, int64_t n);  // planners/rrt_warp.cu
 #endif
 void plan_lockstep_cpu(const RrtBody& body, int64_t n);  // planners/rrt_lockstep.cpp
+// RrtBody::near_chunk of the warp kernels (CUDA and lockstep): AEROBATCH_NEAR_CHECKS=serial
+// checks near-set edges one at a time, to time NearChecks against; unset or chunked, a warp's
+// worth at once. Throws InputError naming the variable for any other value.
+int32_t near_chunk_from_environment();
 }  // namespace detail
 
 }  // namespace aerobatch

@@ -18,7 +18,9 @@ LaneOrder lockstep_lane_order(int64_t e) {
   }
 }
 
-void plan_lockstep_cpu(const RrtBody& body, int64_t n) {
+void plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
+  RrtBody body = body_in;
+  body.near_chunk = near_chunk_from_environment();
   std::exception_ptr failure;
 #pragma omp parallel
   {

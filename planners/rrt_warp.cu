@@ -150,13 +150,7 @@ namespace detail {
 void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
   if (n <= 0) return;
   RrtBody body = body_in;
-  // AEROBATCH_NEAR_CHECKS=serial: near-set edges one at a time, to time NearChecks against
-  const char* near = std::getenv("AEROBATCH_NEAR_CHECKS");
-  const std::string near_form = near ? near : "chunked";
-  if (near_form != "chunked" && near_form != "serial")
-    throw InputError("AEROBATCH_NEAR_CHECKS", quoted(near_form),
-                     "chunked or serial (unset: chunked)");
-  body.near_chunk = near_form == "serial" ? 1 : 0;
+  body.near_chunk = near_chunk_from_environment();
   const int64_t blocks_needed = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
   const int64_t limit = int64_t(cuda_grid_size_limit()) * 4;
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);

@@ -4,11 +4,13 @@
 // one-thread kernel, run by run and event by event.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "envs/maps/named_maps.h"
+#include "host/error.h"
 #include "planners/lockstep_warp.h"
 #include "planners/rrt.h"
 #include "tests/support/plan_compare.h"
@@ -312,6 +314,34 @@ TEST(PlanLockstep, MixedPlannersAtTheSweepsIterationsEqualTheOneThreadKernel) {
     SCOPED_TRACE(std::string(planner_name(kinds[e])) + " plan " + std::to_string(e));
     testing::expect_same_run(got.runs[e], ref.runs[e]);
   }
+}
+
+// AEROBATCH_NEAR_CHECKS=serial (RRT*'s near-set edges one at a time, the form NearChecks is
+// timed against) on the warp body: the same runs; and a value the kernels do not know refused by
+// name, as the CUDA kernel refuses it.
+TEST(PlanLockstep, SerialNearChecksChangeNoRunAndOtherFormsAreRefused) {
+  const MapWorld w = build_named_map(Backend::kCpu, NamedMap::kForestDense);
+  std::vector<PlanProblem> problems;
+  for (int s = 0; s < 3; ++s) problems.push_back(problem_for_map(w, uint64_t(40 + s)));
+  PlannerParams p = params_for(PlannerKind::kRrtStar);
+  p.iterations = 800;
+  const PlanBatchResult ref = plan_batch(Backend::kCpu, w.view(), problems, p, PlanKernel::kThread);
+  ASSERT_EQ(setenv("AEROBATCH_NEAR_CHECKS", "serial", 1), 0);
+  const PlanBatchResult got =
+      plan_batch(Backend::kCpu, w.view(), problems, p, PlanKernel::kLockstep);
+  for (size_t e = 0; e < problems.size(); ++e) {
+    SCOPED_TRACE("plan " + std::to_string(e));
+    testing::expect_same_run(got.runs[e], ref.runs[e]);
+  }
+  ASSERT_EQ(setenv("AEROBATCH_NEAR_CHECKS", "parallel", 1), 0);
+  try {
+    plan_batch(Backend::kCpu, w.view(), problems, p, PlanKernel::kLockstep);
+    ADD_FAILURE() << "no throw";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("AEROBATCH_NEAR_CHECKS"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("chunked or serial"), std::string::npos) << e.what();
+  }
+  unsetenv("AEROBATCH_NEAR_CHECKS");
 }
 
 }  // namespace
