@@ -116,6 +116,7 @@ const char* LockstepWarp::op_name(Op op) {
     case Op::kBroadcastInt: return "broadcast(int)";
     case Op::kBroadcastFloat: return "broadcast(float)";
     case Op::kShfl: return "shfl";
+    case Op::kShflFloat: return "shfl(float)";
     case Op::kInclusiveSum: return "inclusive_sum";
     case Op::kPeers: return "peers";
     case Op::kSegment: return "segment_of";
@@ -226,6 +227,10 @@ float LockstepTeam::broadcast(float v) const {
 int32_t LockstepTeam::shfl(int32_t v, int32_t src) const {
   // __shfl_sync reads lane src modulo the warp's width
   return warp_->exchange(lane_, LockstepWarp::Op::kShfl, {0.0f, v, 0})[src & 31].a;
+}
+
+float LockstepTeam::shfl(float v, int32_t src) const {
+  return warp_->exchange(lane_, LockstepWarp::Op::kShflFloat, {v, 0, 0})[src & 31].f;
 }
 
 int32_t LockstepTeam::inclusive_sum(int32_t v) const {

@@ -52,6 +52,7 @@ class LockstepTeam {
   int32_t broadcast(int32_t v) const;
   float broadcast(float v) const;
   int32_t shfl(int32_t v, int32_t src) const;
+  float shfl(float v, int32_t src) const;
   int32_t inclusive_sum(int32_t v) const;
   void peers(int32_t key, int32_t* rank, int32_t* count, int32_t* leader) const;
   // throws LockstepDivergence where incl is not non-decreasing over the lanes (WarpTeam's
@@ -101,6 +102,7 @@ class LockstepWarp {
     kBroadcastInt,
     kBroadcastFloat,
     kShfl,
+    kShflFloat,
     kInclusiveSum,
     kPeers,
     kSegment,

@@ -14,7 +14,7 @@
 // tree; it is processed in index order like the ball, and is not capped by eta. k is capped at the
 // tree size only: the set lives in the env's near buffers (max_nodes entries, allocated with the
 // tree), selected by a max-heap of k slots there (one pass, O(n log k)), so no k needs per-thread
-// memory.
+// memory; a warp shares the pass (below).
 #pragma once
 
 #include <cstdint>
@@ -54,9 +54,17 @@ AB_HD_INLINE int32_t rrt_star_k(double k_scale, int32_t n) {
 // the lower index first on equal distances. Writes them in increasing index order to idx and their
 // distances to dist (slot s at base + s * ns; the first k slots double as a heap while selecting)
 // and returns min(k, n); *kth_d2 gets the largest squared distance in the set (0 when empty).
-AB_HD_INLINE int32_t select_k_nearest(const float* x, const float* y, const float* z, int64_t base,
-                                      int64_t ns, int32_t n, Vec3 p, int32_t k, int32_t* idx,
-                                      float* dist, float* kth_d2) {
+// Every lane of `team` calls it and gets the same results.
+//
+// A team splits the pass over nodes k..n-1: its lanes take the distances of team.size() nodes at
+// once and only the nodes below the heap's top as it stands then (every other node would be
+// turned away by the one-lane pass too: the top only falls) go to the leader, who offers them to
+// the heap in index order. That is the one-lane pass's sequence of heap operations, so the slots
+// are bitwise a one-thread team's; at 4000 nodes and k = 30 some 150 of the 4000 reach the leader.
+template <class Team>
+AB_HD_INLINE int32_t select_k_nearest(const Team& team, const float* x, const float* y,
+                                      const float* z, int64_t base, int64_t ns, int32_t n, Vec3 p,
+                                      int32_t k, int32_t* idx, float* dist, float* kth_d2) {
   auto d2_of = [&](int32_t i) {
     const int64_t o = base + i * ns;
     const float dx = x[o] - p.x, dy = y[o] - p.y, dz = z[o] - p.z;
@@ -64,13 +72,18 @@ AB_HD_INLINE int32_t select_k_nearest(const float* x, const float* y, const floa
   };
   *kth_d2 = 0.0f;
   if (k <= 0 || n <= 0) return 0;
-  if (k >= n) {
-    for (int32_t i = 0; i < n; ++i) {
-      const float d2 = d2_of(i);
-      idx[base + i * ns] = i;
-      dist[base + i * ns] = sampling_detail::sqrt_rn(d2);
-      if (d2 > *kth_d2) *kth_d2 = d2;
-    }
+  const bool lead = team.leader();
+  if (k >= n) {  // the whole (small) tree: the leader alone
+    float kth = 0.0f;
+    if (lead)
+      for (int32_t i = 0; i < n; ++i) {
+        const float d2 = d2_of(i);
+        idx[base + i * ns] = i;
+        dist[base + i * ns] = sampling_detail::sqrt_rn(d2);
+        if (d2 > kth) kth = d2;
+      }
+    *kth_d2 = team.broadcast(kth);
+    team.sync();
     return n;
   }
   // slot h holds (dist = d2, idx); a max-heap by (d2, index) while selecting, then by index
@@ -100,28 +113,47 @@ AB_HD_INLINE int32_t select_k_nearest(const float* x, const float* y, const floa
       h = top;
     }
   };
-  for (int32_t i = 0; i < k; ++i) {
+  const int32_t step = team.size(), lane = team.lane();
+  for (int32_t i = lane; i < k; i += step) {
     dist[base + i * ns] = d2_of(i);
     idx[base + i * ns] = i;
   }
-  for (int32_t h = k / 2 - 1; h >= 0; --h) sift_down(h, k, false);
-  for (int32_t i = k; i < n; ++i) {
+  team.sync();
+  if (lead)
+    for (int32_t h = k / 2 - 1; h >= 0; --h) sift_down(h, k, false);
+  for (int32_t c0 = k; c0 < n; c0 += step) {
+    const int32_t i = c0 + lane;
+    const float d2 = i < n ? d2_of(i) : 0.0f;
+    team.sync();  // the leader's heap as it stands
     // i is larger than every index in the heap, so it enters only at a strictly smaller distance
-    const float d2 = d2_of(i);
-    if (!(d2 < dist[base])) continue;
-    dist[base] = d2;
-    idx[base] = i;
-    sift_down(0, k, false);
+    const bool below_top = i < n && d2 < dist[base];
+    const int32_t incl = team.inclusive_sum(below_top ? 1 : 0);
+    const int32_t count = team.shfl(incl, step - 1);
+    if (count > 0) team.sync();  // every lane has read the top before the leader moves it
+    for (int32_t c = 0; c < count; ++c) {
+      const int32_t src = team.segment_of(c, incl);  // the lane of the chunk's c-th such node
+      const float d2_c = team.shfl(d2, src);
+      if (lead && d2_c < dist[base]) {
+        dist[base] = d2_c;
+        idx[base] = c0 + src;
+        sift_down(0, k, false);
+      }
+    }
   }
-  *kth_d2 = dist[base];
-  // heapsort the k slots by index (the order the ball is processed in), distances to metres
-  for (int32_t h = k / 2 - 1; h >= 0; --h) sift_down(h, k, true);
-  for (int32_t end = k - 1; end > 0; --end) {
-    swap_slots(0, end);
-    sift_down(0, end, true);
+  float kth = 0.0f;
+  if (lead) {
+    kth = dist[base];
+    // heapsort the k slots by index (the order the ball is processed in), distances to metres
+    for (int32_t h = k / 2 - 1; h >= 0; --h) sift_down(h, k, true);
+    for (int32_t end = k - 1; end > 0; --end) {
+      swap_slots(0, end);
+      sift_down(0, end, true);
+    }
+    for (int32_t s = 0; s < k; ++s)
+      dist[base + s * ns] = sampling_detail::sqrt_rn(dist[base + s * ns]);
   }
-  for (int32_t s = 0; s < k; ++s)
-    dist[base + s * ns] = sampling_detail::sqrt_rn(dist[base + s * ns]);
+  *kth_d2 = team.broadcast(kth);
+  team.sync();
   return k;
 }
 

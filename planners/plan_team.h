@@ -31,6 +31,7 @@ struct SoloTeam {
   AB_HD_INLINE float broadcast(float v) const { return v; }
   // v of lane src
   AB_HD_INLINE int32_t shfl(int32_t v, int32_t) const { return v; }
+  AB_HD_INLINE float shfl(float v, int32_t) const { return v; }
   // the sum of v over lanes 0..lane
   AB_HD_INLINE int32_t inclusive_sum(int32_t v) const { return v; }
   // the lanes holding the same key as this one: this lane's rank among them, their number and

@@ -367,12 +367,8 @@ struct RrtBody {
       if (P.rewire && P.k_nearest) {
         const int32_t k = rrt_star_k(double(P.k_scale), n + 1);
         float kth_d2 = 0.0f;
-        if (lead)
-          n_near = select_k_nearest(T.x, T.y, T.z, base, ns, n, x_new, k < n ? k : n, T.near_idx,
-                                    T.near_d, &kth_d2);
-        n_near = team.broadcast(n_near);
-        kth_d2 = team.broadcast(kth_d2);
-        team.sync();
+        n_near = select_k_nearest(team, T.x, T.y, T.z, base, ns, n, x_new, k < n ? k : n,
+                                  T.near_idx, T.near_d, &kth_d2);
         if (ev_slot >= 0) near_r = sqrt_rn(kth_d2);
       } else if (P.rewire && !(d_near > P.eta_m)) {
         n_near = n_ball;  // x_new is x_rand: its ball was gathered with the nearest node

@@ -52,6 +52,9 @@ struct WarpTeam {
   __device__ __forceinline__ int32_t shfl(int32_t v, int32_t src) const {
     return __shfl_sync(kFullMask, v, src);
   }
+  __device__ __forceinline__ float shfl(float v, int32_t src) const {
+    return __shfl_sync(kFullMask, v, src);
+  }
   __device__ __forceinline__ int32_t inclusive_sum(int32_t v) const {
     for (int offset = 1; offset < 32; offset <<= 1) {
       const int32_t o = __shfl_up_sync(kFullMask, v, offset);

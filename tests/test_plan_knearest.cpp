@@ -13,6 +13,9 @@
 
 #include "envs/maps/named_maps.h"
 #include "host/error.h"
+#include "planners/lockstep_warp.h"
+#include "planners/near_set.h"
+#include "planners/plan_team.h"
 #include "planners/rrt.h"
 #include "planners/stats.h"
 #include "tests/support/dense_edge_check.h"
@@ -44,11 +47,15 @@ TEST(KNearest, KFollowsTheClosedForm) {
   EXPECT_EQ(rrt_star_k(1.1, 4001), 34);  // 1.1 * 3.6244 * 8.2943 = 33.07
 }
 
+// One thread, and (every third trial, with trees of up to 150 nodes: several chunks of 32
+// past the first k) a warp emulated in lockstep whose lanes must all return the same.
 TEST(KNearest, SelectionMatchesBruteForceWithTiesToTheLowerIndex) {
   std::mt19937 rng(20240607);
   int ties_seen = 0;
+  LockstepWarp warp;
   for (int trial = 0; trial < 3000; ++trial) {
-    const int32_t n = 1 + int32_t(rng() % 60);
+    const bool lockstep = trial % 3 == 2;
+    const int32_t n = 1 + int32_t(rng() % (lockstep ? 150 : 60));
     const int32_t k = int32_t(rng() % uint32_t(n + 3));
     // strided storage as on the GPU (node-major) or the CPU (env-major): env 1 of 3
     const bool node_major = trial % 2 == 0;
@@ -65,8 +72,27 @@ TEST(KNearest, SelectionMatchesBruteForceWithTiesToTheLowerIndex) {
     }
     const Vec3 p = make_vec3(coord(), coord(), 0.25f * float(rng() % 3));
     float kth = -1.0f;
-    const int32_t got = select_k_nearest(x.data(), y.data(), z.data(), base, ns, n, p, k,
-                                         idx.data(), d.data(), &kth);
+    int32_t got = -1;
+    if (lockstep) {
+      std::vector<int32_t> lane_got(32, -1);
+      std::vector<float> lane_kth(32, -1.0f);
+      warp.run(
+          [&](const LockstepTeam& team) {
+            const size_t l = size_t(team.lane());
+            lane_got[l] = select_k_nearest(team, x.data(), y.data(), z.data(), base, ns, n, p, k,
+                                           idx.data(), d.data(), &lane_kth[l]);
+          },
+          shuffled_lanes(uint64_t(trial)));
+      for (size_t l = 1; l < 32; ++l) {
+        ASSERT_EQ(lane_got[l], lane_got[0]) << "lane " << l;
+        ASSERT_EQ(lane_kth[l], lane_kth[0]) << "lane " << l;
+      }
+      got = lane_got[0];
+      kth = lane_kth[0];
+    } else {
+      got = select_k_nearest(SoloTeam{}, x.data(), y.data(), z.data(), base, ns, n, p, k,
+                             idx.data(), d.data(), &kth);
+    }
     // brute force: sort by (squared distance, index), keep k, report in index order
     std::vector<std::pair<float, int32_t>> all;
     for (int32_t i = 0; i < n; ++i) {
