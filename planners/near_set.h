@@ -60,7 +60,8 @@ AB_HD_INLINE int32_t rrt_star_k(double k_scale, int32_t n) {
 // once and only the nodes below the heap's top as it stands then (every other node would be
 // turned away by the one-lane pass too: the top only falls) go to the leader, who offers them to
 // the heap in index order. That is the one-lane pass's sequence of heap operations, so the slots
-// are bitwise a one-thread team's; at 4000 nodes and k = 30 some 150 of the 4000 reach the leader.
+// are bitwise a one-thread team's. With nodes in random order about k ln(n / k) reach the leader,
+// some 150 of 4000 at k = 30, against all 4000 passing through one lane before.
 template <class Team>
 AB_HD_INLINE int32_t select_k_nearest(const Team& team, const float* x, const float* y,
                                       const float* z, int64_t base, int64_t ns, int32_t n, Vec3 p,
