@@ -34,8 +34,9 @@ enum class PlanKernel {
   kWarp,    // CUDA only: one warp per plan, the tree scans split over its lanes, trees env-major
   // CPU only: the warp kernel's body on warps emulated in lockstep (planners/lockstep_warp.h),
   // to check its team code without a GPU: plan e's lanes run forward, in reverse or shuffled
-  // between collectives (e mod 3), so a read that misses a sync shows as a result that differs
-  // from kThread's, and lanes that diverge throw LockstepDivergence. Hundreds of times slower.
+  // between collectives (e mod 3), so a read that no collective separates from another lane's
+  // write shows as a result that differs from kThread's, and lanes that diverge throw
+  // LockstepDivergence. About 1,000x kThread's time (bench/RESULTS.md).
   kLockstep,
 };
 
