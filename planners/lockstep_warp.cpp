@@ -113,8 +113,7 @@ const char* LockstepWarp::op_name(Op op) {
     case Op::kSync: return "sync";
     case Op::kMinPair: return "min_pair";
     case Op::kBallot: return "rank_of";
-    case Op::kBroadcastInt: return "broadcast(int)";
-    case Op::kBroadcastFloat: return "broadcast(float)";
+    case Op::kBroadcast: return "broadcast";
     case Op::kShfl: return "shfl";
     case Op::kShflFloat: return "shfl(float)";
     case Op::kInclusiveSum: return "inclusive_sum";
@@ -216,12 +215,8 @@ int32_t LockstepTeam::rank_of(bool pred, int32_t* count) const {
   return below;
 }
 
-int32_t LockstepTeam::broadcast(int32_t v) const {
-  return warp_->exchange(lane_, LockstepWarp::Op::kBroadcastInt, {0.0f, v, 0})[0].a;
-}
-
 float LockstepTeam::broadcast(float v) const {
-  return warp_->exchange(lane_, LockstepWarp::Op::kBroadcastFloat, {v, 0, 0})[0].f;
+  return warp_->exchange(lane_, LockstepWarp::Op::kBroadcast, {v, 0, 0})[0].f;
 }
 
 int32_t LockstepTeam::shfl(int32_t v, int32_t src) const {

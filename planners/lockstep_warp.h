@@ -49,7 +49,6 @@ class LockstepTeam {
   void sync() const;
   void min_pair(float* v, int32_t* i) const;
   int32_t rank_of(bool pred, int32_t* count) const;
-  int32_t broadcast(int32_t v) const;
   float broadcast(float v) const;
   int32_t shfl(int32_t v, int32_t src) const;
   float shfl(float v, int32_t src) const;
@@ -99,8 +98,7 @@ class LockstepWarp {
     kSync,
     kMinPair,
     kBallot,
-    kBroadcastInt,
-    kBroadcastFloat,
+    kBroadcast,
     kShfl,
     kShflFloat,
     kInclusiveSum,

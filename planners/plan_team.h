@@ -27,7 +27,6 @@ struct SoloTeam {
     *count = pred ? 1 : 0;
     return 0;
   }
-  AB_HD_INLINE int32_t broadcast(int32_t v) const { return v; }
   AB_HD_INLINE float broadcast(float v) const { return v; }
   // v of lane src
   AB_HD_INLINE int32_t shfl(int32_t v, int32_t) const { return v; }

@@ -45,9 +45,6 @@ struct WarpTeam {
     *count = __popc(mask);
     return __popc(mask & ((1u << lane()) - 1u));
   }
-  __device__ __forceinline__ int32_t broadcast(int32_t v) const {
-    return __shfl_sync(kFullMask, v, 0);
-  }
   __device__ __forceinline__ float broadcast(float v) const { return __shfl_sync(kFullMask, v, 0); }
   __device__ __forceinline__ int32_t shfl(int32_t v, int32_t src) const {
     return __shfl_sync(kFullMask, v, src);

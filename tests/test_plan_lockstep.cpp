@@ -31,8 +31,7 @@ int32_t input(int32_t lane, int32_t r, uint32_t salt) {
 
 struct LaneOutputs {
   std::vector<float> min_v;
-  std::vector<int32_t> min_i, rank, count, bcast_i, shfl_v, sum, peer_rank, peer_count, peer_leader,
-      segment;
+  std::vector<int32_t> min_i, rank, count, shfl_v, sum, peer_rank, peer_count, peer_leader, segment;
   std::vector<float> bcast_f;
 };
 
@@ -54,7 +53,6 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
             int32_t c = 0;
             o.rank.push_back(team.rank_of(input(l, r, 3) > 3, &c));
             o.count.push_back(c);
-            o.bcast_i.push_back(team.broadcast(input(l, r, 4)));
             o.bcast_f.push_back(team.broadcast(float(input(l, r, 5)) + 0.5f));
             o.shfl_v.push_back(team.shfl(input(l, r, 6), input(l, r, 7) * 5 + 3));
             o.sum.push_back(team.inclusive_sum(input(l, r, 8)));
@@ -70,7 +68,7 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
           }
         },
         order);
-    EXPECT_EQ(warp.collectives(), kRounds * 8);  // the 8 collectives a round
+    EXPECT_EQ(warp.collectives(), kRounds * 7);  // the 7 collectives a round
     for (int32_t r = 0; r < kRounds; ++r)
       for (int32_t l = 0; l < kLanes; ++l) {
         SCOPED_TRACE("round " + std::to_string(r) + " lane " + std::to_string(l));
@@ -102,7 +100,6 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
         EXPECT_EQ(o.min_i[size_t(r)], bi);
         EXPECT_EQ(o.rank[size_t(r)], rank);
         EXPECT_EQ(o.count[size_t(r)], count);
-        EXPECT_EQ(o.bcast_i[size_t(r)], input(0, r, 4));
         EXPECT_EQ(o.bcast_f[size_t(r)], float(input(0, r, 5)) + 0.5f);
         EXPECT_EQ(o.shfl_v[size_t(r)], input((input(l, r, 7) * 5 + 3) % 32, r, 6));
         EXPECT_EQ(o.sum[size_t(r)], sum);
