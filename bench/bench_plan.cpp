@@ -228,8 +228,8 @@ bool same_run(const PlanStats& a, const PlanStats& b) {
 }
 
 // One launch per map: every planner x seed of the map together.
-SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, PlanKernel kernel,
-                             bool node_grid, bool cell_memo) {
+SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, bool k_nearest,
+                             PlanKernel kernel, bool node_grid, bool cell_memo) {
   SweepBench out;
   for (NamedMap m : all_named_maps()) {
     const MapWorld w = build_named_map(b, m);
@@ -242,6 +242,7 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, PlanKernel
       }
     PlannerParams p;
     p.iterations = iters;
+    p.k_nearest = k_nearest;
     p.node_grid = node_grid;
     p.cell_memo = cell_memo;
     const PlanBatchResult r = plan_batch(b, w.view(), problems, p, kinds, kernel);
@@ -261,7 +262,7 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, PlanKernel
   return out;
 }
 
-SweepBench bench_sweep(Backend b, int64_t seeds, int32_t iters) {
+SweepBench bench_sweep(Backend b, int64_t seeds, int32_t iters, bool k_nearest) {
   SweepBench out;
   for (NamedMap m : all_named_maps()) {
     const MapWorld w = build_named_map(b, m);
@@ -270,6 +271,7 @@ SweepBench bench_sweep(Backend b, int64_t seeds, int32_t iters) {
     for (PlannerKind k : kKinds) {
       PlannerParams p;
       p.iterations = iters;
+      p.k_nearest = k_nearest;
       const PlanBatchResult r = plan_batch(b, w.view(), problems, params_for(k, p));
       for (const PlanResult& run : r.runs) out.stats.push_back(run.stats);
       out.total_ms += r.wall_ms;
@@ -331,6 +333,11 @@ int main(int argc, char** argv) {
                  "fused GPU sweep, warp kernel with the grid: RRT*'s near-set edges checked a "
                  "warp's worth at once (chunked, the default), one at a time (serial) or both")
       ->check(CLI::IsMember({"chunked", "serial", "both"}));
+  std::string near_set = "ball";
+  app.add_option("--near-set", near_set,
+                 "sweep: RRT*'s near set, the r(n) ball (the default) or the k(n) nearest "
+                 "(k-nearest), for every form and the CPU baseline alike")
+      ->check(CLI::IsMember({"ball", "k-nearest"}));
   bool plan_memo = false;
   app.add_flag("--plan-memo", plan_memo,
                "fused GPU sweep: also the warp kernel with the grid tracing its edges through the "
@@ -488,10 +495,13 @@ int main(int argc, char** argv) {
   out["edge_checks"] = edge_json;
 
   if (!skip_sweep) {
-    std::printf("\nsweep: 4 maps x 3 planners, %d iterations\n", iters);
+    const bool k_nearest = near_set == "k-nearest";
+    std::printf("\nsweep: 4 maps x 3 planners, %d iterations, near set: %s\n", iters,
+                near_set.c_str());
+    out["near_set"] = near_set;
     nlohmann::json sweeps = nlohmann::json::array();
     auto add = [&](Backend b, int64_t k) {
-      const SweepBench s = bench_sweep(b, k, iters);
+      const SweepBench s = bench_sweep(b, k, iters, k_nearest);
       std::printf("%-8s total %lld plans in %.1f ms: %.1f plans/s\n", backend_name(b),
                   static_cast<long long>(s.plans), s.total_ms,
                   double(s.plans) / (s.total_ms * 1e-3));
@@ -541,8 +551,8 @@ int main(int argc, char** argv) {
         const std::string& kname = form.name;
         setenv("AEROBATCH_WARP_BLOCKS_PER_SM", form.blocks_per_sm, 1);
         setenv("AEROBATCH_NEAR_CHECKS", form.near_checks, 1);
-        const SweepBench fused = bench_sweep_fused(Backend::kCuda, seeds, iters, form.kernel,
-                                                   form.node_grid, form.cell_memo);
+        const SweepBench fused = bench_sweep_fused(Backend::kCuda, seeds, iters, k_nearest,
+                                                   form.kernel, form.node_grid, form.cell_memo);
         unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
         unsetenv("AEROBATCH_NEAR_CHECKS");
         const bool vs_cells = gpu_sweep == "both";
