@@ -157,8 +157,8 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
     // run order
     const int64_t n = int64_t(runs.size());
     const int64_t blocks = std::min<int64_t>(n, 4 * int64_t(omp_get_max_threads()));
-    std::vector<std::string> row_text(size_t(std::max<int64_t>(blocks, 0))),
-        progress_text(row_text.size());
+    std::vector<std::string> row_text(static_cast<size_t>(blocks)),
+        progress_text(static_cast<size_t>(blocks));
 #pragma omp parallel for schedule(dynamic, 1)
     for (int64_t b = 0; b < blocks; ++b) {
       std::string& rows = row_text[size_t(b)];
