@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# The GPU call in stages, most wanted figure first, each under its own time limit and with its
+# own logs ($OUT/STAGE/device_logs.tar.gz), so that a call cut short, or a machine taken back,
+# still returns the stages that ran. Runs from a pack of tools/device_pack.sh (AEROBATCH_PREBUILT,
+# default .devbin, carried); tools/device_run.sh does the work of each stage.
+#
+#   bash tools/device_stages.sh sweep tests plan      # about 8 minutes on an H100
+#   bash tools/device_stages.sh knear render esdf sanitize
+#
+# Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
+# GPU == CPU planner, edge-check, render and world tests), plan (bench_plan: edge checks and the
+# fused sweep variants), knear (bench_plan with the k-nearest set), render, esdf, sanitize
+# (compute-sanitizer memcheck and racecheck on test_gpu_equivalence).
+set -uo pipefail
+cd "$(dirname "$0")/.."
+[ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
+stages="sweep tests plan knear render esdf sanitize"
+for s in "$@"; do
+  case " $stages " in *" $s "*) ;; *)
+    echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
+    exit 2 ;;
+  esac
+done
+out=${OUT:-device-out}
+export AEROBATCH_PREBUILT=${AEROBATCH_PREBUILT:-.devbin}
+[ -f "$AEROBATCH_PREBUILT/build-dev.tar.gz" ] ||
+  { echo "device_stages: error: no pack at $AEROBATCH_PREBUILT (run tools/device_pack.sh)" >&2; exit 1; }
+# every stage starts from nothing but what it names
+base=(AEROBATCH_SKIP_ESDF=1 AEROBATCH_ESDF_FAMILIES= AEROBATCH_SKIP_SANITIZER=1
+  "AEROBATCH_CTEST_ARGS=-R ^NONE$" AEROBATCH_EXTRA_BENCHES= AEROBATCH_SWEEP_SEEDS=)
+run_stage() {
+  local name=$1 limit=$2
+  shift 2
+  echo "=== stage $name (limit ${limit}s, $(date +%T))"
+  OUT=$out/$name timeout "$limit" env "${base[@]}" "$@" bash tools/device_run.sh
+  echo "=== stage $name rc=$?"
+}
+plan_args="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 --gpu-sweep fused \
+--kernels warp --scans both --warp-blocks both --near-checks both --plan-memo --edge-order grouped"
+for s in "$@"; do
+  case "$s" in
+    sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
+    tests) run_stage tests 170 \
+      "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
+    plan) run_stage plan 190 AEROBATCH_EXTRA_BENCHES=bench_plan:180 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
+    knear) run_stage knear 100 AEROBATCH_EXTRA_BENCHES=bench_plan:90 \
+      "AEROBATCH_ARGS_bench_plan=--near-set k-nearest --kernels both --seeds 10000 --cpu-seeds 8 --gpu-sweep fused --edges 1048576" ;;
+    render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
+    esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
+    sanitize) run_stage sanitize 250 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE=test_gpu_equivalence ;;
+  esac
+done
