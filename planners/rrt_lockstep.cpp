@@ -2,8 +2,7 @@
 // CPU (planners/lockstep_warp.h), a warp per plan, the plans on the OpenMP threads.
 #include <omp.h>
 
-#include <exception>
-
+#include "host/parallel_failure.h"
 #include "planners/lockstep_warp.h"
 #include "planners/rrt.h"
 #include "planners/rrt_kernel.h"
@@ -21,13 +20,13 @@ LaneOrder lockstep_lane_order(int64_t e) {
 void plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
   RrtBody body = body_in;
   body.near_chunk = near_chunk_from_environment();
-  std::exception_ptr failure;
+  ParallelFailure failure;
 #pragma omp parallel
   {
     LockstepWarp warp;
 #pragma omp for schedule(dynamic, 1)
     for (int64_t e = 0; e < n; ++e) {
-      try {
+      failure.guard(e, [&] {
         warp.run(
             [&](const LockstepTeam& team) {
               if (body.params.cell_memo)
@@ -36,13 +35,10 @@ void plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
                 body.run<false>(e, team);
             },
             lockstep_lane_order(e));
-      } catch (...) {
-#pragma omp critical(aerobatch_lockstep_failure)
-        if (!failure) failure = std::current_exception();
-      }
+      });
     }
   }
-  if (failure) std::rethrow_exception(failure);
+  failure.rethrow_if_failed();
 }
 
 }  // namespace aerobatch::detail

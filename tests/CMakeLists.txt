@@ -24,6 +24,7 @@ endfunction()
 
 aerobatch_add_test(test_rng cpu)
 aerobatch_add_test(test_npy cpu)
+aerobatch_add_test(test_parallel_failure cpu)
 aerobatch_add_test(test_edt cpu)
 aerobatch_add_test(test_edt_analytic cpu)
 aerobatch_add_test(test_field cpu)

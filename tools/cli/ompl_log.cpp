@@ -9,6 +9,7 @@
 #include <iterator>
 #include <vector>
 
+#include "host/parallel_failure.h"
 #include "tools/cli/plan_json.h"
 
 namespace aerobatch::cli {
@@ -159,43 +160,46 @@ void write_ompl_log(std::ostream& out, const SweepPlan& plan, size_t map, const 
     const int64_t blocks = std::min<int64_t>(n, 4 * int64_t(omp_get_max_threads()));
     std::vector<std::string> row_text(static_cast<size_t>(blocks)),
         progress_text(static_cast<size_t>(blocks));
+    ParallelFailure failure;  // a block's text may not fit in memory
 #pragma omp parallel for schedule(dynamic, 1)
-    for (int64_t b = 0; b < blocks; ++b) {
-      std::string& rows = row_text[size_t(b)];
-      std::string& progress = progress_text[size_t(b)];
-      for (int64_t i = n * b / blocks; i < n * (b + 1) / blocks; ++i) {
-        const RunRecord& rec = *runs[size_t(i)];
-        const int64_t r = run_index[size_t(i)];
-        // the values in kRunProperties' order
-        const std::string values[] = {
-            integer(rec.distance_queries),
-            integer(rec.edge_checks),
-            rec.first_solution_iteration >= 0 ? integer(rec.first_solution_iteration) : "",
-            integer(rec.nodes),
-            integer(rec.iterations),
-            integer(rec.rewires),
-            std::to_string(plan.seed_of(r)),
-            rec.success ? real(rec.cost) : "",
-            rec.success ? integer(std::max<int64_t>(rec.path_points - 1, 0)) : "",
-            rec.success ? "1" : "0",
-            integer(rec.success ? kStatusExact : kStatusTimeout),
-            real(rec.plan_ms / 1000.0),
-            std::to_string(plan.world_of(r))};
-        static_assert(std::size(values) == std::size(kRunProperties), "a value per property");
-        for (const std::string& v : values) rows.append(v).append("; ");
-        rows += '\n';
-        const double per_iteration_s =
-            rec.iterations > 0 ? rec.plan_ms / 1000.0 / double(rec.iterations) : 0.0;
-        for (const auto& h : rec.history)
-          progress.append(real(h.second))
-              .append(",")
-              .append(integer(h.first))
-              .append(",")
-              .append(real(per_iteration_s * double(h.first)))
-              .append(",;");
-        progress += '\n';
-      }
-    }
+    for (int64_t b = 0; b < blocks; ++b)
+      failure.guard(b, [&] {
+        std::string& rows = row_text[size_t(b)];
+        std::string& progress = progress_text[size_t(b)];
+        for (int64_t i = n * b / blocks; i < n * (b + 1) / blocks; ++i) {
+          const RunRecord& rec = *runs[size_t(i)];
+          const int64_t r = run_index[size_t(i)];
+          // the values in kRunProperties' order
+          const std::string values[] = {
+              integer(rec.distance_queries),
+              integer(rec.edge_checks),
+              rec.first_solution_iteration >= 0 ? integer(rec.first_solution_iteration) : "",
+              integer(rec.nodes),
+              integer(rec.iterations),
+              integer(rec.rewires),
+              std::to_string(plan.seed_of(r)),
+              rec.success ? real(rec.cost) : "",
+              rec.success ? integer(std::max<int64_t>(rec.path_points - 1, 0)) : "",
+              rec.success ? "1" : "0",
+              integer(rec.success ? kStatusExact : kStatusTimeout),
+              real(rec.plan_ms / 1000.0),
+              std::to_string(plan.world_of(r))};
+          static_assert(std::size(values) == std::size(kRunProperties), "a value per property");
+          for (const std::string& v : values) rows.append(v).append("; ");
+          rows += '\n';
+          const double per_iteration_s =
+              rec.iterations > 0 ? rec.plan_ms / 1000.0 / double(rec.iterations) : 0.0;
+          for (const auto& h : rec.history)
+            progress.append(real(h.second))
+                .append(",")
+                .append(integer(h.first))
+                .append(",")
+                .append(real(per_iteration_s * double(h.first)))
+                .append(",;");
+          progress += '\n';
+        }
+      });
+    failure.rethrow_if_failed();
     // OMPL writes no property names for a planner without runs
     out << (runs.empty() ? 0 : std::size(kRunProperties)) << " properties for each run\n";
     if (!runs.empty())

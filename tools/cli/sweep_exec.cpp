@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "envs/families/params.h"
+#include "host/parallel_failure.h"
 #include "tools/cli/plan_json.h"
 
 namespace aerobatch::cli {
@@ -58,20 +59,23 @@ std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c
   const SweepMap& m = plan.maps[c.map];
   const int64_t n = int64_t(runs.size());
   // on all the CPU's threads: a large sweep's records (paths included) are most of its host time
+  ParallelFailure failure;  // a record that does not fit in memory
 #pragma omp parallel for schedule(static)
-  for (int64_t k = 0; k < n; ++k) {
-    const size_t i = size_t(k);
-    nlohmann::json j = run_json(m.name, planner_name(c.planner), plan.seed_of(runs[i]),
-                                plan.base.iterations, results[first + i], per_plan);
-    j["near"] = plan.near_name();  // the sweep's near set (RRT ignores it)
-    if (plan.base.k_nearest) j["k_scale"] = double(plan.base.k_scale);  // what resume checks
-    if (m.is_family) {
-      j["family"] = family_name(m.family);
-      j["world"] = plan.world_of(runs[i]);
-      j["world_seed"] = plan.world_seed;
-    }
-    out[i] = std::move(j);
-  }
+  for (int64_t k = 0; k < n; ++k)
+    failure.guard(k, [&] {
+      const size_t i = size_t(k);
+      nlohmann::json j = run_json(m.name, planner_name(c.planner), plan.seed_of(runs[i]),
+                                  plan.base.iterations, results[first + i], per_plan);
+      j["near"] = plan.near_name();  // the sweep's near set (RRT ignores it)
+      if (plan.base.k_nearest) j["k_scale"] = double(plan.base.k_scale);  // what resume checks
+      if (m.is_family) {
+        j["family"] = family_name(m.family);
+        j["world"] = plan.world_of(runs[i]);
+        j["world_seed"] = plan.world_seed;
+      }
+      out[i] = std::move(j);
+    });
+  failure.rethrow_if_failed();
   return out;
 }
 

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "host/error.h"
+#include "host/parallel_failure.h"
 
 namespace aerobatch::cli {
 
@@ -34,30 +35,30 @@ RunKey key_of_record(const nlohmann::json& j) {
 std::vector<std::string> run_lines(const std::vector<nlohmann::json>& runs) {
   std::vector<std::string> lines(runs.size());
   const int64_t n = int64_t(runs.size());
+  ParallelFailure failure;  // dump() throws on a string that is not UTF-8, or on bad_alloc
 #pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < n; ++i) lines[size_t(i)] = runs[size_t(i)].dump();
+  for (int64_t i = 0; i < n; ++i)
+    failure.guard(i, [&] { lines[size_t(i)] = runs[size_t(i)].dump(); });
+  failure.rethrow_if_failed();
   return lines;
 }
 
 namespace {
 
-// out[i] = (key, record) of run(i), for i in [0, n), on all the CPU's threads; the first (lowest)
-// failure is rethrown as std::runtime_error once every item has run.
+// out[i] = (key, record) of run(i), for i in [0, n), on all the CPU's threads; the lowest failing
+// item's exception is rethrown after the loop.
 template <class RunOf>
 std::vector<std::pair<RunKey, RunRecord>> parallel_records(size_t n, const RunOf& run_of) {
   std::vector<std::pair<RunKey, RunRecord>> out(n);
-  std::vector<std::string> errors(n);  // a slot per item: no shared state to lock
+  ParallelFailure failure;
 #pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < int64_t(n); ++i) {
-    try {
+    failure.guard(i, [&] {
       const nlohmann::json& j = run_of(size_t(i));  // a parsed temporary lives as long as j
       out[size_t(i)] = {key_of_record(j), record_of(j)};
-    } catch (const std::exception& e) {
-      errors[size_t(i)] = e.what();
-    }
+    });
   }
-  for (const std::string& e : errors)
-    if (!e.empty()) throw std::runtime_error(e);
+  failure.rethrow_if_failed();
   return out;
 }
 
