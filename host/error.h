@@ -2,6 +2,7 @@
 // value that was given and what is allowed, so the CLI can print it as one line.
 #pragma once
 
+#include <cctype>
 #include <charconv>
 #include <stdexcept>
 #include <string>
@@ -41,5 +42,11 @@ std::string number_text(T v) {
 
 // Quotes a user-given string for an error message.
 inline std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+// Whether a user-given number's text may be read by strtod and its kind: they skip leading white
+// space, so " 5" would pass where "5 " fails, and strtoull reads " -1" as 2^64 - 1.
+inline bool number_text_starts_well(const std::string& s) {
+  return !s.empty() && !std::isspace(static_cast<unsigned char>(s[0]));
+}
 
 }  // namespace aerobatch

@@ -66,6 +66,14 @@ TEST_F(Cli, WorldsErrors) {
   expect_error(with({"--resolution", "1e-30"}), "--dims: got 80,80,24 at 1e-30 m");
   expect_error(with({"--seed", "-1"}), "--seed");
   expect_error(with({"--seed", "18446744073709551616"}), "--seed");
+  // leading white space or a sign: strtoull reads " -1" as 2^64 - 1, strtoll skips the space of
+  // " 5" though it stops at the one of "5 "
+  for (const char* v : {" -1", "+5", " 5", "5 "}) expect_error(with({"--seed", v}), "--seed");
+  for (const char* v : {" 2", "2 "}) expect_error(with({"--count", v}), "--count");
+  expect_error(with({"--dims", " 80,80,24"}), "--dims");
+  expect_error(with({"--dims", "80, 80,24"}), "--dims");
+  expect_error(with({"--resolution", " 0.5"}), "--resolution");
+  expect_error(with({"--param", "spacing= 4"}), "--param spacing");
   expect_error(with({"--first", "-1"}), "--first");
   expect_error(with({"--backend", "gpu"}), "--backend");
   if (!cuda_available()) expect_error(with({"--backend", "cuda"}), "--backend");

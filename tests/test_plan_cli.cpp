@@ -140,6 +140,7 @@ TEST_F(PlanCli, BadInputIsOneLine) {
   expect_failure({"sweep", "--seeds", "10:5", "--out", out("d")}, "--seeds");
   expect_failure({"sweep", "--planners", "rrt,x", "--out", out("d")}, "--planners");
   expect_failure({"sweep", "--margin", "-1", "--out", out("d")}, "--margin");
+  expect_failure({"sweep", "--margin", " 0.1", "--out", out("d")}, "--margin");
 }
 
 }  // namespace

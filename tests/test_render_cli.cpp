@@ -100,7 +100,7 @@ TEST_F(RenderCli, BadInputIsRefusedWithOneLineNamingTheFlag) {
     expect_error(with(base, {"--width", w}), "--width");
   for (const char* h : {"0", "-3", "x", "99999", "1e2"})
     expect_error(with(base, {"--height", h}), "--height");
-  for (const char* f : {"0", "180", "-5", "200", "nan", "inf", "abc", "", "90deg"})
+  for (const char* f : {"0", "180", "-5", "200", "nan", "inf", "abc", "", "90deg", " 90", "90 "})
     expect_error(with(base, {"--hfov", f}), "--hfov");
   for (const char* m : {"0", "-1", "nan", "inf", "abc"})
     expect_error(with(base, {"--max-range", m}), "--max-range");

@@ -122,8 +122,8 @@ void set_family_param(WorldSpec& spec, const std::string& name, const std::strin
     const float v = std::strtof(value.c_str(), &end);
     const std::string range =
         "a number in [" + number_text(d.min_value) + ", " + number_text(d.max_value) + "]";
-    if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v) ||
-        v < d.min_value || v > d.max_value)
+    if (!number_text_starts_well(value) || end != value.c_str() + value.size() ||
+        !std::isfinite(v) || v < d.min_value || v > d.max_value)
       throw InputError("--param " + name, quoted(value), range);
     d.field(spec) = v;
     return;

@@ -1,6 +1,7 @@
 #include "tools/cli/args.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -33,8 +34,8 @@ int64_t parse_int(const std::string& flag, const std::string& text, int64_t min_
   errno = 0;
   char* end = nullptr;
   const long long v = std::strtoll(text.c_str(), &end, 10);
-  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || v < min_value ||
-      v > max_value)
+  if (!number_text_starts_well(text) || end != text.c_str() + text.size() || errno == ERANGE ||
+      v < min_value || v > max_value)
     throw InputError(flag, quoted(text), allowed);
   return v;
 }
@@ -43,7 +44,9 @@ uint64_t parse_uint64(const std::string& flag, const std::string& text) {
   errno = 0;
   char* end = nullptr;
   const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
-  if (text.empty() || text[0] == '-' || end != text.c_str() + text.size() || errno == ERANGE)
+  // a digit first: strtoull takes "-1" (and " -1") as 2^64 - 1
+  if (text.empty() || !std::isdigit(static_cast<unsigned char>(text[0])) ||
+      end != text.c_str() + text.size() || errno == ERANGE)
     throw InputError(flag, quoted(text), "an integer in [0, 18446744073709551615]");
   return v;
 }
@@ -51,7 +54,8 @@ uint64_t parse_uint64(const std::string& flag, const std::string& text) {
 float parse_positive_float(const std::string& flag, const std::string& text) {
   char* end = nullptr;
   const float v = std::strtof(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) || !(v > 0.0f))
+  if (!number_text_starts_well(text) || end != text.c_str() + text.size() || !std::isfinite(v) ||
+      !(v > 0.0f))
     throw InputError(flag, quoted(text), "a finite number > 0");
   return v;
 }
@@ -68,8 +72,8 @@ GridShape parse_dims(const std::string& flag, const std::string& text) {
     errno = 0;
     char* end = nullptr;
     const long long v = std::strtoll(part.c_str(), &end, 10);
-    if (part.empty() || end != part.c_str() + part.size() || errno == ERANGE || v < 2 ||
-        v > kMaxGridEdge)
+    if (!number_text_starts_well(part) || end != part.c_str() + part.size() || errno == ERANGE ||
+        v < 2 || v > kMaxGridEdge)
       throw InputError(flag, quoted(text), allowed);
     parts.push_back(v);
     if (comma == std::string::npos) break;

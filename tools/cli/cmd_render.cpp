@@ -112,8 +112,9 @@ double parse_number(const std::string& flag, const std::string& text, double lo,
   errno = 0;
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  const bool ok = !text.empty() && end == text.c_str() + text.size() && errno != ERANGE &&
-                  std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  const bool ok = number_text_starts_well(text) && end == text.c_str() + text.size() &&
+                  errno != ERANGE && std::isfinite(v) && (lo_open ? v > lo : v >= lo) &&
+                  (hi_open ? v < hi : v <= hi);
   if (!ok) throw InputError(flag, quoted(text), allowed);
   return v;
 }

@@ -16,7 +16,8 @@ namespace aerobatch::cli {
 inline float parse_nonnegative_float(const std::string& flag, const std::string& text) {
   char* end = nullptr;
   const float v = std::strtof(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) || !(v >= 0.0f))
+  if (!number_text_starts_well(text) || end != text.c_str() + text.size() || !std::isfinite(v) ||
+      !(v >= 0.0f))
     throw InputError(flag, quoted(text), "a finite number >= 0");
   return v;
 }
