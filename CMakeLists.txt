@@ -126,7 +126,7 @@ target_link_libraries(aerobatch_envs PUBLIC aerobatch_host PRIVATE nlohmann_json
 # planners/: the RRT family and batched edge checks. Sources that launch kernels compile as CUDA.
 set(AEROBATCH_PLANNERS_KERNEL_SOURCES planners/edge_check.cpp planners/rrt.cpp)
 set(AEROBATCH_PLANNERS_SOURCES ${AEROBATCH_PLANNERS_KERNEL_SOURCES} planners/plan_events.cpp
-  planners/lockstep_warp.cpp planners/rrt_lockstep.cpp
+  planners/fiber.cpp planners/lockstep_warp.cpp planners/rrt_lockstep.cpp
   planners/stats.cpp)
 set_source_files_properties(${AEROBATCH_PLANNERS_KERNEL_SOURCES} PROPERTIES
   LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})

@@ -13,7 +13,7 @@ namespace aerobatch {
 
 namespace {
 
-// the warp whose lane is starting (makecontext passes only ints): one per host thread
+// the warp whose lane is starting (a fiber's entry takes no arguments): one per host thread
 thread_local LockstepWarp* t_starting_warp = nullptr;
 
 }  // namespace
@@ -86,8 +86,8 @@ void LockstepWarp::lane_entry() {
 }
 
 void LockstepWarp::stop() {
-  setcontext(&scheduler_);
-  std::abort();  // setcontext returns only when it fails
+  fiber_switch(&abandoned_, &scheduler_);
+  std::abort();  // the lanes' contexts are never resumed after a stop
 }
 
 void LockstepWarp::pass_on(int32_t lane, bool finished) {
@@ -102,10 +102,8 @@ void LockstepWarp::pass_on(int32_t lane, bool finished) {
     started_[size_t(next)] = true;
     starting_lane_ = next;
   }
-  if (finished)
-    setcontext(&lanes_[size_t(next)]);  // this lane's context is not resumed again
-  else
-    swapcontext(&lanes_[size_t(lane)], &lanes_[size_t(next)]);
+  // a finished lane's context is not resumed again
+  fiber_switch(finished ? &abandoned_ : &lanes_[size_t(lane)], &lanes_[size_t(next)]);
 }
 
 const char* LockstepWarp::op_name(Op op) {
@@ -160,20 +158,15 @@ void LockstepWarp::run(const std::function<void(const LockstepTeam&)>& body,
   done_.fill(false);
   started_.fill(false);
   const size_t guard = map_bytes_ - stack_bytes_;
-  for (int32_t l = 0; l < kLanes; ++l) {
-    ucontext_t& c = lanes_[size_t(l)];
-    getcontext(&c);
-    c.uc_stack.ss_sp = static_cast<char*>(stacks_[size_t(l)]) + guard;
-    c.uc_stack.ss_size = stack_bytes_;
-    c.uc_link = &scheduler_;
-    makecontext(&c, &LockstepWarp::lane_entry, 0);
-  }
+  for (int32_t l = 0; l < kLanes; ++l)
+    fiber_make(&lanes_[size_t(l)], static_cast<char*>(stacks_[size_t(l)]) + guard, stack_bytes_,
+               &LockstepWarp::lane_entry);
   // the lanes pass control to each other in order (two context switches a collective and lane
   // through a scheduler took twice as long); the last one to finish, or a failure, comes back
   t_starting_warp = this;
   started_[size_t(order[0])] = true;
   starting_lane_ = order[0];
-  swapcontext(&scheduler_, &lanes_[size_t(order[0])]);
+  fiber_switch(&scheduler_, &lanes_[size_t(order[0])]);
   body_ = nullptr;
   if (failure_) std::rethrow_exception(failure_);
 }

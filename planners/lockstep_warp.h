@@ -2,10 +2,10 @@
 // lockstep, so that the warp kernel's code (planners/rrt_warp.cu runs it with WarpTeam) can be
 // checked against the one-thread team without a GPU.
 //
-// Each lane is a fiber (ucontext) with a stack of its own; every collective (sync, min_pair,
-// shfl, ...) is where a lane yields. Between two collectives the lanes run one after another in
-// a chosen order, and only then does any lane get the collective's result. That makes two
-// kinds of warp bug visible on the CPU:
+// Each lane is a fiber (planners/fiber.h) with a stack of its own; every collective (sync,
+// min_pair, shfl, ...) is where a lane yields. Between two collectives the lanes run one after
+// another in a chosen order, and only then does any lane get the collective's result. That makes
+// two kinds of warp bug visible on the CPU:
 // - a missing sync: a lane that reads what another lane writes between the same two collectives
 //   sees the write in one order and not in another, so results that depend on the order are
 //   such a read (run the same body in two orders and compare);
@@ -30,7 +30,7 @@
 #include <stdexcept>
 #include <string>
 
-#include <ucontext.h>
+#include "planners/fiber.h"
 
 namespace aerobatch {
 
@@ -129,8 +129,9 @@ class LockstepWarp {
   size_t stack_bytes_;
   size_t map_bytes_;
   std::array<void*, kLanes> stacks_{};
-  ucontext_t scheduler_{};
-  std::array<ucontext_t, kLanes> lanes_{};
+  FiberContext scheduler_;  // run()'s, while the lanes run
+  std::array<FiberContext, kLanes> lanes_{};
+  FiberContext abandoned_;  // where a lane that is never resumed saves itself when it leaves
   // double-buffered by the collective's parity: a lane that resumes early and posts to the next
   // collective never overwrites a slot another lane has still to read
   Slot slots_[2][kLanes];
