@@ -235,8 +235,8 @@ TEST(LockstepWarp, DivergentLanesThrowNamingTheLanesAndCollectives) {
 }
 
 // The warp kernel's body against the one-thread kernel on every map: every planner, the k(n)
-// nearest, no node grid, the cell memo, a root in the goal region; enough iterations for the
-// grid to index the tree and RRT*'s near sets to fill more than one chunk; plans e = 0, 1, 2 mod 3
+// nearest, no node grid, the cell memo, a root in the goal region, at the sweep's 4000 iterations
+// (the grid indexes the tree, RRT*'s near sets fill more than one chunk); plans e = 0, 1, 2 mod 3
 // run their lanes forward, in reverse and shuffled. Every event too: the leader writes them.
 TEST(PlanLockstep, WarpBodyEqualsTheOneThreadKernelEventByEvent) {
   struct Variant {
@@ -257,8 +257,7 @@ TEST(PlanLockstep, WarpBodyEqualsTheOneThreadKernelEventByEvent) {
     PlanEventRequest req;
     for (size_t i = 0; i < problems.size(); ++i) req.problems.push_back(int64_t(i));
     for (const Variant& v : variants) {
-      PlannerParams p = params_for(v.kind);
-      p.iterations = 600;
+      PlannerParams p = params_for(v.kind);  // 4000 iterations
       p.k_nearest = v.k_nearest;
       p.node_grid = v.node_grid;
       p.cell_memo = v.memo;
@@ -291,25 +290,29 @@ TEST(PlanLockstep, WarpBodyEqualsTheOneThreadKernelEventByEvent) {
 }
 
 // The sweep's launch: a map's three planners mixed in one batch (a planner kind per plan), at
-// the sweep's 4000 iterations, on the warp body as on the one-thread kernel.
+// the sweep's 4000 iterations, on the warp body as on the one-thread kernel, on every map.
 TEST(PlanLockstep, MixedPlannersAtTheSweepsIterationsEqualTheOneThreadKernel) {
-  const MapWorld w = build_named_map(Backend::kCpu, NamedMap::kForestSparse);
-  std::vector<PlanProblem> problems;
-  std::vector<PlannerKind> kinds;
-  const PlannerKind planners[] = {PlannerKind::kRrt, PlannerKind::kRrtStar, PlannerKind::kInformed};
-  for (int s = 0; s < 3; ++s)
-    for (int k = 0; k < 3; ++k) {  // rotated, so that each planner runs in all three lane orders
-      problems.push_back(problem_for_map(w, uint64_t(300 + s)));
-      kinds.push_back(planners[(s + k) % 3]);
+  for (NamedMap m : all_named_maps()) {
+    const MapWorld w = build_named_map(Backend::kCpu, m);
+    std::vector<PlanProblem> problems;
+    std::vector<PlannerKind> kinds;
+    const PlannerKind planners[] = {PlannerKind::kRrt, PlannerKind::kRrtStar,
+                                    PlannerKind::kInformed};
+    for (int s = 0; s < 4; ++s)
+      for (int k = 0; k < 3; ++k) {  // rotated, so that each planner runs in all three lane orders
+        problems.push_back(problem_for_map(w, uint64_t(300 + s)));
+        kinds.push_back(planners[(s + k) % 3]);
+      }
+    const PlannerParams p = params_for(PlannerKind::kRrtStar);  // 4000 iterations
+    const PlanBatchResult ref =
+        plan_batch(Backend::kCpu, w.view(), problems, p, kinds, PlanKernel::kThread);
+    const PlanBatchResult got =
+        plan_batch(Backend::kCpu, w.view(), problems, p, kinds, PlanKernel::kLockstep);
+    for (size_t e = 0; e < problems.size(); ++e) {
+      SCOPED_TRACE(std::string(named_map_name(m)) + " " + planner_name(kinds[e]) + " plan " +
+                   std::to_string(e));
+      testing::expect_same_run(got.runs[e], ref.runs[e]);
     }
-  const PlannerParams p = params_for(PlannerKind::kRrtStar);  // 4000 iterations
-  const PlanBatchResult ref =
-      plan_batch(Backend::kCpu, w.view(), problems, p, kinds, PlanKernel::kThread);
-  const PlanBatchResult got =
-      plan_batch(Backend::kCpu, w.view(), problems, p, kinds, PlanKernel::kLockstep);
-  for (size_t e = 0; e < problems.size(); ++e) {
-    SCOPED_TRACE(std::string(planner_name(kinds[e])) + " plan " + std::to_string(e));
-    testing::expect_same_run(got.runs[e], ref.runs[e]);
   }
 }
 
