@@ -253,10 +253,13 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, bool k_nea
                          {"planners", "rrt,rrtstar,informed"},
                          {"seeds", seeds},
                          {"ms", r.wall_ms}});
-    std::printf("  %-8s %-14s fused %-6s %-5s%s %6lld plans %10.1f ms %8.3f ms/plan\n",
+    std::printf("  %-8s %-14s fused %-8s %-5s%s %6lld plans %10.1f ms %8.3f ms/plan\n",
                 backend_name(b), named_map_name(m),
-                kernel == PlanKernel::kThread ? "thread" : "warp", node_grid ? "grid" : "brute",
-                cell_memo ? " memo" : "", static_cast<long long>(problems.size()), r.wall_ms,
+                kernel == PlanKernel::kThread     ? "thread"
+                : kernel == PlanKernel::kLockstep ? "lockstep"
+                                                  : "warp",
+                node_grid ? "grid" : "brute", cell_memo ? " memo" : "",
+                static_cast<long long>(problems.size()), r.wall_ms,
                 r.wall_ms / double(problems.size()));
   }
   return out;
@@ -338,6 +341,11 @@ int main(int argc, char** argv) {
                  "sweep: RRT*'s near set, the r(n) ball (the default) or the k(n) nearest "
                  "(k-nearest), for every form and the CPU baseline alike")
       ->check(CLI::IsMember({"ball", "k-nearest"}));
+  bool cpu_lockstep = false;
+  app.add_flag("--cpu-lockstep", cpu_lockstep,
+               "also the CPU's fused sweep on the one-thread kernel and on the warp kernel's "
+               "body on emulated warps (PlanKernel::kLockstep), compared run by run: what the "
+               "emulation costs");
   bool plan_memo = false;
   app.add_flag("--plan-memo", plan_memo,
                "fused GPU sweep: also the warp kernel with the grid tracing its edges through the "
@@ -515,6 +523,30 @@ int main(int argc, char** argv) {
       return s;
     };
     add(Backend::kCpu, cpu_seeds);
+    if (cpu_lockstep) {
+      const SweepBench thread = bench_sweep_fused(Backend::kCpu, cpu_seeds, iters, k_nearest,
+                                                  PlanKernel::kThread, true, false);
+      const SweepBench lockstep = bench_sweep_fused(Backend::kCpu, cpu_seeds, iters, k_nearest,
+                                                    PlanKernel::kLockstep, true, false);
+      bool same = thread.stats.size() == lockstep.stats.size();
+      for (size_t i = 0; same && i < thread.stats.size(); ++i)
+        same = same_run(lockstep.stats[i], thread.stats[i]);
+      std::printf(
+          "cpu      fused thread   %lld plans in %.1f ms; lockstep %.1f ms (%.1fx); equal: %s\n",
+          static_cast<long long>(thread.plans), thread.total_ms, lockstep.total_ms,
+          lockstep.total_ms / thread.total_ms, same ? "yes" : "NO");
+      for (const auto* s : {&thread, &lockstep})
+        sweeps.push_back({{"backend", "cpu"},
+                          {"fused", true},
+                          {"kernel", s == &thread ? "thread" : "lockstep"},
+                          {"seeds", cpu_seeds},
+                          {"iters", iters},
+                          {"plans", s->plans},
+                          {"total_ms", s->total_ms},
+                          {"equal", same},
+                          {"cells", s->cells}});
+      if (!same) rc = 1;
+    }
     if (gpu) {
       SweepBench per_cell;
       if (gpu_sweep != "fused") per_cell = add(Backend::kCuda, seeds);
