@@ -1,10 +1,11 @@
 // Fibers for the lockstep warp (planners/lockstep_warp.h): a context is a saved stack pointer,
 // and a switch saves and restores only what the calling convention says a call preserves.
 //
-// glibc's swapcontext also saves and restores the signal mask with a system call at every
-// switch, and the lockstep warp switches at every collective of every lane: that system call
-// was about 45 % of its time. On x86-64 the switch here is a dozen instructions (the callee-saved
-// registers, the SSE control word and the x87 control word); elsewhere it is ucontext's.
+// glibc's swapcontext also saves and restores the signal mask, with a system call, and the
+// lockstep warp switches at every collective of every lane: with it, 46 % of the emulation's time
+// was system time and the whole was 27x what it is with the switch here (tests/test_plan_lockstep
+// 77 s against 2.9 s). On x86-64 that switch is a dozen instructions (the callee-saved registers,
+// the SSE and x87 control words); elsewhere it is ucontext's.
 #pragma once
 
 #include <cstddef>
