@@ -1,7 +1,6 @@
 #include "planners/fiber.h"
 
 #include <cstdint>
-#include <cstdlib>
 
 #if defined(__x86_64__)
 // aerobatch_fiber_swap(void** save_sp, void* load_sp), System V AMD64: pushes the callee-saved
@@ -45,17 +44,15 @@ namespace aerobatch {
 
 #if defined(__x86_64__)
 
-namespace {
-[[noreturn]] void fiber_returned() { std::abort(); }  // an entry must switch away, not return
-}  // namespace
-
 void fiber_make(FiberContext* ctx, void* stack, size_t bytes, void (*entry)()) {
-  // From the top, 16-byte aligned: the return address entry() would return to, then what
-  // aerobatch_fiber_swap pops (the address it returns to, six registers, the control words). At
-  // entry rsp is then 8 past a multiple of 16, as after a call.
+  // From the top, 16-byte aligned: entry()'s return address, then what aerobatch_fiber_swap pops
+  // (the address it returns to, six registers, the control words). At entry rsp is then 8 past a
+  // multiple of 16, as after a call. The return address is 0, and so is rbp, as in the ABI's
+  // outermost frame: a backtrace or an unwinder stops there instead of walking on into whatever
+  // lies above the stack (entry must not return: it would jump to 0).
   uintptr_t top = (reinterpret_cast<uintptr_t>(stack) + bytes) & ~uintptr_t(15);
   auto* slot = reinterpret_cast<uint64_t*>(top) - 1;
-  *slot-- = reinterpret_cast<uint64_t>(&fiber_returned);
+  *slot-- = 0;
   *slot-- = reinterpret_cast<uint64_t>(entry);
   for (int r = 0; r < 6; ++r) *slot-- = 0;  // rbp, rbx, r12 .. r15
   uint32_t mxcsr = 0;

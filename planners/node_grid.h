@@ -217,14 +217,15 @@ AB_HD_INLINE void node_grid_visit(const Team& team, const NodeGridView& v, const
     const int32_t cnt = valid ? start[c + 1] - s : 0;
     const int32_t incl = team.inclusive_sum(cnt);
     const int32_t total = team.shfl(incl, step - 1);
+    // flattened slot t of this lane's cell is sorted[s + t - (incl - cnt)]: one shuffle a slot
+    const int32_t first_minus_excl = s - (incl - cnt);
     for (int32_t t0 = 0; t0 < total; t0 += step) {
       const int32_t t = t0 + lane;
       // the lane whose cell holds flattened slot t: the last one with inclusive sum <= t, plus 1
       const int32_t owner = team.segment_of(t, incl);
-      const int32_t o_incl = team.shfl(incl, owner), o_cnt = team.shfl(cnt, owner),
-                    o_s = team.shfl(s, owner);
+      const int32_t o_first = team.shfl(first_minus_excl, owner);
       const bool in = t < total;
-      const int32_t i = in ? v.sorted[base + (o_s + t - (o_incl - o_cnt)) * ns] : n;
+      const int32_t i = in ? v.sorted[base + (o_first + t) * ns] : n;
       visit(i, in ? d2_of(i) : no_cost);
     }
   }
