@@ -2,6 +2,8 @@
 // CPU (planners/lockstep_warp.h), a warp per plan, the plans on the OpenMP threads.
 #include <omp.h>
 
+#include <memory>
+
 #include "host/parallel_failure.h"
 #include "planners/lockstep_warp.h"
 #include "planners/rrt.h"
@@ -23,11 +25,12 @@ void plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
   ParallelFailure failure;
 #pragma omp parallel
   {
-    LockstepWarp warp;
+    std::unique_ptr<LockstepWarp> warp;  // a thread's, made inside a guard: its stacks may not fit
 #pragma omp for schedule(dynamic, 1)
     for (int64_t e = 0; e < n; ++e) {
       failure.guard(e, [&] {
-        warp.run(
+        if (!warp) warp = std::make_unique<LockstepWarp>();
+        warp->run(
             [&](const LockstepTeam& team) {
               if (body.params.cell_memo)
                 body.run<true>(e, team);
