@@ -36,7 +36,7 @@ enum class PlanKernel {
   // to check its team code without a GPU: plan e's lanes run forward, in reverse or shuffled
   // between collectives (e mod 3), so a read that no collective separates from another lane's
   // write shows as a result that differs from kThread's, and lanes that diverge throw
-  // LockstepDivergence. About 1,000x kThread's time (bench/RESULTS.md).
+  // LockstepDivergence. About 40x kThread's time on x86-64 (bench/RESULTS.md).
   kLockstep,
 };
 
