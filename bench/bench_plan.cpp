@@ -214,6 +214,7 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
 struct SweepBench {
   double total_ms = 0.0;
   int64_t plans = 0;
+  int64_t iterations = 0, collectives = 0;  // collectives: kLockstep only
   nlohmann::json cells = nlohmann::json::array();
   std::vector<PlanStats> stats;  // map-major, then planner, then seed
 };
@@ -248,7 +249,11 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, bool k_nea
     const PlanBatchResult r = plan_batch(b, w.view(), problems, p, kinds, kernel);
     out.total_ms += r.wall_ms;
     out.plans += int64_t(problems.size());
-    for (const PlanResult& run : r.runs) out.stats.push_back(run.stats);
+    out.collectives += r.lockstep_collectives;
+    for (const PlanResult& run : r.runs) {
+      out.stats.push_back(run.stats);
+      out.iterations += run.stats.iterations;
+    }
     out.cells.push_back({{"map", named_map_name(m)},
                          {"planners", "rrt,rrtstar,informed"},
                          {"seeds", seeds},
@@ -531,10 +536,13 @@ int main(int argc, char** argv) {
       bool same = thread.stats.size() == lockstep.stats.size();
       for (size_t i = 0; same && i < thread.stats.size(); ++i)
         same = same_run(lockstep.stats[i], thread.stats[i]);
+      const double per_iteration = double(lockstep.collectives) / double(lockstep.iterations);
       std::printf(
-          "cpu      fused thread   %lld plans in %.1f ms; lockstep %.1f ms (%.1fx); equal: %s\n",
+          "cpu      fused thread   %lld plans in %.1f ms; lockstep %.1f ms (%.1fx); equal: %s; "
+          "%.2f collectives an iteration (%lld iterations)\n",
           static_cast<long long>(thread.plans), thread.total_ms, lockstep.total_ms,
-          lockstep.total_ms / thread.total_ms, same ? "yes" : "NO");
+          lockstep.total_ms / thread.total_ms, same ? "yes" : "NO", per_iteration,
+          static_cast<long long>(lockstep.iterations));
       for (const auto* s : {&thread, &lockstep})
         sweeps.push_back({{"backend", "cpu"},
                           {"fused", true},
@@ -543,6 +551,8 @@ int main(int argc, char** argv) {
                           {"iters", iters},
                           {"plans", s->plans},
                           {"total_ms", s->total_ms},
+                          {"iterations", s->iterations},
+                          {"collectives", s->collectives},
                           {"equal", same},
                           {"cells", s->cells}});
       if (!same) rc = 1;

@@ -298,7 +298,7 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
   detail::backend_synchronize(backend);
   const auto t0 = std::chrono::steady_clock::now();
   if (kernel == PlanKernel::kLockstep) {
-    detail::plan_lockstep_cpu(body, n);
+    out.lockstep_collectives = detail::plan_lockstep_cpu(body, n);
   } else {
 #if AEROBATCH_WITH_CUDA
     if (warp)

@@ -19,11 +19,12 @@ LaneOrder lockstep_lane_order(int64_t e) {
   }
 }
 
-void plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
+int64_t plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
   RrtBody body = body_in;
   body.near_chunk = near_chunk_from_environment();
   ParallelFailure failure;
-#pragma omp parallel
+  int64_t collectives = 0;  // an integer sum: the same whatever the threads' order
+#pragma omp parallel reduction(+ : collectives)
   {
     std::unique_ptr<LockstepWarp> warp;  // a thread's, made inside a guard: its stacks may not fit
 #pragma omp for schedule(dynamic, 1)
@@ -38,10 +39,12 @@ void plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
                 body.run<false>(e, team);
             },
             lockstep_lane_order(e));
+        collectives += warp->collectives();
       });
     }
   }
   failure.rethrow_if_failed();
+  return collectives;
 }
 
 }  // namespace aerobatch::detail
