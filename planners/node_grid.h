@@ -135,54 +135,52 @@ AB_HD_INLINE float node_grid_reach(const NodeGridGeom& g, Vec3 q, int32_t k = 1)
 }
 
 // Indexes nodes 0..n-1 (their node_cell entries) into the grid of env e: a counting sort by
-// cell, ids in index order within a cell. Collective over the team; ends synced.
+// cell, ids in index order within a cell. rank_scratch (per node, addressed like the tree) holds
+// each node's rank within its cell between the passes; the planner lends its near-index buffer,
+// which is free at the start of an iteration. Collective over the team; ends synced.
 template <class Team>
 AB_HD_INLINE void node_grid_rebuild(const Team& team, const NodeGridView& v, const NodeGridGeom& g,
-                                    int64_t cell_base, int64_t base, int64_t ns, int32_t n) {
+                                    int64_t cell_base, int64_t base, int64_t ns, int32_t n,
+                                    int32_t* rank_scratch) {
   const int32_t step = team.size(), lane = team.lane();
   const int32_t cells = g.cells();
   int32_t* start = v.cell_start + cell_base;
-  // start[c + 1] counts cell c, then holds its first slot, then (after the scatter) its end
+  // start[c + 1] counts cell c, then (after the prefix) holds its end, which is cell c + 1's
+  // first slot; start[0] stays 0
   for (int32_t c = lane; c <= cells; c += step) start[c] = 0;
   team.sync();
-  // node i0 + lane's cell (-1 past the end) and this lane's place among the lanes of that cell
-  struct Peers {
-    int32_t key, rank, count, leader;
-  };
-  const auto peers_of = [&](int32_t i0) {
-    const int32_t i = i0 + lane;
-    Peers p;
-    p.key = i < n ? v.node_cell[base + i * ns] : -1;
-    team.peers(p.key, &p.rank, &p.count, &p.leader);
-    return p;
-  };
+  // a node's rank within its cell: the cell's count before its chunk (read by the lowest of the
+  // chunk's lanes in that cell, which then adds them all) plus its rank among those lanes
   for (int32_t i0 = 0; i0 < n; i0 += step) {
-    const Peers p = peers_of(i0);
-    if (p.key >= 0 && p.rank == 0) start[p.key + 1] += p.count;
+    const int32_t i = i0 + lane;
+    const int32_t key = i < n ? v.node_cell[base + i * ns] : -1;
+    int32_t rank, count, leader;
+    team.peers(key, &rank, &count, &leader);
+    const int32_t before = key >= 0 && rank == 0 ? start[key + 1] : 0;
+    const int32_t within = team.shfl(before, leader) + rank;
+    if (key >= 0) {
+      rank_scratch[base + i * ns] = within;
+      if (rank == 0) start[key + 1] = before + count;
+    }
     team.sync();
   }
-  // exclusive prefix over the counts: start[c + 1] = nodes in cells below c
+  // inclusive prefix over the counts; a lane reads and writes only its own entries, so the
+  // chunks need no syncs between them
   int32_t carry = 0;
   for (int32_t c0 = 0; c0 < cells; c0 += step) {
     const int32_t c = c0 + lane;
     const int32_t cnt = c < cells ? start[c + 1] : 0;
     const int32_t incl = team.inclusive_sum(cnt);
-    team.sync();
-    if (c < cells) start[c + 1] = carry + incl - cnt;
+    if (c < cells) start[c + 1] = carry + incl;
     carry += team.shfl(incl, step - 1);
-    team.sync();
   }
-  for (int32_t i0 = 0; i0 < n; i0 += step) {
-    const Peers p = peers_of(i0);
-    const int32_t first = p.key >= 0 && p.rank == 0 ? start[p.key + 1] : 0;
-    const int32_t slot = team.shfl(first, p.leader) + p.rank;
-    team.sync();
-    if (p.key >= 0) {
-      v.sorted[base + slot * ns] = i0 + lane;
-      if (p.rank == 0) start[p.key + 1] = slot + p.count;
-    }
-    team.sync();
+  team.sync();
+  // the scatter: no collectives (node i's lane is the one that wrote its rank)
+  for (int32_t i = lane; i < n; i += step) {
+    const int32_t key = v.node_cell[base + i * ns];
+    v.sorted[base + (start[key] + rank_scratch[base + i * ns]) * ns] = i;
   }
+  team.sync();
 }
 
 // Calls visit(i, d2) for the indexed nodes of the cells around q's cell at Chebyshev distance

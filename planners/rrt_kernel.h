@@ -244,7 +244,7 @@ struct RrtBody {
       team.sync();  // every lane is done reading what this iteration overwrites (near buffers)
       st.iterations = it + 1;
       if (use_grid && n >= kNodeGridMinNodes && n - n_indexed >= kNodeGridRebuildEvery) {
-        node_grid_rebuild(team, T.grid, geom, cell_base, base, ns, n);
+        node_grid_rebuild(team, T.grid, geom, cell_base, base, ns, n, T.near_idx);
         n_indexed = n;
       }
       // (1) sample

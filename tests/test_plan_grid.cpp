@@ -72,12 +72,12 @@ TEST(NodeGrid, VisitsEveryNodeWithinReachOnceAndKeepsCellsInIndexOrder) {
       const Cloud c = make_cloud(rng, b.lo, b.hi, g, n);
       const int32_t n_indexed = n - n / 5;  // the last fifth not yet indexed
       std::vector<int32_t> cell_start(kNodeGridMaxCells + 1, -7), sorted(size_t(n), -7);
-      std::vector<int32_t> node_cell(size_t(n), -7);
+      std::vector<int32_t> node_cell(size_t(n), -7), rank_scratch(size_t(n), -7);
       for (int32_t i = 0; i < n; ++i)
         node_cell[size_t(i)] =
             node_grid_cell(g, make_vec3(c.x[size_t(i)], c.y[size_t(i)], c.z[size_t(i)]));
       const NodeGridView v{cell_start.data(), sorted.data(), node_cell.data()};
-      node_grid_rebuild(team, v, g, 0, 0, 1, n_indexed);
+      node_grid_rebuild(team, v, g, 0, 0, 1, n_indexed, rank_scratch.data());
       EXPECT_EQ(cell_start[0], 0);
       EXPECT_EQ(cell_start[size_t(g.cells())], n_indexed);
       for (int32_t cell = 0; cell < g.cells(); ++cell)
