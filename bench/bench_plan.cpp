@@ -214,7 +214,8 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
 struct SweepBench {
   double total_ms = 0.0;
   int64_t plans = 0;
-  int64_t iterations = 0, collectives = 0;  // collectives: kLockstep only
+  int64_t iterations = 0;
+  std::vector<std::pair<std::string, int64_t>> collectives;  // kLockstep only, by operation
   nlohmann::json cells = nlohmann::json::array();
   std::vector<PlanStats> stats;  // map-major, then planner, then seed
 };
@@ -249,7 +250,11 @@ SweepBench bench_sweep_fused(Backend b, int64_t seeds, int32_t iters, bool k_nea
     const PlanBatchResult r = plan_batch(b, w.view(), problems, p, kinds, kernel);
     out.total_ms += r.wall_ms;
     out.plans += int64_t(problems.size());
-    out.collectives += r.lockstep_collectives;
+    if (out.collectives.empty())
+      out.collectives = r.lockstep_collectives;
+    else
+      for (size_t o = 0; o < out.collectives.size(); ++o)
+        out.collectives[o].second += r.lockstep_collectives[o].second;
     for (const PlanResult& run : r.runs) {
       out.stats.push_back(run.stats);
       out.iterations += run.stats.iterations;
@@ -536,13 +541,22 @@ int main(int argc, char** argv) {
       bool same = thread.stats.size() == lockstep.stats.size();
       for (size_t i = 0; same && i < thread.stats.size(); ++i)
         same = same_run(lockstep.stats[i], thread.stats[i]);
-      const double per_iteration = double(lockstep.collectives) / double(lockstep.iterations);
+      int64_t collectives = 0;
+      nlohmann::json by_op = nlohmann::json::object();
+      for (const auto& [op, count] : lockstep.collectives) {
+        collectives += count;
+        by_op[op] = count;
+      }
+      const double iterations = double(lockstep.iterations);
       std::printf(
           "cpu      fused thread   %lld plans in %.1f ms; lockstep %.1f ms (%.1fx); equal: %s; "
-          "%.2f collectives an iteration (%lld iterations)\n",
+          "%.2f collectives an iteration (%lld iterations):",
           static_cast<long long>(thread.plans), thread.total_ms, lockstep.total_ms,
-          lockstep.total_ms / thread.total_ms, same ? "yes" : "NO", per_iteration,
-          static_cast<long long>(lockstep.iterations));
+          lockstep.total_ms / thread.total_ms, same ? "yes" : "NO",
+          double(collectives) / iterations, static_cast<long long>(lockstep.iterations));
+      for (const auto& [op, count] : lockstep.collectives)
+        if (count > 0) std::printf(" %s %.2f", op.c_str(), double(count) / iterations);
+      std::printf("\n");
       for (const auto* s : {&thread, &lockstep})
         sweeps.push_back({{"backend", "cpu"},
                           {"fused", true},
@@ -552,7 +566,8 @@ int main(int argc, char** argv) {
                           {"plans", s->plans},
                           {"total_ms", s->total_ms},
                           {"iterations", s->iterations},
-                          {"collectives", s->collectives},
+                          {"collectives", s == &lockstep ? collectives : 0},
+                          {"collectives_by_op", s == &lockstep ? by_op : nlohmann::json::object()},
                           {"equal", same},
                           {"cells", s->cells}});
       if (!same) rc = 1;

@@ -8,6 +8,7 @@
 #include <new>
 
 #include "planners/plan_team.h"
+#include "planners/warp_ops.h"
 
 namespace aerobatch {
 
@@ -95,6 +96,7 @@ void LockstepWarp::pass_on(int32_t lane, bool finished) {
   if (pos == kLanes) {  // the round is complete: every lane has reached this collective or its end
     if (round_diverged() || done_[0]) stop();  // a divergence, or every lane finished
     ++collectives_;
+    ++by_op_[size_t(op_[0])];
     pos = 0;
   }
   const int32_t next = order_[size_t(pos)];
@@ -109,15 +111,15 @@ void LockstepWarp::pass_on(int32_t lane, bool finished) {
 const char* LockstepWarp::op_name(Op op) {
   switch (op) {
     case Op::kSync: return "sync";
-    case Op::kMinPair: return "min_pair";
     case Op::kBallot: return "rank_of";
+    case Op::kBallotMask: return "ballot";
+    case Op::kReduceMin: return "reduce_min";
     case Op::kBroadcast: return "broadcast";
     case Op::kShfl: return "shfl";
     case Op::kShflFloat: return "shfl(float)";
     case Op::kInclusiveSum: return "inclusive_sum";
     case Op::kPeers: return "peers";
     case Op::kSegment: return "segment_of";
-    case Op::kSortPairs: return "sort_pairs";
   }
   return "?";
 }
@@ -154,6 +156,7 @@ void LockstepWarp::run(const std::function<void(const LockstepTeam&)>& body,
   for (int32_t p = 0; p < kLanes; ++p) position_[size_t(order[size_t(p)])] = p;
   failure_ = nullptr;
   collectives_ = 0;
+  by_op_.fill(0);
   passed_.fill(0);
   done_.fill(false);
   started_.fill(false);
@@ -183,18 +186,7 @@ const LockstepWarp::Slot* LockstepWarp::exchange(int32_t lane, Op op, Slot mine)
 
 void LockstepTeam::sync() const { warp_->exchange(lane_, LockstepWarp::Op::kSync, {}); }
 
-void LockstepTeam::min_pair(float* v, int32_t* i) const {
-  const LockstepWarp::Slot* s = warp_->exchange(lane_, LockstepWarp::Op::kMinPair, {*v, *i, 0});
-  float bv = s[0].f;
-  int32_t bi = s[0].a;
-  for (int32_t l = 1; l < 32; ++l)
-    if (pair_less(s[l].f, s[l].a, bv, bi)) {
-      bv = s[l].f;
-      bi = s[l].a;
-    }
-  *v = bv;
-  *i = bi;
-}
+void LockstepTeam::min_pair(float* v, int32_t* i) const { warp_min_pair(*this, v, i); }
 
 int32_t LockstepTeam::rank_of(bool pred, int32_t* count) const {
   const LockstepWarp::Slot* s =
@@ -206,6 +198,23 @@ int32_t LockstepTeam::rank_of(bool pred, int32_t* count) const {
   }
   *count = all;
   return below;
+}
+
+uint32_t LockstepTeam::ballot(bool pred) const {
+  const LockstepWarp::Slot* s =
+      warp_->exchange(lane_, LockstepWarp::Op::kBallotMask, {0.0f, pred ? 1 : 0, 0});
+  uint32_t mask = 0;
+  for (int32_t l = 0; l < 32; ++l) mask |= uint32_t(s[l].a) << l;
+  return mask;
+}
+
+uint32_t LockstepTeam::reduce_min(uint32_t v) const {
+  const LockstepWarp::Slot* s =
+      warp_->exchange(lane_, LockstepWarp::Op::kReduceMin, {0.0f, 0, int64_t(v)});
+  uint32_t m = uint32_t(s[0].b);
+  for (int32_t l = 1; l < 32; ++l)
+    if (uint32_t(s[l].b) < m) m = uint32_t(s[l].b);
+  return m;
 }
 
 float LockstepTeam::broadcast(float v) const {
@@ -256,20 +265,21 @@ int32_t LockstepTeam::segment_of(int32_t t, int32_t incl) const {
   return n < 31 ? n : 31;
 }
 
-bool LockstepTeam::sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns,
-                              int32_t m) const {
-  if (m > 64) return false;
-  if (m <= 1) return true;
-  // every lane has read its slots before any is written (WarpTeam: its loads, then a shuffle)
-  const LockstepWarp::Slot* s =
-      warp_->exchange(lane_, LockstepWarp::Op::kSortPairs, {0.0f, m, base});
-  for (int32_t l = 1; l < 32; ++l)
-    if (s[l].a != m || s[l].b != base)
-      throw LockstepDivergence("lockstep warp: sort_pairs: lane " + std::to_string(l) +
-                               " sorts other slots than lane 0");
-  if (leader()) SoloTeam{}.sort_pairs(idx, dist, base, ns, m);
-  warp_->exchange(lane_, LockstepWarp::Op::kSortPairs, {0.0f, m, base});
-  return true;
+bool LockstepTeam::sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns, int32_t m,
+                              int32_t key_bound) const {
+  // the contract WarpTeam's sort relies on without checking: distinct ids in [0, key_bound)
+  if (m <= 64 && leader()) {
+    for (int32_t a = 0; a < m; ++a) {
+      const int32_t k = idx[base + a * ns];
+      if (k < 0 || k >= key_bound)
+        throw LockstepDivergence("lockstep warp: sort_pairs: id " + std::to_string(k) +
+                                 " outside [0, " + std::to_string(key_bound) + ")");
+      for (int32_t b = 0; b < a; ++b)
+        if (idx[base + b * ns] == k)
+          throw LockstepDivergence("lockstep warp: sort_pairs: id " + std::to_string(k) + " twice");
+    }
+  }
+  return warp_sort_pairs(*this, idx, dist, base, ns, m, key_bound);
 }
 
 }  // namespace aerobatch

@@ -49,6 +49,8 @@ class LockstepTeam {
   void sync() const;
   void min_pair(float* v, int32_t* i) const;
   int32_t rank_of(bool pred, int32_t* count) const;
+  uint32_t ballot(bool pred) const;
+  uint32_t reduce_min(uint32_t v) const;
   float broadcast(float v) const;
   int32_t shfl(int32_t v, int32_t src) const;
   float shfl(float v, int32_t src) const;
@@ -57,8 +59,9 @@ class LockstepTeam {
   // throws LockstepDivergence where incl is not non-decreasing over the lanes (WarpTeam's
   // binary search assumes it)
   int32_t segment_of(int32_t t, int32_t incl) const;
-  // false for m > 64 (WarpTeam holds 64 in registers); every lane must pass the same slots
-  bool sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns, int32_t m) const;
+  // min_pair and sort_pairs are WarpTeam's own code (planners/warp_ops.h) on the primitives here
+  bool sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns, int32_t m,
+                  int32_t key_bound) const;
 
  private:
   friend class LockstepWarp;
@@ -89,23 +92,26 @@ class LockstepWarp {
   // body holds only numbers).
   void run(const std::function<void(const LockstepTeam&)>& body, const LaneOrder& order);
 
-  // the collectives every lane has passed in the last run
+  // the collectives every lane has passed in the last run, in all and by operation
   int64_t collectives() const { return collectives_; }
-
- private:
-  friend class LockstepTeam;
   enum class Op : int32_t {
     kSync,
-    kMinPair,
     kBallot,
+    kBallotMask,
+    kReduceMin,
     kBroadcast,
     kShfl,
     kShflFloat,
     kInclusiveSum,
     kPeers,
     kSegment,
-    kSortPairs,
   };
+  static constexpr int32_t kOps = int32_t(Op::kSegment) + 1;
+  const std::array<int64_t, kOps>& collectives_by_op() const { return by_op_; }
+  static const char* op_name(Op op);
+
+ private:
+  friend class LockstepTeam;
   struct Slot {
     float f = 0.0f;
     int32_t a = 0;
@@ -115,7 +121,6 @@ class LockstepWarp {
   // slots of this collective (valid until the lane's next collective).
   const Slot* exchange(int32_t lane, Op op, Slot mine);
   static void lane_entry();
-  static const char* op_name(Op op);
   // hands control to the next lane in order (at a round's end, after checking it): `finished`,
   // from a lane that has run its body to the end
   void pass_on(int32_t lane, bool finished);
@@ -145,6 +150,7 @@ class LockstepWarp {
   const std::function<void(const LockstepTeam&)>* body_ = nullptr;
   int32_t starting_lane_ = -1;
   int64_t collectives_ = 0;
+  std::array<int64_t, kOps> by_op_{};
 };
 
 }  // namespace aerobatch

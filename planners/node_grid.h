@@ -234,13 +234,13 @@ AB_HD_INLINE void node_grid_visit(const Team& team, const NodeGridView& v, const
   }
 }
 
-// Sorts the first m near-buffer slots (ids with their distances) by id. False where the team
-// cannot (a warp holds 64 in registers); the caller then gathers the ball by brute force.
+// Sorts the first m near-buffer slots (ids of nodes 0..n-1 with their distances) by id. False
+// where the team cannot (a warp sorts 64 at most); the caller then gathers the ball by brute force.
 template <class Team>
 AB_HD_INLINE bool node_grid_sort_near(const Team& team, int32_t* idx, float* dist, int64_t base,
-                                      int64_t ns, int32_t m) {
+                                      int64_t ns, int32_t m, int32_t n) {
   team.sync();  // the lanes' gathered slots are visible
-  const bool ok = team.sort_pairs(idx, dist, base, ns, m);
+  const bool ok = team.sort_pairs(idx, dist, base, ns, m, n);
   team.sync();
   return ok;
 }

@@ -27,6 +27,10 @@ struct SoloTeam {
     *count = pred ? 1 : 0;
     return 0;
   }
+  // bit l set where lane l's pred holds
+  AB_HD_INLINE uint32_t ballot(bool pred) const { return pred ? 1u : 0u; }
+  // the smallest v over the team
+  AB_HD_INLINE uint32_t reduce_min(uint32_t v) const { return v; }
   AB_HD_INLINE float broadcast(float v) const { return v; }
   // v of lane src
   AB_HD_INLINE int32_t shfl(int32_t v, int32_t) const { return v; }
@@ -42,9 +46,10 @@ struct SoloTeam {
   }
   // the number of lanes whose incl (non-decreasing over lanes) is <= t, at most size() - 1
   AB_HD_INLINE int32_t segment_of(int32_t, int32_t) const { return 0; }
-  // slots 0..m-1 of (idx, dist) sorted by idx (distinct): insertion sort, any m
-  AB_HD_INLINE bool sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns,
-                               int32_t m) const {
+  // slots 0..m-1 of (idx, dist) sorted by idx (distinct, in [0, key_bound)); false where the
+  // team cannot. Here: insertion sort, any m
+  AB_HD_INLINE bool sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns, int32_t m,
+                               int32_t /*key_bound*/) const {
     for (int32_t a = 1; a < m; ++a) {
       const int32_t ki = idx[base + a * ns];
       const float kd = dist[base + a * ns];

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "envs/maps/named_maps.h"
@@ -49,9 +50,9 @@ struct PlanResult {
 struct PlanBatchResult {
   std::vector<PlanResult> runs;  // one per problem
   double wall_ms = 0.0;          // the batch's planning time (host clock, after synchronisation)
-  // PlanKernel::kLockstep only: the emulated warps' collectives (lanes meeting), summed over the
-  // plans; where the warp body spends meetings, a count to rank places by, not a time
-  int64_t lockstep_collectives = 0;
+  // PlanKernel::kLockstep only: the emulated warps' collectives (lanes meeting) by operation,
+  // summed over the plans; where the warp body's lanes meet, a count to rank places by, not a time
+  std::vector<std::pair<std::string, int64_t>> lockstep_collectives;
 };
 
 // Plans every problem of `problems` against env problems[i].world of `worlds` (which lives on
@@ -98,8 +99,8 @@ namespace detail {
 #if AEROBATCH_WITH_CUDA
 void plan_warp_cuda(const RrtBody& body, int64_t n);  // planners/rrt_warp.cu
 #endif
-// planners/rrt_lockstep.cpp; returns the collectives of all plans
-int64_t plan_lockstep_cpu(const RrtBody& body, int64_t n);
+// planners/rrt_lockstep.cpp; returns the collectives of all plans by operation
+std::vector<std::pair<std::string, int64_t>> plan_lockstep_cpu(const RrtBody& body, int64_t n);
 // RrtBody::near_chunk of the warp kernels (CUDA and lockstep): AEROBATCH_NEAR_CHECKS=serial
 // checks near-set edges one at a time, to time NearChecks against; unset or chunked, a warp's
 // worth at once. Throws InputError naming the variable for any other value.

@@ -318,8 +318,8 @@ struct RrtBody {
         }
         // the ball of x_rand is used only when x_rand is not steered
         if (found && ball && !(d > P.eta_m))
-          found =
-              r_ball < reach && node_grid_sort_near(team, T.near_idx, T.near_d, base, ns, n_ball);
+          found = r_ball < reach &&
+                  node_grid_sort_near(team, T.near_idx, T.near_d, base, ns, n_ball, n);
         if (!found) {
           near_i = 0;
           best_d2 = kNoCost;
@@ -384,7 +384,7 @@ struct RrtBody {
               team, T.grid, geom, cell_base, base, ns, n_indexed, n, x_new, -1, 1, kNoCost, d2_new,
               [&](int32_t i, float d2) { gather_ball(team, i, n, d2, r2, base, ns, &n_near); });
           gathered = r_ball < node_grid_reach(geom, x_new) &&
-                     node_grid_sort_near(team, T.near_idx, T.near_d, base, ns, n_near);
+                     node_grid_sort_near(team, T.near_idx, T.near_d, base, ns, n_near, n);
           if (!gathered) {
             n_near = 0;
             team.sync();

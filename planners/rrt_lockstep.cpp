@@ -2,7 +2,11 @@
 // CPU (planners/lockstep_warp.h), a warp per plan, the plans on the OpenMP threads.
 #include <omp.h>
 
+#include <array>
 #include <memory>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "host/parallel_failure.h"
 #include "planners/lockstep_warp.h"
@@ -19,13 +23,14 @@ LaneOrder lockstep_lane_order(int64_t e) {
   }
 }
 
-int64_t plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
+std::vector<std::pair<std::string, int64_t>> plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
   RrtBody body = body_in;
   body.near_chunk = near_chunk_from_environment();
   ParallelFailure failure;
-  int64_t collectives = 0;  // an integer sum: the same whatever the threads' order
-#pragma omp parallel reduction(+ : collectives)
+  std::array<int64_t, LockstepWarp::kOps> by_op{};  // integer sums: any threads' order
+#pragma omp parallel
   {
+    std::array<int64_t, LockstepWarp::kOps> mine{};
     std::unique_ptr<LockstepWarp> warp;  // a thread's, made inside a guard: its stacks may not fit
 #pragma omp for schedule(dynamic, 1)
     for (int64_t e = 0; e < n; ++e) {
@@ -39,12 +44,18 @@ int64_t plan_lockstep_cpu(const RrtBody& body_in, int64_t n) {
                 body.run<false>(e, team);
             },
             lockstep_lane_order(e));
-        collectives += warp->collectives();
+        for (int32_t o = 0; o < LockstepWarp::kOps; ++o)
+          mine[size_t(o)] += warp->collectives_by_op()[size_t(o)];
       });
     }
+#pragma omp critical(aerobatch_lockstep_counts)
+    for (int32_t o = 0; o < LockstepWarp::kOps; ++o) by_op[size_t(o)] += mine[size_t(o)];
   }
   failure.rethrow_if_failed();
-  return collectives;
+  std::vector<std::pair<std::string, int64_t>> out;
+  for (int32_t o = 0; o < LockstepWarp::kOps; ++o)
+    out.emplace_back(LockstepWarp::op_name(LockstepWarp::Op(o)), by_op[size_t(o)]);
+  return out;
 }
 
 }  // namespace aerobatch::detail

@@ -12,6 +12,7 @@
 #include "host/error.h"
 #include "host/parallel_for.h"
 #include "planners/rrt.h"
+#include "planners/warp_ops.h"
 
 namespace aerobatch {
 
@@ -30,15 +31,14 @@ struct WarpTeam {
   __device__ __forceinline__ int32_t size() const { return 32; }
   __device__ __forceinline__ bool leader() const { return lane() == 0; }
   __device__ __forceinline__ void sync() const { __syncwarp(kFullMask); }
+  __device__ __forceinline__ uint32_t ballot(bool pred) const {
+    return __ballot_sync(kFullMask, pred);
+  }
+  __device__ __forceinline__ uint32_t reduce_min(uint32_t v) const {
+    return __reduce_min_sync(kFullMask, v);
+  }
   __device__ __forceinline__ void min_pair(float* v, int32_t* i) const {
-    for (int offset = 16; offset > 0; offset >>= 1) {
-      const float ov = __shfl_xor_sync(kFullMask, *v, offset);
-      const int32_t oi = __shfl_xor_sync(kFullMask, *i, offset);
-      if (pair_less(ov, oi, *v, *i)) {
-        *v = ov;
-        *i = oi;
-      }
-    }
+    warp_min_pair(*this, v, i);
   }
   __device__ __forceinline__ int32_t rank_of(bool pred, int32_t* count) const {
     const unsigned mask = __ballot_sync(kFullMask, pred);
@@ -73,56 +73,9 @@ struct WarpTeam {
       if (__shfl_sync(kFullMask, incl, o + b - 1) <= t) o += b;
     return o < 31 ? o : 31;
   }
-  // a bitonic sort of up to 64 (id, distance) pairs held two a lane (element e = lane + 32 slot)
   __device__ __forceinline__ bool sort_pairs(int32_t* idx, float* dist, int64_t base, int64_t ns,
-                                             int32_t m) const {
-    if (m > 64) return false;
-    if (m <= 1) return true;
-    const int32_t l = lane();
-    int32_t k0 = l < m ? idx[base + l * ns] : INT32_MAX;
-    float d0 = l < m ? dist[base + l * ns] : 0.0f;
-    int32_t k1 = 32 + l < m ? idx[base + (32 + l) * ns] : INT32_MAX;
-    float d1 = 32 + l < m ? dist[base + (32 + l) * ns] : 0.0f;
-    const int32_t top = m > 32 ? 64 : 32;
-    for (int32_t k = 2; k <= top; k <<= 1) {
-      for (int32_t j = k >> 1; j > 0; j >>= 1) {
-        if (j == 32) {  // the partner is this lane's other element
-          if (k1 < k0) {
-            const int32_t tk = k0;
-            k0 = k1;
-            k1 = tk;
-            const float td = d0;
-            d0 = d1;
-            d1 = td;
-          }
-          continue;
-        }
-        const bool lower = (l & j) == 0;
-        // element e = l (slot 0) or 32 + l (slot 1) sorts ascending where e & k == 0
-        const bool asc0 = (l & k) == 0, asc1 = ((32 + l) & k) == 0;
-        const int32_t o0 = __shfl_xor_sync(kFullMask, k0, j),
-                      o1 = __shfl_xor_sync(kFullMask, k1, j);
-        const float p0 = __shfl_xor_sync(kFullMask, d0, j), p1 = __shfl_xor_sync(kFullMask, d1, j);
-        if (lower == asc0 ? o0 < k0 : o0 > k0) {
-          k0 = o0;
-          d0 = p0;
-        }
-        if (lower == asc1 ? o1 < k1 : o1 > k1) {
-          k1 = o1;
-          d1 = p1;
-        }
-      }
-    }
-    __syncwarp(kFullMask);  // every lane has read its slots before any is overwritten
-    if (l < m) {
-      idx[base + l * ns] = k0;
-      dist[base + l * ns] = d0;
-    }
-    if (32 + l < m) {
-      idx[base + (32 + l) * ns] = k1;
-      dist[base + (32 + l) * ns] = d1;
-    }
-    return true;
+                                             int32_t m, int32_t key_bound) const {
+    return warp_sort_pairs(*this, idx, dist, base, ns, m, key_bound);
   }
 };
 

@@ -4,8 +4,11 @@
 // one-thread kernel, run by run and event by event.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -32,6 +35,7 @@ int32_t input(int32_t lane, int32_t r, uint32_t salt) {
 struct LaneOutputs {
   std::vector<float> min_v;
   std::vector<int32_t> min_i, rank, count, shfl_v, sum, peer_rank, peer_count, peer_leader, segment;
+  std::vector<uint32_t> ballot, reduce_min;
   std::vector<float> bcast_f;
 };
 
@@ -53,6 +57,8 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
             int32_t c = 0;
             o.rank.push_back(team.rank_of(input(l, r, 3) > 3, &c));
             o.count.push_back(c);
+            o.ballot.push_back(team.ballot(input(l, r, 12) > 2));
+            o.reduce_min.push_back(team.reduce_min(uint32_t(input(l, r, 13)) * 0x30000001u));
             o.bcast_f.push_back(team.broadcast(float(input(l, r, 5)) + 0.5f));
             o.shfl_v.push_back(team.shfl(input(l, r, 6), input(l, r, 7) * 5 + 3));
             o.sum.push_back(team.inclusive_sum(input(l, r, 8)));
@@ -68,7 +74,8 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
           }
         },
         order);
-    EXPECT_EQ(warp.collectives(), kRounds * 7);  // the 7 collectives a round
+    // min_pair is two reduce_mins, a ballot and a shuffle (planners/warp_ops.h): 12 a round
+    EXPECT_EQ(warp.collectives(), kRounds * 12);
     for (int32_t r = 0; r < kRounds; ++r)
       for (int32_t l = 0; l < kLanes; ++l) {
         SCOPED_TRACE("round " + std::to_string(r) + " lane " + std::to_string(l));
@@ -76,6 +83,7 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
         float bv = 1e30f;
         int32_t bi = 1 << 30;
         int32_t rank = 0, count = 0, sum = 0, pr = 0, pc = 0, pl = -1, seg = 0;
+        uint32_t ballot = 0, red_min = 0xFFFFFFFFu;
         for (int32_t k = 0; k < kLanes; ++k) {
           const float v = float(input(k, r, 1));
           const int32_t i = input(k, r, 2) + 10 * k;
@@ -83,6 +91,9 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
             bv = v;
             bi = i;
           }
+          if (input(k, r, 12) > 2) ballot |= 1u << k;
+          const uint32_t rv = uint32_t(input(k, r, 13)) * 0x30000001u;
+          if (rv < red_min) red_min = rv;
           const bool p = input(k, r, 3) > 3;
           count += p;
           rank += p && k < l;
@@ -99,6 +110,8 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
         EXPECT_EQ(o.min_v[size_t(r)], bv);
         EXPECT_EQ(o.min_i[size_t(r)], bi);
         EXPECT_EQ(o.rank[size_t(r)], rank);
+        EXPECT_EQ(o.ballot[size_t(r)], ballot);
+        EXPECT_EQ(o.reduce_min[size_t(r)], red_min);
         EXPECT_EQ(o.count[size_t(r)], count);
         EXPECT_EQ(o.bcast_f[size_t(r)], float(input(0, r, 5)) + 0.5f);
         EXPECT_EQ(o.shfl_v[size_t(r)], input((input(l, r, 7) * 5 + 3) % 32, r, 6));
@@ -111,13 +124,59 @@ TEST(LockstepWarp, CollectivesGiveTheirDefinitionsOnEveryLaneInEveryOrder) {
   }
 }
 
+// The min pair of values the planner's scans hold: ties in value broken by index, -0 equal to
+// +0, negative indices (no best yet), the no-cost sentinel, repeated pairs; against a scan.
+TEST(LockstepWarp, MinPairOrdersByValueThenIndexOverEdgeValues) {
+  // value sets, one a round in turn, so that each kind of minimum occurs
+  const std::vector<std::vector<float>> pools = {
+      {0.0f, -0.0f, 1.0f, 3.0e38f},
+      {-0.0f, 0.0f},
+      {-1.0f, -3.0e38f, 2.5f, -1.0f},
+      {1.0e-40f, 0.0f, -0.0f, 7.0f},
+      {0.0f, -0.0f, 1.0f, -1.0f, 2.5f, 3.0e38f, -3.0e38f, 1.0e-40f, 7.0f}};
+  const int32_t ids[] = {-1, 0, 1, 5, INT32_MAX, INT32_MIN, 40};
+  for (int32_t r = 0; r < 400; ++r) {
+    std::vector<float> v(kLanes), got_v(kLanes);
+    std::vector<int32_t> i(kLanes), got_i(kLanes);
+    for (int32_t l = 0; l < kLanes; ++l) {
+      const std::vector<float>& pool = pools[size_t(r) % pools.size()];
+      v[size_t(l)] = pool[size_t(input(l, r, 21) + input(l, r, 22)) % pool.size()];
+      i[size_t(l)] = ids[size_t(input(l, r, 23))];
+    }
+    LockstepWarp warp;
+    warp.run(
+        [&](const LockstepTeam& team) {
+          float a = v[size_t(team.lane())];
+          int32_t b = i[size_t(team.lane())];
+          team.min_pair(&a, &b);
+          got_v[size_t(team.lane())] = a;
+          got_i[size_t(team.lane())] = b;
+        },
+        r % 2 ? reverse_lanes() : shuffled_lanes(uint64_t(r)));
+    float bv = v[0];
+    int32_t bi = i[0];
+    for (int32_t l = 1; l < kLanes; ++l)
+      if (pair_less(v[size_t(l)], i[size_t(l)], bv, bi)) {
+        bv = v[size_t(l)];
+        bi = i[size_t(l)];
+      }
+    for (int32_t l = 0; l < kLanes; ++l) {
+      SCOPED_TRACE("round " + std::to_string(r) + " lane " + std::to_string(l));
+      EXPECT_EQ(got_i[size_t(l)], bi);
+      // bit for bit the value of the first lane holding the pair (-0 and +0 differ here)
+      EXPECT_EQ(std::signbit(got_v[size_t(l)]), std::signbit(bv));
+      EXPECT_EQ(got_v[size_t(l)], bv);
+    }
+  }
+}
+
 TEST(LockstepWarp, SortPairsSortsBySlotIdAndRefusesMoreThan64) {
-  for (const int32_t m : {0, 1, 2, 31, 32, 33, 64, 65}) {
+  for (const int32_t m : {0, 1, 2, 3, 17, 31, 32, 33, 50, 63, 64, 65}) {
     const int64_t ns = 3, base = 1;  // strided slots, as the near buffers are
     std::vector<int32_t> idx(size_t(base + 70 * ns), -7);
     std::vector<float> dist(idx.size(), -7.0f);
     for (int32_t k = 0; k < m; ++k) {
-      idx[size_t(base + k * ns)] = (k * 37 + 11) % 101;  // distinct
+      idx[size_t(base + k * ns)] = (k * 37 + 11) % 101;  // distinct, 0 and 100 among them
       dist[size_t(base + k * ns)] = float(k);
     }
     const std::vector<int32_t> idx0 = idx;
@@ -126,7 +185,7 @@ TEST(LockstepWarp, SortPairsSortsBySlotIdAndRefusesMoreThan64) {
     LockstepWarp warp;
     warp.run(
         [&](const LockstepTeam& team) {
-          ok[size_t(team.lane())] = team.sort_pairs(idx.data(), dist.data(), base, ns, m);
+          ok[size_t(team.lane())] = team.sort_pairs(idx.data(), dist.data(), base, ns, m, 101);
         },
         reverse_lanes());
     for (int32_t l = 0; l < kLanes; ++l) EXPECT_EQ(ok[size_t(l)], m <= 64 ? 1 : 0) << "m " << m;
@@ -154,6 +213,55 @@ TEST(LockstepWarp, SortPairsSortsBySlotIdAndRefusesMoreThan64) {
       }
     }
   }
+}
+
+// The radix-rank sort against std::sort: random distinct ids over bounds from 2 to 2^31 - 1 (so
+// from 1 to 31 bits), every m up to 64, in shuffled lane orders; and its contract refused.
+TEST(LockstepWarp, SortPairsEqualsStdSortOverIdBounds) {
+  std::mt19937_64 rng(5);
+  int32_t cases = 0;
+  for (const int32_t bound : {2, 3, 64, 65, 4001, 1 << 20, INT32_MAX})
+    for (int32_t m = 2; m <= 64; ++m) {
+      if (m > bound) break;
+      std::vector<int32_t> ids;
+      std::uniform_int_distribution<int32_t> pick(0, bound - 1);
+      while (int32_t(ids.size()) < m) {
+        const int32_t k = ids.empty() && m % 3 == 0 ? bound - 1 : pick(rng);  // the top id too
+        if (std::find(ids.begin(), ids.end(), k) == ids.end()) ids.push_back(k);
+      }
+      std::vector<int32_t> idx(ids);
+      std::vector<float> dist(static_cast<size_t>(m));
+      for (int32_t k = 0; k < m; ++k) dist[size_t(k)] = float(ids[size_t(k)]) * 0.5f + 1.0f;
+      LockstepWarp warp;
+      warp.run(
+          [&](const LockstepTeam& team) {
+            EXPECT_TRUE(team.sort_pairs(idx.data(), dist.data(), 0, 1, m, bound));
+          },
+          shuffled_lanes(uint64_t(m) * 131u + uint64_t(bound)));
+      std::sort(ids.begin(), ids.end());
+      ASSERT_EQ(idx, ids) << "bound " << bound << " m " << m;
+      for (int32_t k = 0; k < m; ++k)
+        EXPECT_EQ(dist[size_t(k)], float(ids[size_t(k)]) * 0.5f + 1.0f);
+      ++cases;
+    }
+  EXPECT_GT(cases, 300);
+  const auto message = [](std::vector<int32_t> idx, int32_t bound) {
+    std::vector<float> dist(idx.size(), 0.0f);
+    LockstepWarp warp;
+    try {
+      warp.run(
+          [&](const LockstepTeam& team) {
+            team.sort_pairs(idx.data(), dist.data(), 0, 1, int32_t(idx.size()), bound);
+          },
+          forward_lanes());
+    } catch (const LockstepDivergence& e) {
+      return std::string(e.what());
+    }
+    return std::string("no throw");
+  };
+  EXPECT_EQ(message({3, 9, 4}, 9), "lockstep warp: sort_pairs: id 9 outside [0, 9)");
+  EXPECT_EQ(message({3, -1}, 9), "lockstep warp: sort_pairs: id -1 outside [0, 9)");
+  EXPECT_EQ(message({3, 5, 3}, 9), "lockstep warp: sort_pairs: id 3 twice");
 }
 
 // The leader writes a word the other lanes then read: with a sync between, every order gives
@@ -213,7 +321,7 @@ TEST(LockstepWarp, DivergentLanesThrowNamingTheLanesAndCollectives) {
                 t.sync();
               }
             }),
-            "lockstep warp: lanes diverged: lane 0 waits at min_pair after 0 collectives, lane 1 "
+            "lockstep warp: lanes diverged: lane 0 waits at reduce_min after 0 collectives, lane 1 "
             "waits at sync after 0 collectives");
   // segment_of's precondition: incl non-decreasing over the lanes
   EXPECT_EQ(message([](const LockstepTeam& t) { t.segment_of(0, t.lane() == 5 ? -1 : 0); }),
