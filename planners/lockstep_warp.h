@@ -12,8 +12,9 @@
 // - divergence: lanes that reach different collectives, or finish while others wait at one (a
 //   hang or undefined behaviour on a GPU), throw LockstepDivergence naming the lanes, the
 //   collectives and how many each had passed.
-// The collectives' results are WarpTeam's, defined here from their specification (plan_team.h),
-// not from its shuffles: a min over all lanes' pairs, ballot counts, lane order.
+// The primitives' results are WarpTeam's, defined here from their specification (plan_team.h),
+// not from its instructions: ballots, minima, prefix sums and peers over the lanes in lane order.
+// min_pair and sort_pairs run WarpTeam's own code on them (planners/warp_ops.h).
 //
 // What it cannot show: every collective here orders memory as __syncwarp does, while CUDA's
 // shuffles, ballots and matches formally do not; so a read and another lane's write that only a
