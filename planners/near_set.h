@@ -40,6 +40,49 @@ AB_HD_INLINE float rrt_star_radius(double gamma, int32_t n, float eta_m) {
   return r < double(eta_m) ? float(r) : eta_m;
 }
 
+// rrt_star_radius for one plan, bit for bit, with the logs and cube roots skipped where the cap
+// decides. log n / n falls for n >= 3, so where gamma^3 log(m) / m >= eta^3 (1 + 1e-12) holds at
+// some m >= 3 it holds for every n in [3, m] (exactly; its computed form errs by 1e-15 relative),
+// and there gamma (log n / n)^(1/3) >= eta (1 + 3e-13): a margin far above det_log's and det_cbrt's
+// errors, so the formula returns eta. capped_through is the largest such m, found once a plan by
+// bisection (2 where none). On the prototype's maps (eta 2 m) it holds past n = 18,000.
+struct RrtStarRadius {
+  double gamma = 0.0;
+  float eta_m = 0.0f;
+  int32_t capped_through = 2;
+  AB_HD_INLINE float operator()(int32_t n) const {
+    return n >= 3 && n <= capped_through ? eta_m : rrt_star_radius(gamma, n, eta_m);
+  }
+};
+
+AB_HD_INLINE bool rrt_star_cap_holds(double gamma_cubed, double bound, int32_t m) {
+  const double dm = double(m);
+  return gamma_cubed * (det_log(dm) / dm) >= bound;
+}
+
+AB_HD_INLINE RrtStarRadius rrt_star_radius_for(double gamma, float eta_m) {
+  RrtStarRadius r;
+  r.gamma = gamma;
+  r.eta_m = eta_m;
+  const double e = double(eta_m), g3 = gamma * gamma * gamma;
+  const double bound = e * e * e * (1.0 + 1e-12);
+  if (!rrt_star_cap_holds(g3, bound, 3)) return r;  // also NaN
+  int32_t lo = 3, hi = 2147483647;                  // the cap holds at lo
+  if (rrt_star_cap_holds(g3, bound, hi)) {
+    r.capped_through = hi;
+    return r;
+  }
+  while (hi - lo > 1) {
+    const int32_t mid = lo + (hi - lo) / 2;
+    if (rrt_star_cap_holds(g3, bound, mid))
+      lo = mid;
+    else
+      hi = mid;
+  }
+  r.capped_through = lo;
+  return r;
+}
+
 // k(n) = ceil(k_scale * e (1 + 1/3) * log n) for n >= 1, in double with det_log.
 AB_HD_INLINE int32_t rrt_star_k(double k_scale, int32_t n) {
   const double v = k_scale * (kDetE * (1.0 + 1.0 / 3.0)) * det_log(double(n));

@@ -232,6 +232,7 @@ struct RrtBody {
     }
 
     const double gamma = double(P.gamma_scale) * rrt_gamma_star(pr.mu_m3);
+    const RrtStarRadius radius = rrt_star_radius_for(gamma, P.eta_m);
     const InformedFrame frame = informed_frame(pr.start_m, goal);
     const float c_min = frame.c_min;
     const RandomStream rs{pr.seed, kPurposePlanner};
@@ -281,7 +282,7 @@ struct RrtBody {
       // around x_rand: when x_rand is not steered (x_new == x_rand, most iterations once the
       // tree is dense), that is the near set of x_new, bit for bit, and its own scan is skipped.
       const bool ball = P.rewire && !P.k_nearest;
-      const float r_ball = ball ? rrt_star_radius(gamma, n + 1, P.eta_m) : 0.0f;
+      const float r_ball = ball ? radius(n + 1) : 0.0f;
       const float r2_ball = r_ball * r_ball;
       int32_t near_i = 0;
       float best_d2 = kNoCost;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <stdexcept>
 #include <vector>
@@ -82,6 +83,45 @@ TEST(PlanMath, RadiusShrinksLikeLogNOverNAndIsCappedAtEta) {
   // the shrink factor itself, in 3-D: (log n / n)^(1/3) = 0.049 at n = 1e5 (seed write-up table)
   EXPECT_NEAR(det_cbrt(det_log(1e5) / 1e5), 0.0486, 5e-4);
   EXPECT_LT(rrt_star_radius(gamma, 100000, eta), eta);
+}
+
+// The per-plan radius skips the formula only where the cap decides: bit for bit rrt_star_radius
+// at every n up to 300,000 and around where the cap stops, for gammas whose cap ends early (n of
+// tens to thousands), a map's (past a 4000-iteration tree), and edge cases (0, huge, NaN).
+TEST(PlanMath, PerPlanRadiusIsTheFormulaBitForBit) {
+  const float eta = 2.0f;
+  // gamma whose exact cap ends at n = m: eta / (log m / m)^(1/3)
+  const auto ends_at = [&](double m) { return double(eta) / std::cbrt(std::log(m) / m); };
+  struct Case {
+    double gamma;
+    int32_t lo, hi;  // where capped_through must fall
+  };
+  const Case cases[] = {{ends_at(40.0), 38, 40},
+                        {ends_at(1000.0), 990, 1000},
+                        {ends_at(123457.0), 123000, 123457},
+                        {1.1 * rrt_gamma_star(17943.0), 4001, 2147483647},  // past 4000 iterations
+                        {0.5, 2, 2},                                        // capped nowhere
+                        {0.0, 2, 2},
+                        {1e300, 2147483647, 2147483647},
+                        {std::nan(""), 2, 2}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE("gamma " + std::to_string(c.gamma));
+    const RrtStarRadius radius = rrt_star_radius_for(c.gamma, eta);
+    EXPECT_GE(radius.capped_through, c.lo);
+    EXPECT_LE(radius.capped_through, c.hi);
+    const auto same = [&](int32_t n) {
+      const float a = radius(n), b = rrt_star_radius(c.gamma, n, eta);
+      return std::memcmp(&a, &b, sizeof a) == 0;
+    };
+    int32_t wrong = 0;
+    for (int32_t n = 1; n <= 300000; ++n) wrong += !same(n);
+    const int64_t t = radius.capped_through;
+    for (int64_t n = t - 5000; n <= t + 5000; ++n)
+      if (n >= 1 && n <= 2147483647) wrong += !same(int32_t(n));
+    for (int64_t n = 300000; n <= 2147483647; n = n * 5 / 4 + 7) wrong += !same(int32_t(n));
+    wrong += !same(2147483647);
+    EXPECT_EQ(wrong, 0);
+  }
 }
 
 // A uniform sample of the spheroid of transverse diameter c has path length L = |x - s| + |x - g|
