@@ -22,6 +22,7 @@
 #include "kernels/core/det_math.h"
 #include "kernels/core/host_device.h"
 #include "kernels/core/sampling.h"
+#include "planners/warp_ops.h"
 
 namespace aerobatch {
 
@@ -170,12 +171,10 @@ AB_HD_INLINE int32_t select_k_nearest(const Team& team, const float* x, const fl
     const float d2 = i < n ? d2_of(i) : 0.0f;
     team.sync();  // the leader's heap as it stands
     // i is larger than every index in the heap, so it enters only at a strictly smaller distance
-    const bool below_top = i < n && d2 < dist[base];
-    const int32_t incl = team.inclusive_sum(below_top ? 1 : 0);
-    const int32_t count = team.shfl(incl, step - 1);
-    if (count > 0) team.sync();  // every lane has read the top before the leader moves it
-    for (int32_t c = 0; c < count; ++c) {
-      const int32_t src = team.segment_of(c, incl);  // the lane of the chunk's c-th such node
+    uint32_t below_top = team.ballot(i < n && d2 < dist[base]);
+    if (below_top != 0u) team.sync();  // every lane has read the top before the leader moves it
+    for (; below_top != 0u; below_top &= below_top - 1u) {  // those lanes in lane (index) order
+      const int32_t src = lowest_bit32(below_top);
       const float d2_c = team.shfl(d2, src);
       if (lead && d2_c < dist[base]) {
         dist[base] = d2_c;
