@@ -21,6 +21,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -227,6 +228,18 @@ bool same_run(const PlanStats& a, const PlanStats& b) {
   return a.success == b.success && a.cost_m == b.cost_m && a.nodes == b.nodes &&
          a.rewires == b.rewires && a.edge_checks == b.edge_checks &&
          a.distance_queries == b.distance_queries;
+}
+
+// The shuffle, vote, redux and match instructions WarpTeam (planners/rrt_warp.cu) issues for one
+// of the emulated warp's operations (LockstepWarp::op_name): syncs cost none, the scans and the
+// binary search five rounds of shuffles.
+double warp_instructions_of(const std::string& op) {
+  if (op == "sync") return 0.0;
+  if (op == "inclusive_sum" || op == "segment_of") return 5.0;
+  if (op == "rank_of" || op == "ballot" || op == "reduce_min" || op == "broadcast" ||
+      op == "shfl" || op == "shfl(float)" || op == "peers")
+    return 1.0;
+  throw std::logic_error("bench_plan: no warp instruction count for the lockstep operation " + op);
 }
 
 // One launch per map: every planner x seed of the map together.
@@ -542,9 +555,11 @@ int main(int argc, char** argv) {
       for (size_t i = 0; same && i < thread.stats.size(); ++i)
         same = same_run(lockstep.stats[i], thread.stats[i]);
       int64_t collectives = 0;
+      double warp_instructions = 0.0;
       nlohmann::json by_op = nlohmann::json::object();
       for (const auto& [op, count] : lockstep.collectives) {
         collectives += count;
+        warp_instructions += double(count) * warp_instructions_of(op);
         by_op[op] = count;
       }
       const double iterations = double(lockstep.iterations);
@@ -556,7 +571,10 @@ int main(int argc, char** argv) {
           double(collectives) / iterations, static_cast<long long>(lockstep.iterations));
       for (const auto& [op, count] : lockstep.collectives)
         if (count > 0) std::printf(" %s %.2f", op.c_str(), double(count) / iterations);
-      std::printf("\n");
+      std::printf(
+          "\n         that is %.1f shuffle, vote, redux and match instructions an iteration on a "
+          "warp\n",
+          warp_instructions / iterations);
       for (const auto* s : {&thread, &lockstep})
         sweeps.push_back({{"backend", "cpu"},
                           {"fused", true},
@@ -568,6 +586,7 @@ int main(int argc, char** argv) {
                           {"iterations", s->iterations},
                           {"collectives", s == &lockstep ? collectives : 0},
                           {"collectives_by_op", s == &lockstep ? by_op : nlohmann::json::object()},
+                          {"warp_instructions", s == &lockstep ? warp_instructions : 0.0},
                           {"equal", same},
                           {"cells", s->cells}});
       if (!same) rc = 1;
