@@ -50,6 +50,21 @@ AB_HD_INLINE void warp_min_pair(const Team& team, float* v, int32_t* i) {
   *i = int32_t(i_min ^ 0x80000000u);
 }
 
+// One bit of an element's radix rank: h0, h1 the halves' ballots of the bit; eq0, eq1 the lanes
+// whose elements agree with this one on the bits so far. Those among them with a 0 where this one
+// has a 1 are below it.
+AB_HD_INLINE void warp_rank_bit(bool bit, uint32_t h0, uint32_t h1, int32_t* rank, uint32_t* eq0,
+                                uint32_t* eq1) {
+  if (bit) {
+    *rank += popc32(*eq0 & ~h0) + popc32(*eq1 & ~h1);
+    *eq0 &= h0;
+    *eq1 &= h1;
+  } else {
+    *eq0 &= ~h0;
+    *eq1 &= ~h1;
+  }
+}
+
 // Sorts near-buffer slots 0..m-1 (ids with their distances) by id; the ids are distinct and in
 // [0, key_bound). Each element's rank is counted from ballots of the ids' bits, high to low
 // (those lanes that agree with it so far and have a 0 where it has a 1 are below it), and the
@@ -77,22 +92,8 @@ AB_HD_INLINE bool warp_sort_pairs(const Team& team, int32_t* idx, float* dist, i
     const bool bit0 = ((k0 >> b) & 1) != 0, bit1 = ((k1 >> b) & 1) != 0;
     const uint32_t h0 = team.ballot(bit0);
     const uint32_t h1 = two ? team.ballot(bit1) : 0u;
-    if (bit0) {
-      rank0 += popc32(eq00 & ~h0) + popc32(eq01 & ~h1);
-      eq00 &= h0;
-      eq01 &= h1;
-    } else {
-      eq00 &= ~h0;
-      eq01 &= ~h1;
-    }
-    if (bit1) {
-      rank1 += popc32(eq10 & ~h0) + popc32(eq11 & ~h1);
-      eq10 &= h0;
-      eq11 &= h1;
-    } else {
-      eq10 &= ~h0;
-      eq11 &= ~h1;
-    }
+    warp_rank_bit(bit0, h0, h1, &rank0, &eq00, &eq01);
+    warp_rank_bit(bit1, h0, h1, &rank1, &eq10, &eq11);
   }
   team.sync();  // every lane has read its slots before any is overwritten
   if (has0) {
