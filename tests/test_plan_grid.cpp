@@ -183,7 +183,7 @@ TEST(NodeGrid, PlansAreTheBruteForcePlansForOtherStepsAndNearSets) {
 }
 
 // The CUDA kernels with the grid (the default) against the CPU's brute force, for the same
-// variants: the warp's bitonic sort, ballot-compacted gathers and chunked near-set checks
+// variants: the warp's radix-rank sort, ballot-compacted gathers and chunked near-set checks
 // (NearChecks) included.
 TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
   if (!cuda_available()) GTEST_SKIP() << "no CUDA backend or device";
