@@ -95,7 +95,6 @@ void LockstepWarp::pass_on(int32_t lane, bool finished) {
   int32_t pos = position_[size_t(lane)] + 1;
   if (pos == kLanes) {  // the round is complete: every lane has reached this collective or its end
     if (round_diverged() || done_[0]) stop();  // a divergence, or every lane finished
-    ++collectives_;
     ++by_op_[size_t(op_[0])];
     pos = 0;
   }
@@ -155,7 +154,6 @@ void LockstepWarp::run(const std::function<void(const LockstepTeam&)>& body,
   order_ = order;
   for (int32_t p = 0; p < kLanes; ++p) position_[size_t(order[size_t(p)])] = p;
   failure_ = nullptr;
-  collectives_ = 0;
   by_op_.fill(0);
   passed_.fill(0);
   done_.fill(false);

@@ -94,7 +94,11 @@ class LockstepWarp {
   void run(const std::function<void(const LockstepTeam&)>& body, const LaneOrder& order);
 
   // the collectives every lane has passed in the last run, in all and by operation
-  int64_t collectives() const { return collectives_; }
+  int64_t collectives() const {
+    int64_t all = 0;
+    for (int64_t c : by_op_) all += c;
+    return all;
+  }
   enum class Op : int32_t {
     kSync,
     kBallot,
@@ -150,7 +154,6 @@ class LockstepWarp {
   std::exception_ptr failure_;
   const std::function<void(const LockstepTeam&)>* body_ = nullptr;
   int32_t starting_lane_ = -1;
-  int64_t collectives_ = 0;
   std::array<int64_t, kOps> by_op_{};
 };
 
