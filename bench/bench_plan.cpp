@@ -352,8 +352,9 @@ int main(int argc, char** argv) {
   std::string warp_blocks = "4";
   app.add_option("--warp-blocks", warp_blocks,
                  "fused GPU sweep, warp kernel with the grid: 4 blocks an SM (128 registers, the "
-                 "default), 3 (168 registers, no spill) or both")
-      ->check(CLI::IsMember({"4", "3", "both"}));
+                 "default), 3 (168 registers, no spill), 6 (80 registers, spilled), both (4 and 3) "
+                 "or all three")
+      ->check(CLI::IsMember({"4", "3", "6", "both", "all"}));
   std::string near_checks = "chunked";
   app.add_option("--near-checks", near_checks,
                  "fused GPU sweep, warp kernel with the grid: RRT*'s near-set edges checked a "
@@ -608,14 +609,25 @@ int main(int argc, char** argv) {
         if (kernels != "both" && kernels != k) continue;
         const PlanKernel kernel =
             std::string(k) == "warp" ? PlanKernel::kWarp : PlanKernel::kThread;
-        if (scans != "brute" &&
-            (kernel == PlanKernel::kThread || (warp_blocks != "3" && near_checks != "serial")))
+        // the launch-bound forms of the warp kernel asked for; the serial near checks on the
+        // first of them
+        std::vector<const char*> blocks;
+        for (const char* b : {"4", "3", "6"})
+          if (warp_blocks == b || warp_blocks == "all" ||
+              (warp_blocks == "both" && std::string(b) != "6"))
+            blocks.push_back(b);
+        if (scans != "brute" && kernel == PlanKernel::kThread)
           fused_kernels.push_back({std::string(k) + " grid", kernel, true});
-        if (scans != "brute" && kernel == PlanKernel::kWarp && warp_blocks != "4")
-          fused_kernels.push_back({std::string(k) + " grid 3/SM", kernel, true, "3"});
+        if (scans != "brute" && kernel == PlanKernel::kWarp)
+          for (const char* b : blocks) {
+            if (std::string(b) == "4" && near_checks == "serial") continue;
+            fused_kernels.push_back({std::string(k) + " grid" +
+                                         (std::string(b) == "4" ? "" : std::string(" ") + b + "/SM"),
+                                     kernel, true, b});
+          }
         if (scans != "brute" && kernel == PlanKernel::kWarp && near_checks != "chunked")
-          fused_kernels.push_back({std::string(k) + " grid serial", kernel, true,
-                                   warp_blocks == "3" ? "3" : "4", "serial"});
+          fused_kernels.push_back(
+              {std::string(k) + " grid serial", kernel, true, blocks.front(), "serial"});
         if (scans != "brute" && kernel == PlanKernel::kWarp && plan_memo)
           fused_kernels.push_back(
               {std::string(k) + " grid memo", kernel, true, "4", "chunked", true});

@@ -22,8 +22,9 @@ constexpr unsigned kFullMask = 0xffffffffu;
 constexpr int kWarpsPerBlock = 4;
 // 4 blocks (16 warps) an SM, so at most 128 registers a thread: the kernel is latency-bound, and
 // the brute-force scans at 150 registers (12 warps) were 9 % slower on an H100 (bench/RESULTS.md).
-// With the node grid it spills 210 B there and needs 168 registers without: the 3-block form is
-// built too, picked by AEROBATCH_WARP_BLOCKS_PER_SM=3, until the two are timed on a GPU.
+// With the node grid it spills 226 B there and needs 168 registers without. The 3-block form (no
+// spill) and the 6-block one (24 warps, 80 registers, about 570 B spilled) are built too, picked
+// by AEROBATCH_WARP_BLOCKS_PER_SM, until the three are timed on a GPU.
 constexpr int kMinBlocksPerSm = 4;
 
 struct WarpTeam {
@@ -109,10 +110,12 @@ void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   const char* env = std::getenv("AEROBATCH_WARP_BLOCKS_PER_SM");
   const std::string form = env ? env : "4";
-  if (form != "3" && form != "4")
-    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3 or 4 (unset: 4)");
+  if (form != "3" && form != "4" && form != "6")
+    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4 or 6 (unset: 4)");
   if (form == "3")
     launch_rrt_warp<3>(body, n, blocks);
+  else if (form == "6")
+    launch_rrt_warp<6>(body, n, blocks);
   else
     launch_rrt_warp<kMinBlocksPerSm>(body, n, blocks);
   AEROBATCH_CUDA_CHECK_LAUNCH();

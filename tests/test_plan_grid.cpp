@@ -199,9 +199,9 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       p.node_grid = false;
       const PlanBatchResult ref = plan_batch(Backend::kCpu, cpu_world.view(), problems, p);
       p.node_grid = true;
-      // the thread kernel, the warp kernel in both of its launch-bound forms, and the warp
+      // the thread kernel, the warp kernel in each of its launch-bound forms, and the warp
       // kernel with RRT*'s near-set edges checked one at a time (the default: a chunk of 32)
-      for (const char* form : {"thread", "4", "3", "serial"}) {
+      for (const char* form : {"thread", "4", "3", "6", "serial"}) {
         const std::string f = form;
         const bool warp = f != "thread";
         if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", f == "serial" ? "4" : form, 1);

@@ -16,7 +16,7 @@ export AEROBATCH_EXTRA_BENCHES="bench_plan:170 bench_render:110 bench_esdf:45"
 export AEROBATCH_ARGS_bench_render="--reps 10"
 export AEROBATCH_ARGS_bench_esdf="--reps 5 --cpu-count 4"
 export AEROBATCH_ARGS_bench_plan="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 \
---gpu-sweep fused --kernels warp --scans both --warp-blocks both --near-checks both --plan-memo \
+--gpu-sweep fused --kernels warp --scans both --warp-blocks all --near-checks both --plan-memo \
 --edge-order grouped"
 export AEROBATCH_SWEEP_SEEDS=0:10000 AEROBATCH_SWEEP_VARIANTS="--overlap on"
 export AEROBATCH_SKIP_SANITIZER=1

@@ -36,7 +36,7 @@ run_stage() {
   echo "=== stage $name rc=$?"
 }
 plan_args="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 --gpu-sweep fused \
---kernels warp --scans both --warp-blocks both --near-checks both --plan-memo --edge-order grouped"
+--kernels warp --scans both --warp-blocks all --near-checks both --plan-memo --edge-order grouped"
 for s in "$@"; do
   case "$s" in
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
