@@ -621,9 +621,8 @@ int main(int argc, char** argv) {
         if (scans != "brute" && kernel == PlanKernel::kWarp)
           for (const char* b : blocks) {
             if (std::string(b) == "4" && near_checks == "serial") continue;
-            fused_kernels.push_back({std::string(k) + " grid" +
-                                         (std::string(b) == "4" ? "" : std::string(" ") + b + "/SM"),
-                                     kernel, true, b});
+            const std::string suffix = std::string(b) == "4" ? "" : std::string(" ") + b + "/SM";
+            fused_kernels.push_back({std::string(k) + " grid" + suffix, kernel, true, b});
           }
         if (scans != "brute" && kernel == PlanKernel::kWarp && near_checks != "chunked")
           fused_kernels.push_back(
