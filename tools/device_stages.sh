@@ -42,7 +42,7 @@ for s in "$@"; do
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
     tests) run_stage tests 170 \
       "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
-    plan) run_stage plan 190 AEROBATCH_EXTRA_BENCHES=bench_plan:180 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
+    plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
     knear) run_stage knear 100 AEROBATCH_EXTRA_BENCHES=bench_plan:90 \
       "AEROBATCH_ARGS_bench_plan=--near-set k-nearest --kernels both --seeds 10000 --cpu-seeds 8 --gpu-sweep fused --edges 1048576" ;;
     render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
