@@ -83,7 +83,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(13);
+  std::vector<NamedClusterVariant> v(14);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -114,6 +114,12 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[12] = {"quads_table", "pass 2 quads + distance table", {}};
   v[12].variant.pass2_width = 4;
   v[12].variant.distance_table = true;
+  // every opt-in that touches a pass of its own at once (tables, quads, distance table): the
+  // one to compare with the default if each alone pays
+  v[13] = {"quads_both_tables", "pass 1 tables + pass 2 quads + distance table", {}};
+  v[13].variant.pass2_width = 4;
+  v[13].variant.pass1_tables = true;
+  v[13].variant.distance_table = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);
