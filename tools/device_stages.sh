@@ -10,11 +10,13 @@
 # Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
 # GPU == CPU planner, edge-check, render and world tests), plan (bench_plan: edge checks and the
 # fused sweep variants), knear (bench_plan with the k-nearest set), render, esdf, sanitize
-# (compute-sanitizer memcheck and racecheck on test_gpu_equivalence).
+# (compute-sanitizer memcheck and racecheck on test_gpu_equivalence), profile (Nsight Compute,
+# --set full, on one launch each of the warp planner, the edge checker, the tiled depth kernel and
+# the EDT's cluster kernel: what bounds each).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests plan knear render esdf sanitize"
+stages="sweep tests plan knear render esdf sanitize profile"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -37,6 +39,11 @@ run_stage() {
 }
 plan_args="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 --gpu-sweep fused \
 --kernels warp --scans both --warp-blocks all --near-checks both --plan-memo --edge-order grouped"
+small_plan="--edges 4194304 --worlds 4096 --cpu-edges 4096 --reps 1 --seeds 1000 --cpu-seeds 1 \
+--gpu-sweep fused --kernels warp --scans grid --edge-order grouped"
+ncu_entries="bench_plan|$small_plan|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
+bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
+bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
 for s in "$@"; do
   case "$s" in
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
@@ -48,5 +55,6 @@ for s in "$@"; do
     render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
     esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
     sanitize) run_stage sanitize 250 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE=test_gpu_equivalence ;;
+    profile) run_stage profile 300 AEROBATCH_NCU_TIMEOUT=70 "AEROBATCH_NCU=$ncu_entries" ;;
   esac
 done
