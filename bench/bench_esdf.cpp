@@ -146,7 +146,7 @@ int main(int argc, char** argv) {
         row(last == 1 ? "gpu cluster default, pass 1 only" : "gpu cluster default, passes 1-2", st,
             voxels, voxels * 5.0 / (bw * 1e6));
       }
-      for (int width : {2, 4}) {  // pass 2 packed alone: its row less pass 1's
+      for (int width : {1, 2}) {  // pass 2 in the other widths alone: its row less pass 1's
         detail::ClusterVariant v = detail::cluster_default_variant(s);
         v.pass2_width = width;
         v.last_pass = 2;
@@ -156,7 +156,7 @@ int main(int argc, char** argv) {
                                                 spec.resolution_m, v);
         });
         row(width == 2 ? "gpu cluster, passes 1-2, pass 2 pairs"
-                       : "gpu cluster, passes 1-2, pass 2 quads",
+                       : "gpu cluster, passes 1-2, pass 2 rows",
             st, voxels, voxels * 5.0 / (bw * 1e6));
       }
 #endif

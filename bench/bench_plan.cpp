@@ -349,12 +349,12 @@ int main(int argc, char** argv) {
                  "fused GPU sweep: the tree scans pruned by the node grid (grid, the default), "
                  "brute force (brute) or both, compared run by run")
       ->check(CLI::IsMember({"grid", "brute", "both"}));
-  std::string warp_blocks = "4";
+  std::string warp_blocks = "6";
   app.add_option("--warp-blocks", warp_blocks,
-                 "fused GPU sweep, warp kernel with the grid: 4 blocks an SM (128 registers, the "
-                 "default), 3 (168 registers, no spill), 6 (80 registers, spilled), both (4 and 3) "
-                 "or all three")
-      ->check(CLI::IsMember({"4", "3", "6", "both", "all"}));
+                 "fused GPU sweep, warp kernel with the grid: 6 blocks an SM (80 registers, "
+                 "spilled; the default), 4 (128 registers), 3 (168 registers, no spill), both (6 "
+                 "and 4) or all three")
+      ->check(CLI::IsMember({"6", "4", "3", "both", "all"}));
   std::string near_checks = "chunked";
   app.add_option("--near-checks", near_checks,
                  "fused GPU sweep, warp kernel with the grid: RRT*'s near-set edges checked a "
@@ -600,7 +600,7 @@ int main(int argc, char** argv) {
         std::string name;
         PlanKernel kernel;
         bool node_grid;
-        const char* blocks_per_sm = "4";      // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
+        const char* blocks_per_sm = "6";      // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
         const char* near_checks = "chunked";  // AEROBATCH_NEAR_CHECKS for the warp kernel
         bool cell_memo = false;
       };
@@ -612,16 +612,16 @@ int main(int argc, char** argv) {
         // the launch-bound forms of the warp kernel asked for; the serial near checks on the
         // first of them
         std::vector<const char*> blocks;
-        for (const char* b : {"4", "3", "6"})
+        for (const char* b : {"6", "4", "3"})
           if (warp_blocks == b || warp_blocks == "all" ||
-              (warp_blocks == "both" && std::string(b) != "6"))
+              (warp_blocks == "both" && std::string(b) != "3"))
             blocks.push_back(b);
         if (scans != "brute" && kernel == PlanKernel::kThread)
           fused_kernels.push_back({std::string(k) + " grid", kernel, true});
         if (scans != "brute" && kernel == PlanKernel::kWarp)
           for (const char* b : blocks) {
-            if (std::string(b) == "4" && near_checks == "serial") continue;
-            const std::string suffix = std::string(b) == "4" ? "" : std::string(" ") + b + "/SM";
+            if (std::string(b) == "6" && near_checks == "serial") continue;
+            const std::string suffix = std::string(b) == "6" ? "" : std::string(" ") + b + "/SM";
             fused_kernels.push_back({std::string(k) + " grid" + suffix, kernel, true, b});
           }
         if (scans != "brute" && kernel == PlanKernel::kWarp && near_checks != "chunked")
@@ -629,7 +629,7 @@ int main(int argc, char** argv) {
               {std::string(k) + " grid serial", kernel, true, blocks.front(), "serial"});
         if (scans != "brute" && kernel == PlanKernel::kWarp && plan_memo)
           fused_kernels.push_back(
-              {std::string(k) + " grid memo", kernel, true, "4", "chunked", true});
+              {std::string(k) + " grid memo", kernel, true, "6", "chunked", true});
         if (scans != "grid") fused_kernels.push_back({std::string(k) + " brute", kernel, false});
       }
       std::vector<PlanStats> first;

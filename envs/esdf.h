@@ -49,6 +49,8 @@ enum class ClusterZPass {
   kLocalPairs,     // the same copy, then the outward search on two neighbouring columns a thread
                    // as int16 halves (as pass2_width 2; the same shapes only)
 };
+// The fields' defaults are the form for any shape; cluster_default_variant picks the faster
+// passes on int16 halves where the shape admits them.
 struct ClusterVariant {
   // the envelope: 11.8 ms against the search's 13.5 for 4096 forest worlds on an H100, bitwise
   // equal (bench/RESULTS.md)
@@ -69,8 +71,10 @@ struct ClusterVariant {
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant());
-// The default form for `shape`: ClusterVariant(), with the search z pass where the envelope's
-// column stacks do not fit (nz > 255, or their shared memory); bitwise the same field either way.
+// The default form for `shape`: pass 2 on quads and pass 3 on pairs of int16 halves where
+// cluster_packing_accepts them, else ClusterVariant() with pass 2 on pairs where nx is even, and
+// the search z pass where the envelope's column stacks do not fit (nz > 255, or their shared
+// memory); bitwise the same field whichever.
 ClusterVariant cluster_default_variant(GridShape shape);
 // Whether `v`'s passes on int16 halves (pass2_width 2 or 4, ClusterZPass::kLocalPairs) accept
 // `shape`: nx a multiple of the voxels a thread takes, squared distances inside int16. True for a
@@ -106,20 +110,18 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[9] = {"quads_tables", "pass 2 quads + tables", {}};
   v[9].variant.pass2_width = 4;
   v[9].variant.pass1_tables = true;
-  v[10] = {"quads_pairs_z", "pass 2 quads, pass 3 pairs", {}};
-  v[10].variant.pass2_width = 4;
-  v[10].variant.z_pass = ClusterZPass::kLocalPairs;
+  v[10] = {"rows_envelope", "pass 2 rows, pass 3 envelope (the default before)", {}};
   v[11] = {"distance_table", "distance table", {}};
   v[11].variant.distance_table = true;
   v[12] = {"quads_table", "pass 2 quads + distance table", {}};
   v[12].variant.pass2_width = 4;
   v[12].variant.distance_table = true;
-  // every opt-in that touches a pass of its own at once (tables, quads, distance table): the
-  // one to compare with the default if each alone pays
-  v[13] = {"quads_both_tables", "pass 1 tables + pass 2 quads + distance table", {}};
+  // the default (where it applies) with pass 1 from the tables, which took 0.8 ms off pass 2
+  // quads with the envelope z pass
+  v[13] = {"quads_pairs_z_tables", "pass 2 quads, pass 3 pairs, pass 1 tables", {}};
   v[13].variant.pass2_width = 4;
+  v[13].variant.z_pass = ClusterZPass::kLocalPairs;
   v[13].variant.pass1_tables = true;
-  v[13].variant.distance_table = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -520,11 +520,23 @@ bool cluster_packing_accepts(GridShape shape, const ClusterVariant& v) {
 }
 
 ClusterVariant cluster_default_variant(GridShape shape) {
+  // Where the shape admits the passes on int16 halves: pass 2 on quads and pass 3 on pairs,
+  // 8.50 ms against the envelope's 12.92 for 4096 forest worlds on an H200, or pass 2 on pairs
+  // (10.33 ms) where nx is even but not a multiple of 4 (bench/RESULTS.md)
+  ClusterVariant packed;
+  packed.pass2_width = 4;
+  packed.z_pass = ClusterZPass::kLocalPairs;
+  if (cluster_packing_accepts(shape, packed) &&
+      cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)
+    return packed;
   ClusterVariant v;
   // the envelope's column stacks need nz <= 255 and their shared memory; else the search
   if (shape.nz > 255 ||
       cluster_layout(shape, smem_limit(), v.max_cluster, shape.nz, false).cluster <= 0)
     v.z_pass = ClusterZPass::kLocalColumns;
+  ClusterVariant pairs = v;
+  pairs.pass2_width = 2;
+  if (cluster_packing_accepts(shape, pairs)) return pairs;
   return v;
 }
 

@@ -20,12 +20,12 @@ namespace {
 
 constexpr unsigned kFullMask = 0xffffffffu;
 constexpr int kWarpsPerBlock = 4;
-// 4 blocks (16 warps) an SM, so at most 128 registers a thread: the kernel is latency-bound, and
-// the brute-force scans at 150 registers (12 warps) were 9 % slower on an H100 (bench/RESULTS.md).
-// With the node grid it spills 226 B there and needs 168 registers without. The 3-block form (no
-// spill) and the 6-block one (24 warps, 80 registers, about 570 B spilled) are built too, picked
-// by AEROBATCH_WARP_BLOCKS_PER_SM, until the three are timed on a GPU.
-constexpr int kMinBlocksPerSm = 4;
+// 6 blocks (24 warps) an SM, so at most 80 registers a thread and about 570 B spilled: the 120,000
+// plans took 8.26 s on an H200 against 8.49 s at 4 blocks (128 registers, 226 B spilled) and 8.63 s
+// at 3 (168 registers, no spill), bitwise the same (bench/RESULTS.md). The kernel is latency-bound
+// and gains a little from every warp more. The other two forms stay, picked by
+// AEROBATCH_WARP_BLOCKS_PER_SM, for bench_plan --warp-blocks all to time again as the body changes.
+constexpr int kMinBlocksPerSm = 6;
 
 struct WarpTeam {
   __device__ __forceinline__ int32_t lane() const { return int32_t(threadIdx.x) & 31; }
@@ -109,13 +109,13 @@ void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
   const int64_t limit = int64_t(cuda_grid_size_limit()) * 4;
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   const char* env = std::getenv("AEROBATCH_WARP_BLOCKS_PER_SM");
-  const std::string form = env ? env : "4";
+  const std::string form = env ? env : "6";
   if (form != "3" && form != "4" && form != "6")
-    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4 or 6 (unset: 4)");
+    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4 or 6 (unset: 6)");
   if (form == "3")
     launch_rrt_warp<3>(body, n, blocks);
-  else if (form == "6")
-    launch_rrt_warp<6>(body, n, blocks);
+  else if (form == "4")
+    launch_rrt_warp<4>(body, n, blocks);
   else
     launch_rrt_warp<kMinBlocksPerSm>(body, n, blocks);
   AEROBATCH_CUDA_CHECK_LAUNCH();

@@ -204,7 +204,7 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       for (const char* form : {"thread", "4", "3", "6", "serial"}) {
         const std::string f = form;
         const bool warp = f != "thread";
-        if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", f == "serial" ? "4" : form, 1);
+        if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", f == "serial" ? "6" : form, 1);
         if (f == "serial") setenv("AEROBATCH_NEAR_CHECKS", "serial", 1);
         const PlanBatchResult got = plan_batch(Backend::kCuda, gpu_world.view(), problems, p,
                                                warp ? PlanKernel::kWarp : PlanKernel::kThread);
