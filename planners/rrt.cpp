@@ -208,6 +208,7 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
                                 const PlannerParams& params, const PlanEventRequest& events,
                                 std::vector<PlanEventLog>* logs,
                                 const std::vector<PlannerKind>* kinds, PlanKernel kernel) {
+  const auto start = std::chrono::steady_clock::now();
   validate_planner_params(params);
   if (kernel == PlanKernel::kWarp && backend != Backend::kCuda)
     throw std::invalid_argument("plan_batch: the warp kernel needs the cuda backend");
@@ -313,6 +314,7 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
   detail::backend_synchronize(backend);
   const auto t1 = std::chrono::steady_clock::now();
   out.wall_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  out.before_ms = std::chrono::duration<double, std::milli>(t0 - start).count();
 
   // the stats first, then only the waypoints and history entries the runs wrote (a path is tens
   // of its max_waypoints slots: the whole slot arrays were most of a large batch's copy)
@@ -374,6 +376,8 @@ PlanBatchResult plan_batch_impl(Backend backend, const EsdfBatchView& worlds,
       log.final_tree.cost.assign(cst.begin() + first, cst.begin() + first + nodes);
     }
   }
+  out.after_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
   return out;
 }
 

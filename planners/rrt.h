@@ -50,6 +50,9 @@ struct PlanResult {
 struct PlanBatchResult {
   std::vector<PlanResult> runs;  // one per problem
   double wall_ms = 0.0;          // the batch's planning time (host clock, after synchronisation)
+  // the host's time in plan_batch before the planning (checks, the trees' buffers, uploads) and
+  // after it (the copies back, the runs' paths and histories)
+  double before_ms = 0.0, after_ms = 0.0;
   // PlanKernel::kLockstep only: the emulated warps' collectives (lanes meeting) by operation,
   // summed over the plans; where the warp body's lanes meet, a count to rank places by, not a time
   std::vector<std::pair<std::string, int64_t>> lockstep_collectives;

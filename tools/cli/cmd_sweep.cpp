@@ -348,6 +348,9 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     }
     progress.finish();
     totals.batch_host_ms_now = cell_calls_ms - planner.planning_ms();
+    totals.batch_overhead_ms_now = planner.batch_overhead_ms();
+    totals.waiting_ms_now = planner.waiting_ms();
+    totals.records_ms_now = planner.records_ms();
   }
 
   // the reports, from every record: the OMPL logs first, so that summary.json can say their time
@@ -365,6 +368,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
   totals.ompl_logs_ms_now =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - reports_start)
           .count();
+  totals.to_summary_ms_now = program_elapsed_ms();
   const nlohmann::json summary =
       sweep_summary(plan, records, totals, plan.quiet ? nullptr : stdout);
   {

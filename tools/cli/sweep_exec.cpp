@@ -1,6 +1,7 @@
 #include "tools/cli/sweep_exec.h"
 
 #include <algorithm>
+#include <chrono>
 
 #include "envs/families/params.h"
 #include "host/parallel_failure.h"
@@ -109,6 +110,25 @@ std::vector<size_t> SweepRunPlanner::map_group(size_t c, std::vector<PlanProblem
   return group;
 }
 
+namespace {
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+SweepRunPlanner::MapBatch SweepRunPlanner::plan_map_batch(const SweepPlan& plan,
+                                                          const EsdfBatchView& view,
+                                                          std::vector<size_t> group,
+                                                          const std::vector<PlanProblem>& problems,
+                                                          const std::vector<PlannerKind>& kinds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  MapBatch b;
+  b.group = std::move(group);
+  b.result = plan_batch(plan.backend, view, problems, plan.base, kinds);
+  b.call_ms = ms_since(t0);
+  return b;
+}
+
 void SweepRunPlanner::prefetch_after(size_t c) {
   if (!plan_.plan_ahead) return;
   size_t n = c;
@@ -121,19 +141,17 @@ void SweepRunPlanner::prefetch_after(size_t c) {
   std::vector<size_t> group = map_group(n, &problems, &kinds);
   const EsdfBatchView view = worlds_.view();
   next_cell_ = n;
-  next_ =
-      std::async(std::launch::async, [this, view, group = std::move(group),
-                                      problems = std::move(problems), kinds = std::move(kinds)]() {
-        MapBatch b;
-        b.group = group;
-        b.result = plan_batch(plan_.backend, view, problems, plan_.base, kinds);
-        return b;
-      });
+  next_ = std::async(
+      std::launch::async,
+      [this, view, group = std::move(group), problems = std::move(problems),
+       kinds = std::move(kinds)]() { return plan_map_batch(plan_, view, group, problems, kinds); });
 }
 
 CellRuns SweepRunPlanner::records(MapBatch& batch, size_t c) {
+  const auto t0 = std::chrono::steady_clock::now();
   const PlanBatchResult& res = batch.result;
   planning_ms_ += res.wall_ms;
+  batch_overhead_ms_ += batch.call_ms - res.wall_ms;
   size_t planned = 0;
   for (size_t k : batch.group) planned += shares_[k].size();
   const double per_plan = planned > 0 ? res.wall_ms / double(planned) : 0.0;
@@ -149,6 +167,7 @@ CellRuns SweepRunPlanner::records(MapBatch& batch, size_t c) {
     else
       ready_[k] = std::move(r);
   }
+  records_ms_ += ms_since(t0);
   return mine;
 }
 
@@ -156,7 +175,9 @@ CellRuns SweepRunPlanner::cell(size_t c) {
   // a batch planned ahead for another cell than this one: its records first, so that no world
   // is rebuilt while it plans
   if (next_.valid() && next_cell_ != c) {
+    const auto t0 = std::chrono::steady_clock::now();
     MapBatch ahead = next_.get();
+    waiting_ms_ += ms_since(t0);
     ready_[next_cell_] = records(ahead, next_cell_);
   }
   auto done = ready_.find(c);
@@ -175,13 +196,15 @@ CellRuns SweepRunPlanner::cell(size_t c) {
   // (prefetch_after) or now
   MapBatch batch;
   if (next_.valid()) {
+    const auto t0 = std::chrono::steady_clock::now();
     batch = next_.get();
+    waiting_ms_ += ms_since(t0);
   } else {
     std::vector<PlanProblem> problems;
     std::vector<PlannerKind> kinds;
-    batch.group = map_group(c, &problems, &kinds);
+    std::vector<size_t> group = map_group(c, &problems, &kinds);
     if (problems.empty()) return CellRuns{};
-    batch.result = plan_batch(plan_.backend, worlds_.view(), problems, plan_.base, kinds);
+    batch = plan_map_batch(plan_, worlds_.view(), std::move(group), problems, kinds);
   }
   prefetch_after(c);
   return records(batch, c);

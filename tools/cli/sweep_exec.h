@@ -62,13 +62,25 @@ class SweepRunPlanner {
   CellRuns cell(size_t c);
   // the planning time of every batch planned so far (plan_batch's wall_ms)
   double planning_ms() const { return planning_ms_; }
+  // host time of the named maps' batches, each a sum over the batches so far: in plan_batch but
+  // not planning (buffers, uploads, copies back; on the second thread for a batch planned
+  // ahead), waiting for a batch planned ahead, and building the batches' records
+  double batch_overhead_ms() const { return batch_overhead_ms_; }
+  double waiting_ms() const { return waiting_ms_; }
+  double records_ms() const { return records_ms_; }
 
  private:
   // a named map's batch: the cells planned together (map-major, from the first asked for)
   struct MapBatch {
     std::vector<size_t> group;
     PlanBatchResult result;
+    double call_ms = 0.0;  // plan_batch's whole call, its buffers' release included
   };
+  // plans a map batch, timing the whole call
+  static MapBatch plan_map_batch(const SweepPlan& plan, const EsdfBatchView& view,
+                                 std::vector<size_t> group,
+                                 const std::vector<PlanProblem>& problems,
+                                 const std::vector<PlannerKind>& kinds);
   // the cells of c's map from c on with a share, and their problems and planner kinds
   std::vector<size_t> map_group(size_t c, std::vector<PlanProblem>* problems,
                                 std::vector<PlannerKind>* kinds);
@@ -82,7 +94,7 @@ class SweepRunPlanner {
   std::vector<std::vector<int64_t>> shares_;
   SweepWorlds worlds_;
   std::map<size_t, CellRuns> ready_;  // planned with an earlier cell of the same map
-  double planning_ms_ = 0.0;
+  double planning_ms_ = 0.0, batch_overhead_ms_ = 0.0, waiting_ms_ = 0.0, records_ms_ = 0.0;
   size_t next_cell_ = SIZE_MAX;  // the first cell of the batch in flight
   std::future<MapBatch> next_;
 };

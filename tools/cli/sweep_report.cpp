@@ -40,8 +40,12 @@ nlohmann::json sweep_summary(const SweepPlan& plan, const RunRecords& records,
   summary["planning_ms_now"] = totals.planning_ms_now;
   summary["host_ms_now"] = {{"setup", totals.setup_ms_now},
                             {"batches_minus_planning", totals.batch_host_ms_now},
+                            {"plan_batch_overhead", totals.batch_overhead_ms_now},
+                            {"waiting_for_planned_ahead", totals.waiting_ms_now},
+                            {"records", totals.records_ms_now},
                             {"storing", totals.storing_ms_now},
-                            {"ompl_logs", totals.ompl_logs_ms_now}};
+                            {"ompl_logs", totals.ompl_logs_ms_now},
+                            {"to_summary", totals.to_summary_ms_now}};
   bool families = false;
   for (const SweepMap& m : plan.maps) families = families || m.is_family;
   if (families) summary["world_seed"] = plan.world_seed;
