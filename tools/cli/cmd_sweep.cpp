@@ -244,6 +244,23 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
   totals.threads = plan.backend == Backend::kCpu ? omp_get_max_threads() : 0;
   std::vector<RankFailure> failures;
   std::vector<bool> dead(size_t(ranks.size()), false);
+  // the reports, all committed together at the end. A map's OMPL log is written once its last
+  // cell is stored, so that on the cuda backend it is formatted while the next map plans.
+  AtomicFileSet files;
+  const OmplLogContext ctx{host_name(), started_at, setup_text(a), totals.threads};
+  std::vector<bool> log_written(plan.maps.size(), false);
+  // one map at a time: write_ompl_log formats a map's runs on all the CPU's threads (a thread per
+  // map used 4 of the GPU machine's 16)
+  const auto write_log = [&](size_t m) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string path = ompl_log_path(plan, plan.maps[m]);
+    std::ofstream f(files.temp_path_for(path));
+    write_ompl_log(f, plan, m, records, ctx);
+    if (!f) throw std::runtime_error("cannot write " + path);
+    log_written[m] = true;
+    totals.ompl_logs_ms_now +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
   {
     std::ofstream runs(runs_path, std::ios::app);
     if (!runs) throw std::runtime_error("cannot open " + runs_path + " for appending");
@@ -345,6 +362,18 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
         std::fflush(stdout);
       }
       progress.cell_done(int64_t(todo[c].size()));
+      bool map_done = true;
+      for (size_t k = c + 1; k < cells.size() && map_done; ++k)
+        map_done = cells[k].map != cells[c].map || todo[k].empty();
+      if (map_done) {
+        try {
+          write_log(cells[c].map);
+        } catch (const std::exception& e) {
+          if (!many) throw;
+          std::fprintf(stderr, "error: %s\n", e.what());  // the other ranks are still sending
+          ranks.abort(1);
+        }
+      }
     }
     progress.finish();
     totals.batch_host_ms_now = cell_calls_ms - planner.planning_ms();
@@ -353,21 +382,11 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     totals.records_ms_now = planner.records_ms();
   }
 
-  // the reports, from every record: the OMPL logs first, so that summary.json can say their time
+  // the logs of the maps that had nothing left to plan (--resume), then the summary, so that it
+  // can say their time
   const auto reports_start = std::chrono::steady_clock::now();
-  AtomicFileSet files;
-  const OmplLogContext ctx{host_name(), started_at, setup_text(a), totals.threads};
-  // one map at a time: write_ompl_log formats a map's runs on all the CPU's threads (a thread per
-  // map used 4 of the GPU machine's 16)
-  for (const SweepMap& m : plan.maps) {
-    const std::string path = ompl_log_path(plan, m);
-    std::ofstream f(files.temp_path_for(path));
-    write_ompl_log(f, plan, size_t(&m - plan.maps.data()), records, ctx);
-    if (!f) throw std::runtime_error("cannot write " + path);
-  }
-  totals.ompl_logs_ms_now =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - reports_start)
-          .count();
+  for (size_t m = 0; m < plan.maps.size(); ++m)
+    if (!log_written[m]) write_log(m);
   totals.to_summary_ms_now = program_elapsed_ms();
   const nlohmann::json summary =
       sweep_summary(plan, records, totals, plan.quiet ? nullptr : stdout);
