@@ -4,8 +4,10 @@
 # still returns the stages that ran. Runs from a pack of tools/device_pack.sh (AEROBATCH_PREBUILT,
 # default .devbin, carried); tools/device_run.sh does the work of each stage.
 #
-#   bash tools/device_stages.sh sweep tests plan      # about 8 minutes on an H100
-#   bash tools/device_stages.sh knear render esdf sanitize
+#   bash tools/device_stages.sh sweep tests           # 50 s on an H200 (2026-12-20)
+#   bash tools/device_stages.sh esdf plan render      # 4 minutes
+#   bash tools/device_stages.sh sanitize knear        # 4 minutes (racecheck cut at its limit)
+#   bash tools/device_stages.sh profile               # up to 7 minutes
 #
 # Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
 # GPU == CPU planner, edge-check, render and world tests), plan (bench_plan: edge checks and the
@@ -39,9 +41,9 @@ run_stage() {
 }
 plan_args="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 --gpu-sweep fused \
 --kernels warp --scans both --warp-blocks all --near-checks both --plan-memo --edge-order grouped"
-small_plan="--edges 4194304 --worlds 4096 --cpu-edges 4096 --reps 1 --seeds 500 --cpu-seeds 1 \
+small_plan="--edges 4194304 --worlds 4096 --cpu-edges 4096 --reps 1 --seeds 1100 --cpu-seeds 1 \
 --gpu-sweep fused --kernels warp --scans grid --edge-order grouped"
-ncu_entries="bench_plan|$small_plan|rrt_warp_kernel|1;\
+ncu_entries="bench_plan|$small_plan|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
 bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
 bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
 for s in "$@"; do
@@ -55,6 +57,6 @@ for s in "$@"; do
     render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
     esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
     sanitize) run_stage sanitize 250 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE=test_gpu_equivalence ;;
-    profile) run_stage profile 160 AEROBATCH_NCU_TIMEOUT=45 "AEROBATCH_NCU=$ncu_entries" ;;
+    profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
   esac
 done
