@@ -86,13 +86,14 @@ if [ -n "${AEROBATCH_SWEEP_SEEDS:-}" ]; then
     stage "aerobatch sweep --seeds $AEROBATCH_SWEEP_SEEDS --backend cuda $extra"
     sweep_dir=$(mktemp -d)
     start_ns=$(date +%s%N)
-    build-dev/aerobatch sweep --maps empty,forest_sparse,forest_dense,window \
+    AEROBATCH_TIMELINE=1 build-dev/aerobatch sweep --maps empty,forest_sparse,forest_dense,window \
       --planners rrt,rrtstar,informed --seeds "$AEROBATCH_SWEEP_SEEDS" --iters 4000 \
       --backend cuda --quiet $extra --out "$sweep_dir" >"$out/sweep${v}_table.txt" 2>"$out/sweep${v}_err.txt"
     echo "sweep [$extra] rc=$? wall $(( ($(date +%s%N) - start_ns) / 1000000 )) ms" | tee "$out/sweep${v}_time.txt"
     cp "$sweep_dir/summary.json" "$out/sweep${v}_summary.json" 2>/dev/null
     python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print('planning_ms_now', s.get('planning_ms_now'), 'host_ms_now', s.get('host_ms_now'))" \
       "$out/sweep${v}_summary.json" 2>&1 | tee -a "$out/sweep${v}_time.txt"
+    grep '^timeline:' "$out/sweep${v}_err.txt" | tee -a "$out/sweep${v}_time.txt"
     python3 tools/runs_digest.py "$sweep_dir/runs.jsonl" | tee "$out/sweep${v}_digest.txt" | tail -1
     rm -rf "$sweep_dir"
   done

@@ -258,6 +258,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     write_ompl_log(f, plan, m, records, ctx);
     if (!f) throw std::runtime_error("cannot write " + path);
     log_written[m] = true;
+    timeline(("sweep: OMPL log of " + plan.maps[m].name).c_str());
     totals.ompl_logs_ms_now +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   };
@@ -271,6 +272,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     int cells_done = 0;
     double cell_calls_ms = 0.0;  // rank 0's time in planner.cell
     totals.setup_ms_now = program_elapsed_ms();
+    timeline("sweep: first batch");
     for (size_t c = 0; c < cells.size(); ++c) {
       if (todo[c].empty()) continue;
       const auto t0 = std::chrono::steady_clock::now();
@@ -362,6 +364,9 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
         std::fflush(stdout);
       }
       progress.cell_done(int64_t(todo[c].size()));
+      timeline(
+          ("sweep: stored " + plan.maps[cells[c].map].name + " " + planner_name(cells[c].planner))
+              .c_str());
       bool map_done = true;
       for (size_t k = c + 1; k < cells.size() && map_done; ++k)
         map_done = cells[k].map != cells[c].map || todo[k].empty();
@@ -388,6 +393,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
   for (size_t m = 0; m < plan.maps.size(); ++m)
     if (!log_written[m]) write_log(m);
   totals.to_summary_ms_now = program_elapsed_ms();
+  timeline("sweep: summary");
   const nlohmann::json summary =
       sweep_summary(plan, records, totals, plan.quiet ? nullptr : stdout);
   {
@@ -396,6 +402,7 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     if (!f) throw std::runtime_error("cannot write " + summary_path);
   }
   files.commit();
+  timeline("sweep: files committed");
   if (!plan.quiet) {
     std::printf("\n%lld runs planned now in %.1f ms on %s%s; wrote %s, %s and %zu OMPL logs\n",
                 static_cast<long long>(totals.planned_now), totals.planning_ms_now,

@@ -17,4 +17,8 @@ void add_track_command(CLI::App& app);
 // Milliseconds since main() began (for the host-time fields of a sweep's summary).
 double program_elapsed_ms();
 
+// With AEROBATCH_TIMELINE set (to anything), prints "timeline: <program_elapsed_ms> ms <what>" to
+// stderr: where a long command's wall time goes, exit included, beside what summary.json says.
+void timeline(const char* what);
+
 }  // namespace aerobatch::cli

@@ -3,6 +3,7 @@
 // temporary names and renamed only when complete.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <string>
 
@@ -25,7 +26,16 @@ double aerobatch::cli::program_elapsed_ms() {
       .count();
 }
 
+void aerobatch::cli::timeline(const char* what) {
+  static const bool on = std::getenv("AEROBATCH_TIMELINE") != nullptr;
+  if (on) std::fprintf(stderr, "timeline: %10.1f ms %s\n", program_elapsed_ms(), what);
+}
+
 int main(int argc, char** argv) {
+  // the last line of a timeline: what follows is the process's exit
+  struct AtExit {
+    ~AtExit() { aerobatch::cli::timeline("main returns"); }
+  } at_exit;
   CLI::App app{"aerobatch: GPU-batched worlds, distance fields and planning for quadrotors"};
   app.require_subcommand(1);
   aerobatch::cli::add_worlds_command(app);
