@@ -382,7 +382,9 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
     }
     progress.finish();
     totals.batch_host_ms_now = cell_calls_ms - planner.planning_ms();
-    totals.batch_overhead_ms_now = planner.batch_overhead_ms();
+    totals.batch_before_ms_now = planner.batch_before_ms();
+    totals.batch_after_ms_now = planner.batch_after_ms();
+    totals.batch_release_ms_now = planner.batch_release_ms();
     totals.waiting_ms_now = planner.waiting_ms();
     totals.records_ms_now = planner.records_ms();
   }

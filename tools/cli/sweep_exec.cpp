@@ -151,7 +151,9 @@ CellRuns SweepRunPlanner::records(MapBatch& batch, size_t c) {
   const auto t0 = std::chrono::steady_clock::now();
   const PlanBatchResult& res = batch.result;
   planning_ms_ += res.wall_ms;
-  batch_overhead_ms_ += batch.call_ms - res.wall_ms;
+  batch_before_ms_ += res.before_ms;
+  batch_after_ms_ += res.after_ms;
+  batch_release_ms_ += batch.call_ms - res.before_ms - res.wall_ms - res.after_ms;
   size_t planned = 0;
   for (size_t k : batch.group) planned += shares_[k].size();
   const double per_plan = planned > 0 ? res.wall_ms / double(planned) : 0.0;

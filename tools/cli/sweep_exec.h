@@ -62,10 +62,13 @@ class SweepRunPlanner {
   CellRuns cell(size_t c);
   // the planning time of every batch planned so far (plan_batch's wall_ms)
   double planning_ms() const { return planning_ms_; }
-  // host time of the named maps' batches, each a sum over the batches so far: in plan_batch but
-  // not planning (buffers, uploads, copies back; on the second thread for a batch planned
-  // ahead), waiting for a batch planned ahead, and building the batches' records
-  double batch_overhead_ms() const { return batch_overhead_ms_; }
+  // host time of the named maps' batches, each a sum over the batches so far: in plan_batch
+  // before the planning (checks, buffers, uploads), after it (copies back) and releasing its
+  // buffers (on the second thread for a batch planned ahead, so on the critical path); rank 0
+  // waiting for a batch planned ahead; building the batches' records
+  double batch_before_ms() const { return batch_before_ms_; }
+  double batch_after_ms() const { return batch_after_ms_; }
+  double batch_release_ms() const { return batch_release_ms_; }
   double waiting_ms() const { return waiting_ms_; }
   double records_ms() const { return records_ms_; }
 
@@ -94,7 +97,8 @@ class SweepRunPlanner {
   std::vector<std::vector<int64_t>> shares_;
   SweepWorlds worlds_;
   std::map<size_t, CellRuns> ready_;  // planned with an earlier cell of the same map
-  double planning_ms_ = 0.0, batch_overhead_ms_ = 0.0, waiting_ms_ = 0.0, records_ms_ = 0.0;
+  double planning_ms_ = 0.0, batch_before_ms_ = 0.0, batch_after_ms_ = 0.0, batch_release_ms_ = 0.0,
+         waiting_ms_ = 0.0, records_ms_ = 0.0;
   size_t next_cell_ = SIZE_MAX;  // the first cell of the batch in flight
   std::future<MapBatch> next_;
 };

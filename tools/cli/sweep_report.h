@@ -26,9 +26,10 @@ struct SweepTotals {
   // from the program's start to the first batch (parsing, checks, device start), and writing
   // the OMPL logs
   double setup_ms_now = 0.0, ompl_logs_ms_now = 0.0;
-  // fused map batches only: plan_batch's host time beside the planning, rank 0 waiting for a
-  // batch planned ahead, and building the batches' records (SweepRunPlanner)
-  double batch_overhead_ms_now = 0.0, waiting_ms_now = 0.0, records_ms_now = 0.0;
+  // fused map batches only (SweepRunPlanner): plan_batch's host time before the planning, after
+  // it and releasing its buffers, rank 0 waiting for a batch planned ahead, the batches' records
+  double batch_before_ms_now = 0.0, batch_after_ms_now = 0.0, batch_release_ms_now = 0.0,
+         waiting_ms_now = 0.0, records_ms_now = 0.0;
   // from the program's start to the summary (all but writing it and the process's exit)
   double to_summary_ms_now = 0.0;
 };
