@@ -51,6 +51,10 @@ EsdfBatchView SweepWorlds::view() const { return named_ ? named_->view() : batch
 
 namespace {
 
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // The records of `runs` of cell c from results[first ...], each timed at per_plan ms.
 std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c,
                                        const std::vector<int64_t>& runs,
@@ -109,12 +113,6 @@ std::vector<size_t> SweepRunPlanner::map_group(size_t c, std::vector<PlanProblem
   }
   return group;
 }
-
-namespace {
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
 
 SweepRunPlanner::MapBatch SweepRunPlanner::plan_map_batch(const SweepPlan& plan,
                                                           const EsdfBatchView& view,
