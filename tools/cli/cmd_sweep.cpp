@@ -92,7 +92,7 @@ void test_hook_fail_after_first_cell(int rank, int cells_done) {
 // "failed\n" and what went wrong (the rank sends nothing after that).
 std::string ok_message(const CellRuns& res) {
   std::string text = "ok\n";
-  for (const std::string& line : run_lines(res.runs)) text += line + "\n";
+  for (const std::string& line : res.lines) text += line + "\n";
   return text;
 }
 
@@ -293,15 +293,13 @@ void run_root(SweepArgs a, const SweepRanks& ranks) {
           try {
             test_hook_fail_after_first_cell(0, cells_done);
             const auto b0 = std::chrono::steady_clock::now();
-            const CellRuns res = planner.cell(c);
-            batch_ms = res.wall_ms;
-            const auto b1 = std::chrono::steady_clock::now();
-            lines = run_lines(res.runs);
-            parsed = records_of_runs(res.runs);
-            cell_calls_ms += std::chrono::duration<double, std::milli>(b1 - b0).count();
-            totals.storing_ms_now +=
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b1)
+            CellRuns res = planner.cell(c);
+            cell_calls_ms +=
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0)
                     .count();
+            batch_ms = res.wall_ms;
+            lines = std::move(res.lines);
+            parsed = std::move(res.records);
           } catch (const std::exception& e) {
             error = e.what();
           }

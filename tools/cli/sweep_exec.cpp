@@ -56,11 +56,11 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 
 // The records of `runs` of cell c from results[first ...], each timed at per_plan ms.
-std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c,
-                                       const std::vector<int64_t>& runs,
-                                       const std::vector<PlanResult>& results, size_t first,
-                                       double per_plan) {
-  std::vector<nlohmann::json> out(runs.size());
+CellRuns records_of(const SweepPlan& plan, const SweepCell& c, const std::vector<int64_t>& runs,
+                    const std::vector<PlanResult>& results, size_t first, double per_plan) {
+  CellRuns out;
+  out.lines.resize(runs.size());
+  out.records.resize(runs.size());
   const SweepMap& m = plan.maps[c.map];
   const int64_t n = int64_t(runs.size());
   // on all the CPU's threads: a large sweep's records (paths included) are most of its host time
@@ -78,7 +78,8 @@ std::vector<nlohmann::json> records_of(const SweepPlan& plan, const SweepCell& c
         j["world"] = plan.world_of(runs[i]);
         j["world_seed"] = plan.world_seed;
       }
-      out[i] = std::move(j);
+      out.lines[i] = j.dump();
+      out.records[i] = {key_of_record(j), record_of(j)};
     });
   failure.rethrow_if_failed();
   return out;
@@ -93,8 +94,8 @@ CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::ve
   const std::vector<PlanProblem> problems = worlds.problems(c, runs);
   const PlanBatchResult res =
       plan_batch(plan.backend, worlds.view(), problems, params_for(c.planner, plan.base));
+  out = records_of(plan, c, runs, res.runs, 0, res.wall_ms / double(runs.size()));
   out.wall_ms = res.wall_ms;
-  out.runs = records_of(plan, c, runs, res.runs, 0, res.wall_ms / double(runs.size()));
   return out;
 }
 
@@ -158,8 +159,7 @@ CellRuns SweepRunPlanner::records(MapBatch& batch, size_t c) {
   CellRuns mine;
   size_t offset = 0;
   for (size_t k : batch.group) {
-    CellRuns r;
-    r.runs = records_of(plan_, cells_[k], shares_[k], res.runs, offset, per_plan);
+    CellRuns r = records_of(plan_, cells_[k], shares_[k], res.runs, offset, per_plan);
     r.wall_ms = per_plan * double(shares_[k].size());
     offset += shares_[k].size();
     if (k == c)
@@ -171,16 +171,24 @@ CellRuns SweepRunPlanner::records(MapBatch& batch, size_t c) {
   return mine;
 }
 
+void SweepRunPlanner::collect_ahead() {
+  const auto t0 = std::chrono::steady_clock::now();
+  MapBatch ahead = next_.get();
+  waiting_ms_ += ms_since(t0);
+  const size_t first = next_cell_;
+  prefetch_after(first);  // the GPU plans the next map while this one's records are made
+  ready_[first] = records(ahead, first);
+}
+
 CellRuns SweepRunPlanner::cell(size_t c) {
-  // a batch planned ahead for another cell than this one: its records first, so that no world
-  // is rebuilt while it plans
-  if (next_.valid() && next_cell_ != c) {
-    const auto t0 = std::chrono::steady_clock::now();
-    MapBatch ahead = next_.get();
-    waiting_ms_ += ms_since(t0);
-    ready_[next_cell_] = records(ahead, next_cell_);
-  }
+  if (shares_[c].empty()) return CellRuns{};  // nothing of c is this process's to plan
+  // planned with an earlier cell of its map: the batch in flight, if any, plans on meanwhile
   auto done = ready_.find(c);
+  // otherwise c's batch is in flight, or c is planned below, where no batch may be in flight
+  while (done == ready_.end() && next_.valid()) {
+    collect_ahead();
+    done = ready_.find(c);
+  }
   if (done != ready_.end()) {
     CellRuns out = std::move(done->second);
     ready_.erase(done);
@@ -192,20 +200,12 @@ CellRuns SweepRunPlanner::cell(size_t c) {
     planning_ms_ += out.wall_ms;
     return out;
   }
-  // this cell and the later cells of its map (cells are map-major), as one batch: planned ahead
-  // (prefetch_after) or now
-  MapBatch batch;
-  if (next_.valid()) {
-    const auto t0 = std::chrono::steady_clock::now();
-    batch = next_.get();
-    waiting_ms_ += ms_since(t0);
-  } else {
-    std::vector<PlanProblem> problems;
-    std::vector<PlannerKind> kinds;
-    std::vector<size_t> group = map_group(c, &problems, &kinds);
-    if (problems.empty()) return CellRuns{};
-    batch = plan_map_batch(plan_, worlds_.view(), std::move(group), problems, kinds);
-  }
+  // this cell and the later cells of its map (cells are map-major), as one batch, planned now
+  std::vector<PlanProblem> problems;
+  std::vector<PlannerKind> kinds;
+  std::vector<size_t> group = map_group(c, &problems, &kinds);
+  if (problems.empty()) return CellRuns{};
+  MapBatch batch = plan_map_batch(plan_, worlds_.view(), std::move(group), problems, kinds);
   prefetch_after(c);
   return records(batch, c);
 }

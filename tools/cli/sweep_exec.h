@@ -14,6 +14,7 @@
 #include "envs/world_batch.h"
 #include "planners/rrt.h"
 #include "tools/cli/sweep_plan.h"
+#include "tools/cli/sweep_records.h"
 
 namespace aerobatch::cli {
 
@@ -33,9 +34,13 @@ class SweepWorlds {
   std::unique_ptr<WorldBatch> batch_;
 };
 
+// The runs asked for, in that order, as runs.jsonl lines and as the records the reports keep: both
+// made on all the CPU's threads, and the JSON objects they come from freed there too (freeing
+// 10,000 runs' objects on one thread took 0.1 s a cell).
 struct CellRuns {
-  std::vector<nlohmann::json> runs;  // one per run asked for, in that order
-  double wall_ms = 0.0;              // the batch's planning time
+  std::vector<std::string> lines;
+  std::vector<std::pair<RunKey, RunRecord>> records;
+  double wall_ms = 0.0;  // the batch's planning time
 };
 
 // Plans runs `runs` (indices into cell `c`, see SweepPlan) in one batch.
@@ -52,9 +57,9 @@ CellRuns plan_cell_runs(const SweepPlan& plan, const SweepCell& c, const std::ve
 // planner of the map. Family maps, and --batch cell, plan each cell alone.
 //
 // With SweepPlan::plan_ahead (the default on the CUDA backend) the next named map's batch is
-// planned on a second host thread while this one's records are built, so the GPU plans while the
-// host works. A batch's results do not depend on when it runs. At most one batch is in flight,
-// and it is collected before any other world is built.
+// planned on a second host thread as soon as this one is collected, so the GPU plans while the
+// host builds and stores this map's records. A batch's results do not depend on when it runs. At
+// most one batch is in flight, and it is collected before any other world is built.
 class SweepRunPlanner {
  public:
   // shares[c]: the run indices of cell c this process plans (empty: none)
@@ -89,6 +94,8 @@ class SweepRunPlanner {
                                 std::vector<PlannerKind>* kinds);
   // starts planning the next named map after c's map on another thread (nothing if none)
   void prefetch_after(size_t c);
+  // waits for the batch in flight, starts the next one, and keeps the records of its cells
+  void collect_ahead();
   // the batch's records: c's returned, its other cells' kept in ready_
   CellRuns records(MapBatch& batch, size_t c);
 

@@ -32,44 +32,18 @@ RunKey key_of_record(const nlohmann::json& j) {
                 j.at("seed").get<uint64_t>()};
 }
 
-std::vector<std::string> run_lines(const std::vector<nlohmann::json>& runs) {
-  std::vector<std::string> lines(runs.size());
-  const int64_t n = int64_t(runs.size());
-  ParallelFailure failure;  // dump() throws on a string that is not UTF-8, or on bad_alloc
-#pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < n; ++i)
-    failure.guard(i, [&] { lines[size_t(i)] = runs[size_t(i)].dump(); });
-  failure.rethrow_if_failed();
-  return lines;
-}
-
-namespace {
-
-// out[i] = (key, record) of run(i), for i in [0, n), on all the CPU's threads; the lowest failing
-// item's exception is rethrown after the loop.
-template <class RunOf>
-std::vector<std::pair<RunKey, RunRecord>> parallel_records(size_t n, const RunOf& run_of) {
-  std::vector<std::pair<RunKey, RunRecord>> out(n);
+std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std::string>& lines) {
+  std::vector<std::pair<RunKey, RunRecord>> out(lines.size());
   ParallelFailure failure;
 #pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < int64_t(n); ++i) {
+  for (int64_t i = 0; i < int64_t(lines.size()); ++i) {
     failure.guard(i, [&] {
-      const nlohmann::json& j = run_of(size_t(i));  // a parsed temporary lives as long as j
+      const nlohmann::json j = nlohmann::json::parse(lines[size_t(i)]);
       out[size_t(i)] = {key_of_record(j), record_of(j)};
     });
   }
   failure.rethrow_if_failed();
   return out;
-}
-
-}  // namespace
-
-std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std::string>& lines) {
-  return parallel_records(lines.size(), [&](size_t i) { return nlohmann::json::parse(lines[i]); });
-}
-
-std::vector<std::pair<RunKey, RunRecord>> records_of_runs(const std::vector<nlohmann::json>& runs) {
-  return parallel_records(runs.size(), [&](size_t i) -> const nlohmann::json& { return runs[i]; });
 }
 
 uint64_t read_runs(const std::string& path, const SweepPlan& plan, RunRecords& records) {

@@ -30,14 +30,9 @@ using RunRecords = std::map<RunKey, RunRecord>;
 RunRecord record_of(const nlohmann::json& run);
 RunKey key_of_record(const nlohmann::json& run);
 
-// The runs.jsonl lines of `runs`, serialised on all the CPU's threads (a 120,000-plan sweep is
-// 250 MB of JSON; one thread took longer than the GPU's planning).
-std::vector<std::string> run_lines(const std::vector<nlohmann::json>& runs);
 // The key and record of each line, parsed on all the CPU's threads, in the lines' order. Throws
 // std::runtime_error with the first (lowest) bad line's error.
 std::vector<std::pair<RunKey, RunRecord>> records_of_lines(const std::vector<std::string>& lines);
-// The same from the run objects themselves (what a rank planned: no text round trip).
-std::vector<std::pair<RunKey, RunRecord>> records_of_runs(const std::vector<nlohmann::json>& runs);
 
 // Reads DIR/runs.jsonl into `records`. Throws InputError naming the file and line for a line that
 // is not a run object, naming --iters when a run's budget differs from `plan`'s and --near when its
