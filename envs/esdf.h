@@ -57,8 +57,8 @@ struct ClusterVariant {
   ClusterZPass z_pass = ClusterZPass::kLocalEnvelope;
   int max_cluster = 8;          // blocks per world at most: 8 is portable, up to 16 on sm_90
   bool stage_occupancy = true;  // the block's occupancy in one burst of 16-byte loads first
-  bool pass1_tables = false;    // pass 1 from warp-uniform tables (13.1 ms against 13.5 alone;
-                                // with the envelope not yet timed)
+  bool pass1_tables = false;    // pass 1 from warp-uniform tables rather than scans (faster in
+                                // every form timed; cluster_default_variant takes them)
   bool pass2_tiles = false;     // pass 2 a warp per 8 x 4 tile of a plane rather than per 32
                                 // voxels of a row: 27 % fewer warp search steps on forests
   int pass2_width = 1;  // voxels a thread in pass 2: 1, or 2 or 4 x-neighbours as int16 halves
@@ -71,10 +71,10 @@ struct ClusterVariant {
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant());
-// The default form for `shape`: pass 2 on quads and pass 3 on pairs of int16 halves where
-// cluster_packing_accepts them, else ClusterVariant() with pass 2 on pairs where nx is even, and
-// the search z pass where the envelope's column stacks do not fit (nz > 255, or their shared
-// memory); bitwise the same field whichever.
+// The default form for `shape`: pass 1 from the tables; pass 2 on quads and pass 3 on pairs of
+// int16 halves where cluster_packing_accepts them, else the envelope z pass with pass 2 on pairs
+// where nx is even, and the search z pass where the envelope's column stacks do not fit (nz > 255,
+// or their shared memory); bitwise the same field whichever.
 ClusterVariant cluster_default_variant(GridShape shape);
 // Whether `v`'s passes on int16 halves (pass2_width 2 or 4, ClusterZPass::kLocalPairs) accept
 // `shape`: nx a multiple of the voxels a thread takes, squared distances inside int16. True for a
@@ -110,18 +110,17 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[9] = {"quads_tables", "pass 2 quads + tables", {}};
   v[9].variant.pass2_width = 4;
   v[9].variant.pass1_tables = true;
-  v[10] = {"rows_envelope", "pass 2 rows, pass 3 envelope (the default before)", {}};
+  v[10] = {"rows_envelope", "pass 2 rows, pass 3 envelope (the default until 2026-12-19)", {}};
   v[11] = {"distance_table", "distance table", {}};
   v[11].variant.distance_table = true;
   v[12] = {"quads_table", "pass 2 quads + distance table", {}};
   v[12].variant.pass2_width = 4;
   v[12].variant.distance_table = true;
-  // the default (where it applies) with pass 1 from the tables, which took 0.8 ms off pass 2
-  // quads with the envelope z pass
-  v[13] = {"quads_pairs_z_tables", "pass 2 quads, pass 3 pairs, pass 1 tables", {}};
+  // the default (where it applies) with pass 1 by scans: the default before pass 1 from the
+  // tables took 0.48 ms off it
+  v[13] = {"quads_pairs_z", "pass 2 quads, pass 3 pairs, pass 1 scans (the default before)", {}};
   v[13].variant.pass2_width = 4;
   v[13].variant.z_pass = ClusterZPass::kLocalPairs;
-  v[13].variant.pass1_tables = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

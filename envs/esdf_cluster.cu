@@ -521,15 +521,18 @@ bool cluster_packing_accepts(GridShape shape, const ClusterVariant& v) {
 
 ClusterVariant cluster_default_variant(GridShape shape) {
   // Where the shape admits the passes on int16 halves: pass 2 on quads and pass 3 on pairs,
-  // 8.50 ms against the envelope's 12.92 for 4096 forest worlds on an H200, or pass 2 on pairs
-  // (10.33 ms) where nx is even but not a multiple of 4 (bench/RESULTS.md)
+  // 8.50 ms against the envelope's 12.92 for 4096 forest worlds on an H200 (8.00 ms with pass 1
+  // from the tables), or pass 2 on pairs (10.33 ms) where nx is even but not a multiple of 4
+  // (bench/RESULTS.md). Pass 1 from the tables in every form: it was faster in each one timed.
   ClusterVariant packed;
   packed.pass2_width = 4;
   packed.z_pass = ClusterZPass::kLocalPairs;
+  packed.pass1_tables = true;
   if (cluster_packing_accepts(shape, packed) &&
       cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)
     return packed;
   ClusterVariant v;
+  v.pass1_tables = true;
   // the envelope's column stacks need nz <= 255 and their shared memory; else the search
   if (shape.nz > 255 ||
       cluster_layout(shape, smem_limit(), v.max_cluster, shape.nz, false).cluster <= 0)
