@@ -1,26 +1,53 @@
 #include "tools/cli/sweep_report.h"
 
-#include <map>
+#include <algorithm>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "host/parallel_failure.h"
 #include "planners/stats.h"
 
 namespace aerobatch::cli {
 
 namespace {
 
-// cost of each successful run of a cell, by (world, seed)
-std::map<std::pair<uint64_t, uint64_t>, double> solved_costs(const SweepPlan& plan,
-                                                             const SweepCell& c,
-                                                             const RunRecords& records) {
-  std::map<std::pair<uint64_t, uint64_t>, double> out;
+// What the reports need of one cell's records: the costs of its solved runs in run order (the
+// order the means sum them in) and by (world, seed) (the order the pairs are formed in), and its
+// runs' times, nodes and edge checks.
+struct CellScan {
+  int64_t runs = 0;
+  std::vector<double> costs, ms, nodes, checks;
+  std::vector<std::pair<std::pair<uint64_t, uint64_t>, double>> solved;
+};
+
+CellScan scan_cell(const SweepPlan& plan, const SweepCell& c, const RunRecords& records) {
+  CellScan out;
   for (int64_t r = 0; r < c.runs; ++r) {
     auto it = records.find(plan.key_of(c, r));
-    if (it != records.end() && it->second.success)
-      out[{plan.world_of(r), plan.seed_of(r)}] = it->second.cost;
+    if (it == records.end()) continue;
+    ++out.runs;
+    out.ms.push_back(it->second.plan_ms);
+    out.nodes.push_back(double(it->second.nodes));
+    out.checks.push_back(double(it->second.edge_checks));
+    if (it->second.success) {
+      out.costs.push_back(it->second.cost);
+      out.solved.push_back({{plan.world_of(r), plan.seed_of(r)}, it->second.cost});
+    }
   }
+  std::sort(out.solved.begin(), out.solved.end());
+  return out;
+}
+
+// The cells' scans, a cell a thread: 120,000 map lookups took 0.16 s on one thread.
+std::vector<CellScan> scan_cells(const SweepPlan& plan, const std::vector<SweepCell>& cells,
+                                 const RunRecords& records) {
+  std::vector<CellScan> out(cells.size());
+  ParallelFailure failure;  // bad_alloc
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t k = 0; k < int64_t(cells.size()); ++k)
+    failure.guard(k, [&] { out[size_t(k)] = scan_cell(plan, cells[size_t(k)], records); });
+  failure.rethrow_if_failed();
   return out;
 }
 
@@ -57,23 +84,14 @@ nlohmann::json sweep_summary(const SweepPlan& plan, const RunRecords& records,
     std::fprintf(table, "\n%-14s %-9s %-16s %8s %10s %9s %12s\n", "map", "planner",
                  "cost (m) +- 95%", "success", "ms/plan", "nodes", "edge checks");
   const std::vector<SweepCell> all = plan.cells();
-  for (const SweepCell& cell : all) {
+  const std::vector<CellScan> scans = scan_cells(plan, all, records);
+  for (size_t k = 0; k < all.size(); ++k) {
+    const SweepCell& cell = all[k];
     const SweepMap& m = plan.maps[cell.map];
-    std::vector<double> c, ms, nodes, checks;
-    int64_t n = 0, ok = 0;
-    for (int64_t r = 0; r < cell.runs; ++r) {
-      auto it = records.find(plan.key_of(cell, r));
-      if (it == records.end()) continue;
-      ++n;
-      ms.push_back(it->second.plan_ms);
-      nodes.push_back(double(it->second.nodes));
-      checks.push_back(double(it->second.edge_checks));
-      if (it->second.success) {
-        ++ok;
-        c.push_back(it->second.cost);
-      }
-    }
-    const MeanCi mc = mean_ci(c);
+    const CellScan& sc = scans[k];
+    const std::vector<double>&ms = sc.ms, &nodes = sc.nodes, &checks = sc.checks;
+    const int64_t n = sc.runs, ok = int64_t(sc.costs.size());
+    const MeanCi mc = mean_ci(sc.costs);
     const double rate = n ? double(ok) / double(n) : 0.0;
     nlohmann::json js = {{"map", m.name},
                          {"planner", planner_name(cell.planner)},
@@ -99,22 +117,25 @@ nlohmann::json sweep_summary(const SweepPlan& plan, const RunRecords& records,
   for (size_t mi = 0; mi < plan.maps.size(); ++mi) {
     const SweepMap& m = plan.maps[mi];
     for (const auto& cmp : comparisons) {
-      const SweepCell* ca = nullptr;
-      const SweepCell* cb = nullptr;
-      for (const SweepCell& cell : all) {
-        if (cell.map != mi) continue;
-        if (cell.planner == cmp.first) ca = &cell;
-        if (cell.planner == cmp.second) cb = &cell;
+      const CellScan* ca = nullptr;
+      const CellScan* cb = nullptr;
+      for (size_t k = 0; k < all.size(); ++k) {
+        if (all[k].map != mi) continue;
+        if (all[k].planner == cmp.first) ca = &scans[k];
+        if (all[k].planner == cmp.second) cb = &scans[k];
       }
       if (!ca || !cb) continue;
-      const auto costs_a = solved_costs(plan, *ca, records);
-      const auto costs_b = solved_costs(plan, *cb, records);
+      // the (world, seed) pairs both solved, in their order (both lists are sorted by them)
       std::vector<double> va, vb;
-      for (const auto& kv : costs_a) {
-        auto it = costs_b.find(kv.first);
-        if (it == costs_b.end()) continue;
-        va.push_back(kv.second);
-        vb.push_back(it->second);
+      for (size_t i = 0, j = 0; i < ca->solved.size() && j < cb->solved.size();) {
+        if (ca->solved[i].first < cb->solved[j].first) {
+          ++i;
+        } else if (cb->solved[j].first < ca->solved[i].first) {
+          ++j;
+        } else {
+          va.push_back(ca->solved[i++].second);
+          vb.push_back(cb->solved[j++].second);
+        }
       }
       const PairedDiff pd = paired_diff(va, vb);
       const std::string label =
