@@ -88,6 +88,14 @@ struct EdgeBench {
   // CUDA: a thread per edge (EdgeCheckParams::lane_steps = 0) against the refilling lanes
   bench::Stats thread_per_edge;
   bool thread_per_edge_same = false;
+  // CUDA: the lanes' kernel compiled for more resident blocks (EdgeCheckParams::
+  // lane_blocks_per_sm: fewer registers, some spilled), and whether its results are the same
+  struct BlocksForm {
+    int blocks_per_sm = 0;
+    bench::Stats stats;
+    bool same = false;
+  };
+  std::vector<BlocksForm> lane_blocks;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -167,6 +175,14 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams one = p;
     one.lane_steps = 0;
     time_same(one, out.thread_per_edge, out.thread_per_edge_same);
+    for (int blocks : {5, 6, 8}) {
+      EdgeCheckParams more = p;
+      more.lane_blocks_per_sm = blocks;
+      EdgeBench::BlocksForm form;
+      form.blocks_per_sm = blocks;
+      time_same(more, form.stats, form.same);
+      out.lane_blocks.push_back(form);
+    }
   }
   {
     const auto t0 = std::chrono::steady_clock::now();
@@ -352,9 +368,9 @@ int main(int argc, char** argv) {
   std::string warp_blocks = "6";
   app.add_option("--warp-blocks", warp_blocks,
                  "fused GPU sweep, warp kernel with the grid: 6 blocks an SM (80 registers, "
-                 "spilled; the default), 4 (128 registers), 3 (168 registers, no spill), both (6 "
-                 "and 4) or all three")
-      ->check(CLI::IsMember({"6", "4", "3", "both", "all"}));
+                 "spilled; the default), 8 (64 registers, spilled more), 4 (128 registers), 3 "
+                 "(168 registers, no spill), both (6 and 4) or all four")
+      ->check(CLI::IsMember({"6", "8", "4", "3", "both", "all"}));
   std::string near_checks = "chunked";
   app.add_option("--near-checks", near_checks,
                  "fused GPU sweep, warp kernel with the grid: RRT*'s near-set edges checked a "
@@ -429,6 +445,13 @@ int main(int argc, char** argv) {
           r.thread_per_edge_same ? "yes" : "NO");
       if (!r.thread_per_edge_same) rc = 1;
     }
+    for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
+      std::printf(
+          "  lanes compiled for %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
+          f.blocks_per_sm, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
+          f.same ? "yes" : "NO");
+      if (!f.same) rc = 1;
+    }
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");
@@ -469,6 +492,9 @@ int main(int argc, char** argv) {
                          {"bounded_strides_per_edge", r.bounded_strides_per_edge},
                          {"bounded_verdicts_differ", r.bounded_verdicts_differ},
                          {"bounds_build_ms", r.bounds_build_ms}});
+    for (const EdgeBench::BlocksForm& f : r.lane_blocks)
+      edge_json.back()["lane_blocks"].push_back(
+          {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
   };
   for (const std::string order : {"interleaved", "grouped"}) {
     if (edge_order != "both" && edge_order != order) continue;
@@ -612,9 +638,9 @@ int main(int argc, char** argv) {
         // the launch-bound forms of the warp kernel asked for; the serial near checks on the
         // first of them
         std::vector<const char*> blocks;
-        for (const char* b : {"6", "4", "3"})
+        for (const char* b : {"6", "8", "4", "3"})
           if (warp_blocks == b || warp_blocks == "all" ||
-              (warp_blocks == "both" && std::string(b) != "3"))
+              (warp_blocks == "both" && (std::string(b) == "6" || std::string(b) == "4")))
             blocks.push_back(b);
         if (scans != "brute" && kernel == PlanKernel::kThread)
           fused_kernels.push_back({std::string(k) + " grid", kernel, true});

@@ -37,6 +37,10 @@ struct EdgeCheckParams {
   // thread per edge whose warp waits for its longest trace. The same results, bit for bit; 0 is
   // a thread per edge (bench_plan times the two).
   int32_t lane_steps = 2;
+  // CUDA, refilling lanes on the exact field with the memo (the default field): the resident
+  // blocks of 256 threads an SM the kernel is compiled for, 4, 5, 6 or 8. More blocks cap its
+  // registers (64, 48, 40, 32) and hide more latency at the price of spills. The same results.
+  int32_t lane_blocks_per_sm = 4;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

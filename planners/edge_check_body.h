@@ -52,6 +52,13 @@ struct EdgeBodyOf {
       advance_on(e, field, 0.0f, steps, memo);
     }
   }
+  // advance() for a batch with neither bounds nor corner quads and the memo on (the default),
+  // without the other fields' code: the kernel for it needs fewer registers
+  AB_HD_INLINE void advance_memo(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
+    advance_on(e, EsdfCellMemoField<Load>(esdf_env_field<Load>(worlds, edges.env[i])), 0.0f, steps,
+               memo);
+  }
+  AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }
   template <class Field>
   AB_HD_INLINE void advance_on(EdgeTrace& e, Field f, float switch_m, int32_t steps,
                                CellMemo& memo) const {
@@ -85,8 +92,9 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 }
 
 #if AEROBATCH_WITH_CUDA
-// body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps);
+// body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round; the kernel
+// of the default field compiled for `blocks_per_sm` (EdgeCheckParams::lane_blocks_per_sm)
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm);
 #endif
 
 }  // namespace aerobatch::detail

@@ -20,7 +20,10 @@ namespace {
 
 constexpr int kThreads = 256;
 
-__global__ void __launch_bounds__(kThreads)
+// kPlainMemo: EdgeBody::advance_memo's field only, compiled for kMinBlocks blocks an SM (0: no
+// minimum; every field in one body takes 64 registers, as the memo's alone at 4 blocks does)
+template <bool kPlainMemo, int kMinBlocks>
+__global__ void __launch_bounds__(kThreads, kMinBlocks)
     edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
   const unsigned lane = threadIdx.x & 31u;
   int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
@@ -41,7 +44,10 @@ __global__ void __launch_bounds__(kThreads)
     const bool busy = i < n;
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
-      body.advance(e, i, steps, memo);
+      if constexpr (kPlainMemo)
+        body.advance_memo(e, i, steps, memo);
+      else
+        body.advance(e, i, steps, memo);
       if (e.done) {
         body.store(i, e.result);
         i = -1;
@@ -52,7 +58,7 @@ __global__ void __launch_bounds__(kThreads)
 
 }  // namespace
 
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps) {
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm) {
   if (n <= 0) return;
   Buffer<unsigned long long> next(Backend::kCuda, 1);
   next.fill_bytes(0);
@@ -60,7 +66,17 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps) {
   const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
   const int64_t limit = cuda_grid_size_limit();
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
-  edge_lanes_kernel<<<blocks, kThreads>>>(body, n, next.data(), steps);
+  unsigned long long* counter = next.data();
+  if (!body.plain_memo())
+    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps);
+  else if (blocks_per_sm == 5)
+    edge_lanes_kernel<true, 5><<<blocks, kThreads>>>(body, n, counter, steps);
+  else if (blocks_per_sm == 6)
+    edge_lanes_kernel<true, 6><<<blocks, kThreads>>>(body, n, counter, steps);
+  else if (blocks_per_sm == 8)
+    edge_lanes_kernel<true, 8><<<blocks, kThreads>>>(body, n, counter, steps);
+  else
+    edge_lanes_kernel<true, 4><<<blocks, kThreads>>>(body, n, counter, steps);
   AEROBATCH_CUDA_CHECK_LAUNCH();
   AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
 }

@@ -23,8 +23,9 @@ constexpr int kWarpsPerBlock = 4;
 // 6 blocks (24 warps) an SM, so at most 80 registers a thread and about 570 B spilled: the 120,000
 // plans took 8.26 s on an H200 against 8.49 s at 4 blocks (128 registers, 226 B spilled) and 8.63 s
 // at 3 (168 registers, no spill), bitwise the same (bench/RESULTS.md). The kernel is latency-bound
-// and gains a little from every warp more. The other two forms stay, picked by
-// AEROBATCH_WARP_BLOCKS_PER_SM, for bench_plan --warp-blocks all to time again as the body changes.
+// and gains a little from every warp more. The other forms stay (and 8 blocks, 64 registers, about
+// 1.1 KB spilled), picked by AEROBATCH_WARP_BLOCKS_PER_SM, for bench_plan --warp-blocks all to
+// time again as the body changes.
 constexpr int kMinBlocksPerSm = 6;
 
 struct WarpTeam {
@@ -110,9 +111,11 @@ void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   const char* env = std::getenv("AEROBATCH_WARP_BLOCKS_PER_SM");
   const std::string form = env ? env : "6";
-  if (form != "3" && form != "4" && form != "6")
-    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4 or 6 (unset: 6)");
-  if (form == "3")
+  if (form != "3" && form != "4" && form != "6" && form != "8")
+    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4, 6 or 8 (unset: 6)");
+  if (form == "8")
+    launch_rrt_warp<8>(body, n, blocks);
+  else if (form == "3")
     launch_rrt_warp<3>(body, n, blocks);
   else if (form == "4")
     launch_rrt_warp<4>(body, n, blocks);

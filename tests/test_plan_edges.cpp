@@ -369,6 +369,17 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
       EXPECT_EQ(r.bound_samples, ref.bound_samples) << what;
     }
   }
+  // the default field's kernel compiled for more resident blocks (fewer registers, spills)
+  EdgeCheckParams p;
+  const EdgeResults ref = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
+  for (const int32_t blocks : {4, 5, 6, 8}) {
+    p.lane_blocks_per_sm = blocks;
+    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+    const std::string what = "lane_blocks_per_sm " + std::to_string(blocks);
+    EXPECT_EQ(r.free, ref.free) << what;
+    EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
+    EXPECT_EQ(r.samples, ref.samples) << what;
+  }
 }
 
 // The exact march reading its corners from corner quads (EdgeCheckParams::quads) gives every
@@ -415,6 +426,11 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   for (const int32_t steps : {-1, 65}) {
     p.lane_steps = steps;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << steps;
+  }
+  p = EdgeCheckParams();
+  for (const int32_t blocks : {0, 3, 7, 9}) {
+    p.lane_blocks_per_sm = blocks;
+    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
   }
 }
 

@@ -201,7 +201,7 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       p.node_grid = true;
       // the thread kernel, the warp kernel in each of its launch-bound forms, and the warp
       // kernel with RRT*'s near-set edges checked one at a time (the default: a chunk of 32)
-      for (const char* form : {"thread", "4", "3", "6", "serial"}) {
+      for (const char* form : {"thread", "4", "3", "6", "8", "serial"}) {
         const std::string f = form;
         const bool warp = f != "thread";
         if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", f == "serial" ? "6" : form, 1);

@@ -10,15 +10,16 @@
 #   bash tools/device_stages.sh profile               # up to 7 minutes
 #
 # Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
-# GPU == CPU planner, edge-check, render and world tests), plan (bench_plan: edge checks and the
-# fused sweep variants), knear (bench_plan with the k-nearest set), render, esdf, sanitize
-# (compute-sanitizer memcheck and racecheck on test_gpu_equivalence), profile (Nsight Compute,
-# --set full, on one launch each of the warp planner, the edge checker, the tiled depth kernel and
-# the EDT's cluster kernel: what bounds each).
+# GPU == CPU planner, edge-check, render and world tests), edges (the edge-check tests and
+# bench_plan's edge checks alone), plan (bench_plan: edge checks and the fused sweep variants),
+# knear (bench_plan with the k-nearest set), render, esdf, sanitize (compute-sanitizer memcheck
+# and racecheck on test_gpu_equivalence), profile (Nsight Compute, --set full, on one launch each
+# of the warp planner, the edge checker, the tiled depth kernel and the EDT's cluster kernel: what
+# bounds each).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests plan knear render esdf sanitize profile"
+stages="sweep tests edges plan knear render esdf sanitize profile"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -39,8 +40,10 @@ run_stage() {
   OUT=$out/$name timeout "$limit" env "${base[@]}" "$@" bash tools/device_run.sh
   echo "=== stage $name rc=$?"
 }
+# the launch-bound forms of the warp kernel (the brute-force scans, serial near checks and the
+# memo lost by 4 to 28 % on an H200, e06003d: bench/RESULTS.md)
 plan_args="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 --gpu-sweep fused \
---kernels warp --scans both --warp-blocks all --near-checks both --plan-memo --edge-order grouped"
+--kernels warp --scans grid --warp-blocks all --edge-order grouped"
 small_plan="--edges 4194304 --worlds 4096 --cpu-edges 4096 --reps 1 --seeds 1100 --cpu-seeds 1 \
 --gpu-sweep fused --kernels warp --scans grid --edge-order grouped"
 ncu_entries="bench_plan|$small_plan|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
@@ -51,6 +54,8 @@ for s in "$@"; do
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
     tests) run_stage tests 170 \
       "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
+    edges) run_stage edges 150 "AEROBATCH_CTEST_ARGS=-R ^EdgeCheck\\." AEROBATCH_EXTRA_BENCHES=bench_plan:130 \
+      "AEROBATCH_ARGS_bench_plan=--edges 100000000 --worlds 4096 --cpu-edges 65536 --no-sweep --edge-order grouped" ;;
     plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
     knear) run_stage knear 100 AEROBATCH_EXTRA_BENCHES=bench_plan:90 \
       "AEROBATCH_ARGS_bench_plan=--near-set k-nearest --kernels both --seeds 10000 --cpu-seeds 8 --gpu-sweep fused --edges 1048576" ;;
