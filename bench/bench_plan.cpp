@@ -371,6 +371,12 @@ int main(int argc, char** argv) {
                  "spilled; the default), 8 (64 registers, spilled more), 4 (128 registers), 3 "
                  "(168 registers, no spill), both (6 and 4) or all four")
       ->check(CLI::IsMember({"6", "8", "4", "3", "both", "all"}));
+  std::string warp_queue = "off";
+  app.add_option("--warp-queue", warp_queue,
+                 "fused GPU sweep, warp kernel with the grid: warps take plans from a counter "
+                 "(on) rather than a plan per warp of the grid (off, the default), or both, in "
+                 "every launch-bound form asked for")
+      ->check(CLI::IsMember({"off", "on", "both"}));
   std::string near_checks = "chunked";
   app.add_option("--near-checks", near_checks,
                  "fused GPU sweep, warp kernel with the grid: RRT*'s near-set edges checked a "
@@ -629,6 +635,7 @@ int main(int argc, char** argv) {
         const char* blocks_per_sm = "6";      // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
         const char* near_checks = "chunked";  // AEROBATCH_NEAR_CHECKS for the warp kernel
         bool cell_memo = false;
+        const char* queue = "off";  // AEROBATCH_WARP_QUEUE for the warp kernel
       };
       std::vector<Form> fused_kernels;
       for (const char* k : {"warp", "thread"}) {
@@ -648,7 +655,11 @@ int main(int argc, char** argv) {
           for (const char* b : blocks) {
             if (std::string(b) == "6" && near_checks == "serial") continue;
             const std::string suffix = std::string(b) == "6" ? "" : std::string(" ") + b + "/SM";
-            fused_kernels.push_back({std::string(k) + " grid" + suffix, kernel, true, b});
+            if (warp_queue != "on")
+              fused_kernels.push_back({std::string(k) + " grid" + suffix, kernel, true, b});
+            if (warp_queue != "off")
+              fused_kernels.push_back({std::string(k) + " grid queue" + suffix, kernel, true, b,
+                                       "chunked", false, "on"});
           }
         if (scans != "brute" && kernel == PlanKernel::kWarp && near_checks != "chunked")
           fused_kernels.push_back(
@@ -664,10 +675,12 @@ int main(int argc, char** argv) {
         const std::string& kname = form.name;
         setenv("AEROBATCH_WARP_BLOCKS_PER_SM", form.blocks_per_sm, 1);
         setenv("AEROBATCH_NEAR_CHECKS", form.near_checks, 1);
+        setenv("AEROBATCH_WARP_QUEUE", form.queue, 1);
         const SweepBench fused = bench_sweep_fused(Backend::kCuda, seeds, iters, k_nearest,
                                                    form.kernel, form.node_grid, form.cell_memo);
         unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
         unsetenv("AEROBATCH_NEAR_CHECKS");
+        unsetenv("AEROBATCH_WARP_QUEUE");
         const bool vs_cells = gpu_sweep == "both";
         bool same = true;
         const std::vector<PlanStats>& ref = vs_cells ? per_cell.stats : first;

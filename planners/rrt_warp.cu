@@ -8,7 +8,9 @@
 #include <cstdlib>
 #include <string>
 
+#include "host/buffer.h"
 #include "host/cuda_check.h"
+#include "host/device_info.h"
 #include "host/error.h"
 #include "host/parallel_for.h"
 #include "planners/rrt.h"
@@ -90,9 +92,47 @@ __global__ void __launch_bounds__(32 * kWarpsPerBlock, MinBlocksPerSm)
     body.run<kMemo>(e, WarpTeam{});
 }
 
+// The same plans taken from a queue: each warp of a grid that fits on the device at once takes
+// the next plan from a counter when its own ends, the last plan first (a map batch lists RRT's
+// runs, its shortest, first, so they fill the tail). In rrt_warp_kernel a block's slot stays
+// taken until the longest of its 4 warps' plans ends. A plan's result does not depend on which
+// warp ran it, or when.
+template <int MinBlocksPerSm, bool kMemo>
+__global__ void __launch_bounds__(32 * kWarpsPerBlock, MinBlocksPerSm)
+    rrt_warp_queue_kernel(RrtBody body, int64_t n, unsigned long long* next) {
+  const WarpTeam team{};
+  for (;;) {
+    unsigned long long q = 0;
+    if (team.leader()) q = atomicAdd(next, 1ull);
+    q = __shfl_sync(kFullMask, q, 0);
+    if (q >= static_cast<unsigned long long>(n)) return;
+    body.run<kMemo>(n - 1 - int64_t(q), team);
+  }
+}
+
+template <int MinBlocksPerSm, bool kMemo>
+void launch_rrt_warp_queue(const RrtBody& body, int64_t n, int64_t blocks_needed) {
+  auto kernel = rrt_warp_queue_kernel<MinBlocksPerSm, kMemo>;
+  int per_sm = 0;
+  AEROBATCH_CUDA_CHECK(
+      cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_sm, kernel, 32 * kWarpsPerBlock, 0));
+  const int64_t resident = int64_t(per_sm > 0 ? per_sm : 1) * device_info().multiprocessors;
+  const int blocks = int(blocks_needed < resident ? blocks_needed : resident);
+  Buffer<unsigned long long> next(Backend::kCuda, 1);
+  next.fill_bytes(0);
+  kernel<<<blocks, 32 * kWarpsPerBlock>>>(body, n, next.data());
+  AEROBATCH_CUDA_CHECK_LAUNCH();
+  AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
+}
+
 template <int MinBlocksPerSm>
-void launch_rrt_warp(const RrtBody& body, int64_t n, int blocks) {
-  if (body.params.cell_memo)
+void launch_rrt_warp(const RrtBody& body, int64_t n, int blocks, bool queue) {
+  const int64_t blocks_needed = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
+  if (queue && body.params.cell_memo)
+    launch_rrt_warp_queue<MinBlocksPerSm, true>(body, n, blocks_needed);
+  else if (queue)
+    launch_rrt_warp_queue<MinBlocksPerSm, false>(body, n, blocks_needed);
+  else if (body.params.cell_memo)
     rrt_warp_kernel<MinBlocksPerSm, true><<<blocks, 32 * kWarpsPerBlock>>>(body, n);
   else
     rrt_warp_kernel<MinBlocksPerSm, false><<<blocks, 32 * kWarpsPerBlock>>>(body, n);
@@ -113,14 +153,19 @@ void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
   const std::string form = env ? env : "6";
   if (form != "3" && form != "4" && form != "6" && form != "8")
     throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4, 6 or 8 (unset: 6)");
+  const char* queue_env = std::getenv("AEROBATCH_WARP_QUEUE");
+  const std::string queue_form = queue_env ? queue_env : "off";
+  if (queue_form != "on" && queue_form != "off")
+    throw InputError("AEROBATCH_WARP_QUEUE", quoted(queue_form), "on or off (unset: off)");
+  const bool queue = queue_form == "on";
   if (form == "8")
-    launch_rrt_warp<8>(body, n, blocks);
+    launch_rrt_warp<8>(body, n, blocks, queue);
   else if (form == "3")
-    launch_rrt_warp<3>(body, n, blocks);
+    launch_rrt_warp<3>(body, n, blocks, queue);
   else if (form == "4")
-    launch_rrt_warp<4>(body, n, blocks);
+    launch_rrt_warp<4>(body, n, blocks, queue);
   else
-    launch_rrt_warp<kMinBlocksPerSm>(body, n, blocks);
+    launch_rrt_warp<kMinBlocksPerSm>(body, n, blocks, queue);
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

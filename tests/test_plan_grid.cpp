@@ -199,17 +199,22 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       p.node_grid = false;
       const PlanBatchResult ref = plan_batch(Backend::kCpu, cpu_world.view(), problems, p);
       p.node_grid = true;
-      // the thread kernel, the warp kernel in each of its launch-bound forms, and the warp
-      // kernel with RRT*'s near-set edges checked one at a time (the default: a chunk of 32)
-      for (const char* form : {"thread", "4", "3", "6", "8", "serial"}) {
+      // the thread kernel, the warp kernel in each of its launch-bound forms (and taking plans
+      // from a queue at 6 and 8 blocks an SM), and the warp kernel with RRT*'s near-set edges
+      // checked one at a time (the default: a chunk of 32)
+      for (const char* form : {"thread", "4", "3", "6", "8", "serial", "queue", "queue8"}) {
         const std::string f = form;
         const bool warp = f != "thread";
-        if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", f == "serial" ? "6" : form, 1);
+        const bool queue = f.rfind("queue", 0) == 0;
+        const char* blocks = f == "serial" || f == "queue" ? "6" : f == "queue8" ? "8" : form;
+        if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", blocks, 1);
         if (f == "serial") setenv("AEROBATCH_NEAR_CHECKS", "serial", 1);
+        if (queue) setenv("AEROBATCH_WARP_QUEUE", "on", 1);
         const PlanBatchResult got = plan_batch(Backend::kCuda, gpu_world.view(), problems, p,
                                                warp ? PlanKernel::kWarp : PlanKernel::kThread);
         unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
         unsetenv("AEROBATCH_NEAR_CHECKS");
+        unsetenv("AEROBATCH_WARP_QUEUE");
         for (size_t e = 0; e < problems.size(); ++e) {
           SCOPED_TRACE(std::string(planner_name(k)) + " eta " + std::to_string(eta) + " form " +
                        form + " env " + std::to_string(e));
@@ -223,6 +228,11 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       plan_batch(Backend::kCuda, gpu_world.view(), problems, PlannerParams(), PlanKernel::kWarp),
       InputError);
   unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
+  setenv("AEROBATCH_WARP_QUEUE", "yes", 1);
+  EXPECT_THROW(
+      plan_batch(Backend::kCuda, gpu_world.view(), problems, PlannerParams(), PlanKernel::kWarp),
+      InputError);
+  unsetenv("AEROBATCH_WARP_QUEUE");
   setenv("AEROBATCH_NEAR_CHECKS", "parallel", 1);
   EXPECT_THROW(
       plan_batch(Backend::kCuda, gpu_world.view(), problems, PlannerParams(), PlanKernel::kWarp),

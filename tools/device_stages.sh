@@ -43,7 +43,7 @@ run_stage() {
 # the launch-bound forms of the warp kernel (the brute-force scans, serial near checks and the
 # memo lost by 4 to 28 % on an H200, e06003d: bench/RESULTS.md)
 plan_args="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 --gpu-sweep fused \
---kernels warp --scans grid --warp-blocks all --edge-order grouped"
+--kernels warp --scans grid --warp-blocks all --warp-queue both --edge-order grouped"
 small_plan="--edges 4194304 --worlds 4096 --cpu-edges 4096 --reps 1 --seeds 1100 --cpu-seeds 1 \
 --gpu-sweep fused --kernels warp --scans grid --edge-order grouped"
 ncu_entries="bench_plan|$small_plan|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
