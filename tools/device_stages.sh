@@ -46,7 +46,11 @@ plan_args="--edges 100000000 --worlds 4096 --seeds 10000 --cpu-seeds 8 --gpu-swe
 --kernels warp --scans grid --warp-blocks all --warp-queue both --edge-order grouped"
 small_plan="--edges 4194304 --worlds 4096 --cpu-edges 4096 --reps 1 --seeds 1100 --cpu-seeds 1 \
 --gpu-sweep fused --kernels warp --scans grid --edge-order grouped"
-ncu_entries="bench_plan|$small_plan|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
+# the planner's profile on a small sweep (3,600 plans of 2000 iterations, about one wave): at
+# 13,200 plans of 4000 its 36 kernel replays, each restoring the trees, ran past the time limit
+plan_profile="--edges 32768 --worlds 64 --cpu-edges 1024 --reps 1 --seeds 300 --cpu-seeds 1 \
+--iters 2000 --gpu-sweep fused --kernels warp --scans grid"
+ncu_entries="bench_plan|$plan_profile|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
 bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
 bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
 for s in "$@"; do
