@@ -240,5 +240,38 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
   unsetenv("AEROBATCH_NEAR_CHECKS");
 }
 
+// The queue form with many more plans than the device holds warps (a few plans per warp, taken
+// in reverse order as warps free up), the three planners mixed in one batch as the sweep mixes
+// them: every run the CPU's, bit for bit.
+TEST(NodeGrid, CudaWarpQueueTakesManyPlansPerWarp) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA backend or device";
+  const MapWorld cpu_world = build_named_map(Backend::kCpu, NamedMap::kForestDense);
+  const MapWorld gpu_world = build_named_map(Backend::kCuda, NamedMap::kForestDense);
+  std::vector<PlanProblem> problems;
+  std::vector<PlannerKind> kinds;
+  const PlannerKind all[] = {PlannerKind::kRrt, PlannerKind::kRrtStar, PlannerKind::kInformed};
+  for (int s = 0; s < 12000; ++s) {  // 3.8 plans a warp at 6 blocks of 4 warps on 132 SMs
+    problems.push_back(problem_for_map(cpu_world, 20000 + s));
+    kinds.push_back(all[s % 3]);
+  }
+  PlannerParams p;
+  p.iterations = 150;
+  const PlanBatchResult ref = plan_batch(Backend::kCpu, cpu_world.view(), problems, p, kinds);
+  for (const char* blocks : {"6", "8"}) {
+    setenv("AEROBATCH_WARP_BLOCKS_PER_SM", blocks, 1);
+    setenv("AEROBATCH_WARP_QUEUE", "on", 1);
+    const PlanBatchResult got =
+        plan_batch(Backend::kCuda, gpu_world.view(), problems, p, kinds, PlanKernel::kWarp);
+    unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
+    unsetenv("AEROBATCH_WARP_QUEUE");
+    ASSERT_EQ(got.runs.size(), ref.runs.size());
+    for (size_t e = 0; e < problems.size(); ++e) {
+      SCOPED_TRACE(std::string("queue at ") + blocks + " blocks an SM, env " + std::to_string(e));
+      testing::expect_same_run(got.runs[e], ref.runs[e]);
+      if (::testing::Test::HasFailure()) return;  // one env's report is enough
+    }
+  }
+}
+
 }  // namespace
 }  // namespace aerobatch
