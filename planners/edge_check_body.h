@@ -47,7 +47,7 @@ struct EdgeBodyOf {
       else
         advance_on(e, q, 0.0f, steps, memo);
     } else if (cell_memo) {
-      advance_on(e, EsdfCellMemoField<Load>(field), 0.0f, steps, memo);
+      advance_memo(e, i, steps, memo);
     } else {
       advance_on(e, field, 0.0f, steps, memo);
     }

@@ -125,9 +125,10 @@ void launch_rrt_warp_queue(const RrtBody& body, int64_t n, int64_t blocks_needed
   AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
 }
 
+// blocks: the plan-per-warp grid; blocks_needed: a warp per plan, the most the queue's grid takes
 template <int MinBlocksPerSm>
-void launch_rrt_warp(const RrtBody& body, int64_t n, int blocks, bool queue) {
-  const int64_t blocks_needed = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
+void launch_rrt_warp(const RrtBody& body, int64_t n, int blocks, int64_t blocks_needed,
+                     bool queue) {
   if (queue && body.params.cell_memo)
     launch_rrt_warp_queue<MinBlocksPerSm, true>(body, n, blocks_needed);
   else if (queue)
@@ -159,13 +160,13 @@ void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
     throw InputError("AEROBATCH_WARP_QUEUE", quoted(queue_form), "on or off (unset: off)");
   const bool queue = queue_form == "on";
   if (form == "8")
-    launch_rrt_warp<8>(body, n, blocks, queue);
+    launch_rrt_warp<8>(body, n, blocks, blocks_needed, queue);
   else if (form == "3")
-    launch_rrt_warp<3>(body, n, blocks, queue);
+    launch_rrt_warp<3>(body, n, blocks, blocks_needed, queue);
   else if (form == "4")
-    launch_rrt_warp<4>(body, n, blocks, queue);
+    launch_rrt_warp<4>(body, n, blocks, blocks_needed, queue);
   else
-    launch_rrt_warp<kMinBlocksPerSm>(body, n, blocks, queue);
+    launch_rrt_warp<kMinBlocksPerSm>(body, n, blocks, blocks_needed, queue);
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 
