@@ -76,7 +76,10 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   // shares of 8 positions (16 bytes) so that whole shares copy as 16-byte vectors
   l.column_share = int(round_up8((plane + l.cluster - 1) / l.cluster));
   l.line1_elems = round_up8(std::max(ppb * plane, size_t(s.nz) * l.column_share));
-  const size_t plane2_elems = std::max(ppb * plane, size_t(2) * stack_words * kThreads);
+  // plane2's space, once the cluster has copied it, also holds the stacks or the pair form's
+  // column floors (a word per class and pair of columns)
+  const size_t plane2_elems = std::max(
+      {ppb * plane, size_t(2) * stack_words * kThreads, size_t(2) * size_t(l.column_share)});
   l.bytes = (l.line1_elems + plane2_elems) * sizeof(uint16_t);
   if (table) {
     l.table_elems = l.line1_elems + round_up8(plane2_elems);
@@ -420,8 +423,8 @@ __global__ void __launch_bounds__(kThreads)
       }
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
-      cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
-      __syncthreads();
+      // the cluster has copied this block's plane2: its space holds the columns' floors
+      cluster.sync();
       // two neighbouring columns a thread (the host admits even nx only: nc and every share then
       // hold whole pairs), their entries turned into EdtPair16's encoding as they are read
       const int share_pairs = column_share / 2, nc_pairs = nc / 2;
@@ -429,17 +432,28 @@ __global__ void __launch_bounds__(kThreads)
       const auto pair_at = [&](int q) {
         return PackedWords<1>{{EdtPair16::from_class_bit(words[q])}};
       };
+      // each pair of columns' floors, [pair] as free voxels read it, [share_pairs + pair] as
+      // occupied ones do: a z-column whose field barely varies (a forest's, an empty world's)
+      // then ends its searches at the first step instead of walking the column
+      uint32_t* floors = reinterpret_cast<uint32_t*>(plane2);
+      for (int j = threadIdx.x; j < nc_pairs; j += kThreads) {
+        const PackedFloors<1> f =
+            packed_line_floors<1>([&](int q) { return pair_at(q + j); }, s.nz, share_pairs);
+        floors[j] = f.free.w[0];
+        floors[share_pairs + j] = f.occupied.w[0];
+      }
+      __syncthreads();
       BoxWalk at(threadIdx.x, kThreads, max(nc_pairs, 1), 1);
       for (int v = threadIdx.x; v < s.nz * nc_pairs; v += kThreads, at.advance()) {
-        const uint32_t best =
-            packed_line_search<1>([&](int q) { return pair_at(q + at.x); }, at.z, s.nz, share_pairs)
-                .w[0];
+        const PackedFloors<1> f{{{floors[at.x]}}, {{floors[share_pairs + at.x]}}};
+        const uint32_t best = packed_line_search<1>([&](int q) { return pair_at(q + at.x); }, at.z,
+                                                    s.nz, share_pairs, f)
+                                  .w[0];
         const uint32_t own = words[at.z * share_pairs + at.x];
         float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;
         o[0] = to_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
         o[1] = to_m(int32_t(best >> 16), (own & 0x80000000u) != 0);
       }
-      cluster.barrier_wait();  // keep this block's plane2 alive until the cluster has copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
       cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
       __syncthreads();

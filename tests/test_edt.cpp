@@ -134,14 +134,20 @@ TEST(EdtLine, CachedEnvelopeInPlaceEqualsBruteForce) {
 // The packed search (the cluster kernel's passes on pairs and quads, as int16 halves): each half
 // equals, on every position of every line, the minimum over its own line computed here by brute
 // force, up to the largest squared distance the halves may carry and for lines of every class mix.
+// With `floored`, the search bounded by the line's floors (packed_line_floors), on lines whose
+// values, every third trial, lie in a narrow band, as on a forest's z-columns: there the floors
+// end searches early, and a wrong floor (the other class's, or one without the seeds' zeros)
+// gives a wrong minimum.
 template <int kWords>
-void expect_packed_search_exact(uint32_t seed) {
+void expect_packed_search_exact(uint32_t seed, bool floored) {
   constexpr int kLines = 2 * kWords;
   std::mt19937 rng(seed);
   for (int trial = 0; trial < 3000; ++trial) {
     const int32_t n = 1 + int32_t(rng() % 128);
     const double p_occ = double(rng() % 101) / 100.0;
     const int32_t no_seed = trial % 5 == 0 ? kPairMaxNoSeed : 1 + int32_t(rng() % kPairMaxNoSeed);
+    const bool banded = trial % 3 == 1;
+    const int32_t band_low = 1 + int32_t(rng() % uint32_t(no_seed));
     std::vector<bool> occ[kLines];
     std::vector<int32_t> in[kLines];
     std::vector<PackedWords<kWords>> words(static_cast<size_t>(n), PackedWords<kWords>{});
@@ -150,7 +156,9 @@ void expect_packed_search_exact(uint32_t seed) {
       in[h].resize(size_t(n));
       for (int32_t p = 0; p < n; ++p) {
         occ[h][size_t(p)] = std::uniform_real_distribution<double>(0, 1)(rng) < p_occ;
-        in[h][size_t(p)] = (rng() % 4 == 0) ? no_seed : 1 + int32_t(rng() % uint32_t(no_seed));
+        in[h][size_t(p)] = banded ? std::min(no_seed, band_low + int32_t(rng() % 3))
+                           : (rng() % 4 == 0) ? no_seed
+                                              : 1 + int32_t(rng() % uint32_t(no_seed));
         const uint16_t e = EdtPair16::encode(in[h][size_t(p)], occ[h][size_t(p)]);
         ASSERT_EQ(EdtPair16::value(e), in[h][size_t(p)]);
         ASSERT_EQ(EdtPair16::occupied(e), occ[h][size_t(p)]);
@@ -161,8 +169,10 @@ void expect_packed_search_exact(uint32_t seed) {
       }
     }
     for (int32_t u = 0; u < n; ++u) {
+      const auto line = [&](int32_t q) { return words[size_t(q / 3)]; };
       const PackedWords<kWords> got =
-          packed_line_search<kWords>([&](int32_t q) { return words[size_t(q / 3)]; }, u, n, 3);
+          floored ? packed_line_search<kWords>(line, u, n, 3, packed_line_floors<kWords>(line, n, 3))
+                  : packed_line_search<kWords>(line, u, n, 3);
       for (int h = 0; h < kLines; ++h) {
         int64_t best = in[h][size_t(u)];
         for (int32_t p = 0; p < n; ++p) {
@@ -176,8 +186,36 @@ void expect_packed_search_exact(uint32_t seed) {
   }
 }
 
-TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) { expect_packed_search_exact<1>(11); }
-TEST(EdtLine, QuadSearchEqualsBruteForceOnAllFourLines) { expect_packed_search_exact<2>(12); }
+TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) { expect_packed_search_exact<1>(11, false); }
+TEST(EdtLine, QuadSearchEqualsBruteForceOnAllFourLines) { expect_packed_search_exact<2>(12, false); }
+TEST(EdtLine, FlooredPairSearchEqualsBruteForce) { expect_packed_search_exact<1>(13, true); }
+TEST(EdtLine, FlooredQuadSearchEqualsBruteForce) { expect_packed_search_exact<2>(14, true); }
+
+// The floors' point: on a line of one class and one value (a forest's z-column between trees)
+// the floored search reads its own entry and stops, where the plain one walks the line until k^2
+// reaches the value; on a line of two classes it still walks (both floors are 0 there).
+TEST(EdtLine, FloorsEndTheSearchOfAUniformLineAtItsOwnEntry) {
+  const int n = 24;
+  for (const bool mixed : {false, true}) {
+    std::vector<PackedWords<1>> words(size_t(n), PackedWords<1>{{0x00640064u}});  // 100, 100
+    if (mixed) words[0].w[0] = EdtPair16::encode(100, true) | (0x64u << 16);
+    int reads = 0;
+    const auto line = [&](int q) {
+      ++reads;
+      return words[size_t(q)];
+    };
+    const PackedFloors<1> floors = packed_line_floors<1>(line, n, 1);
+    EXPECT_EQ(floors.free.w[0], mixed ? 0x00640000u : 0x00640064u);
+    reads = 0;
+    const PackedWords<1> floored = packed_line_search<1>(line, 12, n, 1, floors);
+    const int floored_reads = reads;
+    reads = 0;
+    const PackedWords<1> plain = packed_line_search<1>(line, 12, n, 1);
+    EXPECT_EQ(floored.w[0], plain.w[0]);
+    EXPECT_EQ(floored_reads, mixed ? 1 + 2 * 9 : 1) << "mixed " << mixed;
+    EXPECT_EQ(reads, 1 + 2 * 9);  // probes at k = 1..9: k^2 reaches 100 at k = 10
+  }
+}
 
 // The cluster kernel's distance table (ClusterVariant::distance_table) holds the free side's
 // metres and negates them for occupied voxels: that must be the occupied side's float exactly,

@@ -50,8 +50,14 @@ __device__ __forceinline__ uint32_t add_max(uint32_t a, uint32_t b, uint32_t c) 
 __device__ __forceinline__ uint32_t min3(uint32_t a, uint32_t b, uint32_t c) {
   return __vimin3_s16x2(a, b, c);
 }
+// per int16 half: max(min(a, b), 0)
+__device__ __forceinline__ uint32_t min_relu(uint32_t a, uint32_t b) {
+  return __vimin_s16x2_relu(a, b);
+}
 // per uint16 half: max(a, b)
 __device__ __forceinline__ uint32_t max_u(uint32_t a, uint32_t b) { return __vmaxu2(a, b); }
+// per 16-bit half: a - b, wrapping
+__device__ __forceinline__ uint32_t sub(uint32_t a, uint32_t b) { return __vsub2(a, b); }
 // some uint16 half of a is greater than the same half of b
 __device__ __forceinline__ bool any_greater(uint32_t a, uint32_t b) { return __vmaxu2(a, b) != b; }
 #else
@@ -68,6 +74,12 @@ inline uint32_t add_max(uint32_t a, uint32_t b, uint32_t c) {
 }
 inline uint32_t min3(uint32_t a, uint32_t b, uint32_t c) {
   return join(min2(min2(lo(a), lo(b)), lo(c)), min2(min2(hi(a), hi(b)), hi(c)));
+}
+inline uint32_t min_relu(uint32_t a, uint32_t b) {
+  return join(max2(min2(lo(a), lo(b)), 0), max2(min2(hi(a), hi(b)), 0));
+}
+inline uint32_t sub(uint32_t a, uint32_t b) {
+  return ((a - b) & 0xFFFFu) | (((a >> 16) - (b >> 16)) << 16);
 }
 inline uint32_t max_u(uint32_t a, uint32_t b) {
   const uint32_t l = uint32_t(max2(int32_t(a & 0xFFFFu), int32_t(b & 0xFFFFu)));
@@ -87,32 +99,63 @@ struct alignas(4 * kWords) PackedWords {  // aligned: one load of all kWords
   uint32_t w[kWords];
 };
 
-// For every half of the kWords words at position u of a line of n positions `stride` apart
-// (`line(q)` reads the PackedWords at offset q, a multiple of the stride; the halves are
-// EdtPair16 entries of 2 kWords neighbouring lines): min_p f(p) + (u - p)^2 over its line, f read
-// in the class of that half's own voxel, searched outward from u and stopped once k^2 is no
-// smaller than every half's best. Probes past an end are clamped to it (as the one-voxel search
-// does: the end then counts at a larger distance than it already did). Offsets step by the
-// stride rather than being multiplied out per probe. The result's halves are plain values,
-// without class bits.
+// Lower bounds of a line's field, per half and for either class of the voxel that reads it:
+// min_p f(p) over the whole line, f read as a free voxel reads it (`free`) and as an occupied one
+// does (`occupied`); seeds of the class read 0. No probe at distance k can then give less than
+// floor + k^2, so a search may stop there as well as at k^2 (packed_line_search).
+template <int kWords>
+struct PackedFloors {
+  PackedWords<kWords> free, occupied;
+  // the floor of each half for the class its own voxel has (mask: EdtPair16::class_mask)
+  AB_HD_INLINE PackedWords<kWords> for_class(const PackedWords<kWords>& mask) const {
+    PackedWords<kWords> f;
+    AB_UNROLL
+    for (int i = 0; i < kWords; ++i) f.w[i] = (free.w[i] & ~mask.w[i]) | (occupied.w[i] & mask.w[i]);
+    return f;
+  }
+};
+
+// PackedFloors of a line of n positions `stride` apart, read as packed_line_search reads it.
 template <int kWords, class Line>
-AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride) {
+AB_HD_INLINE PackedFloors<kWords> packed_line_floors(const Line& line, int n, int stride) {
+  PackedFloors<kWords> f;
+  AB_UNROLL
+  for (int i = 0; i < kWords; ++i) f.free.w[i] = f.occupied.w[i] = 0x7FFF7FFFu;
+  for (int q = 0; q < n * stride; q += stride) {
+    const PackedWords<kWords> e = line(q);
+    AB_UNROLL
+    for (int i = 0; i < kWords; ++i) {  // a seed of the class reads negative: relu makes it 0
+      f.free.w[i] = pair16::min_relu(f.free.w[i], e.w[i]);
+      f.occupied.w[i] = pair16::min_relu(f.occupied.w[i], ~e.w[i]);
+    }
+  }
+  return f;
+}
+
+namespace detail {
+
+template <int kWords, bool kFloored, class Line>
+AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride,
+                                                    const PackedFloors<kWords>* floors) {
   int below = u * stride, above = below;
   const int last = (n - 1) * stride;
   const PackedWords<kWords> own = line(below);
-  PackedWords<kWords> mask, best;
+  PackedWords<kWords> mask, best, floor;
   AB_UNROLL
   for (int i = 0; i < kWords; ++i) {
     mask.w[i] = EdtPair16::class_mask(own.w[i]);
     best.w[i] = own.w[i] ^ mask.w[i];
   }
+  if constexpr (kFloored) floor = floors->for_class(mask);
   const int reach = u > n - 1 - u ? u : n - 1 - u;
   uint32_t k2 = 0;
   for (int k = 1; k <= reach; ++k) {
     k2 += uint32_t(2 * k - 1) * 0x10001u;  // k^2 in both halves
-    uint32_t top = best.w[0];
+    // what a half may still gain: best - floor (best never falls below the floor), or best
+    uint32_t top = kFloored ? pair16::sub(best.w[0], floor.w[0]) : best.w[0];
     AB_UNROLL
-    for (int i = 1; i < kWords; ++i) top = pair16::max_u(top, best.w[i]);
+    for (int i = 1; i < kWords; ++i)
+      top = pair16::max_u(top, kFloored ? pair16::sub(best.w[i], floor.w[i]) : best.w[i]);
     if (!pair16::any_greater(top, k2)) break;
     below -= stride;
     above += stride;
@@ -124,6 +167,30 @@ AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int
                                pair16::add_max(a.w[i] ^ mask.w[i], k2, k2), best.w[i]);
   }
   return best;
+}
+
+}  // namespace detail
+
+// For every half of the kWords words at position u of a line of n positions `stride` apart
+// (`line(q)` reads the PackedWords at offset q, a multiple of the stride; the halves are
+// EdtPair16 entries of 2 kWords neighbouring lines): min_p f(p) + (u - p)^2 over its line, f read
+// in the class of that half's own voxel, searched outward from u and stopped once k^2 is no
+// smaller than every half's best. Probes past an end are clamped to it (as the one-voxel search
+// does: the end then counts at a larger distance than it already did). Offsets step by the
+// stride rather than being multiplied out per probe. The result's halves are plain values,
+// without class bits.
+template <int kWords, class Line>
+AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride) {
+  return detail::packed_line_search<kWords, false>(line, u, n, stride, nullptr);
+}
+
+// The same search, stopped once floor + k^2 is no smaller than every half's best (floors: the
+// line's packed_line_floors). On a line whose field barely varies, as a z-column of a forest or
+// an empty world, it stops at the first step instead of walking the line (bench/RESULTS.md).
+template <int kWords, class Line>
+AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride,
+                                                    const PackedFloors<kWords>& floors) {
+  return detail::packed_line_search<kWords, true>(line, u, n, stride, &floors);
 }
 
 }  // namespace aerobatch
