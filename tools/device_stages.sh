@@ -8,6 +8,7 @@
 #   bash tools/device_stages.sh esdf plan render      # 4 minutes
 #   bash tools/device_stages.sh sanitize knear        # 4 minutes (racecheck cut at its limit)
 #   bash tools/device_stages.sh profile               # up to 7 minutes
+#   bash tools/device_stages.sh sources               # up to 5 minutes
 #
 # Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
 # GPU == CPU planner, edge-check, render and world tests), edges (the edge-check tests and
@@ -15,11 +16,12 @@
 # knear (bench_plan with the k-nearest set), render, esdf, sanitize (compute-sanitizer memcheck
 # and racecheck on test_gpu_equivalence), profile (Nsight Compute, --set full, on one launch each
 # of the warp planner, the edge checker, the tiled depth kernel and the EDT's cluster kernel: what
-# bounds each).
+# bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
+# instruction's execution count: ncu_*_sass.csv, to tell which loop spends the instructions).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests edges plan knear render esdf sanitize profile"
+stages="sweep tests edges plan knear render esdf sanitize profile sources"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -67,5 +69,7 @@ for s in "$@"; do
     esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
     sanitize) run_stage sanitize 250 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE=test_gpu_equivalence ;;
     profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
+    sources) run_stage sources 300 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
+      "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;
   esac
 done
