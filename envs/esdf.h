@@ -67,6 +67,9 @@ struct ClusterVariant {
                                 // table in shared memory (the same floats) instead of a sqrt each
   int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
                       // the field; bench_esdf times the prefixes to split the kernel by pass)
+  bool copy_repeated_planes = true;  // a plane with the occupancy of the plane below it in the
+                                     // same block copies that plane's passes 1 and 2
+  bool column_floors = true;  // kLocalPairs: searches also stop at the column's floor + k^2
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
@@ -87,7 +90,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(14);
+  std::vector<NamedClusterVariant> v(17);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -121,6 +124,21 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[13] = {"quads_pairs_z", "pass 2 quads, pass 3 pairs, pass 1 scans (the default before)", {}};
   v[13].variant.pass2_width = 4;
   v[13].variant.z_pass = ClusterZPass::kLocalPairs;
+  // the default of 684a118 (8.00 ms on an H200): every plane computed, pass 3 without floors
+  v[14] = {"every_plane", "every plane computed, no column floors (the default before)", {}};
+  v[14].variant.pass2_width = 4;
+  v[14].variant.z_pass = ClusterZPass::kLocalPairs;
+  v[14].variant.pass1_tables = true;
+  v[14].variant.copy_repeated_planes = false;
+  v[14].variant.column_floors = false;
+  v[15] = v[14];
+  v[15].key = "no_floors";
+  v[15].label = "repeated planes copied, no column floors";
+  v[15].variant.copy_repeated_planes = true;
+  v[16] = v[14];
+  v[16].key = "no_copies";
+  v[16].label = "every plane computed, column floors";
+  v[16].variant.column_floors = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

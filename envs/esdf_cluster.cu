@@ -104,12 +104,59 @@ __device__ __forceinline__ uint16_t entry(int32_t d2, bool occupied, bool pair_e
   return uint16_t((occupied ? kOccupiedBit : 0) | d2);
 }
 
+// Bit p (1 <= p < planes <= 32) set: the block's plane p holds the occupancy of plane p - 1, from
+// the staged bytes (16-byte aligned). Passes 1 and 2 of such a plane are those of the nearest
+// plane below it whose bit is clear, copied rather than computed: every plane of a forest or a
+// maze below its tops, of an empty or a full world. The same value on every thread.
+__device__ uint32_t repeated_planes(const uint8_t* staged, int planes, int plane_bytes) {
+  uint32_t repeats = 0;
+  for (int p = 1; p < planes; ++p) {
+    const uint8_t* below = staged + (p - 1) * plane_bytes;
+    const uint8_t* mine = below + plane_bytes;
+    bool differs = false;
+    if (plane_bytes % 16 == 0) {
+      for (int i = threadIdx.x; i < plane_bytes / 16; i += kThreads) {
+        const uint4 a = reinterpret_cast<const uint4*>(below)[i];
+        const uint4 b = reinterpret_cast<const uint4*>(mine)[i];
+        differs |= ((a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z) | (a.w ^ b.w)) != 0;
+      }
+    } else {
+      for (int i = threadIdx.x; i < plane_bytes; i += kThreads) differs |= below[i] != mine[i];
+    }
+    if (!__syncthreads_or(differs)) repeats |= 1u << p;
+  }
+  return repeats;
+}
+
+__device__ __forceinline__ bool repeated(uint32_t repeats, int p) { return (repeats >> p) & 1u; }
+
+// Each repeated plane of `planes` (planes of `plane` entries) from the nearest computed plane
+// below it; the caller synchronises before the copies are read.
+__device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, uint32_t repeats) {
+  if (repeats == 0) return;  // the same on every thread
+  __syncthreads();           // the computed planes are complete
+  for (int p = 1; p < n_planes; ++p) {
+    if (!repeated(repeats, p)) continue;
+    const int from = 31 - __clz(~repeats & (p == 31 ? ~0u : (2u << p) - 1u));
+    const uint16_t* src = planes + from * plane;
+    uint16_t* dst = planes + p * plane;
+    if (plane % 8 == 0) {
+      for (int i = threadIdx.x; i < plane / 8; i += kThreads)
+        reinterpret_cast<uint4*>(dst)[i] = reinterpret_cast<const uint4*>(src)[i];
+    } else {
+      for (int i = threadIdx.x; i < plane; i += kThreads) dst[i] = src[i];
+    }
+  }
+}
+
 // A warp per row, the row's occupancy as a 128-bit mask from coalesced loads; each lane scans
 // every word of the mask for its nearest other-class voxel on each side (the form checked on a
 // GPU; the table form below is opt-in until a GPU run checks it).
 __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
-                                   int warp, int lane, int32_t no_seed, bool pair_encoding) {
+                                   uint32_t repeats, int warp, int lane, int32_t no_seed,
+                                   bool pair_encoding) {
   for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
+    if (repeated(repeats, row / s.ny)) continue;
     const uint8_t* r = occ + int64_t(row) * s.nx;
     uint32_t bits[kMaxRowWords];
     bool mine[kMaxRowWords];
@@ -149,8 +196,10 @@ __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShap
 // the whole warp, so a lane finds its nearest other-class voxel from its own word and one table
 // entry a side, not by scanning every word.
 __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
-                                     int warp, int lane, int32_t no_seed, bool pair_encoding) {
+                                     uint32_t repeats, int warp, int lane, int32_t no_seed,
+                                     bool pair_encoding) {
   for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
+    if (repeated(repeats, row / s.ny)) continue;
     const uint8_t* r = occ + int64_t(row) * s.nx;
     uint32_t occ_bits[kMaxRowWords], free_bits[kMaxRowWords];
 #pragma unroll
@@ -275,13 +324,14 @@ __device__ void store_planes(const uint16_t* entries, float* out, int n, bool pa
 // nx a multiple of the pack only, so that every pack is one aligned load.
 template <int kWords, int kTileWords>
 __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape s, int planes,
-                             int warp, int lane) {
+                             uint32_t repeats, int warp, int lane) {
   constexpr int kTileRows = 32 / kTileWords;
   const int packs = s.nx / (2 * kWords), plane = s.nx * s.ny;
   const int tiles_x = (packs + kTileWords - 1) / kTileWords;
   const int plane_tiles = tiles_x * ((s.ny + kTileRows - 1) / kTileRows);
   for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
     const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
+    if (repeated(repeats, pz)) continue;
     const int px = (t - pz * plane_tiles - ty * tiles_x) * kTileWords + (lane % kTileWords);
     const int y = ty * kTileRows + lane / kTileWords;
     if (px >= packs || y >= s.ny) continue;
@@ -334,6 +384,7 @@ __global__ void __launch_bounds__(kThreads)
   // The block's occupancy planes, one byte a voxel, into plane2's space (pass 2 overwrites it):
   // all of it in flight at once as 16-byte loads, where pass 1 reading device memory row by row
   // would wait a DRAM latency per row and warp.
+  uint32_t repeats = 0;  // repeated_planes: 0 where the occupancy is not staged
   if (stage_occupancy) {
     const int occ_bytes = planes * plane;
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
@@ -347,25 +398,28 @@ __global__ void __launch_bounds__(kThreads)
     }
     occ = staged;
     __syncthreads();
+    if (form.copy_repeated_planes && planes <= 32) repeats = repeated_planes(staged, planes, plane);
   }
 
   // pass 1, along x: a warp per row
   if (row_tables)
-    pass1_rows_by_tables(occ, line1, s, planes, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_tables(occ, line1, s, planes, repeats, warp, lane, no_seed, y_width > 1);
   else
-    pass1_rows_by_scan(occ, line1, s, planes, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_scan(occ, line1, s, planes, repeats, warp, lane, no_seed, y_width > 1);
   __syncthreads();
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
+    copy_repeated_planes(line1, planes, plane, repeats);
+    __syncthreads();
     store_planes(line1, out + int64_t(z0) * plane, planes * plane, y_width > 1, to_m);
     return;
   }
 
   // pass 2, along y: each voxel searches its y-line outward from itself
   if (y_width == 2) {
-    pass2_packed<1, kPairTileX>(line1, plane2, s, planes, warp, lane);
+    pass2_packed<1, kPairTileX>(line1, plane2, s, planes, repeats, warp, lane);
   } else if (y_width == 4) {
-    pass2_packed<2, kQuadTileX>(line1, plane2, s, planes, warp, lane);
+    pass2_packed<2, kQuadTileX>(line1, plane2, s, planes, repeats, warp, lane);
   } else if (y_tiles) {
     // a warp per 8 x 4 tile of a plane: 32 neighbours end their searches at similar steps, so
     // lanes wait less for the warp's longest (on forest worlds 4.06 steps a warp on average
@@ -375,6 +429,7 @@ __global__ void __launch_bounds__(kThreads)
     const int plane_tiles = tiles_x * tiles_y;
     for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
       const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
+      if (repeated(repeats, pz)) continue;
       const int x = (t - pz * plane_tiles - ty * tiles_x) * kTileX + (lane % kTileX);
       const int y = ty * kTileY + lane / kTileX;
       if (x >= s.nx || y >= s.ny) continue;
@@ -387,12 +442,14 @@ __global__ void __launch_bounds__(kThreads)
   } else {
     BoxWalk at(threadIdx.x, kThreads, s.nx, s.ny);
     for (int v = threadIdx.x; v < planes * plane; v += kThreads, at.advance()) {
+      if (repeated(repeats, at.z)) continue;
       const uint16_t* column = line1 + at.z * plane + at.x;
       const uint16_t own = column[at.y * s.nx];
       const uint16_t cls = own & kOccupiedBit;
       plane2[v] = uint16_t(cls | line_search(column, s.nx, at.y, s.ny, cls, own & kMaxNoSeed));
     }
   }
+  copy_repeated_planes(plane2, planes, plane, repeats);
   if (last_pass == 2) {  // timing only: no block reads another's planes, so none waits
     __syncthreads();
     store_planes(plane2, out + int64_t(z0) * plane, planes * plane, false, to_m);
@@ -423,8 +480,11 @@ __global__ void __launch_bounds__(kThreads)
       }
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
-      // the cluster has copied this block's plane2: its space holds the columns' floors
-      cluster.sync();
+      const bool floored = form.column_floors;
+      if (floored)
+        cluster.sync();  // the cluster has copied this block's plane2: its space holds the floors
+      else
+        cluster.barrier_arrive();  // done reading the other blocks; they wait for this at exit
       // two neighbouring columns a thread (the host admits even nx only: nc and every share then
       // hold whole pairs), their entries turned into EdtPair16's encoding as they are read
       const int share_pairs = column_share / 2, nc_pairs = nc / 2;
@@ -436,24 +496,29 @@ __global__ void __launch_bounds__(kThreads)
       // occupied ones do: a z-column whose field barely varies (a forest's, an empty world's)
       // then ends its searches at the first step instead of walking the column
       uint32_t* floors = reinterpret_cast<uint32_t*>(plane2);
-      for (int j = threadIdx.x; j < nc_pairs; j += kThreads) {
-        const PackedFloors<1> f =
-            packed_line_floors<1>([&](int q) { return pair_at(q + j); }, s.nz, share_pairs);
-        floors[j] = f.free.w[0];
-        floors[share_pairs + j] = f.occupied.w[0];
-      }
+      if (floored)
+        for (int j = threadIdx.x; j < nc_pairs; j += kThreads) {
+          const PackedFloors<1> f =
+              packed_line_floors<1>([&](int q) { return pair_at(q + j); }, s.nz, share_pairs);
+          floors[j] = f.free.w[0];
+          floors[share_pairs + j] = f.occupied.w[0];
+        }
       __syncthreads();
       BoxWalk at(threadIdx.x, kThreads, max(nc_pairs, 1), 1);
       for (int v = threadIdx.x; v < s.nz * nc_pairs; v += kThreads, at.advance()) {
-        const PackedFloors<1> f{{{floors[at.x]}}, {{floors[share_pairs + at.x]}}};
-        const uint32_t best = packed_line_search<1>([&](int q) { return pair_at(q + at.x); }, at.z,
-                                                    s.nz, share_pairs, f)
-                                  .w[0];
+        const auto line = [&](int q) { return pair_at(q + at.x); };
+        const uint32_t best =
+            floored ? packed_line_search<1>(line, at.z, s.nz, share_pairs,
+                                            PackedFloors<1>{{{floors[at.x]}},
+                                                            {{floors[share_pairs + at.x]}}})
+                          .w[0]
+                    : packed_line_search<1>(line, at.z, s.nz, share_pairs).w[0];
         const uint32_t own = words[at.z * share_pairs + at.x];
         float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;
         o[0] = to_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
         o[1] = to_m(int32_t(best >> 16), (own & 0x80000000u) != 0);
       }
+      if (!floored) cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
       cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
       __syncthreads();

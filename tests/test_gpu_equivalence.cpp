@@ -199,6 +199,47 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
   }
 }
 
+// z-planes repeated in runs of random length, each run a fresh random plane: `ends` of them
+// cross the cluster blocks' plane boundaries, some worlds repeat one plane throughout (a forest's
+// or a maze's below their tops). The cluster kernel copies a repeated plane's passes 1 and 2 from
+// the plane below it (ClusterVariant::copy_repeated_planes).
+std::vector<uint8_t> repeated_plane_occupancy(int64_t n_envs, GridShape s, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<uint8_t> occ(size_t(n_envs * s.voxels()));
+  const size_t plane = size_t(s.nx) * s.ny;
+  for (int64_t e = 0; e < n_envs; ++e) {
+    const double density = 0.02 + 0.15 * double(e);
+    int z = 0;
+    while (z < s.nz) {
+      const int run = 1 + int(rng() % uint32_t(e % 3 == 0 ? s.nz : 4));
+      uint8_t* first = occ.data() + (size_t(e) * s.nz + size_t(z)) * plane;
+      for (size_t i = 0; i < plane; ++i) first[i] = u(rng) < density ? 1 : 0;
+      for (int k = 1; k < run && z + k < s.nz; ++k)
+        std::copy(first, first + plane, first + size_t(k) * plane);
+      z += run;
+    }
+  }
+  return occ;
+}
+
+TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
+  for (GridShape s : {GridShape{80, 80, 24}, GridShape{37, 53, 29}, GridShape{38, 20, 61}}) {
+    const int64_t n_envs = 6;
+    const std::vector<uint8_t> occ = repeated_plane_occupancy(n_envs, s, 5u + uint32_t(s.nz));
+    const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
+                             std::to_string(s.nz) + " repeated planes";
+    const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
+    EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
+                     name + " auto");
+    if (fused_cluster_edt_supported(s)) {
+      EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kFusedCluster),
+                       name + " cluster");
+      expect_cluster_variants_exact(ref, occ, n_envs, s, 0.2f, name);
+    }
+  }
+}
+
 // bench_esdf splits the cluster kernel's time by pass from its prefixes (ClusterVariant::
 // last_pass): stopped after pass 1 it must store the 1-D transform along x, after pass 2 the 2-D
 // transform of each z-plane, both brute force here (nearest other-class voxel in the row or plane);
@@ -209,9 +250,11 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
   for (GridShape s : {GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{36, 53, 29},
                       GridShape{80, 80, 24}}) {
     if (!fused_cluster_edt_supported(s)) continue;
-    const int64_t n_envs = 3;
-    const std::vector<uint8_t> occ =
-        random_occupancy(n_envs * s.voxels(), 0.05, 77u + uint32_t(s.nx));
+    // one world of random planes, then worlds of planes repeated in runs (copied, not computed)
+    const int64_t n_envs = 4;
+    std::vector<uint8_t> occ = random_occupancy(s.voxels(), 0.05, 77u + uint32_t(s.nx));
+    const std::vector<uint8_t> runs = repeated_plane_occupancy(n_envs - 1, s, 78u + uint32_t(s.nx));
+    occ.insert(occ.end(), runs.begin(), runs.end());
     Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
     Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
     const int32_t no_seed = s.no_seed_squared();
