@@ -59,6 +59,7 @@ struct ClusterLayout {
   size_t line1_elems = 0;  // line1 after pass 1, then the block's z-columns in pass 3
   size_t table_elems = 0;  // where the distance table starts, in uint16 elements (0: no table)
   size_t bytes = 0;        // dynamic shared memory per block
+  bool pair_stores = false;  // the ESDF is 8-byte aligned: pass 3 on pairs stores both as one
 };
 
 size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
@@ -514,9 +515,15 @@ __global__ void __launch_bounds__(kThreads)
                           .w[0]
                     : packed_line_search<1>(line, at.z, s.nz, share_pairs).w[0];
         const uint32_t own = words[at.z * share_pairs + at.x];
-        float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;
-        o[0] = to_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
-        o[1] = to_m(int32_t(best >> 16), (own & 0x80000000u) != 0);
+        float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;  // even: so are nx and c0
+        const float lo = to_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
+        const float hi = to_m(int32_t(best >> 16), (own & 0x80000000u) != 0);
+        if (layout.pair_stores) {
+          *reinterpret_cast<float2*>(o) = make_float2(lo, hi);
+        } else {
+          o[0] = lo;
+          o[1] = hi;
+        }
       }
       if (!floored) cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
@@ -642,8 +649,9 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: the envelope z pass needs nz <= 255");
-  const ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster,
-                                              envelope ? shape.nz : 0, variant.distance_table);
+  ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster,
+                                        envelope ? shape.nz : 0, variant.distance_table);
+  layout.pair_stores = reinterpret_cast<uintptr_t>(esdf) % alignof(float2) == 0;
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
