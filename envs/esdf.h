@@ -70,6 +70,10 @@ struct ClusterVariant {
   bool copy_repeated_planes = true;  // a plane with the occupancy of the plane below it in the
                                      // same block copies that plane's passes 1 and 2
   bool column_floors = true;  // kLocalPairs: searches also stop at the column's floor + k^2
+  bool copy_across_blocks = false;  // with copy_repeated_planes: a block's first plane may also
+                                    // repeat the block below's last, read from there in pass 3
+                                    // (squared distances below 0x4000, nz <= 32; opt-in until
+                                    // timed on a GPU)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
@@ -90,7 +94,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(17);
+  std::vector<NamedClusterVariant> v(18);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -139,6 +143,11 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[16].key = "no_copies";
   v[16].label = "every plane computed, column floors";
   v[16].variant.column_floors = true;
+  v[17] = {"across_blocks", "repeated planes copied across blocks too", {}};
+  v[17].variant.pass2_width = 4;
+  v[17].variant.z_pass = ClusterZPass::kLocalPairs;
+  v[17].variant.pass1_tables = true;
+  v[17].variant.copy_across_blocks = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -131,6 +131,33 @@ __device__ uint32_t repeated_planes(const uint8_t* staged, int planes, int plane
 
 __device__ __forceinline__ bool repeated(uint32_t repeats, int p) { return (repeats >> p) & 1u; }
 
+// Whether the staged plane `mine` holds the occupancy of `below`, the plane under it in device
+// memory (the last plane of the block below in the cluster); the same on every thread.
+__device__ bool plane_repeats_global(const uint8_t* mine, const uint8_t* below, int plane_bytes) {
+  bool differs = false;
+  if (plane_bytes % 16 == 0 && reinterpret_cast<uintptr_t>(below) % 16 == 0) {
+    for (int i = threadIdx.x; i < plane_bytes / 16; i += kThreads) {
+      const uint4 a = __ldg(reinterpret_cast<const uint4*>(below) + i);
+      const uint4 b = reinterpret_cast<const uint4*>(mine)[i];
+      differs |= ((a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z) | (a.w ^ b.w)) != 0;
+    }
+  } else {
+    for (int i = threadIdx.x; i < plane_bytes; i += kThreads) differs |= __ldg(below + i) != mine[i];
+  }
+  return !__syncthreads_or(differs);
+}
+
+// The entry a plane that repeats the block below's last plane holds at its position 0, in place
+// of values (ClusterVariant::copy_across_blocks): no entry of a computed plane has bit 14 set
+// where squared distances stay below 0x4000 (kPairMaxNoSeed).
+constexpr uint16_t kRemotePlane = 0x4000;
+
+// The nearest plane at or below z of the world that holds values, where bit p of `remote` marks
+// plane p as a kRemotePlane (plane 0 never is).
+__device__ __forceinline__ int plane_with_values(uint32_t remote, int z) {
+  return 31 - __clz(~remote & (z == 31 ? ~0u : (2u << z) - 1u));
+}
+
 // Each repeated plane of `planes` (planes of `plane` entries) from the nearest computed plane
 // below it; the caller synchronises before the copies are read.
 __device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, uint32_t repeats) {
@@ -139,6 +166,7 @@ __device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, 
   for (int p = 1; p < n_planes; ++p) {
     if (!repeated(repeats, p)) continue;
     const int from = 31 - __clz(~repeats & (p == 31 ? ~0u : (2u << p) - 1u));
+    if (from < 0) continue;  // it repeats the block below's plane (ClusterVariant::copy_across_blocks)
     const uint16_t* src = planes + from * plane;
     uint16_t* dst = planes + p * plane;
     if (plane % 8 == 0) {
@@ -374,7 +402,8 @@ __global__ void __launch_bounds__(kThreads)
   uint16_t* line1 = smem;
   uint16_t* plane2 = smem + line1_elems;
   const int32_t no_seed = s.no_seed_squared();
-  const uint8_t* occ = occupancy + env * s.voxels() + int64_t(z0) * plane;
+  const uint8_t* occ_world = occupancy + env * s.voxels();
+  const uint8_t* occ = occ_world + int64_t(z0) * plane;
   const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
   float* table = layout.table_elems ? reinterpret_cast<float*>(smem + layout.table_elems) : nullptr;
   if (table)  // read only after the barriers below
@@ -386,6 +415,11 @@ __global__ void __launch_bounds__(kThreads)
   // all of it in flight at once as 16-byte loads, where pass 1 reading device memory row by row
   // would wait a DRAM latency per row and warp.
   uint32_t repeats = 0;  // repeated_planes: 0 where the occupancy is not staged
+  // a block's first plane may repeat the block below's last (bit 0 of repeats), read from there
+  // in pass 3's gather: not in the prefixes, which store the block's own planes
+  const bool across = kZ != ClusterZPass::kRemoteVoxels && form.copy_across_blocks &&
+                      form.copy_repeated_planes && last_pass == 3 && no_seed <= kPairMaxNoSeed &&
+                      s.nz <= 32;
   if (stage_occupancy) {
     const int occ_bytes = planes * plane;
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
@@ -400,6 +434,8 @@ __global__ void __launch_bounds__(kThreads)
     occ = staged;
     __syncthreads();
     if (form.copy_repeated_planes && planes <= 32) repeats = repeated_planes(staged, planes, plane);
+    if (across && rank > 0 && planes > 0 && plane_repeats_global(staged, occ_world + (z0 - 1) * int64_t(plane), plane))
+      repeats |= 1u;
   }
 
   // pass 1, along x: a warp per row
@@ -451,6 +487,9 @@ __global__ void __launch_bounds__(kThreads)
     }
   }
   copy_repeated_planes(plane2, planes, plane, repeats);
+  // planes 0 .. remote - 1 repeat the block below's last plane: markers, not values
+  const int remote = repeats == ~0u ? 32 : __ffs(int(~repeats)) - 1;
+  if (int(threadIdx.x) < remote) plane2[threadIdx.x * plane] = kRemotePlane;
   if (last_pass == 2) {  // timing only: no block reads another's planes, so none waits
     __syncthreads();
     store_planes(plane2, out + int64_t(z0) * plane, planes * plane, false, to_m);
@@ -464,20 +503,33 @@ __global__ void __launch_bounds__(kThreads)
     const int c0 = rank * column_share;
     const int nc = max(0, min(column_share, plane - c0));
     uint16_t* columns = line1;
+    // bit z: plane z holds a kRemotePlane marker; every warp reads plane z's position 0 in lane z
+    uint32_t remote_planes = 0;
+    if (across) {
+      bool marked = false;
+      if (lane < s.nz) {
+        const int owner = lane / planes_per_block;
+        marked = cluster.map_shared_rank(plane2, owner)[(lane - owner * planes_per_block) * plane] ==
+                 kRemotePlane;
+      }
+      remote_planes = __ballot_sync(0xFFFFFFFFu, marked);
+    }
     if (plane % 8 == 0) {  // every share then starts on a 16-byte boundary in every plane
       const int units = nc / 8;
       for (int i = threadIdx.x; i < s.nz * units; i += kThreads) {
-        const int z = i / units, j = i - z * units, owner = z / planes_per_block;
+        const int z = i / units, j = i - z * units;
+        const int zv = plane_with_values(remote_planes, z), owner = zv / planes_per_block;
         const uint16_t* src = cluster.map_shared_rank(plane2, owner) +
-                              (z - owner * planes_per_block) * plane + c0 + 8 * j;
+                              (zv - owner * planes_per_block) * plane + c0 + 8 * j;
         reinterpret_cast<uint4*>(columns + z * column_share)[j] =
             *reinterpret_cast<const uint4*>(src);
       }
     } else {
       for (int i = threadIdx.x; i < s.nz * nc; i += kThreads) {
-        const int z = i / nc, j = i - z * nc, owner = z / planes_per_block;
+        const int z = i / nc, j = i - z * nc;
+        const int zv = plane_with_values(remote_planes, z), owner = zv / planes_per_block;
         columns[z * column_share + j] =
-            cluster.map_shared_rank(plane2, owner)[(z - owner * planes_per_block) * plane + c0 + j];
+            cluster.map_shared_rank(plane2, owner)[(zv - owner * planes_per_block) * plane + c0 + j];
       }
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
