@@ -69,11 +69,11 @@ struct ClusterVariant {
                       // the field; bench_esdf times the prefixes to split the kernel by pass)
   bool copy_repeated_planes = true;  // a plane with the occupancy of the plane below it in the
                                      // same block copies that plane's passes 1 and 2
-  bool column_floors = true;  // kLocalPairs: searches also stop at the column's floor + k^2
-  bool copy_across_blocks = false;  // with copy_repeated_planes: a block's first plane may also
-                                    // repeat the block below's last, read from there in pass 3
-                                    // (squared distances below 0x4000, nz <= 32; opt-in until
-                                    // timed on a GPU)
+  bool column_floors = true;         // kLocalPairs: searches also stop at the column's floor + k^2
+  bool copy_across_blocks = false;   // with copy_repeated_planes: a block's first plane may also
+                                     // repeat the block below's last, read from there in pass 3
+                                     // (squared distances below 0x4000, nz <= 32; opt-in until
+                                     // timed on a GPU)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,

@@ -55,10 +55,10 @@ constexpr int kPairTileX = 8, kQuadTileX = 4;  // pass 2 packed: tiles of 8 pair
 struct ClusterLayout {
   int cluster = 0;  // blocks per world
   int planes_per_block = 0;
-  int column_share = 0;    // in-plane positions whose z-columns a block owns in pass 3
-  size_t line1_elems = 0;  // line1 after pass 1, then the block's z-columns in pass 3
-  size_t table_elems = 0;  // where the distance table starts, in uint16 elements (0: no table)
-  size_t bytes = 0;        // dynamic shared memory per block
+  int column_share = 0;      // in-plane positions whose z-columns a block owns in pass 3
+  size_t line1_elems = 0;    // line1 after pass 1, then the block's z-columns in pass 3
+  size_t table_elems = 0;    // where the distance table starts, in uint16 elements (0: no table)
+  size_t bytes = 0;          // dynamic shared memory per block
   bool pair_stores = false;  // the ESDF is 8-byte aligned: pass 3 on pairs stores both as one
 };
 
@@ -142,7 +142,8 @@ __device__ bool plane_repeats_global(const uint8_t* mine, const uint8_t* below, 
       differs |= ((a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z) | (a.w ^ b.w)) != 0;
     }
   } else {
-    for (int i = threadIdx.x; i < plane_bytes; i += kThreads) differs |= __ldg(below + i) != mine[i];
+    for (int i = threadIdx.x; i < plane_bytes; i += kThreads)
+      differs |= __ldg(below + i) != mine[i];
   }
   return !__syncthreads_or(differs);
 }
@@ -166,7 +167,8 @@ __device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, 
   for (int p = 1; p < n_planes; ++p) {
     if (!repeated(repeats, p)) continue;
     const int from = 31 - __clz(~repeats & (p == 31 ? ~0u : (2u << p) - 1u));
-    if (from < 0) continue;  // it repeats the block below's plane (ClusterVariant::copy_across_blocks)
+    if (from < 0)
+      continue;  // it repeats the block below's plane (ClusterVariant::copy_across_blocks)
     const uint16_t* src = planes + from * plane;
     uint16_t* dst = planes + p * plane;
     if (plane % 8 == 0) {
@@ -434,7 +436,8 @@ __global__ void __launch_bounds__(kThreads)
     occ = staged;
     __syncthreads();
     if (form.copy_repeated_planes && planes <= 32) repeats = repeated_planes(staged, planes, plane);
-    if (across && rank > 0 && planes > 0 && plane_repeats_global(staged, occ_world + (z0 - 1) * int64_t(plane), plane))
+    if (across && rank > 0 && planes > 0 &&
+        plane_repeats_global(staged, occ_world + (z0 - 1) * int64_t(plane), plane))
       repeats |= 1u;
   }
 
@@ -509,8 +512,8 @@ __global__ void __launch_bounds__(kThreads)
       bool marked = false;
       if (lane < s.nz) {
         const int owner = lane / planes_per_block;
-        marked = cluster.map_shared_rank(plane2, owner)[(lane - owner * planes_per_block) * plane] ==
-                 kRemotePlane;
+        marked = cluster.map_shared_rank(
+                     plane2, owner)[(lane - owner * planes_per_block) * plane] == kRemotePlane;
       }
       remote_planes = __ballot_sync(0xFFFFFFFFu, marked);
     }
@@ -528,8 +531,8 @@ __global__ void __launch_bounds__(kThreads)
       for (int i = threadIdx.x; i < s.nz * nc; i += kThreads) {
         const int z = i / nc, j = i - z * nc;
         const int zv = plane_with_values(remote_planes, z), owner = zv / planes_per_block;
-        columns[z * column_share + j] =
-            cluster.map_shared_rank(plane2, owner)[(zv - owner * planes_per_block) * plane + c0 + j];
+        columns[z * column_share + j] = cluster.map_shared_rank(
+            plane2, owner)[(zv - owner * planes_per_block) * plane + c0 + j];
       }
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
@@ -561,9 +564,9 @@ __global__ void __launch_bounds__(kThreads)
       for (int v = threadIdx.x; v < s.nz * nc_pairs; v += kThreads, at.advance()) {
         const auto line = [&](int q) { return pair_at(q + at.x); };
         const uint32_t best =
-            floored ? packed_line_search<1>(line, at.z, s.nz, share_pairs,
-                                            PackedFloors<1>{{{floors[at.x]}},
-                                                            {{floors[share_pairs + at.x]}}})
+            floored ? packed_line_search<1>(
+                          line, at.z, s.nz, share_pairs,
+                          PackedFloors<1>{{{floors[at.x]}}, {{floors[share_pairs + at.x]}}})
                           .w[0]
                     : packed_line_search<1>(line, at.z, s.nz, share_pairs).w[0];
         const uint32_t own = words[at.z * share_pairs + at.x];
@@ -577,7 +580,8 @@ __global__ void __launch_bounds__(kThreads)
           o[1] = hi;
         }
       }
-      if (!floored) cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
+      if (!floored)
+        cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
       cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
       __syncthreads();

@@ -156,7 +156,7 @@ void expect_packed_search_exact(uint32_t seed, bool floored) {
       in[h].resize(size_t(n));
       for (int32_t p = 0; p < n; ++p) {
         occ[h][size_t(p)] = std::uniform_real_distribution<double>(0, 1)(rng) < p_occ;
-        in[h][size_t(p)] = banded ? std::min(no_seed, band_low + int32_t(rng() % 3))
+        in[h][size_t(p)] = banded             ? std::min(no_seed, band_low + int32_t(rng() % 3))
                            : (rng() % 4 == 0) ? no_seed
                                               : 1 + int32_t(rng() % uint32_t(no_seed));
         const uint16_t e = EdtPair16::encode(in[h][size_t(p)], occ[h][size_t(p)]);
@@ -171,8 +171,9 @@ void expect_packed_search_exact(uint32_t seed, bool floored) {
     for (int32_t u = 0; u < n; ++u) {
       const auto line = [&](int32_t q) { return words[size_t(q / 3)]; };
       const PackedWords<kWords> got =
-          floored ? packed_line_search<kWords>(line, u, n, 3, packed_line_floors<kWords>(line, n, 3))
-                  : packed_line_search<kWords>(line, u, n, 3);
+          floored
+              ? packed_line_search<kWords>(line, u, n, 3, packed_line_floors<kWords>(line, n, 3))
+              : packed_line_search<kWords>(line, u, n, 3);
       for (int h = 0; h < kLines; ++h) {
         int64_t best = in[h][size_t(u)];
         for (int32_t p = 0; p < n; ++p) {
@@ -187,7 +188,9 @@ void expect_packed_search_exact(uint32_t seed, bool floored) {
 }
 
 TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) { expect_packed_search_exact<1>(11, false); }
-TEST(EdtLine, QuadSearchEqualsBruteForceOnAllFourLines) { expect_packed_search_exact<2>(12, false); }
+TEST(EdtLine, QuadSearchEqualsBruteForceOnAllFourLines) {
+  expect_packed_search_exact<2>(12, false);
+}
 TEST(EdtLine, FlooredPairSearchEqualsBruteForce) { expect_packed_search_exact<1>(13, true); }
 TEST(EdtLine, FlooredQuadSearchEqualsBruteForce) { expect_packed_search_exact<2>(14, true); }
 

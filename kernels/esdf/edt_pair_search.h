@@ -110,7 +110,8 @@ struct PackedFloors {
   AB_HD_INLINE PackedWords<kWords> for_class(const PackedWords<kWords>& mask) const {
     PackedWords<kWords> f;
     AB_UNROLL
-    for (int i = 0; i < kWords; ++i) f.w[i] = (free.w[i] & ~mask.w[i]) | (occupied.w[i] & mask.w[i]);
+    for (int i = 0; i < kWords; ++i)
+      f.w[i] = (free.w[i] & ~mask.w[i]) | (occupied.w[i] & mask.w[i]);
     return f;
   }
 };
