@@ -67,13 +67,16 @@ struct ClusterVariant {
                                 // table in shared memory (the same floats) instead of a sqrt each
   int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
                       // the field; bench_esdf times the prefixes to split the kernel by pass)
-  bool copy_repeated_planes = true;  // a plane with the occupancy of the plane below it in the
-                                     // same block copies that plane's passes 1 and 2
-  bool column_floors = true;         // kLocalPairs: searches also stop at the column's floor + k^2
-  bool copy_across_blocks = false;   // with copy_repeated_planes: a block's first plane may also
-                                     // repeat the block below's last, read from there in pass 3
-                                     // (squared distances below 0x4000, nz <= 32; opt-in until
-                                     // timed on a GPU)
+  // Session 19's three, opt-in until a GPU run checks them (bench/RESULTS.md):
+  bool copy_repeated_planes = false;  // a plane with the occupancy of the plane below it in the
+                                      // same block copies that plane's passes 1 and 2
+  bool column_floors = false;         // kLocalPairs: searches also stop at their column's
+                                      // floor + k^2 (packed_line_floors)
+  bool paired_stores = false;  // kLocalPairs: a pair's two floats as one 8-byte store where the
+                               // ESDF is 8-byte aligned
+  bool copy_across_blocks = false;  // with copy_repeated_planes: a block's first plane may also
+                                    // repeat the block below's last, read from there in pass 3
+                                    // (squared distances below 0x4000, nz <= 32)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
@@ -128,25 +131,25 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[13] = {"quads_pairs_z", "pass 2 quads, pass 3 pairs, pass 1 scans (the default before)", {}};
   v[13].variant.pass2_width = 4;
   v[13].variant.z_pass = ClusterZPass::kLocalPairs;
-  // the default of 684a118 (8.00 ms on an H200): every plane computed, pass 3 without floors
-  v[14] = {"every_plane", "every plane computed, no column floors (the default before)", {}};
-  v[14].variant.pass2_width = 4;
-  v[14].variant.z_pass = ClusterZPass::kLocalPairs;
-  v[14].variant.pass1_tables = true;
-  v[14].variant.copy_repeated_planes = false;
-  v[14].variant.column_floors = false;
-  v[15] = v[14];
-  v[15].key = "no_floors";
-  v[15].label = "repeated planes copied, no column floors";
+  // the default (where it applies) with each of session 19's changes, then with all of them
+  const auto packed = [] {
+    ClusterVariant d;
+    d.pass2_width = 4;
+    d.z_pass = ClusterZPass::kLocalPairs;
+    d.pass1_tables = true;
+    return d;
+  };
+  v[14] = {"column_floors", "pass 3 with column floors", packed()};
+  v[14].variant.column_floors = true;
+  v[15] = {"repeated_planes", "repeated planes copied", packed()};
   v[15].variant.copy_repeated_planes = true;
-  v[16] = v[14];
-  v[16].key = "no_copies";
-  v[16].label = "every plane computed, column floors";
+  v[16] = {"floors_copies", "floors + copies + paired stores", packed()};
   v[16].variant.column_floors = true;
-  v[17] = {"across_blocks", "repeated planes copied across blocks too", {}};
-  v[17].variant.pass2_width = 4;
-  v[17].variant.z_pass = ClusterZPass::kLocalPairs;
-  v[17].variant.pass1_tables = true;
+  v[16].variant.copy_repeated_planes = true;
+  v[16].variant.paired_stores = true;
+  v[17] = v[16];
+  v[17].key = "across_blocks";
+  v[17].label = "floors + copies, across blocks too";
   v[17].variant.copy_across_blocks = true;
   return v;
 }

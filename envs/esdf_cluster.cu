@@ -707,7 +707,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
         "signed_edt_fused_cluster_cuda: the envelope z pass needs nz <= 255");
   ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster,
                                         envelope ? shape.nz : 0, variant.distance_table);
-  layout.pair_stores = reinterpret_cast<uintptr_t>(esdf) % alignof(float2) == 0;
+  layout.pair_stores =
+      variant.paired_stores && reinterpret_cast<uintptr_t>(esdf) % alignof(float2) == 0;
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(

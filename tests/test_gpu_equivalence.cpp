@@ -232,15 +232,22 @@ TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
     const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
     EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
                      name + " auto");
-    {  // into an ESDF 4 bytes off 8-byte alignment: pass 3 on pairs then stores its floats singly
+#if AEROBATCH_WITH_CUDA
+    // into an ESDF 4 bytes off 8-byte alignment: pass 3 on pairs then stores its floats singly
+    for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
+      if (!v.variant.paired_stores || !detail::cluster_packing_accepts(s, v.variant) ||
+          !fused_cluster_edt_supported(s))
+        continue;
       Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
       Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()) + 1);
       d_out.fill_bytes(0xFF);  // NaN
-      signed_edt(Backend::kCuda, d_occ.data(), d_out.data() + 1, n_envs, s, 0.2f, EdtMethod::kAuto);
+      detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data() + 1, n_envs, s, 0.2f,
+                                            v.variant);
       std::vector<float> got = d_out.to_host();
       got.erase(got.begin());
-      EXPECT_SAME_BITS(ref, got, name + " auto, unaligned");
+      EXPECT_SAME_BITS(ref, got, name + ", cluster " + v.label + ", unaligned");
     }
+#endif
     if (fused_cluster_edt_supported(s)) {
       EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kFusedCluster),
                        name + " cluster");
