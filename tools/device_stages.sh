@@ -6,12 +6,14 @@
 #
 #   bash tools/device_stages.sh sweep tests           # 50 s on an H200 (2026-12-20)
 #   bash tools/device_stages.sh esdf plan render      # 4 minutes
+#   bash tools/device_stages.sh edt sweep             # about 90 s: an EDT change checked and timed
 #   bash tools/device_stages.sh sanitize knear        # 4 minutes (racecheck cut at its limit)
 #   bash tools/device_stages.sh profile               # up to 7 minutes
 #   bash tools/device_stages.sh sources               # up to 5 minutes
 #
 # Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
-# GPU == CPU planner, edge-check, render and world tests), edges (the edge-check tests and
+# GPU == CPU planner, edge-check, render and world tests), edt (the EDT's GPU tests and
+# bench_esdf alone: a short call after an EDT change), edges (the edge-check tests and
 # bench_plan's edge checks alone), plan (bench_plan: edge checks and the fused sweep variants),
 # knear (bench_plan with the k-nearest set), render, esdf, sanitize (compute-sanitizer memcheck
 # and racecheck on test_gpu_equivalence), profile (Nsight Compute, --set full, on one launch each
@@ -21,7 +23,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests edges plan knear render esdf sanitize profile sources"
+stages="sweep tests edt edges plan knear render esdf sanitize profile sources"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -60,6 +62,8 @@ for s in "$@"; do
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
     tests) run_stage tests 170 \
       "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
+    edt) run_stage edt 120 "AEROBATCH_CTEST_ARGS=-R ^GpuEquivalence\\." AEROBATCH_EXTRA_BENCHES=bench_esdf:60 \
+      "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
     edges) run_stage edges 150 "AEROBATCH_CTEST_ARGS=-R ^EdgeCheck\\." AEROBATCH_EXTRA_BENCHES=bench_plan:130 \
       "AEROBATCH_ARGS_bench_plan=--edges 100000000 --worlds 4096 --cpu-edges 65536 --no-sweep --edge-order grouped" ;;
     plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
