@@ -105,48 +105,45 @@ __device__ __forceinline__ uint16_t entry(int32_t d2, bool occupied, bool pair_e
   return uint16_t((occupied ? kOccupiedBit : 0) | d2);
 }
 
+// Whether the `bytes` bytes at `mine` (shared memory, 16-byte aligned) equal those at `other`
+// (shared memory, or device memory read through the read-only cache where kOtherGlobal); the same
+// on every thread of the block.
+template <bool kOtherGlobal>
+__device__ bool block_bytes_equal(const uint8_t* mine, const uint8_t* other, int bytes) {
+  const auto load = [](const uint4* p) {
+    if constexpr (kOtherGlobal)
+      return __ldg(p);
+    else
+      return *p;
+  };
+  bool differs = false;
+  if (bytes % 16 == 0 && reinterpret_cast<uintptr_t>(other) % 16 == 0) {
+    for (int i = threadIdx.x; i < bytes / 16; i += kThreads) {
+      const uint4 a = reinterpret_cast<const uint4*>(mine)[i];
+      const uint4 b = load(reinterpret_cast<const uint4*>(other) + i);
+      differs |= ((a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z) | (a.w ^ b.w)) != 0;
+    }
+  } else {
+    for (int i = threadIdx.x; i < bytes; i += kThreads)
+      differs |= mine[i] != (kOtherGlobal ? __ldg(other + i) : other[i]);
+  }
+  return !__syncthreads_or(differs);
+}
+
 // Bit p (1 <= p < planes <= 32) set: the block's plane p holds the occupancy of plane p - 1, from
-// the staged bytes (16-byte aligned). Passes 1 and 2 of such a plane are those of the nearest
-// plane below it whose bit is clear, copied rather than computed: every plane of a forest or a
-// maze below its tops, of an empty or a full world. The same value on every thread.
+// the staged bytes. Passes 1 and 2 of such a plane are those of the nearest plane below it whose
+// bit is clear, copied rather than computed: every plane of a forest or a maze below its tops, of
+// an empty or a full world. The same value on every thread.
 __device__ uint32_t repeated_planes(const uint8_t* staged, int planes, int plane_bytes) {
   uint32_t repeats = 0;
   for (int p = 1; p < planes; ++p) {
-    const uint8_t* below = staged + (p - 1) * plane_bytes;
-    const uint8_t* mine = below + plane_bytes;
-    bool differs = false;
-    if (plane_bytes % 16 == 0) {
-      for (int i = threadIdx.x; i < plane_bytes / 16; i += kThreads) {
-        const uint4 a = reinterpret_cast<const uint4*>(below)[i];
-        const uint4 b = reinterpret_cast<const uint4*>(mine)[i];
-        differs |= ((a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z) | (a.w ^ b.w)) != 0;
-      }
-    } else {
-      for (int i = threadIdx.x; i < plane_bytes; i += kThreads) differs |= below[i] != mine[i];
-    }
-    if (!__syncthreads_or(differs)) repeats |= 1u << p;
+    const uint8_t* mine = staged + p * plane_bytes;
+    if (block_bytes_equal<false>(mine, mine - plane_bytes, plane_bytes)) repeats |= 1u << p;
   }
   return repeats;
 }
 
 __device__ __forceinline__ bool repeated(uint32_t repeats, int p) { return (repeats >> p) & 1u; }
-
-// Whether the staged plane `mine` holds the occupancy of `below`, the plane under it in device
-// memory (the last plane of the block below in the cluster); the same on every thread.
-__device__ bool plane_repeats_global(const uint8_t* mine, const uint8_t* below, int plane_bytes) {
-  bool differs = false;
-  if (plane_bytes % 16 == 0 && reinterpret_cast<uintptr_t>(below) % 16 == 0) {
-    for (int i = threadIdx.x; i < plane_bytes / 16; i += kThreads) {
-      const uint4 a = __ldg(reinterpret_cast<const uint4*>(below) + i);
-      const uint4 b = reinterpret_cast<const uint4*>(mine)[i];
-      differs |= ((a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z) | (a.w ^ b.w)) != 0;
-    }
-  } else {
-    for (int i = threadIdx.x; i < plane_bytes; i += kThreads)
-      differs |= __ldg(below + i) != mine[i];
-  }
-  return !__syncthreads_or(differs);
-}
 
 // The entry a plane that repeats the block below's last plane holds at its position 0, in place
 // of values (ClusterVariant::copy_across_blocks): no entry of a computed plane has bit 14 set
@@ -436,8 +433,9 @@ __global__ void __launch_bounds__(kThreads)
     occ = staged;
     __syncthreads();
     if (form.copy_repeated_planes && planes <= 32) repeats = repeated_planes(staged, planes, plane);
+    // the first plane against the block below's last, in device memory (that block staged it)
     if (across && rank > 0 && planes > 0 &&
-        plane_repeats_global(staged, occ_world + (z0 - 1) * int64_t(plane), plane))
+        block_bytes_equal<true>(staged, occ_world + (z0 - 1) * int64_t(plane), plane))
       repeats |= 1u;
   }
 
