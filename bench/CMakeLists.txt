@@ -1,4 +1,4 @@
-add_executable(bench_esdf bench_esdf.cpp)
+add_executable(bench_esdf bench_esdf.cpp edt_search_model.cpp)
 target_link_libraries(bench_esdf PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json CLI11::CLI11)
 add_executable(bench_render bench_render.cpp render_footprint.cpp render_warp_requests.cpp)
 target_link_libraries(bench_render PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json CLI11::CLI11)
@@ -17,6 +17,15 @@ if(OMPL_FOUND AND AEROBATCH_OMPL_LIBRARY)
   add_executable(bench_ompl bench_ompl.cpp)
   target_include_directories(bench_ompl SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
   target_link_libraries(bench_ompl PRIVATE aerobatch::aerobatch ${AEROBATCH_OMPL_LIBRARY} nlohmann_json::nlohmann_json CLI11::CLI11)
+endif()
+if(AEROBATCH_BUILD_TESTS)
+  # the search model on empty worlds, in closed form: 23 of 24 planes repeat the one below, 16 of
+  # them (all but each block's first of 3) in their block, and the floors end every pass 3 search
+  # at once; forests besides (pass 3's floors bind there too)
+  add_test(NAME BenchEsdf.SearchModelOnEmptyWorlds COMMAND bench_esdf --family empty --cpu-count 1
+    --reps 1 --model-worlds 2 --json ${CMAKE_CURRENT_BINARY_DIR}/bench_esdf_empty.json)
+  set_tests_properties(BenchEsdf.SearchModelOnEmptyWorlds PROPERTIES LABELS cpu
+    PASS_REGULAR_EXPRESSION "3 planes a block; planes copied in blocks 66.7 %, equal to the plane below 95.8 %.*pass 3 pairs [0-9.]+ \\(floored 0.00\\)")
 endif()
 if(TARGET bench_ompl AND AEROBATCH_BUILD_TESTS)
   # in the test suite: the peer plans and writes its JSON, and bad input is refused by name

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "bench/bench_timing.h"
+#include "bench/edt_search_model.h"
 #include "envs/esdf.h"
 #include "envs/families/params.h"
 #include "envs/world_batch.h"
@@ -41,7 +42,7 @@ size_t first_mismatch(const std::vector<float>& a, const std::vector<float>& b) 
 
 int main(int argc, char** argv) {
   CLI::App app{"bench_esdf: batched world generation and signed EDT"};
-  int64_t count = 4096, cpu_count = 64;
+  int64_t count = 4096, cpu_count = 64, model_worlds = 8;
   int reps = 20;
   std::string family = "forest", json_path = "bench_esdf.json";
   std::vector<std::string> params;
@@ -52,6 +53,10 @@ int main(int argc, char** argv) {
   app.add_option("--family", family, "world family");
   app.add_option("--param", params, "family parameters NAME=VALUE");
   app.add_option("--dims", dims, "NX NY NZ")->expected(3);
+  app.add_option("--model-worlds", model_worlds,
+                 "worlds for the CPU count of the cluster kernel's searches and plane copies "
+                 "(default 8; 0 skips)")
+      ->check(CLI::Range(int64_t{0}, int64_t{4096}));
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
 
@@ -221,6 +226,31 @@ int main(int argc, char** argv) {
                   static_cast<long long>(cpu_count), m == cpu.size() ? "yes" : "NO");
       if (m != cpu.size()) rc = 1;
     }
+  }
+  // what the cluster kernel's plane copies and searches do on these worlds
+  // (bench/edt_search_model.h)
+  if (model_worlds > 0) {
+    std::vector<uint8_t> occ(static_cast<size_t>(model_worlds * s.voxels()));
+    generate_occupancy(Backend::kCpu, spec, 0, model_worlds, occ.data());
+    const bench::EdtSearchModel m = bench::edt_search_model(occ.data(), model_worlds, s);
+    std::printf(
+        "search model (CPU, %lld worlds): %d planes a block; planes copied in blocks %.1f %%, "
+        "equal to the plane below %.1f %%\n",
+        static_cast<long long>(model_worlds), m.planes_per_block,
+        100.0 * m.planes_repeated_in_blocks, 100.0 * m.planes_repeated);
+    std::printf(
+        "search model: the warp's longest search, steps: pass 2 quads %.2f (floored %.2f), pass 3 "
+        "pairs %.2f (floored %.2f)\n",
+        m.pass2_quads_steps, m.pass2_quads_steps_floored, m.pass3_pairs_steps,
+        m.pass3_pairs_steps_floored);
+    out["search_model"] = {{"worlds", model_worlds},
+                           {"planes_per_block", m.planes_per_block},
+                           {"planes_repeated_in_blocks", m.planes_repeated_in_blocks},
+                           {"planes_repeated", m.planes_repeated},
+                           {"pass2_quads_warp_steps", m.pass2_quads_steps},
+                           {"pass2_quads_warp_steps_floored", m.pass2_quads_steps_floored},
+                           {"pass3_pairs_warp_steps", m.pass3_pairs_steps},
+                           {"pass3_pairs_warp_steps_floored", m.pass3_pairs_steps_floored}};
   }
   std::ofstream(json_path) << out.dump(2) << "\n";
   return rc;
