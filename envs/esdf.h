@@ -74,6 +74,10 @@ struct ClusterVariant {
                                       // floor + k^2 (packed_line_floors)
   bool paired_stores = false;  // kLocalPairs: a pair's two floats as one 8-byte store where the
                                // ESDF is 8-byte aligned
+  bool pass3_table = false;    // kLocalPairs with column_floors: pass 3's stores read the metres of
+                               // squared distances below 1024 from a table in plane2's space once
+                               // the cluster has copied it, where distance_table's own space would
+                               // cost a block an SM (3 to 2 at 80 x 80 x 24)
   bool copy_across_blocks = false;  // with copy_repeated_planes: a block's first plane may also
                                     // repeat the block below's last, read from there in pass 3
                                     // (squared distances below 0x4000, nz <= 32)
@@ -97,7 +101,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(18);
+  std::vector<NamedClusterVariant> v(19);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -151,6 +155,10 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[17].key = "across_blocks";
   v[17].label = "floors + copies, across blocks too";
   v[17].variant.copy_across_blocks = true;
+  v[18] = v[16];
+  v[18].key = "pass3_table";
+  v[18].label = "floors + copies, pass 3 distance table";
+  v[18].variant.pass3_table = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -60,6 +60,9 @@ struct ClusterLayout {
   size_t table_elems = 0;    // where the distance table starts, in uint16 elements (0: no table)
   size_t bytes = 0;          // dynamic shared memory per block
   bool pair_stores = false;  // the ESDF is 8-byte aligned: pass 3 on pairs stores both as one
+  // where pass 3's distance table (ClusterVariant::pass3_table) starts in plane2's space, after
+  // the floors, in uint16 elements (0: none)
+  size_t pass3_table_elems = 0;
 };
 
 size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
@@ -87,6 +90,8 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
     l.bytes = l.table_elems * sizeof(uint16_t) + kDistanceTable * sizeof(float);
   }
   if (l.bytes > smem_limit) return ClusterLayout{};
+  const size_t after_floors = round_up8(size_t(2) * size_t(l.column_share));
+  if (plane2_elems >= after_floors + 2 * kDistanceTable) l.pass3_table_elems = after_floors;
   return l;
 }
 
@@ -550,6 +555,14 @@ __global__ void __launch_bounds__(kThreads)
       // occupied ones do: a z-column whose field barely varies (a forest's, an empty world's)
       // then ends its searches at the first step instead of walking the column
       uint32_t* floors = reinterpret_cast<uint32_t*>(plane2);
+      // the metres of small squared distances, after the floors (ClusterVariant::pass3_table)
+      float* z_table = floored && form.pass3_table && layout.pass3_table_elems
+                           ? reinterpret_cast<float*>(plane2 + layout.pass3_table_elems)
+                           : nullptr;
+      if (z_table)
+        for (int v = threadIdx.x; v < kDistanceTable; v += kThreads)
+          z_table[v] = signed_distance_m(v, false, no_seed, resolution_m, cap_m);
+      const SignedMetres to_m3{z_table ? z_table : table, no_seed, resolution_m, cap_m};
       if (floored)
         for (int j = threadIdx.x; j < nc_pairs; j += kThreads) {
           const PackedFloors<1> f =
@@ -569,8 +582,8 @@ __global__ void __launch_bounds__(kThreads)
                     : packed_line_search<1>(line, at.z, s.nz, share_pairs).w[0];
         const uint32_t own = words[at.z * share_pairs + at.x];
         float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;  // even: so are nx and c0
-        const float lo = to_m(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
-        const float hi = to_m(int32_t(best >> 16), (own & 0x80000000u) != 0);
+        const float lo = to_m3(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
+        const float hi = to_m3(int32_t(best >> 16), (own & 0x80000000u) != 0);
         if (layout.pair_stores) {
           *reinterpret_cast<float2*>(o) = make_float2(lo, hi);
         } else {
