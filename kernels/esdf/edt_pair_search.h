@@ -141,22 +141,22 @@ AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int
   int below = u * stride, above = below;
   const int last = (n - 1) * stride;
   const PackedWords<kWords> own = line(below);
-  PackedWords<kWords> mask, best, floor;
+  PackedWords<kWords> mask, best, lower;  // lower: each half's floor for its own class
   AB_UNROLL
   for (int i = 0; i < kWords; ++i) {
     mask.w[i] = EdtPair16::class_mask(own.w[i]);
     best.w[i] = own.w[i] ^ mask.w[i];
   }
-  if constexpr (kFloored) floor = floors->for_class(mask);
+  if constexpr (kFloored) lower = floors->for_class(mask);
   const int reach = u > n - 1 - u ? u : n - 1 - u;
   uint32_t k2 = 0;
   for (int k = 1; k <= reach; ++k) {
     k2 += uint32_t(2 * k - 1) * 0x10001u;  // k^2 in both halves
     // what a half may still gain: best - floor (best never falls below the floor), or best
-    uint32_t top = kFloored ? pair16::sub(best.w[0], floor.w[0]) : best.w[0];
+    uint32_t top = kFloored ? pair16::sub(best.w[0], lower.w[0]) : best.w[0];
     AB_UNROLL
     for (int i = 1; i < kWords; ++i)
-      top = pair16::max_u(top, kFloored ? pair16::sub(best.w[i], floor.w[i]) : best.w[i]);
+      top = pair16::max_u(top, kFloored ? pair16::sub(best.w[i], lower.w[i]) : best.w[i]);
     if (!pair16::any_greater(top, k2)) break;
     below -= stride;
     above += stride;
