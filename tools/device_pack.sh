@@ -19,7 +19,10 @@ root=$PWD
 command -v nvcc >/dev/null || { echo "device_pack: error: nvcc not found (PATH)" >&2; exit 1; }
 prefix=()
 [ -d .deps/root/usr ] && prefix=(-DCMAKE_PREFIX_PATH="$root/.deps/root/usr")
-cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release "${prefix[@]}" >/dev/null
+# -lineinfo: the device code's line table, so that Nsight Compute's source page (the sources stage
+# of tools/device_stages.sh) counts instructions by CUDA source line; it changes no instruction
+cmake -S . -B build-dev -DAEROBATCH_CUDA=ON -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_FLAGS=-lineinfo \
+  "${prefix[@]}" >/dev/null
 targets=("$@")
 if [ "${targets[*]}" = "--all" ]; then
   read -ra targets <<<"$(cmake --build build-dev --target help | sed -n 's/^\.\.\. //p' |

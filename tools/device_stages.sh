@@ -19,7 +19,8 @@
 # and racecheck on test_gpu_equivalence), profile (Nsight Compute, --set full, on one launch each
 # of the warp planner, the edge checker, the tiled depth kernel and the EDT's cluster kernel: what
 # bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
-# instruction's execution count: ncu_*_sass.csv, to tell which loop spends the instructions).
+# instruction's execution count, ncu_*_sass.csv, and each CUDA source line's, ncu_*_source.csv,
+# from the pack's line table: which loop spends the instructions).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
