@@ -150,16 +150,15 @@ __device__ uint32_t repeated_planes(const uint8_t* staged, int planes, int plane
 
 __device__ __forceinline__ bool repeated(uint32_t repeats, int p) { return (repeats >> p) & 1u; }
 
+// The highest position at or below p (0 <= p < 32) whose bit of `marked` is clear; -1 if none.
+__device__ __forceinline__ int clear_at_or_below(uint32_t marked, int p) {
+  return 31 - __clz(~marked & (p == 31 ? ~0u : (2u << p) - 1u));
+}
+
 // The entry a plane that repeats the block below's last plane holds at its position 0, in place
 // of values (ClusterVariant::copy_across_blocks): no entry of a computed plane has bit 14 set
 // where squared distances stay below 0x4000 (kPairMaxNoSeed).
 constexpr uint16_t kRemotePlane = 0x4000;
-
-// The nearest plane at or below z of the world that holds values, where bit p of `remote` marks
-// plane p as a kRemotePlane (plane 0 never is).
-__device__ __forceinline__ int plane_with_values(uint32_t remote, int z) {
-  return 31 - __clz(~remote & (z == 31 ? ~0u : (2u << z) - 1u));
-}
 
 // Each repeated plane of `planes` (planes of `plane` entries) from the nearest computed plane
 // below it; the caller synchronises before the copies are read.
@@ -168,7 +167,7 @@ __device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, 
   __syncthreads();           // the computed planes are complete
   for (int p = 1; p < n_planes; ++p) {
     if (!repeated(repeats, p)) continue;
-    const int from = 31 - __clz(~repeats & (p == 31 ? ~0u : (2u << p) - 1u));
+    const int from = clear_at_or_below(repeats, p);
     if (from < 0)
       continue;  // it repeats the block below's plane (ClusterVariant::copy_across_blocks)
     const uint16_t* src = planes + from * plane;
@@ -509,7 +508,8 @@ __global__ void __launch_bounds__(kThreads)
     const int c0 = rank * column_share;
     const int nc = max(0, min(column_share, plane - c0));
     uint16_t* columns = line1;
-    // bit z: plane z holds a kRemotePlane marker; every warp reads plane z's position 0 in lane z
+    // bit z: plane z holds a kRemotePlane marker (plane 0 never does), read from the nearest
+    // plane below it with values; every warp reads plane z's position 0 in lane z
     uint32_t remote_planes = 0;
     if (across) {
       bool marked = false;
@@ -524,7 +524,7 @@ __global__ void __launch_bounds__(kThreads)
       const int units = nc / 8;
       for (int i = threadIdx.x; i < s.nz * units; i += kThreads) {
         const int z = i / units, j = i - z * units;
-        const int zv = plane_with_values(remote_planes, z), owner = zv / planes_per_block;
+        const int zv = clear_at_or_below(remote_planes, z), owner = zv / planes_per_block;
         const uint16_t* src = cluster.map_shared_rank(plane2, owner) +
                               (zv - owner * planes_per_block) * plane + c0 + 8 * j;
         reinterpret_cast<uint4*>(columns + z * column_share)[j] =
@@ -533,7 +533,7 @@ __global__ void __launch_bounds__(kThreads)
     } else {
       for (int i = threadIdx.x; i < s.nz * nc; i += kThreads) {
         const int z = i / nc, j = i - z * nc;
-        const int zv = plane_with_values(remote_planes, z), owner = zv / planes_per_block;
+        const int zv = clear_at_or_below(remote_planes, z), owner = zv / planes_per_block;
         columns[z * column_share + j] = cluster.map_shared_rank(
             plane2, owner)[(zv - owner * planes_per_block) * plane + c0 + j];
       }
