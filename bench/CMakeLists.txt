@@ -21,7 +21,7 @@ endif()
 if(AEROBATCH_BUILD_TESTS)
   # the search model on empty worlds, in closed form: 23 of 24 planes repeat the one below, 16 of
   # them (all but each block's first of 3) in their block, and the floors end every pass 3 search
-  # at once; forests besides (pass 3's floors bind there too)
+  # at once
   add_test(NAME BenchEsdf.SearchModelOnEmptyWorlds COMMAND bench_esdf --family empty --cpu-count 1
     --reps 1 --model-worlds 2 --json ${CMAKE_CURRENT_BINARY_DIR}/bench_esdf_empty.json)
   set_tests_properties(BenchEsdf.SearchModelOnEmptyWorlds PROPERTIES LABELS cpu

@@ -199,9 +199,9 @@ TEST_F(GpuEquivalence, SignedEdtMixedDensityBatch) {
   }
 }
 
-// z-planes repeated in runs of random length, each run a fresh random plane: `ends` of them
-// cross the cluster blocks' plane boundaries, some worlds repeat one plane throughout (a forest's
-// or a maze's below their tops). The cluster kernel copies a repeated plane's passes 1 and 2 from
+// z-planes repeated in runs of random length, each run a fresh random plane: runs cross the
+// cluster blocks' plane boundaries, and some worlds repeat one plane throughout (as a forest or a
+// maze does below its tops). The cluster kernel copies a repeated plane's passes 1 and 2 from
 // the plane below it (ClusterVariant::copy_repeated_planes).
 std::vector<uint8_t> repeated_plane_occupancy(int64_t n_envs, GridShape s, uint32_t seed) {
   std::mt19937 rng(seed);
@@ -266,7 +266,8 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
   for (GridShape s : {GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{36, 53, 29},
                       GridShape{80, 80, 24}}) {
     if (!fused_cluster_edt_supported(s)) continue;
-    // one world of random planes, then worlds of planes repeated in runs (copied, not computed)
+    // one world of random planes, then worlds of planes repeated in runs, copied rather than
+    // computed in the forms with copy_repeated_planes
     const int64_t n_envs = 4;
     std::vector<uint8_t> occ = random_occupancy(s.voxels(), 0.05, 77u + uint32_t(s.nx));
     const std::vector<uint8_t> runs = repeated_plane_occupancy(n_envs - 1, s, 78u + uint32_t(s.nx));
@@ -274,11 +275,13 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
     Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
     Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
     const int32_t no_seed = s.no_seed_squared();
-    for (int form = 0; form < 6; ++form) {  // pass 2 of 1, 2 and 4 voxels a thread
+    // pass 2 of 1, 2 and 4 voxels a thread, each with repeated planes computed and copied
+    for (int form = 0; form < 12; ++form) {
       const int last = 1 + form % 2;
       detail::ClusterVariant v = detail::cluster_default_variant(s);
       v.last_pass = last;
-      v.pass2_width = 1 << (form / 2);
+      v.pass2_width = 1 << (form / 2 % 3);
+      v.copy_repeated_planes = form >= 6;
       if (!detail::cluster_packing_accepts(s, v)) {
         EXPECT_THROW(
             detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v),
@@ -307,7 +310,8 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
             }
       EXPECT_SAME_BITS(want, got,
                        "pass 2 width " + std::to_string(v.pass2_width) +
-                           ", cluster stopped after pass " + std::to_string(last) + ", " +
+                           ", cluster stopped after pass " + std::to_string(last) +
+                           (v.copy_repeated_planes ? ", repeated planes copied, " : ", ") +
                            std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
                            std::to_string(s.nz));
     }
