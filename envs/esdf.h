@@ -67,7 +67,8 @@ struct ClusterVariant {
                                 // table in shared memory (the same floats) instead of a sqrt each
   int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
                       // the field; bench_esdf times the prefixes to split the kernel by pass)
-  // Session 19's three, opt-in until a GPU run checks them (bench/RESULTS.md):
+  // Session 19's five, exact on an H100 and each faster there (bench/RESULTS.md); the packed
+  // default takes all of them, the other defaults none yet (untimed there):
   bool copy_repeated_planes = false;  // a plane with the occupancy of the plane below it in the
                                       // same block copies that plane's passes 1 and 2
   bool column_floors = false;         // kLocalPairs: searches also stop at their column's
@@ -101,7 +102,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(19);
+  std::vector<NamedClusterVariant> v(20);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -135,7 +136,8 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[13] = {"quads_pairs_z", "pass 2 quads, pass 3 pairs, pass 1 scans (the default before)", {}};
   v[13].variant.pass2_width = 4;
   v[13].variant.z_pass = ClusterZPass::kLocalPairs;
-  // the default (where it applies) with each of session 19's changes, then with all of them
+  // the default (where it applies) before session 19's changes, with each of them, then with
+  // all but one: the default holds all five (cluster_default_variant)
   const auto packed = [] {
     ClusterVariant d;
     d.pass2_width = 4;
@@ -143,22 +145,24 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
     d.pass1_tables = true;
     return d;
   };
-  v[14] = {"column_floors", "pass 3 with column floors", packed()};
-  v[14].variant.column_floors = true;
-  v[15] = {"repeated_planes", "repeated planes copied", packed()};
-  v[15].variant.copy_repeated_planes = true;
-  v[16] = {"floors_copies", "floors + copies + paired stores", packed()};
-  v[16].variant.column_floors = true;
+  v[14] = {"packed_plain",
+           "pass 2 quads, pass 3 pairs, pass 1 tables (the default until 2026-12-22)", packed()};
+  v[15] = {"column_floors", "pass 3 with column floors", packed()};
+  v[15].variant.column_floors = true;
+  v[16] = {"repeated_planes", "repeated planes copied", packed()};
   v[16].variant.copy_repeated_planes = true;
-  v[16].variant.paired_stores = true;
-  v[17] = v[16];
-  v[17].key = "across_blocks";
-  v[17].label = "floors + copies, across blocks too";
-  v[17].variant.copy_across_blocks = true;
-  v[18] = v[16];
-  v[18].key = "pass3_table";
-  v[18].label = "floors + copies, pass 3 distance table";
-  v[18].variant.pass3_table = true;
+  v[17] = {"floors_copies", "floors + copies + paired stores", packed()};
+  v[17].variant.column_floors = true;
+  v[17].variant.copy_repeated_planes = true;
+  v[17].variant.paired_stores = true;
+  v[18] = v[17];
+  v[18].key = "across_blocks";
+  v[18].label = "floors + copies, across blocks too";
+  v[18].variant.copy_across_blocks = true;
+  v[19] = v[17];
+  v[19].key = "pass3_table";
+  v[19].label = "floors + copies, pass 3 distance table";
+  v[19].variant.pass3_table = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

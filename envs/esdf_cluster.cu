@@ -509,7 +509,9 @@ __global__ void __launch_bounds__(kThreads)
     const int nc = max(0, min(column_share, plane - c0));
     uint16_t* columns = line1;
     // bit z: plane z holds a kRemotePlane marker (plane 0 never does), read from the nearest
-    // plane below it with values; every warp reads plane z's position 0 in lane z
+    // plane below it with values; every warp reads plane z's position 0 in lane z. Only where
+    // `across` (nz <= 32): clear_at_or_below takes positions below 32, and a z past them must
+    // read its own plane
     uint32_t remote_planes = 0;
     if (across) {
       bool marked = false;
@@ -524,7 +526,8 @@ __global__ void __launch_bounds__(kThreads)
       const int units = nc / 8;
       for (int i = threadIdx.x; i < s.nz * units; i += kThreads) {
         const int z = i / units, j = i - z * units;
-        const int zv = clear_at_or_below(remote_planes, z), owner = zv / planes_per_block;
+        const int zv = across ? clear_at_or_below(remote_planes, z) : z;
+        const int owner = zv / planes_per_block;
         const uint16_t* src = cluster.map_shared_rank(plane2, owner) +
                               (zv - owner * planes_per_block) * plane + c0 + 8 * j;
         reinterpret_cast<uint4*>(columns + z * column_share)[j] =
@@ -533,7 +536,8 @@ __global__ void __launch_bounds__(kThreads)
     } else {
       for (int i = threadIdx.x; i < s.nz * nc; i += kThreads) {
         const int z = i / nc, j = i - z * nc;
-        const int zv = clear_at_or_below(remote_planes, z), owner = zv / planes_per_block;
+        const int zv = across ? clear_at_or_below(remote_planes, z) : z;
+        const int owner = zv / planes_per_block;
         columns[z * column_share + j] = cluster.map_shared_rank(
             plane2, owner)[(zv - owner * planes_per_block) * plane + c0 + j];
       }
@@ -677,10 +681,18 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   // 8.50 ms against the envelope's 12.92 for 4096 forest worlds on an H200 (8.00 ms with pass 1
   // from the tables), or pass 2 on pairs (10.33 ms) where nx is even but not a multiple of 4
   // (bench/RESULTS.md). Pass 1 from the tables in every form: it was faster in each one timed.
+  // The packed form also with column floors, repeated planes copied (across blocks too), pass 3's
+  // metres from a table and paired stores: 5.01 ms or less against 8.49 without them for 4096
+  // forest worlds on an H100; each applies only where the grid and the ESDF's alignment admit it.
   ClusterVariant packed;
   packed.pass2_width = 4;
   packed.z_pass = ClusterZPass::kLocalPairs;
   packed.pass1_tables = true;
+  packed.column_floors = true;
+  packed.copy_repeated_planes = true;
+  packed.copy_across_blocks = true;
+  packed.pass3_table = true;
+  packed.paired_stores = true;
   if (cluster_packing_accepts(shape, packed) &&
       cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)
     return packed;

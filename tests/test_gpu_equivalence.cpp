@@ -135,7 +135,8 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   int fused_cases = 0, cluster_cases = 0;
   for (GridShape s :
        {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{36, 53, 29},
-        GridShape{80, 80, 24}, GridShape{1, 1, 1}}) {  // 38, 36: packed pass 2, partial tiles
+        GridShape{80, 80, 24}, GridShape{1, 1, 1}, GridShape{38, 20, 61}}) {
+    // 38, 36: packed pass 2, partial tiles; nz 61: more planes than a 32-bit mask has bits
     for (double density : {0.0, 0.01, 0.5, 0.99, 1.0}) {
       const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
                                std::to_string(s.nz) + " density " + std::to_string(density);
@@ -234,7 +235,9 @@ TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
                      name + " auto");
 #if AEROBATCH_WITH_CUDA
     // into an ESDF 4 bytes off 8-byte alignment: pass 3 on pairs then stores its floats singly
-    for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
+    std::vector<detail::NamedClusterVariant> forms = detail::cluster_variants();
+    forms.push_back({"default", "default", detail::cluster_default_variant(s)});
+    for (const detail::NamedClusterVariant& v : forms) {
       if (!v.variant.paired_stores || !detail::cluster_packing_accepts(s, v.variant) ||
           !fused_cluster_edt_supported(s))
         continue;
