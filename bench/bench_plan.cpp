@@ -365,16 +365,16 @@ int main(int argc, char** argv) {
                  "fused GPU sweep: the tree scans pruned by the node grid (grid, the default), "
                  "brute force (brute) or both, compared run by run")
       ->check(CLI::IsMember({"grid", "brute", "both"}));
-  std::string warp_blocks = "6";
+  std::string warp_blocks = "8";
   app.add_option("--warp-blocks", warp_blocks,
-                 "fused GPU sweep, warp kernel with the grid: 6 blocks an SM (80 registers, "
-                 "spilled; the default), 8 (64 registers, spilled more), 4 (128 registers), 3 "
-                 "(168 registers, no spill), both (6 and 4) or all four")
+                 "fused GPU sweep, warp kernel with the grid: 8 blocks an SM (64 registers, "
+                 "spilled; the default), 6 (80 registers, spilled less), 4 (128 registers), 3 "
+                 "(168 registers, no spill), both (8 and 6) or all four")
       ->check(CLI::IsMember({"6", "8", "4", "3", "both", "all"}));
-  std::string warp_queue = "off";
+  std::string warp_queue = "on";
   app.add_option("--warp-queue", warp_queue,
                  "fused GPU sweep, warp kernel with the grid: warps take plans from a counter "
-                 "(on) rather than a plan per warp of the grid (off, the default), or both, in "
+                 "(on, the default) rather than a plan per warp of the grid (off), or both, in "
                  "every launch-bound form asked for")
       ->check(CLI::IsMember({"off", "on", "both"}));
   std::string near_checks = "chunked";
@@ -632,10 +632,10 @@ int main(int argc, char** argv) {
         std::string name;
         PlanKernel kernel;
         bool node_grid;
-        const char* blocks_per_sm = "6";      // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
+        const char* blocks_per_sm = "8";      // AEROBATCH_WARP_BLOCKS_PER_SM for the warp kernel
         const char* near_checks = "chunked";  // AEROBATCH_NEAR_CHECKS for the warp kernel
         bool cell_memo = false;
-        const char* queue = "off";  // AEROBATCH_WARP_QUEUE for the warp kernel
+        const char* queue = "on";  // AEROBATCH_WARP_QUEUE for the warp kernel
       };
       std::vector<Form> fused_kernels;
       for (const char* k : {"warp", "thread"}) {
@@ -645,18 +645,19 @@ int main(int argc, char** argv) {
         // the launch-bound forms of the warp kernel asked for; the serial near checks on the
         // first of them
         std::vector<const char*> blocks;
-        for (const char* b : {"6", "8", "4", "3"})
+        for (const char* b : {"8", "6", "4", "3"})
           if (warp_blocks == b || warp_blocks == "all" ||
-              (warp_blocks == "both" && (std::string(b) == "6" || std::string(b) == "4")))
+              (warp_blocks == "both" && (std::string(b) == "8" || std::string(b) == "6")))
             blocks.push_back(b);
         if (scans != "brute" && kernel == PlanKernel::kThread)
           fused_kernels.push_back({std::string(k) + " grid", kernel, true});
         if (scans != "brute" && kernel == PlanKernel::kWarp)
           for (const char* b : blocks) {
-            if (std::string(b) == "6" && near_checks == "serial") continue;
-            const std::string suffix = std::string(b) == "6" ? "" : std::string(" ") + b + "/SM";
+            if (std::string(b) == "8" && near_checks == "serial") continue;
+            const std::string suffix = std::string(b) == "8" ? "" : std::string(" ") + b + "/SM";
             if (warp_queue != "on")
-              fused_kernels.push_back({std::string(k) + " grid" + suffix, kernel, true, b});
+              fused_kernels.push_back(
+                  {std::string(k) + " grid" + suffix, kernel, true, b, "chunked", false, "off"});
             if (warp_queue != "off")
               fused_kernels.push_back({std::string(k) + " grid queue" + suffix, kernel, true, b,
                                        "chunked", false, "on"});
@@ -666,7 +667,7 @@ int main(int argc, char** argv) {
               {std::string(k) + " grid serial", kernel, true, blocks.front(), "serial"});
         if (scans != "brute" && kernel == PlanKernel::kWarp && plan_memo)
           fused_kernels.push_back(
-              {std::string(k) + " grid memo", kernel, true, "6", "chunked", true});
+              {std::string(k) + " grid memo", kernel, true, "8", "chunked", true});
         if (scans != "grid") fused_kernels.push_back({std::string(k) + " brute", kernel, false});
       }
       std::vector<PlanStats> first;

@@ -22,13 +22,15 @@ namespace {
 
 constexpr unsigned kFullMask = 0xffffffffu;
 constexpr int kWarpsPerBlock = 4;
-// 6 blocks (24 warps) an SM, so at most 80 registers a thread and about 570 B spilled: the 120,000
-// plans took 8.26 s on an H200 against 8.49 s at 4 blocks (128 registers, 226 B spilled) and 8.63 s
-// at 3 (168 registers, no spill), bitwise the same (bench/RESULTS.md). The kernel is latency-bound
-// and gains a little from every warp more. The other forms stay (and 8 blocks, 64 registers, about
-// 1.1 KB spilled), picked by AEROBATCH_WARP_BLOCKS_PER_SM, for bench_plan --warp-blocks all to
-// time again as the body changes.
-constexpr int kMinBlocksPerSm = 6;
+// 8 blocks (32 warps) an SM, so at most 64 registers a thread and about 1.1 KB spilled, with the
+// plans taken from a queue: the 120,000 plans took 7.48 s on an H100 against 8.39 s at 6 blocks
+// without the queue (80 registers), 8.26 s at 8 without it and 8.10 s at 6 with it, bitwise the
+// same (bench/RESULTS.md, 2026-12-22). The kernel is latency-bound and gains from every warp
+// more; the queue then keeps the slots of blocks whose other warps have finished. The other forms
+// stay (6, 4 and 3 blocks; the grid of a plan per warp), picked by AEROBATCH_WARP_BLOCKS_PER_SM
+// and AEROBATCH_WARP_QUEUE, for bench_plan --warp-blocks all --warp-queue both to time again as
+// the body changes.
+constexpr int kMinBlocksPerSm = 8;
 
 struct WarpTeam {
   __device__ __forceinline__ int32_t lane() const { return int32_t(threadIdx.x) & 31; }
@@ -151,16 +153,16 @@ void plan_warp_cuda(const RrtBody& body_in, int64_t n) {
   const int64_t limit = int64_t(cuda_grid_size_limit()) * 4;
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   const char* env = std::getenv("AEROBATCH_WARP_BLOCKS_PER_SM");
-  const std::string form = env ? env : "6";
+  const std::string form = env ? env : "8";
   if (form != "3" && form != "4" && form != "6" && form != "8")
-    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4, 6 or 8 (unset: 6)");
+    throw InputError("AEROBATCH_WARP_BLOCKS_PER_SM", quoted(form), "3, 4, 6 or 8 (unset: 8)");
   const char* queue_env = std::getenv("AEROBATCH_WARP_QUEUE");
-  const std::string queue_form = queue_env ? queue_env : "off";
+  const std::string queue_form = queue_env ? queue_env : "on";
   if (queue_form != "on" && queue_form != "off")
-    throw InputError("AEROBATCH_WARP_QUEUE", quoted(queue_form), "on or off (unset: off)");
+    throw InputError("AEROBATCH_WARP_QUEUE", quoted(queue_form), "on or off (unset: on)");
   const bool queue = queue_form == "on";
-  if (form == "8")
-    launch_rrt_warp<8>(body, n, blocks, blocks_needed, queue);
+  if (form == "6")
+    launch_rrt_warp<6>(body, n, blocks, blocks_needed, queue);
   else if (form == "3")
     launch_rrt_warp<3>(body, n, blocks, blocks_needed, queue);
   else if (form == "4")

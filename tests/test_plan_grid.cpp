@@ -199,17 +199,17 @@ TEST(NodeGrid, CudaKernelsWithTheGridEqualCpuBruteForce) {
       p.node_grid = false;
       const PlanBatchResult ref = plan_batch(Backend::kCpu, cpu_world.view(), problems, p);
       p.node_grid = true;
-      // the thread kernel, the warp kernel in each of its launch-bound forms (and taking plans
-      // from a queue at 6 and 8 blocks an SM), and the warp kernel with RRT*'s near-set edges
-      // checked one at a time (the default: a chunk of 32)
-      for (const char* form : {"thread", "4", "3", "6", "8", "serial", "queue", "queue8"}) {
+      // the thread kernel, the warp kernel in each of its launch-bound forms as a plan per warp
+      // (and taking plans from a queue, the default, at 6 and 8 blocks an SM), and the warp
+      // kernel with RRT*'s near-set edges checked one at a time (the default: a chunk of 32)
+      for (const char* form : {"thread", "4", "3", "6", "8", "serial", "queue6", "queue8"}) {
         const std::string f = form;
         const bool warp = f != "thread";
-        const bool queue = f.rfind("queue", 0) == 0;
-        const char* blocks = f == "serial" || f == "queue" ? "6" : f == "queue8" ? "8" : form;
+        const bool queue = f.rfind("queue", 0) == 0 || f == "serial";
+        const char* blocks = f == "serial" || f == "queue8" ? "8" : f == "queue6" ? "6" : form;
         if (warp) setenv("AEROBATCH_WARP_BLOCKS_PER_SM", blocks, 1);
         if (f == "serial") setenv("AEROBATCH_NEAR_CHECKS", "serial", 1);
-        if (queue) setenv("AEROBATCH_WARP_QUEUE", "on", 1);
+        if (warp) setenv("AEROBATCH_WARP_QUEUE", queue ? "on" : "off", 1);
         const PlanBatchResult got = plan_batch(Backend::kCuda, gpu_world.view(), problems, p,
                                                warp ? PlanKernel::kWarp : PlanKernel::kThread);
         unsetenv("AEROBATCH_WARP_BLOCKS_PER_SM");
