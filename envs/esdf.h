@@ -55,7 +55,10 @@ struct ClusterVariant {
   // the envelope: 11.8 ms against the search's 13.5 for 4096 forest worlds on an H100, bitwise
   // equal (bench/RESULTS.md)
   ClusterZPass z_pass = ClusterZPass::kLocalEnvelope;
-  int max_cluster = 8;          // blocks per world at most: 8 is portable, up to 16 on sm_90
+  int max_cluster = 8;    // blocks per world at most: 8 is portable, up to 16 on sm_90
+  int blocks_per_sm = 0;  // 4 (kLocalPairs only): registers capped at 40 so that 4 blocks fit an
+                          // SM where shared memory admits them (2 planes a block at 80 x 80);
+                          // 0: no cap (46 to 51 registers, 3 blocks)
   bool stage_occupancy = true;  // the block's occupancy in one burst of 16-byte loads first
   bool pass1_tables = false;    // pass 1 from warp-uniform tables rather than scans (faster in
                                 // every form timed; cluster_default_variant takes them)
@@ -67,8 +70,8 @@ struct ClusterVariant {
                                 // table in shared memory (the same floats) instead of a sqrt each
   int last_pass = 3;  // 1 or 2: stop after that pass and store its values (timing only: not
                       // the field; bench_esdf times the prefixes to split the kernel by pass)
-  // Session 19's five, exact on an H100 and each faster there (bench/RESULTS.md); the packed
-  // default takes all of them, the other defaults none yet (untimed there):
+  // Session 19's five and the balance, exact on an H100 and each faster there (bench/RESULTS.md);
+  // the packed default takes all of them, the other defaults none yet (untimed there):
   bool copy_repeated_planes = false;  // a plane with the occupancy of the plane below it in the
                                       // same block copies that plane's passes 1 and 2
   bool column_floors = false;         // kLocalPairs: searches also stop at their column's
@@ -82,6 +85,10 @@ struct ClusterVariant {
   bool copy_across_blocks = false;  // with copy_repeated_planes: a block's first plane may also
                                     // repeat the block below's last, read from there in pass 3
                                     // (squared distances below 0x4000, nz <= 32)
+  bool balance_planes = false;      // with copy_across_blocks: the world's computed planes dealt to
+                                    // the cluster's blocks evenly instead of each block computing
+  // its own (the cluster barrier before pass 3 waits for the block
+  // with the most)
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
@@ -102,7 +109,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(20);
+  std::vector<NamedClusterVariant> v(24);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -137,7 +144,7 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[13].variant.pass2_width = 4;
   v[13].variant.z_pass = ClusterZPass::kLocalPairs;
   // the default (where it applies) before session 19's changes, with each of them, then with
-  // all but one: the default holds all five (cluster_default_variant)
+  // all but one: the default holds all five and the balance (cluster_default_variant)
   const auto packed = [] {
     ClusterVariant d;
     d.pass2_width = 4;
@@ -163,6 +170,30 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[19].key = "pass3_table";
   v[19].label = "floors + copies, pass 3 distance table";
   v[19].variant.pass3_table = true;
+  // the unbalanced default with 2 planes a block (12 blocks a world at nz 24, 51 KB of shared
+  // memory), at 3 blocks an SM (its registers) and at 4 (40 registers, some spilled): the cluster
+  // barrier before pass 3 held 38 % of its warp stall samples on an H100 (2026-12-22); more blocks
+  // an SM did not hide it (5.5 and 6.0 ms against 4.6), dealing the planes evenly did (3.55)
+  v[20] = v[19];
+  v[20].key = "default16";
+  v[20].label = "the unbalanced default, <= 16 blocks";
+  v[20].variant.copy_across_blocks = true;
+  v[20].variant.max_cluster = 16;
+  v[21] = v[20];
+  v[21].key = "default16_4sm";
+  v[21].label = "the unbalanced default, <= 16 blocks, 4 blocks an SM";
+  v[21].variant.blocks_per_sm = 4;
+  // the default before its planes were balanced over the cluster (2026-12-22)
+  v[22] = v[20];
+  v[22].key = "unbalanced";
+  v[22].label = "the default, each block computing its own planes (the default until 2026-12-22)";
+  v[22].variant.max_cluster = 8;
+  v[23] = v[20];
+  v[23].key = "default_scans";
+  v[23].label = "the default, pass 1 by scans";
+  v[23].variant.max_cluster = 8;
+  v[23].variant.pass1_tables = false;
+  v[23].variant.balance_planes = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

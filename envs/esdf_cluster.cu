@@ -181,14 +181,70 @@ __device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, 
   }
 }
 
+// n bytes from device memory into shared memory: all in flight at once as 16-byte loads where
+// both ends are 16-byte aligned, else byte by byte. The caller synchronises.
+__device__ __forceinline__ void stage_bytes(uint8_t* dst, const uint8_t* src, int n) {
+  if (reinterpret_cast<uintptr_t>(src) % 16 == 0 && reinterpret_cast<uintptr_t>(dst) % 16 == 0 &&
+      n % 16 == 0) {
+    const uint4* from = reinterpret_cast<const uint4*>(src);
+#pragma unroll 4
+    for (int i = threadIdx.x; i < n / 16; i += kThreads)
+      reinterpret_cast<uint4*>(dst)[i] = __ldg(from + i);
+  } else {
+    for (int i = threadIdx.x; i < n; i += kThreads) dst[i] = __ldg(src + i);
+  }
+}
+
+// k / d and k % d for 0 <= k < 32 and 1 <= d <= 16 by a multiply: magic = ceil(65536 / d) errs
+// by less than 32 / 65536 of a unit, below the 1 / 16 that k / d's fraction stays short of 1.
+struct SmallDivisor {
+  int d, magic;
+  __device__ explicit SmallDivisor(int divisor) : d(divisor), magic((65535 + divisor) / divisor) {}
+  __device__ int quotient(int k) const { return (k * magic) >> 16; }
+};
+
+// The plane after p (p = -1: the first) that passes 1 and 2 compute, not copy; >= the block's
+// planes past the last. Bits of `repeats` lie below the block's planes (at most 32 where any is
+// set).
+__device__ __forceinline__ int next_computed_plane(uint32_t repeats, int p) {
+  if (repeats == 0) return p + 1;
+  const uint32_t after = ~repeats & ~bits_below(p + 1);
+  return after ? __ffs(int(after)) - 1 : 32;
+}
+
+// A warp's units (rows, tiles) of the planes passes 1 and 2 compute: units a + na * b of a plane
+// (a < na, b < nb), dealt to the warps in turn over the computed planes laid end to end. Carries
+// instead of a division per unit, and a repeated plane costs no iteration: the loops over every
+// plane spent 12 % of the kernel's instructions on the units of copied planes (ncu, H100).
+struct ComputedUnits {
+  int a, b = 0, plane;
+  __device__ ComputedUnits(uint32_t repeats, int first, int na, int nb)
+      : a(first), plane(next_computed_plane(repeats, -1)) {
+    settle(repeats, na, nb);
+  }
+  __device__ void advance(uint32_t repeats, int step, int na, int nb) {
+    a += step;
+    settle(repeats, na, nb);
+  }
+  __device__ void settle(uint32_t repeats, int na, int nb) {
+    while (a >= na) {
+      a -= na;
+      if (++b < nb) continue;
+      b = 0;
+      plane = next_computed_plane(repeats, plane);
+    }
+  }
+};
+
 // A warp per row, the row's occupancy as a 128-bit mask from coalesced loads; each lane scans
 // every word of the mask for its nearest other-class voxel on each side (the form checked on a
 // GPU; the table form below is opt-in until a GPU run checks it).
 __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
                                    uint32_t repeats, int warp, int lane, int32_t no_seed,
                                    bool pair_encoding) {
-  for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
-    if (repeated(repeats, row / s.ny)) continue;
+  for (ComputedUnits at(repeats, warp, s.ny, 1); at.plane < planes;
+       at.advance(repeats, kThreads / 32, s.ny, 1)) {
+    const int row = at.plane * s.ny + at.a;
     const uint8_t* r = occ + int64_t(row) * s.nx;
     uint32_t bits[kMaxRowWords];
     bool mine[kMaxRowWords];
@@ -230,8 +286,9 @@ __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShap
 __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
                                      uint32_t repeats, int warp, int lane, int32_t no_seed,
                                      bool pair_encoding) {
-  for (int row = warp; row < planes * s.ny; row += kThreads / 32) {
-    if (repeated(repeats, row / s.ny)) continue;
+  for (ComputedUnits at(repeats, warp, s.ny, 1); at.plane < planes;
+       at.advance(repeats, kThreads / 32, s.ny, 1)) {
+    const int row = at.plane * s.ny + at.a;
     const uint8_t* r = occ + int64_t(row) * s.nx;
     uint32_t occ_bits[kMaxRowWords], free_bits[kMaxRowWords];
 #pragma unroll
@@ -360,12 +417,12 @@ __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape 
   constexpr int kTileRows = 32 / kTileWords;
   const int packs = s.nx / (2 * kWords), plane = s.nx * s.ny;
   const int tiles_x = (packs + kTileWords - 1) / kTileWords;
-  const int plane_tiles = tiles_x * ((s.ny + kTileRows - 1) / kTileRows);
-  for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
-    const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
-    if (repeated(repeats, pz)) continue;
-    const int px = (t - pz * plane_tiles - ty * tiles_x) * kTileWords + (lane % kTileWords);
-    const int y = ty * kTileRows + lane / kTileWords;
+  const int tiles_y = (s.ny + kTileRows - 1) / kTileRows;
+  for (ComputedUnits at(repeats, warp, tiles_x, tiles_y); at.plane < planes;
+       at.advance(repeats, kThreads / 32, tiles_x, tiles_y)) {
+    const int pz = at.plane;
+    const int px = at.a * kTileWords + (lane % kTileWords);
+    const int y = at.b * kTileRows + lane / kTileWords;
     if (px >= packs || y >= s.ny) continue;
     using Pack = PackedWords<kWords>;
     const Pack* column = reinterpret_cast<const Pack*>(line1 + pz * plane) + px;
@@ -384,9 +441,10 @@ __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape 
 // memory: an outward search per voxel, or Meijster's envelope per column (a thread a column, its
 // stack in the block's own plane2 once the cluster has copied it, f cached in the stack so the
 // results overwrite the column in place). kRemoteVoxels searches the other blocks' planes voxel
-// by voxel (the first form, kept for the A/B in bench_esdf).
-template <ClusterZPass kZ>
-__global__ void __launch_bounds__(kThreads)
+// by voxel (the first form, kept for the A/B in bench_esdf). kMinBlocks: the blocks an SM the
+// registers must admit (ClusterVariant::blocks_per_sm; 0: no bound, ptxas picks 46 to 49).
+template <ClusterZPass kZ, int kMinBlocks = 0>
+__global__ void __launch_bounds__(kThreads, kMinBlocks)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, ClusterLayout layout, detail::ClusterVariant form,
                               float resolution_m, float cap_m) {
@@ -424,16 +482,8 @@ __global__ void __launch_bounds__(kThreads)
                       form.copy_repeated_planes && last_pass == 3 && no_seed <= kPairMaxNoSeed &&
                       s.nz <= 32;
   if (stage_occupancy) {
-    const int occ_bytes = planes * plane;
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
-    if (reinterpret_cast<uintptr_t>(occ) % 16 == 0 && occ_bytes % 16 == 0) {
-      const uint4* src = reinterpret_cast<const uint4*>(occ);
-#pragma unroll 4
-      for (int i = threadIdx.x; i < occ_bytes / 16; i += kThreads)
-        reinterpret_cast<uint4*>(staged)[i] = __ldg(src + i);
-    } else {
-      for (int i = threadIdx.x; i < occ_bytes; i += kThreads) staged[i] = __ldg(occ + i);
-    }
+    stage_bytes(staged, occ, planes * plane);
     occ = staged;
     __syncthreads();
     if (form.copy_repeated_planes && planes <= 32) repeats = repeated_planes(staged, planes, plane);
@@ -443,12 +493,44 @@ __global__ void __launch_bounds__(kThreads)
       repeats |= 1u;
   }
 
+  // ClusterVariant::balance_planes: the world's computed planes (those that repeat no plane below
+  // them) dealt to the cluster's blocks in turn, computed plane k to block k % blocks in its slot
+  // k / blocks, so that no block computes more than one plane beyond any other; pass 3's gather
+  // reads each plane from the block that computed it. Each block publishes its planes' repeat
+  // bits in plane2's space past the staged bytes (free until pass 2 writes there).
+  const bool balanced = across && stage_occupancy && form.balance_planes;
+  const int blocks = int(cluster.num_blocks());
+  const SmallDivisor by_blocks(blocks);
+  uint32_t computed = 0;  // balanced: bit z, plane z of the world is computed
+  int work_planes = planes;
+  if (balanced) {
+    uint32_t* published = reinterpret_cast<uint32_t*>(reinterpret_cast<uint8_t*>(plane2) +
+                                                      (planes_per_block * plane + 3) / 4 * 4);
+    if (threadIdx.x == 0) *published = planes > 0 ? repeats << z0 : 0u;
+    cluster.sync();  // every block's bits published, its staged planes compared
+    // every warp ORs the cluster's words (blocks <= 16 lanes)
+    const uint32_t word = lane < blocks ? *cluster.map_shared_rank(published, lane) : 0u;
+    computed = ~__reduce_or_sync(0xFFFFFFFFu, word) & bits_below(s.nz);
+    cluster.barrier_arrive();  // read the others' words: they may overwrite theirs after the wait
+    const int n_computed = __popc(computed);
+    work_planes = n_computed > rank ? by_blocks.quotient(n_computed - 1 - rank) + 1 : 0;
+    uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
+    for (int j = 0; j < work_planes; ++j) {
+      uint32_t m = computed;  // the (rank + j * blocks)-th computed plane
+      for (int k = 0; k < rank + j * blocks; ++k) m &= m - 1;
+      stage_bytes(staged + j * plane, occ_world + int64_t(__ffs(int(m)) - 1) * plane, plane);
+    }
+    repeats = 0;
+    __syncthreads();
+  }
+
   // pass 1, along x: a warp per row
   if (row_tables)
-    pass1_rows_by_tables(occ, line1, s, planes, repeats, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_tables(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
   else
-    pass1_rows_by_scan(occ, line1, s, planes, repeats, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_scan(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
   __syncthreads();
+  if (balanced) cluster.barrier_wait();  // every block has read this block's published word
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
     copy_repeated_planes(line1, planes, plane, repeats);
@@ -459,9 +541,9 @@ __global__ void __launch_bounds__(kThreads)
 
   // pass 2, along y: each voxel searches its y-line outward from itself
   if (y_width == 2) {
-    pass2_packed<1, kPairTileX>(line1, plane2, s, planes, repeats, warp, lane);
+    pass2_packed<1, kPairTileX>(line1, plane2, s, work_planes, repeats, warp, lane);
   } else if (y_width == 4) {
-    pass2_packed<2, kQuadTileX>(line1, plane2, s, planes, repeats, warp, lane);
+    pass2_packed<2, kQuadTileX>(line1, plane2, s, work_planes, repeats, warp, lane);
   } else if (y_tiles) {
     // a warp per 8 x 4 tile of a plane: 32 neighbours end their searches at similar steps, so
     // lanes wait less for the warp's longest (on forest worlds 4.06 steps a warp on average
@@ -469,7 +551,7 @@ __global__ void __launch_bounds__(kThreads)
     // 16 B lie in distinct banks
     const int tiles_x = (s.nx + kTileX - 1) / kTileX, tiles_y = (s.ny + kTileY - 1) / kTileY;
     const int plane_tiles = tiles_x * tiles_y;
-    for (int t = warp; t < planes * plane_tiles; t += kThreads / 32) {
+    for (int t = warp; t < work_planes * plane_tiles; t += kThreads / 32) {
       const int pz = t / plane_tiles, ty = (t - pz * plane_tiles) / tiles_x;
       if (repeated(repeats, pz)) continue;
       const int x = (t - pz * plane_tiles - ty * tiles_x) * kTileX + (lane % kTileX);
@@ -483,7 +565,7 @@ __global__ void __launch_bounds__(kThreads)
     }
   } else {
     BoxWalk at(threadIdx.x, kThreads, s.nx, s.ny);
-    for (int v = threadIdx.x; v < planes * plane; v += kThreads, at.advance()) {
+    for (int v = threadIdx.x; v < work_planes * plane; v += kThreads, at.advance()) {
       if (repeated(repeats, at.z)) continue;
       const uint16_t* column = line1 + at.z * plane + at.x;
       const uint16_t own = column[at.y * s.nx];
@@ -513,7 +595,7 @@ __global__ void __launch_bounds__(kThreads)
     // `across` (nz <= 32): clear_at_or_below takes positions below 32, and a z past them must
     // read its own plane
     uint32_t remote_planes = 0;
-    if (across) {
+    if (across && !balanced) {
       bool marked = false;
       if (lane < s.nz) {
         const int owner = lane / planes_per_block;
@@ -522,24 +604,29 @@ __global__ void __launch_bounds__(kThreads)
       }
       remote_planes = __ballot_sync(0xFFFFFFFFu, marked);
     }
+    // the plane of the cluster that holds plane z's values
+    const auto source_plane = [&](int z) -> const uint16_t* {
+      if (balanced) {  // the highest computed plane at or below z, k-th of the computed planes
+        const int k = __popc(computed & (z == 31 ? ~0u : (2u << z) - 1u)) - 1;
+        const int owner = k - by_blocks.quotient(k) * blocks;
+        return cluster.map_shared_rank(plane2, owner) + by_blocks.quotient(k) * plane;
+      }
+      const int zv = across ? clear_at_or_below(remote_planes, z) : z;
+      const int owner = zv / planes_per_block;
+      return cluster.map_shared_rank(plane2, owner) + (zv - owner * planes_per_block) * plane;
+    };
     if (plane % 8 == 0) {  // every share then starts on a 16-byte boundary in every plane
       const int units = nc / 8;
       for (int i = threadIdx.x; i < s.nz * units; i += kThreads) {
         const int z = i / units, j = i - z * units;
-        const int zv = across ? clear_at_or_below(remote_planes, z) : z;
-        const int owner = zv / planes_per_block;
-        const uint16_t* src = cluster.map_shared_rank(plane2, owner) +
-                              (zv - owner * planes_per_block) * plane + c0 + 8 * j;
+        const uint16_t* src = source_plane(z) + c0 + 8 * j;
         reinterpret_cast<uint4*>(columns + z * column_share)[j] =
             *reinterpret_cast<const uint4*>(src);
       }
     } else {
       for (int i = threadIdx.x; i < s.nz * nc; i += kThreads) {
         const int z = i / nc, j = i - z * nc;
-        const int zv = across ? clear_at_or_below(remote_planes, z) : z;
-        const int owner = zv / planes_per_block;
-        columns[z * column_share + j] = cluster.map_shared_rank(
-            plane2, owner)[(zv - owner * planes_per_block) * plane + c0 + j];
+        columns[z * column_share + j] = source_plane(z)[c0 + j];
       }
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
@@ -682,8 +769,9 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   // from the tables), or pass 2 on pairs (10.33 ms) where nx is even but not a multiple of 4
   // (bench/RESULTS.md). Pass 1 from the tables in every form: it was faster in each one timed.
   // The packed form also with column floors, repeated planes copied (across blocks too), pass 3's
-  // metres from a table and paired stores: 5.01 ms or less against 8.49 without them for 4096
-  // forest worlds on an H100; each applies only where the grid and the ESDF's alignment admit it.
+  // metres from a table, paired stores and the computed planes balanced over the cluster: 3.55 ms
+  // against 8.13 without them for 4096 forest worlds on an H100 (4.58 without the balance); each
+  // applies only where the grid and the ESDF's alignment admit it.
   ClusterVariant packed;
   packed.pass2_width = 4;
   packed.z_pass = ClusterZPass::kLocalPairs;
@@ -693,6 +781,7 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   packed.copy_across_blocks = true;
   packed.pass3_table = true;
   packed.paired_stores = true;
+  packed.balance_planes = true;
   if (cluster_packing_accepts(shape, packed) &&
       cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)
     return packed;
@@ -724,6 +813,11 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
         "thread takes and nx^2 + ny^2 + nz^2 <= " +
         std::to_string(kPairMaxNoSeed) + ", got nx " + std::to_string(shape.nx) + " and " +
         std::to_string(shape.no_seed_squared()));
+  if (variant.blocks_per_sm != 0 &&
+      (variant.blocks_per_sm != 4 || variant.z_pass != ClusterZPass::kLocalPairs))
+    throw std::invalid_argument("signed_edt_fused_cluster_cuda: blocks_per_sm " +
+                                std::to_string(variant.blocks_per_sm) +
+                                " is not 0, or 4 with the z pass on pairs");
   const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
@@ -742,7 +836,9 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
         return cluster_signed_edt_kernel<ClusterZPass::kLocalColumns>;
       case ClusterZPass::kLocalEnvelope:
         return cluster_signed_edt_kernel<ClusterZPass::kLocalEnvelope>;
-      case ClusterZPass::kLocalPairs: return cluster_signed_edt_kernel<ClusterZPass::kLocalPairs>;
+      case ClusterZPass::kLocalPairs:
+        return variant.blocks_per_sm == 4 ? cluster_signed_edt_kernel<ClusterZPass::kLocalPairs, 4>
+                                          : cluster_signed_edt_kernel<ClusterZPass::kLocalPairs>;
       case ClusterZPass::kRemoteVoxels: break;
     }
     return cluster_signed_edt_kernel<ClusterZPass::kRemoteVoxels>;
