@@ -662,25 +662,34 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
           floors[share_pairs + j] = f.occupied.w[0];
         }
       __syncthreads();
-      BoxWalk at(threadIdx.x, kThreads, max(nc_pairs, 1), 1);
-      for (int v = threadIdx.x; v < s.nz * nc_pairs; v += kThreads, at.advance()) {
-        const auto line = [&](int q) { return pair_at(q + at.x); };
+      // pair x of plane z for v = z * nc_pairs + x, v stepped by kThreads with one carry; the
+      // word's index and the output's offset stepped with them, not multiplied out per pair
+      const int pairs = max(nc_pairs, 1);
+      const int sz = kThreads / pairs, sx = kThreads - sz * pairs;
+      int x = int(threadIdx.x) % pairs, z = int(threadIdx.x) / pairs;
+      int w = z * share_pairs + x;
+      int64_t o = int64_t(z) * plane + c0 + 2 * x;  // even: so are nx and c0
+      const int w_step = sz * share_pairs + sx, w_carry = share_pairs - pairs;
+      const int64_t o_step = int64_t(sz) * plane + 2 * sx, o_carry = plane - 2 * pairs;
+      while (nc_pairs > 0 && z < s.nz) {
+        const auto line = [&](int q) { return pair_at(q + x); };
         const uint32_t best =
-            floored ? packed_line_search<1>(
-                          line, at.z, s.nz, share_pairs,
-                          PackedFloors<1>{{{floors[at.x]}}, {{floors[share_pairs + at.x]}}})
-                          .w[0]
-                    : packed_line_search<1>(line, at.z, s.nz, share_pairs).w[0];
-        const uint32_t own = words[at.z * share_pairs + at.x];
-        float* o = out + int64_t(at.z) * plane + c0 + 2 * at.x;  // even: so are nx and c0
+            floored
+                ? packed_line_search<1>(line, z, s.nz, share_pairs,
+                                        PackedFloors<1>{{{floors[x]}}, {{floors[share_pairs + x]}}})
+                      .w[0]
+                : packed_line_search<1>(line, z, s.nz, share_pairs).w[0];
+        const uint32_t own = words[w];
         const float lo = to_m3(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
         const float hi = to_m3(int32_t(best >> 16), (own & 0x80000000u) != 0);
         if (layout.pair_stores) {
-          *reinterpret_cast<float2*>(o) = make_float2(lo, hi);
+          *reinterpret_cast<float2*>(out + o) = make_float2(lo, hi);
         } else {
-          o[0] = lo;
-          o[1] = hi;
+          out[o] = lo;
+          out[o + 1] = hi;
         }
+        x += sx, z += sz, w += w_step, o += o_step;
+        if (x >= pairs) x -= pairs, ++z, w += w_carry, o += o_carry;
       }
       if (!floored)
         cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it

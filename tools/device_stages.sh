@@ -20,11 +20,12 @@
 # of the warp planner, the edge checker, the tiled depth kernel and the EDT's cluster kernel: what
 # bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
 # instruction's execution count, ncu_*_sass.csv, and each CUDA source line's, ncu_*_source.csv,
-# from the pack's line table: which loop spends the instructions).
+# from the pack's line table: which loop spends the instructions), edt_sources (the same on the
+# EDT's launch alone, about 60 s).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests edt edges plan knear render esdf sanitize profile sources"
+stages="sweep tests edt edges plan knear render esdf sanitize profile sources edt_sources"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -76,5 +77,7 @@ for s in "$@"; do
     profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
     sources) run_stage sources 300 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
       "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;
+    edt_sources) run_stage edt_sources 150 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
+      "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1 --model-worlds 0|cluster_signed_edt_kernel|1" ;;
   esac
 done
