@@ -85,8 +85,10 @@ struct ClusterVariant {
   bool copy_across_blocks = false;  // with copy_repeated_planes: a block's first plane may also
                                     // repeat the block below's last, read from there in pass 3
                                     // (squared distances below 0x4000, nz <= 32)
-  bool balance_planes = false;      // with copy_across_blocks: the world's computed planes dealt to
-                                    // the cluster's blocks evenly instead of each block computing
+  int pass3_width = 2;  // kLocalPairs: voxels a thread in pass 3, 2 (pairs) or 4 (quads: nx a
+                        // multiple of 4; one 16-byte store with paired_stores where aligned)
+  bool balance_planes = false;  // with copy_across_blocks: the world's computed planes dealt to
+                                // the cluster's blocks evenly instead of each block computing
   // its own (the cluster barrier before pass 3 waits for the block
   // with the most)
 };
@@ -109,7 +111,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(24);
+  std::vector<NamedClusterVariant> v(25);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -194,6 +196,13 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[23].variant.max_cluster = 8;
   v[23].variant.pass1_tables = false;
   v[23].variant.balance_planes = true;
+  // the default with pass 3 on quads: half the loop's steps and stores a voxel (not yet run on
+  // a GPU)
+  v[24] = v[23];
+  v[24].key = "pass3_quads";
+  v[24].label = "the default, pass 3 on quads";
+  v[24].variant.pass1_tables = true;
+  v[24].variant.pass3_width = 4;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -59,7 +59,7 @@ struct ClusterLayout {
   size_t line1_elems = 0;    // line1 after pass 1, then the block's z-columns in pass 3
   size_t table_elems = 0;    // where the distance table starts, in uint16 elements (0: no table)
   size_t bytes = 0;          // dynamic shared memory per block
-  bool pair_stores = false;  // the ESDF is 8-byte aligned: pass 3 on pairs stores both as one
+  bool pair_stores = false;  // the ESDF is aligned for pass 3's packs: one store of a pack's floats
   // where pass 3's distance table (ClusterVariant::pass3_table) starts in plane2's space, after
   // the floors, in uint16 elements (0: none)
   size_t pass3_table_elems = 0;
@@ -436,6 +436,85 @@ __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape 
   }
 }
 
+// What pass 3 on packs reads and writes in a block: its gathered z-columns ([z][column_share]),
+// the space for their floors (plane2's, once the cluster has copied it), and the field's
+// positions [c0, c0 + nc) of every plane.
+struct Pass3Block {
+  const uint16_t* columns;
+  uint32_t* floors;
+  float* out;  // the world's field
+  int nz, column_share, nc, plane, c0;
+  bool floored;        // ClusterVariant::column_floors
+  bool vector_stores;  // the field is aligned for one store of a pack's floats
+};
+
+// Pass 3 along z on 2 kWords neighbouring columns a thread as int16 halves (pairs, or quads with
+// ClusterVariant::pass3_width 4; the host admits nx a multiple of them, so nc and every share
+// hold whole packs), the entries turned into EdtPair16's encoding as they are read. With the
+// floors, each pack of columns first gets the minimum of its field per class, [pack] as free
+// voxels read it and [packs + pack] as occupied ones do: a z-column whose field barely varies (a
+// forest's, an empty world's) then ends its searches at the first step instead of walking it.
+template <int kWords>
+__device__ void pass3_packed(const Pass3Block& b, const SignedMetres& to_m3) {
+  using Pack = PackedWords<kWords>;
+  constexpr int kVoxels = 2 * kWords;
+  const int share_packs = b.column_share / kVoxels, nc_packs = b.nc / kVoxels;
+  const Pack* entries = reinterpret_cast<const Pack*>(b.columns);
+  const auto pack_at = [&](int q) {
+    Pack p = entries[q];
+#pragma unroll
+    for (int i = 0; i < kWords; ++i) p.w[i] = EdtPair16::from_class_bit(p.w[i]);
+    return p;
+  };
+  Pack* floors = reinterpret_cast<Pack*>(b.floors);
+  if (b.floored)
+    for (int j = threadIdx.x; j < nc_packs; j += kThreads) {
+      const PackedFloors<kWords> f =
+          packed_line_floors<kWords>([&](int q) { return pack_at(q + j); }, b.nz, share_packs);
+      floors[j] = f.free;
+      floors[share_packs + j] = f.occupied;
+    }
+  __syncthreads();
+  // pack x of plane z for v = z * nc_packs + x, v stepped by kThreads with one carry; the entry's
+  // index and the output's offset stepped with them, not multiplied out per pack
+  const int packs = max(nc_packs, 1);
+  const int sz = kThreads / packs, sx = kThreads - sz * packs;
+  int x = int(threadIdx.x) % packs, z = int(threadIdx.x) / packs;
+  int w = z * share_packs + x;
+  int64_t o = int64_t(z) * b.plane + b.c0 + kVoxels * x;  // a multiple of the pack: so are nx, c0
+  const int w_step = sz * share_packs + sx, w_carry = share_packs - packs;
+  const int64_t o_step = int64_t(sz) * b.plane + kVoxels * sx;
+  const int64_t o_carry = b.plane - int64_t(kVoxels) * packs;
+  while (nc_packs > 0 && z < b.nz) {
+    const auto line = [&](int q) { return pack_at(q + x); };
+    const Pack best = b.floored ? packed_line_search<kWords>(
+                                      line, z, b.nz, share_packs,
+                                      PackedFloors<kWords>{floors[x], floors[share_packs + x]})
+                                : packed_line_search<kWords>(line, z, b.nz, share_packs);
+    const Pack own = entries[w];
+    float m[kVoxels];
+#pragma unroll
+    for (int i = 0; i < kWords; ++i) {
+      m[2 * i] = to_m3(int32_t(best.w[i] & 0xFFFFu), (own.w[i] & 0x8000u) != 0);
+      m[2 * i + 1] = to_m3(int32_t(best.w[i] >> 16), (own.w[i] & 0x80000000u) != 0);
+    }
+    float* dst = b.out + o;
+    if constexpr (kWords == 2) {
+      if (b.vector_stores)
+        *reinterpret_cast<float4*>(dst) = make_float4(m[0], m[1], m[2], m[3]);
+      else
+        for (int i = 0; i < kVoxels; ++i) dst[i] = m[i];
+    } else {
+      if (b.vector_stores)
+        *reinterpret_cast<float2*>(dst) = make_float2(m[0], m[1]);
+      else
+        dst[0] = m[0], dst[1] = m[1];
+    }
+    x += sx, z += sz, w += w_step, o += o_step;
+    if (x >= packs) x -= packs, ++z, w += w_carry, o += o_carry;
+  }
+}
+
 // kZ (envs/esdf.h): kLocalColumns and kLocalEnvelope copy, after pass 2, whole z-columns of the
 // block's share of the plane from the cluster (16-byte DSMEM loads) and run pass 3 on local shared
 // memory: an outward search per voxel, or Meijster's envelope per column (a thread a column, its
@@ -635,17 +714,6 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         cluster.sync();  // the cluster has copied this block's plane2: its space holds the floors
       else
         cluster.barrier_arrive();  // done reading the other blocks; they wait for this at exit
-      // two neighbouring columns a thread (the host admits even nx only: nc and every share then
-      // hold whole pairs), their entries turned into EdtPair16's encoding as they are read
-      const int share_pairs = column_share / 2, nc_pairs = nc / 2;
-      const uint32_t* words = reinterpret_cast<const uint32_t*>(columns);
-      const auto pair_at = [&](int q) {
-        return PackedWords<1>{{EdtPair16::from_class_bit(words[q])}};
-      };
-      // each pair of columns' floors, [pair] as free voxels read it, [share_pairs + pair] as
-      // occupied ones do: a z-column whose field barely varies (a forest's, an empty world's)
-      // then ends its searches at the first step instead of walking the column
-      uint32_t* floors = reinterpret_cast<uint32_t*>(plane2);
       // the metres of small squared distances, after the floors (ClusterVariant::pass3_table)
       float* z_table = floored && form.pass3_table && layout.pass3_table_elems
                            ? reinterpret_cast<float*>(plane2 + layout.pass3_table_elems)
@@ -654,43 +722,15 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         for (int v = threadIdx.x; v < kDistanceTable; v += kThreads)
           z_table[v] = signed_distance_m(v, false, no_seed, resolution_m, cap_m);
       const SignedMetres to_m3{z_table ? z_table : table, no_seed, resolution_m, cap_m};
-      if (floored)
-        for (int j = threadIdx.x; j < nc_pairs; j += kThreads) {
-          const PackedFloors<1> f =
-              packed_line_floors<1>([&](int q) { return pair_at(q + j); }, s.nz, share_pairs);
-          floors[j] = f.free.w[0];
-          floors[share_pairs + j] = f.occupied.w[0];
-        }
-      __syncthreads();
-      // pair x of plane z for v = z * nc_pairs + x, v stepped by kThreads with one carry; the
-      // word's index and the output's offset stepped with them, not multiplied out per pair
-      const int pairs = max(nc_pairs, 1);
-      const int sz = kThreads / pairs, sx = kThreads - sz * pairs;
-      int x = int(threadIdx.x) % pairs, z = int(threadIdx.x) / pairs;
-      int w = z * share_pairs + x;
-      int64_t o = int64_t(z) * plane + c0 + 2 * x;  // even: so are nx and c0
-      const int w_step = sz * share_pairs + sx, w_carry = share_pairs - pairs;
-      const int64_t o_step = int64_t(sz) * plane + 2 * sx, o_carry = plane - 2 * pairs;
-      while (nc_pairs > 0 && z < s.nz) {
-        const auto line = [&](int q) { return pair_at(q + x); };
-        const uint32_t best =
-            floored
-                ? packed_line_search<1>(line, z, s.nz, share_pairs,
-                                        PackedFloors<1>{{{floors[x]}}, {{floors[share_pairs + x]}}})
-                      .w[0]
-                : packed_line_search<1>(line, z, s.nz, share_pairs).w[0];
-        const uint32_t own = words[w];
-        const float lo = to_m3(int32_t(best & 0xFFFFu), (own & 0x8000u) != 0);
-        const float hi = to_m3(int32_t(best >> 16), (own & 0x80000000u) != 0);
-        if (layout.pair_stores) {
-          *reinterpret_cast<float2*>(out + o) = make_float2(lo, hi);
-        } else {
-          out[o] = lo;
-          out[o + 1] = hi;
-        }
-        x += sx, z += sz, w += w_step, o += o_step;
-        if (x >= pairs) x -= pairs, ++z, w += w_carry, o += o_carry;
-      }
+      const Pass3Block b{columns,      reinterpret_cast<uint32_t*>(plane2),
+                         out,          s.nz,
+                         column_share, nc,
+                         plane,        c0,
+                         floored,      layout.pair_stores};
+      if (form.pass3_width == 4)
+        pass3_packed<2>(b, to_m3);
+      else
+        pass3_packed<1>(b, to_m3);
       if (!floored)
         cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
@@ -768,7 +808,7 @@ bool fused_cluster_edt_supported(GridShape s) {
 namespace detail {
 
 bool cluster_packing_accepts(GridShape shape, const ClusterVariant& v) {
-  const int width = max(v.pass2_width, v.z_pass == ClusterZPass::kLocalPairs ? 2 : 1);
+  const int width = max(v.pass2_width, v.z_pass == ClusterZPass::kLocalPairs ? v.pass3_width : 1);
   return width == 1 || (shape.nx % width == 0 && shape.no_seed_squared() <= kPairMaxNoSeed);
 }
 
@@ -816,6 +856,9 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   if (variant.pass2_width != 1 && variant.pass2_width != 2 && variant.pass2_width != 4)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: pass2_width " +
                                 std::to_string(variant.pass2_width) + " is not 1, 2 or 4");
+  if (variant.pass3_width != 2 && variant.pass3_width != 4)
+    throw std::invalid_argument("signed_edt_fused_cluster_cuda: pass3_width " +
+                                std::to_string(variant.pass3_width) + " is not 2 or 4");
   if (!cluster_packing_accepts(shape, variant))
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: passes on int16 halves need nx a multiple of the voxels a "
@@ -833,8 +876,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
         "signed_edt_fused_cluster_cuda: the envelope z pass needs nz <= 255");
   ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster,
                                         envelope ? shape.nz : 0, variant.distance_table);
-  layout.pair_stores =
-      variant.paired_stores && reinterpret_cast<uintptr_t>(esdf) % alignof(float2) == 0;
+  const size_t pack_bytes = variant.pass3_width == 4 ? alignof(float4) : alignof(float2);
+  layout.pair_stores = variant.paired_stores && reinterpret_cast<uintptr_t>(esdf) % pack_bytes == 0;
   const int64_t blocks = n_envs * layout.cluster;
   if (layout.cluster <= 0 || blocks > int64_t(INT32_MAX))
     throw std::invalid_argument(
