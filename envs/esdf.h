@@ -85,6 +85,8 @@ struct ClusterVariant {
   bool copy_across_blocks = false;  // with copy_repeated_planes: a block's first plane may also
                                     // repeat the block below's last, read from there in pass 3
                                     // (squared distances below 0x4000, nz <= 32)
+  bool pass1_fitted_words = false;  // pass 1 from the tables walks ceil(nx / 32) words of a row,
+                                    // not 4 (three at nx 80; not yet run on a GPU)
   int pass3_width = 2;  // kLocalPairs: voxels a thread in pass 3, 2 (pairs) or 4 (quads: nx a
                         // multiple of 4; one 16-byte store with paired_stores where aligned)
   bool balance_planes = false;  // with copy_across_blocks: the world's computed planes dealt to
@@ -111,7 +113,7 @@ struct NamedClusterVariant {
   ClusterVariant variant;
 };
 inline std::vector<NamedClusterVariant> cluster_variants() {
-  std::vector<NamedClusterVariant> v(25);
+  std::vector<NamedClusterVariant> v(27);
   v[0] = {"remote_z", "remote z", {}};
   v[0].variant.z_pass = ClusterZPass::kRemoteVoxels;
   v[1] = {"columns_z", "search z", {}};  // the default until the envelope was timed
@@ -203,6 +205,15 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[24].label = "the default, pass 3 on quads";
   v[24].variant.pass1_tables = true;
   v[24].variant.pass3_width = 4;
+  v[25] = v[24];
+  v[25].key = "fitted_words";
+  v[25].label = "the default, pass 1 on the row's words only";
+  v[25].variant.pass3_width = 2;
+  v[25].variant.pass1_fitted_words = true;
+  v[26] = v[24];
+  v[26].key = "quads_fitted";
+  v[26].label = "the default, pass 3 on quads, pass 1 on the row's words only";
+  v[26].variant.pass1_fitted_words = true;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

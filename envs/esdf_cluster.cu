@@ -283,6 +283,9 @@ __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShap
 // word and class, the nearest voxel of that class in the words before and after it is the same for
 // the whole warp, so a lane finds its nearest other-class voxel from its own word and one table
 // entry a side, not by scanning every word.
+// kWords: the row's 32-bit words the loops walk, kMaxRowWords or (ClusterVariant::
+// pass1_fitted_words) the fewest that hold nx; the words past nx are empty either way.
+template <int kWords = kMaxRowWords>
 __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
                                      uint32_t repeats, int warp, int lane, int32_t no_seed,
                                      bool pair_encoding) {
@@ -290,9 +293,9 @@ __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridSh
        at.advance(repeats, kThreads / 32, s.ny, 1)) {
     const int row = at.plane * s.ny + at.a;
     const uint8_t* r = occ + int64_t(row) * s.nx;
-    uint32_t occ_bits[kMaxRowWords], free_bits[kMaxRowWords];
+    uint32_t occ_bits[kWords], free_bits[kWords];
 #pragma unroll
-    for (int w = 0; w < kMaxRowWords; ++w) {
+    for (int w = 0; w < kWords; ++w) {
       const int x = w * 32 + lane;
       const bool inside = x < s.nx;
       const bool o = inside && r[x] != 0;
@@ -300,25 +303,25 @@ __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridSh
       free_bits[w] = __ballot_sync(0xFFFFFFFFu, inside && !o);
     }
     // [w]: the nearest occupied / free position before word w and after it (-1: none)
-    int occ_before[kMaxRowWords], free_before[kMaxRowWords];
-    int occ_after[kMaxRowWords], free_after[kMaxRowWords];
+    int occ_before[kWords], free_before[kWords];
+    int occ_after[kWords], free_after[kWords];
     int ob = -1, fb = -1, oa = -1, fa = -1;
 #pragma unroll
-    for (int w = 0; w < kMaxRowWords; ++w) {
+    for (int w = 0; w < kWords; ++w) {
       occ_before[w] = ob;
       free_before[w] = fb;
       if (occ_bits[w]) ob = w * 32 + 31 - __clz(occ_bits[w]);
       if (free_bits[w]) fb = w * 32 + 31 - __clz(free_bits[w]);
     }
 #pragma unroll
-    for (int w = kMaxRowWords - 1; w >= 0; --w) {
+    for (int w = kWords - 1; w >= 0; --w) {
       occ_after[w] = oa;
       free_after[w] = fa;
       if (occ_bits[w]) oa = w * 32 + __ffs(occ_bits[w]) - 1;
       if (free_bits[w]) fa = w * 32 + __ffs(free_bits[w]) - 1;
     }
 #pragma unroll
-    for (int c = 0; c < kMaxRowWords; ++c) {
+    for (int c = 0; c < kWords; ++c) {
       const int x = c * 32 + lane;
       if (x >= s.nx) continue;
       const bool mine = (occ_bits[c] >> lane) & 1u;
@@ -604,7 +607,13 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   }
 
   // pass 1, along x: a warp per row
-  if (row_tables)
+  if (row_tables && form.pass1_fitted_words && s.nx <= 32)
+    pass1_rows_by_tables<1>(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+  else if (row_tables && form.pass1_fitted_words && s.nx <= 64)
+    pass1_rows_by_tables<2>(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+  else if (row_tables && form.pass1_fitted_words && s.nx <= 96)
+    pass1_rows_by_tables<3>(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+  else if (row_tables)
     pass1_rows_by_tables(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
   else
     pass1_rows_by_scan(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
