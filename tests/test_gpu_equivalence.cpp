@@ -259,6 +259,39 @@ TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
   }
 }
 
+// A small batch for compute-sanitizer (tools/device_stages.sh sanitize_edt): racecheck ran past
+// 200 s on SignedEdtRepeatedPlanes alone. Two worlds a shape, the default and the forms whose
+// barriers and shared-memory uses differ from it; still checked against the CPU.
+TEST_F(GpuEquivalence, SignedEdtSmallBatchForSanitizers) {
+  for (GridShape s : {GridShape{80, 80, 24}, GridShape{38, 20, 61}}) {
+    const int64_t n_envs = 2;
+    const std::vector<uint8_t> occ = repeated_plane_occupancy(n_envs, s, 11u + uint32_t(s.nz));
+    const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
+                             std::to_string(s.nz) + " small batch";
+    const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
+    EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
+                     name + " auto");
+#if AEROBATCH_WITH_CUDA
+    if (!fused_cluster_edt_supported(s)) continue;
+    Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
+    Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
+    int forms = 0;
+    for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
+      const std::string key = v.key;
+      if (key != "unbalanced" && key != "pass3_quads" && key != "fitted_words" &&
+          key != "rows_envelope" && key != "remote_z" && key != "column_floors")
+        continue;
+      if (!detail::cluster_packing_accepts(s, v.variant)) continue;
+      ++forms;
+      d_out.fill_bytes(0xFF);  // NaN
+      detail::signed_edt_fused_cluster_cuda(d_occ.data(), d_out.data(), n_envs, s, 0.2f, v.variant);
+      EXPECT_SAME_BITS(ref, d_out.to_host(), name + ", cluster " + v.label);
+    }
+    EXPECT_GE(forms, 2) << name;  // the envelope and remote z take every shape
+#endif
+  }
+}
+
 // bench_esdf splits the cluster kernel's time by pass from its prefixes (ClusterVariant::
 // last_pass): stopped after pass 1 it must store the 1-D transform along x, after pass 2 the 2-D
 // transform of each z-plane, both brute force here (nearest other-class voxel in the row or plane);

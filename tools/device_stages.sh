@@ -16,16 +16,19 @@
 # bench_esdf alone: a short call after an EDT change), edges (the edge-check tests and
 # bench_plan's edge checks alone), plan (bench_plan: edge checks and the fused sweep variants),
 # knear (bench_plan with the k-nearest set), render, esdf, sanitize (compute-sanitizer memcheck
-# and racecheck on test_gpu_equivalence), profile (Nsight Compute, --set full, on one launch each
+# and racecheck on test_gpu_equivalence; racecheck runs past its limit there), sanitize_edt (both
+# on GpuEquivalence.SignedEdtSmallBatchForSanitizers: the EDT's cluster forms, two worlds a
+# shape), profile (Nsight Compute, --set full, on one launch each
 # of the warp planner, the edge checker, the tiled depth kernel and the EDT's cluster kernel: what
 # bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
-# instruction's execution count, ncu_*_sass.csv, and each CUDA source line's, ncu_*_source.csv,
-# from the pack's line table: which loop spends the instructions), edt_sources (the same on the
-# EDT's launch alone, about 60 s).
+# instruction's execution count and stall samples, ncu_*_sass.csv, and each CUDA source line's,
+# ncu_*_source.csv, from the pack's line table: which loop spends the instructions; on 2026-12-22
+# the CUDA-line page came without counters, the SASS page with them), edt_sources (the same on
+# the EDT's launch alone, about 60 s).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests edt edges plan knear render esdf sanitize profile sources edt_sources"
+stages="sweep tests edt edges plan knear render esdf sanitize sanitize_edt profile sources edt_sources"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -74,6 +77,8 @@ for s in "$@"; do
     render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
     esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
     sanitize) run_stage sanitize 250 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE=test_gpu_equivalence ;;
+    sanitize_edt) run_stage sanitize_edt 330 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=160 \
+      AEROBATCH_SANITIZE=test_gpu_equivalence:GpuEquivalence.SignedEdtSmallBatchForSanitizers ;;
     profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
     sources) run_stage sources 300 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
       "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;
