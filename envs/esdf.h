@@ -174,45 +174,39 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[19].key = "pass3_table";
   v[19].label = "floors + copies, pass 3 distance table";
   v[19].variant.pass3_table = true;
-  // the unbalanced default with 2 planes a block (12 blocks a world at nz 24, 51 KB of shared
-  // memory), at 3 blocks an SM (its registers) and at 4 (40 registers, some spilled): the cluster
-  // barrier before pass 3 held 38 % of its warp stall samples on an H100 (2026-12-22); more blocks
-  // an SM did not hide it (5.5 and 6.0 ms against 4.6), dealing the planes evenly did (3.55)
-  v[20] = v[19];
-  v[20].key = "default16";
-  v[20].label = "the unbalanced default, <= 16 blocks";
-  v[20].variant.copy_across_blocks = true;
+  // the default of 2026-12-22 where the shape admits it (cluster_default_variant), then forms of it
+  const auto current = [&packed] {
+    ClusterVariant d = packed();
+    d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
+    d.pass3_table = d.paired_stores = d.balance_planes = true;
+    return d;
+  };
+  // unbalanced with 2 planes a block (12 blocks a world at nz 24, 51 KB of shared memory), at 3
+  // blocks an SM (its registers) and at 4 (40 registers, some spilled): the cluster barrier
+  // before pass 3 held 38 % of the unbalanced form's warp stall samples on an H100 (2026-12-22);
+  // more blocks an SM did not hide it (5.5 and 6.0 ms against 4.6), dealing the planes evenly did
+  v[20] = {"default16", "the unbalanced default, <= 16 blocks", current()};
+  v[20].variant.balance_planes = false;
   v[20].variant.max_cluster = 16;
   v[21] = v[20];
   v[21].key = "default16_4sm";
   v[21].label = "the unbalanced default, <= 16 blocks, 4 blocks an SM";
   v[21].variant.blocks_per_sm = 4;
-  // the default before its planes were balanced over the cluster (2026-12-22)
-  v[22] = v[20];
-  v[22].key = "unbalanced";
-  v[22].label = "the default, each block computing its own planes (the default until 2026-12-22)";
-  v[22].variant.max_cluster = 8;
-  v[23] = v[20];
-  v[23].key = "default_scans";
-  v[23].label = "the default, pass 1 by scans";
-  v[23].variant.max_cluster = 8;
+  v[22] = {"unbalanced",
+           "the default, each block computing its own planes (the default until 2026-12-22)",
+           current()};
+  v[22].variant.balance_planes = false;
+  v[23] = {"default_scans", "the default, pass 1 by scans", current()};
   v[23].variant.pass1_tables = false;
-  v[23].variant.balance_planes = true;
-  // the default with pass 3 on quads: half the loop's steps and stores a voxel (not yet run on
-  // a GPU)
-  v[24] = v[23];
-  v[24].key = "pass3_quads";
-  v[24].label = "the default, pass 3 on quads";
-  v[24].variant.pass1_tables = true;
+  // not yet run on a GPU: pass 3 on quads (half the loop's steps and stores a voxel), pass 1 on
+  // the row's words only, and both
+  v[24] = {"pass3_quads", "the default, pass 3 on quads", current()};
   v[24].variant.pass3_width = 4;
-  v[25] = v[24];
-  v[25].key = "fitted_words";
-  v[25].label = "the default, pass 1 on the row's words only";
-  v[25].variant.pass3_width = 2;
+  v[25] = {"fitted_words", "the default, pass 1 on the row's words only", current()};
   v[25].variant.pass1_fitted_words = true;
-  v[26] = v[24];
-  v[26].key = "quads_fitted";
-  v[26].label = "the default, pass 3 on quads, pass 1 on the row's words only";
+  v[26] = {"quads_fitted", "the default, pass 3 on quads, pass 1 on the row's words only",
+           current()};
+  v[26].variant.pass3_width = 4;
   v[26].variant.pass1_fitted_words = true;
   return v;
 }
