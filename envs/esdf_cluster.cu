@@ -195,11 +195,11 @@ __device__ __forceinline__ void stage_bytes(uint8_t* dst, const uint8_t* src, in
   }
 }
 
-// k / d and k % d for 0 <= k < 32 and 1 <= d <= 16 by a multiply: magic = ceil(65536 / d) errs
-// by less than 32 / 65536 of a unit, below the 1 / 16 that k / d's fraction stays short of 1.
+// k / d for 0 <= k < 32 and 1 <= d <= 16 by a multiply: magic = ceil(65536 / d) errs by less
+// than 32 / 65536 of a unit, below the 1 / 16 that k / d's fraction stays short of 1.
 struct SmallDivisor {
-  int d, magic;
-  __device__ explicit SmallDivisor(int divisor) : d(divisor), magic((65535 + divisor) / divisor) {}
+  int magic;
+  __device__ explicit SmallDivisor(int d) : magic((65535 + d) / d) {}
   __device__ int quotient(int k) const { return (k * magic) >> 16; }
 };
 
@@ -237,8 +237,8 @@ struct ComputedUnits {
 };
 
 // A warp per row, the row's occupancy as a 128-bit mask from coalesced loads; each lane scans
-// every word of the mask for its nearest other-class voxel on each side (the form checked on a
-// GPU; the table form below is opt-in until a GPU run checks it).
+// every word of the mask for its nearest other-class voxel on each side (the first form; the
+// table form below is the default's).
 __device__ void pass1_rows_by_scan(const uint8_t* occ, uint16_t* line1, GridShape s, int planes,
                                    uint32_t repeats, int warp, int lane, int32_t no_seed,
                                    bool pair_encoding) {
