@@ -33,6 +33,7 @@
 #include "envs/esdf.h"
 #include "host/cuda_check.h"
 #include "host/device_info.h"
+#include "kernels/esdf/cluster_planes.h"
 #include "kernels/esdf/edt_line.h"
 #include "kernels/esdf/edt_pair_search.h"
 
@@ -41,6 +42,9 @@ namespace aerobatch {
 namespace {
 
 namespace cg = cooperative_groups;
+using cluster_planes::BalancedPlanes;
+using cluster_planes::clear_at_or_below;
+using cluster_planes::ComputedUnits;
 using detail::ClusterZPass;
 
 constexpr int kThreads = 384;
@@ -95,14 +99,6 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   return l;
 }
 
-// Bits of a 32-bit word strictly below / above position k of that word (k may lie outside it).
-__device__ __forceinline__ uint32_t bits_below(int k) {
-  return k <= 0 ? 0u : (k >= 32 ? ~0u : (1u << k) - 1u);
-}
-__device__ __forceinline__ uint32_t bits_above(int k) {
-  return k < 0 ? ~0u : (k >= 31 ? 0u : ~((2u << k) - 1u));
-}
-
 // A pass 1 result as line1 stores it: class bit | value, or EdtPair16's encoding where pass 2
 // runs on int16 halves (ClusterVariant::pass2_width 2 or 4).
 __device__ __forceinline__ uint16_t entry(int32_t d2, bool occupied, bool pair_encoding) {
@@ -150,11 +146,6 @@ __device__ uint32_t repeated_planes(const uint8_t* staged, int planes, int plane
 
 __device__ __forceinline__ bool repeated(uint32_t repeats, int p) { return (repeats >> p) & 1u; }
 
-// The highest position at or below p (0 <= p < 32) whose bit of `marked` is clear; -1 if none.
-__device__ __forceinline__ int clear_at_or_below(uint32_t marked, int p) {
-  return 31 - __clz(~marked & (p == 31 ? ~0u : (2u << p) - 1u));
-}
-
 // The entry a plane that repeats the block below's last plane holds at its position 0, in place
 // of values (ClusterVariant::copy_across_blocks): no entry of a computed plane has bit 14 set
 // where squared distances stay below 0x4000 (kPairMaxNoSeed).
@@ -194,47 +185,6 @@ __device__ __forceinline__ void stage_bytes(uint8_t* dst, const uint8_t* src, in
     for (int i = threadIdx.x; i < n; i += kThreads) dst[i] = __ldg(src + i);
   }
 }
-
-// k / d for 0 <= k < 32 and 1 <= d <= 16 by a multiply: magic = ceil(65536 / d) errs by less
-// than 32 / 65536 of a unit, below the 1 / 16 that k / d's fraction stays short of 1.
-struct SmallDivisor {
-  int magic;
-  __device__ explicit SmallDivisor(int d) : magic((65535 + d) / d) {}
-  __device__ int quotient(int k) const { return (k * magic) >> 16; }
-};
-
-// The plane after p (p = -1: the first) that passes 1 and 2 compute, not copy; >= the block's
-// planes past the last. Bits of `repeats` lie below the block's planes (at most 32 where any is
-// set).
-__device__ __forceinline__ int next_computed_plane(uint32_t repeats, int p) {
-  if (repeats == 0) return p + 1;
-  const uint32_t after = ~repeats & ~bits_below(p + 1);
-  return after ? __ffs(int(after)) - 1 : 32;
-}
-
-// A warp's units (rows, tiles) of the planes passes 1 and 2 compute: units a + na * b of a plane
-// (a < na, b < nb), dealt to the warps in turn over the computed planes laid end to end. Carries
-// instead of a division per unit, and a repeated plane costs no iteration: the loops over every
-// plane spent 12 % of the kernel's instructions on the units of copied planes (ncu, H100).
-struct ComputedUnits {
-  int a, b = 0, plane;
-  __device__ ComputedUnits(uint32_t repeats, int first, int na, int nb)
-      : a(first), plane(next_computed_plane(repeats, -1)) {
-    settle(repeats, na, nb);
-  }
-  __device__ void advance(uint32_t repeats, int step, int na, int nb) {
-    a += step;
-    settle(repeats, na, nb);
-  }
-  __device__ void settle(uint32_t repeats, int na, int nb) {
-    while (a >= na) {
-      a -= na;
-      if (++b < nb) continue;
-      b = 0;
-      plane = next_computed_plane(repeats, plane);
-    }
-  }
-};
 
 // A warp per row, the row's occupancy as a 128-bit mask from coalesced loads; each lane scans
 // every word of the mask for its nearest other-class voxel on each side (the first form; the
@@ -581,9 +531,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   // reads each plane from the block that computed it. Each block publishes its planes' repeat
   // bits in plane2's space past the staged bytes (free until pass 2 writes there).
   const bool balanced = across && stage_occupancy && form.balance_planes;
-  const int blocks = int(cluster.num_blocks());
-  const SmallDivisor by_blocks(blocks);
-  uint32_t computed = 0;  // balanced: bit z, plane z of the world is computed
+  BalancedPlanes deal(0u, int(cluster.num_blocks()));  // balanced: the world's computed planes
   int work_planes = planes;
   if (balanced) {
     uint32_t* published = reinterpret_cast<uint32_t*>(reinterpret_cast<uint8_t*>(plane2) +
@@ -591,17 +539,13 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     if (threadIdx.x == 0) *published = planes > 0 ? repeats << z0 : 0u;
     cluster.sync();  // every block's bits published, its staged planes compared
     // every warp ORs the cluster's words (blocks <= 16 lanes)
-    const uint32_t word = lane < blocks ? *cluster.map_shared_rank(published, lane) : 0u;
-    computed = ~__reduce_or_sync(0xFFFFFFFFu, word) & bits_below(s.nz);
+    const uint32_t word = lane < deal.blocks ? *cluster.map_shared_rank(published, lane) : 0u;
+    deal.computed = ~__reduce_or_sync(0xFFFFFFFFu, word) & bits_below(s.nz);
     cluster.barrier_arrive();  // read the others' words: they may overwrite theirs after the wait
-    const int n_computed = __popc(computed);
-    work_planes = n_computed > rank ? by_blocks.quotient(n_computed - 1 - rank) + 1 : 0;
+    work_planes = deal.count(rank);
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
-    for (int j = 0; j < work_planes; ++j) {
-      uint32_t m = computed;  // the (rank + j * blocks)-th computed plane
-      for (int k = 0; k < rank + j * blocks; ++k) m &= m - 1;
-      stage_bytes(staged + j * plane, occ_world + int64_t(__ffs(int(m)) - 1) * plane, plane);
-    }
+    for (int j = 0; j < work_planes; ++j)
+      stage_bytes(staged + j * plane, occ_world + int64_t(deal.plane(rank, j)) * plane, plane);
     repeats = 0;
     __syncthreads();
   }
@@ -694,10 +638,9 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     }
     // the plane of the cluster that holds plane z's values
     const auto source_plane = [&](int z) -> const uint16_t* {
-      if (balanced) {  // the highest computed plane at or below z, k-th of the computed planes
-        const int k = __popc(computed & (z == 31 ? ~0u : (2u << z) - 1u)) - 1;
-        const int owner = k - by_blocks.quotient(k) * blocks;
-        return cluster.map_shared_rank(plane2, owner) + by_blocks.quotient(k) * plane;
+      if (balanced) {
+        const int k = deal.ordinal(z);
+        return cluster.map_shared_rank(plane2, deal.owner(k)) + deal.slot(k) * plane;
       }
       const int zv = across ? clear_at_or_below(remote_planes, z) : z;
       const int owner = zv / planes_per_block;

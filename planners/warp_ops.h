@@ -7,27 +7,12 @@
 
 #include <cstdint>
 
+#include "kernels/core/bits.h"
 #include "kernels/core/host_device.h"
 #include "kernels/core/sampling.h"
 #include "planners/plan_team.h"
 
 namespace aerobatch {
-
-AB_HD_INLINE int32_t popc32(uint32_t m) {
-#if defined(__CUDA_ARCH__)
-  return __popc(m);
-#else
-  return __builtin_popcount(m);
-#endif
-}
-
-AB_HD_INLINE int32_t lowest_bit32(uint32_t m) {  // m != 0
-#if defined(__CUDA_ARCH__)
-  return __ffs(int32_t(m)) - 1;
-#else
-  return __builtin_ctz(m);
-#endif
-}
 
 // Unsigned keys in the order of the values: floats by <, with -0 and +0 one key (v not NaN), and
 // int32 by <.
