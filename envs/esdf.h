@@ -97,6 +97,19 @@ struct ClusterVariant {
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant());
+// The default form where the shape admits the passes on int16 halves: pass 1 from the tables,
+// pass 2 on quads, pass 3 on pairs with column floors and its metres from a table, repeated
+// planes copied (across blocks too) and the computed planes balanced over the cluster, paired
+// stores where the ESDF is aligned.
+inline ClusterVariant cluster_packed_default() {
+  ClusterVariant d;
+  d.pass2_width = 4;
+  d.z_pass = ClusterZPass::kLocalPairs;
+  d.pass1_tables = true;
+  d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
+  d.pass3_table = d.paired_stores = d.balance_planes = true;
+  return d;
+}
 // The default form for `shape`: pass 1 from the tables; pass 2 on quads and pass 3 on pairs of
 // int16 halves where cluster_packing_accepts them, else the envelope z pass with pass 2 on pairs
 // where nx is even, and the search z pass where the envelope's column stacks do not fit (nz > 255,
@@ -174,13 +187,8 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[19].key = "pass3_table";
   v[19].label = "floors + copies, pass 3 distance table";
   v[19].variant.pass3_table = true;
-  // the default of 2026-12-22 where the shape admits it (cluster_default_variant), then forms of it
-  const auto current = [&packed] {
-    ClusterVariant d = packed();
-    d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
-    d.pass3_table = d.paired_stores = d.balance_planes = true;
-    return d;
-  };
+  // the default of 2026-12-22 where the shape admits it, then forms of it
+  const auto current = cluster_packed_default;
   // unbalanced with 2 planes a block (12 blocks a world at nz 24, 51 KB of shared memory), at 3
   // blocks an SM (its registers) and at 4 (40 registers, some spilled): the cluster barrier
   // before pass 3 held 38 % of the unbalanced form's warp stall samples on an H100 (2026-12-22);

@@ -770,19 +770,10 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   // from the tables), or pass 2 on pairs (10.33 ms) where nx is even but not a multiple of 4
   // (bench/RESULTS.md). Pass 1 from the tables in every form: it was faster in each one timed.
   // The packed form also with column floors, repeated planes copied (across blocks too), pass 3's
-  // metres from a table, paired stores and the computed planes balanced over the cluster: 3.55 ms
+  // metres from a table, paired stores and the computed planes balanced over the cluster: 3.49 ms
   // against 8.13 without them for 4096 forest worlds on an H100 (4.58 without the balance); each
   // applies only where the grid and the ESDF's alignment admit it.
-  ClusterVariant packed;
-  packed.pass2_width = 4;
-  packed.z_pass = ClusterZPass::kLocalPairs;
-  packed.pass1_tables = true;
-  packed.column_floors = true;
-  packed.copy_repeated_planes = true;
-  packed.copy_across_blocks = true;
-  packed.pass3_table = true;
-  packed.paired_stores = true;
-  packed.balance_planes = true;
+  const ClusterVariant packed = cluster_packed_default();
   if (cluster_packing_accepts(shape, packed) &&
       cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)
     return packed;
