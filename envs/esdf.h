@@ -58,7 +58,7 @@ struct ClusterVariant {
   int max_cluster = 8;    // blocks per world at most: 8 is portable, up to 16 on sm_90
   int blocks_per_sm = 0;  // 4 (kLocalPairs only): registers capped at 40 so that 4 blocks fit an
                           // SM where shared memory admits them (2 planes a block at 80 x 80);
-                          // 0: no cap (46 to 51 registers, 3 blocks)
+                          // 0: no cap (46 to 56 registers, 3 blocks)
   bool stage_occupancy = true;  // the block's occupancy in one burst of 16-byte loads first
   bool pass1_tables = false;    // pass 1 from warp-uniform tables rather than scans (faster in
                                 // every form timed; cluster_default_variant takes them)
@@ -89,10 +89,10 @@ struct ClusterVariant {
                                     // not 4 (three at nx 80; not yet run on a GPU)
   int pass3_width = 2;  // kLocalPairs: voxels a thread in pass 3, 2 (pairs) or 4 (quads: nx a
                         // multiple of 4; one 16-byte store with paired_stores where aligned)
-  bool balance_planes = false;  // with copy_across_blocks: the world's computed planes dealt to
-                                // the cluster's blocks evenly instead of each block computing
-  // its own (the cluster barrier before pass 3 waits for the block
-  // with the most)
+  // with copy_across_blocks: the world's computed planes dealt to the cluster's blocks evenly
+  // instead of each block computing its own (the cluster barrier before pass 3 waits for the
+  // block with the most)
+  bool balance_planes = false;
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,

@@ -39,6 +39,11 @@ int64_t first_mismatch(const std::vector<T>& a, const std::vector<T>& b) {
                        << ", cuda " << +(gpu)[size_t(at_ < 0 ? 0 : at_)] << ")";        \
   } while (0)
 
+// "NXxNYxNZ", for the failure messages
+std::string shape_name(GridShape s) {
+  return std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" + std::to_string(s.nz);
+}
+
 class GpuEquivalence : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -138,8 +143,7 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
         GridShape{80, 80, 24}, GridShape{1, 1, 1}, GridShape{38, 20, 61}}) {
     // 38, 36: packed pass 2, partial tiles; nz 61: more planes than a 32-bit mask has bits
     for (double density : {0.0, 0.01, 0.5, 0.99, 1.0}) {
-      const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
-                               std::to_string(s.nz) + " density " + std::to_string(density);
+      const std::string name = shape_name(s) + " density " + std::to_string(density);
       const std::vector<uint8_t> occ =
           random_occupancy(n_envs * s.voxels(), density, uint32_t(s.nx * 131 + s.ny * 7 + s.nz));
       const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, res, EdtMethod::kPortable);
@@ -228,8 +232,7 @@ TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
   for (GridShape s : {GridShape{80, 80, 24}, GridShape{37, 53, 29}, GridShape{38, 20, 61}}) {
     const int64_t n_envs = 6;
     const std::vector<uint8_t> occ = repeated_plane_occupancy(n_envs, s, 5u + uint32_t(s.nz));
-    const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
-                             std::to_string(s.nz) + " repeated planes";
+    const std::string name = shape_name(s) + " repeated planes";
     const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
     EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
                      name + " auto");
@@ -266,8 +269,7 @@ TEST_F(GpuEquivalence, SignedEdtSmallBatchForSanitizers) {
   for (GridShape s : {GridShape{80, 80, 24}, GridShape{38, 20, 61}}) {
     const int64_t n_envs = 2;
     const std::vector<uint8_t> occ = repeated_plane_occupancy(n_envs, s, 11u + uint32_t(s.nz));
-    const std::string name = std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
-                             std::to_string(s.nz) + " small batch";
+    const std::string name = shape_name(s) + " small batch";
     const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
     EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
                      name + " auto");
@@ -348,8 +350,7 @@ TEST_F(GpuEquivalence, ClusterPassPrefixesAreTheRowAndPlaneTransforms) {
                        "pass 2 width " + std::to_string(v.pass2_width) +
                            ", cluster stopped after pass " + std::to_string(last) +
                            (v.copy_repeated_planes ? ", repeated planes copied, " : ", ") +
-                           std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" +
-                           std::to_string(s.nz));
+                           shape_name(s));
     }
     detail::ClusterVariant bad;
     bad.last_pass = 4;
