@@ -57,8 +57,28 @@ int main(int argc, char** argv) {
                  "worlds for the CPU count of the cluster kernel's searches and plane copies "
                  "(default 8; 0 skips)")
       ->check(CLI::Range(int64_t{0}, int64_t{4096}));
+  std::vector<std::string> variant_keys;
+  app.add_option("--variants", variant_keys,
+                 "the cluster kernel's forms to time beside the default, by key (default: all)")
+      ->delimiter(',');
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
+#if AEROBATCH_WITH_CUDA
+  // every key named, checked before anything runs
+  for (const std::string& key : variant_keys) {
+    bool known = false;
+    std::string allowed;
+    for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
+      known = known || key == v.key;
+      allowed += std::string(allowed.empty() ? "" : ", ") + v.key;
+    }
+    if (!known) {
+      std::fprintf(stderr, "bench_esdf: error: --variants: unknown form '%s' (allowed: %s)\n",
+                   key.c_str(), allowed.c_str());
+      return 2;
+    }
+  }
+#endif
 
   WorldSpec spec;
   spec.family = parse_family(family);
@@ -125,6 +145,9 @@ int main(int argc, char** argv) {
       // the A/B: the kernel's other forms (envs/esdf.h), each checked against the default
       for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
         if (!detail::cluster_packing_accepts(s, v.variant)) continue;
+        if (!variant_keys.empty() && std::find(variant_keys.begin(), variant_keys.end(),
+                                               std::string(v.key)) == variant_keys.end())
+          continue;
         esdf.fill_bytes(0xFF);
         const Stats st = time_reps(Backend::kCuda, reps, [&] {
           detail::signed_edt_fused_cluster_cuda(occ.data(), esdf.data(), count, s,

@@ -252,6 +252,16 @@ __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridSh
       occ_bits[w] = __ballot_sync(0xFFFFFFFFu, o);
       free_bits[w] = __ballot_sync(0xFFFFFFFFu, inside && !o);
     }
+    uint32_t any_occ = 0, any_free = 0;
+#pragma unroll
+    for (int w = 0; w < kWords; ++w) any_occ |= occ_bits[w], any_free |= free_bits[w];
+    if (any_occ == 0 || any_free == 0) {  // one class only (a quarter of a forest's rows): no seed
+      const uint16_t e = entry(no_seed, any_occ != 0, pair_encoding);
+#pragma unroll
+      for (int c = 0; c < kWords; ++c)
+        if (c * 32 + lane < s.nx) line1[row * s.nx + c * 32 + lane] = e;
+      continue;
+    }
     // [w]: the nearest occupied / free position before word w and after it (-1: none)
     int occ_before[kWords], free_before[kWords];
     int occ_after[kWords], free_after[kWords];
@@ -339,7 +349,12 @@ struct SignedMetres {
   int32_t no_seed;
   float resolution_m, cap_m;
   __device__ float operator()(int32_t squared, bool occupied) const {
-    if (table != nullptr && squared < kDistanceTable) {
+    return table != nullptr ? metres<true>(squared, occupied) : metres<false>(squared, occupied);
+  }
+  // kTable: the caller knows table is not null
+  template <bool kTable>
+  __device__ float metres(int32_t squared, bool occupied) const {
+    if (kTable && squared < kDistanceTable) {
       const float d = table[squared];
       return occupied ? -d : d;
     }
@@ -393,7 +408,7 @@ __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape 
 // the space for their floors (plane2's, once the cluster has copied it), and the field's
 // positions [c0, c0 + nc) of every plane.
 struct Pass3Block {
-  const uint16_t* columns;
+  uint16_t* columns;  // turned into EdtPair16's encoding in place
   uint32_t* floors;
   float* out;  // the world's field
   int nz, column_share, nc, plane, c0;
@@ -403,30 +418,34 @@ struct Pass3Block {
 
 // Pass 3 along z on 2 kWords neighbouring columns a thread as int16 halves (pairs, or quads with
 // ClusterVariant::pass3_width 4; the host admits nx a multiple of them, so nc and every share
-// hold whole packs), the entries turned into EdtPair16's encoding as they are read. With the
-// floors, each pack of columns first gets the minimum of its field per class, [pack] as free
-// voxels read it and [packs + pack] as occupied ones do: a z-column whose field barely varies (a
-// forest's, an empty world's) then ends its searches at the first step instead of walking it.
-template <int kWords>
+// hold whole packs). The entries are first turned into EdtPair16's encoding in place (its bit 15
+// is still the class bit), once rather than at every probe. With the floors, each pack of columns
+// also gets the minimum of its field per class, [pack] as free voxels read it and [packs + pack]
+// as occupied ones do: a z-column whose field barely varies (a forest's, an empty world's) then
+// ends its searches at the first step instead of walking it. kTable: to_m3 holds a table (the
+// test hoisted out of the loop).
+template <int kWords, bool kTable>
 __device__ void pass3_packed(const Pass3Block& b, const SignedMetres& to_m3) {
   using Pack = PackedWords<kWords>;
   constexpr int kVoxels = 2 * kWords;
   const int share_packs = b.column_share / kVoxels, nc_packs = b.nc / kVoxels;
-  const Pack* entries = reinterpret_cast<const Pack*>(b.columns);
-  const auto pack_at = [&](int q) {
-    Pack p = entries[q];
-#pragma unroll
-    for (int i = 0; i < kWords; ++i) p.w[i] = EdtPair16::from_class_bit(p.w[i]);
-    return p;
-  };
+  Pack* entries = reinterpret_cast<Pack*>(b.columns);
   Pack* floors = reinterpret_cast<Pack*>(b.floors);
-  if (b.floored)
-    for (int j = threadIdx.x; j < nc_packs; j += kThreads) {
+  // a thread a pack of columns, so that the floors read what this thread converted
+  for (int j = threadIdx.x; j < nc_packs; j += kThreads) {
+    for (int q = j; q < b.nz * share_packs; q += share_packs) {
+      Pack p = entries[q];
+#pragma unroll
+      for (int i = 0; i < kWords; ++i) p.w[i] = EdtPair16::from_class_bit(p.w[i]);
+      entries[q] = p;
+    }
+    if (b.floored) {
       const PackedFloors<kWords> f =
-          packed_line_floors<kWords>([&](int q) { return pack_at(q + j); }, b.nz, share_packs);
+          packed_line_floors<kWords>([&](int q) { return entries[q + j]; }, b.nz, share_packs);
       floors[j] = f.free;
       floors[share_packs + j] = f.occupied;
     }
+  }
   __syncthreads();
   // pack x of plane z for v = z * nc_packs + x, v stepped by kThreads with one carry; the entry's
   // index and the output's offset stepped with them, not multiplied out per pack
@@ -439,17 +458,17 @@ __device__ void pass3_packed(const Pass3Block& b, const SignedMetres& to_m3) {
   const int64_t o_step = int64_t(sz) * b.plane + kVoxels * sx;
   const int64_t o_carry = b.plane - int64_t(kVoxels) * packs;
   while (nc_packs > 0 && z < b.nz) {
-    const auto line = [&](int q) { return pack_at(q + x); };
-    const Pack best = b.floored ? packed_line_search<kWords>(
-                                      line, z, b.nz, share_packs,
-                                      PackedFloors<kWords>{floors[x], floors[share_packs + x]})
-                                : packed_line_search<kWords>(line, z, b.nz, share_packs);
+    const auto line = [&](int q) { return entries[q + x]; };
     const Pack own = entries[w];
+    const Pack best = b.floored ? packed_line_search<kWords>(
+                                      line, own, z, b.nz, share_packs,
+                                      PackedFloors<kWords>{floors[x], floors[share_packs + x]})
+                                : packed_line_search<kWords>(line, own, z, b.nz, share_packs);
     float m[kVoxels];
 #pragma unroll
     for (int i = 0; i < kWords; ++i) {
-      m[2 * i] = to_m3(int32_t(best.w[i] & 0xFFFFu), (own.w[i] & 0x8000u) != 0);
-      m[2 * i + 1] = to_m3(int32_t(best.w[i] >> 16), (own.w[i] & 0x80000000u) != 0);
+      m[2 * i] = to_m3.metres<kTable>(int32_t(best.w[i] & 0xFFFFu), (own.w[i] & 0x8000u) != 0);
+      m[2 * i + 1] = to_m3.metres<kTable>(int32_t(best.w[i] >> 16), (own.w[i] & 0x80000000u) != 0);
     }
     float* dst = b.out + o;
     if constexpr (kWords == 2) {
@@ -680,9 +699,9 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
                          plane,        c0,
                          floored,      layout.pair_stores};
       if (form.pass3_width == 4)
-        pass3_packed<2>(b, to_m3);
+        to_m3.table ? pass3_packed<2, true>(b, to_m3) : pass3_packed<2, false>(b, to_m3);
       else
-        pass3_packed<1>(b, to_m3);
+        to_m3.table ? pass3_packed<1, true>(b, to_m3) : pass3_packed<1, false>(b, to_m3);
       if (!floored)
         cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {

@@ -8,6 +8,10 @@
 #   bash tools/device_pack.sh [TARGET...]    # default: the targets of tools/device_pending.sh
 #   bash tools/device_pack.sh --all          # every program: the whole suite (25 MiB), for
 #                                            # tools/device_run.sh with AEROBATCH_PREBUILT
+#   AEROBATCH_BASELINE=DIR bash tools/device_pack.sh   # also DIR's bench_* programs (an earlier
+#                                            # commit's build) as .devbin/baseline/, so that the
+#                                            # baseline stage of tools/device_stages.sh times the
+#                                            # commit before on the same card in the same call
 #   # then, on the GPU machine, with .devbin carried:
 #   AEROBATCH_PREBUILT=.devbin bash tools/device_pending.sh
 #
@@ -58,6 +62,12 @@ tar -czf .devbin/build-dev.tar.gz -T "$list"
 cudart=$(ldd "$(head -n 1 "$list")" | awk '/libcudart/ {print $1 " " $3}')
 [ -n "$cudart" ] || { echo "device_pack: error: $(head -n 1 "$list") links no libcudart" >&2; exit 1; }
 cp -L "${cudart#* }" ".devbin/lib/${cudart%% *}"
+if [ -n "${AEROBATCH_BASELINE:-}" ]; then
+  mkdir -p .devbin/baseline
+  cp "$AEROBATCH_BASELINE"/bench_* .devbin/baseline/ ||
+    { echo "device_pack: error: AEROBATCH_BASELINE=$AEROBATCH_BASELINE holds no bench_* program" >&2; exit 1; }
+  [ -f "$AEROBATCH_BASELINE/COMMIT" ] && cp "$AEROBATCH_BASELINE/COMMIT" .devbin/baseline/COMMIT
+fi
 echo "$root" >.devbin/BUILD_ROOT
 git rev-parse --short HEAD >.devbin/COMMIT
 git diff --quiet HEAD || echo "dirty" >>.devbin/COMMIT

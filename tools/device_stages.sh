@@ -13,7 +13,8 @@
 #
 # Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
 # GPU == CPU planner, edge-check, render and world tests), edt (the EDT's GPU tests and
-# bench_esdf alone: a short call after an EDT change), edges (the edge-check tests and
+# bench_esdf alone: a short call after an EDT change), baseline (the default EDT rows of an earlier
+# commit's bench_esdf, packed with AEROBATCH_BASELINE: the commit before, on the same card), edges (the edge-check tests and
 # bench_plan's edge checks alone), plan (bench_plan: edge checks and the fused sweep variants),
 # knear (bench_plan with the k-nearest set), render, esdf, sanitize (compute-sanitizer memcheck
 # and racecheck on test_gpu_equivalence; racecheck runs past its limit there), sanitize_edt (both
@@ -28,7 +29,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests edt edges plan knear render esdf sanitize sanitize_edt profile sources edt_sources"
+stages="sweep tests edt baseline edges plan knear render esdf sanitize sanitize_edt profile sources edt_sources"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -62,13 +63,16 @@ plan_profile="--edges 32768 --worlds 64 --cpu-edges 1024 --reps 1 --seeds 300 --
 ncu_entries="bench_plan|$plan_profile|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
 bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
 bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
+# the cluster EDT's forms the edt stage times beside the default (bench_esdf --variants; each
+# copies 2.5 GB back to be checked, so all 27 run past the stage's limit)
+edt_variants=${AEROBATCH_EDT_VARIANTS:-unbalanced,default_scans,pass3_quads,fitted_words,quads_fitted}
 for s in "$@"; do
   case "$s" in
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
     tests) run_stage tests 170 \
       "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
     edt) run_stage edt 120 "AEROBATCH_CTEST_ARGS=-R ^GpuEquivalence\\." AEROBATCH_EXTRA_BENCHES=bench_esdf:60 \
-      "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
+      "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4 --variants $edt_variants" ;;
     edges) run_stage edges 150 "AEROBATCH_CTEST_ARGS=-R ^EdgeCheck\\." AEROBATCH_EXTRA_BENCHES=bench_plan:130 \
       "AEROBATCH_ARGS_bench_plan=--edges 100000000 --worlds 4096 --cpu-edges 65536 --no-sweep --edge-order grouped" ;;
     plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
@@ -76,6 +80,14 @@ for s in "$@"; do
       "AEROBATCH_ARGS_bench_plan=--near-set k-nearest --kernels both --seeds 10000 --cpu-seeds 8 --gpu-sweep fused --edges 1048576" ;;
     render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
     esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
+    baseline)  # the earlier commit's bench_esdf packed by AEROBATCH_BASELINE (tools/device_pack.sh):
+      # its default EDT rows on this card, beside the edt stage's
+      mkdir -p "$out/baseline"
+      [ -x "$AEROBATCH_PREBUILT/baseline/bench_esdf" ] || { echo "no baseline bench_esdf packed"; continue; }
+      echo "=== stage baseline ($(cat "$AEROBATCH_PREBUILT/baseline/COMMIT" 2>/dev/null | head -n 1))"
+      LD_LIBRARY_PATH="$PWD/$AEROBATCH_PREBUILT/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" timeout 30 \
+        stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_esdf" --reps 5 --cpu-count 4 --model-worlds 0 \
+        --json "$out/baseline/bench_esdf.json" 2>&1 | head -n 8 | tee "$out/baseline/bench_esdf.txt" ;;
     sanitize) run_stage sanitize 250 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE=test_gpu_equivalence ;;
     sanitize_edt) run_stage sanitize_edt 330 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=160 \
       AEROBATCH_SANITIZE=test_gpu_equivalence:GpuEquivalence.SignedEdtSmallBatchForSanitizers ;;

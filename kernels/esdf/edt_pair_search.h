@@ -136,11 +136,12 @@ AB_HD_INLINE PackedFloors<kWords> packed_line_floors(const Line& line, int n, in
 namespace detail {
 
 template <int kWords, bool kFloored, class Line>
-AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride,
+AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line,
+                                                    const PackedWords<kWords>& own, int u, int n,
+                                                    int stride,
                                                     const PackedFloors<kWords>* floors) {
   int below = u * stride, above = below;
   const int last = (n - 1) * stride;
-  const PackedWords<kWords> own = line(below);
   PackedWords<kWords> mask, best, lower;  // lower: each half's floor for its own class
   AB_UNROLL
   for (int i = 0; i < kWords; ++i) {
@@ -182,7 +183,7 @@ AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int
 // without class bits.
 template <int kWords, class Line>
 AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride) {
-  return detail::packed_line_search<kWords, false>(line, u, n, stride, nullptr);
+  return detail::packed_line_search<kWords, false>(line, line(u * stride), u, n, stride, nullptr);
 }
 
 // The same search, stopped once floor + k^2 is no smaller than every half's best (floors: the
@@ -191,7 +192,23 @@ AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int
 template <int kWords, class Line>
 AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line, int u, int n, int stride,
                                                     const PackedFloors<kWords>& floors) {
-  return detail::packed_line_search<kWords, true>(line, u, n, stride, &floors);
+  return detail::packed_line_search<kWords, true>(line, line(u * stride), u, n, stride, &floors);
+}
+
+// The same two searches with the entry at u given (`own`, what line(u * stride) reads), for a
+// caller that needs it too: its class bits, say, without loading it again.
+template <int kWords, class Line>
+AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line,
+                                                    const PackedWords<kWords>& own, int u, int n,
+                                                    int stride) {
+  return detail::packed_line_search<kWords, false>(line, own, u, n, stride, nullptr);
+}
+template <int kWords, class Line>
+AB_HD_INLINE PackedWords<kWords> packed_line_search(const Line& line,
+                                                    const PackedWords<kWords>& own, int u, int n,
+                                                    int stride,
+                                                    const PackedFloors<kWords>& floors) {
+  return detail::packed_line_search<kWords, true>(line, own, u, n, stride, &floors);
 }
 
 }  // namespace aerobatch
