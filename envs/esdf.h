@@ -86,7 +86,7 @@ struct ClusterVariant {
                                     // repeat the block below's last, read from there in pass 3
                                     // (squared distances below 0x4000, nz <= 32)
   bool pass1_fitted_words = false;  // pass 1 from the tables walks ceil(nx / 32) words of a row,
-                                    // not 4 (three at nx 80; not yet run on a GPU)
+                                    // not 4 (three at nx 80)
   int pass3_width = 2;  // kLocalPairs: voxels a thread in pass 3, 2 (pairs) or 4 (quads: nx a
                         // multiple of 4; one 16-byte store with paired_stores where aligned)
   // with copy_across_blocks: the world's computed planes dealt to the cluster's blocks evenly
@@ -97,15 +97,15 @@ struct ClusterVariant {
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant());
-// The default form where the shape admits the passes on int16 halves: pass 1 from the tables,
-// pass 2 on quads, pass 3 on pairs with column floors and its metres from a table, repeated
-// planes copied (across blocks too) and the computed planes balanced over the cluster, paired
-// stores where the ESDF is aligned.
+// The default form where the shape admits the passes on int16 halves: pass 1 from the tables on
+// the row's words, pass 2 on quads, pass 3 on quads with column floors and its metres from a
+// table, repeated planes copied (across blocks too) and the computed planes balanced over the
+// cluster, vector stores where the ESDF is aligned.
 inline ClusterVariant cluster_packed_default() {
   ClusterVariant d;
-  d.pass2_width = 4;
+  d.pass2_width = d.pass3_width = 4;
   d.z_pass = ClusterZPass::kLocalPairs;
-  d.pass1_tables = true;
+  d.pass1_tables = d.pass1_fitted_words = true;
   d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
   d.pass3_table = d.paired_stores = d.balance_planes = true;
   return d;
@@ -206,16 +206,18 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[22].variant.balance_planes = false;
   v[23] = {"default_scans", "the default, pass 1 by scans", current()};
   v[23].variant.pass1_tables = false;
-  // not yet run on a GPU: pass 3 on quads (half the loop's steps and stores a voxel), pass 1 on
-  // the row's words only, and both
-  v[24] = {"pass3_quads", "the default, pass 3 on quads", current()};
-  v[24].variant.pass3_width = 4;
-  v[25] = {"fitted_words", "the default, pass 1 on the row's words only", current()};
-  v[25].variant.pass1_fitted_words = true;
-  v[26] = {"quads_fitted", "the default, pass 3 on quads, pass 1 on the row's words only",
+  // the default before pass 3 on quads and pass 1 on the row's words (3.47 ms against 3.25 on an
+  // H100, 2026-12-22), and each of the two alone
+  v[24] = {"pass3_pairs",
+           "the default, pass 3 on pairs, pass 1 on 4 words (the default until "
+           "2026-12-22)",
            current()};
-  v[26].variant.pass3_width = 4;
-  v[26].variant.pass1_fitted_words = true;
+  v[24].variant.pass3_width = 2;
+  v[24].variant.pass1_fitted_words = false;
+  v[25] = {"pairs_fitted", "the default, pass 3 on pairs", current()};
+  v[25].variant.pass3_width = 2;
+  v[26] = {"quads_4words", "the default, pass 1 on 4 words", current()};
+  v[26].variant.pass1_fitted_words = false;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

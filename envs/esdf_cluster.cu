@@ -681,10 +681,12 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
       const bool floored = form.column_floors;
-      if (floored)
+      if (floored) {
         cluster.sync();  // the cluster has copied this block's plane2: its space holds the floors
-      else
+      } else {
         cluster.barrier_arrive();  // done reading the other blocks; they wait for this at exit
+        __syncthreads();           // the block's columns are gathered
+      }
       // the metres of small squared distances, after the floors (ClusterVariant::pass3_table)
       float* z_table = floored && form.pass3_table && layout.pass3_table_elems
                            ? reinterpret_cast<float*>(plane2 + layout.pass3_table_elems)
@@ -791,13 +793,14 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   // The packed form also with column floors, repeated planes copied (across blocks too), pass 3's
   // metres from a table, paired stores and the computed planes balanced over the cluster: 3.49 ms
   // against 8.13 without them for 4096 forest worlds on an H100 (4.58 without the balance); each
-  // applies only where the grid and the ESDF's alignment admit it.
+  // applies only where the grid and the ESDF's alignment admit it. Pass 3 on quads and pass 1 on
+  // the row's words only: 3.25 ms against 3.47 on pairs over 4 words (H100, 2026-12-22).
   const ClusterVariant packed = cluster_packed_default();
   if (cluster_packing_accepts(shape, packed) &&
       cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)
     return packed;
   ClusterVariant v;
-  v.pass1_tables = true;
+  v.pass1_tables = v.pass1_fitted_words = true;  // pass 1's code is the packed default's
   // the envelope's column stacks need nz <= 255 and their shared memory; else the search
   if (shape.nz > 255 ||
       cluster_layout(shape, smem_limit(), v.max_cluster, shape.nz, false).cluster <= 0)
