@@ -33,6 +33,7 @@
 #include "envs/esdf.h"
 #include "host/cuda_check.h"
 #include "host/device_info.h"
+#include "kernels/core/cluster_shared.h"
 #include "kernels/esdf/cluster_planes.h"
 #include "kernels/esdf/edt_line.h"
 #include "kernels/esdf/edt_pair_search.h"
@@ -99,8 +100,8 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   return l;
 }
 
-// A pass 1 result as line1 stores it: class bit | value, or EdtPair16's encoding where pass 2
-// runs on int16 halves (ClusterVariant::pass2_width 2 or 4).
+// A pass 1 or 2 result as line1 or plane2 stores it: class bit | value, or EdtPair16's encoding
+// where the next pass runs on int16 halves.
 __device__ __forceinline__ uint16_t entry(int32_t d2, bool occupied, bool pair_encoding) {
   if (pair_encoding) return EdtPair16::encode(d2, occupied);
   return uint16_t((occupied ? kOccupiedBit : 0) | d2);
@@ -379,9 +380,11 @@ __device__ void store_planes(const uint16_t* entries, float* out, int n, bool pa
 // (32 / kTileWords) rows. Pairs take 8 x 4 and quads 4 x 8: at nx = 80 each tile row is 32 B and
 // four rows lie in distinct banks, so a half-warp's 8-byte loads do not conflict. The host admits
 // nx a multiple of the pack only, so that every pack is one aligned load.
+// pair_out: plane2 in EdtPair16's encoding (for pass 3 on packs, which then reads it as it is),
+// else class bit | value.
 template <int kWords, int kTileWords>
 __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape s, int planes,
-                             uint32_t repeats, int warp, int lane) {
+                             uint32_t repeats, int warp, int lane, bool pair_out) {
   constexpr int kTileRows = 32 / kTileWords;
   const int packs = s.nx / (2 * kWords), plane = s.nx * s.ny;
   const int tiles_x = (packs + kTileWords - 1) / kTileWords;
@@ -394,21 +397,23 @@ __device__ void pass2_packed(const uint16_t* line1, uint16_t* plane2, GridShape 
     if (px >= packs || y >= s.ny) continue;
     using Pack = PackedWords<kWords>;
     const Pack* column = reinterpret_cast<const Pack*>(line1 + pz * plane) + px;
-    const Pack best = packed_line_search<kWords>([&](int q) { return column[q]; }, y, s.ny, packs);
     const Pack own = column[y * packs];
+    const Pack best =
+        packed_line_search<kWords>([&](int q) { return column[q]; }, own, y, s.ny, packs);
     Pack put;
 #pragma unroll
-    for (int i = 0; i < kWords; ++i)  // plane2's class bit | value, every half
-      put.w[i] = best.w[i] | (own.w[i] & 0x80008000u);
+    for (int i = 0; i < kWords; ++i)  // an occupied half's value inverted, or its class bit set
+      put.w[i] = pair_out ? best.w[i] ^ EdtPair16::class_mask(own.w[i])
+                          : best.w[i] | (own.w[i] & 0x80008000u);
     reinterpret_cast<Pack*>(plane2 + pz * plane)[y * packs + px] = put;
   }
 }
 
-// What pass 3 on packs reads and writes in a block: its gathered z-columns ([z][column_share]),
-// the space for their floors (plane2's, once the cluster has copied it), and the field's
-// positions [c0, c0 + nc) of every plane.
+// What pass 3 on packs reads and writes in a block: its gathered z-columns ([z][column_share],
+// in EdtPair16's encoding), the space for their floors (plane2's, once the cluster has copied it),
+// and the field's positions [c0, c0 + nc) of every plane.
 struct Pass3Block {
-  uint16_t* columns;  // turned into EdtPair16's encoding in place
+  const uint16_t* columns;
   uint32_t* floors;
   float* out;  // the world's field
   int nz, column_share, nc, plane, c0;
@@ -418,45 +423,37 @@ struct Pass3Block {
 
 // Pass 3 along z on 2 kWords neighbouring columns a thread as int16 halves (pairs, or quads with
 // ClusterVariant::pass3_width 4; the host admits nx a multiple of them, so nc and every share
-// hold whole packs). The entries are first turned into EdtPair16's encoding in place (its bit 15
-// is still the class bit), once rather than at every probe. With the floors, each pack of columns
-// also gets the minimum of its field per class, [pack] as free voxels read it and [packs + pack]
-// as occupied ones do: a z-column whose field barely varies (a forest's, an empty world's) then
-// ends its searches at the first step instead of walking it. kTable: to_m3 holds a table (the
-// test hoisted out of the loop).
-template <int kWords, bool kTable>
+// hold whole packs). With the floors, each pack of columns first gets the minimum of its field per
+// class, [pack] as free voxels read it and [packs + pack] as occupied ones do: a z-column whose
+// field barely varies (a forest's, an empty world's) then ends its searches at the first step
+// instead of walking it. kFast: to_m3 holds a table and the stores are vectors (the default's
+// case, without the tests in the loop); a pack whose squared distances all lie inside the table
+// then reads its metres with no branch, the occupied halves' signs flipped (negation is exact).
+template <int kWords, bool kFast>
 __device__ void pass3_packed(const Pass3Block& b, const SignedMetres& to_m3) {
   using Pack = PackedWords<kWords>;
   constexpr int kVoxels = 2 * kWords;
   const int share_packs = b.column_share / kVoxels, nc_packs = b.nc / kVoxels;
-  Pack* entries = reinterpret_cast<Pack*>(b.columns);
+  const Pack* entries = reinterpret_cast<const Pack*>(b.columns);
   Pack* floors = reinterpret_cast<Pack*>(b.floors);
-  // a thread a pack of columns, so that the floors read what this thread converted
-  for (int j = threadIdx.x; j < nc_packs; j += kThreads) {
-    for (int q = j; q < b.nz * share_packs; q += share_packs) {
-      Pack p = entries[q];
-#pragma unroll
-      for (int i = 0; i < kWords; ++i) p.w[i] = EdtPair16::from_class_bit(p.w[i]);
-      entries[q] = p;
-    }
-    if (b.floored) {
+  if (b.floored)
+    for (int j = threadIdx.x; j < nc_packs; j += kThreads) {
       const PackedFloors<kWords> f =
           packed_line_floors<kWords>([&](int q) { return entries[q + j]; }, b.nz, share_packs);
       floors[j] = f.free;
       floors[share_packs + j] = f.occupied;
     }
-  }
   __syncthreads();
   // pack x of plane z for v = z * nc_packs + x, v stepped by kThreads with one carry; the entry's
-  // index and the output's offset stepped with them, not multiplied out per pack
+  // index and the output's offset in the world (below 2^31 floats: the layout's grids are far
+  // smaller) stepped with them, not multiplied out per pack
   const int packs = max(nc_packs, 1);
   const int sz = kThreads / packs, sx = kThreads - sz * packs;
   int x = int(threadIdx.x) % packs, z = int(threadIdx.x) / packs;
   int w = z * share_packs + x;
-  int64_t o = int64_t(z) * b.plane + b.c0 + kVoxels * x;  // a multiple of the pack: so are nx, c0
+  int o = z * b.plane + b.c0 + kVoxels * x;  // a multiple of the pack: so are nx and c0
   const int w_step = sz * share_packs + sx, w_carry = share_packs - packs;
-  const int64_t o_step = int64_t(sz) * b.plane + kVoxels * sx;
-  const int64_t o_carry = b.plane - int64_t(kVoxels) * packs;
+  const int o_step = sz * b.plane + kVoxels * sx, o_carry = b.plane - kVoxels * packs;
   while (nc_packs > 0 && z < b.nz) {
     const auto line = [&](int q) { return entries[q + x]; };
     const Pack own = entries[w];
@@ -465,25 +462,68 @@ __device__ void pass3_packed(const Pass3Block& b, const SignedMetres& to_m3) {
                                       PackedFloors<kWords>{floors[x], floors[share_packs + x]})
                                 : packed_line_search<kWords>(line, own, z, b.nz, share_packs);
     float m[kVoxels];
+    uint32_t top = best.w[0];
 #pragma unroll
-    for (int i = 0; i < kWords; ++i) {
-      m[2 * i] = to_m3.metres<kTable>(int32_t(best.w[i] & 0xFFFFu), (own.w[i] & 0x8000u) != 0);
-      m[2 * i + 1] = to_m3.metres<kTable>(int32_t(best.w[i] >> 16), (own.w[i] & 0x80000000u) != 0);
+    for (int i = 1; i < kWords; ++i) top = pair16::max_u(top, best.w[i]);
+    if (kFast && !pair16::any_greater(top, uint32_t(kDistanceTable - 1) * 0x10001u)) {
+#pragma unroll
+      for (int i = 0; i < kWords; ++i) {
+        m[2 * i] = __uint_as_float(__float_as_uint(to_m3.table[best.w[i] & 0xFFFFu]) ^
+                                   ((own.w[i] << 16) & 0x80000000u));
+        m[2 * i + 1] = __uint_as_float(__float_as_uint(to_m3.table[best.w[i] >> 16]) ^
+                                       (own.w[i] & 0x80000000u));
+      }
+    } else {
+#pragma unroll
+      for (int i = 0; i < kWords; ++i) {
+        m[2 * i] = to_m3(int32_t(best.w[i] & 0xFFFFu), (own.w[i] & 0x8000u) != 0);
+        m[2 * i + 1] = to_m3(int32_t(best.w[i] >> 16), (own.w[i] & 0x80000000u) != 0);
+      }
     }
     float* dst = b.out + o;
-    if constexpr (kWords == 2) {
-      if (b.vector_stores)
+    if (kFast || b.vector_stores) {
+      if constexpr (kWords == 2)
         *reinterpret_cast<float4*>(dst) = make_float4(m[0], m[1], m[2], m[3]);
       else
-        for (int i = 0; i < kVoxels; ++i) dst[i] = m[i];
-    } else {
-      if (b.vector_stores)
         *reinterpret_cast<float2*>(dst) = make_float2(m[0], m[1]);
-      else
-        dst[0] = m[0], dst[1] = m[1];
+    } else {
+#pragma unroll
+      for (int i = 0; i < kVoxels; ++i) dst[i] = m[i];
     }
     x += sx, z += sz, w += w_step, o += o_step;
     if (x >= packs) x -= packs, ++z, w += w_carry, o += o_carry;
+  }
+}
+
+// Where pass 3's gather reads a plane: a block of the cluster and a plane of its plane2.
+struct PlaneSource {
+  int rank, plane;
+};
+
+// Pass 3's gather when nz <= 32: 16-byte units [0, units) of every plane z's share into
+// columns[z][column_share], the share of plane z at the shared::cluster address lane z holds in
+// share_of_lane. kBatch units a thread are loaded before any is stored, so that their DSMEM
+// latencies overlap (one at a time, the stores waited for each load); (z, unit) steps by carries.
+template <int kBatch>
+__device__ void gather_shares(uint16_t* columns, uint32_t share_of_lane, int nz, int units,
+                              int column_share) {
+  if (units == 0) return;  // the same on every thread
+  const int sz = kThreads / units, sj = kThreads - sz * units;
+  int z = int(threadIdx.x) / units, j = int(threadIdx.x) - z * units;
+  for (int first = 0; first < nz * units; first += kBatch * kThreads) {  // the same trip count
+    uint4 v[kBatch];                                                     // on every thread
+    int at[kBatch];  // the unit's index in columns as uint4, or -1 past the end
+#pragma unroll
+    for (int k = 0; k < kBatch; ++k) {
+      const uint32_t share = __shfl_sync(0xFFFFFFFFu, share_of_lane, min(z, nz - 1));
+      at[k] = z < nz ? z * (column_share / 8) + j : -1;
+      if (z < nz) v[k] = load_cluster_16(share + 16u * uint32_t(j));
+      z += sz, j += sj;
+      if (j >= units) j -= units, ++z;
+    }
+#pragma unroll
+    for (int k = 0; k < kBatch; ++k)
+      if (at[k] >= 0) reinterpret_cast<uint4*>(columns)[at[k]] = v[k];
   }
 }
 
@@ -590,11 +630,14 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     return;
   }
 
-  // pass 2, along y: each voxel searches its y-line outward from itself
+  // pass 2, along y: each voxel searches its y-line outward from itself. plane2 is written in
+  // EdtPair16's encoding where pass 3 runs on packs, so that neither its gather nor its searches
+  // convert entries; class bit | value otherwise
+  const bool pair_planes = kZ == ClusterZPass::kLocalPairs;
   if (y_width == 2) {
-    pass2_packed<1, kPairTileX>(line1, plane2, s, work_planes, repeats, warp, lane);
+    pass2_packed<1, kPairTileX>(line1, plane2, s, work_planes, repeats, warp, lane, pair_planes);
   } else if (y_width == 4) {
-    pass2_packed<2, kQuadTileX>(line1, plane2, s, work_planes, repeats, warp, lane);
+    pass2_packed<2, kQuadTileX>(line1, plane2, s, work_planes, repeats, warp, lane, pair_planes);
   } else if (y_tiles) {
     // a warp per 8 x 4 tile of a plane: 32 neighbours end their searches at similar steps, so
     // lanes wait less for the warp's longest (on forest worlds 4.06 steps a warp on average
@@ -612,7 +655,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
       const uint16_t own = column[y * s.nx];
       const uint16_t cls = own & kOccupiedBit;
       plane2[pz * plane + y * s.nx + x] =
-          uint16_t(cls | line_search(column, s.nx, y, s.ny, cls, own & kMaxNoSeed));
+          entry(line_search(column, s.nx, y, s.ny, cls, own & kMaxNoSeed), cls != 0, pair_planes);
     }
   } else {
     BoxWalk at(threadIdx.x, kThreads, s.nx, s.ny);
@@ -621,7 +664,8 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
       const uint16_t* column = line1 + at.z * plane + at.x;
       const uint16_t own = column[at.y * s.nx];
       const uint16_t cls = own & kOccupiedBit;
-      plane2[v] = uint16_t(cls | line_search(column, s.nx, at.y, s.ny, cls, own & kMaxNoSeed));
+      plane2[v] = entry(line_search(column, s.nx, at.y, s.ny, cls, own & kMaxNoSeed), cls != 0,
+                        pair_planes);
     }
   }
   copy_repeated_planes(plane2, planes, plane, repeats);
@@ -630,7 +674,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   if (int(threadIdx.x) < remote) plane2[threadIdx.x * plane] = kRemotePlane;
   if (last_pass == 2) {  // timing only: no block reads another's planes, so none waits
     __syncthreads();
-    store_planes(plane2, out + int64_t(z0) * plane, planes * plane, false, to_m);
+    store_planes(plane2, out + int64_t(z0) * plane, planes * plane, pair_planes, to_m);
     return;
   }
   cluster.sync();  // every block's plane2 is complete and visible to the cluster
@@ -655,17 +699,29 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
       }
       remote_planes = __ballot_sync(0xFFFFFFFFu, marked);
     }
-    // the plane of the cluster that holds plane z's values
-    const auto source_plane = [&](int z) -> const uint16_t* {
+    // the block of the cluster and the plane of its plane2 that hold plane z's values
+    const auto source_of = [&](int z) -> PlaneSource {
       if (balanced) {
         const int k = deal.ordinal(z);
-        return cluster.map_shared_rank(plane2, deal.owner(k)) + deal.slot(k) * plane;
+        return {deal.owner(k), deal.slot(k)};
       }
       const int zv = across ? clear_at_or_below(remote_planes, z) : z;
       const int owner = zv / planes_per_block;
-      return cluster.map_shared_rank(plane2, owner) + (zv - owner * planes_per_block) * plane;
+      return {owner, zv - owner * planes_per_block};
     };
-    if (plane % 8 == 0) {  // every share then starts on a 16-byte boundary in every plane
+    const auto source_plane = [&](int z) -> const uint16_t* {
+      const PlaneSource at = source_of(z);
+      return cluster.map_shared_rank(plane2, at.rank) + at.plane * plane;
+    };
+    if (plane % 8 == 0 && s.nz <= 32) {
+      // lane z holds the shared::cluster address of plane z's share, read by a shuffle
+      uint32_t share_of_lane = 0;
+      if (lane < s.nz) {
+        const PlaneSource at = source_of(lane);
+        share_of_lane = cluster_shared_address(plane2 + at.plane * plane + c0, at.rank);
+      }
+      gather_shares<4>(columns, share_of_lane, s.nz, nc / 8, column_share);
+    } else if (plane % 8 == 0) {  // every share then starts on a 16-byte boundary in every plane
       const int units = nc / 8;
       for (int i = threadIdx.x; i < s.nz * units; i += kThreads) {
         const int z = i / units, j = i - z * units;
@@ -700,10 +756,11 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
                          column_share, nc,
                          plane,        c0,
                          floored,      layout.pair_stores};
+      const bool fast = to_m3.table != nullptr && b.vector_stores;
       if (form.pass3_width == 4)
-        to_m3.table ? pass3_packed<2, true>(b, to_m3) : pass3_packed<2, false>(b, to_m3);
+        fast ? pass3_packed<2, true>(b, to_m3) : pass3_packed<2, false>(b, to_m3);
       else
-        to_m3.table ? pass3_packed<1, true>(b, to_m3) : pass3_packed<1, false>(b, to_m3);
+        fast ? pass3_packed<1, true>(b, to_m3) : pass3_packed<1, false>(b, to_m3);
       if (!floored)
         cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {

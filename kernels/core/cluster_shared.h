@@ -1,0 +1,31 @@
+// Distributed shared memory of a thread-block cluster (sm_90) by 32-bit shared::cluster addresses:
+// one `mapa` per address and `ld.shared::cluster` loads, where cooperative_groups'
+// map_shared_rank gives 64-bit generic pointers (two registers and 64-bit arithmetic per load).
+#pragma once
+
+#if defined(__CUDACC__)
+#include <cstdint>
+
+namespace aerobatch {
+
+// The shared::cluster address of `p` (this block's shared memory) in block `rank` of the cluster.
+__device__ __forceinline__ uint32_t cluster_shared_address(const void* p, int rank) {
+  const uint32_t local = static_cast<uint32_t>(__cvta_generic_to_shared(p));
+  uint32_t remote;
+  asm("mapa.shared::cluster.u32 %0, %1, %2;" : "=r"(remote) : "r"(local), "r"(rank));
+  return remote;
+}
+
+// 16 bytes at a 16-byte aligned shared::cluster address. Volatile, with a memory clobber: never
+// moved across the cluster barriers that make the data visible.
+__device__ __forceinline__ uint4 load_cluster_16(uint32_t address) {
+  uint4 v;
+  asm volatile("ld.shared::cluster.v4.u32 {%0, %1, %2, %3}, [%4];"
+               : "=r"(v.x), "=r"(v.y), "=r"(v.z), "=r"(v.w)
+               : "r"(address)
+               : "memory");
+  return v;
+}
+
+}  // namespace aerobatch
+#endif
