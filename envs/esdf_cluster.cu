@@ -68,9 +68,10 @@ struct ClusterLayout {
   // where pass 3's distance table (ClusterVariant::pass3_table) starts in plane2's space, after
   // the floors, in uint16 elements (0: none)
   size_t pass3_table_elems = 0;
+  size_t plane2_elems = 0;  // plane2's space, in uint16 elements
 };
 
-size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
+__host__ __device__ inline size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
 
 // stack_words: 32-bit words of envelope stack per thread that plane2's space must hold (0: none).
 // table: room for the kDistanceTable floats of ClusterVariant::distance_table after plane2.
@@ -89,6 +90,7 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   // column floors (a word per class and pair of columns)
   const size_t plane2_elems = std::max(
       {ppb * plane, size_t(2) * stack_words * kThreads, size_t(2) * size_t(l.column_share)});
+  l.plane2_elems = plane2_elems;
   l.bytes = (l.line1_elems + plane2_elems) * sizeof(uint16_t);
   if (table) {
     l.table_elems = l.line1_elems + round_up8(plane2_elems);
@@ -737,21 +739,30 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
       const bool floored = form.column_floors;
-      if (floored) {
-        cluster.sync();  // the cluster has copied this block's plane2: its space holds the floors
-      } else {
-        cluster.barrier_arrive();  // done reading the other blocks; they wait for this at exit
-        __syncthreads();           // the block's columns are gathered
-      }
+      // the floors (and pass 3's table after them) in plane2's space: from its start once the
+      // cluster has copied plane2, or (ClusterVariant::early_floors) past the planes the other
+      // blocks read, where they fit, without waiting for the cluster's gathers
+      const size_t exposed = round_up8(size_t(balanced ? work_planes : planes) * plane);
+      const size_t floors_end = layout.pass3_table_elems
+                                    ? layout.pass3_table_elems + 2 * size_t(kDistanceTable)
+                                    : round_up8(size_t(2) * column_share);
+      const bool early =
+          floored && form.early_floors && exposed + floors_end <= layout.plane2_elems;
+      uint16_t* floors = plane2 + (early ? exposed : 0);
+      cluster.barrier_arrive();  // done reading the other blocks; they wait for this
+      if (floored && !early)
+        cluster.barrier_wait();  // the cluster has copied this block's plane2: floors' space
+      else
+        __syncthreads();  // the block's columns are gathered
       // the metres of small squared distances, after the floors (ClusterVariant::pass3_table)
       float* z_table = floored && form.pass3_table && layout.pass3_table_elems
-                           ? reinterpret_cast<float*>(plane2 + layout.pass3_table_elems)
+                           ? reinterpret_cast<float*>(floors + layout.pass3_table_elems)
                            : nullptr;
       if (z_table)
         for (int v = threadIdx.x; v < kDistanceTable; v += kThreads)
           z_table[v] = signed_distance_m(v, false, no_seed, resolution_m, cap_m);
       const SignedMetres to_m3{z_table ? z_table : table, no_seed, resolution_m, cap_m};
-      const Pass3Block b{columns,      reinterpret_cast<uint32_t*>(plane2),
+      const Pass3Block b{columns,      reinterpret_cast<uint32_t*>(floors),
                          out,          s.nz,
                          column_share, nc,
                          plane,        c0,
@@ -761,7 +772,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         fast ? pass3_packed<2, true>(b, to_m3) : pass3_packed<2, false>(b, to_m3);
       else
         fast ? pass3_packed<1, true>(b, to_m3) : pass3_packed<1, false>(b, to_m3);
-      if (!floored)
+      if (!floored || early)
         cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
       cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
