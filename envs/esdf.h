@@ -93,10 +93,11 @@ struct ClusterVariant {
   // instead of each block computing its own (the cluster barrier before pass 3 waits for the
   // block with the most)
   bool balance_planes = false;
-  // kLocalPairs with column_floors: the floors (and pass3_table's table) in plane2's space past
-  // the planes the other blocks gather, where they fit, so that a block starts pass 3 once its
-  // own gather is done instead of waiting for the cluster's (a cluster barrier less to wait at)
-  bool early_floors = false;
+  // kLocalPairs with balance_planes, where each block computes a plane at most: each block
+  // stores its plane's shares into the blocks that own them (asynchronous DSMEM stores counted by
+  // the receiver's mbarrier) instead of the cluster waiting at a barrier and each block loading
+  // its columns from the others; no cluster barrier before pass 3 (not yet run on a GPU)
+  bool push_columns = false;
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
@@ -111,7 +112,7 @@ inline ClusterVariant cluster_packed_default() {
   d.z_pass = ClusterZPass::kLocalPairs;
   d.pass1_tables = d.pass1_fitted_words = true;
   d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
-  d.pass3_table = d.paired_stores = d.balance_planes = d.early_floors = true;
+  d.pass3_table = d.paired_stores = d.balance_planes = d.push_columns = true;
   return d;
 }
 // The default form for `shape`: pass 1 from the tables; pass 2 on quads and pass 3 on pairs of
@@ -222,10 +223,10 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[25].variant.pass3_width = 2;
   v[26] = {"quads_4words", "the default, pass 1 on 4 words", current()};
   v[26].variant.pass1_fitted_words = false;
-  // not yet run on a GPU: the floors written only once the cluster has gathered (the default
+  // not yet run on a GPU: the columns gathered by loads after a cluster barrier (the default
   // until 2026-12-22)
-  v.push_back({"floors_wait", "the default, floors after the cluster's gathers", current()});
-  v.back().variant.early_floors = false;
+  v.push_back({"pull_columns", "the default, columns gathered after a cluster barrier", current()});
+  v.back().variant.push_columns = false;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

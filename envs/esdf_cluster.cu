@@ -26,6 +26,7 @@
 //   columns [z][share]: line1's space reused for pass 3, the z-columns of the block's share
 #include <cooperative_groups.h>
 #include <cuda_runtime.h>
+#include <cuda/ptx>
 
 #include <algorithm>
 #include <string>
@@ -68,7 +69,11 @@ struct ClusterLayout {
   // where pass 3's distance table (ClusterVariant::pass3_table) starts in plane2's space, after
   // the floors, in uint16 elements (0: none)
   size_t pass3_table_elems = 0;
-  size_t plane2_elems = 0;  // plane2's space, in uint16 elements
+  // ClusterVariant::push_columns (0: not on this grid): where pass 1 writes in plane2's space (in
+  // uint16 elements, after the mbarrier) and where the block's mbarrier lies (in bytes, past the
+  // balanced deal's published word); pass 2 writes plane2's first plane, and the columns the
+  // cluster pushes land in line1's space, which nothing else then uses
+  size_t push_line1_elems = 0, push_barrier_bytes = 0;
 };
 
 __host__ __device__ inline size_t round_up8(size_t n) { return (n + 7) / 8 * 8; }
@@ -90,7 +95,6 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   // column floors (a word per class and pair of columns)
   const size_t plane2_elems = std::max(
       {ppb * plane, size_t(2) * stack_words * kThreads, size_t(2) * size_t(l.column_share)});
-  l.plane2_elems = plane2_elems;
   l.bytes = (l.line1_elems + plane2_elems) * sizeof(uint16_t);
   if (table) {
     l.table_elems = l.line1_elems + round_up8(plane2_elems);
@@ -99,6 +103,18 @@ ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_cluster, in
   if (l.bytes > smem_limit) return ClusterLayout{};
   const size_t after_floors = round_up8(size_t(2) * size_t(l.column_share));
   if (plane2_elems >= after_floors + 2 * kDistanceTable) l.pass3_table_elems = after_floors;
+  // the push form: one computed plane a block (2 plane-sized areas in plane2's space besides the
+  // staged bytes' word), 16-byte shares, and the floors and pass 3's table after pass 1's plane
+  const size_t published = (ppb * plane + 3) / 4 * 4;  // bytes, as the kernel places it
+  const size_t barrier = (published + 4 + 7) / 8 * 8;
+  const size_t start = round_up8((barrier + 8) / 2);
+  const size_t floors_end =
+      l.pass3_table_elems ? l.pass3_table_elems + 2 * size_t(kDistanceTable) : after_floors;
+  if (ppb >= 2 && plane % 8 == 0 && s.nz <= 32 && 2 * plane <= published &&
+      start + std::max(plane, floors_end) <= plane2_elems) {
+    l.push_line1_elems = start;
+    l.push_barrier_bytes = barrier;
+  }
   return l;
 }
 
@@ -529,6 +545,28 @@ __device__ void gather_shares(uint16_t* columns, uint32_t share_of_lane, int nz,
   }
 }
 
+// The push form of pass 3's gather (ClusterVariant::push_columns), from the block that computed
+// a plane: its 16-byte units, each loaded once, stored asynchronously into the columns of every
+// plane z in [z_first, z_end) (the planes that repeat it) of the block whose share holds the
+// unit, each store counted by that block's mbarrier. No block waits for the cluster, and none
+// loads from another: a block waits only for the bytes of its own share.
+__device__ void push_columns(const uint16_t* plane2, const uint16_t* columns, const void* barrier,
+                             int z_first, int z_end, int plane, int column_share) {
+  const int share_units = column_share / 8, units = plane / 8;
+  const int sr = kThreads / share_units, sj = kThreads - sr * share_units;
+  int r = int(threadIdx.x) / share_units, j = int(threadIdx.x) - r * share_units;
+  const uint32_t z_step = uint32_t(column_share) * 2u;  // bytes from a plane's share to the next
+  for (int u = threadIdx.x; u < units; u += kThreads) {
+    const uint4 v = reinterpret_cast<const uint4*>(plane2)[u];
+    const uint32_t to_barrier = cluster_shared_address(barrier, r);
+    uint32_t to =
+        cluster_shared_address(columns, r) + 16u * uint32_t(j) + uint32_t(z_first) * z_step;
+    for (int z = z_first; z < z_end; ++z, to += z_step) store_cluster_16_async(to, v, to_barrier);
+    r += sr, j += sj;
+    if (j >= share_units) j -= share_units, ++r;
+  }
+}
+
 // kZ (envs/esdf.h): kLocalColumns and kLocalEnvelope copy, after pass 2, whole z-columns of the
 // block's share of the plane from the cluster (16-byte DSMEM loads) and run pass 3 on local shared
 // memory: an outward search per voxel, or Meijster's envelope per column (a thread a column, its
@@ -594,16 +632,39 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   const bool balanced = across && stage_occupancy && form.balance_planes;
   BalancedPlanes deal(0u, int(cluster.num_blocks()));  // balanced: the world's computed planes
   int work_planes = planes;
+  // ClusterVariant::push_columns: decided once the deal is known (a computed plane a block)
+  const bool push_capable = kZ == ClusterZPass::kLocalPairs && balanced && form.push_columns &&
+                            layout.push_line1_elems > 0;
+  uint64_t* push_barrier =
+      reinterpret_cast<uint64_t*>(reinterpret_cast<uint8_t*>(plane2) + layout.push_barrier_bytes);
+  bool push = false;
+  uint16_t* pass1_out = line1;  // pass 1's planes, pass 2's input
   if (balanced) {
     uint32_t* published = reinterpret_cast<uint32_t*>(reinterpret_cast<uint8_t*>(plane2) +
                                                       (planes_per_block * plane + 3) / 4 * 4);
     if (threadIdx.x == 0) *published = planes > 0 ? repeats << z0 : 0u;
-    cluster.sync();  // every block's bits published, its staged planes compared
+    if (push_capable && threadIdx.x == 0) {  // expecting the bytes of the block's share
+      cuda::ptx::mbarrier_init(push_barrier, 1);
+      const int nc = max(0, min(column_share, plane - rank * column_share));
+      cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cta,
+                                           cuda::ptx::space_shared, push_barrier,
+                                           uint32_t(s.nz) * uint32_t(nc) * 2u);
+      cuda::ptx::fence_mbarrier_init(cuda::ptx::sem_release, cuda::ptx::scope_cluster);
+    }
+    cluster.sync();  // every block's bits published, its staged planes compared (its mbarrier)
     // every warp ORs the cluster's words (blocks <= 16 lanes)
     const uint32_t word = lane < deal.blocks ? *cluster.map_shared_rank(published, lane) : 0u;
     deal.computed = ~__reduce_or_sync(0xFFFFFFFFu, word) & bits_below(s.nz);
     cluster.barrier_arrive();  // read the others' words: they may overwrite theirs after the wait
     work_planes = deal.count(rank);
+    // the same on every block of the cluster: a computed plane a block at most
+    push = push_capable && popc32(deal.computed) <= deal.blocks;
+    if (push)
+      pass1_out = plane2 + layout.push_line1_elems;
+    else if (push_capable && threadIdx.x == 0)  // its space is pass 2's: no st.async will come
+      asm volatile("mbarrier.inval.shared::cta.b64 [%0];" ::"r"(
+                       uint32_t(__cvta_generic_to_shared(push_barrier)))
+                   : "memory");
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
     for (int j = 0; j < work_planes; ++j)
       stage_bytes(staged + j * plane, occ_world + int64_t(deal.plane(rank, j)) * plane, plane);
@@ -613,22 +674,25 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 
   // pass 1, along x: a warp per row
   if (row_tables && form.pass1_fitted_words && s.nx <= 32)
-    pass1_rows_by_tables<1>(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_tables<1>(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed,
+                            y_width > 1);
   else if (row_tables && form.pass1_fitted_words && s.nx <= 64)
-    pass1_rows_by_tables<2>(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_tables<2>(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed,
+                            y_width > 1);
   else if (row_tables && form.pass1_fitted_words && s.nx <= 96)
-    pass1_rows_by_tables<3>(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_tables<3>(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed,
+                            y_width > 1);
   else if (row_tables)
-    pass1_rows_by_tables(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_tables(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
   else
-    pass1_rows_by_scan(occ, line1, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
+    pass1_rows_by_scan(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
   __syncthreads();
   if (balanced) cluster.barrier_wait();  // every block has read this block's published word
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
-    copy_repeated_planes(line1, planes, plane, repeats);
+    copy_repeated_planes(pass1_out, planes, plane, repeats);
     __syncthreads();
-    store_planes(line1, out + int64_t(z0) * plane, planes * plane, y_width > 1, to_m);
+    store_planes(pass1_out, out + int64_t(z0) * plane, planes * plane, y_width > 1, to_m);
     return;
   }
 
@@ -637,9 +701,11 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   // convert entries; class bit | value otherwise
   const bool pair_planes = kZ == ClusterZPass::kLocalPairs;
   if (y_width == 2) {
-    pass2_packed<1, kPairTileX>(line1, plane2, s, work_planes, repeats, warp, lane, pair_planes);
+    pass2_packed<1, kPairTileX>(pass1_out, plane2, s, work_planes, repeats, warp, lane,
+                                pair_planes);
   } else if (y_width == 4) {
-    pass2_packed<2, kQuadTileX>(line1, plane2, s, work_planes, repeats, warp, lane, pair_planes);
+    pass2_packed<2, kQuadTileX>(pass1_out, plane2, s, work_planes, repeats, warp, lane,
+                                pair_planes);
   } else if (y_tiles) {
     // a warp per 8 x 4 tile of a plane: 32 neighbours end their searches at similar steps, so
     // lanes wait less for the warp's longest (on forest worlds 4.06 steps a warp on average
@@ -653,7 +719,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
       const int x = (t - pz * plane_tiles - ty * tiles_x) * kTileX + (lane % kTileX);
       const int y = ty * kTileY + lane / kTileX;
       if (x >= s.nx || y >= s.ny) continue;
-      const uint16_t* column = line1 + pz * plane + x;
+      const uint16_t* column = pass1_out + pz * plane + x;
       const uint16_t own = column[y * s.nx];
       const uint16_t cls = own & kOccupiedBit;
       plane2[pz * plane + y * s.nx + x] =
@@ -663,7 +729,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     BoxWalk at(threadIdx.x, kThreads, s.nx, s.ny);
     for (int v = threadIdx.x; v < work_planes * plane; v += kThreads, at.advance()) {
       if (repeated(repeats, at.z)) continue;
-      const uint16_t* column = line1 + at.z * plane + at.x;
+      const uint16_t* column = pass1_out + at.z * plane + at.x;
       const uint16_t own = column[at.y * s.nx];
       const uint16_t cls = own & kOccupiedBit;
       plane2[v] = entry(line_search(column, s.nx, at.y, s.ny, cls, own & kMaxNoSeed), cls != 0,
@@ -679,7 +745,22 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     store_planes(plane2, out + int64_t(z0) * plane, planes * plane, pair_planes, to_m);
     return;
   }
-  cluster.sync();  // every block's plane2 is complete and visible to the cluster
+  if (push) {
+    __syncthreads();        // the block's plane is complete
+    if (work_planes > 0) {  // its plane and those that repeat it, to every block's columns
+      const int z_first = deal.plane(rank, 0);
+      const uint32_t above = deal.computed & ~bits_below(z_first + 1);
+      push_columns(plane2, line1, push_barrier, z_first, above ? lowest_bit32(above) : s.nz, plane,
+                   column_share);
+    }
+    // matched by the wait at the end: no block exits while its stores may be in flight
+    cuda::ptx::barrier_cluster_arrive(cuda::ptx::sem_relaxed);
+    while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster,
+                                                push_barrier, 0u)) {
+    }  // every byte of the block's share has arrived
+  } else {
+    cluster.sync();  // every block's plane2 is complete and visible to the cluster
+  }
 
   if constexpr (kZ != ClusterZPass::kRemoteVoxels) {
     // gather whole z-columns of in-plane positions [c0, c0 + nc) from the cluster into line1,
@@ -715,7 +796,9 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
       const PlaneSource at = source_of(z);
       return cluster.map_shared_rank(plane2, at.rank) + at.plane * plane;
     };
-    if (plane % 8 == 0 && s.nz <= 32) {
+    if (push) {
+      // the columns came with the pushes
+    } else if (plane % 8 == 0 && s.nz <= 32) {
       // lane z holds the shared::cluster address of plane z's share, read by a shuffle
       uint32_t share_of_lane = 0;
       if (lane < s.nz) {
@@ -739,21 +822,17 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
       const bool floored = form.column_floors;
-      // the floors (and pass 3's table after them) in plane2's space: from its start once the
-      // cluster has copied plane2, or (ClusterVariant::early_floors) past the planes the other
-      // blocks read, where they fit, without waiting for the cluster's gathers
-      const size_t exposed = round_up8(size_t(balanced ? work_planes : planes) * plane);
-      const size_t floors_end = layout.pass3_table_elems
-                                    ? layout.pass3_table_elems + 2 * size_t(kDistanceTable)
-                                    : round_up8(size_t(2) * column_share);
-      const bool early =
-          floored && form.early_floors && exposed + floors_end <= layout.plane2_elems;
-      uint16_t* floors = plane2 + (early ? exposed : 0);
-      cluster.barrier_arrive();  // done reading the other blocks; they wait for this
-      if (floored && !early)
-        cluster.barrier_wait();  // the cluster has copied this block's plane2: floors' space
-      else
-        __syncthreads();  // the block's columns are gathered
+      // the floors (and pass 3's table after them) in plane2's space once the cluster has copied
+      // it, or with the pushes in pass 1's space: no other block reads this one's
+      uint16_t* floors = push ? plane2 + layout.push_line1_elems : plane2;
+      if (push) {
+        // the columns are here, and the floors' space is free
+      } else if (floored) {
+        cluster.sync();  // the cluster has copied this block's plane2: its space holds the floors
+      } else {
+        cluster.barrier_arrive();  // done reading the other blocks; they wait for this at exit
+        __syncthreads();           // the block's columns are gathered
+      }
       // the metres of small squared distances, after the floors (ClusterVariant::pass3_table)
       float* z_table = floored && form.pass3_table && layout.pass3_table_elems
                            ? reinterpret_cast<float*>(floors + layout.pass3_table_elems)
@@ -772,8 +851,8 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         fast ? pass3_packed<2, true>(b, to_m3) : pass3_packed<2, false>(b, to_m3);
       else
         fast ? pass3_packed<1, true>(b, to_m3) : pass3_packed<1, false>(b, to_m3);
-      if (!floored || early)
-        cluster.barrier_wait();  // this block's plane2 alive until the cluster copied it
+      if (push || !floored)  // this block's plane2 alive until the cluster copied it (pull), its
+        cluster.barrier_wait();  // stores complete (push)
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
       cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
       __syncthreads();

@@ -1,6 +1,7 @@
 // Distributed shared memory of a thread-block cluster (sm_90) by 32-bit shared::cluster addresses:
-// one `mapa` per address and `ld.shared::cluster` loads, where cooperative_groups'
-// map_shared_rank gives 64-bit generic pointers (two registers and 64-bit arithmetic per load).
+// one `mapa` per address, `ld.shared::cluster` loads and `st.async` stores, where
+// cooperative_groups' map_shared_rank gives 64-bit generic pointers (two registers and 64-bit
+// arithmetic per access).
 #pragma once
 
 #if defined(__CUDACC__)
@@ -25,6 +26,18 @@ __device__ __forceinline__ uint4 load_cluster_16(uint32_t address) {
                : "r"(address)
                : "memory");
   return v;
+}
+
+// 16 bytes to a 16-byte aligned shared::cluster address in another block, asynchronously: the
+// store completes 16 bytes of the transaction count of the mbarrier at `barrier` (a
+// shared::cluster address in the same block as `address`), which the receiving block waits on.
+__device__ __forceinline__ void store_cluster_16_async(uint32_t address, uint4 v,
+                                                       uint32_t barrier) {
+  asm volatile(
+      "st.async.shared::cluster.mbarrier::complete_tx::bytes.v4.b32 [%0], {%1, %2, %3, %4}, [%5];"
+      :
+      : "r"(address), "r"(v.x), "r"(v.y), "r"(v.z), "r"(v.w), "r"(barrier)
+      : "memory");
 }
 
 }  // namespace aerobatch
