@@ -96,7 +96,8 @@ struct ClusterVariant {
   // kLocalPairs with balance_planes, where each block computes a plane at most: each block
   // stores its plane's shares into the blocks that own them (asynchronous DSMEM stores counted by
   // the receiver's mbarrier) instead of the cluster waiting at a barrier and each block loading
-  // its columns from the others; no cluster barrier before pass 3 (not yet run on a GPU)
+  // its columns from the others; no cluster barrier before pass 3 (2.76 against 2.97 ms on an
+  // H100, 2026-12-22)
   bool push_columns = false;
 };
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
@@ -223,8 +224,7 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v[25].variant.pass3_width = 2;
   v[26] = {"quads_4words", "the default, pass 1 on 4 words", current()};
   v[26].variant.pass1_fitted_words = false;
-  // not yet run on a GPU: the columns gathered by loads after a cluster barrier (the default
-  // until 2026-12-22)
+  // the columns gathered by loads after a cluster barrier (the default until 2026-12-22)
   v.push_back({"pull_columns", "the default, columns gathered after a cluster barrier", current()});
   v.back().variant.push_columns = false;
   return v;
