@@ -35,7 +35,14 @@ struct EdtPair16 {
   }
   // 0xFFFF in each half whose voxel is occupied: XORed with an entry, it reads that half's field
   static AB_HD_INLINE uint32_t class_mask(uint32_t pair) {
+#if defined(__CUDA_ARCH__)
+    // one PRMT: each byte the sign of its half's high byte (selector nibbles 8 | byte)
+    uint32_t m;
+    asm("prmt.b32 %0, %1, 0, 0xBB99;" : "=r"(m) : "r"(pair));
+    return m;
+#else
     return ((pair & 0x80008000u) >> 15) * 0xFFFFu;
+#endif
   }
 };
 
