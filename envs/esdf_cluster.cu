@@ -755,13 +755,9 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     }
     // matched by the wait at the end: no block exits while its stores may be in flight
     cuda::ptx::barrier_cluster_arrive(cuda::ptx::sem_relaxed);
-    // every byte of the block's share arrived; each try suspends the warp until then (or 10 ms)
-    // rather than returning at once: spinning on the bare test took 23 % of the kernel's issued
-    // instructions (Nsight Compute, H100, 2026-12-22)
-    constexpr uint32_t kSuspendNs = 10000000;
     while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster,
-                                                push_barrier, 0u, kSuspendNs)) {
-    }
+                                                push_barrier, 0u)) {
+    }  // every byte of the block's share has arrived
   } else {
     cluster.sync();  // every block's plane2 is complete and visible to the cluster
   }
