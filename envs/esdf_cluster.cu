@@ -17,13 +17,21 @@
 // empty world scans whole lines), and lanes of a warp wait for its longest search. For pass 3
 // the envelope came back: z-columns are short (24 voxels) and a thread per column with 36 warps
 // per SM hides its chain, so kLocalEnvelope is the default form (11.8 ms against the search's
-// 13.5 on an H100, bench/RESULTS.md); passes 1 and 2 keep the search.
+// 13.5 on an H100, bench/RESULTS.md); passes 1 and 2 keep the search. Where the grid admits
+// passes on int16 halves the searches run on quads of voxels instead (the default since
+// 2026-12-19, kernels/esdf/edt_pair_search.h), and the default form adds what cluster_packed_
+// default (envs/esdf.h) lists: the world's computed planes dealt evenly over the blocks and,
+// where each block computes one at most, the columns pushed to their owners by asynchronous
+// DSMEM stores instead of gathered after a cluster barrier.
 //
 // Shared memory per block, uint16 per voxel, bit 15 = occupied, bits 0-14 = the squared distance
-// (voxels^2) to the nearest voxel of the other class so far, clamped to no_seed:
+// (voxels^2) to the nearest voxel of the other class so far, clamped to no_seed (or EdtPair16's
+// encoding, which keeps bit 15 as the class, where the next pass runs on int16 halves):
 //   line1  [plane][y][x]: after pass 1 (along x)
 //   plane2 [plane][y][x]: after pass 2 (along y); read by the whole cluster for pass 3
 //   columns [z][share]: line1's space reused for pass 3, the z-columns of the block's share
+// The push form keeps line1's space for the columns from the start: pass 1 writes into plane2's
+// space past the occupancy staged there (ClusterLayout::push_line1_elems).
 #include <cooperative_groups.h>
 #include <cuda_runtime.h>
 #include <cuda/ptx>
@@ -941,7 +949,9 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   // metres from a table, paired stores and the computed planes balanced over the cluster: 3.49 ms
   // against 8.13 without them for 4096 forest worlds on an H100 (4.58 without the balance); each
   // applies only where the grid and the ESDF's alignment admit it. Pass 3 on quads and pass 1 on
-  // the row's words only: 3.25 ms against 3.47 on pairs over 4 words (H100, 2026-12-22).
+  // the row's words only: 3.25 ms against 3.47 on pairs over 4 words; with plane2 in the pairs'
+  // encoding, the table read without branches and the gather batched, 2.91; with the columns
+  // pushed, 2.74 (H100, 2026-12-22).
   const ClusterVariant packed = cluster_packed_default();
   if (cluster_packing_accepts(shape, packed) &&
       cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)
