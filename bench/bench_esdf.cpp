@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "bench/bench_timing.h"
+#include "bench/cluster_phases.h"
 #include "bench/edt_search_model.h"
 #include "envs/esdf.h"
 #include "envs/families/params.h"
@@ -38,6 +39,56 @@ size_t first_mismatch(const std::vector<float>& a, const std::vector<float>& b) 
   return a.size();
 }
 
+#if AEROBATCH_WITH_CUDA
+// One launch of the default cluster form with its phase clocks (envs/esdf.h
+// ClusterVariant::phase_clocks): each phase's median and 90th percentile per kind of block, and
+// the cluster's critical path (bench/cluster_phases.h). The clocks' barriers make this launch a
+// little slower than the timed ones.
+void print_cluster_phases(const uint8_t* occ, float* esdf, int64_t count, const WorldSpec& spec,
+                          nlohmann::json& out) {
+  static_assert(bench::kPhaseSlots == detail::kClusterPhaseSlots, "bench/cluster_phases.h");
+  detail::ClusterVariant v = detail::cluster_default_variant(spec.shape);
+  const int cluster = detail::cluster_blocks_per_world(spec.shape, v);
+  if (v.z_pass != detail::ClusterZPass::kLocalPairs || cluster <= 0) {
+    std::printf("phases: the default form here is not the pairs z pass: no phase clocks\n");
+    return;
+  }
+  Buffer<long long> clocks(Backend::kCuda, count * cluster * bench::kPhaseSlots);
+  clocks.fill_bytes(0xFF);
+  v.phase_clocks = clocks.data();
+  detail::signed_edt_fused_cluster_cuda(occ, esdf, count, spec.shape, spec.resolution_m, v);
+  AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());
+  const bench::PhaseReport r = bench::summarize_phases(clocks.to_host(), cluster);
+  std::printf("phases of the default (%d clusters of %d blocks; us, median / p90 a block):\n",
+              r.path.clusters, cluster);
+  std::printf("  %-22s %6s", "blocks", "n");
+  for (int i = 1; i < bench::kPhases; ++i) std::printf(" %14s", bench::kPhaseNames[i]);
+  std::printf("\n");
+  for (const bench::PhaseGroup& g : r.groups) {
+    const std::string name =
+        std::string(g.pushed ? "pushed, " : "pulled, ") + std::to_string(g.planes) + " planes";
+    std::printf("  %-22s %6d", name.c_str(), g.blocks);
+    nlohmann::json j = {{"blocks", g.blocks}};
+    for (int i = 1; i < bench::kPhases; ++i) {
+      std::printf("   %5.2f / %5.2f", g.median_ns[i] * 1e-3, g.p90_ns[i] * 1e-3);
+      j[bench::kPhaseNames[i]] = {{"median_us", g.median_ns[i] * 1e-3},
+                                  {"p90_us", g.p90_ns[i] * 1e-3}};
+    }
+    std::printf("\n");
+    out["phases"]["groups"][name] = j;
+  }
+  std::printf(
+      "  cluster medians, us: start to the last pass 2 %.2f, then to the last columns %.2f, then "
+      "to the last pass 3 %.2f; start to end %.2f\n",
+      r.path.to_last_pass2 * 1e-3, r.path.to_last_columns * 1e-3, r.path.to_last_pass3 * 1e-3,
+      r.path.total * 1e-3);
+  out["phases"]["cluster_median_us"] = {{"to_last_pass2", r.path.to_last_pass2 * 1e-3},
+                                        {"to_last_columns", r.path.to_last_columns * 1e-3},
+                                        {"to_last_pass3", r.path.to_last_pass3 * 1e-3},
+                                        {"total", r.path.total * 1e-3}};
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -57,6 +108,9 @@ int main(int argc, char** argv) {
                  "worlds for the CPU count of the cluster kernel's searches and plane copies "
                  "(default 8; 0 skips)")
       ->check(CLI::Range(int64_t{0}, int64_t{4096}));
+  bool phases = false;
+  app.add_flag("--phases", phases,
+               "also time the default cluster form's phases per block (the GPU's global timer)");
   std::vector<std::string> variant_keys;
   app.add_option("--variants", variant_keys,
                  "the cluster kernel's forms to time beside the default, by key (default: all)")
@@ -161,6 +215,7 @@ int main(int argc, char** argv) {
                     m == gpu_cluster.size() ? "yes" : "NO");
         if (m != gpu_cluster.size()) rc = 1;
       }
+      if (phases) print_cluster_phases(occ.data(), esdf.data(), count, spec, out);
       // The default split by pass: the kernel stopped after pass 1 and after pass 2, each prefix
       // storing its planes as the full kernel stores the field (not the field: no check).
       // Differences between the rows are the passes' own time.

@@ -99,10 +99,30 @@ struct ClusterVariant {
   // its columns from the others; no cluster barrier before pass 3 (2.76 against 2.97 ms on an
   // H100, 2026-12-22)
   bool push_columns = false;
+  // timing only (kLocalPairs, blocks_per_sm 0, last_pass 3): device memory for
+  // kClusterPhaseSlots values a block, the GPU's global nanosecond timer at the end of each
+  // ClusterPhase as thread 0 of the block saw it (after a block barrier), and in the last slot
+  // the block's computed planes plus 256 where the columns were pushed (bench_esdf --phases)
+  long long* phase_clocks = nullptr;
 };
+// The phases phase_clocks marks, in the kernel's order.
+enum class ClusterPhase {
+  kStart,    // the block began
+  kStaged,   // its occupancy staged and its repeated planes found
+  kDealt,    // the world's computed planes dealt (balance_planes) and the block's staged
+  kPass1,    // pass 1 done, and the deal's barrier passed
+  kPass2,    // pass 2 done (and repeated planes copied)
+  kColumns,  // the block's z-columns here: pushed to it, or gathered after the cluster barrier
+  kPass3,    // pass 3 done
+  kEnd,      // the cluster's last barrier passed
+};
+constexpr int kClusterPhases = 8;
+constexpr int kClusterPhaseSlots = kClusterPhases + 1;
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant());
+// The blocks of a world's cluster for `v` on `shape` (0: the grid does not fit the kernel).
+int cluster_blocks_per_world(GridShape shape, const ClusterVariant& v);
 // The default form where the shape admits the passes on int16 halves: pass 1 from the tables on
 // the row's words, pass 2 on quads, pass 3 on quads with column floors and its metres from a
 // table, repeated planes copied (across blocks too) and the computed planes balanced over the

@@ -582,12 +582,26 @@ __device__ void push_columns(const uint16_t* plane2, const uint16_t* columns, co
 // results overwrite the column in place). kRemoteVoxels searches the other blocks' planes voxel
 // by voxel (the first form, kept for the A/B in bench_esdf). kMinBlocks: the blocks an SM the
 // registers must admit (ClusterVariant::blocks_per_sm; 0: no bound, ptxas picks 46 to 49).
-template <ClusterZPass kZ, int kMinBlocks = 0>
+// kClock (kLocalPairs only): thread 0 of each block records the global timer at the phase ends of
+// detail::ClusterPhase into form.phase_clocks, after a block barrier at each (timing only: the
+// barriers the other instantiations lack make it a little slower).
+template <ClusterZPass kZ, int kMinBlocks = 0, bool kClock = false>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, ClusterLayout layout, detail::ClusterVariant form,
                               float resolution_m, float cap_m) {
   extern __shared__ __align__(16) uint16_t smem[];
+  const auto mark = [&](detail::ClusterPhase phase) {
+    if constexpr (kClock) {
+      __syncthreads();
+      if (threadIdx.x == 0) {  // the GPU's nanosecond timer: one clock for the cluster's SMs
+        long long t;
+        asm volatile("mov.u64 %0, %%globaltimer;" : "=l"(t));
+        form.phase_clocks[int64_t(blockIdx.x) * detail::kClusterPhaseSlots + int(phase)] = t;
+      }
+    }
+  };
+  mark(detail::ClusterPhase::kStart);
   const int planes_per_block = layout.planes_per_block, column_share = layout.column_share;
   const int line1_elems = int(layout.line1_elems);
   const bool stage_occupancy = form.stage_occupancy, row_tables = form.pass1_tables;
@@ -631,6 +645,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         block_bytes_equal<true>(staged, occ_world + (z0 - 1) * int64_t(plane), plane))
       repeats |= 1u;
   }
+  mark(detail::ClusterPhase::kStaged);
 
   // ClusterVariant::balance_planes: the world's computed planes (those that repeat no plane below
   // them) dealt to the cluster's blocks in turn, computed plane k to block k % blocks in its slot
@@ -680,6 +695,12 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     __syncthreads();
   }
 
+  mark(detail::ClusterPhase::kDealt);
+  if constexpr (kClock)
+    if (threadIdx.x == 0)
+      form.phase_clocks[int64_t(blockIdx.x) * detail::kClusterPhaseSlots +
+                        detail::kClusterPhaseSlots - 1] = work_planes + (push ? 256 : 0);
+
   // pass 1, along x: a warp per row
   if (row_tables && form.pass1_fitted_words && s.nx <= 32)
     pass1_rows_by_tables<1>(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed,
@@ -696,6 +717,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     pass1_rows_by_scan(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
   __syncthreads();
   if (balanced) cluster.barrier_wait();  // every block has read this block's published word
+  mark(detail::ClusterPhase::kPass1);
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
     copy_repeated_planes(pass1_out, planes, plane, repeats);
@@ -753,6 +775,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     store_planes(plane2, out + int64_t(z0) * plane, planes * plane, pair_planes, to_m);
     return;
   }
+  mark(detail::ClusterPhase::kPass2);
   if (push) {
     __syncthreads();        // the block's plane is complete
     if (work_planes > 0) {  // its plane and those that repeat it, to every block's columns
@@ -829,6 +852,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
       }
     }
     if constexpr (kZ == ClusterZPass::kLocalPairs) {
+      mark(detail::ClusterPhase::kColumns);
       const bool floored = form.column_floors;
       // the floors (and pass 3's table after them) in plane2's space once the cluster has copied
       // it, or with the pushes in pass 1's space: no other block reads this one's
@@ -859,8 +883,10 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         fast ? pass3_packed<2, true>(b, to_m3) : pass3_packed<2, false>(b, to_m3);
       else
         fast ? pass3_packed<1, true>(b, to_m3) : pass3_packed<1, false>(b, to_m3);
+      mark(detail::ClusterPhase::kPass3);
       if (push || !floored)  // this block's plane2 alive until the cluster copied it (pull), its
         cluster.barrier_wait();  // stores complete (push)
+      mark(detail::ClusterPhase::kEnd);
     } else if constexpr (kZ == ClusterZPass::kLocalColumns) {
       cluster.barrier_arrive();  // done reading the other blocks; they wait for this before exit
       __syncthreads();
@@ -968,6 +994,13 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   return v;
 }
 
+int cluster_blocks_per_world(GridShape shape, const ClusterVariant& v) {
+  const bool envelope = v.z_pass == ClusterZPass::kLocalEnvelope;
+  return cluster_layout(shape, smem_limit(), v.max_cluster, envelope ? shape.nz : 0,
+                        v.distance_table)
+      .cluster;
+}
+
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant) {
@@ -992,6 +1025,11 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: blocks_per_sm " +
                                 std::to_string(variant.blocks_per_sm) +
                                 " is not 0, or 4 with the z pass on pairs");
+  if (variant.phase_clocks && (variant.z_pass != ClusterZPass::kLocalPairs ||
+                               variant.blocks_per_sm != 0 || variant.last_pass != 3))
+    throw std::invalid_argument(
+        "signed_edt_fused_cluster_cuda: phase_clocks need the z pass on pairs, blocks_per_sm 0 "
+        "and last_pass 3");
   const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
@@ -1011,6 +1049,8 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
       case ClusterZPass::kLocalEnvelope:
         return cluster_signed_edt_kernel<ClusterZPass::kLocalEnvelope>;
       case ClusterZPass::kLocalPairs:
+        if (variant.phase_clocks)
+          return cluster_signed_edt_kernel<ClusterZPass::kLocalPairs, 0, true>;
         return variant.blocks_per_sm == 4 ? cluster_signed_edt_kernel<ClusterZPass::kLocalPairs, 4>
                                           : cluster_signed_edt_kernel<ClusterZPass::kLocalPairs>;
       case ClusterZPass::kRemoteVoxels: break;
