@@ -1,6 +1,8 @@
 #include "envs/world_batch.h"
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "envs/esdf.h"
@@ -13,20 +15,61 @@ namespace aerobatch {
 
 namespace {
 
-struct OccupancyBody {
+// kChunk voxels of a row a work item: family_occupied for each, in order, the scenario found once
+// for them (not per voxel), the keep-out test only on rows that meet a keep-out ball
+// (row_meets_keep_out), and the bytes stored as one 16-byte vector where the chunk is whole and
+// aligned. The same function of the same voxel as before, so the same bytes; the per-voxel form
+// stored one byte a thread and rebuilt the scenario and the keep-out test for every voxel.
+constexpr int32_t kChunk = 16;
+
+struct OccupancyChunkBody {
   WorldSpec spec;
   uint64_t first;
   uint8_t* occupancy;
   const float* columns;  // (count, ny, nx) family_column entries for a family with columns, or null
+  int32_t chunks;        // per row: ceil(nx / kChunk)
+  bool aligned;          // occupancy 16-byte aligned and nx a multiple of kChunk
 
-  AB_HD void operator()(int64_t env, int32_t plane, int32_t i) const {
-    const int32_t k = plane / spec.shape.ny, j = plane - k * spec.shape.ny;
+  AB_HD void operator()(int64_t item) const {
+    const GridShape g = spec.shape;
+    const int64_t per_env = int64_t(g.nz) * g.ny * chunks;
+    const int64_t env = item / per_env;
+    const int64_t rest = item - env * per_env;
+    const int32_t row = int32_t(rest / chunks), c = int32_t(rest - int64_t(row) * chunks);
+    const int32_t k = row / g.ny, j = row - k * g.ny;
     const uint64_t world = first + uint64_t(env);
     const Scenario s = family_scenario(spec, world);
-    const int64_t per_env = int64_t(spec.shape.nx) * spec.shape.ny;
-    occupancy[env * spec.shape.voxels() + int64_t(plane) * spec.shape.nx + i] =
-        family_occupied(spec, world, s, i, j, k, columns ? columns + env * per_env : nullptr) ? 1
-                                                                                              : 0;
+    const float* env_columns = columns ? columns + env * int64_t(g.nx) * g.ny : nullptr;
+    const int32_t i0 = c * kChunk;
+    uint8_t* out = occupancy + env * g.voxels() + int64_t(row) * g.nx + i0;
+    uint8_t bytes[kChunk];
+    if (row_meets_keep_out(spec, s, j, k)) {
+      for (int32_t t = 0; t < kChunk; ++t)
+        bytes[t] =
+            i0 + t < g.nx && family_occupied(spec, world, s, i0 + t, j, k, env_columns) ? 1 : 0;
+    } else {  // family_occupied without the keep-out test, which no voxel of the row passes
+      for (int32_t t = 0; t < kChunk; ++t)
+        bytes[t] = i0 + t < g.nx &&
+                   family_occupied_ignoring_keep_out(spec, world, i0 + t, j, k, env_columns);
+    }
+    if (aligned) {
+      uint32_t words[kChunk / 4];
+      for (int32_t w = 0; w < kChunk / 4; ++w)
+        words[w] = uint32_t(bytes[4 * w]) | uint32_t(bytes[4 * w + 1]) << 8 |
+                   uint32_t(bytes[4 * w + 2]) << 16 | uint32_t(bytes[4 * w + 3]) << 24;
+      store_16_bytes(out, words);
+    } else {
+      for (int32_t t = 0; t < kChunk && i0 + t < g.nx; ++t) out[t] = bytes[t];
+    }
+  }
+
+  // little-endian words in order: the bytes' order in memory on both backends
+  static AB_HD_INLINE void store_16_bytes(uint8_t* out, const uint32_t* words) {
+#if defined(__CUDA_ARCH__)
+    *reinterpret_cast<uint4*>(out) = make_uint4(words[0], words[1], words[2], words[3]);
+#else
+    std::memcpy(out, words, kChunk);
+#endif
   }
 };
 
@@ -116,8 +159,11 @@ void generate_occupancy(Backend backend, const WorldSpec& spec, uint64_t first, 
     parallel_for_rows(backend, count, spec.shape.ny, spec.shape.nx,
                       ColumnBody{spec, first, columns.data()});
   }
-  parallel_for_rows(backend, count, spec.shape.nz * spec.shape.ny, spec.shape.nx,
-                    OccupancyBody{spec, first, occupancy, columns.data()});
+  const int32_t chunks = (spec.shape.nx + kChunk - 1) / kChunk;
+  const bool aligned =
+      spec.shape.nx % kChunk == 0 && reinterpret_cast<uintptr_t>(occupancy) % kChunk == 0;
+  parallel_for(backend, count * spec.shape.nz * spec.shape.ny * chunks,
+               OccupancyChunkBody{spec, first, occupancy, columns.data(), chunks, aligned});
   detail::backend_synchronize(backend);  // before the columns are freed
 }
 

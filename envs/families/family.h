@@ -114,14 +114,32 @@ AB_HD_INLINE bool family_occupied_given_column(const WorldSpec& w, Vec3 p, float
 
 // columns: for a family with columns, family_column at every voxel column of the world (j * nx +
 // i), or null: evaluated here. The same occupancy either way.
+// The family's geometry at voxel (i, j, k), the scenario's keep-out balls aside.
+AB_HD_INLINE bool family_occupied_ignoring_keep_out(const WorldSpec& w, uint64_t world, int32_t i,
+                                                    int32_t j, int32_t k, const float* columns) {
+  const Vec3 p = w.voxel_centre_m(i, j, k);
+  if (columns) return family_occupied_given_column(w, p, columns[j * w.shape.nx + i]);
+  return family_geometry_occupied(w, world, p);
+}
+
 AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s, int32_t i,
                                   int32_t j, int32_t k, const float* columns = nullptr) {
   const Vec3 p = w.voxel_centre_m(i, j, k);
   const float r = scenario_keep_out_m(w);
   const Vec3 ds = p - s.start_m, dg = p - s.goal_m;
   if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) return false;
-  if (columns) return family_occupied_given_column(w, p, columns[j * w.shape.nx + i]);
-  return family_geometry_occupied(w, world, p);
+  return family_occupied_ignoring_keep_out(w, world, i, j, k, columns);
+}
+
+// False only where no voxel of row (j, k) lies in a keep-out ball, by family_occupied's own test:
+// its squared distance (x^2 + y^2) + z^2 rounds to at least y^2 + z^2, rounding being monotone and
+// x^2 >= 0, so y^2 + z^2 >= r^2 rules out every x. A generator may then skip the test on the row.
+AB_HD_INLINE bool row_meets_keep_out(const WorldSpec& w, const Scenario& s, int32_t j, int32_t k) {
+  const Vec3 p = w.voxel_centre_m(0, j, k);
+  const float r = scenario_keep_out_m(w);
+  const float sy = p.y - s.start_m.y, sz = p.z - s.start_m.z;
+  const float gy = p.y - s.goal_m.y, gz = p.z - s.goal_m.z;
+  return sy * sy + sz * sz < r * r || gy * gy + gz * gz < r * r;
 }
 
 }  // namespace aerobatch
