@@ -15,20 +15,37 @@ namespace aerobatch {
 
 namespace {
 
-// kChunk voxels of a row a work item: family_occupied for each, in order, the scenario found once
-// for them (not per voxel), the keep-out test only on rows that meet a keep-out ball
-// (row_meets_keep_out), and the bytes stored as one 16-byte vector where the chunk is whole and
-// aligned. The same function of the same voxel as before, so the same bytes; the per-voxel form
-// stored one byte a thread and rebuilt the scenario and the keep-out test for every voxel.
+// Generation a chunk of kChunk neighbouring voxels of a row a work item, their bytes stored as
+// one 16-byte vector where the chunk is whole and aligned (the per-voxel form stored a byte a
+// thread), the scenario found once a chunk, and the keep-out test only on rows that meet a
+// keep-out ball (row_meets_keep_out). Each voxel is the same function of the same inputs as
+// family_occupied's, so the same bytes.
 constexpr int32_t kChunk = 16;
 
-struct OccupancyChunkBody {
+// little-endian words in order: the bytes' order in memory on both backends
+AB_HD_INLINE void store_chunk(uint8_t* out, const uint8_t* bytes, int32_t n, bool vector) {
+  if (vector) {
+    uint32_t w[kChunk / 4];
+    for (int32_t q = 0; q < kChunk / 4; ++q)
+      w[q] = uint32_t(bytes[4 * q]) | uint32_t(bytes[4 * q + 1]) << 8 |
+             uint32_t(bytes[4 * q + 2]) << 16 | uint32_t(bytes[4 * q + 3]) << 24;
+#if defined(__CUDA_ARCH__)
+    *reinterpret_cast<uint4*>(out) = make_uint4(w[0], w[1], w[2], w[3]);
+#else
+    std::memcpy(out, w, kChunk);
+#endif
+  } else {
+    for (int32_t t = 0; t < n; ++t) out[t] = bytes[t];
+  }
+}
+
+// Families without columns (empty, window): a chunk of one row, the world's draws made once.
+struct RowChunkBody {
   WorldSpec spec;
   uint64_t first;
   uint8_t* occupancy;
-  const float* columns;  // (count, ny, nx) family_column entries for a family with columns, or null
-  int32_t chunks;        // per row: ceil(nx / kChunk)
-  bool aligned;          // occupancy 16-byte aligned and nx a multiple of kChunk
+  int32_t chunks;  // per row: ceil(nx / kChunk)
+  bool aligned;    // occupancy 16-byte aligned and nx a multiple of kChunk
 
   AB_HD void operator()(int64_t item) const {
     const GridShape g = spec.shape;
@@ -39,49 +56,50 @@ struct OccupancyChunkBody {
     const int32_t k = row / g.ny, j = row - k * g.ny;
     const uint64_t world = first + uint64_t(env);
     const Scenario s = family_scenario(spec, world);
-    const float* env_columns = columns ? columns + env * int64_t(g.nx) * g.ny : nullptr;
-    const int32_t i0 = c * kChunk;
-    uint8_t* out = occupancy + env * g.voxels() + int64_t(row) * g.nx + i0;
-    uint8_t bytes[kChunk];
-    if (row_meets_keep_out(spec, s, j, k)) {
-      for (int32_t t = 0; t < kChunk; ++t)
-        bytes[t] =
-            i0 + t < g.nx && family_occupied(spec, world, s, i0 + t, j, k, env_columns) ? 1 : 0;
-    } else {  // family_occupied without the keep-out test, which no voxel of the row passes
-      for (int32_t t = 0; t < kChunk; ++t)
-        bytes[t] = i0 + t < g.nx &&
-                   family_occupied_ignoring_keep_out(spec, world, i0 + t, j, k, env_columns);
-    }
-    if (aligned) {
-      uint32_t words[kChunk / 4];
-      for (int32_t w = 0; w < kChunk / 4; ++w)
-        words[w] = uint32_t(bytes[4 * w]) | uint32_t(bytes[4 * w + 1]) << 8 |
-                   uint32_t(bytes[4 * w + 2]) << 16 | uint32_t(bytes[4 * w + 3]) << 24;
-      store_16_bytes(out, words);
-    } else {
-      for (int32_t t = 0; t < kChunk && i0 + t < g.nx; ++t) out[t] = bytes[t];
-    }
-  }
-
-  // little-endian words in order: the bytes' order in memory on both backends
-  static AB_HD_INLINE void store_16_bytes(uint8_t* out, const uint32_t* words) {
-#if defined(__CUDA_ARCH__)
-    *reinterpret_cast<uint4*>(out) = make_uint4(words[0], words[1], words[2], words[3]);
-#else
-    std::memcpy(out, words, kChunk);
-#endif
+    const int32_t i0 = c * kChunk, n = g.nx - i0 < kChunk ? g.nx - i0 : kChunk;
+    const WorldDraws draws = family_world_draws(spec, world);
+    const bool test_keep_out = row_meets_keep_out(spec, s, j, k);
+    uint8_t bytes[kChunk] = {};
+    for (int32_t t = 0; t < n; ++t)
+      bytes[t] = family_occupied(spec, world, s, i0 + t, j, k, test_keep_out, &draws);
+    store_chunk(occupancy + env * g.voxels() + int64_t(row) * g.nx + i0, bytes, n, aligned);
   }
 };
 
-// family_column of column (i, j) of world first + env, at (env, j, i).
-struct ColumnBody {
+// Families with columns (forest, boxes, maze: trees, buildings and walls are vertical): a chunk of
+// kChunk neighbouring columns over every plane, each column's family_column evaluated once and kept
+// in registers (the draws and divisions that were most of the per-voxel form's work), then the
+// family's rule in z for every plane. No table in memory, no second launch.
+struct ColumnChunkBody {
   WorldSpec spec;
   uint64_t first;
-  float* columns;
-  AB_HD void operator()(int64_t env, int32_t j, int32_t i) const {
-    const Vec3 p = spec.voxel_centre_m(i, j, 0);  // x and y do not depend on the plane
-    columns[(env * spec.shape.ny + j) * spec.shape.nx + i] =
-        family_column(spec, first + uint64_t(env), p.x, p.y);
+  uint8_t* occupancy;
+  int32_t chunks;
+  bool aligned;
+
+  AB_HD void operator()(int64_t item) const {
+    const GridShape g = spec.shape;
+    const int64_t per_env = int64_t(g.ny) * chunks;
+    const int64_t env = item / per_env;
+    const int64_t rest = item - env * per_env;
+    const int32_t j = int32_t(rest / chunks), c = int32_t(rest - int64_t(j) * chunks);
+    const uint64_t world = first + uint64_t(env);
+    const Scenario s = family_scenario(spec, world);
+    const int32_t i0 = c * kChunk, n = g.nx - i0 < kChunk ? g.nx - i0 : kChunk;
+    float column[kChunk] = {};
+    for (int32_t t = 0; t < n; ++t) {
+      const Vec3 p = spec.voxel_centre_m(i0 + t, j, 0);  // x and y do not depend on the plane
+      column[t] = family_column(spec, world, p.x, p.y);
+    }
+    uint8_t* out = occupancy + env * g.voxels() + int64_t(j) * g.nx + i0;
+    const int64_t plane = int64_t(g.nx) * g.ny;
+    for (int32_t k = 0; k < g.nz; ++k, out += plane) {
+      const bool test_keep_out = row_meets_keep_out(spec, s, j, k);
+      uint8_t bytes[kChunk] = {};
+      for (int32_t t = 0; t < n; ++t)
+        bytes[t] = family_occupied_from_column(spec, s, i0 + t, j, k, column[t], test_keep_out);
+      store_chunk(out, bytes, n, aligned);
+    }
   }
 };
 
@@ -144,27 +162,15 @@ uint64_t WorldBatch::bytes_per_world(GridShape shape) {
 
 void generate_occupancy(Backend backend, const WorldSpec& spec, uint64_t first, int64_t count,
                         uint8_t* occupancy) {
-  // Trees, buildings and maze walls are vertical: their columns are evaluated once each, not
-  // once per voxel (Philox draws and divisions were most of the generation's work,
-  // bench/RESULTS.md).
-  Buffer<float> columns;
-  if (family_has_columns(spec)) {
-    const std::string request = std::to_string(count) + " worlds";
-    require_memory(backend,
-                   checked_mul(uint64_t(count),
-                               uint64_t(spec.shape.nx) * uint64_t(spec.shape.ny) * sizeof(float),
-                               "--count", request),
-                   "--count", request);
-    columns = Buffer<float>(backend, count * int64_t(spec.shape.nx) * spec.shape.ny);
-    parallel_for_rows(backend, count, spec.shape.ny, spec.shape.nx,
-                      ColumnBody{spec, first, columns.data()});
-  }
-  const int32_t chunks = (spec.shape.nx + kChunk - 1) / kChunk;
-  const bool aligned =
-      spec.shape.nx % kChunk == 0 && reinterpret_cast<uintptr_t>(occupancy) % kChunk == 0;
-  parallel_for(backend, count * spec.shape.nz * spec.shape.ny * chunks,
-               OccupancyChunkBody{spec, first, occupancy, columns.data(), chunks, aligned});
-  detail::backend_synchronize(backend);  // before the columns are freed
+  const GridShape g = spec.shape;
+  const int32_t chunks = (g.nx + kChunk - 1) / kChunk;
+  const bool aligned = g.nx % kChunk == 0 && reinterpret_cast<uintptr_t>(occupancy) % kChunk == 0;
+  if (family_has_columns(spec))
+    parallel_for(backend, count * g.ny * chunks,
+                 ColumnChunkBody{spec, first, occupancy, chunks, aligned});
+  else
+    parallel_for(backend, count * g.nz * g.ny * chunks,
+                 RowChunkBody{spec, first, occupancy, chunks, aligned});
 }
 
 std::vector<int64_t> count_free_voxels(Backend backend, const uint8_t* occupancy, int64_t n_envs,

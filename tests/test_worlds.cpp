@@ -324,6 +324,41 @@ TEST(Worlds, ColumnTablesGiveThePerVoxelRule) {
   }
 }
 
+// generate_occupancy against family_occupied voxel by voxel (no column table, no per-world draws
+// made ahead, the keep-out test on every voxel), for every family, on every backend: grids whose
+// rows end in a partial chunk of 16, whole aligned chunks, and whole chunks written through a
+// pointer one byte off alignment. The output is poisoned first, so a voxel left unwritten fails.
+TEST(Worlds, GenerationEqualsThePerVoxelRule) {
+  const GridShape shapes[] = {{37, 21, 13}, {80, 24, 10}, {16, 9, 7}};
+  for (Family f : kAllFamilies)
+    for (const GridShape& shape : shapes)
+      for (int offset : {0, 1}) {
+        WorldSpec spec = spec_of(f, 5);
+        spec.shape = shape;
+        if (f == Family::kForest) set_family_param(spec, "height=2.1");  // planes above the trees
+        const uint64_t first = 3;
+        const int64_t count = 3;
+        for (Backend b : testing::backends_under_test()) {
+          const std::string name = label(f, b) + " " + std::to_string(shape.nx) + "x" +
+                                   std::to_string(shape.ny) + "x" + std::to_string(shape.nz) +
+                                   " offset " + std::to_string(offset);
+          Buffer<uint8_t> occ(b, count * shape.voxels() + offset);
+          occ.fill_bytes(0xAB);
+          generate_occupancy(b, spec, first, count, occ.data() + offset);
+          const std::vector<uint8_t> got = occ.to_host();
+          for (int64_t e = 0; e < count; ++e) {
+            const Scenario sc = family_scenario(spec, first + uint64_t(e));
+            for (int32_t k = 0; k < shape.nz; ++k)
+              for (int32_t j = 0; j < shape.ny; ++j)
+                for (int32_t i = 0; i < shape.nx; ++i)
+                  ASSERT_EQ(got[size_t(offset + e * shape.voxels() + shape.index(i, j, k))],
+                            family_occupied(spec, first + uint64_t(e), sc, i, j, k) ? 1 : 0)
+                      << name << " world " << e << " voxel " << i << "," << j << "," << k;
+          }
+        }
+      }
+}
+
 // Boxes: streets are free, and inside each block the occupied voxels are one axis-aligned box
 // standing on the ground (z index 0), except voxels in the keep-out balls about start and goal,
 // which are free. Streets and blocks are found with integer arithmetic on voxel indices.

@@ -70,11 +70,25 @@ AB_HD_INLINE Scenario family_scenario(const WorldSpec& w, uint64_t /*world*/) {
   return s;
 }
 
-AB_HD_INLINE bool family_geometry_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
+// What a world's geometry draws once for all its voxels (the window's centre), so that a
+// generator that evaluates many voxels of one world does not draw it again for each.
+struct WorldDraws {
+  Vec3 window_centre;
+};
+AB_HD_INLINE WorldDraws family_world_draws(const WorldSpec& w, uint64_t world) {
+  WorldDraws d;
+  if (w.family == Family::kWindow) d.window_centre = window_centre(w, world);
+  return d;
+}
+
+// draws: the world's family_world_draws, or null: drawn here. The same occupancy either way.
+AB_HD_INLINE bool family_geometry_occupied(const WorldSpec& w, uint64_t world, Vec3 p,
+                                           const WorldDraws* draws = nullptr) {
   switch (w.family) {
     case Family::kEmpty: return false;
     case Family::kForest: return forest_occupied(w, world, p);
-    case Family::kWindow: return window_occupied(w, world, p);
+    case Family::kWindow:
+      return draws ? window_occupied_at(w, draws->window_centre, p) : window_occupied(w, world, p);
     case Family::kBoxes: return boxes_occupied(w, world, p);
     case Family::kMaze: return maze_occupied(w, world, p);
   }
@@ -112,26 +126,33 @@ AB_HD_INLINE bool family_occupied_given_column(const WorldSpec& w, Vec3 p, float
   }
 }
 
-// columns: for a family with columns, family_column at every voxel column of the world (j * nx +
-// i), or null: evaluated here. The same occupancy either way.
-// The family's geometry at voxel (i, j, k), the scenario's keep-out balls aside.
-AB_HD_INLINE bool family_occupied_ignoring_keep_out(const WorldSpec& w, uint64_t world, int32_t i,
-                                                    int32_t j, int32_t k, const float* columns) {
-  const Vec3 p = w.voxel_centre_m(i, j, k);
-  if (columns) return family_occupied_given_column(w, p, columns[j * w.shape.nx + i]);
-  return family_geometry_occupied(w, world, p);
-}
-
-AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s, int32_t i,
-                                  int32_t j, int32_t k, const float* columns = nullptr) {
-  const Vec3 p = w.voxel_centre_m(i, j, k);
+// Whether point p lies in one of the scenario's keep-out balls (kept free of obstacles).
+AB_HD_INLINE bool in_keep_out(const WorldSpec& w, const Scenario& s, Vec3 p) {
   const float r = scenario_keep_out_m(w);
   const Vec3 ds = p - s.start_m, dg = p - s.goal_m;
-  if (dot(ds, ds) < r * r || dot(dg, dg) < r * r) return false;
-  return family_occupied_ignoring_keep_out(w, world, i, j, k, columns);
+  return dot(ds, ds) < r * r || dot(dg, dg) < r * r;
 }
 
-// False only where no voxel of row (j, k) lies in a keep-out ball, by family_occupied's own test:
+// The occupancy of voxel (i, j, k): free in the keep-out balls, else the family's geometry.
+// test_keep_out false: the caller knows the voxel's row meets no keep-out ball
+// (row_meets_keep_out); draws as for family_geometry_occupied.
+AB_HD_INLINE bool family_occupied(const WorldSpec& w, uint64_t world, const Scenario& s, int32_t i,
+                                  int32_t j, int32_t k, bool test_keep_out = true,
+                                  const WorldDraws* draws = nullptr) {
+  const Vec3 p = w.voxel_centre_m(i, j, k);
+  return !(test_keep_out && in_keep_out(w, s, p)) && family_geometry_occupied(w, world, p, draws);
+}
+
+// The same for a family with columns from the voxel's column's family_column entry: the same
+// occupancy (Worlds.ColumnTablesGiveThePerVoxelRule); test_keep_out as there.
+AB_HD_INLINE bool family_occupied_from_column(const WorldSpec& w, const Scenario& s, int32_t i,
+                                              int32_t j, int32_t k, float column,
+                                              bool test_keep_out = true) {
+  const Vec3 p = w.voxel_centre_m(i, j, k);
+  return !(test_keep_out && in_keep_out(w, s, p)) && family_occupied_given_column(w, p, column);
+}
+
+// False only where no voxel of row (j, k) lies in a keep-out ball, by in_keep_out's own test:
 // its squared distance (x^2 + y^2) + z^2 rounds to at least y^2 + z^2, rounding being monotone and
 // x^2 >= 0, so y^2 + z^2 >= r^2 rules out every x. A generator may then skip the test on the row.
 AB_HD_INLINE bool row_meets_keep_out(const WorldSpec& w, const Scenario& s, int32_t j, int32_t k) {

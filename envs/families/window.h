@@ -28,11 +28,15 @@ AB_HD_INLINE Vec3 window_centre(const WorldSpec& w, uint64_t world) {
   return c;
 }
 
-AB_HD_INLINE bool window_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
-  const Vec3 c = window_centre(w, world);
+// The wall with its window centred at c (window_centre of the world).
+AB_HD_INLINE bool window_occupied_at(const WorldSpec& w, Vec3 c, Vec3 p) {
   if (!(fabsf(p.x - c.x) < 0.5f * w.window.wall_thickness_m)) return false;
   const float h = w.window.window_half_m;
   return !(fabsf(p.y - c.y) < h && fabsf(p.z - c.z) < h);
+}
+
+AB_HD_INLINE bool window_occupied(const WorldSpec& w, uint64_t world, Vec3 p) {
+  return window_occupied_at(w, window_centre(w, world), p);
 }
 
 }  // namespace aerobatch
