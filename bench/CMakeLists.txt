@@ -24,6 +24,11 @@ if(AEROBATCH_BUILD_TESTS)
   # at once
   add_test(NAME BenchEsdf.SearchModelOnEmptyWorlds COMMAND bench_esdf --family empty --cpu-count 1
     --reps 1 --model-worlds 2 --json ${CMAKE_CURRENT_BINARY_DIR}/bench_esdf_empty.json)
+  # a form that does not exist is refused before anything runs, naming the flag (and, in a CUDA
+  # build, the forms there are)
+  add_test(NAME BenchEsdf.UnknownVariantIsRefused COMMAND bench_esdf --variants no_such_form)
+  set_tests_properties(BenchEsdf.UnknownVariantIsRefused PROPERTIES LABELS cpu
+    PASS_REGULAR_EXPRESSION "bench_esdf: error: --variants: ")
   set_tests_properties(BenchEsdf.SearchModelOnEmptyWorlds PROPERTIES LABELS cpu
     PASS_REGULAR_EXPRESSION "3 planes a block; planes copied in blocks 66.7 %, equal to the plane below 95.8 %.*pass 3 pairs [0-9.]+ \\(floored 0.00\\)")
 endif()

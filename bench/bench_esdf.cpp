@@ -117,7 +117,15 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--json", json_path, "JSON output");
   CLI11_PARSE(app, argc, argv);
-#if AEROBATCH_WITH_CUDA
+#if !AEROBATCH_WITH_CUDA
+  if (!variant_keys.empty() || phases) {
+    std::fprintf(stderr,
+                 "bench_esdf: error: --%s: the cluster kernel's forms need a CUDA build "
+                 "(this one has none)\n",
+                 phases ? "phases" : "variants");
+    return 2;
+  }
+#else
   // every key named, checked before anything runs
   for (const std::string& key : variant_keys) {
     bool known = false;
