@@ -15,17 +15,19 @@ namespace aerobatch {
 
 namespace {
 
-// Generation a chunk of kChunk neighbouring voxels of a row a work item, their bytes stored as
-// one 16-byte vector where the chunk is whole and aligned (the per-voxel form stored a byte a
-// thread), the scenario found once a chunk, and the keep-out test only on rows that meet a
-// keep-out ball (row_meets_keep_out). Each voxel is the same function of the same inputs as
-// family_occupied's, so the same bytes.
+// Generation takes kChunk neighbouring voxels of a row a work item: their bytes are stored as one
+// 16-byte vector where the chunk is whole and aligned (the per-voxel form stored a byte a thread),
+// the scenario is found once a chunk, and the keep-out test runs only on rows that meet a keep-out
+// ball (row_meets_keep_out). Each voxel is the same function of the same inputs as
+// family_occupied's, so the same bytes. The loops over a chunk run kChunk times, unrolled, with a
+// test for the last partial chunk, so that the chunk's values stay in registers on the GPU.
 constexpr int32_t kChunk = 16;
 
 // little-endian words in order: the bytes' order in memory on both backends
 AB_HD_INLINE void store_chunk(uint8_t* out, const uint8_t* bytes, int32_t n, bool vector) {
   if (vector) {
     uint32_t w[kChunk / 4];
+    AB_UNROLL
     for (int32_t q = 0; q < kChunk / 4; ++q)
       w[q] = uint32_t(bytes[4 * q]) | uint32_t(bytes[4 * q + 1]) << 8 |
              uint32_t(bytes[4 * q + 2]) << 16 | uint32_t(bytes[4 * q + 3]) << 24;
@@ -35,7 +37,9 @@ AB_HD_INLINE void store_chunk(uint8_t* out, const uint8_t* bytes, int32_t n, boo
     std::memcpy(out, w, kChunk);
 #endif
   } else {
-    for (int32_t t = 0; t < n; ++t) out[t] = bytes[t];
+    AB_UNROLL
+    for (int32_t t = 0; t < kChunk; ++t)
+      if (t < n) out[t] = bytes[t];
   }
 }
 
@@ -59,9 +63,10 @@ struct RowChunkBody {
     const int32_t i0 = c * kChunk, n = g.nx - i0 < kChunk ? g.nx - i0 : kChunk;
     const WorldDraws draws = family_world_draws(spec, world);
     const bool test_keep_out = row_meets_keep_out(spec, s, j, k);
-    uint8_t bytes[kChunk] = {};
-    for (int32_t t = 0; t < n; ++t)
-      bytes[t] = family_occupied(spec, world, s, i0 + t, j, k, test_keep_out, &draws);
+    uint8_t bytes[kChunk];
+    AB_UNROLL
+    for (int32_t t = 0; t < kChunk; ++t)
+      bytes[t] = t < n && family_occupied(spec, world, s, i0 + t, j, k, test_keep_out, &draws);
     store_chunk(occupancy + env * g.voxels() + int64_t(row) * g.nx + i0, bytes, n, aligned);
   }
 };
@@ -86,18 +91,21 @@ struct ColumnChunkBody {
     const uint64_t world = first + uint64_t(env);
     const Scenario s = family_scenario(spec, world);
     const int32_t i0 = c * kChunk, n = g.nx - i0 < kChunk ? g.nx - i0 : kChunk;
-    float column[kChunk] = {};
-    for (int32_t t = 0; t < n; ++t) {
+    float column[kChunk];
+    AB_UNROLL
+    for (int32_t t = 0; t < kChunk; ++t) {
       const Vec3 p = spec.voxel_centre_m(i0 + t, j, 0);  // x and y do not depend on the plane
-      column[t] = family_column(spec, world, p.x, p.y);
+      column[t] = t < n ? family_column(spec, world, p.x, p.y) : 0.0f;
     }
     uint8_t* out = occupancy + env * g.voxels() + int64_t(j) * g.nx + i0;
     const int64_t plane = int64_t(g.nx) * g.ny;
     for (int32_t k = 0; k < g.nz; ++k, out += plane) {
       const bool test_keep_out = row_meets_keep_out(spec, s, j, k);
-      uint8_t bytes[kChunk] = {};
-      for (int32_t t = 0; t < n; ++t)
-        bytes[t] = family_occupied_from_column(spec, s, i0 + t, j, k, column[t], test_keep_out);
+      uint8_t bytes[kChunk];
+      AB_UNROLL
+      for (int32_t t = 0; t < kChunk; ++t)
+        bytes[t] =
+            t < n && family_occupied_from_column(spec, s, i0 + t, j, k, column[t], test_keep_out);
       store_chunk(out, bytes, n, aligned);
     }
   }
