@@ -228,14 +228,21 @@ std::vector<uint8_t> repeated_plane_occupancy(int64_t n_envs, GridShape s, uint3
   return occ;
 }
 
+// The CPU's portable field of `occ` (resolution 0.2 m), the CUDA default checked against it.
+std::vector<float> reference_checking_auto(const std::vector<uint8_t>& occ, int64_t n_envs,
+                                           GridShape s, const std::string& name) {
+  const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
+  EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
+                   name + " auto");
+  return ref;
+}
+
 TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
   for (GridShape s : {GridShape{80, 80, 24}, GridShape{37, 53, 29}, GridShape{38, 20, 61}}) {
     const int64_t n_envs = 6;
     const std::vector<uint8_t> occ = repeated_plane_occupancy(n_envs, s, 5u + uint32_t(s.nz));
     const std::string name = shape_name(s) + " repeated planes";
-    const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
-    EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
-                     name + " auto");
+    const std::vector<float> ref = reference_checking_auto(occ, n_envs, s, name);
 #if AEROBATCH_WITH_CUDA
     // into an ESDF 4 bytes off 8-byte alignment: pass 3 on pairs then stores its floats singly
     std::vector<detail::NamedClusterVariant> forms = detail::cluster_variants();
@@ -270,19 +277,20 @@ TEST_F(GpuEquivalence, SignedEdtSmallBatchForSanitizers) {
     const int64_t n_envs = 2;
     const std::vector<uint8_t> occ = repeated_plane_occupancy(n_envs, s, 11u + uint32_t(s.nz));
     const std::string name = shape_name(s) + " small batch";
-    const std::vector<float> ref = edt(Backend::kCpu, occ, n_envs, s, 0.2f, EdtMethod::kPortable);
-    EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, 0.2f, EdtMethod::kAuto),
-                     name + " auto");
+    const std::vector<float> ref = reference_checking_auto(occ, n_envs, s, name);
 #if AEROBATCH_WITH_CUDA
     if (!fused_cluster_edt_supported(s)) continue;
     Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
     Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
+    // by key, each of which must exist: a renamed form fails here instead of dropping out
+    const std::vector<detail::NamedClusterVariant> all = detail::cluster_variants();
     int forms = 0;
-    for (const detail::NamedClusterVariant& v : detail::cluster_variants()) {
-      const std::string key = v.key;
-      if (key != "unbalanced" && key != "pass3_quads" && key != "fitted_words" &&
-          key != "rows_envelope" && key != "remote_z" && key != "column_floors")
-        continue;
+    for (const char* key : {"unbalanced", "pull_columns", "pass3_pairs", "rows_envelope",
+                            "remote_z", "column_floors"}) {
+      const auto it = std::find_if(all.begin(), all.end(),
+                                   [&](const auto& v) { return std::string(v.key) == key; });
+      ASSERT_NE(it, all.end()) << "no cluster form " << key;
+      const detail::NamedClusterVariant& v = *it;
       if (!detail::cluster_packing_accepts(s, v.variant)) continue;
       ++forms;
       d_out.fill_bytes(0xFF);  // NaN
