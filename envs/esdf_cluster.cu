@@ -938,11 +938,17 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   return v;
 }
 
-int cluster_blocks_per_world(GridShape shape, const ClusterVariant& v) {
+namespace {
+// The layout `v` takes on `shape` on this device (the envelope's stacks, the distance table).
+ClusterLayout layout_of(GridShape shape, const ClusterVariant& v) {
   const bool envelope = v.z_pass == ClusterZPass::kLocalEnvelope;
   return cluster_layout(shape, smem_limit(), v.max_cluster, envelope ? shape.nz : 0,
-                        v.distance_table)
-      .cluster;
+                        v.distance_table);
+}
+}  // namespace
+
+int cluster_blocks_per_world(GridShape shape, const ClusterVariant& v) {
+  return layout_of(shape, v).cluster;
 }
 
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
@@ -978,8 +984,7 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: the envelope z pass needs nz <= 255");
-  ClusterLayout layout = cluster_layout(shape, smem_limit(), variant.max_cluster,
-                                        envelope ? shape.nz : 0, variant.distance_table);
+  ClusterLayout layout = layout_of(shape, variant);
   const size_t pack_bytes = variant.pass3_width == 4 ? alignof(float4) : alignof(float2);
   layout.pair_stores = variant.paired_stores && reinterpret_cast<uintptr_t>(esdf) % pack_bytes == 0;
   const int64_t blocks = n_envs * layout.cluster;
