@@ -99,6 +99,16 @@ struct ClusterVariant {
   // its columns from the others; no cluster barrier before pass 3 (2.76 against 2.97 ms on an
   // H100, 2026-12-22)
   bool push_columns = false;
+  // with balance_planes: a block finds which of its planes repeat the plane below by comparing
+  // them in registers as one round of 16-byte loads brings them (its own planes and the plane
+  // below), instead of staging them into shared memory first and comparing there, then the plane
+  // below in device memory (two more rounds of loads)
+  bool repeats_in_registers = false;
+  // with push_columns and repeats_in_registers, where each block computes a plane at most: a
+  // block with a computed plane of its own computes it, from the bytes it staged while comparing;
+  // the blocks with none take the rest in turn and load theirs (the deal in turn loads every
+  // block's plane again after the deal's barrier)
+  bool own_planes_first = false;
   // timing only (kLocalPairs, blocks_per_sm 0, last_pass 3): device memory for
   // kClusterPhaseSlots values a block, the GPU's global nanosecond timer at the end of each
   // ClusterPhase as thread 0 of the block saw it (after a block barrier), and in the last slot
@@ -134,6 +144,7 @@ inline ClusterVariant cluster_packed_default() {
   d.pass1_tables = d.pass1_fitted_words = true;
   d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
   d.pass3_table = d.paired_stores = d.balance_planes = d.push_columns = true;
+  d.repeats_in_registers = d.own_planes_first = true;
   return d;
 }
 // The default form for `shape`: pass 1 from the tables; pass 2 on quads and pass 3 on pairs of
@@ -247,6 +258,12 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   // the columns gathered by loads after a cluster barrier (the default until 2026-12-22)
   v.push_back({"pull_columns", "the default, columns gathered after a cluster barrier", current()});
   v.back().variant.push_columns = false;
+  // the repeated planes found in staged bytes, and the deal in turn (the default until 2026-12-24)
+  v.push_back({"staged_repeats", "the default, repeats found in staged planes, the deal in turn",
+               current()});
+  v.back().variant.repeats_in_registers = v.back().variant.own_planes_first = false;
+  v.push_back({"dealt_in_turn", "the default, the computed planes dealt in turn", current()});
+  v.back().variant.own_planes_first = false;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

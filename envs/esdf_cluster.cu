@@ -143,6 +143,66 @@ __device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, 
   }
 }
 
+// Bit p (0 <= p < planes <= kMaxPlanes) set: plane z0 + p of the world (`world`, 16-byte
+// aligned, planes of plane_bytes, a multiple of 16) holds the bytes of the plane below it (never
+// plane 0). Each thread's 16-byte words of planes z0 - 1 .. z0 + planes - 1 are all in flight
+// before it compares any: one round of loads, where staging and comparing in shared memory took
+// three (the block's planes, then the plane below in device memory). Where `keep`, the block's
+// planes also go to `staged` (shared memory) for pass 1. `word`: a shared word nothing else uses
+// until every thread has returned. The same value on every thread.
+template <int kMaxPlanes>
+__device__ __noinline__ uint32_t repeats_in_registers(const uint8_t* world, int z0, int planes,
+                                                      int plane_bytes, uint8_t* staged, bool keep,
+                                                      uint32_t* word) {
+  if (threadIdx.x == 0) *word = 0u;
+  const uint4* from = reinterpret_cast<const uint4*>(world);
+  uint4* to = reinterpret_cast<uint4*>(staged);
+  const int units = plane_bytes / 16;
+  uint32_t differs = 0;
+#pragma unroll 1  // unrolled, a block's 3 blocks an SM no longer fit its registers
+  for (int i = threadIdx.x; i < units; i += kThreads) {
+    uint4 v[kMaxPlanes + 1];  // v[p]: plane z0 - 1 + p
+#pragma unroll
+    for (int p = 0; p <= kMaxPlanes; ++p)
+      if (p <= planes && z0 - 1 + p >= 0) v[p] = __ldg(from + (z0 - 1 + p) * units + i);
+#pragma unroll
+    for (int p = 1; p <= kMaxPlanes; ++p) {
+      if (p > planes) break;
+      if (keep) to[(p - 1) * units + i] = v[p];
+      const uint4 a = v[p], b = v[p - 1];
+      if (z0 + p >= 2 && ((a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z) | (a.w ^ b.w)) != 0)
+        differs |= 1u << (p - 1);
+    }
+  }
+  __syncthreads();  // the word is 0
+  differs = __reduce_or_sync(0xFFFFFFFFu, differs);
+  if ((threadIdx.x & 31) == 0 && differs != 0) atomicOr(word, differs);
+  __syncthreads();
+  const uint32_t repeats = bits_below(planes) & ~*word;
+  return z0 == 0 ? repeats & ~1u : repeats;
+}
+
+// ClusterVariant::own_planes_first: the plane block `rank` computes (-1: none) where the world
+// has no more computed planes (bit z of `computed`) than the cluster has blocks. A block that
+// staged a computed plane computes its lowest; the k-th of the blocks with none takes the k-th
+// lowest of the planes left. Every computed plane goes to one block. Lane b of each warp works
+// out block b's; the same value on every thread.
+__device__ __forceinline__ int own_first_plane(uint32_t computed, int blocks, int planes_per_block,
+                                               int rank, int lane) {
+  const uint32_t span = lane < blocks ? bits_below((lane + 1) * planes_per_block) &
+                                            ~bits_below(lane * planes_per_block)
+                                      : 0u;
+  const uint32_t own = computed & span;
+  const uint32_t taken = __reduce_or_sync(0xFFFFFFFFu, own & (0u - own));
+  const uint32_t without = __ballot_sync(0xFFFFFFFFu, lane < blocks && own == 0);
+  int mine = own != 0 ? lowest_bit32(own) : -1;
+  if (lane < blocks && own == 0) {
+    const uint32_t at = __fns(computed & ~taken, 0, popc32(without & bits_below(lane)) + 1);
+    mine = at == 0xFFFFFFFFu ? -1 : int(at);
+  }
+  return __shfl_sync(0xFFFFFFFFu, mine, rank);
+}
+
 // n bytes from device memory into shared memory: all in flight at once as 16-byte loads where
 // both ends are 16-byte aligned, else byte by byte. The caller synchronises.
 __device__ __forceinline__ void stage_bytes(uint8_t* dst, const uint8_t* src, int n) {
@@ -530,7 +590,7 @@ __device__ void push_columns(const uint16_t* plane2, const uint16_t* columns, co
 // detail::ClusterPhase into form.phase_clocks, after a block barrier at each (timing only: the
 // barriers the other instantiations lack make it a little slower).
 template <ClusterZPass kZ, int kMinBlocks = 0, bool kClock = false>
-__global__ void __launch_bounds__(kThreads, kMinBlocks)
+__global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, ClusterLayout layout, detail::ClusterVariant form,
                               float resolution_m, float cap_m) {
@@ -578,7 +638,23 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   const bool across = kZ != ClusterZPass::kRemoteVoxels && form.copy_across_blocks &&
                       form.copy_repeated_planes && last_pass == 3 && no_seed <= kPairMaxNoSeed &&
                       s.nz <= 32;
-  if (stage_occupancy) {
+  // ClusterVariant::balance_planes: the world's computed planes (those that repeat no plane below
+  // them) dealt to the cluster's blocks in turn, computed plane k to block k % blocks in its slot
+  // k / blocks, so that no block computes more than one plane beyond any other; pass 3's gather
+  // reads each plane from the block that computed it. Each block publishes its planes' repeat
+  // bits in plane2's space past the staged bytes (free until pass 2 writes there).
+  const bool balanced = across && stage_occupancy && form.balance_planes;
+  constexpr int kRegisterPlanes = 3;  // repeats_in_registers: the block's planes it compares so
+  const bool in_registers = balanced && form.repeats_in_registers &&
+                            planes_per_block <= kRegisterPlanes && plane % 16 == 0 &&
+                            reinterpret_cast<uintptr_t>(occ_world) % 16 == 0;
+  // ClusterVariant::own_planes_first: the block's planes kept where they were staged
+  const bool own_first = in_registers && form.own_planes_first && form.push_columns;
+  if (in_registers) {  // line1's space is free until after the deal's barrier
+    repeats = repeats_in_registers<kRegisterPlanes>(occ_world, z0, planes, plane,
+                                                    reinterpret_cast<uint8_t*>(plane2), own_first,
+                                                    reinterpret_cast<uint32_t*>(line1));
+  } else if (stage_occupancy) {
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
     stage_bytes(staged, occ, planes * plane);
     occ = staged;
@@ -591,13 +667,8 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   }
   mark(detail::ClusterPhase::kStaged);
 
-  // ClusterVariant::balance_planes: the world's computed planes (those that repeat no plane below
-  // them) dealt to the cluster's blocks in turn, computed plane k to block k % blocks in its slot
-  // k / blocks, so that no block computes more than one plane beyond any other; pass 3's gather
-  // reads each plane from the block that computed it. Each block publishes its planes' repeat
-  // bits in plane2's space past the staged bytes (free until pass 2 writes there).
-  const bool balanced = across && stage_occupancy && form.balance_planes;
   BalancedPlanes deal(0u, int(cluster.num_blocks()));  // balanced: the world's computed planes
+  int first_plane = -1;  // balanced: the lowest plane the block computes (-1: none)
   int work_planes = planes;
   // ClusterVariant::push_columns: decided once the deal is known (a computed plane a block)
   const bool push_capable = kZ == ClusterZPass::kLocalPairs && balanced && form.push_columns &&
@@ -623,7 +694,6 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     const uint32_t word = lane < deal.blocks ? *cluster.map_shared_rank(published, lane) : 0u;
     deal.computed = ~__reduce_or_sync(0xFFFFFFFFu, word) & bits_below(s.nz);
     cluster.barrier_arrive();  // read the others' words: they may overwrite theirs after the wait
-    work_planes = deal.count(rank);
     // the same on every block of the cluster: a computed plane a block at most
     push = push_capable && popc32(deal.computed) <= deal.blocks;
     if (push)
@@ -633,8 +703,22 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
                        uint32_t(__cvta_generic_to_shared(push_barrier)))
                    : "memory");
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
-    for (int j = 0; j < work_planes; ++j)
-      stage_bytes(staged + j * plane, occ_world + int64_t(deal.plane(rank, j)) * plane, plane);
+    if (push && own_first) {
+      first_plane = own_first_plane(deal.computed, deal.blocks, planes_per_block, rank, lane);
+      work_planes = first_plane >= 0 ? 1 : 0;
+      if (first_plane >= z0 && first_plane < z0 + planes) {
+        occ = staged + (first_plane - z0) * plane;  // staged by repeats_in_registers
+      } else {
+        occ = staged;
+        if (first_plane >= 0) stage_bytes(staged, occ_world + int64_t(first_plane) * plane, plane);
+      }
+    } else {
+      work_planes = deal.count(rank);
+      first_plane = work_planes > 0 ? deal.plane(rank, 0) : -1;
+      occ = staged;
+      for (int j = 0; j < work_planes; ++j)
+        stage_bytes(staged + j * plane, occ_world + int64_t(deal.plane(rank, j)) * plane, plane);
+    }
     repeats = 0;
     __syncthreads();
   }
@@ -723,16 +807,18 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   if (push) {
     __syncthreads();        // the block's plane is complete
     if (work_planes > 0) {  // its plane and those that repeat it, to every block's columns
-      const int z_first = deal.plane(rank, 0);
-      const uint32_t above = deal.computed & ~bits_below(z_first + 1);
-      push_columns(plane2, line1, push_barrier, z_first, above ? lowest_bit32(above) : s.nz, plane,
-                   column_share);
+      const uint32_t above = deal.computed & ~bits_below(first_plane + 1);
+      push_columns(plane2, line1, push_barrier, first_plane, above ? lowest_bit32(above) : s.nz,
+                   plane, column_share);
     }
     // matched by the wait at the end: no block exits while its stores may be in flight
     cuda::ptx::barrier_cluster_arrive(cuda::ptx::sem_relaxed);
-    while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster,
-                                                push_barrier, 0u)) {
-    }  // every byte of the block's share has arrived
+    // every byte of the block's share has arrived; a wait of 2^24 tries (a second or more, where
+    // the longest cluster takes tens of microseconds) means bytes that never come: a fault
+    // reported at the launch, not a hang
+    for (uint32_t tries = 0; !cuda::ptx::mbarrier_try_wait_parity(
+             cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, push_barrier, 0u);)
+      if (++tries == 1u << 24) __trap();
   } else {
     cluster.sync();  // every block's plane2 is complete and visible to the cluster
   }

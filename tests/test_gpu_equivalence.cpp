@@ -140,7 +140,7 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   int fused_cases = 0, cluster_cases = 0;
   for (GridShape s :
        {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{36, 53, 29},
-        GridShape{80, 80, 24}, GridShape{1, 1, 1}, GridShape{38, 20, 61}}) {
+        GridShape{80, 80, 24}, GridShape{64, 48, 22}, GridShape{1, 1, 1}, GridShape{38, 20, 61}}) {
     // 38, 36: packed pass 2, partial tiles; nz 61: more planes than a 32-bit mask has bits
     for (double density : {0.0, 0.01, 0.5, 0.99, 1.0}) {
       const std::string name = shape_name(s) + " density " + std::to_string(density);
@@ -238,7 +238,10 @@ std::vector<float> reference_checking_auto(const std::vector<uint8_t>& occ, int6
 }
 
 TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
-  for (GridShape s : {GridShape{80, 80, 24}, GridShape{37, 53, 29}, GridShape{38, 20, 61}}) {
+  // 64 x 48 x 22: pushed columns where the last block holds one plane, the planes compared in
+  // registers (three a block)
+  for (GridShape s : {GridShape{80, 80, 24}, GridShape{64, 48, 22}, GridShape{37, 53, 29},
+                      GridShape{38, 20, 61}}) {
     const int64_t n_envs = 6;
     const std::vector<uint8_t> occ = repeated_plane_occupancy(n_envs, s, 5u + uint32_t(s.nz));
     const std::string name = shape_name(s) + " repeated planes";
@@ -285,8 +288,8 @@ TEST_F(GpuEquivalence, SignedEdtSmallBatchForSanitizers) {
     // by key, each of which must exist: a renamed form fails here instead of dropping out
     const std::vector<detail::NamedClusterVariant> all = detail::cluster_variants();
     int forms = 0;
-    for (const char* key : {"unbalanced", "pull_columns", "pass3_pairs", "rows_envelope",
-                            "remote_z", "column_floors"}) {
+    for (const char* key : {"unbalanced", "pull_columns", "staged_repeats", "pass3_pairs",
+                            "rows_envelope", "remote_z", "column_floors"}) {
       const auto it = std::find_if(all.begin(), all.end(),
                                    [&](const auto& v) { return std::string(v.key) == key; });
       ASSERT_NE(it, all.end()) << "no cluster form " << key;
