@@ -109,6 +109,12 @@ struct ClusterVariant {
   // the blocks with none take the rest in turn and load theirs (the deal in turn loads every
   // block's plane again after the deal's barrier)
   bool own_planes_first = false;
+  // with balance_planes, where the grid has room for it (ClusterLayout::deal_barrier_bytes): each
+  // block stores its planes' repeat bits into every block's shared memory with st.async, counted
+  // by the receiver's mbarrier (initialised at the start, under a cluster barrier whose wait comes
+  // after the comparison), instead of a cluster barrier before the deal (a fence and a full wait)
+  // and the cluster's words loaded from the other blocks
+  bool deal_by_stores = false;
   // timing only (kLocalPairs, blocks_per_sm 0, last_pass 3): device memory for
   // kClusterPhaseSlots values a block, the GPU's global nanosecond timer at the end of each
   // ClusterPhase as thread 0 of the block saw it (after a block barrier), and in the last slot
@@ -144,7 +150,7 @@ inline ClusterVariant cluster_packed_default() {
   d.pass1_tables = d.pass1_fitted_words = true;
   d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
   d.pass3_table = d.paired_stores = d.balance_planes = d.push_columns = true;
-  d.repeats_in_registers = d.own_planes_first = true;
+  d.repeats_in_registers = d.own_planes_first = d.deal_by_stores = true;
   return d;
 }
 // The default form for `shape`: pass 1 from the tables; pass 2 on quads and pass 3 on pairs of
@@ -262,8 +268,12 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v.push_back({"staged_repeats", "the default, repeats found in staged planes, the deal in turn",
                current()});
   v.back().variant.repeats_in_registers = v.back().variant.own_planes_first = false;
+  v.back().variant.deal_by_stores = false;
   v.push_back({"dealt_in_turn", "the default, the computed planes dealt in turn", current()});
   v.back().variant.own_planes_first = false;
+  v.push_back(
+      {"deal_barrier", "the default, the deal's words read after a cluster barrier", current()});
+  v.back().variant.deal_by_stores = false;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -143,6 +143,22 @@ __device__ void copy_repeated_planes(uint16_t* planes, int n_planes, int plane, 
   }
 }
 
+// Until the transaction bytes the mbarrier at `barrier` expects (phase 0) have all arrived, with
+// cluster-scope acquire. A wait of 2^24 tries (a second or more, where a cluster takes tens of
+// microseconds) means bytes that never come: a fault reported at the launch, not a hang.
+__device__ __forceinline__ void wait_bounded(uint64_t* barrier) {
+  for (uint32_t tries = 0; !cuda::ptx::mbarrier_try_wait_parity(
+           cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, barrier, 0u);)
+    if (++tries == 1u << 24) __trap();
+}
+
+// The mbarrier's memory back to plain shared memory, once no thread waits on it.
+__device__ __forceinline__ void invalidate_mbarrier(uint64_t* barrier) {
+  asm volatile(
+      "mbarrier.inval.shared::cta.b64 [%0];" ::"r"(uint32_t(__cvta_generic_to_shared(barrier)))
+      : "memory");
+}
+
 // Bit p (0 <= p < planes <= kMaxPlanes) set: plane z0 + p of the world (`world`, 16-byte
 // aligned, planes of plane_bytes, a multiple of 16) holds the bytes of the plane below it (never
 // plane 0). Each thread's 16-byte words of planes z0 - 1 .. z0 + planes - 1 are all in flight
@@ -650,6 +666,39 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
                             reinterpret_cast<uintptr_t>(occ_world) % 16 == 0;
   // ClusterVariant::own_planes_first: the block's planes kept where they were staged
   const bool own_first = in_registers && form.own_planes_first && form.push_columns;
+  // ClusterVariant::push_columns: decided once the deal is known (a computed plane a block)
+  const bool push_capable = kZ == ClusterZPass::kLocalPairs && balanced && form.push_columns &&
+                            layout.push_line1_elems > 0;
+  uint64_t* push_barrier =
+      reinterpret_cast<uint64_t*>(reinterpret_cast<uint8_t*>(plane2) + layout.push_barrier_bytes);
+  // ClusterVariant::deal_by_stores: word r of deal_words from block r, counted by deal_barrier;
+  // without it, word 0 is the block's own, which the cluster reads
+  const int blocks = int(cluster.num_blocks());
+  const bool by_stores = balanced && form.deal_by_stores && layout.deal_barrier_bytes > 0 &&
+                         blocks <= edt_cluster::kMaxDealWords;
+  uint32_t* deal_words = reinterpret_cast<uint32_t*>(reinterpret_cast<uint8_t*>(plane2) +
+                                                     (planes_per_block * plane + 3) / 4 * 4);
+  uint64_t* deal_barrier =
+      reinterpret_cast<uint64_t*>(reinterpret_cast<uint8_t*>(plane2) + layout.deal_barrier_bytes);
+  if (threadIdx.x == 0 && (by_stores || push_capable)) {
+    if (by_stores) {  // expecting a word from every block
+      cuda::ptx::mbarrier_init(deal_barrier, 1);
+      cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cta,
+                                           cuda::ptx::space_shared, deal_barrier,
+                                           uint32_t(blocks) * 4u);
+    }
+    if (push_capable) {  // expecting the bytes of the block's share
+      cuda::ptx::mbarrier_init(push_barrier, 1);
+      const int nc = max(0, min(column_share, plane - rank * column_share));
+      cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cta,
+                                           cuda::ptx::space_shared, push_barrier,
+                                           uint32_t(s.nz) * uint32_t(nc) * 2u);
+    }
+    cuda::ptx::fence_mbarrier_init(cuda::ptx::sem_release, cuda::ptx::scope_cluster);
+  }
+  // the mbarriers initialised before any block stores to them: this arrive's wait comes after
+  // the comparison, whose loads hide it
+  if (by_stores) cuda::ptx::barrier_cluster_arrive(cuda::ptx::sem_relaxed);
   if (in_registers) {  // line1's space is free until after the deal's barrier
     repeats = repeats_in_registers<kRegisterPlanes>(occ_world, z0, planes, plane,
                                                     reinterpret_cast<uint8_t*>(plane2), own_first,
@@ -670,38 +719,33 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
   BalancedPlanes deal(0u, int(cluster.num_blocks()));  // balanced: the world's computed planes
   int first_plane = -1;  // balanced: the lowest plane the block computes (-1: none)
   int work_planes = planes;
-  // ClusterVariant::push_columns: decided once the deal is known (a computed plane a block)
-  const bool push_capable = kZ == ClusterZPass::kLocalPairs && balanced && form.push_columns &&
-                            layout.push_line1_elems > 0;
-  uint64_t* push_barrier =
-      reinterpret_cast<uint64_t*>(reinterpret_cast<uint8_t*>(plane2) + layout.push_barrier_bytes);
   bool push = false;
   uint16_t* pass1_out = line1;  // pass 1's planes, pass 2's input
   if (balanced) {
-    uint32_t* published = reinterpret_cast<uint32_t*>(reinterpret_cast<uint8_t*>(plane2) +
-                                                      (planes_per_block * plane + 3) / 4 * 4);
-    if (threadIdx.x == 0) *published = planes > 0 ? repeats << z0 : 0u;
-    if (push_capable && threadIdx.x == 0) {  // expecting the bytes of the block's share
-      cuda::ptx::mbarrier_init(push_barrier, 1);
-      const int nc = max(0, min(column_share, plane - rank * column_share));
-      cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cta,
-                                           cuda::ptx::space_shared, push_barrier,
-                                           uint32_t(s.nz) * uint32_t(nc) * 2u);
-      cuda::ptx::fence_mbarrier_init(cuda::ptx::sem_release, cuda::ptx::scope_cluster);
+    const uint32_t mine = planes > 0 ? repeats << z0 : 0u;
+    uint32_t word;  // lane b: block b's (blocks <= 16 lanes)
+    if (by_stores) {
+      cuda::ptx::barrier_cluster_wait();  // every block's mbarriers initialised
+      if (int(threadIdx.x) < blocks)
+        store_cluster_4_async(cluster_shared_address(deal_words + rank, int(threadIdx.x)), mine,
+                              cluster_shared_address(deal_barrier, int(threadIdx.x)));
+      wait_bounded(deal_barrier);
+      word = lane < blocks ? deal_words[lane] : 0u;
+    } else {
+      if (threadIdx.x == 0) *deal_words = mine;
+      cluster.sync();  // every block's bits published, its staged planes compared (its mbarrier)
+      word = lane < blocks ? *cluster.map_shared_rank(deal_words, lane) : 0u;
     }
-    cluster.sync();  // every block's bits published, its staged planes compared (its mbarrier)
-    // every warp ORs the cluster's words (blocks <= 16 lanes)
-    const uint32_t word = lane < deal.blocks ? *cluster.map_shared_rank(published, lane) : 0u;
+    // every warp ORs the cluster's words
     deal.computed = ~__reduce_or_sync(0xFFFFFFFFu, word) & bits_below(s.nz);
-    cluster.barrier_arrive();  // read the others' words: they may overwrite theirs after the wait
+    // read the others' words: they may overwrite theirs after the wait
+    if (!by_stores) cluster.barrier_arrive();
     // the same on every block of the cluster: a computed plane a block at most
     push = push_capable && popc32(deal.computed) <= deal.blocks;
     if (push)
       pass1_out = plane2 + layout.push_line1_elems;
     else if (push_capable && threadIdx.x == 0)  // its space is pass 2's: no st.async will come
-      asm volatile("mbarrier.inval.shared::cta.b64 [%0];" ::"r"(
-                       uint32_t(__cvta_generic_to_shared(push_barrier)))
-                   : "memory");
+      invalidate_mbarrier(push_barrier);
     uint8_t* staged = reinterpret_cast<uint8_t*>(plane2);
     if (push && own_first) {
       first_plane = own_first_plane(deal.computed, deal.blocks, planes_per_block, rank, lane);
@@ -721,6 +765,7 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     }
     repeats = 0;
     __syncthreads();
+    if (by_stores && threadIdx.x == 0) invalidate_mbarrier(deal_barrier);  // pass 2 may write there
   }
 
   mark(detail::ClusterPhase::kDealt);
@@ -744,7 +789,7 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
   else
     pass1_rows_by_scan(occ, pass1_out, s, work_planes, repeats, warp, lane, no_seed, y_width > 1);
   __syncthreads();
-  if (balanced) cluster.barrier_wait();  // every block has read this block's published word
+  if (balanced && !by_stores) cluster.barrier_wait();  // every block has read this block's word
   mark(detail::ClusterPhase::kPass1);
   float* out = esdf + env * s.voxels();
   if (last_pass == 1) {  // timing only: the field as pass 1 left it
@@ -804,6 +849,12 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     return;
   }
   mark(detail::ClusterPhase::kPass2);
+  // where pass 3's table lies for floors at `floors` (nullptr: no table)
+  const auto pass3_table_at = [&](uint16_t* floors) -> float* {
+    return form.column_floors && form.pass3_table && layout.pass3_table_elems
+               ? reinterpret_cast<float*>(floors + layout.pass3_table_elems)
+               : nullptr;
+  };
   if (push) {
     __syncthreads();        // the block's plane is complete
     if (work_planes > 0) {  // its plane and those that repeat it, to every block's columns
@@ -813,12 +864,11 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     }
     // matched by the wait at the end: no block exits while its stores may be in flight
     cuda::ptx::barrier_cluster_arrive(cuda::ptx::sem_relaxed);
-    // every byte of the block's share has arrived; a wait of 2^24 tries (a second or more, where
-    // the longest cluster takes tens of microseconds) means bytes that never come: a fault
-    // reported at the launch, not a hang
-    for (uint32_t tries = 0; !cuda::ptx::mbarrier_try_wait_parity(
-             cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, push_barrier, 0u);)
-      if (++tries == 1u << 24) __trap();
+    // pass 3's table in pass 1's space (pass 2 has read it) while the columns come
+    if (float* z_table = pass3_table_at(plane2 + layout.push_line1_elems))
+      for (int v = threadIdx.x; v < kDistanceTable; v += kThreads)
+        z_table[v] = signed_distance_m(v, false, no_seed, resolution_m, cap_m);
+    wait_bounded(push_barrier);  // every byte of the block's share has arrived
   } else {
     cluster.sync();  // every block's plane2 is complete and visible to the cluster
   }
@@ -896,10 +946,8 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
         __syncthreads();           // the block's columns are gathered
       }
       // the metres of small squared distances, after the floors (ClusterVariant::pass3_table)
-      float* z_table = floored && form.pass3_table && layout.pass3_table_elems
-                           ? reinterpret_cast<float*>(floors + layout.pass3_table_elems)
-                           : nullptr;
-      if (z_table)
+      float* z_table = pass3_table_at(floors);
+      if (z_table && !push)  // the push form made it while its columns came
         for (int v = threadIdx.x; v < kDistanceTable; v += kThreads)
           z_table[v] = signed_distance_m(v, false, no_seed, resolution_m, cap_m);
       const SignedMetres to_m3{z_table ? z_table : table, no_seed, resolution_m, cap_m};

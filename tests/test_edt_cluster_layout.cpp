@@ -74,17 +74,23 @@ TEST(EdtClusterLayout, RegionsFitAndDoNotOverlap) {
                 if (l.push_line1_elems == 0) continue;
                 ++pushed;
                 // The push form, in plane2's space (bytes): the staged occupancy of the block's
-                // planes, then the deal's published word, the mbarrier, pass 1's plane; pass 2's
-                // plane at the start. The word is read by the cluster while pass 1 writes, the
-                // mbarrier lives from the deal to pass 3, pass 2 overwrites only staged bytes.
+                // planes, then the deal's words (one from each block, or the published word the
+                // cluster reads while pass 1 writes), the deal's mbarrier, the push mbarrier,
+                // pass 1's plane; pass 2's plane at the start. The push mbarrier lives from the
+                // start to pass 3, pass 2 overwrites only staged bytes.
                 ASSERT_GE(ppb, 2u) << at;
                 ASSERT_EQ(plane % 8, 0u) << at;
                 ASSERT_LE(nz, 32) << at;
                 const size_t word = (ppb * plane + 3) / 4 * 4;
-                const Range staged{0, ppb * plane}, published{word, word + 4};
+                const Range staged{0, ppb * plane}, published{word, word + 4 * kMaxDealWords};
                 const Range barrier{l.push_barrier_bytes, l.push_barrier_bytes + 8};
+                const Range deal{l.deal_barrier_bytes, l.deal_barrier_bytes + 8};
                 const Range pass1{l.push_line1_elems * 2, (l.push_line1_elems + plane) * 2};
                 const Range pass2{0, plane * 2};
+                ASSERT_LE(l.cluster, kMaxDealWords) << at;
+                ASSERT_EQ(l.deal_barrier_bytes % 8, 0u) << at;
+                for (Range r : {staged, published, barrier, pass1})
+                  ASSERT_TRUE(disjoint(r, deal)) << at;
                 ASSERT_EQ(l.push_barrier_bytes % 8, 0u) << at;
                 ASSERT_EQ(l.push_line1_elems % 8, 0u) << at;
                 for (Range r : {published, barrier, pass1}) ASSERT_TRUE(disjoint(r, staged)) << at;

@@ -40,5 +40,14 @@ __device__ __forceinline__ void store_cluster_16_async(uint32_t address, uint4 v
       : "memory");
 }
 
+// 4 bytes, likewise (a 4-byte aligned address).
+__device__ __forceinline__ void store_cluster_4_async(uint32_t address, uint32_t v,
+                                                      uint32_t barrier) {
+  asm volatile("st.async.shared::cluster.mbarrier::complete_tx::bytes.b32 [%0], %1, [%2];"
+               :
+               : "r"(address), "r"(v), "r"(barrier)
+               : "memory");
+}
+
 }  // namespace aerobatch
 #endif

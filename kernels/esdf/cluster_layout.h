@@ -18,6 +18,7 @@ constexpr int kThreads = 384;    // a block's threads
 constexpr int kMaxRowWords = 4;  // rows of up to 128 voxels as a 128-bit mask
 constexpr int32_t kMaxNoSeed = 0x7FFF;
 constexpr int kDistanceTable = 1024;  // squared distances whose metres a table holds
+constexpr int kMaxDealWords = 16;     // the balanced deal's words: a block's planes' repeat bits
 
 struct ClusterLayout {
   int cluster = 0;  // blocks per world
@@ -31,10 +32,14 @@ struct ClusterLayout {
   // the floors, in uint16 elements (0: none)
   size_t pass3_table_elems = 0;
   // ClusterVariant::push_columns (0: not on this grid): where pass 1 writes in plane2's space (in
-  // uint16 elements, after the mbarrier) and where the block's mbarrier lies (in bytes, past the
-  // balanced deal's published word); pass 2 writes plane2's first plane, and the columns the
-  // cluster pushes land in line1's space, which nothing else then uses
+  // uint16 elements, after the mbarriers) and where the block's mbarrier lies (in bytes, past the
+  // balanced deal's words and its mbarrier); pass 2 writes plane2's first plane, and the columns
+  // the cluster pushes land in line1's space, which nothing else then uses
   size_t push_line1_elems = 0, push_barrier_bytes = 0;
+  // ClusterVariant::deal_by_stores, on the same grids (bytes in plane2's space, 0: none): the
+  // mbarrier that counts the kMaxDealWords words the cluster's blocks store to this one, which lie
+  // past the staged bytes (word r from block r)
+  size_t deal_barrier_bytes = 0;
   size_t plane2_elems = 0;  // plane2's space, in uint16 elements
 };
 
@@ -69,7 +74,8 @@ inline ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_clus
   // the push form: one computed plane a block (2 plane-sized areas in plane2's space besides the
   // staged bytes' word), 16-byte shares, and the floors and pass 3's table after pass 1's plane
   const size_t published = (ppb * plane + 3) / 4 * 4;  // bytes, as the kernel places it
-  const size_t barrier = (published + 4 + 7) / 8 * 8;
+  const size_t deal_barrier = (published + 4 * kMaxDealWords + 7) / 8 * 8;
+  const size_t barrier = deal_barrier + 8;
   const size_t start = round_up8((barrier + 8) / 2);
   const size_t floors_end =
       l.pass3_table_elems ? l.pass3_table_elems + 2 * size_t(kDistanceTable) : after_floors;
@@ -77,6 +83,7 @@ inline ClusterLayout cluster_layout(GridShape s, size_t smem_limit, int max_clus
       start + std::max(plane, floors_end) <= plane2_elems) {
     l.push_line1_elems = start;
     l.push_barrier_bytes = barrier;
+    l.deal_barrier_bytes = deal_barrier;
   }
   return l;
 }
