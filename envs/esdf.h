@@ -115,6 +115,9 @@ struct ClusterVariant {
   // after the comparison), instead of a cluster barrier before the deal (a fence and a full wait)
   // and the cluster's words loaded from the other blocks
   bool deal_by_stores = false;
+  // with push_columns: each block's shares pushed by the bulk-copy engine, a copy a receiving
+  // block and plane, instead of 16-byte st.async stores by every thread
+  bool bulk_pushes = false;
   // timing only (kLocalPairs, blocks_per_sm 0, last_pass 3): device memory for
   // kClusterPhaseSlots values a block, the GPU's global nanosecond timer at the end of each
   // ClusterPhase as thread 0 of the block saw it (after a block barrier), and in the last slot
@@ -150,7 +153,7 @@ inline ClusterVariant cluster_packed_default() {
   d.pass1_tables = d.pass1_fitted_words = true;
   d.column_floors = d.copy_repeated_planes = d.copy_across_blocks = true;
   d.pass3_table = d.paired_stores = d.balance_planes = d.push_columns = true;
-  d.repeats_in_registers = d.own_planes_first = d.deal_by_stores = true;
+  d.repeats_in_registers = d.own_planes_first = d.deal_by_stores = d.bulk_pushes = true;
   return d;
 }
 // The default form for `shape`: pass 1 from the tables; pass 2 on quads and pass 3 on pairs of
@@ -264,16 +267,22 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   // the columns gathered by loads after a cluster barrier (the default until 2026-12-22)
   v.push_back({"pull_columns", "the default, columns gathered after a cluster barrier", current()});
   v.back().variant.push_columns = false;
-  // the repeated planes found in staged bytes, and the deal in turn (the default until 2026-12-24)
-  v.push_back({"staged_repeats", "the default, repeats found in staged planes, the deal in turn",
+  // the default until 2026-12-24: the repeated planes found in staged bytes, the deal in turn
+  // after a cluster barrier, the columns pushed by st.async
+  v.push_back({"staged_repeats",
+               "the default, repeats found in staged planes, the deal in turn, st.async pushes "
+               "(the default until 2026-12-24)",
                current()});
   v.back().variant.repeats_in_registers = v.back().variant.own_planes_first = false;
-  v.back().variant.deal_by_stores = false;
+  v.back().variant.deal_by_stores = v.back().variant.bulk_pushes = false;
   v.push_back({"dealt_in_turn", "the default, the computed planes dealt in turn", current()});
   v.back().variant.own_planes_first = false;
   v.push_back(
       {"deal_barrier", "the default, the deal's words read after a cluster barrier", current()});
   v.back().variant.deal_by_stores = false;
+  v.push_back(
+      {"stored_pushes", "the default, columns pushed by 16-byte st.async stores", current()});
+  v.back().variant.bulk_pushes = false;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -595,6 +595,38 @@ __device__ void push_columns(const uint16_t* plane2, const uint16_t* columns, co
   }
 }
 
+// push_columns by the bulk-copy engine (ClusterVariant::bulk_pushes): a copy for each other
+// block and plane, the share of `plane2`'s plane (contiguous there) into that block's column row
+// z (contiguous too), counted on the receiver's mbarrier. At most (blocks - 1) x nz copies (168
+// at 8 x 24), one a thread, where the st.async form stored 16 bytes at a time (21 stores a thread
+// where a plane stands for 10). A bulk copy goes to another block only (compute-sanitizer
+// refuses one to the block itself), so the block's own share still goes by st.async. The caller
+// fenced and synchronised the block since writing plane2.
+__device__ void push_columns_bulk(const uint16_t* plane2, const uint16_t* columns,
+                                  const void* barrier, int z_first, int z_end, int plane,
+                                  int column_share, int blocks, int rank) {
+  const int others = blocks - 1, copies = others * (z_end - z_first);
+  for (int t = threadIdx.x; t < copies; t += kThreads) {
+    const int z = z_first + t / others, k = t - (t / others) * others;
+    const int r = k < rank ? k : k + 1;
+    const int c0 = r * column_share, nc = min(column_share, plane - c0);
+    if (nc <= 0) continue;
+    copy_cluster_bulk(cluster_shared_address(columns + z * column_share, r), plane2 + c0,
+                      uint32_t(nc) * 2u, cluster_shared_address(barrier, r));
+  }
+  const int c0 = rank * column_share, units = max(0, min(column_share, plane - c0)) / 8;
+  if (units == 0) return;
+  const uint32_t to_barrier = cluster_shared_address(barrier, rank);
+  const uint32_t to_columns = cluster_shared_address(columns, rank);
+  const uint4* from = reinterpret_cast<const uint4*>(plane2 + c0);
+  for (int t = threadIdx.x; t < units * (z_end - z_first); t += kThreads) {
+    const int dz = t / units, u = t - dz * units;
+    store_cluster_16_async(
+        to_columns + (uint32_t(z_first + dz) * uint32_t(column_share) + 8u * uint32_t(u)) * 2u,
+        from[u], to_barrier);
+  }
+}
+
 // kZ (envs/esdf.h): kLocalColumns and kLocalEnvelope copy, after pass 2, whole z-columns of the
 // block's share of the plane from the cluster (16-byte DSMEM loads) and run pass 3 on local shared
 // memory: an outward search per voxel, or Meijster's envelope per column (a thread a column, its
@@ -856,11 +888,16 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
                : nullptr;
   };
   if (push) {
-    __syncthreads();        // the block's plane is complete
+    if (form.bulk_pushes) fence_proxy_async_shared();  // pass 2's stores, for the bulk copies
+    __syncthreads();                                   // the block's plane is complete
     if (work_planes > 0) {  // its plane and those that repeat it, to every block's columns
       const uint32_t above = deal.computed & ~bits_below(first_plane + 1);
-      push_columns(plane2, line1, push_barrier, first_plane, above ? lowest_bit32(above) : s.nz,
-                   plane, column_share);
+      const int z_end = above ? lowest_bit32(above) : s.nz;
+      if (form.bulk_pushes)
+        push_columns_bulk(plane2, line1, push_barrier, first_plane, z_end, plane, column_share,
+                          blocks, rank);
+      else
+        push_columns(plane2, line1, push_barrier, first_plane, z_end, plane, column_share);
     }
     // matched by the wait at the end: no block exits while its stores may be in flight
     cuda::ptx::barrier_cluster_arrive(cuda::ptx::sem_relaxed);

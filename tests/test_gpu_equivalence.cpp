@@ -288,8 +288,9 @@ TEST_F(GpuEquivalence, SignedEdtSmallBatchForSanitizers) {
     // by key, each of which must exist: a renamed form fails here instead of dropping out
     const std::vector<detail::NamedClusterVariant> all = detail::cluster_variants();
     int forms = 0;
-    for (const char* key : {"unbalanced", "pull_columns", "staged_repeats", "deal_barrier",
-                            "pass3_pairs", "rows_envelope", "remote_z", "column_floors"}) {
+    for (const char* key :
+         {"unbalanced", "pull_columns", "staged_repeats", "deal_barrier", "stored_pushes",
+          "pass3_pairs", "rows_envelope", "remote_z", "column_floors"}) {
       const auto it = std::find_if(all.begin(), all.end(),
                                    [&](const auto& v) { return std::string(v.key) == key; });
       ASSERT_NE(it, all.end()) << "no cluster form " << key;

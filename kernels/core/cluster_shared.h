@@ -49,5 +49,27 @@ __device__ __forceinline__ void store_cluster_4_async(uint32_t address, uint32_t
                : "memory");
 }
 
+// `bytes` (a multiple of 16) from this block's shared memory at `from` (16-byte aligned) to the
+// shared::cluster address `to` (16-byte aligned, another block's) by the bulk-copy engine,
+// counted on the receiver's mbarrier at `barrier` like st.async. The source must have been made
+// visible to the async proxy first (fence_proxy_async_shared) and must stay unchanged until the
+// receiver has the bytes.
+__device__ __forceinline__ void copy_cluster_bulk(uint32_t to, const void* from, uint32_t bytes,
+                                                  uint32_t barrier) {
+  asm volatile(
+      "cp.async.bulk.shared::cluster.shared::cta.mbarrier::complete_tx::bytes [%0], [%1], %2, "
+      "[%3];"
+      :
+      : "r"(to), "r"(static_cast<uint32_t>(__cvta_generic_to_shared(from))), "r"(bytes),
+        "r"(barrier)
+      : "memory");
+}
+
+// This thread's shared-memory stores made visible to the async proxy (bulk copies) that reads
+// them after a barrier.
+__device__ __forceinline__ void fence_proxy_async_shared() {
+  asm volatile("fence.proxy.async.shared::cta;" ::: "memory");
+}
+
 }  // namespace aerobatch
 #endif
