@@ -21,8 +21,9 @@
 // passes on int16 halves the searches run on quads of voxels instead (the default since
 // 2026-12-19, kernels/esdf/edt_pair_search.h), and the default form adds what cluster_packed_
 // default (envs/esdf.h) lists: the world's computed planes dealt evenly over the blocks and,
-// where each block computes one at most, the columns pushed to their owners by asynchronous
-// DSMEM stores instead of gathered after a cluster barrier.
+// where each block computes one at most, the columns pushed to their owners by bulk copies
+// (the block's own share by asynchronous DSMEM stores) instead of gathered after a cluster
+// barrier; the deal itself needs no cluster barrier either (ClusterVariant::deal_by_stores).
 //
 // Shared memory per block, uint16 per voxel, bit 15 = occupied, bits 0-14 = the squared distance
 // (voxels^2) to the nearest voxel of the other class so far, clamped to no_seed (or EdtPair16's
@@ -1092,7 +1093,8 @@ ClusterVariant cluster_default_variant(GridShape shape) {
   // applies only where the grid and the ESDF's alignment admit it. Pass 3 on quads and pass 1 on
   // the row's words only: 3.25 ms against 3.47 on pairs over 4 words; with plane2 in the pairs'
   // encoding, the table read without branches and the gather batched, 2.91; with the columns
-  // pushed, 2.74 (H100, 2026-12-22).
+  // pushed, 2.74 (H100, 2026-12-22); with the repeats compared in registers, the deal's words
+  // stored and the columns pushed by bulk copies, 2.31 (H100, 2026-12-24).
   const ClusterVariant packed = cluster_packed_default();
   if (cluster_packing_accepts(shape, packed) &&
       cluster_layout(shape, smem_limit(), packed.max_cluster, 0, false).cluster > 0)

@@ -64,8 +64,8 @@ ncu_entries="bench_plan|$plan_profile|rrt_warp_kernel|1;bench_plan|$small_plan -
 bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
 bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
 # the cluster EDT's forms the edt stage times beside the default (bench_esdf --variants; each
-# copies 2.5 GB back to be checked, so all 27 run past the stage's limit)
-edt_variants=${AEROBATCH_EDT_VARIANTS:-pull_columns,unbalanced,default_scans,pass3_pairs}
+# copies 2.5 GB back to be checked, so all 32 run past the stage's limit)
+edt_variants=${AEROBATCH_EDT_VARIANTS:-staged_repeats,stored_pushes,deal_barrier,pull_columns}
 for s in "$@"; do
   case "$s" in
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
