@@ -118,6 +118,10 @@ struct ClusterVariant {
   // with push_columns: each block's shares pushed by the bulk-copy engine, a copy a receiving
   // block and plane, instead of 16-byte st.async stores by every thread
   bool bulk_pushes = false;
+  // with push_columns, > 0: a block that computed no plane waits for its columns asleep for
+  // about this many nanoseconds between tests of its mbarrier instead of spinning on try-waits
+  // (16 % of the default's issued instructions on an H100, 2026-12-24)
+  int idle_sleep_ns = 0;
   // timing only (kLocalPairs, blocks_per_sm 0, last_pass 3): device memory for
   // kClusterPhaseSlots values a block, the GPU's global nanosecond timer at the end of each
   // ClusterPhase as thread 0 of the block saw it (after a block barrier), and in the last slot
@@ -283,6 +287,12 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   v.push_back(
       {"stored_pushes", "the default, columns pushed by 16-byte st.async stores", current()});
   v.back().variant.bulk_pushes = false;
+  v.push_back(
+      {"idle_sleep", "the default, blocks without a plane asleep 256 ns a test", current()});
+  v.back().variant.idle_sleep_ns = 256;
+  v.push_back(
+      {"idle_sleep_1us", "the default, blocks without a plane asleep 1 us a test", current()});
+  v.back().variant.idle_sleep_ns = 1024;
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);

@@ -153,6 +153,18 @@ __device__ __forceinline__ void wait_bounded(uint64_t* barrier) {
     if (++tries == 1u << 24) __trap();
 }
 
+// wait_bounded for a block that will wait long (ClusterVariant::idle_sleep_ns: one that computed
+// no plane waits about 14 us for its columns): a test every `ns` nanoseconds or so, asleep in
+// between, so that its warps leave the issue slots to the blocks still computing instead of
+// spinning on try-waits.
+__device__ __forceinline__ void wait_sleeping(uint64_t* barrier, uint32_t ns) {
+  for (uint32_t tries = 0; !cuda::ptx::mbarrier_test_wait_parity(
+           cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, barrier, 0u);) {
+    if (++tries == 1u << 24) __trap();
+    __nanosleep(ns);
+  }
+}
+
 // The mbarrier's memory back to plain shared memory, once no thread waits on it.
 __device__ __forceinline__ void invalidate_mbarrier(uint64_t* barrier) {
   asm volatile(
@@ -906,7 +918,10 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     if (float* z_table = pass3_table_at(plane2 + layout.push_line1_elems))
       for (int v = threadIdx.x; v < kDistanceTable; v += kThreads)
         z_table[v] = signed_distance_m(v, false, no_seed, resolution_m, cap_m);
-    wait_bounded(push_barrier);  // every byte of the block's share has arrived
+    if (form.idle_sleep_ns > 0 && work_planes == 0)
+      wait_sleeping(push_barrier, uint32_t(form.idle_sleep_ns));
+    else
+      wait_bounded(push_barrier);  // every byte of the block's share has arrived
   } else {
     cluster.sync();  // every block's plane2 is complete and visible to the cluster
   }
@@ -1148,6 +1163,9 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: blocks_per_sm " +
                                 std::to_string(variant.blocks_per_sm) +
                                 " is not 0, or 4 with the z pass on pairs");
+  if (variant.idle_sleep_ns < 0 || variant.idle_sleep_ns > 1000000)
+    throw std::invalid_argument("signed_edt_fused_cluster_cuda: idle_sleep_ns " +
+                                std::to_string(variant.idle_sleep_ns) + " is outside 0..1000000");
   if (variant.phase_clocks && (variant.z_pass != ClusterZPass::kLocalPairs ||
                                variant.blocks_per_sm != 0 || variant.last_pass != 3))
     throw std::invalid_argument(
