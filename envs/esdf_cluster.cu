@@ -178,7 +178,8 @@ __device__ __forceinline__ void invalidate_mbarrier(uint64_t* barrier) {
 // before it compares any: one round of loads, where staging and comparing in shared memory took
 // three (the block's planes, then the plane below in device memory). Where `keep`, the block's
 // planes also go to `staged` (shared memory) for pass 1. `word`: a shared word nothing else uses
-// until every thread has returned. The same value on every thread.
+// until every thread has returned. The same value on every thread. Not inlined: inlined, it took
+// the kernel from 56 registers to 80 (2 blocks an SM instead of 3), for reasons ptxas keeps.
 template <int kMaxPlanes>
 __device__ __noinline__ uint32_t repeats_in_registers(const uint8_t* world, int z0, int planes,
                                                       int plane_bytes, uint8_t* staged, bool keep,
@@ -188,7 +189,7 @@ __device__ __noinline__ uint32_t repeats_in_registers(const uint8_t* world, int 
   uint4* to = reinterpret_cast<uint4*>(staged);
   const int units = plane_bytes / 16;
   uint32_t differs = 0;
-#pragma unroll 1  // unrolled, a block's 3 blocks an SM no longer fit its registers
+#pragma unroll 1  // once or twice a thread (400 words a plane at 80 x 80, 384 threads)
   for (int i = threadIdx.x; i < units; i += kThreads) {
     uint4 v[kMaxPlanes + 1];  // v[p]: plane z0 - 1 + p
 #pragma unroll
@@ -649,7 +650,8 @@ __device__ void push_columns_bulk(const uint16_t* plane2, const uint16_t* column
 // registers must admit (ClusterVariant::blocks_per_sm; 0: no bound, ptxas picks 46 to 49).
 // kClock (kLocalPairs only): thread 0 of each block records the global timer at the phase ends of
 // detail::ClusterPhase into form.phase_clocks, after a block barrier at each (timing only: the
-// barriers the other instantiations lack make it a little slower).
+// barriers the other instantiations lack make it a little slower), its registers held to 3
+// blocks an SM as the default's are (left alone, ptxas took 79 and 2 blocks an SM).
 template <ClusterZPass kZ, int kMinBlocks = 0, bool kClock = false>
 __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
