@@ -212,24 +212,15 @@ __device__ __noinline__ uint32_t repeats_in_registers(const uint8_t* world, int 
   return z0 == 0 ? repeats & ~1u : repeats;
 }
 
-// ClusterVariant::own_planes_first: the plane block `rank` computes (-1: none) where the world
-// has no more computed planes (bit z of `computed`) than the cluster has blocks. A block that
-// staged a computed plane computes its lowest; the k-th of the blocks with none takes the k-th
-// lowest of the planes left. Every computed plane goes to one block. Lane b of each warp works
-// out block b's; the same value on every thread.
+// ClusterVariant::own_planes_first: the plane block `rank` computes (-1: none), lane b of each
+// warp working out block b's (cluster_planes::own_first_plane_of_lane); the same on every thread.
 __device__ __forceinline__ int own_first_plane(uint32_t computed, int blocks, int planes_per_block,
                                                int rank, int lane) {
-  const uint32_t span = lane < blocks ? bits_below((lane + 1) * planes_per_block) &
-                                            ~bits_below(lane * planes_per_block)
-                                      : 0u;
-  const uint32_t own = computed & span;
+  const uint32_t own = cluster_planes::own_computed(computed, lane, blocks, planes_per_block);
   const uint32_t taken = __reduce_or_sync(0xFFFFFFFFu, own & (0u - own));
   const uint32_t without = __ballot_sync(0xFFFFFFFFu, lane < blocks && own == 0);
-  int mine = own != 0 ? lowest_bit32(own) : -1;
-  if (lane < blocks && own == 0) {
-    const uint32_t at = __fns(computed & ~taken, 0, popc32(without & bits_below(lane)) + 1);
-    mine = at == 0xFFFFFFFFu ? -1 : int(at);
-  }
+  const int mine =
+      cluster_planes::own_first_plane_of_lane(computed, own, taken, without, lane, blocks);
   return __shfl_sync(0xFFFFFFFFu, mine, rank);
 }
 

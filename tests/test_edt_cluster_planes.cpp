@@ -1,7 +1,8 @@
 // The cluster EDT's plane bookkeeping (kernels/esdf/cluster_planes.h) against brute force: the
 // walk of passes 1 and 2 over the computed planes' units, the division by a cluster's block
-// count, and the balanced form's deal of a world's computed planes and its lookup of each plane's
-// source. The kernel runs this code on the device; here every case is enumerated on the CPU.
+// count, the balanced form's deal of a world's computed planes and its lookup of each plane's
+// source, and the deal that gives a block its own computed plane first. The kernel runs this
+// code on the device; here every case is enumerated on the CPU.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -118,6 +119,95 @@ TEST(ClusterPlanes, BalancedPlanesDealEachComputedPlaneOnceAndFindEverySource) {
       ASSERT_EQ(deal.plane(deal.owner(k), deal.slot(k)), source) << "z " << z;
     }
   }
+}
+
+// own_planes_first by its rule, spelled out: each block with a computed plane among its own
+// takes its lowest; the others, in rank order, take what is left, lowest first.
+std::vector<int> own_first_by_rule(uint32_t computed, int blocks, int ppb) {
+  std::vector<int> plane(size_t(blocks), -1);
+  std::vector<bool> taken(32, false);
+  for (int b = 0; b < blocks; ++b)
+    for (int z = b * ppb; z < (b + 1) * ppb && z < 32; ++z)
+      if (bit(computed, z)) {
+        plane[size_t(b)] = z;
+        taken[size_t(z)] = true;
+        break;
+      }
+  std::vector<int> left;
+  for (int z = 0; z < 32; ++z)
+    if (bit(computed, z) && !taken[size_t(z)]) left.push_back(z);
+  size_t k = 0;
+  for (int b = 0; b < blocks; ++b)
+    if (plane[size_t(b)] < 0 && k < left.size()) plane[size_t(b)] = left[k++];
+  return plane;
+}
+
+// The kernel's two steps (envs/esdf_cluster.cu own_first_plane) with the warp's collectives
+// done over the 32 lanes here.
+std::vector<int> own_first_by_lanes(uint32_t computed, int blocks, int ppb) {
+  uint32_t own[32], taken = 0, without = 0;
+  for (int l = 0; l < 32; ++l) {
+    own[l] = own_computed(computed, l, blocks, ppb);
+    taken |= own[l] & (0u - own[l]);
+    if (l < blocks && own[l] == 0) without |= 1u << l;
+  }
+  std::vector<int> plane(static_cast<size_t>(blocks));
+  for (int b = 0; b < blocks; ++b)
+    plane[size_t(b)] = own_first_plane_of_lane(computed, own[b], taken, without, b, blocks);
+  return plane;
+}
+
+TEST(ClusterPlanes, NthSetBitCountsFromTheLowest) {
+  std::mt19937 rng(5);
+  for (int t = 0; t < 3000; ++t) {
+    const uint32_t m = t == 0 ? 0u : (t == 1 ? ~0u : uint32_t(rng()) & uint32_t(rng()));
+    std::vector<int> set;
+    for (int z = 0; z < 32; ++z)
+      if (bit(m, z)) set.push_back(z);
+    for (int n = 0; n <= 32; ++n)
+      ASSERT_EQ(nth_set_bit32(m, n), n < int(set.size()) ? set[size_t(n)] : -1) << m << " " << n;
+  }
+}
+
+// Every grid the push form takes (nz <= 32, up to 16 blocks): every computed plane to exactly one
+// block, none to a block twice, each block with computed planes of its own computing its lowest;
+// all masks of a world's computed planes (plane 0 always) with no more planes than blocks, where
+// nz <= 17, and 20,000 drawn ones beyond.
+TEST(ClusterPlanes, OwnPlanesFirstDealEachComputedPlaneToOneBlock) {
+  std::mt19937 rng(7);
+  int64_t cases = 0;
+  for (int max_cluster : {8, 16})
+    for (int nz = 1; nz <= 32; ++nz) {
+      const int ppb = (nz + max_cluster - 1) / max_cluster, blocks = (nz + ppb - 1) / ppb;
+      const auto check = [&](uint32_t computed) {
+        if (popc32(computed) > blocks) return;
+        ++cases;
+        const std::vector<int> got = own_first_by_lanes(computed, blocks, ppb);
+        ASSERT_EQ(got, own_first_by_rule(computed, blocks, ppb))
+            << "nz " << nz << " blocks " << blocks << " computed " << computed;
+        uint32_t dealt = 0;
+        for (int b = 0; b < blocks; ++b) {
+          const int z = got[size_t(b)];
+          if (z < 0) continue;
+          ASSERT_TRUE(bit(computed, z)) << "nz " << nz << " computed " << computed;
+          ASSERT_FALSE(bit(dealt, z)) << "plane " << z << " dealt twice, computed " << computed;
+          dealt |= 1u << z;
+        }
+        ASSERT_EQ(dealt, computed) << "nz " << nz << " computed " << computed;
+      };
+      const uint32_t all = bits_below(nz);
+      if (nz <= 17) {
+        for (uint32_t rest = 0; rest <= (all >> 1); ++rest) check(1u | (rest << 1));
+      } else {
+        for (int t = 0; t < 20000; ++t) {
+          uint32_t m = 1u;  // a few planes, as forests have
+          const int n = 1 + int(rng() % uint32_t(blocks));
+          for (int k = 1; k < n; ++k) m |= 1u << (rng() % uint32_t(nz));
+          check(m & all);
+        }
+      }
+    }
+  EXPECT_GT(cases, 500000);
 }
 
 }  // namespace

@@ -33,6 +33,17 @@ AB_HD_INLINE int32_t highest_bit32(uint32_t m) {  // m != 0
 #endif
 }
 
+// The position of the (n + 1)-th lowest set bit of m (n >= 0), -1 where m has n or fewer.
+AB_HD_INLINE int32_t nth_set_bit32(uint32_t m, int32_t n) {
+#if defined(__CUDA_ARCH__)
+  const uint32_t at = __fns(m, 0u, n + 1);
+  return at == 0xFFFFFFFFu ? -1 : int32_t(at);
+#else
+  for (int32_t k = 0; k < n && m != 0; ++k) m &= m - 1;
+  return m != 0 ? int32_t(__builtin_ctz(m)) : -1;
+#endif
+}
+
 // The bits of a word strictly below / above position k (k may lie outside the word).
 AB_HD_INLINE uint32_t bits_below(int32_t k) {
   return k <= 0 ? 0u : (k >= 32 ? ~0u : (1u << k) - 1u);

@@ -89,4 +89,24 @@ struct BalancedPlanes {
   AB_HD_INLINE int32_t slot(int32_t k) const { return by_blocks.quotient(k); }
 };
 
+// ClusterVariant::own_planes_first, where a world has no more computed planes (bit z of
+// `computed`) than the cluster has blocks: a block that staged a computed plane (its planes are
+// [rank * planes_per_block, (rank + 1) * planes_per_block)) computes its lowest, and the k-th of
+// the blocks with none takes the k-th lowest of the planes left, so that every computed plane goes
+// to one block. Worked out a block a lane, in two steps around two warp collectives: lane b holds
+// block b's staged computed planes (own_computed), the warp ORs their lowest bits (taken) and
+// ballots the blocks with none (without), then lane b finds block b's plane (-1: none).
+AB_HD_INLINE uint32_t own_computed(uint32_t computed, int32_t lane, int32_t blocks,
+                                   int32_t planes_per_block) {
+  if (lane >= blocks) return 0u;
+  return computed & bits_below((lane + 1) * planes_per_block) &
+         ~bits_below(lane * planes_per_block);
+}
+AB_HD_INLINE int32_t own_first_plane_of_lane(uint32_t computed, uint32_t own, uint32_t taken,
+                                             uint32_t without, int32_t lane, int32_t blocks) {
+  if (own != 0) return lowest_bit32(own);
+  if (lane >= blocks) return -1;
+  return nth_set_bit32(computed & ~taken, popc32(without & bits_below(lane)));
+}
+
 }  // namespace aerobatch::cluster_planes
