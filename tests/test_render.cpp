@@ -576,7 +576,10 @@ TEST(Render, ResumedRaysEqualOneRunStraightThrough) {
           carried = *m;
         };
         const EsdfEnvField<> exact = esdf_env_field<>(v, e);
-        if (p.bound.code)
+        if (p.bound.code && p.solve_surface_cells)
+          go(EsdfBoundedField<PlainLoad, PlainByteLoad, true>(exact, p.bound.env(e, v.shape),
+                                                              p.bound.quantum_m));
+        else if (p.bound.code)
           go(EsdfBoundedField<>(exact, p.bound.env(e, v.shape), p.bound.quantum_m));
         else if (p.quads.quads)
           go(CellMemoOf<EsdfCornerQuadField<PlainQuadLoad>>(

@@ -392,7 +392,6 @@ TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
         const testing::GridFrame g = w.frame();
         SphereTraceParams p = trace_params(w.resolution_m);
         p.bound_switch_m = 0.25f * w.resolution_m;
-        p.solve_surface_cells = mode == 2;
         const bool bounded = mode > 0;
         const CellBounds bounds(Backend::kCpu, v, 1.0f / 16.0f);
         const double tol = p.probe_m / 64.0 + 2e-5;  // the last bracket, plus float evaluation
@@ -412,11 +411,14 @@ TEST(RenderTrace, NeverPassesTheFirstZeroCrossingOnRandomEsdfs) {
             ASSERT_TRUE(clip_ray_to_box(o, d, lo, hi, 30.0f, &t_begin, &t_end));
             SphereTraceParams pr = p;
             if (per_ray) pr.inv_lipschitz = inv_l1_lipschitz(d);
+            const uint8_t* codes = bounds.view().env(env, v.shape);
             const TraceResult r =
-                bounded ? sphere_trace(EsdfBoundedField<>(f, bounds.view().env(env, v.shape),
-                                                          bounds.quantum_m()),
-                                       o, d, t_begin, t_end, pr)
-                        : sphere_trace(f, o, d, t_begin, t_end, pr);
+                mode == 2 ? sphere_trace(EsdfBoundedField<PlainLoad, PlainByteLoad, true>(
+                                             f, codes, bounds.quantum_m()),
+                                         o, d, t_begin, t_end, pr)
+                : bounded ? sphere_trace(EsdfBoundedField<>(f, codes, bounds.quantum_m()), o, d,
+                                         t_begin, t_end, pr)
+                          : sphere_trace(f, o, d, t_begin, t_end, pr);
             const testing::DenseMarch ref = testing::dense_march(
                 field, g, to_d(o), to_d(d), t_begin, t_end, w.resolution_m / 16.0, kDeep);
             ++rays;

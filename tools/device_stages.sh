@@ -13,13 +13,15 @@
 #
 # Stages: sweep (the CUDA sweep of issue 4 end to end, 120,000 runs, and their digest), tests (the
 # GPU == CPU planner, edge-check, render and world tests), edt (the EDT's GPU tests and
-# bench_esdf alone: a short call after an EDT change), baseline (the default EDT rows of an earlier
-# commit's bench_esdf, packed with AEROBATCH_BASELINE: the commit before, on the same card), edges (the edge-check tests and
+# bench_esdf alone: a short call after an EDT change), baseline (an earlier commit's benches, packed with
+# AEROBATCH_BASELINE: bench_esdf's default EDT rows, bench_render's and bench_plan's rows as the
+# render and edges stages run them; the commit before, on the same card), edges (the edge-check tests and
 # bench_plan's edge checks alone), plan (bench_plan: edge checks and the fused sweep variants),
 # knear (bench_plan with the k-nearest set), render, esdf, sanitize (compute-sanitizer memcheck
 # and racecheck on test_gpu_equivalence; racecheck runs past its limit there), sanitize_edt (both
 # on GpuEquivalence.SignedEdtSmallBatchForSanitizers: the EDT's cluster forms, two worlds a
-# shape), profile (Nsight Compute, --set full, on one launch each
+# shape), sanitize_render (both on the CUDA render and edge-check tests: the depth kernels of every
+# field and the edge lanes against the CPU), profile (Nsight Compute, --set full, on one launch each
 # of the warp planner, the edge checker, the tiled depth kernel and the EDT's cluster kernel: what
 # bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
 # instruction's execution count and stall samples, ncu_*_sass.csv, and each CUDA source line's,
@@ -29,7 +31,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests edt baseline edges plan knear render esdf sanitize sanitize_edt profile sources edt_sources"
+stages="sweep tests edt baseline edges plan knear render esdf sanitize sanitize_edt sanitize_render profile sources edt_sources"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -63,6 +65,8 @@ plan_profile="--edges 32768 --worlds 64 --cpu-edges 1024 --reps 1 --seeds 300 --
 ncu_entries="bench_plan|$plan_profile|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
 bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
 bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
+# bench_plan's edge checks alone (the edges stage, and the baseline's bench_plan)
+edges_args="--edges 100000000 --worlds 4096 --cpu-edges 65536 --no-sweep --edge-order grouped"
 # the cluster EDT's forms the edt stage times beside the default (bench_esdf --variants; each
 # copies 2.5 GB back to be checked, so all 32 run past the stage's limit)
 edt_variants=${AEROBATCH_EDT_VARIANTS:-staged_repeats,stored_pushes,deal_barrier,pull_columns}
@@ -74,23 +78,43 @@ for s in "$@"; do
     edt) run_stage edt 120 "AEROBATCH_CTEST_ARGS=-R ^GpuEquivalence\\." AEROBATCH_EXTRA_BENCHES=bench_esdf:60 \
       "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4 --phases --variants $edt_variants" ;;
     edges) run_stage edges 150 "AEROBATCH_CTEST_ARGS=-R ^EdgeCheck\\." AEROBATCH_EXTRA_BENCHES=bench_plan:130 \
-      "AEROBATCH_ARGS_bench_plan=--edges 100000000 --worlds 4096 --cpu-edges 65536 --no-sweep --edge-order grouped" ;;
+      "AEROBATCH_ARGS_bench_plan=$edges_args" ;;
     plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
     knear) run_stage knear 100 AEROBATCH_EXTRA_BENCHES=bench_plan:90 \
       "AEROBATCH_ARGS_bench_plan=--near-set k-nearest --kernels both --seeds 10000 --cpu-seeds 8 --gpu-sweep fused --edges 1048576" ;;
     render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
     esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
-    baseline)  # the earlier commit's bench_esdf packed by AEROBATCH_BASELINE (tools/device_pack.sh):
-      # its default EDT rows on this card, beside the edt stage's
+    baseline)  # the earlier commit's benches packed by AEROBATCH_BASELINE (tools/device_pack.sh):
+      # bench_esdf's default EDT rows, bench_render's GPU rows (the render stage's arguments),
+      # on this card beside the edt and render stages'
       mkdir -p "$out/baseline"
-      [ -x "$AEROBATCH_PREBUILT/baseline/bench_esdf" ] || { echo "no baseline bench_esdf packed"; continue; }
+      ls "$AEROBATCH_PREBUILT"/baseline/bench_* >/dev/null 2>&1 || { echo "no baseline packed"; continue; }
       echo "=== stage baseline ($(cat "$AEROBATCH_PREBUILT/baseline/COMMIT" 2>/dev/null | head -n 1))"
-      LD_LIBRARY_PATH="$PWD/$AEROBATCH_PREBUILT/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" timeout 30 \
-        stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_esdf" --reps 5 --cpu-count 4 --model-worlds 0 \
-        --json "$out/baseline/bench_esdf.json" 2>&1 | head -n 8 | tee "$out/baseline/bench_esdf.txt" ;;
+      baseline_lib="$PWD/$AEROBATCH_PREBUILT/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+      if [ -x "$AEROBATCH_PREBUILT/baseline/bench_esdf" ]; then
+        LD_LIBRARY_PATH="$baseline_lib" timeout 30 \
+          stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_esdf" --reps 5 --cpu-count 4 --model-worlds 0 \
+          --json "$out/baseline/bench_esdf.json" 2>&1 | head -n 8 | tee "$out/baseline/bench_esdf.txt"
+      fi
+      if [ -x "$AEROBATCH_PREBUILT/baseline/bench_render" ]; then
+        LD_LIBRARY_PATH="$baseline_lib" timeout 110 \
+          stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_render" --reps 10 \
+          --json "$out/baseline/bench_render.json" >"$out/baseline/bench_render.txt" 2>&1
+        echo "baseline bench_render rc=$?"
+        grep -E "gpu|copy bandwidth|bitwise" "$out/baseline/bench_render.txt"
+      fi
+      if [ -x "$AEROBATCH_PREBUILT/baseline/bench_plan" ]; then
+        LD_LIBRARY_PATH="$baseline_lib" timeout 130 \
+          stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_plan" $edges_args \
+          --json "$out/baseline/bench_plan.json" >"$out/baseline/bench_plan.txt" 2>&1
+        echo "baseline bench_plan rc=$?"
+        grep -iE "edges/s|edge checks|gpu" "$out/baseline/bench_plan.txt" | head -n 30
+      fi ;;
     sanitize) run_stage sanitize 250 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE=test_gpu_equivalence ;;
     sanitize_edt) run_stage sanitize_edt 330 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=160 \
       AEROBATCH_SANITIZE=test_gpu_equivalence:GpuEquivalence.SignedEdtSmallBatchForSanitizers ;;
+    sanitize_render) run_stage sanitize_render 200 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=90 \
+      "AEROBATCH_SANITIZE=test_render:Render.Cuda* test_plan_edges:EdgeCheck.Cuda*" ;;
     profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
     sources) run_stage sources 300 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
       "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;

@@ -62,12 +62,13 @@ struct MemoFieldOf {
   }
 };
 
+template <bool kSolve>
 struct BoundedFieldOf {
   EsdfBatchView field;
   CellBoundBatchView bound;
-  __device__ __forceinline__ EsdfBoundedField<LdgLoad, LdgLoad> operator()(int64_t env) const {
-    return EsdfBoundedField<LdgLoad, LdgLoad>(esdf_env_field<LdgLoad>(field, env),
-                                              bound.env(env, field.shape), bound.quantum_m);
+  using Field = EsdfBoundedField<LdgLoad, LdgLoad, kSolve>;
+  __device__ __forceinline__ Field operator()(int64_t env) const {
+    return Field(esdf_env_field<LdgLoad>(field, env), bound.env(env, field.shape), bound.quantum_m);
   }
 };
 
@@ -87,7 +88,8 @@ struct QuadFieldOf {
 };
 
 // FieldOf: ExactFieldOf, MemoFieldOf, QuadFieldOf or BoundedFieldOf, one kernel each (the memo's
-// and the bounded march's extra state would otherwise set the registers of all).
+// and the bounded march's extra state would otherwise set the registers of all; the bounded
+// march that solves and the one that does not have different loops).
 template <class FieldOf>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_tiled_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
@@ -175,8 +177,10 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
   const auto go = [&](const auto& field_of) {
     launch(field_of, field, poses_world_body, params, out, kernel, lane_steps, lane_refill_at);
   };
-  if (params.bound.code)
-    go(BoundedFieldOf{field, params.bound});
+  if (params.bound.code && params.solve_surface_cells)
+    go(BoundedFieldOf<true>{field, params.bound});
+  else if (params.bound.code)
+    go(BoundedFieldOf<false>{field, params.bound});
   else if (params.quads.quads && params.cell_memo)
     go(QuadFieldOf<true>{field, params.quads});
   else if (params.quads.quads)

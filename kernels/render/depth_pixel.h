@@ -66,7 +66,10 @@ struct DepthRenderParams {
   bool per_ray_lipschitz = true;  // stride by 1 / |dir|_1 instead of trace.inv_lipschitz
   uint64_t first_env_index = 0;   // env e of the launch keys its noise as env first + e
   uint32_t frame = 0;
-  CellBoundBatchView bound;   // code set: the march strides on these bounds far from surfaces
+  CellBoundBatchView bound;  // code set: the march strides on these bounds far from surfaces
+  // bounded march: solve for the crossing in the cells that touch an obstacle (EsdfBoundedField's
+  // kSolve) instead of marching through them
+  bool solve_surface_cells = false;
   bool cell_memo = true;      // exact march: consecutive samples in one cell load its corners once
   CornerQuadBatchView quads;  // set: the exact march reads each sample's corners as two quads
 };
@@ -240,6 +243,10 @@ AB_HD_INLINE DepthPixel render_depth_pixel_on(const EsdfEnvField<Load>& exact, G
                                               const RigidTransform& T_world_body,
                                               const DepthRenderParams& p, int64_t env, int32_t cam,
                                               int32_t u, int32_t v) {
+  if (p.bound.code && p.solve_surface_cells)
+    return render_depth_pixel(
+        EsdfBoundedField<Load, ByteLoad, true>(exact, p.bound.env(env, shape), p.bound.quantum_m),
+        box_lo_m, box_hi_m, T_world_body, p, env, cam, u, v);
   if (p.bound.code)
     return render_depth_pixel(
         EsdfBoundedField<Load, ByteLoad>(exact, p.bound.env(env, shape), p.bound.quantum_m),

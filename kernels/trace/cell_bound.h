@@ -20,6 +20,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 #include "kernels/core/host_device.h"
 #include "kernels/esdf/grid.h"
@@ -93,7 +94,9 @@ struct PlainByteLoad {
 // field's value, bit for bit, through the one-cell memo of EsdfCellMemoField: the probes and
 // bisections near a hit mostly read one cell, so its corners load once. march_sample locates the
 // cell once and reads its byte, and its corners only when the bound is below the switch.
-template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
+// kSolve: the field has march_solve, and sphere_trace then solves in every cell that touches an
+// obstacle (a type, not a flag, so that a kernel holds one kind of march loop).
+template <class Load = PlainLoad, class ByteLoad = PlainByteLoad, bool kSolve = false>
 struct EsdfBoundedField {
   EsdfCellMemoField<Load> exact;
   const uint8_t* code = nullptr;  // this env's codes
@@ -114,6 +117,7 @@ struct EsdfBoundedField {
   // there is none the march goes on from just past the cell, so that it never locates the same
   // cell again; a crossing in that sliver (2^-20 voxel plus a few ulps of t) is at the float
   // positions' own precision.
+  template <bool kS = kSolve, std::enable_if_t<kS, int> = 0>
   AB_HD_INLINE MarchSample march_solve(Vec3 p, Vec3 dir, Vec3 inv_dir, float t, float t_end,
                                        float switch_m) const {
     const EsdfCell k = exact.field.cell(p);
@@ -176,8 +180,8 @@ struct EsdfBoundedField {
   }
 };
 
-template <class Load, class ByteLoad>
-AB_HD_INLINE CellMemo* memo_state(EsdfBoundedField<Load, ByteLoad>& f) {
+template <class Load, class ByteLoad, bool kSolve>
+AB_HD_INLINE CellMemo* memo_state(EsdfBoundedField<Load, ByteLoad, kSolve>& f) {
   return &f.exact.memo;
 }
 

@@ -37,11 +37,15 @@
 // that holds on a region the ray stays in for reach_m makes the stride reach_m + b / L: positive
 // up to the region's exit, and from there on by the Lipschitz argument. Below the switch the step
 // is the exact one above, so hits, probes and refinement are unchanged. Those steps count in
-// `bound_samples`, not `samples`, and toward max_steps like any other march step. With
-// solve_surface_cells and a field that has march_solve, a cell where the bound claims nothing (it
+// `bound_samples`, not `samples`, and toward max_steps like any other march step. With a field
+// that has march_solve (a bounded field that solves), a cell where the bound claims nothing (it
 // touches an obstacle) is solved instead: its first crossing is the hit (kernels/trace/
 // cell_crossing.h: on the interpolant's zero set, no threshold), or the march goes on past the
 // cell; a solve counts as one sample and one step.
+//
+// The shape of the loop. Whether a bounded field solves is a property of its type
+// (EsdfBoundedField's kSolve), so that a kernel carries one loop, with only the kind of step it
+// takes; a threshold hit's probes and bisections end the trace and sit after the march's loop.
 #pragma once
 
 #include <cmath>
@@ -76,9 +80,6 @@ struct SphereTraceParams {
   int32_t max_steps = 256;          // march samples, at most
   int32_t refine_steps = 6;         // bisection steps on a found bracket
   float bound_switch_m = 0.0f;      // bounded fields: march on the bound while it reads >= this
-  // bounded fields with march_solve: in cells that touch an obstacle, solve for the crossing
-  // from the cell's corners (no threshold, probes or bisection samples)
-  bool solve_surface_cells = false;
 };
 
 enum class TraceStatus : uint8_t { kHit = 0, kMiss = 1, kStartInside = 2, kMaxSteps = 3 };
@@ -105,45 +106,87 @@ struct HasMarchSolve<Field, decltype(void(std::declval<const Field&>().march_sol
 
 AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + dir * t; }
 
-// Traces origin + t * dir for t in [t_begin, t_end]; dir should be unit length (the stride
-// assumes the field's Lipschitz bound per metre of t). Field: `float operator()(Vec3) const`, and
-// optionally `MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const` (then
-// bound_switch_m > 0) and `MarchSample march_solve(p, dir, inv_dir, t, t_end, switch_m) const`.
+namespace sphere_trace_detail {
+
+// A threshold hit at t (the sample there read d): r with the hit on the crossing the probes and
+// bisections find ahead, or at t where they find none.
 template <class Field>
-AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
-                                      float t_end, const SphereTraceParams& p) {
+AB_HD_INLINE TraceResult refine_hit(const Field& field, Vec3 origin, Vec3 dir, float t, float d,
+                                    float t_end, const SphereTraceParams& p, TraceResult r) {
+  r.status = TraceStatus::kHit;
+  r.t_m = t;
+  // probe ahead for a sign change; t_lo is the last point known to read > 0
+  float t_lo = t, d_lo = d, t_hi = t, d_hi = d;
+  bool bracket = false;
+  for (int32_t k = 0; k < 3 && !bracket; ++k) {
+    float ahead = k == 0 ? 2.0f * d : (k == 1 ? 8.0f * d : p.probe_m);
+    if (ahead > p.probe_m) ahead = p.probe_m;
+    float t_probe = t + ahead;
+    if (t_probe > t_end) t_probe = t_end;
+    if (!(t_probe > t_lo)) continue;
+    const float d_probe = field(ray_point(origin, dir, t_probe));
+    ++r.samples;
+    if (d_probe > 0.0f) {
+      t_lo = t_probe;
+      d_lo = d_probe;
+    } else {
+      t_hi = t_probe;
+      d_hi = d_probe;
+      bracket = true;
+    }
+  }
+  if (!bracket) return r;  // no crossing within the probes: a threshold hit at t
+  for (int32_t k = 0; k < p.refine_steps; ++k) {
+    const float t_mid = 0.5f * (t_lo + t_hi);
+    const float d_mid = field(ray_point(origin, dir, t_mid));
+    ++r.samples;
+    if (d_mid > 0.0f) {
+      t_lo = t_mid;
+      d_lo = d_mid;
+    } else {
+      t_hi = t_mid;
+      d_hi = d_mid;
+    }
+  }
+  // secant between the ends: d_lo > 0 >= d_hi, so the fraction lies in (0, 1]
+  r.t_m = t_lo + (t_hi - t_lo) * (d_lo / (d_lo - d_hi));
+  return r;
+}
+
+// The stride from a sample d (exact, or a bound) and the cell's bound and reach
+template <bool kBounded>
+AB_HD_INLINE float stride_of(float d, bool exact, float bound, float reach, float inv_lipschitz) {
+  float stride = d * inv_lipschitz;
+  if constexpr (kBounded) {
+    // the cell's bound carries to its exit: the longer of the two sound strides
+    const float via_cell = reach + bound * inv_lipschitz;
+    stride = exact ? (via_cell > stride ? via_cell : stride) : via_cell;
+  }
+  return stride;
+}
+
+// The march of a field without march_solve. Every way out of the loop is one break, and the
+// threshold hit's refinement comes after it. Each ray's samples are the same as with a return at
+// each way out, but the warp's are not: on an H100 this form took the exact march's W1 batch from
+// 7.97 to 4.09 ms, the same share of issue slots busy (80 %) for half the instructions
+// (bench/RESULTS.md, session 23).
+template <class Field>
+AB_HD_INLINE TraceResult trace_marched(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
+                                       float t_end, const SphereTraceParams& p) {
+  constexpr bool kBounded = HasMarchSample<Field>::value;
   TraceResult r;
   float t = t_begin;
-  constexpr bool kBounded = sphere_trace_detail::HasMarchSample<Field>::value;
   Vec3 inv_dir;
   if constexpr (kBounded) inv_dir = make_vec3(1.0f / dir.x, 1.0f / dir.y, 1.0f / dir.z);
+  float d = 0.0f;  // the last sample
+  bool refine = false;
+  r.status = TraceStatus::kMaxSteps;
   for (int32_t step = 0; step < p.max_steps; ++step) {
-    float d, bound = 0.0f, reach = 0.0f;
+    float bound = 0.0f, reach = 0.0f;
     bool exact = true;
     if constexpr (kBounded) {
-      const Vec3 at = ray_point(origin, dir, t);
-      MarchSample s;
-      if constexpr (sphere_trace_detail::HasMarchSolve<Field>::value) {
-        s = p.solve_surface_cells ? field.march_solve(at, dir, inv_dir, t, t_end, p.bound_switch_m)
-                                  : field.march_sample(at, inv_dir, p.bound_switch_m);
-      } else {
-        s = field.march_sample(at, inv_dir, p.bound_switch_m);
-      }
-      if (s.solved) {
-        ++r.samples;
-        if (s.crossing) {
-          r.t_m = s.t_m < t_end ? s.t_m : t_end;
-          r.status = step == 0 && s.t_m == t ? TraceStatus::kStartInside : TraceStatus::kHit;
-          return r;
-        }
-        if (s.t_m > t_end) {
-          r.t_m = t_end;
-          r.status = TraceStatus::kMiss;
-          return r;
-        }
-        t = s.t_m;
-        continue;
-      }
+      const MarchSample s =
+          field.march_sample(ray_point(origin, dir, t), inv_dir, p.bound_switch_m);
       d = s.value_m;
       exact = s.exact;
       bound = s.bound_m;
@@ -158,57 +201,64 @@ AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir,
     if (exact && !(d > 0.0f)) {
       // at the start: inside (or on) a surface; later only when a stride lands exactly on the
       // crossing (rounding), which is the crossing itself
+      r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
+      break;
+    }
+    if (exact && d < p.hit_threshold_m) {
+      refine = true;
+      break;
+    }
+    const float t_next = t + stride_of<kBounded>(d, exact, bound, reach, p.inv_lipschitz);
+    if (t_next > t_end) {
+      t = t_end;
+      r.status = TraceStatus::kMiss;
+      break;
+    }
+    t = t_next;
+  }
+  r.t_m = t;
+  if (refine) return refine_hit(field, origin, dir, t, d, t_end, p, r);
+  return r;
+}
+
+// The march of a field with march_solve (a bounded field that solves in the cells that touch an
+// obstacle): the solve ends the trace or moves t past the cell, in the loop.
+template <class Field>
+AB_HD_INLINE TraceResult trace_solved(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
+                                      float t_end, const SphereTraceParams& p) {
+  TraceResult r;
+  float t = t_begin;
+  const Vec3 inv_dir = make_vec3(1.0f / dir.x, 1.0f / dir.y, 1.0f / dir.z);
+  for (int32_t step = 0; step < p.max_steps; ++step) {
+    const MarchSample s =
+        field.march_solve(ray_point(origin, dir, t), dir, inv_dir, t, t_end, p.bound_switch_m);
+    if (s.solved) {
+      ++r.samples;
+      if (s.crossing) {
+        r.t_m = s.t_m < t_end ? s.t_m : t_end;
+        r.status = step == 0 && s.t_m == t ? TraceStatus::kStartInside : TraceStatus::kHit;
+        return r;
+      }
+      if (s.t_m > t_end) {
+        r.t_m = t_end;
+        r.status = TraceStatus::kMiss;
+        return r;
+      }
+      t = s.t_m;
+      continue;
+    }
+    const float d = s.value_m;
+    if (s.exact)
+      ++r.samples;
+    else
+      ++r.bound_samples;
+    if (s.exact && !(d > 0.0f)) {
       r.t_m = t;
       r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
       return r;
     }
-    if (exact && d < p.hit_threshold_m) {
-      r.status = TraceStatus::kHit;
-      r.t_m = t;
-      // probe ahead for a sign change; t_lo is the last point known to read > 0
-      float t_lo = t, d_lo = d, t_hi = t, d_hi = d;
-      bool bracket = false;
-      for (int32_t k = 0; k < 3 && !bracket; ++k) {
-        float ahead = k == 0 ? 2.0f * d : (k == 1 ? 8.0f * d : p.probe_m);
-        if (ahead > p.probe_m) ahead = p.probe_m;
-        float t_probe = t + ahead;
-        if (t_probe > t_end) t_probe = t_end;
-        if (!(t_probe > t_lo)) continue;
-        const float d_probe = field(ray_point(origin, dir, t_probe));
-        ++r.samples;
-        if (d_probe > 0.0f) {
-          t_lo = t_probe;
-          d_lo = d_probe;
-        } else {
-          t_hi = t_probe;
-          d_hi = d_probe;
-          bracket = true;
-        }
-      }
-      if (!bracket) return r;  // no crossing within the probes: a threshold hit at t
-      for (int32_t k = 0; k < p.refine_steps; ++k) {
-        const float t_mid = 0.5f * (t_lo + t_hi);
-        const float d_mid = field(ray_point(origin, dir, t_mid));
-        ++r.samples;
-        if (d_mid > 0.0f) {
-          t_lo = t_mid;
-          d_lo = d_mid;
-        } else {
-          t_hi = t_mid;
-          d_hi = d_mid;
-        }
-      }
-      // secant between the ends: d_lo > 0 >= d_hi, so the fraction lies in (0, 1]
-      r.t_m = t_lo + (t_hi - t_lo) * (d_lo / (d_lo - d_hi));
-      return r;
-    }
-    float stride = d * p.inv_lipschitz;
-    if constexpr (kBounded) {
-      // the cell's bound carries to its exit: the longer of the two sound strides
-      const float via_cell = reach + bound * p.inv_lipschitz;
-      stride = exact ? (via_cell > stride ? via_cell : stride) : via_cell;
-    }
-    const float t_next = t + stride;
+    if (s.exact && d < p.hit_threshold_m) return refine_hit(field, origin, dir, t, d, t_end, p, r);
+    const float t_next = t + stride_of<true>(d, s.exact, s.bound_m, s.reach_m, p.inv_lipschitz);
     if (t_next > t_end) {
       r.t_m = t_end;
       r.status = TraceStatus::kMiss;
@@ -219,6 +269,22 @@ AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir,
   r.t_m = t;
   r.status = TraceStatus::kMaxSteps;
   return r;
+}
+
+}  // namespace sphere_trace_detail
+
+// Traces origin + t * dir for t in [t_begin, t_end]; dir should be unit length (the stride
+// assumes the field's Lipschitz bound per metre of t). Field: `float operator()(Vec3) const`, and
+// optionally `MarchSample march_sample(Vec3 p, Vec3 inv_dir, float switch_m) const` (then
+// bound_switch_m > 0), or that and `MarchSample march_solve(p, dir, inv_dir, t, t_end, switch_m)
+// const` (then every step is a march_solve).
+template <class Field>
+AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
+                                      float t_end, const SphereTraceParams& p) {
+  if constexpr (sphere_trace_detail::HasMarchSolve<Field>::value)
+    return sphere_trace_detail::trace_solved(field, origin, dir, t_begin, t_end, p);
+  else
+    return sphere_trace_detail::trace_marched(field, origin, dir, t_begin, t_end, p);
 }
 
 }  // namespace aerobatch
