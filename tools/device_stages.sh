@@ -65,6 +65,9 @@ plan_profile="--edges 32768 --worlds 64 --cpu-edges 1024 --reps 1 --seeds 300 --
 ncu_entries="bench_plan|$plan_profile|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
 bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
 bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
+# bench_render's arguments in the render stage and the baseline's (AEROBATCH_RENDER_ARGS: for
+# example fewer CPU envs, to leave the call's time to the GPU rows)
+render_args=${AEROBATCH_RENDER_ARGS:---reps 10}
 # bench_plan's edge checks alone (the edges stage, and the baseline's bench_plan)
 edges_args="--edges 100000000 --worlds 4096 --cpu-edges 65536 --no-sweep --edge-order grouped"
 # the cluster EDT's forms the edt stage times beside the default (bench_esdf --variants; each
@@ -82,7 +85,8 @@ for s in "$@"; do
     plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
     knear) run_stage knear 100 AEROBATCH_EXTRA_BENCHES=bench_plan:90 \
       "AEROBATCH_ARGS_bench_plan=--near-set k-nearest --kernels both --seeds 10000 --cpu-seeds 8 --gpu-sweep fused --edges 1048576" ;;
-    render) run_stage render 120 AEROBATCH_EXTRA_BENCHES=bench_render:110 "AEROBATCH_ARGS_bench_render=--reps 10" ;;
+    render) run_stage render 120 "AEROBATCH_CTEST_ARGS=-R ^Render\\.Cuda" AEROBATCH_EXTRA_BENCHES=bench_render:110 \
+      "AEROBATCH_ARGS_bench_render=$render_args" ;;
     esdf) run_stage esdf 60 AEROBATCH_EXTRA_BENCHES=bench_esdf:50 "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4" ;;
     baseline)  # the earlier commit's benches packed by AEROBATCH_BASELINE (tools/device_pack.sh):
       # bench_esdf's default EDT rows, bench_render's GPU rows (the render stage's arguments),
@@ -98,7 +102,7 @@ for s in "$@"; do
       fi
       if [ -x "$AEROBATCH_PREBUILT/baseline/bench_render" ]; then
         LD_LIBRARY_PATH="$baseline_lib" timeout 110 \
-          stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_render" --reps 10 \
+          stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_render" $render_args \
           --json "$out/baseline/bench_render.json" >"$out/baseline/bench_render.txt" 2>&1
         echo "baseline bench_render rc=$?"
         grep -E "gpu|copy bandwidth|bitwise" "$out/baseline/bench_render.txt"

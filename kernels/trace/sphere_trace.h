@@ -165,14 +165,14 @@ AB_HD_INLINE float stride_of(float d, bool exact, float bound, float reach, floa
   return stride;
 }
 
-// The march of a field without march_solve. Every way out of the loop is one break, and the
-// threshold hit's refinement comes after it. Each ray's samples are the same as with a return at
-// each way out, but the warp's are not: on an H100 this form took the exact march's W1 batch from
-// 7.97 to 4.09 ms, the same share of issue slots busy (80 %) for half the instructions
-// (bench/RESULTS.md, session 23).
-template <class Field>
-AB_HD_INLINE TraceResult trace_marched(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
-                                       float t_end, const SphereTraceParams& p) {
+// The march. Every way out of the loop is one break, and a threshold hit's refinement comes after
+// it. Each ray's samples are the same as with a return at each way out, but the warp's are not:
+// on an H100 this form took the exact march's W1 batch from 7.97 to 4.09 ms, the same share of
+// issue slots busy (80 %) for half the instructions (bench/RESULTS.md, session 23). kSolve: the
+// field's march_solve at every step, which ends the trace at a crossing or moves t past the cell.
+template <bool kSolve, class Field>
+AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
+                               float t_end, const SphereTraceParams& p) {
   constexpr bool kBounded = HasMarchSample<Field>::value;
   TraceResult r;
   float t = t_begin;
@@ -185,8 +185,28 @@ AB_HD_INLINE TraceResult trace_marched(const Field& field, Vec3 origin, Vec3 dir
     float bound = 0.0f, reach = 0.0f;
     bool exact = true;
     if constexpr (kBounded) {
-      const MarchSample s =
-          field.march_sample(ray_point(origin, dir, t), inv_dir, p.bound_switch_m);
+      const Vec3 at = ray_point(origin, dir, t);
+      MarchSample s;
+      if constexpr (kSolve) {
+        s = field.march_solve(at, dir, inv_dir, t, t_end, p.bound_switch_m);
+        if (s.solved) {  // one sample and one step
+          ++r.samples;
+          if (s.crossing) {
+            r.status = step == 0 && s.t_m == t ? TraceStatus::kStartInside : TraceStatus::kHit;
+            t = s.t_m < t_end ? s.t_m : t_end;
+            break;
+          }
+          if (s.t_m > t_end) {
+            t = t_end;
+            r.status = TraceStatus::kMiss;
+            break;
+          }
+          t = s.t_m;
+          continue;
+        }
+      } else {
+        s = field.march_sample(at, inv_dir, p.bound_switch_m);
+      }
       d = s.value_m;
       exact = s.exact;
       bound = s.bound_m;
@@ -221,56 +241,6 @@ AB_HD_INLINE TraceResult trace_marched(const Field& field, Vec3 origin, Vec3 dir
   return r;
 }
 
-// The march of a field with march_solve (a bounded field that solves in the cells that touch an
-// obstacle): the solve ends the trace or moves t past the cell, in the loop.
-template <class Field>
-AB_HD_INLINE TraceResult trace_solved(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
-                                      float t_end, const SphereTraceParams& p) {
-  TraceResult r;
-  float t = t_begin;
-  const Vec3 inv_dir = make_vec3(1.0f / dir.x, 1.0f / dir.y, 1.0f / dir.z);
-  for (int32_t step = 0; step < p.max_steps; ++step) {
-    const MarchSample s =
-        field.march_solve(ray_point(origin, dir, t), dir, inv_dir, t, t_end, p.bound_switch_m);
-    if (s.solved) {
-      ++r.samples;
-      if (s.crossing) {
-        r.t_m = s.t_m < t_end ? s.t_m : t_end;
-        r.status = step == 0 && s.t_m == t ? TraceStatus::kStartInside : TraceStatus::kHit;
-        return r;
-      }
-      if (s.t_m > t_end) {
-        r.t_m = t_end;
-        r.status = TraceStatus::kMiss;
-        return r;
-      }
-      t = s.t_m;
-      continue;
-    }
-    const float d = s.value_m;
-    if (s.exact)
-      ++r.samples;
-    else
-      ++r.bound_samples;
-    if (s.exact && !(d > 0.0f)) {
-      r.t_m = t;
-      r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
-      return r;
-    }
-    if (s.exact && d < p.hit_threshold_m) return refine_hit(field, origin, dir, t, d, t_end, p, r);
-    const float t_next = t + stride_of<true>(d, s.exact, s.bound_m, s.reach_m, p.inv_lipschitz);
-    if (t_next > t_end) {
-      r.t_m = t_end;
-      r.status = TraceStatus::kMiss;
-      return r;
-    }
-    t = t_next;
-  }
-  r.t_m = t;
-  r.status = TraceStatus::kMaxSteps;
-  return r;
-}
-
 }  // namespace sphere_trace_detail
 
 // Traces origin + t * dir for t in [t_begin, t_end]; dir should be unit length (the stride
@@ -281,10 +251,8 @@ AB_HD_INLINE TraceResult trace_solved(const Field& field, Vec3 origin, Vec3 dir,
 template <class Field>
 AB_HD_INLINE TraceResult sphere_trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
                                       float t_end, const SphereTraceParams& p) {
-  if constexpr (sphere_trace_detail::HasMarchSolve<Field>::value)
-    return sphere_trace_detail::trace_solved(field, origin, dir, t_begin, t_end, p);
-  else
-    return sphere_trace_detail::trace_marched(field, origin, dir, t_begin, t_end, p);
+  constexpr bool kSolve = sphere_trace_detail::HasMarchSolve<Field>::value;
+  return sphere_trace_detail::trace<kSolve>(field, origin, dir, t_begin, t_end, p);
 }
 
 }  // namespace aerobatch
