@@ -85,9 +85,10 @@ struct EsdfEnvField {
     const int64_t plane = row * shape.ny;
     EsdfCell k;
     k.c000 = distance_m + shape.index(ax.i0, ay.i0, az.i0);
-    k.dx = ax.i1 - ax.i0;
-    k.dy = (ay.i1 - ay.i0) * row;
-    k.dz = (az.i1 - az.i0) * plane;
+    // i1 - i0 is 0 or 1: a select, not a 64-bit multiply
+    k.dx = ax.i1 != ax.i0 ? 1 : 0;
+    k.dy = ay.i1 != ay.i0 ? row : 0;
+    k.dz = az.i1 != az.i0 ? plane : 0;
     k.wx = ax.w;
     k.wy = ay.w;
     k.wz = az.w;
