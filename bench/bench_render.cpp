@@ -507,16 +507,16 @@ int main(int argc, char** argv) {
             "lanes_" + std::to_string(steps) + "_" + std::to_string(refill_at) + "_equals_tiled";
         check_same_as_tiled(key.c_str(), "lanes == tiled");
       }
-      // the exact march without its one-cell memo (DepthRenderConfig::cell_memo): same bits
+      // the exact march through its one-cell memo (DepthRenderConfig::cell_memo): same bits
       {
-        DepthRenderConfig plain = c;
-        plain.cell_memo = false;
+        DepthRenderConfig memo = c;
+        memo.cell_memo = true;
         const Stats st =
-            time_reps(Backend::kCuda, reps, [&] { f.render(plain, DepthKernel::kTiled, false); });
-        row(wl.name + " gpu tiled, no cell memo " + std::to_string(wl.gpu_envs) + "x" + size, st,
+            time_reps(Backend::kCuda, reps, [&] { f.render(memo, DepthKernel::kTiled, false); });
+        row(wl.name + " gpu tiled, cell memo " + std::to_string(wl.gpu_envs) + "x" + size, st,
             double(f.rays), double(wl.gpu_envs), rs);
-        f.render(plain, DepthKernel::kTiled, true);
-        check_same_as_tiled("no_memo_equals_tiled", "tiled without the memo == tiled");
+        f.render(memo, DepthKernel::kTiled, true);
+        check_same_as_tiled("memo_equals_tiled", "tiled with the memo == tiled");
       }
       // the exact march on corner quads (envs/corner_quads.h: 4x the field's memory, built
       // once and timed on the host clock), with and without the memo: same bits
@@ -535,15 +535,15 @@ int main(int argc, char** argv) {
           const Stats st = time_reps(Backend::kCuda, reps, [&] {
             f.render(cq, DepthKernel::kTiled, false, {}, quads.view());
           });
-          row(wl.name + " gpu tiled, corner quads" + (memo ? "" : ", no memo") + " " +
+          row(wl.name + " gpu tiled, corner quads" + (memo ? ", memo" : "") + " " +
                   std::to_string(wl.gpu_envs) + "x" + size,
               st, double(f.rays), double(wl.gpu_envs), rs);
           f.render(cq, DepthKernel::kTiled, true, {}, quads.view());
-          check_same_as_tiled(memo ? "quads_equals_tiled" : "quads_no_memo_equals_tiled",
-                              memo ? "tiled on corner quads == tiled"
-                                   : "tiled on corner quads without the memo == tiled");
+          check_same_as_tiled(memo ? "quads_memo_equals_tiled" : "quads_equals_tiled",
+                              memo ? "tiled on corner quads with the memo == tiled"
+                                   : "tiled on corner quads == tiled");
         }
-        // both: lanes that refill on corner quads, with the memo
+        // both: lanes that refill on corner quads
         const Stats st = time_reps(Backend::kCuda, reps, [&] {
           f.render(c, DepthKernel::kLanes, false, {}, quads.view());
         });
@@ -633,19 +633,19 @@ int main(int argc, char** argv) {
         }
       }
       {
-        DepthRenderConfig plain = c;
-        plain.cell_memo = false;
+        DepthRenderConfig memo = c;
+        memo.cell_memo = true;
         const Stats st = time_reps(Backend::kCpu, cpu_reps,
-                                   [&] { f.render(plain, DepthKernel::kPortable, false); });
-        row(wl.name + " cpu, no cell memo " + std::to_string(wl.cpu_envs) + "x" + size, st,
+                                   [&] { f.render(memo, DepthKernel::kPortable, false); });
+        row(wl.name + " cpu, cell memo " + std::to_string(wl.cpu_envs) + "x" + size, st,
             double(f.rays), double(wl.cpu_envs), rs);
-        f.render(plain, DepthKernel::kPortable, true);
+        f.render(memo, DepthKernel::kPortable, true);
         const size_t n = size_t(f.rays);
         const bool same = same_prefix(f.depth.to_host(), cpu_depth, n) &&
                           same_prefix(f.status.to_host(), cpu_status, n) &&
                           same_prefix(f.samples.to_host(), cpu_samples, n);
-        out[wl.name]["cpu_no_memo_equals_memo"] = same;
-        std::printf("%s cpu without the memo == with it bitwise: %s\n", wl.name.c_str(),
+        out[wl.name]["cpu_memo_equals_plain"] = same;
+        std::printf("%s cpu with the memo == without it bitwise: %s\n", wl.name.c_str(),
                     same ? "yes" : "NO");
         if (!same) rc = 1;
       }
@@ -663,9 +663,9 @@ int main(int argc, char** argv) {
       const int64_t fp_envs = std::min<int64_t>(wl.cpu_envs, px > 100000 ? 1 : 32);
       footprint(wl.name + " exact", f, c, {}, fp_envs, wl.gpu_envs);
       {
-        DepthRenderConfig plain = c;
-        plain.cell_memo = false;
-        footprint(wl.name + " exact, no cell memo", f, plain, {}, fp_envs, wl.gpu_envs);
+        DepthRenderConfig memo = c;
+        memo.cell_memo = true;
+        footprint(wl.name + " exact, cell memo", f, memo, {}, fp_envs, wl.gpu_envs);
       }
       warp_requests(
           wl.name, f, c, fp_envs,

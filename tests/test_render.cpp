@@ -617,7 +617,7 @@ TEST(Render, ResumedRaysEqualOneRunStraightThrough) {
   EXPECT_GT(hits, int64_t(w * h));     // and many hit trees
 }
 
-// The exact march's one-cell memo (DepthRenderConfig::cell_memo, the default) only skips loads of
+// The exact march's one-cell memo (DepthRenderConfig::cell_memo, opt-in) only skips loads of
 // corners it holds already: every image, status and sample count is the plain march's, bit for
 // bit, on every backend and kernel.
 TEST(Render, CellMemoChangesNoBitOfAnImage) {
@@ -626,7 +626,8 @@ TEST(Render, CellMemoChangesNoBitOfAnImage) {
   DepthRenderConfig memo = noisy_config(61, 37);
   memo.cameras.push_back(memo.cameras[0]);
   memo.cameras[1].T_body_camera.rotation = Quat{0.70710678f, 0.0f, 0.0f, 0.70710678f};
-  ASSERT_TRUE(memo.cell_memo);  // the default
+  ASSERT_FALSE(memo.cell_memo);  // the default
+  memo.cell_memo = true;
   DepthRenderConfig plain = memo;
   plain.cell_memo = false;
   const Rendered ref =

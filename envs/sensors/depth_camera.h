@@ -65,9 +65,9 @@ struct DepthRenderConfig {
   bool solve_surface_cells = true;
   // the exact march through a one-cell memo (EsdfCellMemoField): a sample in the cell of the one
   // before it reuses its eight corners instead of loading them again. The same values, bit for
-  // bit, with about half the corner loads on dense-forest W1 rays (bench/RESULTS.md); off only to
-  // time the two.
-  bool cell_memo = true;
+  // bit, with about half the corner loads on dense-forest W1 rays; off by default since on an H100
+  // the march without it is 8 % faster on W1 and 4 % on W2 (bench/RESULTS.md, session 23).
+  bool cell_memo = false;
   // DepthKernel::kLanes: march steps a lane takes between looks for a new ray (1..64). Short
   // rounds follow each ray's own length closely; each round costs a ballot and the field's setup.
   int32_t lane_steps = 2;

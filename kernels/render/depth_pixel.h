@@ -70,7 +70,7 @@ struct DepthRenderParams {
   // bounded march: solve for the crossing in the cells that touch an obstacle (EsdfBoundedField's
   // kSolve) instead of marching through them
   bool solve_surface_cells = false;
-  bool cell_memo = true;      // exact march: consecutive samples in one cell load its corners once
+  bool cell_memo = false;     // exact march: consecutive samples in one cell load its corners once
   CornerQuadBatchView quads;  // set: the exact march reads each sample's corners as two quads
 };
 
