@@ -166,10 +166,11 @@ AB_HD_INLINE float stride_of(float d, bool exact, float bound, float reach, floa
 }
 
 // The march. Every way out of the loop is one break, and a threshold hit's refinement comes after
-// it. Each ray's samples are the same as with a return at each way out, but the warp's are not:
-// on an H100 this form took the exact march's W1 batch from 7.97 to 4.09 ms, the same share of
-// issue slots busy (80 %) for half the instructions (bench/RESULTS.md, session 23). kSolve: the
-// field's march_solve at every step, which ends the trace at a crossing or moves t past the cell.
+// it. Each ray takes the same samples as with a return at each way out; what differs is the code
+// the warp runs: on an H100 this form took the exact march's W1 batch from 7.97 to 4.09 ms at the
+// same share of issue slots busy (80 %), so half the instructions (bench/RESULTS.md, session 23).
+// kSolve: the field's march_solve at every step, which ends the trace at a crossing or moves t
+// past the cell.
 template <bool kSolve, class Field>
 AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
                                float t_end, const SphereTraceParams& p) {
