@@ -53,10 +53,13 @@ struct EdgeBodyOf {
     }
   }
   // advance() for a batch with neither bounds nor corner quads and the memo on (the default),
-  // without the other fields' code: the kernel for it needs fewer registers
+  // without the other fields' code: the kernel for it needs fewer registers. kScale: the fields'
+  // GridScale (a kernel's fixed one, grid_scale_of(worlds), or kEither).
+  template <GridScale kScale = GridScale::kEither>
   AB_HD_INLINE void advance_memo(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
-    advance_on(e, EsdfCellMemoField<Load>(esdf_env_field<Load>(worlds, edges.env[i])), 0.0f, steps,
-               memo);
+    using Field = EsdfEnvField<Load, kScale>;
+    advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, kScale>(worlds, edges.env[i])), 0.0f,
+               steps, memo);
   }
   AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }
   template <class Field>

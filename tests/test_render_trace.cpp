@@ -1,6 +1,7 @@
 // The render kernels' building blocks, called directly on the host:
 //  * EsdfEnvField (the renderer's sampler) equals sample_distance of kernels/esdf/trilinear.h bit
-//    for bit, inside the grid and outside it;
+//    for bit, inside the grid and outside it, with each way of forming grid coordinates; and
+//    trilinear.h's locate equals the plain form of its rule;
 //  * kInvSqrt3 does not exceed 1 / sqrt(3), nor inv_l1_lipschitz(d) 1 / |d|_1, so a stride never
 //    exceeds the gradient bound;
 //  * clip_ray_to_box against a double-precision slab reference;
@@ -21,6 +22,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "envs/cell_bound.h"
@@ -111,19 +113,61 @@ TEST(RenderTrace, EsdfFieldEqualsTrilinearSampleBitForBit) {
     std::uniform_real_distribution<float> ux(lo.x - m, hi.x + m), uy(lo.y - m, hi.y + m),
         uz(lo.z - m, hi.z + m);
     int64_t outside = 0;
+    const bool pow2 = res == 0.25f || res == 0.5f || res == 2.0f;
+    EXPECT_EQ(grid_scale_of(v), pow2 ? GridScale::kMultiply : GridScale::kDivide);
     for (int64_t env = 0; env < w.n_envs; ++env) {
       const EsdfEnvField<> f = esdf_env_field(v, env);
+      // the fixed scales the CUDA renderer picks per launch: the division is right for every
+      // resolution, the multiply for the powers of two
+      const auto divide = esdf_env_field<PlainLoad, GridScale::kDivide>(v, env);
+      const auto multiply = esdf_env_field<PlainLoad, GridScale::kMultiply>(v, env);
       for (int i = 0; i < 100000; ++i) {
         Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
         if (i % 10 == 0) p = lo + make_vec3(float(i % 7), float(i % 5), float(i % 3)) * res;
-        const float a = f(p), b = sample_distance(v, env, p);
+        const float a = f(p), b = sample_distance(v, env, p), c = divide(p);
         ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0)
             << "env " << env << " point " << p.x << ", " << p.y << ", " << p.z;
+        ASSERT_EQ(std::memcmp(&c, &b, sizeof c), 0) << "kDivide, env " << env;
+        if (pow2) {
+          const float d = multiply(p);
+          ASSERT_EQ(std::memcmp(&d, &b, sizeof d), 0) << "kMultiply, env " << env;
+        }
         outside +=
             (p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y || p.z < lo.z || p.z > hi.z);
       }
     }
     EXPECT_GT(outside, 10000);  // the clamped region was exercised
+  }
+}
+
+// locate_grid, written for few instructions, against the plain form of its rule (clamp to
+// [0, n - 1] with NaN to 0, floor, at most n - 2, the weight 0 for n = 1), at the values where
+// the two could part: integers, the ends, signed zeros, NaN, infinities, just below and above.
+TEST(RenderTrace, LocateGridEqualsThePlainRule) {
+  const auto plain = [](float g, int32_t n) {
+    g = g > 0.0f ? g : 0.0f;
+    g = g < float(n - 1) ? g : float(n - 1);
+    int32_t i0 = int32_t(std::floor(g));
+    if (i0 > n - 2) i0 = n - 2 < 0 ? 0 : n - 2;
+    const float w = n > 1 ? g - float(i0) : 0.0f;
+    return std::make_pair(i0, w);
+  };
+  std::vector<float> gs = {0.0f, -0.0f, NAN, -NAN, INFINITY, -INFINITY, 1e30f, -1e30f};
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-3.0f, 40.0f);
+  for (int i = 0; i < 20000; ++i) gs.push_back(u(rng));
+  for (int k = -2; k <= 40; ++k) {
+    const float x = float(k);
+    gs.insert(gs.end(), {x, std::nextafter(x, -1e9f), std::nextafter(x, 1e9f), x + 0.5f});
+  }
+  for (int32_t n : {1, 2, 3, 4, 17, 33}) {
+    for (float g : gs) {
+      const trilinear_detail::Axis a = trilinear_detail::locate_grid(g, n);
+      const auto [i0, w] = plain(g, n);
+      ASSERT_EQ(a.i0, i0) << "g " << g << " n " << n;
+      ASSERT_EQ(std::memcmp(&a.w, &w, sizeof w), 0) << "g " << g << " n " << n;
+      ASSERT_EQ(a.i1, n > 1 ? i0 + 1 : 0) << "g " << g << " n " << n;
+    }
   }
 }
 

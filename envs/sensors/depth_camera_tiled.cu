@@ -48,17 +48,21 @@ struct LdgQuadLoad {
   }
 };
 
+// kScale: grid_scale_of(field), fixed per launch, so that a sample's locate has no branch
+template <GridScale kScale>
 struct ExactFieldOf {
   EsdfBatchView field;
-  __device__ __forceinline__ EsdfEnvField<LdgLoad> operator()(int64_t env) const {
-    return esdf_env_field<LdgLoad>(field, env);
+  __device__ __forceinline__ EsdfEnvField<LdgLoad, kScale> operator()(int64_t env) const {
+    return esdf_env_field<LdgLoad, kScale>(field, env);
   }
 };
 
+template <GridScale kScale>
 struct MemoFieldOf {
   EsdfBatchView field;
-  __device__ __forceinline__ EsdfCellMemoField<LdgLoad> operator()(int64_t env) const {
-    return EsdfCellMemoField<LdgLoad>(esdf_env_field<LdgLoad>(field, env));
+  __device__ __forceinline__ CellMemoOf<EsdfEnvField<LdgLoad, kScale>> operator()(
+      int64_t env) const {
+    return CellMemoOf<EsdfEnvField<LdgLoad, kScale>>(esdf_env_field<LdgLoad, kScale>(field, env));
   }
 };
 
@@ -185,10 +189,14 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
     go(QuadFieldOf<true>{field, params.quads});
   else if (params.quads.quads)
     go(QuadFieldOf<false>{field, params.quads});
+  else if (params.cell_memo && grid_scale_of(field) == GridScale::kMultiply)
+    go(MemoFieldOf<GridScale::kMultiply>{field});
   else if (params.cell_memo)
-    go(MemoFieldOf{field});
+    go(MemoFieldOf<GridScale::kDivide>{field});
+  else if (grid_scale_of(field) == GridScale::kMultiply)
+    go(ExactFieldOf<GridScale::kMultiply>{field});
   else
-    go(ExactFieldOf{field});
+    go(ExactFieldOf<GridScale::kDivide>{field});
 }
 
 }  // namespace detail

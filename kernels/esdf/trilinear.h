@@ -28,17 +28,31 @@ struct Axis {
   bool clamped;    // outside the centres' span: the field is flat along this axis
 };
 
-// g: the point in grid units along the axis, (p - origin) / resolution
+// a < b ? a : b for a and b not NaN: on the GPU one FMNMX (the compiler cannot drop the NaN case
+// from the comparison itself); on the CPU the comparison, which compiles to one minss
+AB_HD_INLINE float min_of_numbers(float a, float b) {
+#if defined(__CUDA_ARCH__)
+  return fminf(a, b);
+#else
+  return a < b ? a : b;
+#endif
+}
+
+// g: the point in grid units along the axis, (p - origin) / resolution. Written for the few
+// instructions a sphere-tracing step can spend on it: after the clamps g is a float in
+// [0, n - 1] (NaN mapped to 0), so truncation is its floor, one min keeps i0 <= n - 2, and the
+// weight needs no case for n = 1 (where g = 0 and i0 = 0, so it is 0).
 AB_HD_INLINE Axis locate_grid(float g, int32_t n) {
   Axis a;
-  a.clamped = !(g > 0.0f && g < float(n - 1));
+  const float last = float(n - 1);
+  a.clamped = !(g > 0.0f && g < last);
   g = g > 0.0f ? g : 0.0f;  // also maps NaN to 0
-  g = g < float(n - 1) ? g : float(n - 1);
-  int32_t i0 = int32_t(floorf(g));
-  if (i0 > n - 2) i0 = n - 2 < 0 ? 0 : n - 2;
+  g = min_of_numbers(g, last);
+  const int32_t top = n > 2 ? n - 2 : 0;
+  const int32_t i0 = int32_t(g) < top ? int32_t(g) : top;
   a.i0 = i0;
   a.i1 = n > 1 ? i0 + 1 : 0;
-  a.w = n > 1 ? g - float(i0) : 0.0f;
+  a.w = g - float(i0);
   return a;
 }
 

@@ -7,8 +7,11 @@
 // 64-bit voxel indices, and loads through plain pointers. This one
 //  * multiplies by 1 / resolution instead of dividing when the resolution is a power of two
 //    (0.5 m, 0.25 m, 1 m...): x / 2^k and x * 2^-k are the same real number, so their correctly
-//    rounded floats are the same (IEEE), and three divisions per sample go;
-//  * addresses the eight corners as one base index plus offsets {0, dx} x {0, dy} x {0, dz};
+//    rounded floats are the same (IEEE), and three divisions per sample go. Which of the two a
+//    sample does is decided per sample (GridScale::kEither), or fixed by the type (kMultiply,
+//    kDivide) for a kernel that picks it once per launch and so carries no branch per axis;
+//  * addresses the eight corners as one base index plus offsets {0, dx} x {0, dy} x {0, dz}, which
+//    depend on the grid's shape alone (an axis of one voxel has offset 0);
 //  * takes the load as a policy, so the CUDA kernel reads through the read-only cache (__ldg);
 // and otherwise repeats trilinear.h's operations, in the same order.
 #pragma once
@@ -26,13 +29,26 @@ struct PlainLoad {
   AB_HD_INLINE float operator()(const float* p) const { return *p; }
 };
 
+// How a field forms a point's grid coordinate (p - origin) / resolution: by the field's flag, per
+// sample (kEither); by 1 / resolution (kMultiply, only for a power-of-two resolution: the same
+// float); by the division (kDivide).
+enum class GridScale : uint8_t { kEither, kMultiply, kDivide };
+
 namespace esdf_field_detail {
 
 // trilinear_detail::locate with (p - origin) * inv_resolution for a power-of-two resolution
+template <GridScale kScale>
 AB_HD_INLINE trilinear_detail::Axis locate(float p_m, float origin_m, float resolution_m,
                                            float inv_resolution, bool pow2, int32_t n) {
-  return trilinear_detail::locate_grid(
-      pow2 ? (p_m - origin_m) * inv_resolution : (p_m - origin_m) / resolution_m, n);
+  const float x = p_m - origin_m;
+  float g;
+  if constexpr (kScale == GridScale::kMultiply)
+    g = x * inv_resolution;
+  else if constexpr (kScale == GridScale::kDivide)
+    g = x / resolution_m;
+  else
+    g = pow2 ? x * inv_resolution : x / resolution_m;
+  return trilinear_detail::locate_grid(g, n);
 }
 
 // True when r = 2^k exactly (then 1 / r is exact too, for the resolutions a grid can have).
@@ -63,7 +79,9 @@ AB_HD_INLINE float blend_corners(const float* c, const EsdfCell& k) {
   return c0 + (c1 - c0) * wz;
 }
 
-template <class Load = PlainLoad>
+// kScale: how the field forms grid coordinates; kMultiply only where resolution_pow2 (the
+// fields esdf_env_field makes for a launch's GridScale from grid_scale_of).
+template <class Load = PlainLoad, GridScale kScale = GridScale::kEither>
 struct EsdfEnvField {
   const float* distance_m = nullptr;  // this env's (nz, ny, nx) field
   GridShape shape;
@@ -76,19 +94,20 @@ struct EsdfEnvField {
     using esdf_field_detail::locate;
     using trilinear_detail::Axis;
     const Axis ax =
-        locate(p.x, origin_m.x, resolution_m, inv_resolution, resolution_pow2, shape.nx);
+        locate<kScale>(p.x, origin_m.x, resolution_m, inv_resolution, resolution_pow2, shape.nx);
     const Axis ay =
-        locate(p.y, origin_m.y, resolution_m, inv_resolution, resolution_pow2, shape.ny);
+        locate<kScale>(p.y, origin_m.y, resolution_m, inv_resolution, resolution_pow2, shape.ny);
     const Axis az =
-        locate(p.z, origin_m.z, resolution_m, inv_resolution, resolution_pow2, shape.nz);
+        locate<kScale>(p.z, origin_m.z, resolution_m, inv_resolution, resolution_pow2, shape.nz);
     const int64_t row = int64_t(shape.nx);
     const int64_t plane = row * shape.ny;
     EsdfCell k;
     k.c000 = distance_m + shape.index(ax.i0, ay.i0, az.i0);
-    // i1 - i0 is 0 or 1: a select, not a 64-bit multiply
-    k.dx = ax.i1 != ax.i0 ? 1 : 0;
-    k.dy = ay.i1 != ay.i0 ? row : 0;
-    k.dz = az.i1 != az.i0 ? plane : 0;
+    // i1 - i0: 1 along an axis of more than one voxel, else 0 (locate_grid's i0 is 0 there), so
+    // the offsets are the grid's, the same for every point
+    k.dx = shape.nx > 1 ? 1 : 0;
+    k.dy = shape.ny > 1 ? row : 0;
+    k.dz = shape.nz > 1 ? plane : 0;
     k.wx = ax.w;
     k.wy = ay.w;
     k.wz = az.w;
@@ -161,9 +180,16 @@ AB_HD_INLINE CellMemo* memo_state(CellMemoOf<Field>& f) {
   return &f.memo;
 }
 
-template <class Load = PlainLoad>
-AB_HD_INLINE EsdfEnvField<Load> esdf_env_field(const EsdfBatchView& v, int64_t env) {
-  EsdfEnvField<Load> f;
+// What a launch over batch v may fix its fields' GridScale to.
+AB_HD_INLINE GridScale grid_scale_of(const EsdfBatchView& v) {
+  return esdf_field_detail::is_power_of_two(v.resolution_m) ? GridScale::kMultiply
+                                                             : GridScale::kDivide;
+}
+
+// kScale kMultiply or kDivide: the caller's promise that it is grid_scale_of(v).
+template <class Load = PlainLoad, GridScale kScale = GridScale::kEither>
+AB_HD_INLINE EsdfEnvField<Load, kScale> esdf_env_field(const EsdfBatchView& v, int64_t env) {
+  EsdfEnvField<Load, kScale> f;
   f.distance_m = v.env(env);
   f.shape = v.shape;
   f.resolution_m = v.resolution_m;
