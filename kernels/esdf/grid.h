@@ -21,11 +21,11 @@ struct GridShape {
   int32_t nx = 0, ny = 0, nz = 0;
 
   AB_HD_INLINE int64_t voxels() const { return int64_t(nx) * ny * nz; }
-  // k * ny + j is below nz * ny <= 4096^2 (kMaxGridEdge, envs/esdf.h), so it is formed in 32
-  // bits and only the product with nx in 64: one wide multiply instead of a 64-bit chain, the
-  // same index
+  // For (i, j, k) inside the grid. k * ny + j is below nz * ny <= 4096^2 (kMaxGridEdge,
+  // envs/esdf.h), so it is formed in 32 bits, and as every term is non-negative the rest is one
+  // unsigned wide multiply-add (a signed one costs a 64-bit chain): the same index
   AB_HD_INLINE int64_t index(int32_t i, int32_t j, int32_t k) const {
-    return int64_t(k * ny + j) * nx + i;
+    return int64_t(uint64_t(uint32_t(k * ny + j)) * uint32_t(nx) + uint32_t(i));
   }
   // The voxel at flat index v of a batch of (n_envs, nz, ny, nx): env * voxels() + index()'s
   // inverse.

@@ -165,10 +165,13 @@ AB_HD_INLINE float stride_of(float d, bool exact, float bound, float reach, floa
   return stride;
 }
 
-// The march. Every way out of the loop is one break, and a threshold hit's refinement comes after
-// it. Each ray takes the same samples as with a return at each way out; what differs is the code
-// the warp runs: on an H100 this form took the exact march's W1 batch from 7.97 to 4.09 ms at the
-// same share of issue slots busy (80 %), so half the instructions (bench/RESULTS.md, session 23).
+// The march. Every way out of the loop is one break, and what the trace found is read after it
+// from the state it left (the step count, the last sample, whether that was exact), so that the
+// loop itself carries no status: a step is a sample, one comparison against the hit level, a
+// stride and one against t_end. Each ray takes the same samples at the same points as with a
+// status set at each way out (or a return there); what differs is the code the warp runs: on an
+// H100 the one-break form took the exact march's W1 batch from 7.97 to 4.09 ms at the same share
+// of issue slots busy (80 %), so half the instructions (bench/RESULTS.md, session 23).
 // kSolve: the field's march_solve at every step, which ends the trace at a crossing or moves t
 // past the cell.
 template <bool kSolve, class Field>
@@ -179,12 +182,16 @@ AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float 
   float t = t_begin;
   Vec3 inv_dir;
   if constexpr (kBounded) inv_dir = make_vec3(1.0f / dir.x, 1.0f / dir.y, 1.0f / dir.z);
-  float d = 0.0f;  // the last sample
-  bool refine = false;
-  r.status = TraceStatus::kMaxSteps;
-  for (int32_t step = 0; step < p.max_steps; ++step) {
+  // d < hit_threshold_m or d <= 0 (or NaN) as one comparison: !(d >= hit_at), where hit_at is the
+  // threshold, or the least positive float when the threshold is not positive (ftz off: d > 0
+  // is d >= 2^-149)
+  const float hit_at = p.hit_threshold_m > 1.40129846e-45f ? p.hit_threshold_m : 1.40129846e-45f;
+  float d = 0.0f;      // the last sample
+  bool exact = true;   // the last step sampled the field (not a bound)
+  bool solved = false;  // kSolve: a solve ended the trace, r.status and t set
+  int32_t step = 0;
+  for (; step < p.max_steps; ++step) {
     float bound = 0.0f, reach = 0.0f;
-    bool exact = true;
     if constexpr (kBounded) {
       const Vec3 at = ray_point(origin, dir, t);
       MarchSample s;
@@ -195,11 +202,13 @@ AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float 
           if (s.crossing) {
             r.status = step == 0 && s.t_m == t ? TraceStatus::kStartInside : TraceStatus::kHit;
             t = s.t_m < t_end ? s.t_m : t_end;
+            solved = true;
             break;
           }
           if (s.t_m > t_end) {
             t = t_end;
             r.status = TraceStatus::kMiss;
+            solved = true;
             break;
           }
           t = s.t_m;
@@ -212,33 +221,35 @@ AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float 
       exact = s.exact;
       bound = s.bound_m;
       reach = s.reach_m;
+      if (exact)
+        ++r.samples;
+      else
+        ++r.bound_samples;  // d >= bound_switch_m > 0: a stride, never a hit
     } else {
       d = field(ray_point(origin, dir, t));
     }
-    if (exact)
-      ++r.samples;
-    else
-      ++r.bound_samples;  // d >= bound_switch_m > 0: a stride, never a hit
-    if (exact && !(d > 0.0f)) {
-      // at the start: inside (or on) a surface; later only when a stride lands exactly on the
-      // crossing (rounding), which is the crossing itself
-      r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
-      break;
-    }
-    if (exact && d < p.hit_threshold_m) {
-      refine = true;
-      break;
-    }
+    if (exact && !(d >= hit_at)) break;
     const float t_next = t + stride_of<kBounded>(d, exact, bound, reach, p.inv_lipschitz);
-    if (t_next > t_end) {
-      t = t_end;
-      r.status = TraceStatus::kMiss;
-      break;
-    }
+    if (t_next > t_end) break;
     t = t_next;
   }
+  // the plain march samples once a step: steps taken, the last one included when it broke
+  if constexpr (!kBounded) r.samples = step < p.max_steps ? step + 1 : p.max_steps;
   r.t_m = t;
-  if (refine) return refine_hit(field, origin, dir, t, d, t_end, p, r);
+  if (solved) return r;
+  if (step >= p.max_steps) {
+    r.status = TraceStatus::kMaxSteps;
+    return r;
+  }
+  if (exact && !(d >= hit_at)) {
+    if (d > 0.0f) return refine_hit(field, origin, dir, t, d, t_end, p, r);
+    // at the start: inside (or on) a surface; later only when a stride lands exactly on the
+    // crossing (rounding), which is the crossing itself
+    r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
+    return r;
+  }
+  r.t_m = t_end;  // the stride passed t_end without coming within the threshold of a surface
+  r.status = TraceStatus::kMiss;
   return r;
 }
 
