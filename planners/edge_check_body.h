@@ -53,12 +53,12 @@ struct EdgeBodyOf {
     }
   }
   // advance() for a batch with neither bounds nor corner quads and the memo on (the default),
-  // without the other fields' code: the kernel for it needs fewer registers. kScale: the fields'
-  // GridScale (a kernel's fixed one, grid_scale_of(worlds), or kEither).
-  template <GridScale kScale = GridScale::kEither>
+  // without the other fields' code: the kernel for it needs fewer registers. Form: the worlds'
+  // GridForm (a kernel's, from with_grid_form, or AnyGrid).
+  template <class Form = AnyGrid>
   AB_HD_INLINE void advance_memo(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
-    using Field = EsdfEnvField<Load, kScale>;
-    advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, kScale>(worlds, edges.env[i])), 0.0f,
+    using Field = EsdfEnvField<Load, Form>;
+    advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, Form>(worlds, edges.env[i])), 0.0f,
                steps, memo);
   }
   AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }

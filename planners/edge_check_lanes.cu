@@ -9,8 +9,6 @@
 // lane took which edge in which order (tests/test_plan_edges.cpp on the cuda backend).
 #include <cuda_runtime.h>
 
-#include <type_traits>
-
 #include "host/buffer.h"
 #include "host/cuda_check.h"
 #include "host/parallel_for.h"
@@ -24,8 +22,8 @@ constexpr int kThreads = 256;
 
 // kPlainMemo: EdgeBody::advance_memo's field only, compiled for kMinBlocks blocks an SM (0: no
 // minimum; every field in one body takes 64 registers, as the memo's alone at 4 blocks does),
-// forming grid coordinates by kScale (grid_scale_of(body.worlds): no branch a sample)
-template <bool kPlainMemo, int kMinBlocks, GridScale kScale = GridScale::kEither>
+// on fields of the worlds' GridForm (with_grid_form: no branch a sample)
+template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
     edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
   const unsigned lane = threadIdx.x & 31u;
@@ -48,7 +46,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
       if constexpr (kPlainMemo)
-        body.template advance_memo<kScale>(e, i, steps, memo);
+        body.template advance_memo<Form>(e, i, steps, memo);
       else
         body.advance(e, i, steps, memo);
       if (e.done) {
@@ -70,23 +68,21 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
   const int64_t limit = cuda_grid_size_limit();
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   unsigned long long* counter = next.data();
-  const auto memo_kernel = [&](auto scale) {
-    constexpr GridScale kScale = decltype(scale)::value;
+  const auto memo_kernel = [&](auto form) {
+    using Form = decltype(form);
     if (blocks_per_sm == 5)
-      edge_lanes_kernel<true, 5, kScale><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps);
     else if (blocks_per_sm == 6)
-      edge_lanes_kernel<true, 6, kScale><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps);
     else if (blocks_per_sm == 8)
-      edge_lanes_kernel<true, 8, kScale><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps);
     else
-      edge_lanes_kernel<true, 4, kScale><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
   };
   if (!body.plain_memo())
     edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps);
-  else if (grid_scale_of(body.worlds) == GridScale::kMultiply)
-    memo_kernel(std::integral_constant<GridScale, GridScale::kMultiply>());
   else
-    memo_kernel(std::integral_constant<GridScale, GridScale::kDivide>());
+    with_grid_form(body.worlds, memo_kernel);
   AEROBATCH_CUDA_CHECK_LAUNCH();
   AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
 }

@@ -380,6 +380,22 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
+  // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
+  // that is not a power of two, and read as grids one voxel along x
+  for (const bool thin : {false, true})
+    for (const float res : {view_of(cpu).resolution_m, 0.3f}) {
+      EsdfBatchView vc = view_of(cpu), vg = view_of(gpu);
+      for (EsdfBatchView* v : {&vc, &vg}) {
+        v->resolution_m = res;
+        if (thin) v->shape = GridShape{1, v->shape.ny * v->shape.nx, v->shape.nz};
+      }
+      const EdgeResults want = check_edges_host(Backend::kCpu, vc, e.a, e.b, e.env, {});
+      const EdgeResults r = check_edges_host(Backend::kCuda, vg, e.a, e.b, e.env, {});
+      const std::string what = std::string(thin ? "nx 1" : "wide") + ", res " + std::to_string(res);
+      EXPECT_EQ(r.free, want.free) << what;
+      EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
+      EXPECT_EQ(r.samples, want.samples) << what;
+    }
 }
 
 // The exact march reading its corners from corner quads (EdgeCheckParams::quads) gives every

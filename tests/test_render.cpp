@@ -542,6 +542,45 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
   }
 }
 
+// The CUDA kernels fix the grid's form per launch (kernels/trace/esdf_field.h, with_grid_form):
+// how grid coordinates are formed (by 1 / resolution for a power of two, else by division) and
+// whether the grid is wide along x (its +x corners at an immediate offset). Every form against the
+// CPU, which decides per sample: the forest's field at its own 0.5 m and at 0.3 m, and the same
+// floats read as grids one voxel along x ((nz, ny * nx, 1), the cameras moved into that plane, so
+// that each ray samples where it starts), with and without the one-cell memo, on every CUDA
+// kernel.
+TEST(Render, CudaEqualsCpuOnEveryGridForm) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
+  const ForestBatch f = forest(Backend::kCpu, 3);
+  const EsdfBatchView v = f.batch.view();
+  const GridShape thin{1, v.shape.ny * v.shape.nx, v.shape.nz};
+  std::vector<float> in_plane = f.poses;
+  for (size_t i = 0; i < in_plane.size(); i += 7) in_plane[i] = v.origin_m.x;
+  for (const GridShape shape : {v.shape, thin})
+    for (const float res : {v.resolution_m, 0.3f})
+      for (const bool memo : {false, true}) {
+        DepthRenderConfig c = noisy_config(45, 29);
+        c.cell_memo = memo;
+        const std::vector<float>& poses = shape.nx == 1 ? in_plane : f.poses;
+        const Rendered cpu = render_on(Backend::kCpu, f.field, 3, shape, res, v.origin_m, poses, c);
+        int64_t sampled = 0;
+        for (const uint16_t n : cpu.samples) sampled += n > 0;
+        EXPECT_GT(sampled, 100) << "nx " << shape.nx << " res " << res;
+        for (const DepthKernel kernel :
+             {DepthKernel::kTiled, DepthKernel::kChunked, DepthKernel::kLanes}) {
+          const Rendered gpu =
+              render_on(Backend::kCuda, f.field, 3, shape, res, v.origin_m, poses, c, 0, 0, kernel);
+          const std::string name = "nx " + std::to_string(shape.nx) + ", res " +
+                                   std::to_string(res) + (memo ? ", memo" : "") + ", kernel " +
+                                   std::to_string(static_cast<int>(kernel));
+          ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0)
+              << name;
+          ASSERT_EQ(cpu.status, gpu.status) << name;
+          ASSERT_EQ(cpu.samples, gpu.samples) << name;
+        }
+      }
+}
+
 // A ray advanced a few march steps at a time, as the CUDA lanes kernel runs it, with the field's
 // memo state carried from round to round and from ray to ray across worlds, gives the pixel of one
 // run straight through, bit for bit: on every march, for rounds of 1 to 7 steps, with a step

@@ -117,10 +117,11 @@ TEST(RenderTrace, EsdfFieldEqualsTrilinearSampleBitForBit) {
     EXPECT_EQ(grid_scale_of(v), pow2 ? GridScale::kMultiply : GridScale::kDivide);
     for (int64_t env = 0; env < w.n_envs; ++env) {
       const EsdfEnvField<> f = esdf_env_field(v, env);
-      // the fixed scales the CUDA renderer picks per launch: the division is right for every
-      // resolution, the multiply for the powers of two
-      const auto divide = esdf_env_field<PlainLoad, GridScale::kDivide>(v, env);
-      const auto multiply = esdf_env_field<PlainLoad, GridScale::kMultiply>(v, env);
+      // the fixed forms the CUDA kernels pick per launch: the division is right for every
+      // resolution, the multiply for the powers of two (this grid is wide along x)
+      const auto divide = esdf_env_field<PlainLoad, GridForm<GridScale::kDivide, true>>(v, env);
+      const auto multiply =
+          esdf_env_field<PlainLoad, GridForm<GridScale::kMultiply, true>>(v, env);
       for (int i = 0; i < 100000; ++i) {
         Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
         if (i % 10 == 0) p = lo + make_vec3(float(i % 7), float(i % 5), float(i % 3)) * res;

@@ -48,21 +48,22 @@ struct LdgQuadLoad {
   }
 };
 
-// kScale: grid_scale_of(field), fixed per launch, so that a sample's locate has no branch
-template <GridScale kScale>
+// Form: the field's GridForm (with_grid_form), fixed per launch, so that a sample's locate has no
+// branch and its +x corners no address arithmetic
+template <class Form>
 struct ExactFieldOf {
   EsdfBatchView field;
-  __device__ __forceinline__ EsdfEnvField<LdgLoad, kScale> operator()(int64_t env) const {
-    return esdf_env_field<LdgLoad, kScale>(field, env);
+  __device__ __forceinline__ EsdfEnvField<LdgLoad, Form> operator()(int64_t env) const {
+    return esdf_env_field<LdgLoad, Form>(field, env);
   }
 };
 
-template <GridScale kScale>
+template <class Form>
 struct MemoFieldOf {
   EsdfBatchView field;
-  __device__ __forceinline__ CellMemoOf<EsdfEnvField<LdgLoad, kScale>> operator()(
+  __device__ __forceinline__ CellMemoOf<EsdfEnvField<LdgLoad, Form>> operator()(
       int64_t env) const {
-    return CellMemoOf<EsdfEnvField<LdgLoad, kScale>>(esdf_env_field<LdgLoad, kScale>(field, env));
+    return CellMemoOf<EsdfEnvField<LdgLoad, Form>>(esdf_env_field<LdgLoad, Form>(field, env));
   }
 };
 
@@ -189,14 +190,10 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
     go(QuadFieldOf<true>{field, params.quads});
   else if (params.quads.quads)
     go(QuadFieldOf<false>{field, params.quads});
-  else if (params.cell_memo && grid_scale_of(field) == GridScale::kMultiply)
-    go(MemoFieldOf<GridScale::kMultiply>{field});
   else if (params.cell_memo)
-    go(MemoFieldOf<GridScale::kDivide>{field});
-  else if (grid_scale_of(field) == GridScale::kMultiply)
-    go(ExactFieldOf<GridScale::kMultiply>{field});
+    with_grid_form(field, [&](auto form) { go(MemoFieldOf<decltype(form)>{field}); });
   else
-    go(ExactFieldOf<GridScale::kDivide>{field});
+    with_grid_form(field, [&](auto form) { go(ExactFieldOf<decltype(form)>{field}); });
 }
 
 }  // namespace detail

@@ -48,7 +48,7 @@ AB_HD_INLINE Axis locate_grid(float g, int32_t n) {
   a.clamped = !(g > 0.0f && g < last);
   g = g > 0.0f ? g : 0.0f;  // also maps NaN to 0
   g = min_of_numbers(g, last);
-  const int32_t top = n > 2 ? n - 2 : 0;
+  const int32_t top = n - 2 > 0 ? n - 2 : 0;
   const int32_t i0 = int32_t(g) < top ? int32_t(g) : top;
   a.i0 = i0;
   a.i1 = n > 1 ? i0 + 1 : 0;

@@ -8,10 +8,11 @@
 //  * multiplies by 1 / resolution instead of dividing when the resolution is a power of two
 //    (0.5 m, 0.25 m, 1 m...): x / 2^k and x * 2^-k are the same real number, so their correctly
 //    rounded floats are the same (IEEE), and three divisions per sample go. Which of the two a
-//    sample does is decided per sample (GridScale::kEither), or fixed by the type (kMultiply,
-//    kDivide) for a kernel that picks it once per launch and so carries no branch per axis;
+//    sample does is decided per sample (AnyGrid), or fixed by the field's GridForm for a kernel
+//    that picks the form once per launch (with_grid_form) and so carries no branch per axis;
 //  * addresses the eight corners as one base index plus offsets {0, dx} x {0, dy} x {0, dz}, which
-//    depend on the grid's shape alone (an axis of one voxel has offset 0);
+//    depend on the grid's shape alone (an axis of one voxel has offset 0); a GridForm with
+//    kWideX has dx = 1 in the type, so the +x corners load at an immediate offset;
 //  * takes the load as a policy, so the CUDA kernel reads through the read-only cache (__ldg);
 // and otherwise repeats trilinear.h's operations, in the same order.
 #pragma once
@@ -33,6 +34,17 @@ struct PlainLoad {
 // sample (kEither); by 1 / resolution (kMultiply, only for a power-of-two resolution: the same
 // float); by the division (kDivide).
 enum class GridScale : uint8_t { kEither, kMultiply, kDivide };
+
+// What a kernel fixes about its batch's grid, so that a sample spends no instruction on it: how
+// grid coordinates are formed, and (kWideX) that the grid is more than one voxel along x, so a
+// cell's +x corners are the floats just after its -x ones. Only with_grid_form's forms (or
+// AnyGrid, which fixes nothing) are right for a batch.
+template <GridScale kScale, bool kWideX>
+struct GridForm {
+  static constexpr GridScale scale = kScale;
+  static constexpr bool wide_x = kWideX;
+};
+using AnyGrid = GridForm<GridScale::kEither, false>;
 
 namespace esdf_field_detail {
 
@@ -62,7 +74,7 @@ AB_HD_INLINE bool is_power_of_two(float r) {
 }  // namespace esdf_field_detail
 
 // The cell a point's interpolant reads: the corner (i0, j0, k0), the offsets to the far corners
-// (0 where the point is clamped to a face), and the weights.
+// (0 along an axis of one voxel), and the weights.
 struct EsdfCell {
   const float* c000 = nullptr;
   int64_t dx = 0, dy = 0, dz = 0;
@@ -79,9 +91,8 @@ AB_HD_INLINE float blend_corners(const float* c, const EsdfCell& k) {
   return c0 + (c1 - c0) * wz;
 }
 
-// kScale: how the field forms grid coordinates; kMultiply only where resolution_pow2 (the
-// fields esdf_env_field makes for a launch's GridScale from grid_scale_of).
-template <class Load = PlainLoad, GridScale kScale = GridScale::kEither>
+// Form: the GridForm the field's batch has (AnyGrid for every batch; see with_grid_form).
+template <class Load = PlainLoad, class Form = AnyGrid>
 struct EsdfEnvField {
   const float* distance_m = nullptr;  // this env's (nz, ny, nx) field
   GridShape shape;
@@ -93,6 +104,7 @@ struct EsdfEnvField {
   AB_HD_INLINE EsdfCell cell(Vec3 p) const {
     using esdf_field_detail::locate;
     using trilinear_detail::Axis;
+    constexpr GridScale kScale = Form::scale;
     const Axis ax =
         locate<kScale>(p.x, origin_m.x, resolution_m, inv_resolution, resolution_pow2, shape.nx);
     const Axis ay =
@@ -105,7 +117,7 @@ struct EsdfEnvField {
     k.c000 = distance_m + shape.index(ax.i0, ay.i0, az.i0);
     // i1 - i0: 1 along an axis of more than one voxel, else 0 (locate_grid's i0 is 0 there), so
     // the offsets are the grid's, the same for every point
-    k.dx = shape.nx > 1 ? 1 : 0;
+    k.dx = Form::wide_x || shape.nx > 1 ? 1 : 0;
     k.dy = shape.ny > 1 ? row : 0;
     k.dz = shape.nz > 1 ? plane : 0;
     k.wx = ax.w;
@@ -180,16 +192,33 @@ AB_HD_INLINE CellMemo* memo_state(CellMemoOf<Field>& f) {
   return &f.memo;
 }
 
-// What a launch over batch v may fix its fields' GridScale to.
+// The scale a batch's fields may fix: kMultiply for a power-of-two resolution, else kDivide.
 AB_HD_INLINE GridScale grid_scale_of(const EsdfBatchView& v) {
   return esdf_field_detail::is_power_of_two(v.resolution_m) ? GridScale::kMultiply
                                                              : GridScale::kDivide;
 }
 
-// kScale kMultiply or kDivide: the caller's promise that it is grid_scale_of(v).
-template <class Load = PlainLoad, GridScale kScale = GridScale::kEither>
-AB_HD_INLINE EsdfEnvField<Load, kScale> esdf_env_field(const EsdfBatchView& v, int64_t env) {
-  EsdfEnvField<Load, kScale> f;
+// Calls f(Form()) with the GridForm that batch v has: a kernel launched from f, templated on the
+// form, carries only that form's instructions (four instantiations, one of them run).
+template <class F>
+void with_grid_form(const EsdfBatchView& v, F&& f) {
+  const bool wide_x = v.shape.nx > 1;
+  if (grid_scale_of(v) == GridScale::kMultiply) {
+    if (wide_x)
+      f(GridForm<GridScale::kMultiply, true>());
+    else
+      f(GridForm<GridScale::kMultiply, false>());
+  } else if (wide_x) {
+    f(GridForm<GridScale::kDivide, true>());
+  } else {
+    f(GridForm<GridScale::kDivide, false>());
+  }
+}
+
+// Form: AnyGrid, or the form with_grid_form gives for v.
+template <class Load = PlainLoad, class Form = AnyGrid>
+AB_HD_INLINE EsdfEnvField<Load, Form> esdf_env_field(const EsdfBatchView& v, int64_t env) {
+  EsdfEnvField<Load, Form> f;
   f.distance_m = v.env(env);
   f.shape = v.shape;
   f.resolution_m = v.resolution_m;
