@@ -518,6 +518,29 @@ int main(int argc, char** argv) {
         f.render(memo, DepthKernel::kTiled, true);
         check_same_as_tiled("memo_equals_tiled", "tiled with the memo == tiled");
       }
+      // other tile shapes (DepthRenderConfig::tile_width): which rays march together, the same
+      // bits; tiled, and chunked for the narrow ones
+      for (const auto& [kernel, tile_width] : std::vector<std::pair<DepthKernel, int32_t>>{
+               {DepthKernel::kTiled, 16},
+               {DepthKernel::kTiled, 4},
+               {DepthKernel::kTiled, 2},
+               {DepthKernel::kTiled, 1},
+               {DepthKernel::kChunked, 4},
+               {DepthKernel::kChunked, 2}}) {
+        DepthRenderConfig tc = c;
+        tc.tile_width = tile_width;
+        const Stats st = time_reps(Backend::kCuda, reps, [&] { f.render(tc, kernel, false); });
+        const bool is_tiled = kernel == DepthKernel::kTiled;
+        const std::string shape = std::to_string(tile_width) + " x " + std::to_string(32 / tile_width);
+        row(wl.name + " gpu " + (is_tiled ? "tiled" : "chunked") + ", tiles " + shape + " " +
+                std::to_string(wl.gpu_envs) + "x" + size,
+            st, double(f.rays), double(wl.gpu_envs), rs);
+        f.render(tc, kernel, true);
+        const std::string key = std::string(is_tiled ? "tiled" : "chunked") + "_tiles_" +
+                                std::to_string(tile_width) + "_equals_tiled";
+        check_same_as_tiled(key.c_str(), (std::string(is_tiled ? "tiled" : "chunked") + ", tiles " +
+                                          shape + " == tiled").c_str());
+      }
       // the exact march on corner quads (envs/corner_quads.h: 4x the field's memory, built
       // once and timed on the host clock), with and without the memo: same bits
       {

@@ -6,7 +6,6 @@
 #include <vector>
 
 #include "bench/recording_load.h"
-#include "envs/sensors/depth_tiles_shape.h"
 #include "kernels/trace/esdf_field.h"
 
 namespace aerobatch::bench {
@@ -125,8 +124,9 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
   const DepthRenderParams params = depth_render_params(plain, field.resolution_m, 0, 0);
   const Vec3 lo = grid_centres_low_m(field), hi = grid_centres_high_m(field);
   const int64_t images = std::min(envs, field.n_envs) * params.cameras;
-  const int32_t tiles_x = (params.width + depth_tiles::kTileW - 1) / depth_tiles::kTileW;
-  const int32_t tiles_y = (params.height + depth_tiles::kTileH - 1) / depth_tiles::kTileH;
+  const int32_t tile_w = params.tile_width, tile_h = 32 / tile_w;  // the CUDA kernels' tiles
+  const int32_t tiles_x = (params.width + tile_w - 1) / tile_w;
+  const int32_t tiles_y = (params.height + tile_h - 1) / tile_h;
   const size_t n = static_cast<size_t>(images);
   using LayoutCounts = std::array<std::array<Counts, 2>, kCornerLayouts>;
   std::vector<LayoutCounts> per_image(n);
@@ -156,8 +156,8 @@ RenderWarpRequests render_warp_requests(const EsdfBatchView& field, const float*
       size_t longest = 0;
       for (int lane = 0; lane < 32; ++lane) {
         lanes[size_t(lane)].clear();
-        const int32_t u = tx * depth_tiles::kTileW + lane % depth_tiles::kTileW;
-        const int32_t v = ty * depth_tiles::kTileH + lane / depth_tiles::kTileW;
+        const int32_t u = tx * tile_w + lane % tile_w;
+        const int32_t v = ty * tile_h + lane / tile_w;
         if (u >= params.width || v >= params.height) continue;  // (no ray: the lanes skip it)
         render_depth_pixel_on<RecordingLoad, RecordingByteLoad>(exact, field.shape, lo, hi, T,
                                                                 params, env, cam, u, v);

@@ -548,7 +548,7 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
 // CPU, which decides per sample: the forest's field at its own 0.5 m and at 0.3 m, and the same
 // floats read as grids one voxel along x ((nz, ny * nx, 1), the cameras moved into that plane, so
 // that each ray samples where it starts), with and without the one-cell memo, on every CUDA
-// kernel.
+// kernel; then every tile shape.
 TEST(Render, CudaEqualsCpuOnEveryGridForm) {
   if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
   const ForestBatch f = forest(Backend::kCpu, 3);
@@ -579,6 +579,23 @@ TEST(Render, CudaEqualsCpuOnEveryGridForm) {
           ASSERT_EQ(cpu.samples, gpu.samples) << name;
         }
       }
+  // every tile shape (DepthRenderConfig::tile_width) of every CUDA kernel: only which rays march
+  // together changes, never a pixel
+  DepthRenderConfig c = noisy_config(45, 29);
+  const Rendered cpu = render_on(Backend::kCpu, f.field, 3, v.shape, v.resolution_m, v.origin_m,
+                                 f.poses, c);
+  for (const int32_t tile_width : {1, 2, 4, 16, 32})
+    for (const DepthKernel kernel :
+         {DepthKernel::kTiled, DepthKernel::kChunked, DepthKernel::kLanes}) {
+      c.tile_width = tile_width;
+      const Rendered gpu = render_on(Backend::kCuda, f.field, 3, v.shape, v.resolution_m,
+                                     v.origin_m, f.poses, c, 0, 0, kernel);
+      const std::string name = "tile width " + std::to_string(tile_width) + ", kernel " +
+                               std::to_string(static_cast<int>(kernel));
+      ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
+      ASSERT_EQ(cpu.status, gpu.status) << name;
+      ASSERT_EQ(cpu.samples, gpu.samples) << name;
+    }
 }
 
 // A ray advanced a few march steps at a time, as the CUDA lanes kernel runs it, with the field's
@@ -1023,6 +1040,11 @@ TEST(Render, BadConfigurationsAreRefusedNamingTheField) {
     x = c;
     x.lane_refill_at = bad;
     expect_field(x, "lane_refill_at");
+  }
+  for (const int32_t bad : {0, 3, 6, 64, -8}) {
+    x = c;
+    x.tile_width = bad;
+    expect_field(x, "tile_width");
   }
   for (double hfov : {0.0, 180.0, -10.0, 200.0, std::nan("")}) {
     EXPECT_THROW(pinhole_from_hfov(32, 24, hfov), InputError) << hfov;

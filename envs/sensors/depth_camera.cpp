@@ -158,6 +158,9 @@ void validate_depth_config(const DepthRenderConfig& config) {
     throw InputError("lane_steps", std::to_string(config.lane_steps), "1..64");
   if (config.lane_refill_at < 1 || config.lane_refill_at > 32)
     throw InputError("lane_refill_at", std::to_string(config.lane_refill_at), "1..32");
+  if (!(config.tile_width >= 1 && config.tile_width <= 32 &&
+        (config.tile_width & (config.tile_width - 1)) == 0))
+    throw InputError("tile_width", std::to_string(config.tile_width), "1, 2, 4, 8, 16 or 32");
   if (!(std::isfinite(config.bound_switch_voxels) && config.bound_switch_voxels > 0.0f &&
         config.bound_switch_voxels <= 64.0f))
     throw InputError("bound_switch_voxels", text(config.bound_switch_voxels), "(0, 64] voxels");
@@ -184,6 +187,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.trace.bound_switch_m = config.bound_switch_voxels * resolution_m;
   p.per_ray_lipschitz = config.per_ray_lipschitz;
   p.cell_memo = config.cell_memo;
+  p.tile_width = config.tile_width;
   p.first_env_index = first_env_index;
   p.frame = frame;
   return p;

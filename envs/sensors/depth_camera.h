@@ -75,6 +75,11 @@ struct DepthRenderConfig {
   // at once). Rays started together sample together and share cache lines; one at a time, the
   // lockstep is shortest but lines are shared least (bench/RESULTS.md).
   int32_t lane_refill_at = 1;
+  // CUDA tiled, chunked and lanes kernels: a warp renders a tile of tile_width x (32 /
+  // tile_width) pixels (1, 2, 4, 8, 16 or 32 wide). Only which rays march together changes,
+  // never a pixel; the narrower tiles suit worlds whose obstacles stand upright (a column of
+  // pixels meets one trunk at about one depth), bench/RESULTS.md.
+  int32_t tile_width = 8;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.
@@ -102,7 +107,8 @@ enum class DepthKernel {
   kAuto,      // the tiled kernel on CUDA (bitwise equal to the portable body and 1.4x to 1.6x
               // faster on an H200: bench/RESULTS.md), the portable body on the CPU
   kPortable,  // one thread per ray through parallel_for: the reference, on both backends
-  kTiled,     // CUDA only: a warp per 8 x 4 pixel tile, read-only-cache loads; bit-identical
+  kTiled,     // CUDA only: a warp per pixel tile (config.tile_width), read-only-cache loads;
+              // bit-identical
   kChunked,   // CUDA only: the tiled warps, a block per 96 tiles of one image (one env's rays
               // share one SM's L1); bit-identical
   kLanes,     // CUDA only: warps whose lanes take the next ray as soon as theirs ends

@@ -1,9 +1,9 @@
 // The CUDA-specialised depth renderer: the same per-pixel function as the portable body
 // (render_depth_pixel), so the same floats, with a thread mapping and loads chosen for the GPU.
 //
-//  * A warp renders an 8 x 4 pixel tile instead of 32 pixels of one row: neighbouring rays of a
-//    2-D tile take similar step counts (less divergence) and touch the same voxels (more cache
-//    hits), whatever the image width.
+//  * A warp renders a pixel tile (8 x 4 by default, DepthRenderConfig::tile_width) instead of 32
+//    pixels of one row: neighbouring rays of a 2-D tile take similar step counts (less
+//    divergence) and touch the same voxels (more cache hits), whatever the image width.
 //  * Field corners and poses are read through the read-only data cache (__ldg); the corner
 //    addressing and every float operation are those of kernels/trace/esdf_field.h, in order.
 //  * No 64-bit division per ray: one per tile.
@@ -99,13 +99,13 @@ template <class FieldOf>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock)
     depth_tiled_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
-                       int32_t tiles_x, int32_t tiles_per_image, int64_t n_tiles) {
+                       TileGrid g) {
   const int64_t stride = int64_t(gridDim.x) * kWarpsPerBlock;
-  for (int64_t tile = int64_t(blockIdx.x) * kWarpsPerBlock + threadIdx.y; tile < n_tiles;
+  for (int64_t tile = int64_t(blockIdx.x) * kWarpsPerBlock + threadIdx.y; tile < g.n_tiles;
        tile += stride) {
-    const int64_t image = tile / tiles_per_image;
-    render_tile(field_of, box_lo_m, box_hi_m, poses, params, out, tiles_x, image,
-                int32_t(tile - image * tiles_per_image));
+    const int64_t image = tile / g.tiles_per_image;
+    render_tile(field_of, box_lo_m, box_hi_m, poses, params, out, g, image,
+                int32_t(tile - image * g.tiles_per_image));
   }
 }
 
@@ -116,8 +116,7 @@ __global__ void __launch_bounds__(32 * kChunkWarps)
     depth_chunk_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
                        TileGrid g) {
-  render_chunks(field_of, box_lo_m, box_hi_m, poses, params, out, g.tiles_x, g.tiles_per_image,
-                g.chunks_per_image, g.n_chunks);
+  render_chunks(field_of, box_lo_m, box_hi_m, poses, params, out, g);
 }
 
 // Warps whose lanes refill (render_lanes); `next` counts the rays taken.
@@ -167,7 +166,7 @@ void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* po
     const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
     depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(
         field_of, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params,
-        out, g.tiles_x, g.tiles_per_image, g.n_tiles);
+        out, g);
   }
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }

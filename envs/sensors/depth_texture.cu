@@ -76,8 +76,7 @@ __global__ void __launch_bounds__(32 * kChunkWarps)
     depth_texture_kernel(TextureFieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                          const float* __restrict__ poses, DepthRenderParams params,
                          DepthOutputs out, TileGrid g) {
-  render_chunks(field_of, box_lo_m, box_hi_m, poses, params, out, g.tiles_x, g.tiles_per_image,
-                g.chunks_per_image, g.n_chunks);
+  render_chunks(field_of, box_lo_m, box_hi_m, poses, params, out, g);
 }
 
 // The atlas in linear order (texel (X, Y, z) at (z H + Y) W + X), texels of no env set to 0.

@@ -1,6 +1,6 @@
 // The CUDA depth kernels' thread mapping, shared by the exact tiled kernels
 // (depth_camera_tiled.cu) and the texture fast mode (depth_texture.cu): a warp renders an 8 x 4
-// pixel tile; the chunked mapping gives a block kChunkTiles consecutive tiles of one image; the
+// pixel tile (params.tile_width wide); the chunked mapping gives a block kChunkTiles consecutive tiles of one image; the
 // lanes mapping lets each lane take the next ray as soon as its own ends.
 #pragma once
 
@@ -9,7 +9,6 @@
 #include <cstdint>
 
 #include "envs/sensors/depth_camera.h"
-#include "envs/sensors/depth_tiles_shape.h"
 #include "kernels/render/depth_pixel.h"
 
 namespace aerobatch::depth_tiles {
@@ -33,18 +32,43 @@ __device__ __forceinline__ void store_pixel(const DepthRenderParams& params,
   if (out.bound_samples) out.bound_samples[ray] = px.bound_samples;
 }
 
+// Tiles and chunks of one launch. A tile is tile_w x tile_h pixels (params.tile_width wide), lane
+// l rendering pixel (l % tile_w, l / tile_w) of it.
+struct TileGrid {
+  int32_t tile_w = 0, tile_h = 0, tile_shift = 0;  // tile_w = 1 << tile_shift
+  int32_t tiles_x = 0, tiles_per_image = 0, chunks_per_image = 0;
+  int64_t images = 0, n_tiles = 0, n_chunks = 0;
+  __host__ __device__ __forceinline__ int32_t lane_u(int lane) const { return lane & (tile_w - 1); }
+  __host__ __device__ __forceinline__ int32_t lane_v(int lane) const { return lane >> tile_shift; }
+};
+
+inline TileGrid tile_grid(const DepthRenderParams& params, int64_t n_envs) {
+  TileGrid g;
+  g.tile_w = params.tile_width;
+  g.tile_h = 32 / g.tile_w;
+  g.tile_shift = 0;
+  while ((1 << g.tile_shift) < g.tile_w) ++g.tile_shift;
+  g.tiles_x = (params.width + g.tile_w - 1) / g.tile_w;
+  const int32_t tiles_y = (params.height + g.tile_h - 1) / g.tile_h;
+  g.tiles_per_image = g.tiles_x * tiles_y;
+  g.chunks_per_image = (g.tiles_per_image + kChunkTiles - 1) / kChunkTiles;
+  g.images = n_envs * params.cameras;
+  g.n_tiles = g.images * g.tiles_per_image;
+  g.n_chunks = g.images * g.chunks_per_image;
+  return g;
+}
+
 // One warp renders tile t of image `image` (env * cameras + cam); field_of(env) gives the env's
 // field functor.
 template <class FieldOf>
 __device__ __forceinline__ void render_tile(const FieldOf& field_of, const Vec3& box_lo_m,
                                             const Vec3& box_hi_m, const float* __restrict__ poses,
                                             const DepthRenderParams& params,
-                                            const DepthOutputs& out, int32_t tiles_x, int64_t image,
-                                            int32_t t) {
+                                            const DepthOutputs& out, const TileGrid& g,
+                                            int64_t image, int32_t t) {
   const int lane = int(threadIdx.x);
-  const int du = lane % kTileW, dv = lane / kTileW;
-  const int32_t ty = t / tiles_x, tx = t - ty * tiles_x;
-  const int32_t u = tx * kTileW + du, v = ty * kTileH + dv;
+  const int32_t ty = t / g.tiles_x, tx = t - ty * g.tiles_x;
+  const int32_t u = tx * g.tile_w + g.lane_u(lane), v = ty * g.tile_h + g.lane_v(lane);
   if (u >= params.width || v >= params.height) return;
   const int64_t env = image / params.cameras;
   const int32_t cam = int32_t(image - env * params.cameras);
@@ -60,34 +84,14 @@ template <class FieldOf>
 __device__ __forceinline__ void render_chunks(const FieldOf& field_of, const Vec3& box_lo_m,
                                               const Vec3& box_hi_m, const float* __restrict__ poses,
                                               const DepthRenderParams& params,
-                                              const DepthOutputs& out, int32_t tiles_x,
-                                              int32_t tiles_per_image, int32_t chunks_per_image,
-                                              int64_t n_chunks) {
-  for (int64_t chunk = blockIdx.x; chunk < n_chunks; chunk += gridDim.x) {
-    const int64_t image = chunk / chunks_per_image;
-    const int32_t first = int32_t(chunk - image * chunks_per_image) * kChunkTiles;
-    const int32_t end = min(first + kChunkTiles, tiles_per_image);
+                                              const DepthOutputs& out, const TileGrid& g) {
+  for (int64_t chunk = blockIdx.x; chunk < g.n_chunks; chunk += gridDim.x) {
+    const int64_t image = chunk / g.chunks_per_image;
+    const int32_t first = int32_t(chunk - image * g.chunks_per_image) * kChunkTiles;
+    const int32_t end = min(first + kChunkTiles, g.tiles_per_image);
     for (int32_t t = first + int32_t(threadIdx.y); t < end; t += kChunkWarps)
-      render_tile(field_of, box_lo_m, box_hi_m, poses, params, out, tiles_x, image, t);
+      render_tile(field_of, box_lo_m, box_hi_m, poses, params, out, g, image, t);
   }
-}
-
-// Tiles and chunks of one launch.
-struct TileGrid {
-  int32_t tiles_x = 0, tiles_per_image = 0, chunks_per_image = 0;
-  int64_t images = 0, n_tiles = 0, n_chunks = 0;
-};
-
-inline TileGrid tile_grid(const DepthRenderParams& params, int64_t n_envs) {
-  TileGrid g;
-  g.tiles_x = (params.width + kTileW - 1) / kTileW;
-  const int32_t tiles_y = (params.height + kTileH - 1) / kTileH;
-  g.tiles_per_image = g.tiles_x * tiles_y;
-  g.chunks_per_image = (g.tiles_per_image + kChunkTiles - 1) / kChunkTiles;
-  g.images = n_envs * params.cameras;
-  g.n_tiles = g.images * g.tiles_per_image;
-  g.n_chunks = g.images * g.chunks_per_image;
-  return g;
 }
 
 // Lanes that refill. A tile's rays take different numbers of march steps (on the W1 forest
@@ -151,8 +155,8 @@ __device__ __forceinline__ void render_lanes(const FieldOf& field_of, const Vec3
           const int32_t t = int32_t(tile - image * g.tiles_per_image);
           const int32_t ty = t / g.tiles_x, tx = t - ty * g.tiles_x;
           const int l = int(i & 31);
-          u = tx * kTileW + l % kTileW;
-          v = ty * kTileH + l / kTileW;
+          u = tx * g.tile_w + g.lane_u(l);
+          v = ty * g.tile_h + g.lane_v(l);
           env = image / params.cameras;
           cam = int32_t(image - env * params.cameras);
           in_image = u < params.width && v < params.height;
