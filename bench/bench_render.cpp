@@ -112,15 +112,17 @@ RayStats ray_stats(const std::vector<uint8_t>& status, const std::vector<uint16_
   return r;
 }
 
-// What a warp of the tiled kernel waits for: the mean over its 8 x 4 pixel tiles of the most
-// march steps (samples + bound strides) any ray of the tile takes, against the mean ray's.
+// What a warp of the tiled kernel waits for: the mean over its pixel tiles (tile_w x 32 / tile_w)
+// of the most march steps (samples + bound strides) any ray of the tile takes, against the mean
+// ray's.
 struct Lockstep {
   double tile_max = 0, mean = 0;
   std::vector<bench::LaneLockstep> lanes;  // DepthKernel::kLanes' schedule, per 32 rays
 };
 Lockstep tile_lockstep(const std::vector<uint16_t>& samples,
-                       const std::vector<uint16_t>& bound_samples, int w, int h) {
+                       const std::vector<uint16_t>& bound_samples, int w, int h, int tile_w) {
   Lockstep l;
+  const int tile_h = 32 / tile_w;
   const int64_t px = int64_t(w) * h, images = int64_t(samples.size()) / px;
   double sum_max = 0, sum = 0;
   int64_t tiles = 0;
@@ -128,11 +130,11 @@ Lockstep tile_lockstep(const std::vector<uint16_t>& samples,
     return int32_t(samples[i]) + (bound_samples.empty() ? 0 : int32_t(bound_samples[i]));
   };
   for (int64_t img = 0; img < images; ++img)
-    for (int ty = 0; ty < h; ty += 4)
-      for (int tx = 0; tx < w; tx += 8) {
+    for (int ty = 0; ty < h; ty += tile_h)
+      for (int tx = 0; tx < w; tx += tile_w) {
         int32_t m = 0;
-        for (int y = ty; y < std::min(h, ty + 4); ++y)
-          for (int x = tx; x < std::min(w, tx + 8); ++x)
+        for (int y = ty; y < std::min(h, ty + tile_h); ++y)
+          for (int x = tx; x < std::min(w, tx + tile_w); ++x)
             m = std::max(m, steps(size_t(img * px + int64_t(y) * w + x)));
         sum_max += m;
         ++tiles;
@@ -344,11 +346,12 @@ int main(int argc, char** argv) {
     if (b == Backend::kCpu) {
       const int64_t px = int64_t(f.rays) / int64_t(frames);
       const int w = c.cameras[0].intrinsics.width, h = int(px / w);
-      const Lockstep l = tile_lockstep(r.samples, r.bound_samples, w, h);
+      const Lockstep l = tile_lockstep(r.samples, r.bound_samples, w, h, c.tile_width);
       std::printf(
-          "%s bounded (%s) lockstep: %.1f steps for the longest ray of an 8 x 4 tile, "
+          "%s bounded (%s) lockstep: %.1f steps for the longest ray of a %d x %d tile, "
           "%.2fx the mean %.1f\n",
-          wl_name.c_str(), tag, l.tile_max, l.tile_max / l.mean, l.mean);
+          wl_name.c_str(), tag, l.tile_max, c.tile_width, 32 / c.tile_width, l.tile_max / l.mean,
+          l.mean);
     }
     const FastError e = fast_error(exact_depth, exact_status, r.depth, r.status);
     std::printf(
@@ -520,18 +523,19 @@ int main(int argc, char** argv) {
       }
       // other tile shapes (DepthRenderConfig::tile_width): which rays march together, the same
       // bits; tiled, and chunked for the narrow ones
-      for (const auto& [kernel, tile_width] : std::vector<std::pair<DepthKernel, int32_t>>{
-               {DepthKernel::kTiled, 16},
-               {DepthKernel::kTiled, 4},
-               {DepthKernel::kTiled, 2},
-               {DepthKernel::kTiled, 1},
-               {DepthKernel::kChunked, 4},
-               {DepthKernel::kChunked, 2}}) {
+      for (const auto& [kernel, tile_width] :
+           std::vector<std::pair<DepthKernel, int32_t>>{{DepthKernel::kTiled, 16},
+                                                        {DepthKernel::kTiled, 8},
+                                                        {DepthKernel::kTiled, 2},
+                                                        {DepthKernel::kTiled, 1},
+                                                        {DepthKernel::kChunked, 8},
+                                                        {DepthKernel::kChunked, 2}}) {
         DepthRenderConfig tc = c;
         tc.tile_width = tile_width;
         const Stats st = time_reps(Backend::kCuda, reps, [&] { f.render(tc, kernel, false); });
         const bool is_tiled = kernel == DepthKernel::kTiled;
-        const std::string shape = std::to_string(tile_width) + " x " + std::to_string(32 / tile_width);
+        const std::string shape =
+            std::to_string(tile_width) + " x " + std::to_string(32 / tile_width);
         row(wl.name + " gpu " + (is_tiled ? "tiled" : "chunked") + ", tiles " + shape + " " +
                 std::to_string(wl.gpu_envs) + "x" + size,
             st, double(f.rays), double(wl.gpu_envs), rs);
@@ -539,7 +543,8 @@ int main(int argc, char** argv) {
         const std::string key = std::string(is_tiled ? "tiled" : "chunked") + "_tiles_" +
                                 std::to_string(tile_width) + "_equals_tiled";
         check_same_as_tiled(key.c_str(), (std::string(is_tiled ? "tiled" : "chunked") + ", tiles " +
-                                          shape + " == tiled").c_str());
+                                          shape + " == tiled")
+                                             .c_str());
       }
       // the exact march on corner quads (envs/corner_quads.h: 4x the field's memory, built
       // once and timed on the host clock), with and without the memo: same bits
@@ -639,11 +644,12 @@ int main(int argc, char** argv) {
       row(wl.name + " cpu " + std::to_string(wl.cpu_envs) + "x" + size, cpu, double(f.rays),
           double(wl.cpu_envs), rs);
       {
-        const Lockstep l = tile_lockstep(cpu_samples, {}, wl.w, wl.h);
+        const Lockstep l = tile_lockstep(cpu_samples, {}, wl.w, wl.h, c.tile_width);
         std::printf(
-            "%s exact lockstep: %.1f steps for the longest ray of an 8 x 4 tile, %.2fx the "
+            "%s exact lockstep: %.1f steps for the longest ray of a %d x %d tile, %.2fx the "
             "mean %.1f\n",
-            wl.name.c_str(), l.tile_max, l.tile_max / l.mean, l.mean);
+            wl.name.c_str(), l.tile_max, c.tile_width, 32 / c.tile_width, l.tile_max / l.mean,
+            l.mean);
         out[wl.name]["exact_tile_lockstep"] = {{"tile_max_steps", l.tile_max}, {"mean", l.mean}};
         for (const bench::LaneLockstep& t : l.lanes) {
           std::printf(

@@ -58,8 +58,8 @@ struct EdgeBodyOf {
   template <class Form = AnyGrid>
   AB_HD_INLINE void advance_memo(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
     using Field = EsdfEnvField<Load, Form>;
-    advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, Form>(worlds, edges.env[i])), 0.0f,
-               steps, memo);
+    advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, Form>(worlds, edges.env[i])), 0.0f, steps,
+               memo);
   }
   AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }
   template <class Field>

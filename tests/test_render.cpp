@@ -582,8 +582,8 @@ TEST(Render, CudaEqualsCpuOnEveryGridForm) {
   // every tile shape (DepthRenderConfig::tile_width) of every CUDA kernel: only which rays march
   // together changes, never a pixel
   DepthRenderConfig c = noisy_config(45, 29);
-  const Rendered cpu = render_on(Backend::kCpu, f.field, 3, v.shape, v.resolution_m, v.origin_m,
-                                 f.poses, c);
+  const Rendered cpu =
+      render_on(Backend::kCpu, f.field, 3, v.shape, v.resolution_m, v.origin_m, f.poses, c);
   for (const int32_t tile_width : {1, 2, 4, 16, 32})
     for (const DepthKernel kernel :
          {DepthKernel::kTiled, DepthKernel::kChunked, DepthKernel::kLanes}) {

@@ -120,8 +120,7 @@ TEST(RenderTrace, EsdfFieldEqualsTrilinearSampleBitForBit) {
       // the fixed forms the CUDA kernels pick per launch: the division is right for every
       // resolution, the multiply for the powers of two (this grid is wide along x)
       const auto divide = esdf_env_field<PlainLoad, GridForm<GridScale::kDivide, true>>(v, env);
-      const auto multiply =
-          esdf_env_field<PlainLoad, GridForm<GridScale::kMultiply, true>>(v, env);
+      const auto multiply = esdf_env_field<PlainLoad, GridForm<GridScale::kMultiply, true>>(v, env);
       for (int i = 0; i < 100000; ++i) {
         Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
         if (i % 10 == 0) p = lo + make_vec3(float(i % 7), float(i % 5), float(i % 3)) * res;

@@ -77,9 +77,10 @@ struct DepthRenderConfig {
   int32_t lane_refill_at = 1;
   // CUDA tiled, chunked and lanes kernels: a warp renders a tile of tile_width x (32 /
   // tile_width) pixels (1, 2, 4, 8, 16 or 32 wide). Only which rays march together changes,
-  // never a pixel; the narrower tiles suit worlds whose obstacles stand upright (a column of
-  // pixels meets one trunk at about one depth), bench/RESULTS.md.
-  int32_t tile_width = 8;
+  // never a pixel. 4 x 8: a column of pixels meets an upright obstacle (a trunk, a wall) at about
+  // one depth, so a taller tile's rays take more alike step counts; on an H200 W1 renders 1.09x
+  // faster than at 8 x 4 and W2 1.04x (bench/RESULTS.md, session 24).
+  int32_t tile_width = 4;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.

@@ -1,7 +1,7 @@
 // The CUDA-specialised depth renderer: the same per-pixel function as the portable body
 // (render_depth_pixel), so the same floats, with a thread mapping and loads chosen for the GPU.
 //
-//  * A warp renders a pixel tile (8 x 4 by default, DepthRenderConfig::tile_width) instead of 32
+//  * A warp renders a pixel tile (4 x 8 by default, DepthRenderConfig::tile_width) instead of 32
 //    pixels of one row: neighbouring rays of a 2-D tile take similar step counts (less
 //    divergence) and touch the same voxels (more cache hits), whatever the image width.
 //  * Field corners and poses are read through the read-only data cache (__ldg); the corner
@@ -61,8 +61,7 @@ struct ExactFieldOf {
 template <class Form>
 struct MemoFieldOf {
   EsdfBatchView field;
-  __device__ __forceinline__ CellMemoOf<EsdfEnvField<LdgLoad, Form>> operator()(
-      int64_t env) const {
+  __device__ __forceinline__ CellMemoOf<EsdfEnvField<LdgLoad, Form>> operator()(int64_t env) const {
     return CellMemoOf<EsdfEnvField<LdgLoad, Form>>(esdf_env_field<LdgLoad, Form>(field, env));
   }
 };
@@ -164,9 +163,9 @@ void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* po
   } else {
     const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
     const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
-    depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(
-        field_of, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params,
-        out, g);
+    depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(field_of, grid_centres_low_m(field),
+                                                             grid_centres_high_m(field),
+                                                             poses_world_body, params, out, g);
   }
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }

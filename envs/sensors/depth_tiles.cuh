@@ -1,7 +1,8 @@
 // The CUDA depth kernels' thread mapping, shared by the exact tiled kernels
-// (depth_camera_tiled.cu) and the texture fast mode (depth_texture.cu): a warp renders an 8 x 4
-// pixel tile (params.tile_width wide); the chunked mapping gives a block kChunkTiles consecutive tiles of one image; the
-// lanes mapping lets each lane take the next ray as soon as its own ends.
+// (depth_camera_tiled.cu) and the texture fast mode (depth_texture.cu): a warp renders a pixel
+// tile (params.tile_width wide, 32 pixels); the chunked mapping gives a block kChunkTiles
+// consecutive tiles of one image; the lanes mapping lets each lane take the next ray as soon as its
+// own ends.
 #pragma once
 
 #include <cuda_runtime.h>

@@ -72,7 +72,7 @@ struct DepthRenderParams {
   bool solve_surface_cells = false;
   bool cell_memo = false;     // exact march: consecutive samples in one cell load its corners once
   CornerQuadBatchView quads;  // set: the exact march reads each sample's corners as two quads
-  int32_t tile_width = 8;     // CUDA kernels: a warp's tile is tile_width x (32 / tile_width)
+  int32_t tile_width = 4;     // CUDA kernels: a warp's tile is tile_width x (32 / tile_width)
 };
 
 struct DepthPixel {

@@ -195,7 +195,7 @@ AB_HD_INLINE CellMemo* memo_state(CellMemoOf<Field>& f) {
 // The scale a batch's fields may fix: kMultiply for a power-of-two resolution, else kDivide.
 AB_HD_INLINE GridScale grid_scale_of(const EsdfBatchView& v) {
   return esdf_field_detail::is_power_of_two(v.resolution_m) ? GridScale::kMultiply
-                                                             : GridScale::kDivide;
+                                                            : GridScale::kDivide;
 }
 
 // Calls f(Form()) with the GridForm that batch v has: a kernel launched from f, templated on the

@@ -186,8 +186,8 @@ AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float 
   // threshold, or the least positive float when the threshold is not positive (ftz off: d > 0
   // is d >= 2^-149)
   const float hit_at = p.hit_threshold_m > 1.40129846e-45f ? p.hit_threshold_m : 1.40129846e-45f;
-  float d = 0.0f;      // the last sample
-  bool exact = true;   // the last step sampled the field (not a bound)
+  float d = 0.0f;       // the last sample
+  bool exact = true;    // the last step sampled the field (not a bound)
   bool solved = false;  // kSolve: a solve ended the trace, r.status and t set
   int32_t step = 0;
   for (; step < p.max_steps; ++step) {
