@@ -546,6 +546,20 @@ int main(int argc, char** argv) {
                                           shape + " == tiled")
                                              .c_str());
       }
+      // the tiled kernel's grid at k blocks an SM (DepthRenderConfig::blocks_per_sm): fewer warps
+      // an SM share its L1; the same bits
+      for (const int32_t k : {6, 8, 9}) {
+        DepthRenderConfig bc = c;
+        bc.blocks_per_sm = k;
+        const Stats st =
+            time_reps(Backend::kCuda, reps, [&] { f.render(bc, DepthKernel::kTiled, false); });
+        row(wl.name + " gpu tiled, " + std::to_string(k) + " blocks an SM " +
+                std::to_string(wl.gpu_envs) + "x" + size,
+            st, double(f.rays), double(wl.gpu_envs), rs);
+        f.render(bc, DepthKernel::kTiled, true);
+        const std::string key = "tiled_" + std::to_string(k) + "_blocks_equals_tiled";
+        check_same_as_tiled(key.c_str(), "tiled at fewer blocks an SM == tiled");
+      }
       // the exact march on corner quads (envs/corner_quads.h: 4x the field's memory, built
       // once and timed on the host clock), with and without the memo: same bits
       {

@@ -584,6 +584,14 @@ TEST(Render, CudaEqualsCpuOnEveryGridForm) {
   DepthRenderConfig c = noisy_config(45, 29);
   const Rendered cpu =
       render_on(Backend::kCpu, f.field, 3, v.shape, v.resolution_m, v.origin_m, f.poses, c);
+  c.blocks_per_sm = 1;  // a grid of one block an SM: its warps stride through every tile
+  {
+    const Rendered gpu = render_on(Backend::kCuda, f.field, 3, v.shape, v.resolution_m, v.origin_m,
+                                   f.poses, c, 0, 0, DepthKernel::kTiled);
+    ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0);
+    ASSERT_EQ(cpu.samples, gpu.samples);
+  }
+  c.blocks_per_sm = 0;
   for (const int32_t tile_width : {1, 2, 4, 16, 32})
     for (const DepthKernel kernel :
          {DepthKernel::kTiled, DepthKernel::kChunked, DepthKernel::kLanes}) {
@@ -1045,6 +1053,11 @@ TEST(Render, BadConfigurationsAreRefusedNamingTheField) {
     x = c;
     x.tile_width = bad;
     expect_field(x, "tile_width");
+  }
+  for (const int32_t bad : {-1, 33}) {
+    x = c;
+    x.blocks_per_sm = bad;
+    expect_field(x, "blocks_per_sm");
   }
   for (double hfov : {0.0, 180.0, -10.0, 200.0, std::nan("")}) {
     EXPECT_THROW(pinhole_from_hfov(32, 24, hfov), InputError) << hfov;

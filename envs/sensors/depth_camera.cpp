@@ -161,6 +161,8 @@ void validate_depth_config(const DepthRenderConfig& config) {
   if (!(config.tile_width >= 1 && config.tile_width <= 32 &&
         (config.tile_width & (config.tile_width - 1)) == 0))
     throw InputError("tile_width", std::to_string(config.tile_width), "1, 2, 4, 8, 16 or 32");
+  if (config.blocks_per_sm < 0 || config.blocks_per_sm > 32)
+    throw InputError("blocks_per_sm", std::to_string(config.blocks_per_sm), "0..32");
   if (!(std::isfinite(config.bound_switch_voxels) && config.bound_switch_voxels > 0.0f &&
         config.bound_switch_voxels <= 64.0f))
     throw InputError("bound_switch_voxels", text(config.bound_switch_voxels), "(0, 64] voxels");
@@ -188,6 +190,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.per_ray_lipschitz = config.per_ray_lipschitz;
   p.cell_memo = config.cell_memo;
   p.tile_width = config.tile_width;
+  p.blocks_per_sm = config.blocks_per_sm;
   p.first_env_index = first_env_index;
   p.frame = frame;
   return p;

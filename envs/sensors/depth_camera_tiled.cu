@@ -14,6 +14,7 @@
 #include "envs/sensors/depth_tiles.cuh"
 #include "host/buffer.h"
 #include "host/cuda_check.h"
+#include "host/device_info.h"
 #include "host/parallel_for.h"
 #include "kernels/trace/esdf_field.h"
 
@@ -162,7 +163,9 @@ void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* po
                                                           poses_world_body, params, out, g);
   } else {
     const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
-    const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
+    static const int64_t sms = device_info().multiprocessors;
+    const int64_t cap = params.blocks_per_sm > 0 ? sms * params.blocks_per_sm : limit;
+    const int blocks = int(blocks_needed < cap ? blocks_needed : cap);
     depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(field_of, grid_centres_low_m(field),
                                                              grid_centres_high_m(field),
                                                              poses_world_body, params, out, g);
