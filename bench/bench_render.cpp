@@ -546,9 +546,9 @@ int main(int argc, char** argv) {
                                           shape + " == tiled")
                                              .c_str());
       }
-      // the tiled kernel's grid at k blocks an SM (DepthRenderConfig::blocks_per_sm): fewer warps
-      // an SM share its L1; the same bits
-      for (const int32_t k : {6, 8, 9}) {
+      // the tiled kernel compiled for k resident blocks an SM (DepthRenderConfig::blocks_per_sm,
+      // a register budget): the same bits
+      for (const int32_t k : {8, 9, 10}) {
         DepthRenderConfig bc = c;
         bc.blocks_per_sm = k;
         const Stats st =
@@ -558,7 +558,7 @@ int main(int argc, char** argv) {
             st, double(f.rays), double(wl.gpu_envs), rs);
         f.render(bc, DepthKernel::kTiled, true);
         const std::string key = "tiled_" + std::to_string(k) + "_blocks_equals_tiled";
-        check_same_as_tiled(key.c_str(), "tiled at fewer blocks an SM == tiled");
+        check_same_as_tiled(key.c_str(), "tiled compiled for k blocks an SM == tiled");
       }
       // the exact march on corner quads (envs/corner_quads.h: 4x the field's memory, built
       // once and timed on the host clock), with and without the memo: same bits

@@ -584,12 +584,12 @@ TEST(Render, CudaEqualsCpuOnEveryGridForm) {
   DepthRenderConfig c = noisy_config(45, 29);
   const Rendered cpu =
       render_on(Backend::kCpu, f.field, 3, v.shape, v.resolution_m, v.origin_m, f.poses, c);
-  c.blocks_per_sm = 1;  // a grid of one block an SM: its warps stride through every tile
-  {
+  for (const int32_t blocks : {8, 9, 10}) {  // the tiled kernel compiled for other budgets
+    c.blocks_per_sm = blocks;
     const Rendered gpu = render_on(Backend::kCuda, f.field, 3, v.shape, v.resolution_m, v.origin_m,
                                    f.poses, c, 0, 0, DepthKernel::kTiled);
-    ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0);
-    ASSERT_EQ(cpu.samples, gpu.samples);
+    ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << blocks;
+    ASSERT_EQ(cpu.samples, gpu.samples) << blocks;
   }
   c.blocks_per_sm = 0;
   for (const int32_t tile_width : {1, 2, 4, 16, 32})
@@ -1054,7 +1054,7 @@ TEST(Render, BadConfigurationsAreRefusedNamingTheField) {
     x.tile_width = bad;
     expect_field(x, "tile_width");
   }
-  for (const int32_t bad : {-1, 33}) {
+  for (const int32_t bad : {-1, 1, 7, 11, 33}) {
     x = c;
     x.blocks_per_sm = bad;
     expect_field(x, "blocks_per_sm");

@@ -161,8 +161,8 @@ void validate_depth_config(const DepthRenderConfig& config) {
   if (!(config.tile_width >= 1 && config.tile_width <= 32 &&
         (config.tile_width & (config.tile_width - 1)) == 0))
     throw InputError("tile_width", std::to_string(config.tile_width), "1, 2, 4, 8, 16 or 32");
-  if (config.blocks_per_sm < 0 || config.blocks_per_sm > 32)
-    throw InputError("blocks_per_sm", std::to_string(config.blocks_per_sm), "0..32");
+  if (!(config.blocks_per_sm == 0 || (config.blocks_per_sm >= 8 && config.blocks_per_sm <= 10)))
+    throw InputError("blocks_per_sm", std::to_string(config.blocks_per_sm), "0, 8, 9 or 10");
   if (!(std::isfinite(config.bound_switch_voxels) && config.bound_switch_voxels > 0.0f &&
         config.bound_switch_voxels <= 64.0f))
     throw InputError("bound_switch_voxels", text(config.bound_switch_voxels), "(0, 64] voxels");

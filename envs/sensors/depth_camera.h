@@ -81,9 +81,11 @@ struct DepthRenderConfig {
   // one depth, so a taller tile's rays take more alike step counts; on an H200 W1 renders 1.09x
   // faster than at 8 x 4 and W2 1.04x (bench/RESULTS.md, session 24).
   int32_t tile_width = 4;
-  // CUDA tiled kernel: 0, a grid of a few waves of blocks (as many an SM as fit, by registers);
-  // k (1..32), a grid of k blocks (of 4 warps) an SM, which the warps stride through the tiles
-  // with, so that about k sit on each SM: fewer warps share an SM's L1.
+  // CUDA tiled kernel on the exact field: 0, compiled as ptxas chooses; 8, 9 or 10, compiled for
+  // at least that many resident blocks (of 4 warps) an SM, a budget of 64, 56 or 48 registers a
+  // thread. The same pixels; what differs is how ptxas spends registers: at 48 it interleaved a
+  // sample's eight loads with their arithmetic, two at a time, instead of issuing all eight
+  // first (bench/RESULTS.md, session 24).
   int32_t blocks_per_sm = 0;
 };
 

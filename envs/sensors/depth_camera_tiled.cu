@@ -10,11 +10,12 @@
 // tests/test_render.cpp (run on a GPU machine) checks it bit for bit against the portable body.
 #include <cuda_runtime.h>
 
+#include <type_traits>
+
 #include "envs/sensors/depth_camera.h"
 #include "envs/sensors/depth_tiles.cuh"
 #include "host/buffer.h"
 #include "host/cuda_check.h"
-#include "host/device_info.h"
 #include "host/parallel_for.h"
 #include "kernels/trace/esdf_field.h"
 
@@ -59,6 +60,11 @@ struct ExactFieldOf {
   }
 };
 
+template <class FieldOf>
+constexpr bool kIsExactFieldOf = false;
+template <class Form>
+constexpr bool kIsExactFieldOf<ExactFieldOf<Form>> = true;
+
 template <class Form>
 struct MemoFieldOf {
   EsdfBatchView field;
@@ -95,8 +101,10 @@ struct QuadFieldOf {
 // FieldOf: ExactFieldOf, MemoFieldOf, QuadFieldOf or BoundedFieldOf, one kernel each (the memo's
 // and the bounded march's extra state would otherwise set the registers of all; the bounded
 // march that solves and the one that does not have different loops).
-template <class FieldOf>
-__global__ void __launch_bounds__(32 * kWarpsPerBlock)
+// kMinBlocks: compiled for at least that many resident blocks an SM, which gives ptxas a register
+// budget of 65536 / (128 kMinBlocks); 0: ptxas's own choice (DepthRenderConfig::blocks_per_sm).
+template <class FieldOf, int kMinBlocks = 0>
+__global__ void __launch_bounds__(32 * kWarpsPerBlock, kMinBlocks)
     depth_tiled_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
                        TileGrid g) {
@@ -163,12 +171,26 @@ void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* po
                                                           poses_world_body, params, out, g);
   } else {
     const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
-    static const int64_t sms = device_info().multiprocessors;
-    const int64_t cap = params.blocks_per_sm > 0 ? sms * params.blocks_per_sm : limit;
-    const int blocks = int(blocks_needed < cap ? blocks_needed : cap);
-    depth_tiled_kernel<<<blocks, dim3(32, kWarpsPerBlock)>>>(field_of, grid_centres_low_m(field),
-                                                             grid_centres_high_m(field),
-                                                             poses_world_body, params, out, g);
+    const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
+    const auto tiled = [&](auto min_blocks) {
+      depth_tiled_kernel<FieldOf, decltype(min_blocks)::value>
+          <<<blocks, dim3(32, kWarpsPerBlock)>>>(field_of, grid_centres_low_m(field),
+                                                 grid_centres_high_m(field), poses_world_body,
+                                                 params, out, g);
+    };
+    // the register budgets of DepthRenderConfig::blocks_per_sm, for the exact field's kernels
+    if constexpr (kIsExactFieldOf<FieldOf>) {
+      if (params.blocks_per_sm == 8)
+        tiled(std::integral_constant<int, 8>());
+      else if (params.blocks_per_sm == 9)
+        tiled(std::integral_constant<int, 9>());
+      else if (params.blocks_per_sm == 10)
+        tiled(std::integral_constant<int, 10>());
+      else
+        tiled(std::integral_constant<int, 0>());
+    } else {
+      tiled(std::integral_constant<int, 0>());
+    }
   }
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
