@@ -548,12 +548,13 @@ int main(int argc, char** argv) {
       }
       // the tiled kernel compiled for k resident blocks an SM (DepthRenderConfig::blocks_per_sm,
       // a register budget): the same bits
-      for (const int32_t k : {8, 9, 10}) {
+      for (const int32_t k : {0, 8, 10}) {
         DepthRenderConfig bc = c;
         bc.blocks_per_sm = k;
         const Stats st =
             time_reps(Backend::kCuda, reps, [&] { f.render(bc, DepthKernel::kTiled, false); });
-        row(wl.name + " gpu tiled, " + std::to_string(k) + " blocks an SM " +
+        row(wl.name + " gpu tiled, " +
+                (k ? std::to_string(k) + " blocks an SM " : "as ptxas chooses ") +
                 std::to_string(wl.gpu_envs) + "x" + size,
             st, double(f.rays), double(wl.gpu_envs), rs);
         f.render(bc, DepthKernel::kTiled, true);

@@ -584,7 +584,7 @@ TEST(Render, CudaEqualsCpuOnEveryGridForm) {
   DepthRenderConfig c = noisy_config(45, 29);
   const Rendered cpu =
       render_on(Backend::kCpu, f.field, 3, v.shape, v.resolution_m, v.origin_m, f.poses, c);
-  for (const int32_t blocks : {8, 9, 10}) {  // the tiled kernel compiled for other budgets
+  for (const int32_t blocks : {0, 8, 10}) {  // the tiled kernel compiled for other budgets
     c.blocks_per_sm = blocks;
     const Rendered gpu = render_on(Backend::kCuda, f.field, 3, v.shape, v.resolution_m, v.origin_m,
                                    f.poses, c, 0, 0, DepthKernel::kTiled);

@@ -83,10 +83,10 @@ struct DepthRenderConfig {
   int32_t tile_width = 4;
   // CUDA tiled kernel on the exact field: 0, compiled as ptxas chooses; 8, 9 or 10, compiled for
   // at least that many resident blocks (of 4 warps) an SM, a budget of 64, 56 or 48 registers a
-  // thread. The same pixels; what differs is how ptxas spends registers: at 48 it interleaved a
-  // sample's eight loads with their arithmetic, two at a time, instead of issuing all eight
-  // first (bench/RESULTS.md, session 24).
-  int32_t blocks_per_sm = 0;
+  // thread. The same pixels; what differs is how ptxas spends registers. Left to itself it took
+  // 48 and issued a sample's eight loads two at a time between their arithmetic; at 56 it issues
+  // all eight first: on an H100 W1 in 2.344 against 2.662 ms (bench/RESULTS.md, session 24).
+  int32_t blocks_per_sm = 9;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.

@@ -73,7 +73,7 @@ struct DepthRenderParams {
   bool cell_memo = false;     // exact march: consecutive samples in one cell load its corners once
   CornerQuadBatchView quads;  // set: the exact march reads each sample's corners as two quads
   int32_t tile_width = 4;     // CUDA kernels: a warp's tile is tile_width x (32 / tile_width)
-  int32_t blocks_per_sm = 0;  // CUDA tiled kernel: compiled for this many blocks an SM (0: any)
+  int32_t blocks_per_sm = 9;  // CUDA tiled kernel: compiled for this many blocks an SM (0: any)
 };
 
 struct DepthPixel {
