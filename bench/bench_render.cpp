@@ -384,10 +384,10 @@ int main(int argc, char** argv) {
         bench::render_warp_requests(f.batch.view(), f.poses.data(), c, envs);
     const int sms = dev.present ? dev.multiprocessors : 132;
     std::printf(
-        "%s warp requests (%lld images replayed, warps of 8 x 4 rays): %.1f samples a "
+        "%s warp requests (%lld images replayed, warps of %d x %d rays): %.1f samples a "
         "ray, %.1f in lockstep\n",
-        name.c_str(), static_cast<long long>(w.images), w.samples_per_ray,
-        w.lockstep_samples_per_ray);
+        name.c_str(), static_cast<long long>(w.images), c.tile_width, 32 / c.tile_width,
+        w.samples_per_ray, w.lockstep_samples_per_ray);
     // a row and a JSON entry (under j) per layout, memo or not
     const auto layout_rows = [&](const bench::WarpRequests(&t)[bench::kCornerLayouts][2],
                                  const std::string& prefix, nlohmann::json& j) {

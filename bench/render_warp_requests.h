@@ -1,10 +1,10 @@
 // What the exact march's loads ask of the L1 cache, warp by warp, counted on the CPU. The rays are
 // replayed with loads that note each address, grouped as the CUDA kernels group them (a warp per
-// 8 x 4 pixel tile, envs/sensors/depth_tiles.cuh) and stepped in lockstep, sample by sample: each
-// load instruction of a sample is one request of the warp's lanes still marching, and the L1
-// serves it in as many 128-byte lines (and 32-byte sectors) as their addresses touch. An L1 takes
-// about one line of a request a cycle, so lines a ray against the SMs' clock is a time no
-// occupancy hides: what bounds a kernel whose rays scatter over the field.
+// pixel tile of the config's tile_width, envs/sensors/depth_tiles.cuh) and stepped in lockstep,
+// sample by sample: each load instruction of a sample is one request of the warp's lanes still
+// marching, and the L1 serves it in as many 128-byte lines (and 32-byte sectors) as their addresses
+// touch. An L1 takes about one line of a request a cycle, so lines a ray against the SMs' clock is
+// a time no occupancy hides: what bounds a kernel whose rays scatter over the field.
 //
 // Three layouts of the same values are compared on the same samples, with and without the
 // one-cell memo (a sample whose cell is its predecessor's loads nothing):
