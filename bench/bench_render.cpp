@@ -560,6 +560,15 @@ int main(int argc, char** argv) {
         f.render(bc, DepthKernel::kTiled, true);
         const std::string key = "tiled_" + std::to_string(k) + "_blocks_equals_tiled";
         check_same_as_tiled(key.c_str(), "tiled compiled for k blocks an SM == tiled");
+        if (k == 0) {  // the chunked kernel without its register budget
+          const Stats sc =
+              time_reps(Backend::kCuda, reps, [&] { f.render(bc, DepthKernel::kChunked, false); });
+          row(wl.name + " gpu chunked, as ptxas chooses " + std::to_string(wl.gpu_envs) + "x" +
+                  size,
+              sc, double(f.rays), double(wl.gpu_envs), rs);
+          f.render(bc, DepthKernel::kChunked, true);
+          check_same_as_tiled("chunked_0_blocks_equals_tiled", "chunked as ptxas chooses == tiled");
+        }
       }
       // the exact march on corner quads (envs/corner_quads.h: 4x the field's memory, built
       // once and timed on the host clock), with and without the memo: same bits

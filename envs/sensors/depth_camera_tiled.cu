@@ -119,8 +119,9 @@ __global__ void __launch_bounds__(32 * kWarpsPerBlock, kMinBlocks)
 
 // One env's rays in one SM's L1 instead of spread over a few dozen SMs (a 64 x 48 image is one
 // chunk); launched with the L1 carveout at its largest: the kernel uses no shared memory.
-template <class FieldOf>
-__global__ void __launch_bounds__(32 * kChunkWarps)
+// kMinBlocks as for depth_tiled_kernel (blocks of kChunkWarps warps: 4 gives 64 registers).
+template <class FieldOf, int kMinBlocks = 0>
+__global__ void __launch_bounds__(32 * kChunkWarps, kMinBlocks)
     depth_chunk_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
                        const float* __restrict__ poses, DepthRenderParams params, DepthOutputs out,
                        TileGrid g) {
@@ -159,16 +160,28 @@ void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* po
   // enough blocks to fill the device a few times over; the loops stride over the rest
   const int64_t limit = int64_t(detail::cuda_grid_size_limit()) * 2;
   if (kernel == DepthKernel::kChunked) {
-    static const bool carveout_set = [] {
-      AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(depth_chunk_kernel<FieldOf>,
-                                                cudaFuncAttributePreferredSharedMemoryCarveout, 0));
-      return true;
-    }();
-    (void)carveout_set;
-    const int blocks = int(g.n_chunks < limit ? g.n_chunks : limit);
-    depth_chunk_kernel<<<blocks, dim3(32, kChunkWarps)>>>(field_of, grid_centres_low_m(field),
-                                                          grid_centres_high_m(field),
-                                                          poses_world_body, params, out, g);
+    const auto chunked = [&](auto min_blocks) {
+      constexpr int kMin = decltype(min_blocks)::value;
+      static const bool carveout_set = [] {
+        AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(
+            depth_chunk_kernel<FieldOf, kMin>, cudaFuncAttributePreferredSharedMemoryCarveout, 0));
+        return true;
+      }();
+      (void)carveout_set;
+      const int blocks = int(g.n_chunks < limit ? g.n_chunks : limit);
+      depth_chunk_kernel<FieldOf, kMin><<<blocks, dim3(32, kChunkWarps)>>>(
+          field_of, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params,
+          out, g);
+    };
+    // with a register budget (blocks_per_sm set), the exact field's chunks at 64 registers
+    if constexpr (kIsExactFieldOf<FieldOf>) {
+      if (params.blocks_per_sm != 0)
+        chunked(std::integral_constant<int, 4>());
+      else
+        chunked(std::integral_constant<int, 0>());
+    } else {
+      chunked(std::integral_constant<int, 0>());
+    }
   } else {
     const int64_t blocks_needed = (g.n_tiles + kWarpsPerBlock - 1) / kWarpsPerBlock;
     const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
