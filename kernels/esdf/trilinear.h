@@ -28,8 +28,8 @@ struct Axis {
   bool clamped;    // outside the centres' span: the field is flat along this axis
 };
 
-// a < b ? a : b for a and b not NaN: on the GPU one FMNMX (the compiler cannot drop the NaN case
-// from the comparison itself); on the CPU the comparison, which compiles to one minss
+// a < b ? a : b for a and b not NaN: on the GPU fminf, one FMNMX (nvcc keeps the comparison as a
+// compare and a select); on the CPU the comparison, which compiles to one minss
 AB_HD_INLINE float min_of_numbers(float a, float b) {
 #if defined(__CUDA_ARCH__)
   return fminf(a, b);

@@ -234,7 +234,7 @@ AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float 
     t = t_next;
   }
   // the plain march samples once a step: steps taken, the last one included when it broke
-  if constexpr (!kBounded) r.samples = step < p.max_steps ? step + 1 : p.max_steps;
+  if constexpr (!kBounded) r.samples = step < p.max_steps ? step + 1 : step;
   r.t_m = t;
   if (solved) return r;
   if (step >= p.max_steps) {
