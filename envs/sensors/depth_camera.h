@@ -86,7 +86,8 @@ struct DepthRenderConfig {
   // thread. The same pixels; what differs is how ptxas spends registers. Left to itself it took
   // 48 and issued a sample's eight loads two at a time between their arithmetic; at 56 it issues
   // all eight first: on an H100 W1 in 2.344 against 2.662 ms (bench/RESULTS.md, session 24).
-  // Not 0: the chunked kernel on the exact field is compiled for 4 blocks of 8 warps (64).
+  // Not 0: the chunked kernel on the exact field is compiled for 4 blocks of 8 warps (a budget of
+  // 64 registers).
   int32_t blocks_per_sm = 9;
 };
 

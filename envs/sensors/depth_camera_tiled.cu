@@ -173,7 +173,8 @@ void launch(const FieldOf& field_of, const EsdfBatchView& field, const float* po
           field_of, grid_centres_low_m(field), grid_centres_high_m(field), poses_world_body, params,
           out, g);
     };
-    // with a register budget (blocks_per_sm set), the exact field's chunks at 64 registers
+    // with a register budget (blocks_per_sm set), the exact field's chunks at a budget of 64
+    // registers (ptxas takes 56)
     if constexpr (kIsExactFieldOf<FieldOf>) {
       if (params.blocks_per_sm != 0)
         chunked(std::integral_constant<int, 4>());
