@@ -115,7 +115,7 @@ set(AEROBATCH_ENVS_KERNEL_SOURCES envs/esdf.cpp envs/field_query.cpp envs/world_
 set(AEROBATCH_ENVS_SOURCES ${AEROBATCH_ENVS_KERNEL_SOURCES} envs/families/params.cpp
   envs/world_export.cpp envs/sensors/camera_pose.cpp envs/maps/named_maps.cpp)
 if(AEROBATCH_WITH_CUDA)
-  list(APPEND AEROBATCH_ENVS_SOURCES envs/esdf_slab.cu envs/esdf_cluster.cu
+  list(APPEND AEROBATCH_ENVS_SOURCES envs/esdf_slab.cu envs/esdf_cluster.cu envs/esdf_runs.cu
     envs/sensors/depth_camera_tiled.cu envs/sensors/depth_texture.cu)
 endif()
 set_source_files_properties(${AEROBATCH_ENVS_KERNEL_SOURCES} PROPERTIES

@@ -252,6 +252,35 @@ int main(int argc, char** argv) {
       }
 #endif
     }
+#if AEROBATCH_WITH_CUDA
+    // The plane-runs kernel (a block a world, envs/esdf_runs.cu) in its two sizes, each checked
+    // bit for bit against the cluster default; the worlds it left to the cluster kernel counted.
+    for (int blocks_per_sm : {2, 1}) {
+      const detail::RunsVariant v{blocks_per_sm, 0};
+      if (gpu_cluster.empty() || !detail::plane_runs_edt_supported(s, v)) continue;
+      esdf.fill_bytes(0xFF);
+      int64_t to_cluster = 0;
+      const Stats st = time_reps(Backend::kCuda, reps, [&] {
+        detail::signed_edt_plane_runs_cuda(occ.data(), esdf.data(), count, s, spec.resolution_m, v,
+                                           &to_cluster);
+      });
+      const std::string key = "runs_" + std::to_string(blocks_per_sm) + "sm";
+      const int slots = detail::plane_runs_layout(s, v).slots;
+      row(("gpu signed EDT, plane runs, " + std::to_string(blocks_per_sm) + " an SM, " +
+           std::to_string(slots) + " slots")
+              .c_str(),
+          st, voxels, voxels * 5.0 / (bw * 1e6));
+      const size_t m = first_mismatch(gpu_cluster, esdf.to_host());
+      out[key + "_equals_cluster"] = m == gpu_cluster.size();
+      out[key + "_cluster_worlds"] = to_cluster;
+      std::printf(
+          "plane runs (%d an SM) == cluster bitwise: %s; %lld worlds left to the cluster "
+          "kernel\n",
+          blocks_per_sm, m == gpu_cluster.size() ? "yes" : "NO",
+          static_cast<long long>(to_cluster));
+      if (m != gpu_cluster.size()) rc = 1;
+    }
+#endif
     esdf.fill_bytes(0xFF);
     const Stats portable = time_reps(Backend::kCuda, reps, [&] {
       signed_edt(Backend::kCuda, occ.data(), esdf.data(), count, s, spec.resolution_m,

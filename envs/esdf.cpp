@@ -134,30 +134,49 @@ void signed_edt_portable(Backend backend, const uint8_t* occupancy, float* esdf,
 
 #if AEROBATCH_WITH_CUDA
 bool fused_edt_supported(GridShape shape) { return detail::fused_slab_edt_supported(shape); }
+bool fused_runs_edt_supported(GridShape shape, const uint8_t* occupancy, const float* esdf) {
+  return reinterpret_cast<uintptr_t>(occupancy) % 16 == 0 &&
+         reinterpret_cast<uintptr_t>(esdf) % 16 == 0 && detail::plane_runs_edt_supported(shape);
+}
 #else
 bool fused_edt_supported(GridShape) { return false; }
 bool fused_cluster_edt_supported(GridShape) { return false; }
+bool fused_runs_edt_supported(GridShape, const uint8_t*, const float*) { return false; }
 #endif
 
 void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t n_envs,
                 GridShape shape, float resolution_m, EdtMethod method) {
   check_shape(shape, resolution_m);
   if (n_envs <= 0) return;
-  const bool wants_fused = method == EdtMethod::kFused || method == EdtMethod::kFusedCluster;
+  const bool wants_fused = method == EdtMethod::kFused || method == EdtMethod::kFusedCluster ||
+                           method == EdtMethod::kFusedRuns;
   if (wants_fused && backend != Backend::kCuda)
     throw std::invalid_argument("signed_edt: a fused method needs the cuda backend");
   if (method == EdtMethod::kFused && !fused_edt_supported(shape))
     throw std::invalid_argument("signed_edt: the fused method does not support this grid");
   if (method == EdtMethod::kFusedCluster && !fused_cluster_edt_supported(shape))
     throw std::invalid_argument("signed_edt: the cluster method does not support this grid");
+  if (method == EdtMethod::kFusedRuns && !fused_runs_edt_supported(shape, occupancy, esdf))
+    throw std::invalid_argument(
+        "signed_edt: the plane-runs method does not support this grid or these buffers' alignment");
 #if AEROBATCH_WITH_CUDA
+  if (method == EdtMethod::kFusedRuns) {
+    detail::signed_edt_plane_runs_cuda(occupancy, esdf, n_envs, shape, resolution_m);
+    return;
+  }
   if (method == EdtMethod::kFusedCluster) {
     detail::signed_edt_fused_cluster_cuda(occupancy, esdf, n_envs, shape, resolution_m,
                                           detail::cluster_default_variant(shape));
     return;
   }
-  // kAuto: the cluster kernel where the grid and device allow it (2.9x faster than the slab
-  // kernel on an H200, bitwise equal: bench/RESULTS.md), else the slab kernel, else portable
+  // kAuto: the plane-runs kernel where the grid, device and buffers allow it, else the cluster
+  // kernel (2.9x faster than the slab kernel on an H200, bitwise equal: bench/RESULTS.md), else
+  // the slab kernel, else portable
+  if (backend == Backend::kCuda && method == EdtMethod::kAuto &&
+      fused_runs_edt_supported(shape, occupancy, esdf)) {
+    detail::signed_edt_plane_runs_cuda(occupancy, esdf, n_envs, shape, resolution_m);
+    return;
+  }
   if (backend == Backend::kCuda && method == EdtMethod::kAuto &&
       fused_cluster_edt_supported(shape)) {
     detail::signed_edt_fused_cluster_cuda(occupancy, esdf, n_envs, shape, resolution_m,

@@ -13,6 +13,7 @@
 #include "host/backend.h"
 #include "host/buffer.h"
 #include "kernels/esdf/grid.h"
+#include "kernels/esdf/plane_runs.h"
 
 namespace aerobatch {
 
@@ -22,6 +23,7 @@ enum class EdtMethod {
   kPortable,      // three 1-D passes through device memory: the reference, on both backends
   kFused,         // CUDA only: one kernel, each world's x-slabs resident in shared memory
   kFusedCluster,  // CUDA only (sm_90): one thread-block cluster per world
+  kFusedRuns,     // CUDA only (sm_90): a block per world, passes 1 and 2 on its computed planes
 };
 
 // The largest grid edge accepted: squared distances stay far inside int32.
@@ -35,6 +37,8 @@ void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t 
 // True when the fused CUDA kernel (slab, or cluster) handles this grid on the present device.
 bool fused_edt_supported(GridShape shape);
 bool fused_cluster_edt_supported(GridShape shape);
+// The plane-runs kernel's needs: the grid (kernels/esdf/plane_runs.h), 16-byte aligned buffers.
+bool fused_runs_edt_supported(GridShape shape, const uint8_t* occupancy, const float* esdf);
 
 #if AEROBATCH_WITH_CUDA
 namespace detail {
@@ -141,9 +145,12 @@ enum class ClusterPhase {
 };
 constexpr int kClusterPhases = 8;
 constexpr int kClusterPhaseSlots = kClusterPhases + 1;
+// env_list (device memory, n_envs entries; nullptr: worlds 0 .. n_envs - 1): the worlds of the
+// batch at `occupancy` / `esdf` whose fields to compute, in any order.
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
-                                   const ClusterVariant& variant = ClusterVariant());
+                                   const ClusterVariant& variant = ClusterVariant(),
+                                   const int32_t* env_list = nullptr);
 // The blocks of a world's cluster for `v` on `shape` (0: the grid does not fit the kernel).
 int cluster_blocks_per_world(GridShape shape, const ClusterVariant& v);
 // The default form where the shape admits the passes on int16 halves: pass 1 from the tables on
@@ -296,6 +303,23 @@ inline std::vector<NamedClusterVariant> cluster_variants() {
   return v;
 }
 bool fused_slab_edt_supported(GridShape shape);
+
+// The plane-runs kernel (envs/esdf_runs.cu): a block a world, passes 1 and 2 on the world's
+// computed planes only, all of them in the block's shared memory.
+struct RunsVariant {
+  int blocks_per_sm = 2;  // 1 or 2: the shared memory a block takes is sized for as many an SM
+  int max_slots = 0;      // > 0: at most this many computed planes a block (tests: worlds with
+                          // more take the cluster fallback); 0: as many as fit
+};
+plane_runs::RunsLayout plane_runs_layout(GridShape shape, const RunsVariant& v = RunsVariant());
+bool plane_runs_edt_supported(GridShape shape, const RunsVariant& v = RunsVariant());
+// occupancy 16-byte aligned, esdf too. Worlds with more computed planes than the layout's slots
+// are computed by the cluster kernel's default form after the plane-runs kernel, one host
+// synchronisation later; cluster_worlds (optional) receives how many there were.
+void signed_edt_plane_runs_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                                GridShape shape, float resolution_m,
+                                const RunsVariant& v = RunsVariant(),
+                                int64_t* cluster_worlds = nullptr);
 }  // namespace detail
 #endif
 

@@ -40,6 +40,7 @@
 #include <algorithm>
 #include <string>
 
+#include "envs/edt_plane_passes.cuh"
 #include "envs/esdf.h"
 #include "host/cuda_check.h"
 #include "host/device_info.h"
@@ -65,18 +66,15 @@ using edt_cluster::kMaxNoSeed;
 using edt_cluster::kMaxRowWords;
 using edt_cluster::kThreads;
 using edt_cluster::round_up8;
+using edt_passes::entry;
+using edt_passes::kOccupiedBit;
+using edt_passes::pack_metres;
+using edt_passes::pass1_row;
+using edt_passes::SignedMetres;
 
-constexpr int kPortableCluster = 8;  // the cluster size every sm_90 device accepts
-constexpr uint16_t kOccupiedBit = 0x8000;
+constexpr int kPortableCluster = 8;            // the cluster size every sm_90 device accepts
 constexpr int kTileX = 8, kTileY = 4;          // pass 2's warp tiles (ClusterVariant::pass2_tiles)
 constexpr int kPairTileX = 8, kQuadTileX = 4;  // pass 2 packed: tiles of 8 pairs, of 4 quads
-
-// A pass 1 or 2 result as line1 or plane2 stores it: class bit | value, or EdtPair16's encoding
-// where the next pass runs on int16 halves.
-__device__ __forceinline__ uint16_t entry(int32_t d2, bool occupied, bool pair_encoding) {
-  if (pair_encoding) return EdtPair16::encode(d2, occupied);
-  return uint16_t((occupied ? kOccupiedBit : 0) | d2);
-}
 
 // Whether the `bytes` bytes at `mine` (shared memory, 16-byte aligned) equal those at `other`
 // (shared memory, or device memory read through the read-only cache where kOtherGlobal); the same
@@ -304,49 +302,7 @@ __device__ void pass1_rows_by_tables(const uint8_t* occ, uint16_t* line1, GridSh
       occ_bits[w] = __ballot_sync(0xFFFFFFFFu, o);
       free_bits[w] = __ballot_sync(0xFFFFFFFFu, inside && !o);
     }
-    uint32_t any_occ = 0, any_free = 0;
-#pragma unroll
-    for (int w = 0; w < kWords; ++w) any_occ |= occ_bits[w], any_free |= free_bits[w];
-    if (any_occ == 0 || any_free == 0) {  // one class only (a quarter of a forest's rows): no seed
-      const uint16_t e = entry(no_seed, any_occ != 0, pair_encoding);
-#pragma unroll
-      for (int c = 0; c < kWords; ++c)
-        if (c * 32 + lane < s.nx) line1[row * s.nx + c * 32 + lane] = e;
-      continue;
-    }
-    // [w]: the nearest occupied / free position before word w and after it (-1: none)
-    int occ_before[kWords], free_before[kWords];
-    int occ_after[kWords], free_after[kWords];
-    int ob = -1, fb = -1, oa = -1, fa = -1;
-#pragma unroll
-    for (int w = 0; w < kWords; ++w) {
-      occ_before[w] = ob;
-      free_before[w] = fb;
-      if (occ_bits[w]) ob = w * 32 + 31 - __clz(occ_bits[w]);
-      if (free_bits[w]) fb = w * 32 + 31 - __clz(free_bits[w]);
-    }
-#pragma unroll
-    for (int w = kWords - 1; w >= 0; --w) {
-      occ_after[w] = oa;
-      free_after[w] = fa;
-      if (occ_bits[w]) oa = w * 32 + __ffs(occ_bits[w]) - 1;
-      if (free_bits[w]) fa = w * 32 + __ffs(free_bits[w]) - 1;
-    }
-#pragma unroll
-    for (int c = 0; c < kWords; ++c) {
-      const int x = c * 32 + lane;
-      if (x >= s.nx) continue;
-      const bool mine = (occ_bits[c] >> lane) & 1u;
-      const uint32_t other = mine ? free_bits[c] : occ_bits[c];
-      const uint32_t below = other & ((1u << lane) - 1u);
-      const uint32_t above = other & ~((2u << lane) - 1u);  // 2u << 31 is 0: nothing above
-      const int left = below ? c * 32 + 31 - __clz(below) : (mine ? free_before[c] : occ_before[c]);
-      const int right = above ? c * 32 + __ffs(above) - 1 : (mine ? free_after[c] : occ_after[c]);
-      int32_t d2 = no_seed;
-      if (left >= 0) d2 = (x - left) * (x - left);
-      if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
-      line1[row * s.nx + x] = entry(d2, mine, pair_encoding);
-    }
+    pass1_row<kWords>(occ_bits, free_bits, line1 + row * s.nx, s.nx, lane, no_seed, pair_encoding);
   }
 }
 
@@ -389,28 +345,6 @@ struct BoxWalk {
     z += sz;
     if (x >= nx) x -= nx, ++y;
     if (y >= ny) y -= ny, ++z;
-  }
-};
-
-// A squared distance and class to signed metres: signed_distance_m, or, where the block holds the
-// table (ClusterVariant::distance_table), its entry for the squared distances below
-// kDistanceTable: the same floats (the table is filled by signed_distance_m, and the occupied
-// side is the free side's negation in both), without a square root per voxel.
-struct SignedMetres {
-  const float* table;  // nullptr: none
-  int32_t no_seed;
-  float resolution_m, cap_m;
-  __device__ float operator()(int32_t squared, bool occupied) const {
-    return table != nullptr ? metres<true>(squared, occupied) : metres<false>(squared, occupied);
-  }
-  // kTable: the caller knows table is not null
-  template <bool kTable>
-  __device__ float metres(int32_t squared, bool occupied) const {
-    if (kTable && squared < kDistanceTable) {
-      const float d = table[squared];
-      return occupied ? -d : d;
-    }
-    return signed_distance_m(squared, occupied, no_seed, resolution_m, cap_m);
   }
 };
 
@@ -513,24 +447,7 @@ __device__ void pass3_packed(const Pass3Block& b, const SignedMetres& to_m3) {
                                       PackedFloors<kWords>{floors[x], floors[share_packs + x]})
                                 : packed_line_search<kWords>(line, own, z, b.nz, share_packs);
     float m[kVoxels];
-    uint32_t top = best.w[0];
-#pragma unroll
-    for (int i = 1; i < kWords; ++i) top = pair16::max_u(top, best.w[i]);
-    if (kFast && !pair16::any_greater(top, uint32_t(kDistanceTable - 1) * 0x10001u)) {
-#pragma unroll
-      for (int i = 0; i < kWords; ++i) {
-        m[2 * i] = __uint_as_float(__float_as_uint(to_m3.table[best.w[i] & 0xFFFFu]) ^
-                                   ((own.w[i] << 16) & 0x80000000u));
-        m[2 * i + 1] = __uint_as_float(__float_as_uint(to_m3.table[best.w[i] >> 16]) ^
-                                       (own.w[i] & 0x80000000u));
-      }
-    } else {
-#pragma unroll
-      for (int i = 0; i < kWords; ++i) {
-        m[2 * i] = to_m3(int32_t(best.w[i] & 0xFFFFu), (own.w[i] & 0x8000u) != 0);
-        m[2 * i + 1] = to_m3(int32_t(best.w[i] >> 16), (own.w[i] & 0x80000000u) != 0);
-      }
-    }
+    pack_metres<kWords, kFast>(best, own, to_m3, m);
     float* dst = b.out + o;
     if (kFast || b.vector_stores) {
       if constexpr (kWords == 2)
@@ -647,7 +564,8 @@ template <ClusterZPass kZ, int kMinBlocks = 0, bool kClock = false>
 __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, ClusterLayout layout, detail::ClusterVariant form,
-                              float resolution_m, float cap_m) {
+                              float resolution_m, float cap_m,
+                              const int32_t* __restrict__ env_list) {
   extern __shared__ __align__(16) uint16_t smem[];
   const auto mark = [&](detail::ClusterPhase phase) {
     if constexpr (kClock) {
@@ -667,7 +585,8 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
   const int y_width = form.pass2_width, last_pass = form.last_pass;
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
-  const int64_t env = blockIdx.x / cluster.num_blocks();
+  const int64_t env = env_list ? int64_t(env_list[blockIdx.x / cluster.num_blocks()])
+                               : int64_t(blockIdx.x / cluster.num_blocks());
   const int plane = s.nx * s.ny;
   const int z0 = rank * planes_per_block;
   const int planes = max(0, min(planes_per_block, s.nz - z0));
@@ -1134,7 +1053,7 @@ int cluster_blocks_per_world(GridShape shape, const ClusterVariant& v) {
 
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
-                                   const ClusterVariant& variant) {
+                                   const ClusterVariant& variant, const int32_t* env_list) {
   if (variant.max_cluster < 1 || variant.max_cluster > 16)
     throw std::invalid_argument("signed_edt_fused_cluster_cuda: max_cluster outside 1..16");
   if (variant.last_pass < 1 || variant.last_pass > 3)
@@ -1207,7 +1126,7 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
   config.attrs = attribute;
   config.numAttrs = 1;
   AEROBATCH_CUDA_CHECK(cudaLaunchKernelEx(&config, kernel, occupancy, esdf, shape, layout, variant,
-                                          resolution_m, esdf_cap_m(shape, resolution_m)));
+                                          resolution_m, esdf_cap_m(shape, resolution_m), env_list));
   AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 

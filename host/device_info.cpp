@@ -34,6 +34,7 @@ DeviceInfo device_info() {
     d.l2_bytes = uint64_t(p.l2CacheSize);
     d.max_shared_per_block_optin = int(p.sharedMemPerBlockOptin);
     d.shared_per_multiprocessor = int(p.sharedMemPerMultiprocessor);
+    d.reserved_shared_per_block = int(p.reservedSharedMemPerBlock);
     return d;
   }();
   info = cached;

@@ -15,6 +15,7 @@ struct DeviceInfo {
   uint64_t l2_bytes = 0;
   int max_shared_per_block_optin = 0;  // bytes a block may take after raising its limit
   int shared_per_multiprocessor = 0;
+  int reserved_shared_per_block = 0;  // what the driver keeps of an SM's shared memory a block
 };
 
 DeviceInfo device_info();  // present == false without CUDA or without a device

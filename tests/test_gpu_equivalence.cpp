@@ -134,10 +134,50 @@ void expect_cluster_variants_exact(const std::vector<float>& ref, const std::vec
 #endif
 }
 
+// The plane-runs kernel (detail::signed_edt_plane_runs_cuda) against `ref`, in its forms: the
+// default, one block an SM (more slots), and at most 1 and 2 slots, where every world with more
+// computed planes goes to the cluster kernel. The count it reports for that must be the worlds
+// whose planes differing from the plane below (plus plane 0) outnumber the slots.
+void expect_runs_exact(const std::vector<float>& ref, const std::vector<uint8_t>& occ,
+                       int64_t n_envs, GridShape s, float res, const std::string& name) {
+#if AEROBATCH_WITH_CUDA
+  if (!detail::plane_runs_edt_supported(s)) return;
+  std::vector<int> computed(size_t(n_envs), 1);
+  const size_t plane = size_t(s.nx) * s.ny;
+  for (int64_t e = 0; e < n_envs; ++e)
+    for (int z = 1; z < s.nz; ++z) {
+      const uint8_t* p = occ.data() + (size_t(e) * s.nz + size_t(z)) * plane;
+      for (size_t i = 0; i < plane; ++i)
+        if ((p[i] != 0) != (p[i - plane] != 0)) {
+          ++computed[size_t(e)];
+          break;
+        }
+    }
+  Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
+  Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
+  for (detail::RunsVariant v : {detail::RunsVariant{2, 0}, detail::RunsVariant{1, 0},
+                                detail::RunsVariant{2, 1}, detail::RunsVariant{2, 2}}) {
+    const int slots = detail::plane_runs_layout(s, v).slots;
+    ASSERT_GT(slots, 0) << name;
+    int64_t want = 0;
+    for (int c : computed) want += c > slots;
+    d_out.fill_bytes(0xFF);  // NaN
+    int64_t to_cluster = -1;
+    detail::signed_edt_plane_runs_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v, &to_cluster);
+    const std::string form = name + ", plane runs, " + std::to_string(v.blocks_per_sm) +
+                             " an SM, " + std::to_string(slots) + " slots";
+    EXPECT_SAME_BITS(ref, d_out.to_host(), form);
+    EXPECT_EQ(to_cluster, want) << form;
+  }
+#else
+  (void)ref, (void)occ, (void)n_envs, (void)s, (void)res, (void)name;  // no CUDA kernel
+#endif
+}
+
 TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const int64_t n_envs = 32;
   const float res = 0.3f;
-  int fused_cases = 0, cluster_cases = 0;
+  int fused_cases = 0, cluster_cases = 0, runs_cases = 0;
   for (GridShape s :
        {GridShape{17, 5, 9}, GridShape{37, 53, 29}, GridShape{38, 53, 29}, GridShape{36, 53, 29},
         GridShape{80, 80, 24}, GridShape{64, 48, 22}, GridShape{1, 1, 1}, GridShape{38, 20, 61}}) {
@@ -173,10 +213,22 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
                      std::invalid_argument)
             << name;
       }
+      if (fused_runs_edt_supported(s, nullptr, nullptr)) {
+        ++runs_cases;
+        EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedRuns),
+                         name + " cuda plane runs");
+        expect_runs_exact(ref, occ, n_envs, s, res, name);
+      } else {
+        EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedRuns),
+                     std::invalid_argument)
+            << name;
+      }
     }
   }
   EXPECT_TRUE(fused_cluster_edt_supported(GridShape{80, 80, 24}));
   EXPECT_GT(cluster_cases, 0);
+  EXPECT_TRUE(fused_runs_edt_supported(GridShape{80, 80, 24}, nullptr, nullptr));
+  EXPECT_GT(runs_cases, 0);
   // the default world grid is what the fused kernel is for
   EXPECT_TRUE(fused_edt_supported(GridShape{80, 80, 24}));
   EXPECT_GT(fused_cases, 0);
@@ -269,6 +321,7 @@ TEST_F(GpuEquivalence, SignedEdtRepeatedPlanes) {
                        name + " cluster");
       expect_cluster_variants_exact(ref, occ, n_envs, s, 0.2f, name);
     }
+    expect_runs_exact(ref, occ, n_envs, s, 0.2f, name);
   }
 }
 
@@ -303,6 +356,7 @@ TEST_F(GpuEquivalence, SignedEdtSmallBatchForSanitizers) {
     }
     EXPECT_GE(forms, 2) << name;  // the envelope and remote z take every shape
 #endif
+    expect_runs_exact(ref, occ, n_envs, s, 0.2f, name);
   }
 }
 
