@@ -9,11 +9,12 @@
 //   1. the world's occupancy, read once as 16-byte words, becomes one bit a voxel for every plane
 //      (nz x 800 B at 80 x 80), and the planes whose bits differ from the plane below are marked
 //      computed;
-//   2. pass 1 (x) of every computed plane from its row bits (a warp a row), into the plane's slot;
+//   2. pass 1 (x) of every computed plane from its row bits (a thread a row), into its slot;
 //   3. pass 2 (y) on quads of x-neighbours as int16 halves, in place: each lane holds its results
 //      until the whole plane has been read;
 //   4. pass 3 (z) on quads: the outward search of a z-column whose entries are its slots, with the
-//      column's floors over the slots, straight to the world's field as 16-byte stores.
+//      column's floors over the slots, straight to the world's field as 16-byte stores; a plane
+//      that repeats the one below it with a settled entry stores the same metres again.
 // A world with more computed planes than the block has slots (kernels/esdf/plane_runs.h) leaves
 // its field to the cluster kernel: the block appends its index to a list, and the host runs the
 // cluster kernel on the listed worlds once this kernel is done.
@@ -36,7 +37,6 @@ namespace aerobatch {
 namespace {
 
 using edt_passes::pack_metres;
-using edt_passes::pass1_row;
 using edt_passes::SignedMetres;
 using plane_runs::kThreads;
 using plane_runs::RunsLayout;
@@ -108,19 +108,25 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     return;
   }
 
-  // 2. Pass 1 along x, a warp per row of each computed plane, into the plane's slot.
-  for (int r = warp; r < n_computed * s.ny; r += kWarps) {
+  // 2. Pass 1 along x, a thread per row of each computed plane (plane_runs::row_pass), into the
+  // plane's slot as pairs of entries.
+  for (int r = threadIdx.x; r < n_computed * s.ny; r += kThreads) {
     const int slot = r / s.ny, y = r - slot * s.ny;
     const uint32_t* plane_bits = bits + nth_set_bit32(computed, slot) * layout.bit_words;
-    uint32_t occ_bits[kRowWords], free_bits[kRowWords];
+    uint32_t occ_bits[kRowWords];
 #pragma unroll
-    for (int w = 0; w < kRowWords; ++w) {
-      const uint32_t inside = bits_below(s.nx - 32 * w);
-      occ_bits[w] = plane_runs::bits_from(plane_bits, y * s.nx + 32 * w) & inside;
-      free_bits[w] = ~occ_bits[w] & inside;
-    }
-    pass1_row<kRowWords>(occ_bits, free_bits, slots + slot * plane + y * s.nx, s.nx, lane, no_seed,
-                         true);
+    for (int w = 0; w < kRowWords; ++w)
+      occ_bits[w] =
+          plane_runs::bits_from(plane_bits, y * s.nx + 32 * w) & bits_below(s.nx - 32 * w);
+    uint32_t* row = reinterpret_cast<uint32_t*>(slots + slot * plane + y * s.nx);
+    uint32_t even = 0;  // the entry of the pair's even x, stored with the odd one (nx is even)
+    plane_runs::row_pass<kRowWords>(occ_bits, s.nx, no_seed, [&](int x, int32_t d2, bool occ) {
+      const uint32_t e = EdtPair16::encode(d2, occ);
+      if (x & 1)
+        row[x >> 1] = even | (e << 16);
+      else
+        even = e;
+    });
   }
   __syncthreads();
   // The bit planes are read: their space takes pass 3's table. Plane z's slot, in quads.
@@ -174,12 +180,23 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         packed_line_floors<2>([&](int slot) { return all[slot * quads + q]; }, n_computed, 1);
     const auto line = [&](int z) { return all[slot_offset[z] + q]; };
     float* dst = out + plane_runs::kQuad * q;
+    // A settled entry's search returns its own values wherever it lies (packed_search_settled),
+    // so a plane whose entry equals the plane below's, settled, has that plane's metres: most of
+    // a run of repeated planes stores them again without a search or a table read.
+    Quad last = {{0u, 0u}};  // the plane below's entry (none yet: last_settled is false)
+    bool last_settled = false;
+    float4 m4 = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
     for (int z = 0; z < s.nz; ++z, dst += plane) {
       const Quad own = line(z);
-      const Quad best = packed_line_search<2>(line, own, z, s.nz, 1, floors);
-      float m[4];
-      pack_metres<2, true>(best, own, to_m, m);
-      *reinterpret_cast<float4*>(dst) = make_float4(m[0], m[1], m[2], m[3]);
+      if (!(last_settled && own.w[0] == last.w[0] && own.w[1] == last.w[1])) {
+        last = own;
+        last_settled = packed_search_settled<2>(own, floors);
+        const Quad best = packed_line_search<2>(line, own, z, s.nz, 1, floors);
+        float m[4];
+        pack_metres<2, true>(best, own, to_m, m);
+        m4 = make_float4(m[0], m[1], m[2], m[3]);
+      }
+      *reinterpret_cast<float4*>(dst) = m4;
     }
   }
 }

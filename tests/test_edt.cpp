@@ -142,6 +142,7 @@ template <int kWords>
 void expect_packed_search_exact(uint32_t seed, bool floored) {
   constexpr int kLines = 2 * kWords;
   std::mt19937 rng(seed);
+  int64_t settled_entries = 0;
   for (int trial = 0; trial < 3000; ++trial) {
     const int32_t n = 1 + int32_t(rng() % 128);
     const double p_occ = double(rng() % 101) / 100.0;
@@ -170,11 +171,18 @@ void expect_packed_search_exact(uint32_t seed, bool floored) {
     }
     for (int32_t u = 0; u < n; ++u) {
       const auto line = [&](int32_t q) { return words[size_t(q / 3)]; };
-      const PackedWords<kWords> got =
-          floored
-              ? packed_line_search<kWords>(line, u, n, 3, packed_line_floors<kWords>(line, n, 3))
-              : packed_line_search<kWords>(line, u, n, 3);
+      const PackedFloors<kWords> floors = packed_line_floors<kWords>(line, n, 3);
+      const PackedWords<kWords> got = floored ? packed_line_search<kWords>(line, u, n, 3, floors)
+                                              : packed_line_search<kWords>(line, u, n, 3);
+      // settled: the search's result is the entry's own values (the plane-runs kernel then reuses
+      // the metres of the plane below where its entry is the same)
+      const bool settled = packed_search_settled<kWords>(words[size_t(u)], floors);
+      settled_entries += settled;
       for (int h = 0; h < kLines; ++h) {
+        if (settled) {
+          ASSERT_EQ(int64_t((got.w[h / 2] >> (16 * (h % 2))) & 0xFFFFu), in[h][size_t(u)])
+              << "a settled entry's search moved: line " << h << " at " << u;
+        }
         int64_t best = in[h][size_t(u)];
         for (int32_t p = 0; p < n; ++p) {
           const int64_t f = occ[h][size_t(p)] == occ[h][size_t(u)] ? in[h][size_t(p)] : 0;
@@ -185,6 +193,7 @@ void expect_packed_search_exact(uint32_t seed, bool floored) {
       }
     }
   }
+  EXPECT_GT(settled_entries, 200);  // the banded lines settle often enough to check
 }
 
 TEST(EdtLine, PairSearchEqualsBruteForceOnBothLines) { expect_packed_search_exact<1>(11, false); }

@@ -4,6 +4,7 @@
 // its fields are checked against the CPU's portable passes on a GPU (GpuEquivalence).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -60,6 +61,39 @@ TEST(PlaneRuns, SlotIsTheComputedPlanesAtOrBelow) {
       ASSERT_EQ(nth_set_bit32(computed, slot), from);
     }
   }
+}
+
+// row_pass<kWords> on rows of every length up to 32 kWords, at densities from empty to full,
+// against the nearest other-class voxel found by scanning the whole row.
+template <int kWords>
+void expect_row_pass_exact(std::mt19937& rng) {
+  for (int nx = 1; nx <= 32 * kWords; ++nx)
+    for (double density : {0.0, 0.02, 0.3, 0.5, 0.9, 1.0}) {
+      std::bernoulli_distribution occupied(density);
+      std::vector<bool> row(static_cast<size_t>(nx), false);
+      uint32_t occ[kWords] = {};
+      for (int x = 0; x < nx; ++x)
+        if ((row[size_t(x)] = occupied(rng))) occ[x / 32] |= 1u << (x % 32);
+      const int32_t no_seed = 100000;
+      int next = 0;
+      row_pass<kWords>(occ, nx, no_seed, [&](int32_t x, int32_t d2, bool mine) {
+        ASSERT_EQ(x, next++);
+        ASSERT_EQ(mine, bool(row[size_t(x)]));
+        int32_t want = no_seed;
+        for (int p = 0; p < nx; ++p)
+          if (row[size_t(p)] != row[size_t(x)]) want = std::min(want, (p - x) * (p - x));
+        ASSERT_EQ(d2, want) << "nx " << nx << " x " << x << " density " << density;
+      });
+      ASSERT_EQ(next, nx);
+    }
+}
+
+TEST(PlaneRuns, RowPassFindsTheNearestOtherClassVoxel) {
+  std::mt19937 rng(13);
+  expect_row_pass_exact<1>(rng);
+  expect_row_pass_exact<2>(rng);
+  expect_row_pass_exact<3>(rng);
+  expect_row_pass_exact<4>(rng);
 }
 
 TEST(PlaneRuns, GridsTheKernelTakes) {

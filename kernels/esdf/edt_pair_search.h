@@ -140,6 +140,23 @@ AB_HD_INLINE PackedFloors<kWords> packed_line_floors(const Line& line, int n, in
   return f;
 }
 
+// Whether the floored packed_line_search from an entry `own` returns its own values before any
+// probe, on whatever line and at whatever position: every half's own value lies within 1 of its
+// class's floor, so no probe (at k >= 1: floor + k^2 or more) can lower it. The search ends
+// there by this same test at k = 1.
+template <int kWords>
+AB_HD_INLINE bool packed_search_settled(const PackedWords<kWords>& own,
+                                        const PackedFloors<kWords>& floors) {
+  uint32_t top = 0;
+  AB_UNROLL
+  for (int i = 0; i < kWords; ++i) {
+    const uint32_t mask = EdtPair16::class_mask(own.w[i]);
+    const uint32_t lower = (floors.free.w[i] & ~mask) | (floors.occupied.w[i] & mask);
+    top = pair16::max_u(top, pair16::sub(own.w[i] ^ mask, lower));
+  }
+  return !pair16::any_greater(top, 0x10001u);
+}
+
 namespace detail {
 
 template <int kWords, bool kFloored, class Line>

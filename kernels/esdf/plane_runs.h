@@ -56,6 +56,51 @@ AB_HD_INLINE int32_t slot_of(uint32_t computed, int32_t z) {
   return popc32(computed & bits_below(z + 1)) - 1;
 }
 
+// Pass 1 (along x) of one row by one thread, where a warp a row spent about 90 instructions a
+// voxel on the warp-wide tables and the row's bookkeeping (Nsight Compute, 2026-12-25): for each
+// x < nx in increasing order, put(x, d2, occupied) with d2 the squared distance (voxels^2) from
+// voxel x to the nearest voxel of the other class in the row, no_seed where there is none (so
+// d2 = min(no_seed, left^2, right^2), the portable pass's value). occ: the row's occupied voxels,
+// kWords words, clear past nx (nx <= 32 kWords). The nearest other-class voxel on the left is
+// the last one seen; on the right it is the lowest such bit above x in x's word, or the first
+// such voxel of a later word.
+template <int kWords, class Put>
+AB_HD_INLINE void row_pass(const uint32_t (&occ)[kWords], int32_t nx, int32_t no_seed,
+                           const Put& put) {
+  constexpr int32_t kNone = 1 << 20;  // a position farther from any voxel than a row is long
+  uint32_t free_bits[kWords];
+  AB_UNROLL
+  for (int w = 0; w < kWords; ++w) free_bits[w] = ~occ[w] & bits_below(nx - 32 * w);
+  int32_t occ_after[kWords], free_after[kWords];  // the first of the class past word w
+  int32_t oa = kNone, fa = kNone;
+  AB_UNROLL
+  for (int w = kWords - 1; w >= 0; --w) {
+    occ_after[w] = oa;
+    free_after[w] = fa;
+    if (occ[w]) oa = 32 * w + lowest_bit32(occ[w]);
+    if (free_bits[w]) fa = 32 * w + lowest_bit32(free_bits[w]);
+  }
+  int32_t last_occ = -kNone, last_free = -kNone;
+  AB_UNROLL
+  for (int c = 0; c < kWords; ++c) {
+    const int32_t n = nx - 32 * c < 32 ? nx - 32 * c : 32;
+    for (int32_t b = 0; b < n; ++b) {
+      const int32_t x = 32 * c + b;
+      const bool mine = ((occ[c] >> b) & 1u) != 0;
+      if (mine)
+        last_occ = x;
+      else
+        last_free = x;
+      const int32_t left = mine ? last_free : last_occ;
+      const uint32_t above = (mine ? free_bits[c] : occ[c]) & (~1u << b);
+      const int32_t right =
+          above ? 32 * c + lowest_bit32(above) : (mine ? free_after[c] : occ_after[c]);
+      const int32_t d = x - left < right - x ? x - left : right - x;
+      put(x, d < kNone / 2 ? d * d : no_seed, mine);
+    }
+  }
+}
+
 // Where a block's shared memory holds what (bytes from its start), for a grid and a number of
 // slots. The bit planes are needed until pass 1 has read them; then their space holds the
 // distance table (kDistanceTable floats).
