@@ -253,31 +253,36 @@ int main(int argc, char** argv) {
 #endif
     }
 #if AEROBATCH_WITH_CUDA
-    // The plane-runs kernel (a block a world, envs/esdf_runs.cu) in its two sizes, each checked
-    // bit for bit against the cluster default; the worlds it left to the cluster kernel counted.
-    for (int blocks_per_sm : {2, 1}) {
-      const detail::RunsVariant v{blocks_per_sm, 0};
+    // The plane-runs kernel (a block a world, envs/esdf_runs.cu): the default, then without its
+    // second pass, then at one block an SM alone; each checked bit for bit against the cluster
+    // default, the worlds each left to its later passes counted.
+    for (const detail::RunsVariant& v :
+         {detail::RunsVariant{2, 0, true}, detail::RunsVariant{2, 0, false},
+          detail::RunsVariant{1, 0, true}}) {
       if (gpu_cluster.empty() || !detail::plane_runs_edt_supported(s, v)) continue;
       esdf.fill_bytes(0xFF);
-      int64_t to_cluster = 0;
+      detail::RunsCounts counts;
       const Stats st = time_reps(Backend::kCuda, reps, [&] {
         detail::signed_edt_plane_runs_cuda(occ.data(), esdf.data(), count, s, spec.resolution_m, v,
-                                           &to_cluster);
+                                           &counts);
       });
-      const std::string key = "runs_" + std::to_string(blocks_per_sm) + "sm";
+      const std::string key = "runs_" + std::to_string(v.blocks_per_sm) + "sm" +
+                              (v.blocks_per_sm == 2 && !v.second_pass ? "_alone" : "");
       const int slots = detail::plane_runs_layout(s, v).slots;
-      row(("gpu signed EDT, plane runs, " + std::to_string(blocks_per_sm) + " an SM, " +
-           std::to_string(slots) + " slots")
+      row(("gpu signed EDT, plane runs, " + std::to_string(v.blocks_per_sm) + " an SM, " +
+           std::to_string(slots) + " slots" +
+           (v.blocks_per_sm == 2 ? (v.second_pass ? ", then 1 an SM" : ", alone") : ""))
               .c_str(),
           st, voxels, voxels * 5.0 / (bw * 1e6));
       const size_t m = first_mismatch(gpu_cluster, esdf.to_host());
       out[key + "_equals_cluster"] = m == gpu_cluster.size();
-      out[key + "_cluster_worlds"] = to_cluster;
+      out[key + "_worlds_one_an_sm"] = counts.one_an_sm;
+      out[key + "_worlds_cluster"] = counts.cluster;
       std::printf(
-          "plane runs (%d an SM) == cluster bitwise: %s; %lld worlds left to the cluster "
-          "kernel\n",
-          blocks_per_sm, m == gpu_cluster.size() ? "yes" : "NO",
-          static_cast<long long>(to_cluster));
+          "plane runs (%s) == cluster bitwise: %s; worlds to 1 an SM %lld, to the cluster "
+          "kernel %lld\n",
+          key.c_str(), m == gpu_cluster.size() ? "yes" : "NO",
+          static_cast<long long>(counts.one_an_sm), static_cast<long long>(counts.cluster));
       if (m != gpu_cluster.size()) rc = 1;
     }
 #endif

@@ -146,7 +146,8 @@ enum class ClusterPhase {
 constexpr int kClusterPhases = 8;
 constexpr int kClusterPhaseSlots = kClusterPhases + 1;
 // env_list (device memory, n_envs entries; nullptr: worlds 0 .. n_envs - 1): the worlds of the
-// batch at `occupancy` / `esdf` whose fields to compute, in any order.
+// batch at `occupancy` / `esdf` whose fields to compute, in any order (the z pass on pairs only,
+// as the packed default has it).
 void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                    GridShape shape, float resolution_m,
                                    const ClusterVariant& variant = ClusterVariant(),
@@ -307,19 +308,25 @@ bool fused_slab_edt_supported(GridShape shape);
 // The plane-runs kernel (envs/esdf_runs.cu): a block a world, passes 1 and 2 on the world's
 // computed planes only, all of them in the block's shared memory.
 struct RunsVariant {
-  int blocks_per_sm = 2;  // 1 or 2: the shared memory a block takes is sized for as many an SM
-  int max_slots = 0;      // > 0: at most this many computed planes a block (tests: worlds with
-                          // more take the cluster fallback); 0: as many as fit
+  int blocks_per_sm = 2;    // 1 or 2: the shared memory a block takes is sized for as many an SM
+  int max_slots = 0;        // > 0: at most this many computed planes a block, in either pass
+                            // (tests: worlds with more go to the cluster kernel); 0: as many as fit
+  bool second_pass = true;  // at 2 blocks an SM: the worlds with more computed planes than its
+                            // slots go through the kernel at 1 an SM first, where it has more
+};
+// Where the plane-runs call sent the worlds that did not fit its first pass.
+struct RunsCounts {
+  int64_t one_an_sm = 0;  // to the second pass (RunsVariant::second_pass)
+  int64_t cluster = 0;    // to the cluster kernel
 };
 plane_runs::RunsLayout plane_runs_layout(GridShape shape, const RunsVariant& v = RunsVariant());
 bool plane_runs_edt_supported(GridShape shape, const RunsVariant& v = RunsVariant());
 // occupancy 16-byte aligned, esdf too. Worlds with more computed planes than the layout's slots
-// are computed by the cluster kernel's default form after the plane-runs kernel, one host
-// synchronisation later; cluster_worlds (optional) receives how many there were.
+// go through a second pass (RunsVariant::second_pass) and then the cluster kernel's default form,
+// each one host synchronisation later; counts (optional) says how many went where.
 void signed_edt_plane_runs_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                 GridShape shape, float resolution_m,
-                                const RunsVariant& v = RunsVariant(),
-                                int64_t* cluster_worlds = nullptr);
+                                const RunsVariant& v = RunsVariant(), RunsCounts* counts = nullptr);
 }  // namespace detail
 #endif
 

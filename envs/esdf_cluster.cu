@@ -69,7 +69,6 @@ using edt_cluster::round_up8;
 using edt_passes::entry;
 using edt_passes::kOccupiedBit;
 using edt_passes::pack_metres;
-using edt_passes::pass1_row;
 using edt_passes::SignedMetres;
 
 constexpr int kPortableCluster = 8;            // the cluster size every sm_90 device accepts
@@ -233,6 +232,61 @@ __device__ __forceinline__ void stage_bytes(uint8_t* dst, const uint8_t* src, in
       reinterpret_cast<uint4*>(dst)[i] = __ldg(from + i);
   } else {
     for (int i = threadIdx.x; i < n; i += kThreads) dst[i] = __ldg(src + i);
+  }
+}
+
+// Pass 1 (along x) of one row, by a warp: lane `lane` writes the entries of x = 32 c + lane
+// (c < kWords, x < nx) into `row`. occ_bits / free_bits: the row's occupied and free voxels as
+// kWords 32-bit words, bit x % 32 of word x / 32, clear past nx; the same on every lane. For each
+// word and class, the nearest voxel of that class in the words before and after it is the same
+// for the whole warp, so a lane finds its nearest other-class voxel from its own word and one
+// table entry a side, not by scanning every word.
+template <int kWords>
+__device__ __forceinline__ void pass1_row(const uint32_t (&occ_bits)[kWords],
+                                          const uint32_t (&free_bits)[kWords], uint16_t* row,
+                                          int nx, int lane, int32_t no_seed, bool pair_encoding) {
+  uint32_t any_occ = 0, any_free = 0;
+#pragma unroll
+  for (int w = 0; w < kWords; ++w) any_occ |= occ_bits[w], any_free |= free_bits[w];
+  if (any_occ == 0 || any_free == 0) {  // one class only (a quarter of a forest's rows): no seed
+    const uint16_t e = entry(no_seed, any_occ != 0, pair_encoding);
+#pragma unroll
+    for (int c = 0; c < kWords; ++c)
+      if (c * 32 + lane < nx) row[c * 32 + lane] = e;
+    return;
+  }
+  // [w]: the nearest occupied / free position before word w and after it (-1: none)
+  int occ_before[kWords], free_before[kWords];
+  int occ_after[kWords], free_after[kWords];
+  int ob = -1, fb = -1, oa = -1, fa = -1;
+#pragma unroll
+  for (int w = 0; w < kWords; ++w) {
+    occ_before[w] = ob;
+    free_before[w] = fb;
+    if (occ_bits[w]) ob = w * 32 + 31 - __clz(occ_bits[w]);
+    if (free_bits[w]) fb = w * 32 + 31 - __clz(free_bits[w]);
+  }
+#pragma unroll
+  for (int w = kWords - 1; w >= 0; --w) {
+    occ_after[w] = oa;
+    free_after[w] = fa;
+    if (occ_bits[w]) oa = w * 32 + __ffs(occ_bits[w]) - 1;
+    if (free_bits[w]) fa = w * 32 + __ffs(free_bits[w]) - 1;
+  }
+#pragma unroll
+  for (int c = 0; c < kWords; ++c) {
+    const int x = c * 32 + lane;
+    if (x >= nx) continue;
+    const bool mine = (occ_bits[c] >> lane) & 1u;
+    const uint32_t other = mine ? free_bits[c] : occ_bits[c];
+    const uint32_t below = other & ((1u << lane) - 1u);
+    const uint32_t above = other & ~((2u << lane) - 1u);  // 2u << 31 is 0: nothing above
+    const int left = below ? c * 32 + 31 - __clz(below) : (mine ? free_before[c] : occ_before[c]);
+    const int right = above ? c * 32 + __ffs(above) - 1 : (mine ? free_after[c] : occ_after[c]);
+    int32_t d2 = no_seed;
+    if (left >= 0) d2 = (x - left) * (x - left);
+    if (right >= 0 && (right - x) * (right - x) < d2) d2 = (right - x) * (right - x);
+    row[x] = entry(d2, mine, pair_encoding);
   }
 }
 
@@ -560,7 +614,7 @@ __device__ void push_columns_bulk(const uint16_t* plane2, const uint16_t* column
 // detail::ClusterPhase into form.phase_clocks, after a block barrier at each (timing only: the
 // barriers the other instantiations lack make it a little slower), its registers held to 3
 // blocks an SM as the default's are (left alone, ptxas took 79 and 2 blocks an SM).
-template <ClusterZPass kZ, int kMinBlocks = 0, bool kClock = false>
+template <ClusterZPass kZ, int kMinBlocks = 0, bool kClock = false, bool kListed = false>
 __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
     cluster_signed_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                               GridShape s, ClusterLayout layout, detail::ClusterVariant form,
@@ -585,8 +639,10 @@ __global__ void __launch_bounds__(kThreads, kClock ? 3 : kMinBlocks)
   const int y_width = form.pass2_width, last_pass = form.last_pass;
   cg::cluster_group cluster = cg::this_cluster();
   const int rank = int(cluster.block_rank());
-  const int64_t env = env_list ? int64_t(env_list[blockIdx.x / cluster.num_blocks()])
-                               : int64_t(blockIdx.x / cluster.num_blocks());
+  // kListed: the world from env_list (a separate instantiation: read in every form, it took the
+  // envelope form from 64 registers to 80)
+  const int64_t env = kListed ? int64_t(env_list[blockIdx.x / cluster.num_blocks()])
+                              : int64_t(blockIdx.x / cluster.num_blocks());
   const int plane = s.nx * s.ny;
   const int z0 = rank * planes_per_block;
   const int planes = max(0, min(planes_per_block, s.nz - z0));
@@ -1083,6 +1139,11 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
     throw std::invalid_argument(
         "signed_edt_fused_cluster_cuda: phase_clocks need the z pass on pairs, blocks_per_sm 0 "
         "and last_pass 3");
+  if (env_list && (variant.z_pass != ClusterZPass::kLocalPairs || variant.blocks_per_sm != 0 ||
+                   variant.phase_clocks))
+    throw std::invalid_argument(
+        "signed_edt_fused_cluster_cuda: a list of worlds needs the z pass on pairs, "
+        "blocks_per_sm 0 and no phase clocks");
   const bool envelope = variant.z_pass == ClusterZPass::kLocalEnvelope;
   if (envelope && shape.nz > 255)
     throw std::invalid_argument(
@@ -1101,6 +1162,7 @@ void signed_edt_fused_cluster_cuda(const uint8_t* occupancy, float* esdf, int64_
       case ClusterZPass::kLocalEnvelope:
         return cluster_signed_edt_kernel<ClusterZPass::kLocalEnvelope>;
       case ClusterZPass::kLocalPairs:
+        if (env_list) return cluster_signed_edt_kernel<ClusterZPass::kLocalPairs, 0, false, true>;
         if (variant.phase_clocks)
           return cluster_signed_edt_kernel<ClusterZPass::kLocalPairs, 0, true>;
         return variant.blocks_per_sm == 4 ? cluster_signed_edt_kernel<ClusterZPass::kLocalPairs, 4>

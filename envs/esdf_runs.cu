@@ -15,9 +15,9 @@
 //   4. pass 3 (z) on quads: the outward search of a z-column whose entries are its slots, with the
 //      column's floors over the slots, straight to the world's field as 16-byte stores; a plane
 //      that repeats the one below it with a settled entry stores the same metres again.
-// A world with more computed planes than the block has slots (kernels/esdf/plane_runs.h) leaves
-// its field to the cluster kernel: the block appends its index to a list, and the host runs the
-// cluster kernel on the listed worlds once this kernel is done.
+// A world with more computed planes than the block has slots (kernels/esdf/plane_runs.h) is left
+// to a later pass: the block appends its index to a list, and the host runs the same kernel at
+// one block an SM (more slots) on the listed worlds, then the cluster kernel on what is left.
 //
 // Shared memory, one world: slots [slot][y][x] (uint16, EdtPair16's encoding once pass 1 wrote
 // them), the bit planes [z][bit_words] (then pass 3's distance table), plane z's slot offset and
@@ -51,13 +51,13 @@ template <int kRowWords, int kMinBlocks>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
     plane_runs_edt_kernel(const uint8_t* __restrict__ occupancy, float* __restrict__ esdf,
                           GridShape s, RunsLayout layout, float resolution_m, float cap_m,
-                          int32_t* __restrict__ overflow) {
+                          const int32_t* __restrict__ env_list, int32_t* __restrict__ overflow) {
   extern __shared__ __align__(16) uint8_t smem[];
   uint16_t* slots = reinterpret_cast<uint16_t*>(smem);
   uint32_t* bits = reinterpret_cast<uint32_t*>(smem + layout.bits_offset);
   int32_t* slot_offset = reinterpret_cast<int32_t*>(smem + layout.slot_offsets);  // [z]
   uint32_t* differing = reinterpret_cast<uint32_t*>(slot_offset + plane_runs::kMaxPlanes);
-  const int64_t env = blockIdx.x;
+  const int64_t env = env_list ? int64_t(env_list[blockIdx.x]) : int64_t(blockIdx.x);
   const int plane = s.nx * s.ny, lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
   const int32_t no_seed = s.no_seed_squared();
   if (threadIdx.x == 0) *differing = 0u;
@@ -224,9 +224,41 @@ bool plane_runs_edt_supported(GridShape shape, const RunsVariant& v) {
   return plane_runs_layout(shape, v).slots > 0 && fused_cluster_edt_supported(shape);
 }
 
+namespace {
+
+// The kernel for `layout`'s grid and `blocks_per_sm`, its shared memory limit raised to the
+// layout's.
+auto runs_kernel(GridShape shape, const RunsLayout& layout, int blocks_per_sm) {
+  const auto kernel = [&] {
+    switch ((shape.nx + 31) / 32) {
+      case 1: return runs_kernel_for<1>(blocks_per_sm);
+      case 2: return runs_kernel_for<2>(blocks_per_sm);
+      case 3: return runs_kernel_for<3>(blocks_per_sm);
+      default: return runs_kernel_for<4>(blocks_per_sm);
+    }
+  }();
+  AEROBATCH_CUDA_CHECK(
+      cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
+  return kernel;
+}
+
+// Device memory from the stream-ordered pool (no device-wide synchronisation to free it),
+// released however the call ends.
+struct PooledInts {
+  int32_t* p = nullptr;
+  explicit PooledInts(size_t n) {
+    AEROBATCH_CUDA_CHECK(cudaMallocAsync(&p, n * sizeof(int32_t), 0));
+  }
+  ~PooledInts() { (void)cudaFreeAsync(p, 0); }
+  PooledInts(const PooledInts&) = delete;
+  PooledInts& operator=(const PooledInts&) = delete;
+};
+
+}  // namespace
+
 void signed_edt_plane_runs_cuda(const uint8_t* occupancy, float* esdf, int64_t n_envs,
                                 GridShape shape, float resolution_m, const RunsVariant& v,
-                                int64_t* cluster_worlds) {
+                                RunsCounts* counts) {
   if (v.blocks_per_sm != 1 && v.blocks_per_sm != 2)
     throw std::invalid_argument("signed_edt_plane_runs_cuda: blocks_per_sm " +
                                 std::to_string(v.blocks_per_sm) + " is not 1 or 2");
@@ -242,33 +274,40 @@ void signed_edt_plane_runs_cuda(const uint8_t* occupancy, float* esdf, int64_t n
   if (layout.slots <= 0 || !fused_cluster_edt_supported(shape) || n_envs > int64_t(INT32_MAX))
     throw std::invalid_argument(
         "signed_edt_plane_runs_cuda: grid or batch outside the plane-runs kernel");
-  if (cluster_worlds) *cluster_worlds = 0;
+  if (counts) *counts = RunsCounts{};
   if (n_envs <= 0) return;
-  const int row_words = (shape.nx + 31) / 32;
-  const auto kernel = [&] {
-    switch (row_words) {
-      case 1: return runs_kernel_for<1>(v.blocks_per_sm);
-      case 2: return runs_kernel_for<2>(v.blocks_per_sm);
-      case 3: return runs_kernel_for<3>(v.blocks_per_sm);
-      default: return runs_kernel_for<4>(v.blocks_per_sm);
-    }
-  }();
-  AEROBATCH_CUDA_CHECK(
-      cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, int(layout.bytes)));
-  // [0]: the worlds left to the cluster kernel, [1 ..]: their indices
-  int32_t* overflow = nullptr;
-  AEROBATCH_CUDA_CHECK(cudaMallocAsync(&overflow, size_t(n_envs + 1) * sizeof(int32_t), 0));
-  AEROBATCH_CUDA_CHECK(cudaMemsetAsync(overflow, 0, sizeof(int32_t), 0));
-  kernel<<<unsigned(n_envs), kThreads, layout.bytes>>>(occupancy, esdf, shape, layout, resolution_m,
-                                                       esdf_cap_m(shape, resolution_m), overflow);
+  // the second pass: one block an SM, for the worlds with more computed planes than the first
+  // pass's slots, where that form has more
+  RunsVariant wide = v;
+  wide.blocks_per_sm = 1;
+  const RunsLayout wide_layout = plane_runs_layout(shape, wide);
+  const bool second = v.second_pass && v.blocks_per_sm == 2 && wide_layout.slots > layout.slots;
+  // lists: [0] a count, [1 ..] world indices; the first pass's leftovers, then the second's
+  const size_t list = size_t(n_envs) + 1;
+  PooledInts lists(2 * list);
+  int32_t* first_left = lists.p;
+  int32_t* second_left = lists.p + list;
+  AEROBATCH_CUDA_CHECK(cudaMemsetAsync(first_left, 0, sizeof(int32_t), 0));
+  if (second) AEROBATCH_CUDA_CHECK(cudaMemsetAsync(second_left, 0, sizeof(int32_t), 0));
+  const float cap_m = esdf_cap_m(shape, resolution_m);
+  runs_kernel(shape, layout, v.blocks_per_sm)<<<unsigned(n_envs), kThreads, layout.bytes>>>(
+      occupancy, esdf, shape, layout, resolution_m, cap_m, nullptr, first_left);
   AEROBATCH_CUDA_CHECK_LAUNCH();
-  int32_t left = 0;
-  AEROBATCH_CUDA_CHECK(cudaMemcpy(&left, overflow, sizeof(int32_t), cudaMemcpyDeviceToHost));
+  int32_t left = 0;  // the one synchronisation: how many worlds the next pass takes
+  AEROBATCH_CUDA_CHECK(cudaMemcpy(&left, first_left, sizeof(int32_t), cudaMemcpyDeviceToHost));
+  const int32_t* leftovers = first_left + 1;
+  if (left > 0 && second) {
+    if (counts) counts->one_an_sm = left;
+    runs_kernel(shape, wide_layout, 1)<<<unsigned(left), kThreads, wide_layout.bytes>>>(
+        occupancy, esdf, shape, wide_layout, resolution_m, cap_m, leftovers, second_left);
+    AEROBATCH_CUDA_CHECK_LAUNCH();
+    AEROBATCH_CUDA_CHECK(cudaMemcpy(&left, second_left, sizeof(int32_t), cudaMemcpyDeviceToHost));
+    leftovers = second_left + 1;
+  }
   if (left > 0)  // their order does not matter: each world's field is its own
     signed_edt_fused_cluster_cuda(occupancy, esdf, left, shape, resolution_m,
-                                  cluster_default_variant(shape), overflow + 1);
-  AEROBATCH_CUDA_CHECK(cudaFreeAsync(overflow, 0));
-  if (cluster_worlds) *cluster_worlds = left;
+                                  cluster_default_variant(shape), leftovers);
+  if (counts) counts->cluster = left;
 }
 
 }  // namespace detail

@@ -135,9 +135,11 @@ void expect_cluster_variants_exact(const std::vector<float>& ref, const std::vec
 }
 
 // The plane-runs kernel (detail::signed_edt_plane_runs_cuda) against `ref`, in its forms: the
-// default, one block an SM (more slots), and at most 1 and 2 slots, where every world with more
-// computed planes goes to the cluster kernel. The count it reports for that must be the worlds
-// whose planes differing from the plane below (plus plane 0) outnumber the slots.
+// default (2 blocks an SM, then 1 an SM for the worlds that did not fit, then the cluster
+// kernel), without the second pass, at one block an SM alone, and at most 1 and 2 slots, where
+// every world with more computed planes goes to the cluster kernel. The counts it reports must
+// be the worlds whose computed planes (plane 0 and those differing from the plane below)
+// outnumber each pass's slots.
 void expect_runs_exact(const std::vector<float>& ref, const std::vector<uint8_t>& occ,
                        int64_t n_envs, GridShape s, float res, const std::string& name) {
 #if AEROBATCH_WITH_CUDA
@@ -153,21 +155,31 @@ void expect_runs_exact(const std::vector<float>& ref, const std::vector<uint8_t>
           break;
         }
     }
+  const auto more_than = [&](int slots) {
+    int64_t n = 0;
+    for (int c : computed) n += c > slots;
+    return n;
+  };
   Buffer<uint8_t> d_occ = buffer_from_host(Backend::kCuda, occ);
   Buffer<float> d_out(Backend::kCuda, int64_t(occ.size()));
-  for (detail::RunsVariant v : {detail::RunsVariant{2, 0}, detail::RunsVariant{1, 0},
-                                detail::RunsVariant{2, 1}, detail::RunsVariant{2, 2}}) {
+  for (detail::RunsVariant v : {detail::RunsVariant{2, 0, true}, detail::RunsVariant{2, 0, false},
+                                detail::RunsVariant{1, 0, true}, detail::RunsVariant{2, 1, true},
+                                detail::RunsVariant{2, 2, true}}) {
     const int slots = detail::plane_runs_layout(s, v).slots;
+    detail::RunsVariant wide = v;
+    wide.blocks_per_sm = 1;
+    const int wide_slots = detail::plane_runs_layout(s, wide).slots;
     ASSERT_GT(slots, 0) << name;
-    int64_t want = 0;
-    for (int c : computed) want += c > slots;
+    const bool second = v.second_pass && v.blocks_per_sm == 2 && wide_slots > slots;
     d_out.fill_bytes(0xFF);  // NaN
-    int64_t to_cluster = -1;
-    detail::signed_edt_plane_runs_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v, &to_cluster);
+    detail::RunsCounts counts{-1, -1};
+    detail::signed_edt_plane_runs_cuda(d_occ.data(), d_out.data(), n_envs, s, res, v, &counts);
     const std::string form = name + ", plane runs, " + std::to_string(v.blocks_per_sm) +
-                             " an SM, " + std::to_string(slots) + " slots";
+                             " an SM, " + std::to_string(slots) + " slots" +
+                             (second ? ", then " + std::to_string(wide_slots) : "");
     EXPECT_SAME_BITS(ref, d_out.to_host(), form);
-    EXPECT_EQ(to_cluster, want) << form;
+    EXPECT_EQ(counts.one_an_sm, second ? more_than(slots) : 0) << form;
+    EXPECT_EQ(counts.cluster, more_than(second ? wide_slots : slots)) << form;
   }
 #else
   (void)ref, (void)occ, (void)n_envs, (void)s, (void)res, (void)name;  // no CUDA kernel
