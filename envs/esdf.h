@@ -18,8 +18,9 @@
 namespace aerobatch {
 
 enum class EdtMethod {
-  kAuto,          // on CUDA the cluster kernel where the grid fits it, else the slab kernel, else
-                  // the portable passes; on the CPU the portable passes
+  kAuto,          // on CUDA the plane-runs kernel where the grid and buffers admit it, else the
+                  // cluster kernel where the grid fits it, else the slab kernel, else the
+                  // portable passes; on the CPU the portable passes
   kPortable,      // three 1-D passes through device memory: the reference, on both backends
   kFused,         // CUDA only: one kernel, each world's x-slabs resident in shared memory
   kFusedCluster,  // CUDA only (sm_90): one thread-block cluster per world

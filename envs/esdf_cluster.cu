@@ -1,5 +1,6 @@
 // The fused CUDA signed EDT, cluster form (EdtMethod::kFusedCluster, the CUDA default where the
-// grid fits; bitwise equal to the portable passes on a GPU run): one thread-block cluster per
+// grid fits and the plane-runs kernel, envs/esdf_runs.cu, does not, and that kernel's last
+// fallback; bitwise equal to the portable passes on a GPU run): one thread-block cluster per
 // world. Each block of the cluster owns a few z-planes in shared memory; passes 1 (x) and 2 (y)
 // stay inside a plane. For pass 3 (z) each block then gathers whole z-columns of its share of the
 // plane from the cluster's blocks through distributed shared memory, in 16-byte copies, and
