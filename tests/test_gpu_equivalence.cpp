@@ -186,6 +186,18 @@ void expect_runs_exact(const std::vector<float>& ref, const std::vector<uint8_t>
 #endif
 }
 
+// A fused method on the CUDA backend: equal to `ref` where `supported`, else refused by
+// signed_edt with invalid_argument. Returns `supported`.
+bool expect_fused_method(const std::vector<float>& ref, const std::vector<uint8_t>& occ,
+                         int64_t n_envs, GridShape s, float res, EdtMethod method, bool supported,
+                         const std::string& name) {
+  if (supported)
+    EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, method), name);
+  else
+    EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, method), std::invalid_argument) << name;
+  return supported;
+}
+
 TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
   const int64_t n_envs = 32;
   const float res = 0.3f;
@@ -206,34 +218,19 @@ TEST_F(GpuEquivalence, SignedEdtEveryMethodOddGrids) {
                        name + " cuda portable");
       EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kAuto),
                        name + " cuda auto");
-      if (fused_edt_supported(s)) {
+      if (expect_fused_method(ref, occ, n_envs, s, res, EdtMethod::kFused, fused_edt_supported(s),
+                              name + " cuda fused"))
         ++fused_cases;
-        EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFused),
-                         name + " cuda fused");
-      } else {
-        EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFused),
-                     std::invalid_argument)
-            << name;
-      }
-      if (fused_cluster_edt_supported(s)) {
+      if (expect_fused_method(ref, occ, n_envs, s, res, EdtMethod::kFusedCluster,
+                              fused_cluster_edt_supported(s), name + " cuda fused cluster")) {
         ++cluster_cases;
-        EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
-                         name + " cuda fused cluster");
         expect_cluster_variants_exact(ref, occ, n_envs, s, res, name);
-      } else {
-        EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedCluster),
-                     std::invalid_argument)
-            << name;
       }
-      if (fused_runs_edt_supported(s, nullptr, nullptr)) {
+      if (expect_fused_method(ref, occ, n_envs, s, res, EdtMethod::kFusedRuns,
+                              fused_runs_edt_supported(s, nullptr, nullptr),
+                              name + " cuda plane runs")) {
         ++runs_cases;
-        EXPECT_SAME_BITS(ref, edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedRuns),
-                         name + " cuda plane runs");
         expect_runs_exact(ref, occ, n_envs, s, res, name);
-      } else {
-        EXPECT_THROW(edt(Backend::kCuda, occ, n_envs, s, res, EdtMethod::kFusedRuns),
-                     std::invalid_argument)
-            << name;
       }
     }
   }
