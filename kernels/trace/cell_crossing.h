@@ -18,6 +18,7 @@
 #include <cstdint>
 
 #include "kernels/core/host_device.h"
+#include "kernels/trace/sign_bracket.h"
 
 namespace aerobatch {
 
@@ -90,29 +91,13 @@ AB_HD_INLINE CellCrossing first_crossing_in_cell(const float* c, float u0, float
     if (r > 0.0f && r < h) e0 = r, ne = 1;
   }
   // the monotone pieces in order; the first whose end reads <= 0 holds the crossing
-  float lo = 0.0f, f_lo = f.d;
+  SignBracket b{0.0f, f.d, 0.0f, f.d};
   for (int32_t i = 0; i <= ne; ++i) {
     const float hi = i == 0 ? e0 : (i == 1 ? e1 : h);  // e0, e1 are h past the last
-    const float f_hi = f(hi);
-    if (f_hi > 0.0f) {
-      lo = hi;
-      f_lo = f_hi;
-      continue;
-    }
-    float a = lo, fa = f_lo, b = hi, fb = f_hi;  // fa > 0 >= fb
-    for (int32_t k = 0; k < kIterations; ++k) {
-      const float m = 0.5f * (a + b);
-      const float fm = f(m);
-      if (fm > 0.0f) {
-        a = m;
-        fa = fm;
-      } else {
-        b = m;
-        fb = fm;
-      }
-    }
+    if (!b.take(hi, f(hi))) continue;
+    b.bisect(f, kIterations);
     out.found = true;
-    out.s = a + (b - a) * (fa / (fa - fb));  // the secant's zero, inside (a, b]
+    out.s = b.secant();
     return out;
   }
   return out;

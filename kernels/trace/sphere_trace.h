@@ -55,6 +55,7 @@
 
 #include "kernels/core/host_device.h"
 #include "kernels/core/vec3.h"
+#include "kernels/trace/sign_bracket.h"
 
 namespace aerobatch {
 
@@ -115,41 +116,25 @@ AB_HD_INLINE TraceResult refine_hit(const Field& field, Vec3 origin, Vec3 dir, f
                                     float t_end, const SphereTraceParams& p, TraceResult r) {
   r.status = TraceStatus::kHit;
   r.t_m = t;
-  // probe ahead for a sign change; t_lo is the last point known to read > 0
-  float t_lo = t, d_lo = d, t_hi = t, d_hi = d;
+  const auto at = [&](float s) {  // a sample, counted
+    const float v = field(ray_point(origin, dir, s));
+    ++r.samples;
+    return v;
+  };
+  // probe ahead for a sign change; b.lo is the last point known to read > 0
+  SignBracket b{t, d, t, d};
   bool bracket = false;
   for (int32_t k = 0; k < 3 && !bracket; ++k) {
     float ahead = k == 0 ? 2.0f * d : (k == 1 ? 8.0f * d : p.probe_m);
     if (ahead > p.probe_m) ahead = p.probe_m;
     float t_probe = t + ahead;
     if (t_probe > t_end) t_probe = t_end;
-    if (!(t_probe > t_lo)) continue;
-    const float d_probe = field(ray_point(origin, dir, t_probe));
-    ++r.samples;
-    if (d_probe > 0.0f) {
-      t_lo = t_probe;
-      d_lo = d_probe;
-    } else {
-      t_hi = t_probe;
-      d_hi = d_probe;
-      bracket = true;
-    }
+    if (!(t_probe > b.lo)) continue;
+    bracket = b.take(t_probe, at(t_probe));
   }
   if (!bracket) return r;  // no crossing within the probes: a threshold hit at t
-  for (int32_t k = 0; k < p.refine_steps; ++k) {
-    const float t_mid = 0.5f * (t_lo + t_hi);
-    const float d_mid = field(ray_point(origin, dir, t_mid));
-    ++r.samples;
-    if (d_mid > 0.0f) {
-      t_lo = t_mid;
-      d_lo = d_mid;
-    } else {
-      t_hi = t_mid;
-      d_hi = d_mid;
-    }
-  }
-  // secant between the ends: d_lo > 0 >= d_hi, so the fraction lies in (0, 1]
-  r.t_m = t_lo + (t_hi - t_lo) * (d_lo / (d_lo - d_hi));
+  b.bisect(at, p.refine_steps);
+  r.t_m = b.secant();
   return r;
 }
 
