@@ -22,8 +22,8 @@
 # on GpuEquivalence.SignedEdtSmallBatchForSanitizers: the EDT's cluster forms, two worlds a
 # shape), sanitize_render (both on the CUDA render and edge-check tests: the depth kernels of every
 # field and the edge lanes against the CPU), profile (Nsight Compute, --set full, on one launch each
-# of the warp planner, the edge checker, the tiled depth kernel and the EDT's cluster kernel: what
-# bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
+# of the warp planner, the edge checker, the tiled depth kernel and the EDT's default plane-runs
+# kernel: what bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
 # instruction's execution count and stall samples, ncu_*_sass.csv, and each CUDA source line's,
 # ncu_*_source.csv, from the pack's line table: which loop spends the instructions; on 2026-12-22
 # the CUDA-line page came without counters, the SASS page with them), edt_sources (the same on
@@ -64,7 +64,7 @@ plan_profile="--edges 32768 --worlds 64 --cpu-edges 1024 --reps 1 --seeds 300 --
 --iters 2000 --gpu-sweep fused --kernels warp --scans grid"
 ncu_entries="bench_plan|$plan_profile|rrt_warp_kernel|1;bench_plan|$small_plan --no-sweep|edge_lanes_kernel|1;\
 bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1;\
-bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1"
+bench_esdf|--reps 1 --cpu-count 1|plane_runs_edt_kernel|1"
 # bench_render's arguments in the render stage and the baseline's (AEROBATCH_RENDER_ARGS: for
 # example fewer CPU envs, to leave the call's time to the GPU rows)
 render_args=${AEROBATCH_RENDER_ARGS:---reps 10}
@@ -98,7 +98,9 @@ for s in "$@"; do
       if [ -x "$AEROBATCH_PREBUILT/baseline/bench_esdf" ]; then
         LD_LIBRARY_PATH="$baseline_lib" timeout 30 \
           stdbuf -oL "$AEROBATCH_PREBUILT/baseline/bench_esdf" --reps 5 --cpu-count 4 --model-worlds 0 \
-          --json "$out/baseline/bench_esdf.json" 2>&1 | head -n 8 | tee "$out/baseline/bench_esdf.txt"
+          --json "$out/baseline/bench_esdf.json" 2>&1 |
+          grep -E "^(bench_esdf|stage|copy)|occupancy generation|fused cluster  |plane runs" |
+          tee "$out/baseline/bench_esdf.txt"
       fi
       if [ -x "$AEROBATCH_PREBUILT/baseline/bench_render" ]; then
         LD_LIBRARY_PATH="$baseline_lib" timeout 110 \
@@ -121,8 +123,8 @@ for s in "$@"; do
       "AEROBATCH_SANITIZE=test_render:Render.Cuda* test_plan_edges:EdgeCheck.Cuda*" ;;
     profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
     sources) run_stage sources 300 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
-      "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|cluster_signed_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;
+      "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|plane_runs_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;
     edt_sources) run_stage edt_sources 150 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
-      "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1 --model-worlds 0|cluster_signed_edt_kernel|1" ;;
+      "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1 --model-worlds 0|plane_runs_edt_kernel|1" ;;
   esac
 done
