@@ -335,6 +335,22 @@ int main(int argc, char** argv) {
       signed_edt(Backend::kCpu, occ.data(), esdf.data(), cpu_count, s, spec.resolution_m);
     });
     row("cpu signed EDT", edt, voxels, 0.0);
+    // the CPU default (the plane-runs passes where the batch has a world a thread) against the
+    // portable passes, which must give the same bits
+    const std::vector<float> cpu_default = esdf.to_host();
+    esdf.fill_bytes(0xFF);
+    const Stats portable = time_reps(Backend::kCpu, cpu_reps, [&] {
+      signed_edt(Backend::kCpu, occ.data(), esdf.data(), cpu_count, s, spec.resolution_m,
+                 EdtMethod::kPortable);
+    });
+    row("cpu signed EDT, portable passes", portable, voxels, 0.0);
+    const size_t pm = first_mismatch(cpu_default, esdf.to_host());
+    out["cpu_default_equals_portable"] = pm == cpu_default.size();
+    out["cpu_default_is_plane_runs"] = detail::plane_runs_cpu_takes(s, cpu_count);
+    std::printf("cpu default (%s) == portable bitwise: %s\n",
+                detail::plane_runs_cpu_takes(s, cpu_count) ? "plane runs" : "portable",
+                pm == cpu_default.size() ? "yes" : "NO");
+    if (pm != cpu_default.size()) rc = 1;
     out["cpu_threads"] = describe_backend_location(false);
     std::printf("cpu backend: %s\n", describe_backend_location(false).c_str());
     if (!gpu_fused.empty()) {

@@ -21,19 +21,10 @@ struct FirstPassX {
   int32_t* out;  // (n_envs, nz, ny, nx)
   GridShape s;
 
-  struct Occ {
-    const uint8_t* row;
-    AB_HD_INLINE bool operator()(int32_t u) const { return row[u] != 0; }
-  };
-  struct Put {
-    int32_t* row;
-    AB_HD_INLINE void operator()(int32_t u, int32_t v) const { row[u] = v; }
-    AB_HD_INLINE void min_with(int32_t u, int32_t v) const { row[u] = v < row[u] ? v : row[u]; }
-  };
-
   AB_HD void operator()(int64_t row) const {
     const int64_t base = row * s.nx;
-    edt_first_pass(s.nx, s.no_seed_squared(), Occ{occ + base}, Put{out + base});
+    edt_first_pass(s.nx, s.no_seed_squared(), ByteLineOccupied{occ + base},
+                   Int32LinePut{out + base});
   }
 };
 
@@ -188,6 +179,11 @@ void signed_edt(Backend backend, const uint8_t* occupancy, float* esdf, int64_t 
     return;
   }
 #endif
+  if (backend == Backend::kCpu && method == EdtMethod::kAuto &&
+      detail::plane_runs_cpu_takes(shape, n_envs)) {
+    detail::signed_edt_plane_runs_cpu(occupancy, esdf, n_envs, shape, resolution_m);
+    return;
+  }
   signed_edt_portable(backend, occupancy, esdf, n_envs, shape, resolution_m);
 }
 

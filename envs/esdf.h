@@ -20,7 +20,8 @@ namespace aerobatch {
 enum class EdtMethod {
   kAuto,          // on CUDA the plane-runs kernel where the grid and buffers admit it, else the
                   // cluster kernel where the grid fits it, else the slab kernel, else the
-                  // portable passes; on the CPU the portable passes
+                  // portable passes; on the CPU the plane-runs passes where a batch has a world
+                  // a thread or more and nz <= 32, else the portable passes
   kPortable,      // three 1-D passes through device memory: the reference, on both backends
   kFused,         // CUDA only: one kernel, each world's x-slabs resident in shared memory
   kFusedCluster,  // CUDA only (sm_90): one thread-block cluster per world
@@ -40,6 +41,16 @@ bool fused_edt_supported(GridShape shape);
 bool fused_cluster_edt_supported(GridShape shape);
 // The plane-runs kernel's needs: the grid (kernels/esdf/plane_runs.h), 16-byte aligned buffers.
 bool fused_runs_edt_supported(GridShape shape, const uint8_t* occupancy, const float* esdf);
+
+namespace detail {
+// The plane-runs EDT on the CPU (envs/esdf_plane_runs_cpu.cpp): passes 1 and 2 on each world's
+// computed planes only, a world a thread; nz <= 32. The portable passes' bits.
+void signed_edt_plane_runs_cpu(const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                               GridShape shape, float resolution_m);
+// Whether the CPU's kAuto takes it: nz <= 32 and a world a thread at least (a world a call would
+// leave the other threads idle, where the portable passes share its lines among them).
+bool plane_runs_cpu_takes(GridShape shape, int64_t n_envs);
+}  // namespace detail
 
 #if AEROBATCH_WITH_CUDA
 namespace detail {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -95,6 +96,58 @@ TEST(Edt, BatchedEqualsOneAtATime) {
         ASSERT_EQ(batched[size_t(e * s.voxels() + v)], alone[size_t(v)]) << "env " << e;
     }
   }
+}
+
+// The CPU's plane-runs passes (envs/esdf_plane_runs_cpu.cpp, the CPU's kAuto for batches of a
+// world a thread or more): against brute force on every voxel and bit for bit against the
+// portable passes, on worlds whose planes repeat in runs of random length (each run a fresh
+// random plane; some worlds one plane throughout, some none repeated), empty and full worlds.
+TEST(Edt, CpuPlaneRunsEqualBruteForceAndThePortablePasses) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (GridShape s : {GridShape{17, 5, 9}, GridShape{37, 23, 29}, GridShape{8, 8, 32},
+                      GridShape{1, 1, 1}, GridShape{9, 1, 13}}) {
+    const int64_t n_envs = 7;
+    const size_t plane = size_t(s.nx) * s.ny;
+    std::vector<uint8_t> occ(size_t(n_envs * s.voxels()));
+    for (int64_t e = 0; e < n_envs; ++e) {
+      const double density = e == 0 ? 0.0 : e == 1 ? 1.0 : 0.05 + 0.12 * double(e);
+      for (int z = 0; z < s.nz;) {
+        const int run = 1 + int(rng() % uint32_t(e % 3 == 0 ? s.nz : 4));
+        uint8_t* first = occ.data() + (size_t(e) * s.nz + size_t(z)) * plane;
+        for (size_t i = 0; i < plane; ++i) first[i] = u(rng) < density ? uint8_t(1 + rng() % 3) : 0;
+        for (int k = 1; k < run && z + k < s.nz; ++k)
+          std::copy(first, first + plane, first + size_t(k) * plane);
+        z += run;
+      }
+    }
+    const float res = 0.3f;
+    const std::vector<float> portable =
+        run_edt(Backend::kCpu, occ, n_envs, s, res, EdtMethod::kPortable);
+    std::vector<float> runs(occ.size(), std::nanf(""));
+    detail::signed_edt_plane_runs_cpu(occ.data(), runs.data(), n_envs, s, res);
+    const std::string name =
+        std::to_string(s.nx) + "x" + std::to_string(s.ny) + "x" + std::to_string(s.nz);
+    for (size_t v = 0; v < occ.size(); ++v)
+      ASSERT_EQ(std::memcmp(&runs[v], &portable[v], sizeof(float)), 0)
+          << name << " voxel " << v << ": " << runs[v] << " vs " << portable[v];
+    const double cap = double(esdf_cap_m(s, res));
+    for (int64_t e = 0; e < n_envs; ++e) {
+      const std::vector<uint8_t> one(occ.begin() + e * s.voxels(),
+                                     occ.begin() + (e + 1) * s.voxels());
+      const std::vector<double> ref =
+          testing::brute_force_signed_m(one, s.nx, s.ny, s.nz, res, cap);
+      for (int64_t v = 0; v < s.voxels(); ++v)
+        ASSERT_NEAR(runs[size_t(e * s.voxels() + v)], ref[size_t(v)],
+                    1e-6 * std::fabs(ref[size_t(v)]) + 1e-7)
+            << name << " env " << e << " voxel " << v;
+    }
+    // the CPU's kAuto takes this form for such a batch, and so gives the same bits
+    EXPECT_TRUE(detail::plane_runs_cpu_takes(s, 1 << 20));
+    EXPECT_FALSE(detail::plane_runs_cpu_takes(GridShape{4, 4, 33}, 1 << 20));
+  }
+  EXPECT_THROW(detail::signed_edt_plane_runs_cpu(nullptr, nullptr, 1, GridShape{4, 4, 33}, 0.5f),
+               std::invalid_argument);
 }
 
 // The line pass with f cached in the stack (EnvelopeEntry8, as the GPU's pass 3 runs it) writes

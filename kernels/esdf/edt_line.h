@@ -48,6 +48,18 @@ AB_HD_INLINE void edt_first_pass(int32_t m, int32_t no_seed, const Occ& occ, con
   }
 }
 
+// edt_first_pass's occupancy and output for a line of bytes (nonzero = occupied) and of int32
+// values, both contiguous.
+struct ByteLineOccupied {
+  const uint8_t* line;
+  AB_HD_INLINE bool operator()(int32_t u) const { return line[u] != 0; }
+};
+struct Int32LinePut {
+  int32_t* line;
+  AB_HD_INLINE void operator()(int32_t u, int32_t v) const { line[u] = v; }
+  AB_HD_INLINE void min_with(int32_t u, int32_t v) const { line[u] = v < line[u] ? v : line[u]; }
+};
+
 // floor(a / b) for b > 0 (C++ division truncates toward zero).
 AB_HD_INLINE int32_t floor_div(int32_t a, int32_t b) {
   const int32_t q = a / b;

@@ -1,0 +1,96 @@
+// The plane-runs signed EDT on the CPU (EdtMethod::kAuto's CPU form where a batch has a world a
+// thread or more): the CUDA plane-runs kernel's idea (envs/esdf_runs.cu) with the portable
+// passes' line functions. A world's z-planes whose occupancy repeats the plane below (a forest
+// or a maze below its tops) share that plane's passes 1 and 2, so those passes run on the
+// computed planes only, into one slot each, and pass 3 reads each z-column through the map from
+// plane to slot. The passes are the exact integer ones of kernels/esdf/edt_line.h, so the field is
+// the portable passes' bit for bit (tests/test_edt.cpp).
+#include <stdexcept>
+#include <vector>
+
+#include "envs/esdf.h"
+#include "host/parallel_for.h"
+#include "kernels/esdf/edt_line.h"
+#include "kernels/esdf/plane_runs.h"
+
+namespace aerobatch::detail {
+
+namespace {
+
+// One world a call, its scratch a slot's: up to nz planes of pass 2's squared distances, a line
+// and an envelope stack.
+struct PlaneRunsWorld {
+  const uint8_t* occupancy;
+  float* esdf;
+  int32_t* slots;    // (threads, nz, ny, nx)
+  int32_t* lines;    // (threads, max(ny, nz))
+  uint32_t* stacks;  // (threads, max(ny, nz))
+  GridShape s;
+  float resolution_m, cap_m;
+
+  AB_HD void operator()(int64_t env, int64_t slot) const {
+    const int32_t nx = s.nx, ny = s.ny, nz = s.nz, no_seed = s.no_seed_squared();
+    const int64_t plane = int64_t(nx) * ny, max_len = ny > nz ? ny : nz;
+    const uint8_t* occ = occupancy + env * s.voxels();
+    float* out = esdf + env * s.voxels();
+    int32_t* planes = slots + slot * nz * plane;
+    int32_t* line = lines + slot * max_len;
+    uint32_t* stack = stacks + slot * max_len;
+    // plane z is computed where its classes differ from the plane below's
+    uint32_t computed = 1u;
+    for (int32_t z = 1; z < nz; ++z)
+      for (int64_t i = 0; i < plane; ++i)
+        if ((occ[z * plane + i] != 0) != (occ[(z - 1) * plane + i] != 0)) {
+          computed |= 1u << z;
+          break;
+        }
+    // passes 1 (rows) and 2 (columns) of each computed plane, into its slot
+    for (int32_t z = 0, k = 0; z < nz; ++z) {
+      if (((computed >> z) & 1u) == 0) continue;
+      const uint8_t* o = occ + z * plane;
+      int32_t* p = planes + int64_t(k++) * plane;
+      for (int32_t y = 0; y < ny; ++y)
+        edt_first_pass(nx, no_seed, ByteLineOccupied{o + int64_t(y) * nx},
+                       Int32LinePut{p + int64_t(y) * nx});
+      for (int32_t x = 0; x < nx; ++x) {
+        for (int32_t y = 0; y < ny; ++y) line[y] = p[int64_t(y) * nx + x];
+        edt_envelope_pass_by_runs(
+            ny, no_seed, [&](int32_t y) { return o[int64_t(y) * nx + x] != 0; },
+            [&](int32_t y) { return line[y]; }, stack, 1,
+            [&](int32_t y, bool, int32_t v) { p[int64_t(y) * nx + x] = v; });
+      }
+    }
+    // pass 3 along z, plane z's values from its slot
+    int64_t offset[plane_runs::kMaxPlanes];
+    for (int32_t z = 0; z < nz; ++z) offset[z] = int64_t(plane_runs::slot_of(computed, z)) * plane;
+    for (int64_t i = 0; i < plane; ++i)
+      edt_envelope_pass_by_runs(
+          nz, no_seed, [&](int32_t z) { return occ[z * plane + i] != 0; },
+          [&](int32_t z) { return planes[offset[z] + i]; }, stack, 1,
+          [&](int32_t z, bool occupied, int32_t v) {
+            out[z * plane + i] = signed_distance_m(v, occupied, no_seed, resolution_m, cap_m);
+          });
+  }
+};
+
+}  // namespace
+
+bool plane_runs_cpu_takes(GridShape shape, int64_t n_envs) {
+  return shape.nz <= plane_runs::kMaxPlanes && n_envs >= omp_thread_count();
+}
+
+void signed_edt_plane_runs_cpu(const uint8_t* occupancy, float* esdf, int64_t n_envs,
+                               GridShape shape, float resolution_m) {
+  if (shape.nz > plane_runs::kMaxPlanes)
+    throw std::invalid_argument("signed_edt_plane_runs_cpu: more than 32 z-planes");
+  const int64_t threads = slot_count(Backend::kCpu, n_envs, 0);
+  const int64_t plane = int64_t(shape.nx) * shape.ny;
+  const int64_t max_len = shape.ny > shape.nz ? shape.ny : shape.nz;
+  std::vector<int32_t> slots(size_t(threads * shape.nz * plane)), lines(size_t(threads * max_len));
+  std::vector<uint32_t> stacks(size_t(threads * max_len));
+  parallel_for_slots(Backend::kCpu, n_envs, threads,
+                     PlaneRunsWorld{occupancy, esdf, slots.data(), lines.data(), stacks.data(),
+                                    shape, resolution_m, esdf_cap_m(shape, resolution_m)});
+}
+
+}  // namespace aerobatch::detail
