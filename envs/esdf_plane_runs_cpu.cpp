@@ -3,8 +3,8 @@
 // passes' line functions. A world's z-planes whose occupancy repeats the plane below (a forest
 // or a maze below its tops) share that plane's passes 1 and 2, so those passes run on the
 // computed planes only, into one slot each, and pass 3 reads each z-column through the map from
-// plane to slot. The passes are the exact integer ones of kernels/esdf/edt_line.h, so the field is
-// the portable passes' bit for bit (tests/test_edt.cpp).
+// plane to slot. Passes 1 and 2 are the exact integer ones of kernels/esdf/edt_line.h, pass 3 an
+// exact outward search, so the field is the portable passes' bit for bit (tests/test_edt.cpp).
 #include <stdexcept>
 #include <vector>
 
@@ -18,7 +18,7 @@ namespace aerobatch::detail {
 namespace {
 
 // One world a call, its scratch a slot's: up to nz planes of pass 2's squared distances, a line
-// and an envelope stack.
+// and an envelope stack (pass 2's).
 struct PlaneRunsWorld {
   const uint8_t* occupancy;
   float* esdf;
@@ -60,16 +60,43 @@ struct PlaneRunsWorld {
             [&](int32_t y, bool, int32_t v) { p[int64_t(y) * nx + x] = v; });
       }
     }
-    // pass 3 along z, plane z's values from its slot
+    // pass 3 along z, plane z's values from its slot: an outward search per voxel, stopped once
+    // k^2 plus the column's floor for the voxel's class reaches the best value so far (the GPU
+    // kernel's rule, envs/esdf_runs.cu; probes past an end are clamped to it). On a column whose
+    // field barely varies, as most of a forest's do, the first step ends it.
     int64_t offset[plane_runs::kMaxPlanes];
     for (int32_t z = 0; z < nz; ++z) offset[z] = int64_t(plane_runs::slot_of(computed, z)) * plane;
-    for (int64_t i = 0; i < plane; ++i)
-      edt_envelope_pass_by_runs(
-          nz, no_seed, [&](int32_t z) { return occ[z * plane + i] != 0; },
-          [&](int32_t z) { return planes[offset[z] + i]; }, stack, 1,
-          [&](int32_t z, bool occupied, int32_t v) {
-            out[z * plane + i] = signed_distance_m(v, occupied, no_seed, resolution_m, cap_m);
-          });
+    int32_t f[plane_runs::kMaxPlanes];
+    bool occupied[plane_runs::kMaxPlanes];
+    for (int64_t i = 0; i < plane; ++i) {
+      // the lowest value a voxel of each class reads anywhere in the column (seeds read 0)
+      int32_t floor_free = no_seed, floor_occupied = no_seed;
+      for (int32_t z = 0; z < nz; ++z) {
+        occupied[z] = occ[z * plane + i] != 0;
+        f[z] = planes[offset[z] + i];
+        if (occupied[z]) {
+          floor_free = 0;
+          floor_occupied = f[z] < floor_occupied ? f[z] : floor_occupied;
+        } else {
+          floor_occupied = 0;
+          floor_free = f[z] < floor_free ? f[z] : floor_free;
+        }
+      }
+      for (int32_t z = 0; z < nz; ++z) {
+        const bool cls = occupied[z];
+        const int32_t floor = cls ? floor_occupied : floor_free;
+        const auto read = [&](int32_t p) { return occupied[p] == cls ? f[p] : 0; };
+        int32_t best = f[z];
+        const int32_t reach = z > nz - 1 - z ? z : nz - 1 - z;
+        for (int32_t k = 1; k <= reach && best - floor > k * k; ++k) {
+          const int32_t below = read(z - k > 0 ? z - k : 0) + k * k;
+          const int32_t above = read(z + k < nz - 1 ? z + k : nz - 1) + k * k;
+          best = below < best ? below : best;
+          best = above < best ? above : best;
+        }
+        out[z * plane + i] = signed_distance_m(best, cls, no_seed, resolution_m, cap_m);
+      }
+    }
   }
 };
 
