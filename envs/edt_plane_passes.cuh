@@ -1,12 +1,12 @@
-// Device pieces that the fused CUDA signed EDTs share (envs/esdf_cluster.cu, envs/esdf_runs.cu):
-// the entry a pass leaves in shared memory and squared distances to signed metres, one voxel or a
-// pack of neighbours at a time. The same operations in both kernels, so their fields are the same
-// bits (GpuEquivalence checks each against the CPU's portable passes).
+// Device pieces of the fused CUDA signed EDTs (envs/esdf_cluster.cu, envs/esdf_runs.cu): squared
+// distances to signed metres, one voxel or a pack of neighbours at a time, which both kernels
+// use, so their fields are the same bits (GpuEquivalence checks each against the CPU's portable
+// passes); and the entry a pass leaves in shared memory in either of the cluster kernel's
+// encodings (the plane-runs kernel always stores EdtPair16's, entry(..., true)).
 #pragma once
 
 #include <cstdint>
 
-#include "kernels/core/bits.h"
 #include "kernels/esdf/cluster_layout.h"
 #include "kernels/esdf/edt_line.h"
 #include "kernels/esdf/edt_pair_search.h"

@@ -17,25 +17,25 @@ namespace aerobatch::detail {
 
 namespace {
 
-// One world a call, its scratch a slot's: up to nz planes of pass 2's squared distances, a line
-// and an envelope stack (pass 2's).
+// One world a call, its scratch a slot's: up to nz planes of pass 2's squared distances, and a
+// y-line and an envelope stack for pass 2.
 struct PlaneRunsWorld {
   const uint8_t* occupancy;
   float* esdf;
   int32_t* slots;    // (threads, nz, ny, nx)
-  int32_t* lines;    // (threads, max(ny, nz))
-  uint32_t* stacks;  // (threads, max(ny, nz))
+  int32_t* lines;    // (threads, ny)
+  uint32_t* stacks;  // (threads, ny)
   GridShape s;
   float resolution_m, cap_m;
 
   AB_HD void operator()(int64_t env, int64_t slot) const {
     const int32_t nx = s.nx, ny = s.ny, nz = s.nz, no_seed = s.no_seed_squared();
-    const int64_t plane = int64_t(nx) * ny, max_len = ny > nz ? ny : nz;
+    const int64_t plane = int64_t(nx) * ny;
     const uint8_t* occ = occupancy + env * s.voxels();
     float* out = esdf + env * s.voxels();
     int32_t* planes = slots + slot * nz * plane;
-    int32_t* line = lines + slot * max_len;
-    uint32_t* stack = stacks + slot * max_len;
+    int32_t* line = lines + slot * ny;
+    uint32_t* stack = stacks + slot * ny;
     // plane z is computed where its classes differ from the plane below's
     uint32_t computed = 1u;
     for (int32_t z = 1; z < nz; ++z)
@@ -112,9 +112,8 @@ void signed_edt_plane_runs_cpu(const uint8_t* occupancy, float* esdf, int64_t n_
     throw std::invalid_argument("signed_edt_plane_runs_cpu: more than 32 z-planes");
   const int64_t threads = slot_count(Backend::kCpu, n_envs, 0);
   const int64_t plane = int64_t(shape.nx) * shape.ny;
-  const int64_t max_len = shape.ny > shape.nz ? shape.ny : shape.nz;
-  std::vector<int32_t> slots(size_t(threads * shape.nz * plane)), lines(size_t(threads * max_len));
-  std::vector<uint32_t> stacks(size_t(threads * max_len));
+  std::vector<int32_t> slots(size_t(threads * shape.nz * plane)), lines(size_t(threads * shape.ny));
+  std::vector<uint32_t> stacks(size_t(threads * shape.ny));
   parallel_for_slots(Backend::kCpu, n_envs, threads,
                      PlaneRunsWorld{occupancy, esdf, slots.data(), lines.data(), stacks.data(),
                                     shape, resolution_m, esdf_cap_m(shape, resolution_m)});

@@ -103,7 +103,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
   __syncthreads();
   const uint32_t computed = *differing | 1u;
   const int n_computed = popc32(computed);
-  if (n_computed > layout.slots) {  // the same on every thread: the cluster kernel's world
+  if (n_computed > layout.slots) {  // the same on every thread: a later pass's world
     if (threadIdx.x == 0) overflow[1 + atomicAdd(overflow, 1)] = int32_t(env);
     return;
   }
@@ -293,7 +293,7 @@ void signed_edt_plane_runs_cuda(const uint8_t* occupancy, float* esdf, int64_t n
   runs_kernel(shape, layout, v.blocks_per_sm)<<<unsigned(n_envs), kThreads, layout.bytes>>>(
       occupancy, esdf, shape, layout, resolution_m, cap_m, nullptr, first_left);
   AEROBATCH_CUDA_CHECK_LAUNCH();
-  int32_t left = 0;  // the one synchronisation: how many worlds the next pass takes
+  int32_t left = 0;  // a synchronisation after each pass: how many worlds the next one takes
   AEROBATCH_CUDA_CHECK(cudaMemcpy(&left, first_left, sizeof(int32_t), cudaMemcpyDeviceToHost));
   const int32_t* leftovers = first_left + 1;
   if (left > 0 && second) {
