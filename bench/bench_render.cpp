@@ -521,6 +521,17 @@ int main(int argc, char** argv) {
         f.render(memo, DepthKernel::kTiled, true);
         check_same_as_tiled("memo_equals_tiled", "tiled with the memo == tiled");
       }
+      // the +x corner pairs in aligned 16-byte loads (DepthRenderConfig::pair_loads): same bits
+      {
+        DepthRenderConfig pairs = c;
+        pairs.pair_loads = true;
+        const Stats st =
+            time_reps(Backend::kCuda, reps, [&] { f.render(pairs, DepthKernel::kTiled, false); });
+        row(wl.name + " gpu tiled, aligned pairs " + std::to_string(wl.gpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.gpu_envs), rs);
+        f.render(pairs, DepthKernel::kTiled, true);
+        check_same_as_tiled("pairs_equal_tiled", "tiled with aligned pairs == tiled");
+      }
       // other tile shapes (DepthRenderConfig::tile_width): which rays march together, the same
       // bits; tiled, and chunked for the narrow ones
       for (const auto& [kernel, tile_width] :

@@ -22,8 +22,9 @@ constexpr int kThreads = 256;
 
 // kPlainMemo: EdgeBody::advance_memo's field only, compiled for kMinBlocks blocks an SM (0: no
 // minimum; every field in one body takes 64 registers, as the memo's alone at 4 blocks does),
-// on fields of the worlds' GridForm (with_grid_form: no branch a sample)
-template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid>
+// on fields of the worlds' GridForm (with_grid_form: no branch a sample), reading corners
+// through FieldLoad
+template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid, class FieldLoad = PlainLoad>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
     edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
   const unsigned lane = threadIdx.x & 31u;
@@ -46,7 +47,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
       if constexpr (kPlainMemo)
-        body.template advance_memo<Form>(e, i, steps, memo);
+        body.template advance_memo<Form, FieldLoad>(e, i, steps, memo);
       else
         body.advance(e, i, steps, memo);
       if (e.done) {
@@ -59,7 +60,8 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 
 }  // namespace
 
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm) {
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
+                            int pair_floats) {
   if (n <= 0) return;
   Buffer<unsigned long long> next(Backend::kCuda, 1);
   next.fill_bytes(0);
@@ -76,8 +78,18 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
       edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps);
     else if (blocks_per_sm == 8)
       edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps);
-    else
+    else if (pair_floats == 0)
       edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+    else if constexpr (Form::wide_x) {  // a grid one voxel wide along x has no +x pairs
+      if (pair_floats == 2)
+        edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<2>>
+            <<<blocks, kThreads>>>(body, n, counter, steps);
+      else
+        edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<4>>
+            <<<blocks, kThreads>>>(body, n, counter, steps);
+    } else {
+      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+    }
   };
   if (!body.plain_memo())
     edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps);

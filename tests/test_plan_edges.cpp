@@ -380,6 +380,17 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
+  // the +x corners read through aligned blocks of 4 floats (the default), of 2, or one by one
+  ASSERT_TRUE(aligned_pair_loads_fit(view_of(gpu)));
+  p = EdgeCheckParams();
+  for (const int32_t floats : {4, 2, 0}) {
+    p.pair_block_floats = floats;
+    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+    const std::string what = "pair_block_floats " + std::to_string(floats);
+    EXPECT_EQ(r.free, ref.free) << what;
+    EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
+    EXPECT_EQ(r.samples, ref.samples) << what;
+  }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
@@ -447,6 +458,11 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   for (const int32_t blocks : {0, 3, 7, 9}) {
     p.lane_blocks_per_sm = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
+  }
+  p = EdgeCheckParams();
+  for (const int32_t floats : {-1, 1, 3, 8}) {
+    p.pair_block_floats = floats;
+    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << floats;
   }
 }
 

@@ -89,6 +89,10 @@ struct DepthRenderConfig {
   // Not 0: the chunked kernel on the exact field is compiled for 4 blocks of 8 warps (a budget of
   // 64 registers).
   int32_t blocks_per_sm = 9;
+  // CUDA tiled and chunked kernels on the exact field (no memo): a cell's two +x corners read
+  // through one aligned 16-byte load (kernels/trace/aligned_pair_load.h) where the field's tensor
+  // allows it, about 5 loads a sample instead of 8. The same pixels.
+  bool pair_loads = false;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.
