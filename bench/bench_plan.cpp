@@ -101,6 +101,7 @@ struct EdgeBench {
   // results are the same
   struct PairForm {
     int block_floats = 0;
+    bool prefer_l1 = false;  // EdgeCheckParams::lane_prefer_l1 as well
     bench::Stats stats;
     bool same = false;
   };
@@ -184,15 +185,18 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams one = p;
     one.lane_steps = 0;
     time_same(one, out.thread_per_edge, out.thread_per_edge_same);
-    for (int floats : {0, 2, 4}) {
-      if (floats == p.pair_block_floats) continue;
-      EdgeCheckParams pairs = p;
-      pairs.pair_block_floats = floats;
-      EdgeBench::PairForm form;
-      form.block_floats = floats;
-      time_same(pairs, form.stats, form.same);
-      out.pair_forms.push_back(form);
-    }
+    for (const bool l1 : {false, true})
+      for (int floats : {0, 2, 4}) {
+        if (floats == p.pair_block_floats && l1 == p.lane_prefer_l1) continue;
+        EdgeCheckParams pairs = p;
+        pairs.pair_block_floats = floats;
+        pairs.lane_prefer_l1 = l1;
+        EdgeBench::PairForm form;
+        form.block_floats = floats;
+        form.prefer_l1 = l1;
+        time_same(pairs, form.stats, form.same);
+        out.pair_forms.push_back(form);
+      }
     for (int blocks : {5, 6, 8}) {
       EdgeCheckParams more = p;
       more.lane_blocks_per_sm = blocks;
@@ -470,11 +474,12 @@ int main(int argc, char** argv) {
       if (!r.thread_per_edge_same) rc = 1;
     }
     for (const EdgeBench::PairForm& f : r.pair_forms) {
-      std::printf("  +x corner pairs %s: %.3f ms (%.4g edges/s), results the same: %s\n",
+      std::printf("  +x corner pairs %s%s: %.3f ms (%.4g edges/s), results the same: %s\n",
                   f.block_floats == 0   ? "not paired (a load a corner)"
                   : f.block_floats == 2 ? "through aligned blocks of 2 floats"
                                         : "through aligned blocks of 4 floats",
-                  f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
+                  f.prefer_l1 ? ", the largest L1" : "", f.stats.median_ms,
+                  double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
       if (!f.same) rc = 1;
     }
     for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
@@ -528,8 +533,10 @@ int main(int argc, char** argv) {
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
     for (const EdgeBench::PairForm& f : r.pair_forms)
-      edge_json.back()["pair_forms"].push_back(
-          {{"block_floats", f.block_floats}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
+      edge_json.back()["pair_forms"].push_back({{"block_floats", f.block_floats},
+                                                {"prefer_l1", f.prefer_l1},
+                                                {"median_ms", f.stats.median_ms},
+                                                {"same", f.same}});
   };
   for (const std::string order : {"interleaved", "grouped"}) {
     if (edge_order != "both" && edge_order != order) continue;

@@ -532,6 +532,21 @@ int main(int argc, char** argv) {
         f.render(pairs, DepthKernel::kTiled, true);
         check_same_as_tiled("pairs_equal_tiled", "tiled with aligned pairs == tiled");
       }
+      // the refinement through a one-cell memo (DepthRenderConfig::refine_memo), then with the
+      // aligned pairs too: same bits
+      for (const bool pairs : {false, true}) {
+        DepthRenderConfig rm = c;
+        rm.refine_memo = true;
+        rm.pair_loads = pairs;
+        const Stats st =
+            time_reps(Backend::kCuda, reps, [&] { f.render(rm, DepthKernel::kTiled, false); });
+        row(wl.name + " gpu tiled, refine memo" + (pairs ? ", aligned pairs " : " ") +
+                std::to_string(wl.gpu_envs) + "x" + size,
+            st, double(f.rays), double(wl.gpu_envs), rs);
+        f.render(rm, DepthKernel::kTiled, true);
+        check_same_as_tiled(pairs ? "refine_memo_pairs_equal_tiled" : "refine_memo_equals_tiled",
+                            "tiled with the refinement's memo == tiled");
+      }
       // other tile shapes (DepthRenderConfig::tile_width): which rays march together, the same
       // bits; tiled, and chunked for the narrow ones
       for (const auto& [kernel, tile_width] :

@@ -39,7 +39,8 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
     detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
-                                   aligned_pair_loads_fit(worlds) ? params.pair_block_floats : 0);
+                                   aligned_pair_loads_fit(worlds) ? params.pair_block_floats : 0,
+                                   params.lane_prefer_l1);
     return;
   }
 #endif

@@ -46,6 +46,9 @@ struct EdgeCheckParams {
   // aligned_pair_load.h), 4 or 2, where the worlds' tensor allows it; 0: a load per corner. The
   // same results, bit for bit.
   int32_t pair_block_floats = 0;
+  // CUDA, refilling lanes: ask for the largest L1 (no shared-memory carveout: the kernel uses
+  // none) instead of leaving the split to the driver. The same results.
+  bool lane_prefer_l1 = false;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

@@ -99,9 +99,10 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 // body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round; the kernel
 // of the default field compiled for `blocks_per_sm`
 // (EdgeCheckParams::lane_blocks_per_sm), its +x corners read through aligned blocks of
-// `pair_floats` floats (EdgeCheckParams::pair_block_floats where aligned_pair_loads_fit, else 0)
+// `pair_floats` floats (EdgeCheckParams::pair_block_floats where aligned_pair_loads_fit, else 0),
+// with the largest L1 where `prefer_l1` (EdgeCheckParams::lane_prefer_l1)
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int pair_floats);
+                            int pair_floats, bool prefer_l1);
 #endif
 
 }  // namespace aerobatch::detail

@@ -61,7 +61,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 }  // namespace
 
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int pair_floats) {
+                            int pair_floats, bool prefer_l1) {
   if (n <= 0) return;
   Buffer<unsigned long long> next(Backend::kCuda, 1);
   next.fill_bytes(0);
@@ -70,29 +70,34 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
   const int64_t limit = cuda_grid_size_limit();
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   unsigned long long* counter = next.data();
+  // each launch sets the kernel's carveout, so that a call without the preference gets the
+  // driver's choice again (-1) after one with it
+  const auto launch = [&](auto kernel) {
+    AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(
+        kernel, cudaFuncAttributePreferredSharedMemoryCarveout, prefer_l1 ? 0 : -1));
+    kernel<<<blocks, kThreads>>>(body, n, counter, steps);
+  };
   const auto memo_kernel = [&](auto form) {
     using Form = decltype(form);
     if (blocks_per_sm == 5)
-      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      launch(edge_lanes_kernel<true, 5, Form>);
     else if (blocks_per_sm == 6)
-      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      launch(edge_lanes_kernel<true, 6, Form>);
     else if (blocks_per_sm == 8)
-      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      launch(edge_lanes_kernel<true, 8, Form>);
     else if (pair_floats == 0)
-      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      launch(edge_lanes_kernel<true, 4, Form>);
     else if constexpr (Form::wide_x) {  // a grid one voxel wide along x has no +x pairs
       if (pair_floats == 2)
-        edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<2>>
-            <<<blocks, kThreads>>>(body, n, counter, steps);
+        launch(edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<2>>);
       else
-        edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<4>>
-            <<<blocks, kThreads>>>(body, n, counter, steps);
+        launch(edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<4>>);
     } else {
-      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      launch(edge_lanes_kernel<true, 4, Form>);
     }
   };
   if (!body.plain_memo())
-    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps);
+    launch(edge_lanes_kernel<false, 0>);
   else
     with_grid_form(body.worlds, memo_kernel);
   AEROBATCH_CUDA_CHECK_LAUNCH();

@@ -380,13 +380,15 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
-  // the +x corners read through aligned blocks of 4 floats (the default), of 2, or one by one
+  // the +x corners read through aligned blocks of 4 floats, of 2, or one by one (the default)
   ASSERT_TRUE(aligned_pair_loads_fit(view_of(gpu)));
   p = EdgeCheckParams();
-  for (const int32_t floats : {4, 2, 0}) {
+  for (const int32_t floats : {4, 2, 0, 4}) {
     p.pair_block_floats = floats;
+    p.lane_prefer_l1 = !p.lane_prefer_l1;  // and the largest L1, then the driver's split
     const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-    const std::string what = "pair_block_floats " + std::to_string(floats);
+    const std::string what = "pair_block_floats " + std::to_string(floats) +
+                             (p.lane_prefer_l1 ? ", the largest L1" : "");
     EXPECT_EQ(r.free, ref.free) << what;
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;

@@ -93,6 +93,10 @@ struct DepthRenderConfig {
   // through one aligned 16-byte load (kernels/trace/aligned_pair_load.h) where the field's tensor
   // allows it, about 5 loads a sample instead of 8. The same pixels.
   bool pair_loads = false;
+  // The probes and bisections after a threshold hit read through a one-cell memo
+  // (SphereTraceParams::refine_memo, the exact field without the memo): they mostly sample the
+  // hit's cell. The same pixels.
+  bool refine_memo = false;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.
