@@ -96,16 +96,6 @@ struct EdgeBench {
     bool same = false;
   };
   std::vector<BlocksForm> lane_blocks;
-  // CUDA: the lanes' +x corner pairs read through aligned blocks of 4 or 2 floats, or a load per
-  // corner (EdgeCheckParams::pair_block_floats 4, 2 and 0, but the default's), and whether the
-  // results are the same
-  struct PairForm {
-    int block_floats = 0;
-    bool prefer_l1 = false;  // EdgeCheckParams::lane_prefer_l1 as well
-    bench::Stats stats;
-    bool same = false;
-  };
-  std::vector<PairForm> pair_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -185,18 +175,6 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams one = p;
     one.lane_steps = 0;
     time_same(one, out.thread_per_edge, out.thread_per_edge_same);
-    for (const bool l1 : {false, true})
-      for (int floats : {0, 2, 4}) {
-        if (floats == p.pair_block_floats && l1 == p.lane_prefer_l1) continue;
-        EdgeCheckParams pairs = p;
-        pairs.pair_block_floats = floats;
-        pairs.lane_prefer_l1 = l1;
-        EdgeBench::PairForm form;
-        form.block_floats = floats;
-        form.prefer_l1 = l1;
-        time_same(pairs, form.stats, form.same);
-        out.pair_forms.push_back(form);
-      }
     for (int blocks : {5, 6, 8}) {
       EdgeCheckParams more = p;
       more.lane_blocks_per_sm = blocks;
@@ -473,15 +451,6 @@ int main(int argc, char** argv) {
           r.thread_per_edge_same ? "yes" : "NO");
       if (!r.thread_per_edge_same) rc = 1;
     }
-    for (const EdgeBench::PairForm& f : r.pair_forms) {
-      std::printf("  +x corner pairs %s%s: %.3f ms (%.4g edges/s), results the same: %s\n",
-                  f.block_floats == 0   ? "not paired (a load a corner)"
-                  : f.block_floats == 2 ? "through aligned blocks of 2 floats"
-                                        : "through aligned blocks of 4 floats",
-                  f.prefer_l1 ? ", the largest L1" : "", f.stats.median_ms,
-                  double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
-      if (!f.same) rc = 1;
-    }
     for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
       std::printf(
           "  lanes compiled for %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
@@ -532,11 +501,6 @@ int main(int argc, char** argv) {
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
-    for (const EdgeBench::PairForm& f : r.pair_forms)
-      edge_json.back()["pair_forms"].push_back({{"block_floats", f.block_floats},
-                                                {"prefer_l1", f.prefer_l1},
-                                                {"median_ms", f.stats.median_ms},
-                                                {"same", f.same}});
   };
   for (const std::string order : {"interleaved", "grouped"}) {
     if (edge_order != "both" && edge_order != order) continue;

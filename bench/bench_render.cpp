@@ -521,30 +521,16 @@ int main(int argc, char** argv) {
         f.render(memo, DepthKernel::kTiled, true);
         check_same_as_tiled("memo_equals_tiled", "tiled with the memo == tiled");
       }
-      // the +x corner pairs in aligned 16-byte loads (DepthRenderConfig::pair_loads): same bits
+      // the refinement through a one-cell memo (DepthRenderConfig::refine_memo): same bits
       {
-        DepthRenderConfig pairs = c;
-        pairs.pair_loads = true;
-        const Stats st =
-            time_reps(Backend::kCuda, reps, [&] { f.render(pairs, DepthKernel::kTiled, false); });
-        row(wl.name + " gpu tiled, aligned pairs " + std::to_string(wl.gpu_envs) + "x" + size, st,
-            double(f.rays), double(wl.gpu_envs), rs);
-        f.render(pairs, DepthKernel::kTiled, true);
-        check_same_as_tiled("pairs_equal_tiled", "tiled with aligned pairs == tiled");
-      }
-      // the refinement through a one-cell memo (DepthRenderConfig::refine_memo), then with the
-      // aligned pairs too: same bits
-      for (const bool pairs : {false, true}) {
         DepthRenderConfig rm = c;
         rm.refine_memo = true;
-        rm.pair_loads = pairs;
         const Stats st =
             time_reps(Backend::kCuda, reps, [&] { f.render(rm, DepthKernel::kTiled, false); });
-        row(wl.name + " gpu tiled, refine memo" + (pairs ? ", aligned pairs " : " ") +
-                std::to_string(wl.gpu_envs) + "x" + size,
-            st, double(f.rays), double(wl.gpu_envs), rs);
+        row(wl.name + " gpu tiled, refine memo " + std::to_string(wl.gpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.gpu_envs), rs);
         f.render(rm, DepthKernel::kTiled, true);
-        check_same_as_tiled(pairs ? "refine_memo_pairs_equal_tiled" : "refine_memo_equals_tiled",
+        check_same_as_tiled("refine_memo_equals_tiled",
                             "tiled with the refinement's memo == tiled");
       }
       // other tile shapes (DepthRenderConfig::tile_width): which rays march together, the same

@@ -23,9 +23,6 @@ void validate(const EdgeCheckParams& p) {
   const int b = p.lane_blocks_per_sm;
   if (b != 4 && b != 5 && b != 6 && b != 8)
     throw InputError("lane_blocks_per_sm", std::to_string(b), "4, 5, 6 or 8");
-  const int q = p.pair_block_floats;
-  if (q != 0 && q != 2 && q != 4)
-    throw InputError("pair_block_floats", std::to_string(q), "0 (off), 2 or 4");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
 }
@@ -38,9 +35,7 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
   const detail::EdgeBody body = detail::edge_body(worlds, edges, out, params);
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
-    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
-                                   aligned_pair_loads_fit(worlds) ? params.pair_block_floats : 0,
-                                   params.lane_prefer_l1);
+    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm);
     return;
   }
 #endif

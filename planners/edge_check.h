@@ -41,14 +41,6 @@ struct EdgeCheckParams {
   // blocks of 256 threads an SM the kernel is compiled for, 4, 5, 6 or 8. More blocks cap its
   // registers (64, 48, 40, 32) and hide more latency at the price of spills. The same results.
   int32_t lane_blocks_per_sm = 4;
-  // CUDA, refilling lanes at 4 blocks an SM on the exact field with the memo: a cell's two +x
-  // corners read through one aligned block of this many floats (kernels/trace/
-  // aligned_pair_load.h), 4 or 2, where the worlds' tensor allows it; 0: a load per corner. The
-  // same results, bit for bit.
-  int32_t pair_block_floats = 0;
-  // CUDA, refilling lanes: ask for the largest L1 (no shared-memory carveout: the kernel uses
-  // none) instead of leaving the split to the driver. The same results.
-  bool lane_prefer_l1 = false;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

@@ -54,13 +54,12 @@ struct EdgeBodyOf {
   }
   // advance() for a batch with neither bounds nor corner quads and the memo on (the default),
   // without the other fields' code: the kernel for it needs fewer registers. Form: the worlds'
-  // GridForm (a kernel's, from with_grid_form, or AnyGrid); FieldLoad: how the field's corners
-  // are read (AlignedPairLoadOf where aligned_pair_loads_fit: the same floats).
-  template <class Form = AnyGrid, class FieldLoad = Load>
+  // GridForm (a kernel's, from with_grid_form, or AnyGrid).
+  template <class Form = AnyGrid>
   AB_HD_INLINE void advance_memo(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
-    using Field = EsdfEnvField<FieldLoad, Form>;
-    advance_on(e, CellMemoOf<Field>(esdf_env_field<FieldLoad, Form>(worlds, edges.env[i])), 0.0f,
-               steps, memo);
+    using Field = EsdfEnvField<Load, Form>;
+    advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, Form>(worlds, edges.env[i])), 0.0f, steps,
+               memo);
   }
   AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }
   template <class Field>
@@ -97,12 +96,8 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 
 #if AEROBATCH_WITH_CUDA
 // body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round; the kernel
-// of the default field compiled for `blocks_per_sm`
-// (EdgeCheckParams::lane_blocks_per_sm), its +x corners read through aligned blocks of
-// `pair_floats` floats (EdgeCheckParams::pair_block_floats where aligned_pair_loads_fit, else 0),
-// with the largest L1 where `prefer_l1` (EdgeCheckParams::lane_prefer_l1)
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int pair_floats, bool prefer_l1);
+// of the default field compiled for `blocks_per_sm` (EdgeCheckParams::lane_blocks_per_sm)
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm);
 #endif
 
 }  // namespace aerobatch::detail

@@ -22,9 +22,8 @@ constexpr int kThreads = 256;
 
 // kPlainMemo: EdgeBody::advance_memo's field only, compiled for kMinBlocks blocks an SM (0: no
 // minimum; every field in one body takes 64 registers, as the memo's alone at 4 blocks does),
-// on fields of the worlds' GridForm (with_grid_form: no branch a sample), reading corners
-// through FieldLoad
-template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid, class FieldLoad = PlainLoad>
+// on fields of the worlds' GridForm (with_grid_form: no branch a sample)
+template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
     edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
   const unsigned lane = threadIdx.x & 31u;
@@ -47,7 +46,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
       if constexpr (kPlainMemo)
-        body.template advance_memo<Form, FieldLoad>(e, i, steps, memo);
+        body.template advance_memo<Form>(e, i, steps, memo);
       else
         body.advance(e, i, steps, memo);
       if (e.done) {
@@ -60,8 +59,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 
 }  // namespace
 
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int pair_floats, bool prefer_l1) {
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm) {
   if (n <= 0) return;
   Buffer<unsigned long long> next(Backend::kCuda, 1);
   next.fill_bytes(0);
@@ -70,34 +68,19 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
   const int64_t limit = cuda_grid_size_limit();
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   unsigned long long* counter = next.data();
-  // each launch sets the kernel's carveout, so that a call without the preference gets the
-  // driver's choice again (-1) after one with it
-  const auto launch = [&](auto kernel) {
-    AEROBATCH_CUDA_CHECK(cudaFuncSetAttribute(
-        kernel, cudaFuncAttributePreferredSharedMemoryCarveout, prefer_l1 ? 0 : -1));
-    kernel<<<blocks, kThreads>>>(body, n, counter, steps);
-  };
   const auto memo_kernel = [&](auto form) {
     using Form = decltype(form);
     if (blocks_per_sm == 5)
-      launch(edge_lanes_kernel<true, 5, Form>);
+      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps);
     else if (blocks_per_sm == 6)
-      launch(edge_lanes_kernel<true, 6, Form>);
+      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps);
     else if (blocks_per_sm == 8)
-      launch(edge_lanes_kernel<true, 8, Form>);
-    else if (pair_floats == 0)
-      launch(edge_lanes_kernel<true, 4, Form>);
-    else if constexpr (Form::wide_x) {  // a grid one voxel wide along x has no +x pairs
-      if (pair_floats == 2)
-        launch(edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<2>>);
-      else
-        launch(edge_lanes_kernel<true, 4, Form, AlignedPairLoadOf<4>>);
-    } else {
-      launch(edge_lanes_kernel<true, 4, Form>);
-    }
+      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+    else
+      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
   };
   if (!body.plain_memo())
-    launch(edge_lanes_kernel<false, 0>);
+    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps);
   else
     with_grid_form(body.worlds, memo_kernel);
   AEROBATCH_CUDA_CHECK_LAUNCH();

@@ -380,19 +380,6 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
-  // the +x corners read through aligned blocks of 4 floats, of 2, or one by one (the default)
-  ASSERT_TRUE(aligned_pair_loads_fit(view_of(gpu)));
-  p = EdgeCheckParams();
-  for (const int32_t floats : {4, 2, 0, 4}) {
-    p.pair_block_floats = floats;
-    p.lane_prefer_l1 = !p.lane_prefer_l1;  // and the largest L1, then the driver's split
-    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-    const std::string what = "pair_block_floats " + std::to_string(floats) +
-                             (p.lane_prefer_l1 ? ", the largest L1" : "");
-    EXPECT_EQ(r.free, ref.free) << what;
-    EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
-    EXPECT_EQ(r.samples, ref.samples) << what;
-  }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
@@ -460,11 +447,6 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   for (const int32_t blocks : {0, 3, 7, 9}) {
     p.lane_blocks_per_sm = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
-  }
-  p = EdgeCheckParams();
-  for (const int32_t floats : {-1, 1, 3, 8}) {
-    p.pair_block_floats = floats;
-    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << floats;
   }
 }
 

@@ -539,20 +539,6 @@ TEST(Render, CudaEqualsCpuBitForBitEveryKernel) {
         ASSERT_EQ(cpu.bound_samples, gpu.bound_samples) << name;
       }
     }
-    // the exact field's +x corners through aligned 16-byte loads (DepthRenderConfig::pair_loads)
-    const Rendered cpu =
-        render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses, c, 0, 1);
-    for (const DepthKernel kernel : {DepthKernel::kTiled, DepthKernel::kChunked}) {
-      DepthRenderConfig pc = c;
-      pc.pair_loads = true;
-      const Rendered gpu = render_on(Backend::kCuda, f.field, 6, v.shape, v.resolution_m,
-                                     v.origin_m, f.poses, pc, 0, 1, kernel);
-      const std::string name = std::to_string(width) + " wide, aligned pairs, kernel " +
-                               std::to_string(static_cast<int>(kernel));
-      ASSERT_EQ(std::memcmp(cpu.depth.data(), gpu.depth.data(), cpu.depth.size() * 4), 0) << name;
-      ASSERT_EQ(cpu.status, gpu.status) << name;
-      ASSERT_EQ(cpu.samples, gpu.samples) << name;
-    }
   }
 }
 

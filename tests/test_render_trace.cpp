@@ -1,8 +1,7 @@
 // The render kernels' building blocks, called directly on the host:
 //  * EsdfEnvField (the renderer's sampler) equals sample_distance of kernels/esdf/trilinear.h bit
 //    for bit, inside the grid and outside it, with each way of forming grid coordinates; and
-//    trilinear.h's locate equals the plain form of its rule; the aligned pair loads read the
-//    plain floats;
+//    trilinear.h's locate equals the plain form of its rule;
 //  * kInvSqrt3 does not exceed 1 / sqrt(3), nor inv_l1_lipschitz(d) 1 / |d|_1, so a stride never
 //    exceeds the gradient bound;
 //  * clip_ray_to_box against a double-precision slab reference;
@@ -21,9 +20,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
-#include <memory>
 #include <random>
 #include <utility>
 #include <vector>
@@ -36,7 +33,6 @@
 #include "kernels/esdf/trilinear.h"
 #include "kernels/render/pinhole.h"
 #include "kernels/render/rigid_transform.h"
-#include "kernels/trace/aligned_pair_load.h"
 #include "kernels/trace/cell_bound.h"
 #include "kernels/trace/cell_crossing.h"
 #include "kernels/trace/esdf_field.h"
@@ -142,57 +138,6 @@ TEST(RenderTrace, EsdfFieldEqualsTrilinearSampleBitForBit) {
     }
     EXPECT_GT(outside, 10000);  // the clamped region was exercised
   }
-}
-
-// AlignedPairLoadOf (the edge checker's corner reads on CUDA; here its host form, the same block
-// arithmetic) reads every pair p[0], p[1] of a tensor whose blocks fit, the last pair included,
-// and a field through it gives the plain field's floats; aligned_pair_loads_fit refuses a tensor
-// off 16 bytes or of a float count that is not a multiple of 4.
-TEST(RenderTrace, AlignedPairLoadsReadThePlainFloats) {
-  const RandomWorld w = random_world(0.08, 9);
-  const int64_t n = int64_t(w.field.size()) / 4 * 4;  // whole blocks of the random floats
-  std::unique_ptr<float, decltype(&std::free)> data(
-      static_cast<float*>(std::aligned_alloc(16, size_t(n) * sizeof(float))), &std::free);
-  std::memcpy(data.get(), w.field.data(), size_t(n) * sizeof(float));
-  for (int64_t i = 0; i + 1 < n; ++i) {
-    float a4 = 0, b4 = 0, a2 = 0, b2 = 0;
-    AlignedPairLoadOf<4>().pair(data.get() + i, a4, b4);
-    AlignedPairLoadOf<2>().pair(data.get() + i, a2, b2);
-    const float* p = data.get() + i;
-    ASSERT_TRUE(std::memcmp(&a4, p, 4) == 0 && std::memcmp(&b4, p + 1, 4) == 0) << i;
-    ASSERT_TRUE(std::memcmp(&a2, p, 4) == 0 && std::memcmp(&b2, p + 1, 4) == 0) << i;
-  }
-  // a field of 4 x 27 x 19 voxels, 12 envs: the random floats as a batch whose blocks fit
-  EsdfBatchView v = w.view();
-  v.distance_m = data.get();
-  v.shape = GridShape{4, 27, 19};
-  v.n_envs = n / v.shape.voxels();
-  EXPECT_TRUE(aligned_pair_loads_fit(v));
-  using Form = GridForm<GridScale::kMultiply, true>;
-  std::mt19937 rng(3);
-  const Vec3 lo = grid_centres_low_m(v), hi = grid_centres_high_m(v);
-  std::uniform_real_distribution<float> ux(lo.x - 1, hi.x + 1), uy(lo.y - 1, hi.y + 1),
-      uz(lo.z - 1, hi.z + 1);
-  for (int64_t env = 0; env < v.n_envs; ++env) {
-    const auto plain = esdf_env_field<PlainLoad, Form>(v, env);
-    const auto pairs = esdf_env_field<AlignedPairLoadOf<4>, Form>(v, env);
-    const CellMemoOf<EsdfEnvField<AlignedPairLoadOf<2>, Form>> memo(
-        esdf_env_field<AlignedPairLoadOf<2>, Form>(v, env));
-    for (int i = 0; i < 20000; ++i) {
-      const Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
-      const float want = plain(p), got4 = pairs(p), got2 = memo(p);
-      ASSERT_EQ(std::memcmp(&want, &got4, 4), 0) << "env " << env;
-      ASSERT_EQ(std::memcmp(&want, &got2, 4), 0) << "env " << env;
-    }
-  }
-  EsdfBatchView off = v;
-  off.distance_m = data.get() + 1;
-  off.n_envs = 1;
-  EXPECT_FALSE(aligned_pair_loads_fit(off));  // 4 bytes past a 16-byte boundary
-  EsdfBatchView odd = v;
-  odd.shape = GridShape{3, 27, 19};
-  odd.n_envs = 1;
-  EXPECT_FALSE(aligned_pair_loads_fit(odd));  // 1539 floats
 }
 
 // locate_grid, written for few instructions, against the plain form of its rule (clamp to

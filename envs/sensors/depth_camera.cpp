@@ -192,7 +192,6 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.cell_memo = config.cell_memo;
   p.tile_width = config.tile_width;
   p.blocks_per_sm = config.blocks_per_sm;
-  p.pair_loads = config.pair_loads;
   p.first_env_index = first_env_index;
   p.frame = frame;
   return p;

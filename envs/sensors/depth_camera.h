@@ -89,10 +89,6 @@ struct DepthRenderConfig {
   // Not 0: the chunked kernel on the exact field is compiled for 4 blocks of 8 warps (a budget of
   // 64 registers).
   int32_t blocks_per_sm = 9;
-  // CUDA tiled and chunked kernels on the exact field (no memo): a cell's two +x corners read
-  // through one aligned 16-byte load (kernels/trace/aligned_pair_load.h) where the field's tensor
-  // allows it, about 5 loads a sample instead of 8. The same pixels.
-  bool pair_loads = false;
   // The probes and bisections after a threshold hit read through a one-cell memo
   // (SphereTraceParams::refine_memo, the exact field without the memo): they mostly sample the
   // hit's cell. The same pixels.

@@ -52,19 +52,18 @@ struct LdgQuadLoad {
 
 // Form: the field's GridForm (with_grid_form), fixed per launch, so that a sample's locate has no
 // branch and its +x corners no address arithmetic
-// Load: LdgLoad, or AlignedPairLoad (its pairs through the read-only cache too)
-template <class Form, class Load = LdgLoad>
+template <class Form>
 struct ExactFieldOf {
   EsdfBatchView field;
-  __device__ __forceinline__ EsdfEnvField<Load, Form> operator()(int64_t env) const {
-    return esdf_env_field<Load, Form>(field, env);
+  __device__ __forceinline__ EsdfEnvField<LdgLoad, Form> operator()(int64_t env) const {
+    return esdf_env_field<LdgLoad, Form>(field, env);
   }
 };
 
 template <class FieldOf>
 constexpr bool kIsExactFieldOf = false;
-template <class Form, class Load>
-constexpr bool kIsExactFieldOf<ExactFieldOf<Form, Load>> = true;
+template <class Form>
+constexpr bool kIsExactFieldOf<ExactFieldOf<Form>> = true;
 
 template <class Form>
 struct MemoFieldOf {
@@ -231,16 +230,7 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
   else if (params.cell_memo)
     with_grid_form(field, [&](auto form) { go(MemoFieldOf<decltype(form)>{field}); });
   else
-    with_grid_form(field, [&](auto form) {
-      using Form = decltype(form);
-      if constexpr (Form::wide_x) {
-        if (params.pair_loads && aligned_pair_loads_fit(field)) {
-          go(ExactFieldOf<Form, AlignedPairLoad>{field});
-          return;
-        }
-      }
-      go(ExactFieldOf<Form>{field});
-    });
+    with_grid_form(field, [&](auto form) { go(ExactFieldOf<decltype(form)>{field}); });
 }
 
 }  // namespace detail

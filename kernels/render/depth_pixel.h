@@ -74,7 +74,6 @@ struct DepthRenderParams {
   CornerQuadBatchView quads;  // set: the exact march reads each sample's corners as two quads
   int32_t tile_width = 4;     // CUDA kernels: a warp's tile is tile_width x (32 / tile_width)
   int32_t blocks_per_sm = 9;  // CUDA tiled kernel: compiled for this many blocks an SM (0: any)
-  bool pair_loads = false;    // CUDA, exact field: +x corners in aligned 16-byte loads
 };
 
 struct DepthPixel {

@@ -23,7 +23,6 @@
 #include "kernels/core/sampling.h"
 #include "kernels/esdf/grid.h"
 #include "kernels/esdf/trilinear.h"
-#include "kernels/trace/aligned_pair_load.h"
 
 namespace aerobatch {
 
@@ -130,14 +129,6 @@ struct EsdfEnvField {
   AB_HD_INLINE void load_corners(const EsdfCell& k, float* c) const {
     const Load load;
     const float* p = k.c000;
-    if constexpr (Form::wide_x && esdf_field_detail::HasPairLoad<Load>::value) {
-      // dx = 1: each row's two corners are adjacent floats (kernels/trace/aligned_pair_load.h)
-      load.pair(p, c[0], c[1]);
-      load.pair(p + k.dy, c[2], c[3]);
-      load.pair(p + k.dz, c[4], c[5]);
-      load.pair(p + k.dz + k.dy, c[6], c[7]);
-      return;
-    }
     c[0] = load(p), c[1] = load(p + k.dx);
     c[2] = load(p + k.dy), c[3] = load(p + k.dy + k.dx);
     c[4] = load(p + k.dz), c[5] = load(p + k.dz + k.dx);
