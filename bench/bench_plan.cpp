@@ -96,6 +96,10 @@ struct EdgeBench {
     bool same = false;
   };
   std::vector<BlocksForm> lane_blocks;
+  // CUDA: the lanes with the L2 prefetch switched (EdgeCheckParams::lane_prefetch), and whether
+  // the results are the same
+  bench::Stats prefetch_switched;
+  bool prefetch_switched_same = false;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -175,6 +179,9 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams one = p;
     one.lane_steps = 0;
     time_same(one, out.thread_per_edge, out.thread_per_edge_same);
+    EdgeCheckParams pf = p;
+    pf.lane_prefetch = !p.lane_prefetch;
+    time_same(pf, out.prefetch_switched, out.prefetch_switched_same);
     for (int blocks : {5, 6, 8}) {
       EdgeCheckParams more = p;
       more.lane_blocks_per_sm = blocks;
@@ -451,6 +458,13 @@ int main(int argc, char** argv) {
           r.thread_per_edge_same ? "yes" : "NO");
       if (!r.thread_per_edge_same) rc = 1;
     }
+    if (r.prefetch_switched.median_ms > 0) {
+      std::printf("  lanes %s the L2 prefetch: %.3f ms (%.4g edges/s), results the same: %s\n",
+                  EdgeCheckParams().lane_prefetch ? "without" : "with",
+                  r.prefetch_switched.median_ms, double(n) / (r.prefetch_switched.median_ms * 1e-3),
+                  r.prefetch_switched_same ? "yes" : "NO");
+      if (!r.prefetch_switched_same) rc = 1;
+    }
     for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
       std::printf(
           "  lanes compiled for %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
@@ -490,6 +504,8 @@ int main(int argc, char** argv) {
                          {"no_memo_same", r.no_memo_same},
                          {"thread_per_edge_median_ms", r.thread_per_edge.median_ms},
                          {"thread_per_edge_same", r.thread_per_edge_same},
+                         {"prefetch_switched_median_ms", r.prefetch_switched.median_ms},
+                         {"prefetch_switched_same", r.prefetch_switched_same},
                          {"quads_build_ms", r.quads_build_ms},
                          {"quads_median_ms", r.quads.median_ms},
                          {"quads_same", r.quads_same},

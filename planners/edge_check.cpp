@@ -35,7 +35,8 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
   const detail::EdgeBody body = detail::edge_body(worlds, edges, out, params);
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
-    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm);
+    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
+                                   params.lane_prefetch);
     return;
   }
 #endif
