@@ -20,14 +20,18 @@ namespace {
 
 constexpr int kThreads = 256;
 
-// The prefetch (EdgeCheckParams::lane_prefetch): how far ahead of the counter, in edges, a claim
-// brings the edges' endpoints and envs into L2, and reads the env whose field it brings in at its
-// warp's next claim. A warp's sample waits for its slowest lane, and with 20 lanes on as many
-// lines one of them nearly always misses L2 (81.7 % hits a sector, session 24's profile): the
-// misses are the endpoints, read once, and each world's field, first read when its edges start.
-// 7.6e9 edges/s claim 16,384 edges in about 2 us; 65,536 is under three forest worlds' edges.
-constexpr int64_t kEdgesAhead = 16384;
-constexpr int64_t kWorldAhead = 65536;
+// The prefetch (EdgeCheckParams::lane_prefetch_ahead = `ahead`). A warp's sample waits for its
+// slowest lane, and with 20 lanes on as many lines one of them nearly always misses L2 (81.7 %
+// hits a sector, session 24's profile): the misses are the endpoints, read once, and each world's
+// field, first read when its edges start. So a claim of k edges brings into L2 the endpoints and
+// envs of the k edges `ahead` past its own, and its lanes read the envs of the k edges 4 x `ahead`
+// past it. At the warp's next claim, where two neighbouring lanes read different envs, the later
+// one's world starts there and that lane brings its field into L2: once a world, with no atomic,
+// since the claims' ranges do not overlap. Only where one world starts in a claim's range (a
+// batch grouped by world; in any other order the envs change at many lanes, and nothing is
+// fetched), and a world starting at a range's first edge is missed. At 7.6e9 edges/s the counter
+// passes 16,384 edges in about 2 us.
+constexpr int64_t kWorldAheadFactor = 4;
 
 // A hint that brings the whole 16-byte blocks inside [begin, end) into L2 (sm_90's bulk prefetch:
 // one instruction, any length), reading nothing outside the range.
@@ -45,48 +49,51 @@ __device__ __forceinline__ void prefetch_l2(const void* begin, const void* end) 
 // kPlainMemo: EdgeBody::advance_memo's field only, compiled for kMinBlocks blocks an SM (0: no
 // minimum; every field in one body takes 64 registers, as the memo's alone at 4 blocks does),
 // on fields of the worlds' GridForm (with_grid_form: no branch a sample)
-// next[0]: the counter; next[1]: 1 + the highest world whose field a claim prefetched (kPrefetch)
 template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid, bool kPrefetch = false>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
-    edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
+    edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps,
+                      int64_t ahead) {
   const unsigned lane = threadIdx.x & 31u;
   int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
   EdgeTrace e;
   CellMemo memo;  // the lane's, across rounds and edges: a round's first sample often hits it
-  int32_t ahead_env = -1;  // kPrefetch: read at the warp's last claim, prefetched at its next
+  // kPrefetch: the env this lane read 4 x ahead at the warp's last claim (-1: none), and how many
+  // lanes read one then
+  int32_t ahead_env = -1, ahead_lanes = 0;
   for (;;) {
     const unsigned want = __ballot_sync(0xFFFFFFFFu, i < 0);
     if (want) {  // one atomic per warp for all its lanes that want an edge
       const int leader = __ffs(int(want)) - 1;
+      const int k = __popc(int(want));
+      if constexpr (kPrefetch) {
+        const int32_t before = __shfl_up_sync(0xFFFFFFFFu, ahead_env, 1);
+        const bool starts = lane >= 1u && int(lane) < ahead_lanes && ahead_env != before &&
+                            ahead_env >= 0 && ahead_env < body.worlds.n_envs;
+        if (__popc(int(__ballot_sync(0xFFFFFFFFu, starts))) == 1 && starts) {
+          const float* f = body.worlds.env(ahead_env);
+          prefetch_l2(f, f + body.worlds.shape.voxels());
+        }
+      }
       unsigned long long base = 0;
       if (int(lane) == leader) {
-        const int64_t k = __popc(int(want));
         base = atomicAdd(next, (unsigned long long)k);
         if constexpr (kPrefetch) {
           const EdgeBatchView& E = body.edges;
-          const int64_t j0 = int64_t(base) + kEdgesAhead;
+          const int64_t j0 = int64_t(base) + ahead;
           const int64_t j1 = j0 + k < n ? j0 + k : n;
           if (j0 < j1) {
             prefetch_l2(E.a + j0, E.a + j1);
             prefetch_l2(E.b + j0, E.b + j1);
             prefetch_l2(E.env + j0, E.env + j1);
           }
-          // each world's field once, the first time a claim sees it ahead (worlds come in order
-          // in a grouped batch; in any other order the mark soon stops all but a few)
-          if (ahead_env >= 0 && ahead_env < body.worlds.n_envs &&
-              atomicMax(next + 1, (unsigned long long)ahead_env + 1) <
-                  (unsigned long long)ahead_env + 1) {
-            const float* f = body.worlds.env(ahead_env);
-            prefetch_l2(f, f + body.worlds.shape.voxels());
-          }
         }
       }
       base = __shfl_sync(0xFFFFFFFFu, base, leader);
       if constexpr (kPrefetch) {
-        // every lane reads the one env, so that whichever lane leads the next claim has it; read
-        // now, used a claim later: no lane waits for it
-        const int64_t w = int64_t(base) + kWorldAhead;
-        ahead_env = w < n ? body.edges.env[w] : -1;
+        // read now, compared at the next claim: no lane waits for it
+        const int64_t w = int64_t(base) + kWorldAheadFactor * ahead + lane;
+        ahead_env = int(lane) < k && w < n ? body.edges.env[w] : -1;
+        ahead_lanes = k;
       }
       if (i < 0) {
         i = int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
@@ -111,9 +118,9 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 }  // namespace
 
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            bool prefetch) {
+                            int64_t prefetch_ahead) {
   if (n <= 0) return;
-  Buffer<unsigned long long> next(Backend::kCuda, 2);
+  Buffer<unsigned long long> next(Backend::kCuda, 1);
   next.fill_bytes(0);
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
@@ -123,18 +130,19 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
   const auto memo_kernel = [&](auto form) {
     using Form = decltype(form);
     if (blocks_per_sm == 5)
-      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps, 0);
     else if (blocks_per_sm == 6)
-      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps, 0);
     else if (blocks_per_sm == 8)
-      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps);
-    else if (prefetch)
-      edge_lanes_kernel<true, 4, Form, true><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps, 0);
+    else if (prefetch_ahead > 0)
+      edge_lanes_kernel<true, 4, Form, true>
+          <<<blocks, kThreads>>>(body, n, counter, steps, prefetch_ahead);
     else
-      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps, 0);
   };
   if (!body.plain_memo())
-    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps);
+    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps, 0);
   else
     with_grid_form(body.worlds, memo_kernel);
   AEROBATCH_CUDA_CHECK_LAUNCH();

@@ -389,9 +389,9 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
   const std::vector<int32_t>* const orders[] = {&big.env, &grouped};
   for (const std::vector<int32_t>* env : orders) {
     const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), big.a, big.b, *env, p);
-    for (const bool prefetch : {true, false}) {
-      p.lane_prefetch = prefetch;
-      const std::string what = std::string("lane_prefetch ") + (prefetch ? "on" : "off") +
+    for (const int32_t ahead : {16384, 0}) {
+      p.lane_prefetch_ahead = ahead;
+      const std::string what = "lane_prefetch_ahead " + std::to_string(ahead) +
                                (env == &grouped ? ", grouped" : ", in turn");
       const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), big.a, big.b, *env, p);
       EXPECT_EQ(r.free, want.free) << what;
@@ -466,6 +466,11 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   for (const int32_t blocks : {0, 3, 7, 9}) {
     p.lane_blocks_per_sm = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
+  }
+  p = EdgeCheckParams();
+  for (const int32_t ahead : {-1, (1 << 24) + 1}) {
+    p.lane_prefetch_ahead = ahead;
+    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << ahead;
   }
 }
 
