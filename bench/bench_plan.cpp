@@ -96,14 +96,6 @@ struct EdgeBench {
     bool same = false;
   };
   std::vector<BlocksForm> lane_blocks;
-  // CUDA: the lanes with the L2 prefetch at other distances (EdgeCheckParams::
-  // lane_prefetch_ahead, 0: off), and whether the results are the same
-  struct PrefetchForm {
-    int32_t ahead = 0;
-    bench::Stats stats;
-    bool same = false;
-  };
-  std::vector<PrefetchForm> prefetch_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -183,15 +175,6 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams one = p;
     one.lane_steps = 0;
     time_same(one, out.thread_per_edge, out.thread_per_edge_same);
-    for (const int32_t ahead : {0, 4096, 16384, 65536}) {
-      if (ahead == p.lane_prefetch_ahead) continue;
-      EdgeCheckParams pf = p;
-      pf.lane_prefetch_ahead = ahead;
-      EdgeBench::PrefetchForm form;
-      form.ahead = ahead;
-      time_same(pf, form.stats, form.same);
-      out.prefetch_forms.push_back(form);
-    }
     for (int blocks : {5, 6, 8}) {
       EdgeCheckParams more = p;
       more.lane_blocks_per_sm = blocks;
@@ -468,14 +451,6 @@ int main(int argc, char** argv) {
           r.thread_per_edge_same ? "yes" : "NO");
       if (!r.thread_per_edge_same) rc = 1;
     }
-    for (const EdgeBench::PrefetchForm& f : r.prefetch_forms) {
-      std::printf(
-          "  lanes prefetching %d edges ahead (0: off): %.3f ms (%.4g edges/s), results the same: "
-          "%s\n",
-          f.ahead, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
-          f.same ? "yes" : "NO");
-      if (!f.same) rc = 1;
-    }
     for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
       std::printf(
           "  lanes compiled for %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
@@ -523,9 +498,6 @@ int main(int argc, char** argv) {
                          {"bounded_strides_per_edge", r.bounded_strides_per_edge},
                          {"bounded_verdicts_differ", r.bounded_verdicts_differ},
                          {"bounds_build_ms", r.bounds_build_ms}});
-    for (const EdgeBench::PrefetchForm& f : r.prefetch_forms)
-      edge_json.back()["prefetch_forms"].push_back(
-          {{"ahead", f.ahead}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});

@@ -23,9 +23,6 @@ void validate(const EdgeCheckParams& p) {
   const int b = p.lane_blocks_per_sm;
   if (b != 4 && b != 5 && b != 6 && b != 8)
     throw InputError("lane_blocks_per_sm", std::to_string(b), "4, 5, 6 or 8");
-  if (p.lane_prefetch_ahead < 0 || p.lane_prefetch_ahead > (1 << 24))
-    throw InputError("lane_prefetch_ahead", std::to_string(p.lane_prefetch_ahead),
-                     "0 (off) .. 16777216 edges");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
 }
@@ -38,8 +35,7 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
   const detail::EdgeBody body = detail::edge_body(worlds, edges, out, params);
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
-    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
-                                   params.lane_prefetch_ahead);
+    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm);
     return;
   }
 #endif

@@ -41,11 +41,6 @@ struct EdgeCheckParams {
   // blocks of 256 threads an SM the kernel is compiled for, 4, 5, 6 or 8. More blocks cap its
   // registers (64, 48, 40, 32) and hide more latency at the price of spills. The same results.
   int32_t lane_blocks_per_sm = 4;
-  // CUDA, refilling lanes at 4 blocks an SM on the exact field with the memo: each claim of edges
-  // prefetches into L2 the endpoints of the edges this many past it and, once, the field of each
-  // world it sees 4 times as far ahead (planners/edge_check_lanes.cu); 0: off. A hint: the same
-  // results.
-  int32_t lane_prefetch_ahead = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

@@ -96,11 +96,8 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 
 #if AEROBATCH_WITH_CUDA
 // body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round; the kernel
-// of the default field compiled for `blocks_per_sm`
-// (EdgeCheckParams::lane_blocks_per_sm), prefetching into L2 `prefetch_ahead` edges ahead where
-// that is not 0 (lane_prefetch_ahead)
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int64_t prefetch_ahead);
+// of the default field compiled for `blocks_per_sm` (EdgeCheckParams::lane_blocks_per_sm)
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm);
 #endif
 
 }  // namespace aerobatch::detail

@@ -380,25 +380,6 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
-  // the L2 prefetch on and off (a hint): over 150,000 edges (more than the prefetch looks ahead,
-  // so that it reaches the worlds' fields), their worlds in turn and then grouped, first world 0
-  p = EdgeCheckParams();
-  const EdgeSet big = forest_edges(150000, 13);
-  std::vector<int32_t> grouped(big.env.size());
-  for (size_t k = 0; k < grouped.size(); ++k) grouped[k] = k < grouped.size() / 2 ? 0 : 1;
-  const std::vector<int32_t>* const orders[] = {&big.env, &grouped};
-  for (const std::vector<int32_t>* env : orders) {
-    const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), big.a, big.b, *env, p);
-    for (const int32_t ahead : {16384, 0}) {
-      p.lane_prefetch_ahead = ahead;
-      const std::string what = "lane_prefetch_ahead " + std::to_string(ahead) +
-                               (env == &grouped ? ", grouped" : ", in turn");
-      const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), big.a, big.b, *env, p);
-      EXPECT_EQ(r.free, want.free) << what;
-      EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
-      EXPECT_EQ(r.samples, want.samples) << what;
-    }
-  }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
@@ -466,11 +447,6 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   for (const int32_t blocks : {0, 3, 7, 9}) {
     p.lane_blocks_per_sm = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
-  }
-  p = EdgeCheckParams();
-  for (const int32_t ahead : {-1, (1 << 24) + 1}) {
-    p.lane_prefetch_ahead = ahead;
-    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << ahead;
   }
 }
 
