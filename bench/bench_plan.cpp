@@ -92,7 +92,6 @@ struct EdgeBench {
   // lane_blocks_per_sm: fewer registers, some spilled), and whether its results are the same
   struct BlocksForm {
     int blocks_per_sm = 0;
-    bool shared_memo = false;  // EdgeCheckParams::lane_shared_memo = blocks_per_sm
     bench::Stats stats;
     bool same = false;
   };
@@ -182,15 +181,6 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       EdgeBench::BlocksForm form;
       form.blocks_per_sm = blocks;
       time_same(more, form.stats, form.same);
-      out.lane_blocks.push_back(form);
-    }
-    for (int blocks : {4, 5, 6}) {  // the memo in shared memory (lane_shared_memo)
-      EdgeCheckParams shared = p;
-      shared.lane_shared_memo = blocks;
-      EdgeBench::BlocksForm form;
-      form.blocks_per_sm = blocks;
-      form.shared_memo = true;
-      time_same(shared, form.stats, form.same);
       out.lane_blocks.push_back(form);
     }
   }
@@ -463,9 +453,9 @@ int main(int argc, char** argv) {
     }
     for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
       std::printf(
-          "  lanes compiled for %d blocks an SM%s: %.3f ms (%.4g edges/s), results the same: %s\n",
-          f.blocks_per_sm, f.shared_memo ? ", the memo in shared memory" : "", f.stats.median_ms,
-          double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
+          "  lanes compiled for %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
+          f.blocks_per_sm, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
+          f.same ? "yes" : "NO");
       if (!f.same) rc = 1;
     }
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
@@ -509,10 +499,8 @@ int main(int argc, char** argv) {
                          {"bounded_verdicts_differ", r.bounded_verdicts_differ},
                          {"bounds_build_ms", r.bounds_build_ms}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
-      edge_json.back()["lane_blocks"].push_back({{"blocks_per_sm", f.blocks_per_sm},
-                                                 {"shared_memo", f.shared_memo},
-                                                 {"median_ms", f.stats.median_ms},
-                                                 {"same", f.same}});
+      edge_json.back()["lane_blocks"].push_back(
+          {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
   };
   for (const std::string order : {"interleaved", "grouped"}) {
     if (edge_order != "both" && edge_order != order) continue;

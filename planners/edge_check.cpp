@@ -23,9 +23,6 @@ void validate(const EdgeCheckParams& p) {
   const int b = p.lane_blocks_per_sm;
   if (b != 4 && b != 5 && b != 6 && b != 8)
     throw InputError("lane_blocks_per_sm", std::to_string(b), "4, 5, 6 or 8");
-  const int m = p.lane_shared_memo;
-  if (m != 0 && m != 4 && m != 5 && m != 6)
-    throw InputError("lane_shared_memo", std::to_string(m), "0 (off), 4, 5 or 6");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
 }
@@ -38,8 +35,7 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
   const detail::EdgeBody body = detail::edge_body(worlds, edges, out, params);
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
-    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
-                                   params.lane_shared_memo);
+    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm);
     return;
   }
 #endif

@@ -41,10 +41,6 @@ struct EdgeCheckParams {
   // blocks of 256 threads an SM the kernel is compiled for, 4, 5, 6 or 8. More blocks cap its
   // registers (64, 48, 40, 32) and hide more latency at the price of spills. The same results.
   int32_t lane_blocks_per_sm = 4;
-  // CUDA, refilling lanes on the exact field with the memo: the memo's eight corners in shared
-  // memory instead of registers (8 KB a block), the kernel compiled for this many blocks an SM,
-  // 4, 5 or 6 (56, 48 or 40 registers); 0: in registers (lane_blocks_per_sm). The same results.
-  int32_t lane_shared_memo = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

@@ -61,15 +61,6 @@ struct EdgeBodyOf {
     advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, Form>(worlds, edges.env[i])), 0.0f, steps,
                memo);
   }
-  // advance_memo with the memo's corners at memo.corners[j * kStride] (SlotMemoOf): the same
-  // results
-  template <class Form = AnyGrid, int kStride = 1>
-  AB_HD_INLINE void advance_slot_memo(EdgeTrace& e, int64_t i, int32_t steps,
-                                      SlotMemo& memo) const {
-    using Field = EsdfEnvField<Load, Form>;
-    const SlotMemoOf<Field, kStride> f{esdf_env_field<Load, Form>(worlds, edges.env[i]), memo};
-    edge_trace_advance(e, f, clearance_m, max_steps, 0.0f, steps);
-  }
   AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }
   template <class Field>
   AB_HD_INLINE void advance_on(EdgeTrace& e, Field f, float switch_m, int32_t steps,
@@ -105,11 +96,8 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 
 #if AEROBATCH_WITH_CUDA
 // body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round; the kernel
-// of the default field compiled for `blocks_per_sm`
-// (EdgeCheckParams::lane_blocks_per_sm), or with the memo in shared memory at `shared_memo`
-// blocks an SM where that is not 0 (lane_shared_memo)
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int shared_memo);
+// of the default field compiled for `blocks_per_sm` (EdgeCheckParams::lane_blocks_per_sm)
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm);
 #endif
 
 }  // namespace aerobatch::detail

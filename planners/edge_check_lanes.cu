@@ -23,18 +23,13 @@ constexpr int kThreads = 256;
 // kPlainMemo: EdgeBody::advance_memo's field only, compiled for kMinBlocks blocks an SM (0: no
 // minimum; every field in one body takes 64 registers, as the memo's alone at 4 blocks does),
 // on fields of the worlds' GridForm (with_grid_form: no branch a sample)
-// kSlotMemo: the memo's corners in shared memory (EdgeCheckParams::lane_shared_memo)
-template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid, bool kSlotMemo = false>
+template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
     edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
   const unsigned lane = threadIdx.x & 31u;
   int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
   EdgeTrace e;
   CellMemo memo;  // the lane's, across rounds and edges: a round's first sample often hits it
-  // kSlotMemo: 8 floats a thread, thread t's corner j at [j][t] (no bank conflicts)
-  __shared__ float slots[kSlotMemo ? 8 : 1][kSlotMemo ? kThreads : 1];
-  SlotMemo slot_memo;
-  if constexpr (kSlotMemo) slot_memo.corners = &slots[0][threadIdx.x];
   for (;;) {
     const unsigned want = __ballot_sync(0xFFFFFFFFu, i < 0);
     if (want) {  // one atomic per warp for all its lanes that want an edge
@@ -50,9 +45,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     const bool busy = i < n;
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
-      if constexpr (kSlotMemo)
-        body.template advance_slot_memo<Form, kThreads>(e, i, steps, slot_memo);
-      else if constexpr (kPlainMemo)
+      if constexpr (kPlainMemo)
         body.template advance_memo<Form>(e, i, steps, memo);
       else
         body.advance(e, i, steps, memo);
@@ -66,8 +59,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 
 }  // namespace
 
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int shared_memo) {
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm) {
   if (n <= 0) return;
   Buffer<unsigned long long> next(Backend::kCuda, 1);
   next.fill_bytes(0);
@@ -78,13 +70,7 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
   unsigned long long* counter = next.data();
   const auto memo_kernel = [&](auto form) {
     using Form = decltype(form);
-    if (shared_memo == 4)
-      edge_lanes_kernel<true, 4, Form, true><<<blocks, kThreads>>>(body, n, counter, steps);
-    else if (shared_memo == 5)
-      edge_lanes_kernel<true, 5, Form, true><<<blocks, kThreads>>>(body, n, counter, steps);
-    else if (shared_memo == 6)
-      edge_lanes_kernel<true, 6, Form, true><<<blocks, kThreads>>>(body, n, counter, steps);
-    else if (blocks_per_sm == 5)
+    if (blocks_per_sm == 5)
       edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps);
     else if (blocks_per_sm == 6)
       edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps);

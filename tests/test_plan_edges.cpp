@@ -380,20 +380,6 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
-  // the memo's corners in shared memory, compiled for 4, 5 and 6 blocks an SM
-  p = EdgeCheckParams();
-  for (const int32_t blocks : {4, 5, 6}) {
-    p.lane_shared_memo = blocks;
-    for (const int32_t steps : {1, 2, 7}) {
-      p.lane_steps = steps;
-      const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-      const std::string what =
-          "lane_shared_memo " + std::to_string(blocks) + ", lane_steps " + std::to_string(steps);
-      EXPECT_EQ(r.free, ref.free) << what;
-      EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
-      EXPECT_EQ(r.samples, ref.samples) << what;
-    }
-  }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
@@ -460,11 +446,6 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   p = EdgeCheckParams();
   for (const int32_t blocks : {0, 3, 7, 9}) {
     p.lane_blocks_per_sm = blocks;
-    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
-  }
-  p = EdgeCheckParams();
-  for (const int32_t blocks : {-1, 1, 3, 7, 8}) {
-    p.lane_shared_memo = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
   }
 }

@@ -188,12 +188,6 @@ TEST(RenderTrace, CellMemoFieldEqualsThePlainFieldOnAnySequence) {
   for (float step : {0.01f, 0.2f, 1.0f, 4.0f}) {
     const EsdfCellMemoField<> m0{esdf_env_field(v, 0)}, m1{esdf_env_field(v, 1)};
     const EsdfEnvField<> f0 = esdf_env_field(v, 0), f1 = esdf_env_field(v, 1);
-    // the memo with its corners elsewhere (the CUDA edge checker's shared memory), strided, one
-    // state shared by both envs' fields as the edge checker's lanes share theirs
-    float slots[8 * 3] = {};
-    SlotMemo state;
-    state.corners = slots;
-    const SlotMemoOf<EsdfEnvField<>, 3> s0{f0, state}, s1{f1, state};
     Vec3 p = make_vec3(ux(rng), uy(rng), uz(rng));
     const float* last = nullptr;
     for (int i = 0; i < 50000; ++i) {
@@ -206,8 +200,6 @@ TEST(RenderTrace, CellMemoFieldEqualsThePlainFieldOnAnySequence) {
       const bool second = i % 7 == 3;
       const float a = second ? m1(p) : m0(p), b = second ? f1(p) : f0(p);
       ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "step " << step << " sample " << i;
-      const float c_slot = second ? s1(p) : s0(p);
-      ASSERT_EQ(std::memcmp(&c_slot, &b, sizeof b), 0) << "slot memo, step " << step << ", " << i;
       const float* c = f0.cell(p).c000;
       same_cell += !second && c == last;
       if (!second) last = c;

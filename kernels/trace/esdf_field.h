@@ -181,32 +181,6 @@ struct CellMemoOf {
 template <class Load = PlainLoad>
 using EsdfCellMemoField = CellMemoOf<EsdfEnvField<Load>>;
 
-// A one-cell memo whose eight corners live where the caller puts them (the CUDA edge checker:
-// shared memory, so that they take no registers), its key in the caller's register: the same
-// corners, the same floats, as CellMemoOf. Corner j at corners[j * kStride].
-struct SlotMemo {
-  const float* key = nullptr;
-  float* corners = nullptr;  // the caller's
-};
-template <class Field, int kStride = 1>
-struct SlotMemoOf {
-  Field field;
-  SlotMemo& memo;
-
-  AB_HD_INLINE float operator()(Vec3 p) const {
-    const EsdfCell k = field.cell(p);
-    float c[8];
-    if (k.c000 != memo.key) {
-      field.load_corners(k, c);
-      for (int j = 0; j < 8; ++j) memo.corners[j * kStride] = c[j];
-      memo.key = k.c000;
-    } else {
-      for (int j = 0; j < 8; ++j) c[j] = memo.corners[j * kStride];
-    }
-    return blend_corners(c, k);
-  }
-};
-
 // A field's memo state, for a caller that carries it from one trace (or round of one) to the
 // next: null for a field without a memo.
 template <class Field>
