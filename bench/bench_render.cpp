@@ -521,18 +521,6 @@ int main(int argc, char** argv) {
         f.render(memo, DepthKernel::kTiled, true);
         check_same_as_tiled("memo_equals_tiled", "tiled with the memo == tiled");
       }
-      // the refinement through a one-cell memo (DepthRenderConfig::refine_memo): same bits
-      {
-        DepthRenderConfig rm = c;
-        rm.refine_memo = true;
-        const Stats st =
-            time_reps(Backend::kCuda, reps, [&] { f.render(rm, DepthKernel::kTiled, false); });
-        row(wl.name + " gpu tiled, refine memo " + std::to_string(wl.gpu_envs) + "x" + size, st,
-            double(f.rays), double(wl.gpu_envs), rs);
-        f.render(rm, DepthKernel::kTiled, true);
-        check_same_as_tiled("refine_memo_equals_tiled",
-                            "tiled with the refinement's memo == tiled");
-      }
       // other tile shapes (DepthRenderConfig::tile_width): which rays march together, the same
       // bits; tiled, and chunked for the narrow ones
       for (const auto& [kernel, tile_width] :

@@ -694,8 +694,6 @@ TEST(Render, CellMemoChangesNoBitOfAnImage) {
   memo.cell_memo = true;
   DepthRenderConfig plain = memo;
   plain.cell_memo = false;
-  DepthRenderConfig refine = plain;  // the memo in the probes and bisections alone
-  refine.refine_memo = true;
   const Rendered ref =
       render_on(Backend::kCpu, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses, plain);
   int64_t hits = 0;
@@ -707,10 +705,10 @@ TEST(Render, CellMemoChangesNoBitOfAnImage) {
                                                        DepthKernel::kChunked, DepthKernel::kLanes}
                             : std::vector<DepthKernel>{DepthKernel::kPortable};
     for (DepthKernel kernel : kernels) {
-      for (const DepthRenderConfig* c : {&memo, &plain, &refine}) {
-        const std::string name =
-            std::string(backend_name(b)) + ", kernel " + std::to_string(static_cast<int>(kernel)) +
-            (c->cell_memo ? ", memo" : (c->refine_memo ? ", refinement's memo" : ", plain"));
+      for (const DepthRenderConfig* c : {&memo, &plain}) {
+        const std::string name = std::string(backend_name(b)) + ", kernel " +
+                                 std::to_string(static_cast<int>(kernel)) +
+                                 (c->cell_memo ? ", memo" : ", plain");
         const Rendered r = render_on(b, f.field, 6, v.shape, v.resolution_m, v.origin_m, f.poses,
                                      *c, 0, 0, kernel);
         ASSERT_EQ(std::memcmp(ref.depth.data(), r.depth.data(), ref.depth.size() * 4), 0) << name;

@@ -185,7 +185,6 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.trace.probe_m = config.probe_voxels * resolution_m;
   p.trace.max_steps = config.max_steps;
   p.trace.refine_steps = config.refine_steps;
-  p.trace.refine_memo = config.refine_memo;
   p.solve_surface_cells = config.solve_surface_cells;
   p.trace.bound_switch_m = config.bound_switch_voxels * resolution_m;
   p.per_ray_lipschitz = config.per_ray_lipschitz;

@@ -89,10 +89,6 @@ struct DepthRenderConfig {
   // Not 0: the chunked kernel on the exact field is compiled for 4 blocks of 8 warps (a budget of
   // 64 registers).
   int32_t blocks_per_sm = 9;
-  // The probes and bisections after a threshold hit read through a one-cell memo
-  // (SphereTraceParams::refine_memo, the exact field without the memo): they mostly sample the
-  // hit's cell. The same pixels.
-  bool refine_memo = false;
 };
 
 // A config with one camera of `intrinsics` (identity mount) and the given range.

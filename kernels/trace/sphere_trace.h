@@ -55,7 +55,6 @@
 
 #include "kernels/core/host_device.h"
 #include "kernels/core/vec3.h"
-#include "kernels/trace/esdf_field.h"
 #include "kernels/trace/sign_bracket.h"
 
 namespace aerobatch {
@@ -81,11 +80,7 @@ struct SphereTraceParams {
   float probe_m = 0.0f;             // how far past a threshold hit the crossing is looked for
   int32_t max_steps = 256;          // march samples, at most
   int32_t refine_steps = 6;         // bisection steps on a found bracket
-  // the probes and bisections through a one-cell memo (CellMemoOf, for a field with cell() and
-  // load_corners()): they mostly read the hit's cell, whose corners then load once. The same
-  // values; the march's loop carries no memo state (its registers are the kernel's limit).
-  bool refine_memo = false;
-  float bound_switch_m = 0.0f;  // bounded fields: march on the bound while it reads >= this
+  float bound_switch_m = 0.0f;      // bounded fields: march on the bound while it reads >= this
 };
 
 enum class TraceStatus : uint8_t { kHit = 0, kMiss = 1, kStartInside = 2, kMaxSteps = 3 };
@@ -103,14 +98,6 @@ struct HasMarchSample : std::false_type {};
 template <class Field>
 struct HasMarchSample<Field, decltype(void(std::declval<const Field&>().march_sample(
                                  Vec3{}, Vec3{}, 0.0f)))> : std::true_type {};
-// A field CellMemoOf can wrap: cell(p) and load_corners(cell, corners)
-template <class Field, class = void>
-struct HasCellLoads : std::false_type {};
-template <class Field>
-struct HasCellLoads<Field, decltype(void(std::declval<const Field&>().load_corners(
-                               std::declval<const Field&>().cell(Vec3{}), std::declval<float*>())))>
-    : std::true_type {};
-
 template <class Field, class = void>
 struct HasMarchSolve : std::false_type {};
 template <class Field>
@@ -240,12 +227,7 @@ AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float 
     return r;
   }
   if (exact && !(d >= hit_at)) {
-    if (d > 0.0f) {
-      if constexpr (HasCellLoads<Field>::value)
-        if (p.refine_memo)
-          return refine_hit(CellMemoOf<Field>(field), origin, dir, t, d, t_end, p, r);
-      return refine_hit(field, origin, dir, t, d, t_end, p, r);
-    }
+    if (d > 0.0f) return refine_hit(field, origin, dir, t, d, t_end, p, r);
     // at the start: inside (or on) a surface; later only when a stride lands exactly on the
     // crossing (rounding), which is the crossing itself
     r.status = step == 0 ? TraceStatus::kStartInside : TraceStatus::kHit;
