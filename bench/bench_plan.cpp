@@ -96,6 +96,9 @@ struct EdgeBench {
     bool same = false;
   };
   std::vector<BlocksForm> lane_blocks;
+  // CUDA: the default kernel launched as 1, 2 or 3 blocks an SM (EdgeCheckParams::
+  // lane_resident_blocks) instead of the 4 that fit: whether fewer warps wait less for their loads
+  std::vector<BlocksForm> resident_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -175,6 +178,14 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams one = p;
     one.lane_steps = 0;
     time_same(one, out.thread_per_edge, out.thread_per_edge_same);
+    for (int blocks : {1, 2, 3}) {
+      EdgeCheckParams fewer = p;
+      fewer.lane_resident_blocks = blocks;
+      EdgeBench::BlocksForm form;
+      form.blocks_per_sm = blocks;
+      time_same(fewer, form.stats, form.same);
+      out.resident_forms.push_back(form);
+    }
     for (int blocks : {5, 6, 8}) {
       EdgeCheckParams more = p;
       more.lane_blocks_per_sm = blocks;
@@ -451,6 +462,13 @@ int main(int argc, char** argv) {
           r.thread_per_edge_same ? "yes" : "NO");
       if (!r.thread_per_edge_same) rc = 1;
     }
+    for (const EdgeBench::BlocksForm& f : r.resident_forms) {
+      std::printf(
+          "  lanes launched as %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
+          f.blocks_per_sm, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
+          f.same ? "yes" : "NO");
+      if (!f.same) rc = 1;
+    }
     for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
       std::printf(
           "  lanes compiled for %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
@@ -498,6 +516,9 @@ int main(int argc, char** argv) {
                          {"bounded_strides_per_edge", r.bounded_strides_per_edge},
                          {"bounded_verdicts_differ", r.bounded_verdicts_differ},
                          {"bounds_build_ms", r.bounds_build_ms}});
+    for (const EdgeBench::BlocksForm& f : r.resident_forms)
+      edge_json.back()["resident_blocks"].push_back(
+          {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});

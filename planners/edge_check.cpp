@@ -23,6 +23,9 @@ void validate(const EdgeCheckParams& p) {
   const int b = p.lane_blocks_per_sm;
   if (b != 4 && b != 5 && b != 6 && b != 8)
     throw InputError("lane_blocks_per_sm", std::to_string(b), "4, 5, 6 or 8");
+  if (p.lane_resident_blocks < 0 || p.lane_resident_blocks > 32)
+    throw InputError("lane_resident_blocks", std::to_string(p.lane_resident_blocks),
+                     "0 (as many as fit) .. 32");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
 }
@@ -35,7 +38,8 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
   const detail::EdgeBody body = detail::edge_body(worlds, edges, out, params);
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
-    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm);
+    detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
+                                   params.lane_resident_blocks);
     return;
   }
 #endif

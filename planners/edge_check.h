@@ -41,6 +41,9 @@ struct EdgeCheckParams {
   // blocks of 256 threads an SM the kernel is compiled for, 4, 5, 6 or 8. More blocks cap its
   // registers (64, 48, 40, 32) and hide more latency at the price of spills. The same results.
   int32_t lane_blocks_per_sm = 4;
+  // CUDA, refilling lanes: launch this many blocks of 256 an SM (fewer warps than fit, each
+  // taking edges until none are left); 0: as many as fit. The same results.
+  int32_t lane_resident_blocks = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

@@ -59,13 +59,20 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 
 }  // namespace
 
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm) {
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
+                            int resident_blocks) {
   if (n <= 0) return;
   Buffer<unsigned long long> next(Backend::kCuda, 1);
   next.fill_bytes(0);
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
-  const int64_t limit = cuda_grid_size_limit();
+  int64_t limit = cuda_grid_size_limit();
+  if (resident_blocks > 0) {  // fewer warps than fit: each lane keeps taking edges
+    int device = 0, sms = 0;
+    AEROBATCH_CUDA_CHECK(cudaGetDevice(&device));
+    AEROBATCH_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
+    limit = int64_t(sms) * resident_blocks;
+  }
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   unsigned long long* counter = next.data();
   const auto memo_kernel = [&](auto form) {

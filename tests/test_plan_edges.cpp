@@ -380,6 +380,16 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
+  // the default kernel on fewer blocks than fit (one an SM: every lane takes many edges)
+  p = EdgeCheckParams();
+  for (const int32_t blocks : {1, 3}) {
+    p.lane_resident_blocks = blocks;
+    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+    const std::string what = "lane_resident_blocks " + std::to_string(blocks);
+    EXPECT_EQ(r.free, ref.free) << what;
+    EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
+    EXPECT_EQ(r.samples, ref.samples) << what;
+  }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
@@ -446,6 +456,11 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   p = EdgeCheckParams();
   for (const int32_t blocks : {0, 3, 7, 9}) {
     p.lane_blocks_per_sm = blocks;
+    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
+  }
+  p = EdgeCheckParams();
+  for (const int32_t blocks : {-1, 33}) {
+    p.lane_resident_blocks = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
   }
 }
