@@ -23,6 +23,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <omp.h>
@@ -178,21 +179,16 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams one = p;
     one.lane_steps = 0;
     time_same(one, out.thread_per_edge, out.thread_per_edge_same);
-    for (int blocks : {1, 2, 3}) {
-      EdgeCheckParams fewer = p;
-      fewer.lane_resident_blocks = blocks;
+    // the default kernel launched on fewer blocks an SM than fit (lane_resident_blocks), then
+    // compiled for more (lane_blocks_per_sm: fewer registers, some spilled)
+    for (const auto& [blocks, fewer] : std::vector<std::pair<int, bool>>{
+             {1, true}, {2, true}, {3, true}, {5, false}, {6, false}, {8, false}}) {
+      EdgeCheckParams q = p;
+      (fewer ? q.lane_resident_blocks : q.lane_blocks_per_sm) = blocks;
       EdgeBench::BlocksForm form;
       form.blocks_per_sm = blocks;
-      time_same(fewer, form.stats, form.same);
-      out.resident_forms.push_back(form);
-    }
-    for (int blocks : {5, 6, 8}) {
-      EdgeCheckParams more = p;
-      more.lane_blocks_per_sm = blocks;
-      EdgeBench::BlocksForm form;
-      form.blocks_per_sm = blocks;
-      time_same(more, form.stats, form.same);
-      out.lane_blocks.push_back(form);
+      time_same(q, form.stats, form.same);
+      (fewer ? out.resident_forms : out.lane_blocks).push_back(form);
     }
   }
   {
@@ -462,20 +458,14 @@ int main(int argc, char** argv) {
           r.thread_per_edge_same ? "yes" : "NO");
       if (!r.thread_per_edge_same) rc = 1;
     }
-    for (const EdgeBench::BlocksForm& f : r.resident_forms) {
-      std::printf(
-          "  lanes launched as %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
-          f.blocks_per_sm, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
-          f.same ? "yes" : "NO");
-      if (!f.same) rc = 1;
-    }
-    for (const EdgeBench::BlocksForm& f : r.lane_blocks) {
-      std::printf(
-          "  lanes compiled for %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
-          f.blocks_per_sm, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
-          f.same ? "yes" : "NO");
-      if (!f.same) rc = 1;
-    }
+    for (const auto* forms : {&r.resident_forms, &r.lane_blocks})
+      for (const EdgeBench::BlocksForm& f : *forms) {
+        std::printf("  lanes %s %d blocks an SM: %.3f ms (%.4g edges/s), results the same: %s\n",
+                    forms == &r.resident_forms ? "launched as" : "compiled for", f.blocks_per_sm,
+                    f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
+                    f.same ? "yes" : "NO");
+        if (!f.same) rc = 1;
+      }
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");

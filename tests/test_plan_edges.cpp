@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "envs/cell_bound.h"
@@ -369,23 +370,16 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
       EXPECT_EQ(r.bound_samples, ref.bound_samples) << what;
     }
   }
-  // the default field's kernel compiled for more resident blocks (fewer registers, spills)
-  EdgeCheckParams p;
-  const EdgeResults ref = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
-  for (const int32_t blocks : {4, 5, 6, 8}) {
-    p.lane_blocks_per_sm = blocks;
+  // the default field's kernel compiled for more resident blocks (fewer registers, spills), and
+  // launched on fewer blocks than fit (one an SM: every lane takes many edges)
+  const EdgeResults ref = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, {});
+  for (const auto& [blocks, fewer] : std::vector<std::pair<int32_t, bool>>{
+           {4, false}, {5, false}, {6, false}, {8, false}, {1, true}, {3, true}}) {
+    EdgeCheckParams p;
+    (fewer ? p.lane_resident_blocks : p.lane_blocks_per_sm) = blocks;
     const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-    const std::string what = "lane_blocks_per_sm " + std::to_string(blocks);
-    EXPECT_EQ(r.free, ref.free) << what;
-    EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
-    EXPECT_EQ(r.samples, ref.samples) << what;
-  }
-  // the default kernel on fewer blocks than fit (one an SM: every lane takes many edges)
-  p = EdgeCheckParams();
-  for (const int32_t blocks : {1, 3}) {
-    p.lane_resident_blocks = blocks;
-    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-    const std::string what = "lane_resident_blocks " + std::to_string(blocks);
+    const std::string what =
+        (fewer ? "lane_resident_blocks " : "lane_blocks_per_sm ") + std::to_string(blocks);
     EXPECT_EQ(r.free, ref.free) << what;
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
