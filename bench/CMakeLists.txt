@@ -4,7 +4,7 @@ add_executable(bench_render bench_render.cpp render_footprint.cpp render_warp_re
 target_link_libraries(bench_render PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json CLI11::CLI11)
 # the edge checker's gather ceiling launches a kernel, so it compiles as CUDA where CUDA is on
 set_source_files_properties(field_gather.cpp PROPERTIES LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
-add_executable(bench_plan bench_plan.cpp field_gather.cpp edge_footprint.cpp)
+add_executable(bench_plan bench_plan.cpp field_gather.cpp edge_footprint.cpp edge_warp_requests.cpp)
 target_link_libraries(bench_plan PRIVATE aerobatch::aerobatch nlohmann_json::nlohmann_json CLI11::CLI11)
 add_executable(bench_dynamics bench_dynamics.cpp)
 target_link_libraries(bench_dynamics PRIVATE aerobatch::aerobatch aerobatch_dynamics nlohmann_json::nlohmann_json CLI11::CLI11)

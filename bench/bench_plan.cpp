@@ -29,6 +29,7 @@
 #include <omp.h>
 #include "bench/bench_timing.h"
 #include "bench/edge_footprint.h"
+#include "bench/edge_warp_requests.h"
 #include "bench/field_gather.h"
 #include "bench/lane_lockstep.h"
 #include "envs/cell_bound.h"
@@ -113,6 +114,9 @@ struct EdgeBench {
   EdgeResults bounded_results;
   // on the CPU: what the exact (memo) and bounded marches ask of memory (bench/edge_footprint.h)
   bench::EdgeFootprint exact_footprint, bounded_footprint;
+  // on the CPU: the exact march's L1 requests warp by warp, in the edges' order and sorted in
+  // space within each world (bench/edge_warp_requests.h)
+  bench::EdgeOrderRequests warp_requests;
 };
 
 EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps) {
@@ -219,6 +223,7 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     if (b == Backend::kCpu) {
       out.exact_footprint = bench::edge_footprint(batch.view(), e.a, e.b, e.env, p);
       out.bounded_footprint = bench::edge_footprint(batch.view(), e.a, e.b, e.env, bp);
+      out.warp_requests = bench::edge_warp_requests(batch.view(), e.a, e.b, e.env, p);
     }
   }
   // the exact results back in place for the gather's sample counts
@@ -543,6 +548,22 @@ int main(int argc, char** argv) {
           {"sectors_per_world", fp.sectors_per_world},
           {"gpu_edges_past_l1_gb", past_l1_gb},
           {"gpu_worlds_mb", dram_mb}};
+    }
+    {
+      const bench::EdgeOrderRequests& wr = cpu.warp_requests;
+      for (const bool sorted : {false, true}) {
+        const bench::EdgeWarpRequests& q = sorted ? wr.sorted : wr.given;
+        std::printf(
+            "  warp requests, exact march, 32 edges in lockstep, %s: %.2f load requests, %.2f "
+            "lines, %.2f sectors an edge\n",
+            sorted ? "sorted in space within each world" : "in the batch's order",
+            q.requests_per_edge, q.lines_per_edge, q.sectors_per_edge);
+        out[std::string("edge_warp_requests_") + (sorted ? "sorted_" : "given_") + order] = {
+            {"edges", q.edges},
+            {"requests_per_edge", q.requests_per_edge},
+            {"lines_per_edge", q.lines_per_edge},
+            {"sectors_per_edge", q.sectors_per_edge}};
+      }
     }
     if (!gpu) continue;
     const Edges gpu_set = random_edges(edges, worlds, spec, per_world);
