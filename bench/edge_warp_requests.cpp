@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <numeric>
-#include <unordered_set>
 
+#include "bench/warp_request_counts.h"
 #include "kernels/trace/esdf_field.h"
 #include "planners/edge_trace.h"
 
@@ -39,31 +39,28 @@ EdgeWarpRequests lockstep(const std::vector<std::vector<const float*>>& cells,
   const int64_t dx = worlds.shape.nx > 1 ? 1 : 0, dy = worlds.shape.ny > 1 ? row : 0,
                 dz = worlds.shape.nz > 1 ? plane : 0;
   const int64_t offsets[8] = {0, dx, dy, dy + dx, dz, dz + dx, dz + dy, dz + dy + dx};
-  int64_t requests = 0, lines = 0, sectors = 0;
-  std::unordered_set<uintptr_t> line_set, sector_set;
+  RequestCounts c;
+  std::vector<uint64_t> bytes;
   for (size_t w0 = 0; w0 < order.size(); w0 += 32) {
     const size_t w1 = std::min(order.size(), w0 + 32);
     size_t steps = 0;
     for (size_t l = w0; l < w1; ++l) steps = std::max(steps, cells[order[l]].size());
     for (size_t s = 0; s < steps; ++s)
       for (const int64_t off : offsets) {
-        line_set.clear(), sector_set.clear();
         for (size_t l = w0; l < w1; ++l) {
-          const std::vector<const float*>& c = cells[order[l]];
-          if (s >= c.size() || (s > 0 && c[s] == c[s - 1])) continue;  // ended, or the memo's
-          const uintptr_t addr = reinterpret_cast<uintptr_t>(c[s] + off);
-          line_set.insert(addr >> 7), sector_set.insert(addr >> 5);
+          const std::vector<const float*>& cl = cells[order[l]];
+          if (s >= cl.size() || (s > 0 && cl[s] == cl[s - 1])) continue;  // ended, or the memo's
+          bytes.push_back(uint64_t(reinterpret_cast<uintptr_t>(cl[s] + off)));
         }
-        if (line_set.empty()) continue;
-        ++requests, lines += int64_t(line_set.size()), sectors += int64_t(sector_set.size());
+        count_request(bytes, c);
       }
   }
   EdgeWarpRequests r;
   r.edges = int64_t(order.size());
   if (r.edges > 0) {
-    r.requests_per_edge = double(requests) / double(r.edges);
-    r.lines_per_edge = double(lines) / double(r.edges);
-    r.sectors_per_edge = double(sectors) / double(r.edges);
+    r.requests_per_edge = double(c.requests) / double(r.edges);
+    r.lines_per_edge = double(c.lines) / double(r.edges);
+    r.sectors_per_edge = double(c.sectors) / double(r.edges);
   }
   return r;
 }
@@ -85,10 +82,9 @@ EdgeOrderRequests edge_warp_requests(const EsdfBatchView& worlds, const std::vec
   // sorted: by world, then by the Morton code of the canonical start's cell (where the trace
   // begins), ties in the given order
   std::vector<uint64_t> key(n);
+  const int64_t row = worlds.shape.nx, plane = row * worlds.shape.ny;
   for (size_t i = 0; i < n; ++i) {
-    const float* base = worlds.env(env[i]);
-    const int64_t idx = cells[i].empty() ? 0 : cells[i][0] - base;
-    const int64_t row = worlds.shape.nx, plane = row * worlds.shape.ny;
+    const int64_t idx = cells[i].empty() ? 0 : cells[i][0] - worlds.env(env[i]);
     key[i] =
         morton(uint32_t(idx % row), uint32_t((idx / row) % worlds.shape.ny), uint32_t(idx / plane));
   }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "bench/recording_load.h"
+#include "bench/warp_request_counts.h"
 #include "kernels/trace/esdf_field.h"
 
 namespace aerobatch::bench {
@@ -15,26 +16,7 @@ namespace {
 using Sample =
     std::array<uint64_t, 8>;  // corner offsets in floats from the env's field, c000..c111
 
-struct Counts {
-  int64_t requests = 0, lines = 0, sectors = 0;
-};
-
-// The distinct units of `unit` bytes among `bytes` (sorted in place).
-int64_t distinct(std::vector<uint64_t>& bytes, uint64_t unit) {
-  for (uint64_t& b : bytes) b = b / unit * unit;
-  std::sort(bytes.begin(), bytes.end());
-  return std::unique(bytes.begin(), bytes.end()) - bytes.begin();
-}
-
-// One request: the distinct 32 B sectors, then 128 B lines, of `bytes` (offsets in bytes from a
-// 128 B aligned base); `bytes` is cleared for the next.
-void count_request(std::vector<uint64_t>& bytes, Counts& c) {
-  if (bytes.empty()) return;
-  ++c.requests;
-  c.sectors += distinct(bytes, 32);
-  c.lines += distinct(bytes, 128);  // sectors' starts map to their lines' as the bytes' would
-  bytes.clear();
-}
+using Counts = RequestCounts;
 
 // The requests of a sample in `layout`, and the byte offset of each.
 int requests_of(int layout) { return layout == kFloatField ? 8 : (layout == kCornerPairs ? 4 : 2); }

@@ -11,6 +11,7 @@
 
 #include "host/buffer.h"
 #include "host/cuda_check.h"
+#include "host/device_info.h"
 #include "host/parallel_for.h"
 #include "planners/edge_check_body.h"
 
@@ -67,12 +68,8 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
   int64_t limit = cuda_grid_size_limit();
-  if (resident_blocks > 0) {  // fewer warps than fit: each lane keeps taking edges
-    int device = 0, sms = 0;
-    AEROBATCH_CUDA_CHECK(cudaGetDevice(&device));
-    AEROBATCH_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
-    limit = int64_t(sms) * resident_blocks;
-  }
+  // fewer warps than fit: each lane keeps taking edges
+  if (resident_blocks > 0) limit = int64_t(device_info().multiprocessors) * resident_blocks;
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
   unsigned long long* counter = next.data();
   const auto memo_kernel = [&](auto form) {
