@@ -16,6 +16,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -101,6 +102,18 @@ struct EdgeBench {
   // CUDA: the default kernel launched as 1, 2 or 3 blocks an SM (EdgeCheckParams::
   // lane_resident_blocks) instead of the 4 that fit: whether fewer warps wait less for their loads
   std::vector<BlocksForm> resident_forms;
+  // CUDA: each block on its own share of the batch (EdgeCheckParams::lane_partition), on the
+  // batch as given and on the batch sorted by world and region of the first endpoint (the
+  // results put back in the batch's order to compare): whether an SM that reads one part of one
+  // world at a time hits its L1 more. blocks_per_sm 0: one counter (the default kernel).
+  struct OrderForm {
+    std::string order;
+    int blocks_per_sm = 0;
+    bench::Stats stats;
+    bool same = false;
+  };
+  std::vector<OrderForm> partition_forms;
+  double region_sort_ms = 0.0;  // the host's counting sort, for scale (not a GPU figure)
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -119,7 +132,35 @@ struct EdgeBench {
   bench::EdgeOrderRequests warp_requests;
 };
 
-EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps) {
+// The permutation that orders edges by world, then by the box of the grid (region_voxels along x
+// and y, region_z_voxels along z, 0: the grid's height) that holds the first endpoint (x
+// fastest), then by index: a stable counting sort.
+std::vector<int64_t> region_order(const Edges& e, int64_t worlds, const WorldSpec& spec,
+                                  int32_t region_voxels, int32_t region_z_voxels) {
+  const int32_t zv = region_z_voxels > 0 ? region_z_voxels : spec.shape.nz;
+  const int64_t rx = (spec.shape.nx + region_voxels - 1) / region_voxels;
+  const int64_t ry = (spec.shape.ny + region_voxels - 1) / region_voxels;
+  const int64_t rz = (spec.shape.nz + zv - 1) / zv;
+  const auto axis = [&](float p, float origin, int64_t regions, int32_t width) {
+    const int64_t v = int64_t(std::floor((p - origin) / spec.resolution_m + 0.5f)) / width;
+    return std::min(std::max<int64_t>(v, 0), regions - 1);
+  };
+  const size_t n = e.a.size();
+  std::vector<int64_t> key(n), start(size_t(worlds * rx * ry * rz) + 1, 0), order(n);
+  for (size_t i = 0; i < n; ++i) {
+    key[i] = ((int64_t(e.env[i]) * rz + axis(e.a[i].z, spec.origin_m.z, rz, zv)) * ry +
+              axis(e.a[i].y, spec.origin_m.y, ry, region_voxels)) *
+                 rx +
+             axis(e.a[i].x, spec.origin_m.x, rx, region_voxels);
+    ++start[size_t(key[i]) + 1];
+  }
+  for (size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
+  for (size_t i = 0; i < n; ++i) order[size_t(start[size_t(key[i])]++)] = int64_t(i);
+  return order;
+}
+
+EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Edges& e, int reps,
+                      int32_t region_voxels = 0, int32_t region_z_voxels = 0) {
   const WorldBatch batch = WorldBatch::generate(b, spec, 0, worlds);
   const int64_t n = int64_t(e.a.size());
   Buffer<Vec3> da = buffer_from_host(b, e.a), db = buffer_from_host(b, e.b);
@@ -193,6 +234,62 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       form.blocks_per_sm = blocks;
       time_same(q, form.stats, form.same);
       (fewer ? out.resident_forms : out.lane_blocks).push_back(form);
+    }
+    for (int blocks : {2, 4}) {
+      EdgeCheckParams q = p;
+      q.lane_partition = true;
+      q.lane_resident_blocks = blocks;
+      EdgeBench::OrderForm form;
+      form.order = "as given";
+      form.blocks_per_sm = blocks;
+      time_same(q, form.stats, form.same);
+      out.partition_forms.push_back(form);
+    }
+  }
+  if (b == Backend::kCuda && region_voxels > 0) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<int64_t> order =
+        region_order(e, worlds, spec, region_voxels, region_z_voxels);
+    out.region_sort_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    Edges sorted;
+    sorted.a.reserve(size_t(n));
+    sorted.b.reserve(size_t(n));
+    sorted.env.reserve(size_t(n));
+    for (const int64_t i : order) {
+      sorted.a.push_back(e.a[size_t(i)]);
+      sorted.b.push_back(e.b[size_t(i)]);
+      sorted.env.push_back(e.env[size_t(i)]);
+    }
+    Buffer<Vec3> sa = buffer_from_host(b, sorted.a), sb = buffer_from_host(b, sorted.b);
+    Buffer<int32_t> senv = buffer_from_host(b, sorted.env);
+    const std::string label = "sorted by world and region of " + std::to_string(region_voxels) +
+                              " x " + std::to_string(region_voxels) + " x " +
+                              (region_z_voxels > 0 ? std::to_string(region_z_voxels) : "all") +
+                              " voxels";
+    for (int blocks : {0, 1, 2, 4}) {
+      EdgeCheckParams q = p;
+      q.lane_partition = blocks > 0;
+      q.lane_resident_blocks = blocks;
+      EdgeBench::OrderForm form;
+      form.order = label;
+      form.blocks_per_sm = blocks;
+      dfree.fill_bytes(0xFF);
+      form.stats = bench::time_reps(b, reps, [&] {
+        check_edges(b, batch.view(), EdgeBatchView{sa.data(), sb.data(), senv.data(), n},
+                    EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, q);
+      });
+      const std::vector<uint8_t> got_free = dfree.to_host();
+      const std::vector<float> got_len = dlen.to_host();
+      const std::vector<int32_t> got_samples = dsamples.to_host();
+      form.same = true;
+      for (size_t k = 0; k < order.size() && form.same; ++k) {
+        const size_t i = size_t(order[k]);
+        form.same = got_free[k] == out.results.free[i] &&
+                    got_len[k] == out.results.free_length_m[i] &&
+                    got_samples[k] == out.results.samples[i];
+      }
+      out.partition_forms.push_back(form);
     }
   }
   {
@@ -353,6 +450,7 @@ int main(int argc, char** argv) {
   std::string gpu_sweep = "both";
   std::string kernels = "both";
   std::string edge_order = "both";
+  int32_t region_voxels = 10, region_z_voxels = 0;
   app.add_option("--edges", edges, "edges on the GPU");
   app.add_option("--cpu-edges", cpu_edges, "edges on the CPU baseline");
   app.add_option("--worlds", worlds, "dense-forest worlds the edges are spread over");
@@ -368,6 +466,13 @@ int main(int argc, char** argv) {
   app.add_option("--edge-order", edge_order,
                  "edges interleaved over the worlds, grouped by world, or both (default)")
       ->check(CLI::IsMember({"interleaved", "grouped", "both"}));
+  app.add_option("--region-voxels", region_voxels,
+                 "GPU rows on the edges sorted by world and region of this many voxels along x "
+                 "and y (default 10; 0 skips them)")
+      ->check(CLI::Range(0, 4096));
+  app.add_option("--region-z-voxels", region_z_voxels,
+                 "the regions' height in voxels (default 0: the grid's)")
+      ->check(CLI::Range(0, 4096));
   app.add_option("--kernels", kernels,
                  "fused GPU sweep: warp (a warp per plan, the default kernel), thread (a thread "
                  "per plan) or both, compared run by run")
@@ -471,6 +576,19 @@ int main(int argc, char** argv) {
                     f.same ? "yes" : "NO");
         if (!f.same) rc = 1;
       }
+    for (const EdgeBench::OrderForm& f : r.partition_forms) {
+      std::printf(
+          "  lanes on edges %s, %s: %.3f ms (%.4g edges/s), results the same: %s\n",
+          f.order.c_str(),
+          f.blocks_per_sm == 0
+              ? "one counter"
+              : ("a share a block, " + std::to_string(f.blocks_per_sm) + " blocks an SM").c_str(),
+          f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
+      if (!f.same) rc = 1;
+    }
+    if (r.region_sort_ms > 0)
+      std::printf("  (the host's counting sort by world and region: %.0f ms, one thread)\n",
+                  r.region_sort_ms);
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");
@@ -514,6 +632,11 @@ int main(int argc, char** argv) {
     for (const EdgeBench::BlocksForm& f : r.resident_forms)
       edge_json.back()["resident_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
+    for (const EdgeBench::OrderForm& f : r.partition_forms)
+      edge_json.back()["partition_forms"].push_back({{"order", f.order},
+                                                     {"blocks_per_sm", f.blocks_per_sm},
+                                                     {"median_ms", f.stats.median_ms},
+                                                     {"same", f.same}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
@@ -567,7 +690,8 @@ int main(int argc, char** argv) {
     }
     if (!gpu) continue;
     const Edges gpu_set = random_edges(edges, worlds, spec, per_world);
-    const EdgeBench g = bench_edges(Backend::kCuda, spec, worlds, gpu_set, reps);
+    const EdgeBench g =
+        bench_edges(Backend::kCuda, spec, worlds, gpu_set, reps, region_voxels, region_z_voxels);
     row("cuda", order, edges, g);
     bool same = true;
     for (size_t i = 0; i < cpu_set.a.size() && same; ++i)

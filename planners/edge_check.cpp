@@ -39,7 +39,7 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
     detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
-                                   params.lane_resident_blocks);
+                                   params.lane_resident_blocks, params.lane_partition);
     return;
   }
 #endif

@@ -44,6 +44,12 @@ struct EdgeCheckParams {
   // CUDA, refilling lanes: launch this many blocks of 256 an SM (fewer warps than fit, each
   // taking edges until none are left); 0: as many as fit. The same results.
   int32_t lane_resident_blocks = 0;
+  // CUDA, refilling lanes: each block takes its edges from its own contiguous share of the batch
+  // (one counter a block) instead of all from one counter, so that the edges an SM holds at once
+  // neighbour in the batch's order: with a batch ordered in space (each world's edges by region)
+  // they read one part of one world and share the SM's L1. The same results; the shares end
+  // unevenly (a block does not help another).
+  bool lane_partition = false;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

@@ -26,8 +26,18 @@ constexpr int kThreads = 256;
 // on fields of the worlds' GridForm (with_grid_form: no branch a sample)
 template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
-    edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps) {
+    edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps,
+                      bool partitioned) {
   const unsigned lane = threadIdx.x & 31u;
+  // partitioned: the block takes the edges of its own contiguous share [lo, n) through its own
+  // counter, so that an SM's lanes hold edges that neighbour in the batch (and share its L1)
+  int64_t lo = 0;
+  if (partitioned) {
+    const int64_t total = n, blocks = int64_t(gridDim.x), b = int64_t(blockIdx.x);
+    lo = total * b / blocks;
+    n = total * (b + 1) / blocks;
+    next += b;
+  }
   int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
   EdgeTrace e;
   CellMemo memo;  // the lane's, across rounds and edges: a round's first sample often hits it
@@ -39,7 +49,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
       if (int(lane) == leader) base = atomicAdd(next, (unsigned long long)__popc(int(want)));
       base = __shfl_sync(0xFFFFFFFFu, base, leader);
       if (i < 0) {
-        i = int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
+        i = lo + int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
         if (i < n) e = body.begin(i);
       }
     }
@@ -61,30 +71,30 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 }  // namespace
 
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int resident_blocks) {
+                            int resident_blocks, bool partitioned) {
   if (n <= 0) return;
-  Buffer<unsigned long long> next(Backend::kCuda, 1);
-  next.fill_bytes(0);
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
   int64_t limit = cuda_grid_size_limit();
   // fewer warps than fit: each lane keeps taking edges
   if (resident_blocks > 0) limit = int64_t(device_info().multiprocessors) * resident_blocks;
   const int blocks = int(blocks_needed < limit ? blocks_needed : limit);
+  Buffer<unsigned long long> next(Backend::kCuda, partitioned ? blocks : 1);
+  next.fill_bytes(0);
   unsigned long long* counter = next.data();
   const auto memo_kernel = [&](auto form) {
     using Form = decltype(form);
     if (blocks_per_sm == 5)
-      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
     else if (blocks_per_sm == 6)
-      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
     else if (blocks_per_sm == 8)
-      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
     else
-      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps);
+      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
   };
   if (!body.plain_memo())
-    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps);
+    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
   else
     with_grid_form(body.worlds, memo_kernel);
   AEROBATCH_CUDA_CHECK_LAUNCH();

@@ -384,6 +384,21 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
+  // each block on its own share of the batch (lane_partition), as many blocks as fit and one an
+  // SM (a share of many edges a lane); the plain kernel (no memo) takes the same path
+  for (const int32_t blocks : {0, 1})
+    for (const bool memo : {true, false}) {
+      EdgeCheckParams p;
+      p.lane_partition = true;
+      p.lane_resident_blocks = blocks;
+      p.cell_memo = memo;
+      const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+      const std::string what = "lane_partition, lane_resident_blocks " + std::to_string(blocks) +
+                               (memo ? "" : ", no memo");
+      EXPECT_EQ(r.free, ref.free) << what;
+      EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
+      EXPECT_EQ(r.samples, ref.samples) << what;
+    }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
