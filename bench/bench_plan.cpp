@@ -114,9 +114,6 @@ struct EdgeBench {
   };
   std::vector<OrderForm> partition_forms;
   double region_sort_ms = 0.0;  // the host's counting sort, for scale (not a GPU figure)
-  // CUDA: the checker's own region order (EdgeCheckParams::lane_region_voxels, its sort timed
-  // with it) on the batch as given; blocks_per_sm holds the region's side in voxels
-  std::vector<BlocksForm> region_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -247,14 +244,6 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       form.blocks_per_sm = blocks;
       time_same(q, form.stats, form.same);
       out.partition_forms.push_back(form);
-    }
-    for (const int32_t voxels : {5, 10, 20}) {
-      EdgeCheckParams q = p;
-      q.lane_region_voxels = voxels;
-      EdgeBench::BlocksForm form;
-      form.blocks_per_sm = voxels;
-      time_same(q, form.stats, form.same);
-      out.region_forms.push_back(form);
     }
   }
   if (b == Backend::kCuda && region_voxels > 0) {
@@ -597,14 +586,6 @@ int main(int argc, char** argv) {
           f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
       if (!f.same) rc = 1;
     }
-    for (const EdgeBench::BlocksForm& f : r.region_forms) {
-      std::printf(
-          "  lanes taking the edges by world and region of %d x %d voxels (lane_region_voxels, "
-          "the sort included): %.3f ms (%.4g edges/s), results the same: %s\n",
-          f.blocks_per_sm, f.blocks_per_sm, f.stats.median_ms,
-          double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
-      if (!f.same) rc = 1;
-    }
     if (r.region_sort_ms > 0)
       std::printf("  (the host's counting sort by world and region: %.0f ms, one thread)\n",
                   r.region_sort_ms);
@@ -656,9 +637,6 @@ int main(int argc, char** argv) {
                                                      {"blocks_per_sm", f.blocks_per_sm},
                                                      {"median_ms", f.stats.median_ms},
                                                      {"same", f.same}});
-    for (const EdgeBench::BlocksForm& f : r.region_forms)
-      edge_json.back()["region_order"].push_back(
-          {{"region_voxels", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});

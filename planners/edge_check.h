@@ -50,13 +50,6 @@ struct EdgeCheckParams {
   // they read one part of one world and share the SM's L1. The same results; the shares end
   // unevenly (a block does not help another).
   bool lane_partition = false;
-  // CUDA, refilling lanes: take the edges by world, then by the region of lane_region_voxels x
-  // lane_region_voxels voxels (the grid's whole height) that holds their first endpoint, each
-  // block on its own share of that order (as lane_partition): an SM then reads one part of one
-  // world at a time, which its L1 holds (planners/edge_region_order.h). A counting sort of the
-  // batch first (two passes over the first endpoints, 4 bytes an edge); 0: the batch's order.
-  // The same results, bit for bit.
-  int32_t lane_region_voxels = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

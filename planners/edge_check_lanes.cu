@@ -9,14 +9,11 @@
 // lane took which edge in which order (tests/test_plan_edges.cpp on the cuda backend).
 #include <cuda_runtime.h>
 
-#include <climits>
-
 #include "host/buffer.h"
 #include "host/cuda_check.h"
 #include "host/device_info.h"
 #include "host/parallel_for.h"
 #include "planners/edge_check_body.h"
-#include "planners/edge_region_order.h"
 
 namespace aerobatch::detail {
 
@@ -30,7 +27,7 @@ constexpr int kThreads = 256;
 template <bool kPlainMemo, int kMinBlocks, class Form = AnyGrid>
 __global__ void __launch_bounds__(kThreads, kMinBlocks)
     edge_lanes_kernel(EdgeBody body, int64_t n, unsigned long long* next, int32_t steps,
-                      bool partitioned, const int32_t* order) {
+                      bool partitioned) {
   const unsigned lane = threadIdx.x & 31u;
   // partitioned: the block takes the edges of its own contiguous share [lo, n) through its own
   // counter, so that an SM's lanes hold edges that neighbour in the batch (and share its L1)
@@ -41,26 +38,22 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
     n = total * (b + 1) / blocks;
     next += b;
   }
-  int64_t k = -1;  // the lane's position in the batch's order; -1: wants one; >= n: none left
-  int64_t i = 0;   // the edge at k: order[k], or k itself
+  int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
   EdgeTrace e;
   CellMemo memo;  // the lane's, across rounds and edges: a round's first sample often hits it
   for (;;) {
-    const unsigned want = __ballot_sync(0xFFFFFFFFu, k < 0);
+    const unsigned want = __ballot_sync(0xFFFFFFFFu, i < 0);
     if (want) {  // one atomic per warp for all its lanes that want an edge
       const int leader = __ffs(int(want)) - 1;
       unsigned long long base = 0;
       if (int(lane) == leader) base = atomicAdd(next, (unsigned long long)__popc(int(want)));
       base = __shfl_sync(0xFFFFFFFFu, base, leader);
-      if (k < 0) {
-        k = lo + int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
-        if (k < n) {
-          i = order ? int64_t(order[k]) : k;
-          e = body.begin(i);
-        }
+      if (i < 0) {
+        i = lo + int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
+        if (i < n) e = body.begin(i);
       }
     }
-    const bool busy = k < n;
+    const bool busy = i < n;
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
       if constexpr (kPlainMemo)
@@ -69,7 +62,7 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
         body.advance(e, i, steps, memo);
       if (e.done) {
         body.store(i, e.result);
-        k = -1;
+        i = -1;
       }
     }
   }
@@ -78,15 +71,8 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 }  // namespace
 
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int resident_blocks, bool partitioned, int32_t region_voxels) {
+                            int resident_blocks, bool partitioned) {
   if (n <= 0) return;
-  // in region order (positions as int32: batches of fewer than 2^31 edges), each block on its
-  // own share of it
-  Buffer<int32_t> order;
-  if (region_voxels > 0 && n <= int64_t(INT32_MAX)) {
-    order = edge_region_order_cuda(body.worlds, body.edges, region_voxels);
-    partitioned = true;
-  }
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
   int64_t limit = cuda_grid_size_limit();
@@ -96,25 +82,19 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
   Buffer<unsigned long long> next(Backend::kCuda, partitioned ? blocks : 1);
   next.fill_bytes(0);
   unsigned long long* counter = next.data();
-  const int32_t* ordered = order.size() > 0 ? order.data() : nullptr;
   const auto memo_kernel = [&](auto form) {
     using Form = decltype(form);
     if (blocks_per_sm == 5)
-      edge_lanes_kernel<true, 5, Form>
-          <<<blocks, kThreads>>>(body, n, counter, steps, partitioned, ordered);
+      edge_lanes_kernel<true, 5, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
     else if (blocks_per_sm == 6)
-      edge_lanes_kernel<true, 6, Form>
-          <<<blocks, kThreads>>>(body, n, counter, steps, partitioned, ordered);
+      edge_lanes_kernel<true, 6, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
     else if (blocks_per_sm == 8)
-      edge_lanes_kernel<true, 8, Form>
-          <<<blocks, kThreads>>>(body, n, counter, steps, partitioned, ordered);
+      edge_lanes_kernel<true, 8, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
     else
-      edge_lanes_kernel<true, 4, Form>
-          <<<blocks, kThreads>>>(body, n, counter, steps, partitioned, ordered);
+      edge_lanes_kernel<true, 4, Form><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
   };
   if (!body.plain_memo())
-    edge_lanes_kernel<false, 0>
-        <<<blocks, kThreads>>>(body, n, counter, steps, partitioned, ordered);
+    edge_lanes_kernel<false, 0><<<blocks, kThreads>>>(body, n, counter, steps, partitioned);
   else
     with_grid_form(body.worlds, memo_kernel);
   AEROBATCH_CUDA_CHECK_LAUNCH();

@@ -16,9 +16,6 @@
 #include "envs/maps/named_maps.h"
 #include "host/error.h"
 #include "planners/edge_check.h"
-#if AEROBATCH_WITH_CUDA
-#include "planners/edge_region_order.h"
-#endif
 #include "planners/edge_trace.h"
 #include "tests/support/backends.h"
 #include "tests/support/dense_edge_check.h"
@@ -348,66 +345,6 @@ TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
   EXPECT_GT(worlds_changed, 1000);          // the carried memo crossed worlds, often
 }
 
-// The refilling lanes' region order (lane_region_voxels) is a permutation of the batch that
-// sorts it by world, then by the region of the voxel nearest each first endpoint (clamped to the
-// grid), computed here on the host from the rule alone; out-of-range envs go last. First
-// endpoints include points outside the grid on every side and NaN (the first voxel).
-TEST(EdgeCheck, CudaRegionOrderSortsByWorldAndRegion) {
-  if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
-#if AEROBATCH_WITH_CUDA
-  const Worlds gpu = forest_batch(Backend::kCuda);
-  const EsdfBatchView v = view_of(gpu);
-  EdgeSet e = forest_edges(50000, 17);
-  const float nan = std::nanf("");
-  const std::vector<Vec3> odd = {make_vec3(-5.0f, 3.0f, 1.0f), make_vec3(100.0f, -7.0f, 2.0f),
-                                 make_vec3(20.0f, 1e30f, -4.0f), make_vec3(nan, 12.0f, 3.0f),
-                                 make_vec3(7.0f, nan, nan)};
-  for (size_t k = 0; k < odd.size(); ++k) {
-    e.a.push_back(odd[k]);
-    e.b.push_back(make_vec3(1.0f, 1.0f, 1.0f));
-    e.env.push_back(int32_t(k % 2));
-  }
-  e.env[3] = 7;  // out of range: last
-  e.env[10] = -1;
-  const int64_t n = int64_t(e.a.size());
-  Buffer<Vec3> da = buffer_from_host(Backend::kCuda, e.a),
-               db = buffer_from_host(Backend::kCuda, e.b);
-  Buffer<int32_t> denv = buffer_from_host(Backend::kCuda, e.env);
-  const EdgeBatchView edges{da.data(), db.data(), denv.data(), n};
-  for (const int32_t side : {1, 7, 10, 4096}) {
-    const std::vector<int32_t> order = detail::edge_region_order_cuda(v, edges, side).to_host();
-    ASSERT_EQ(int64_t(order.size()), n);
-    const auto voxel = [&](float p, float origin, int32_t count) {
-      const double f = (double(p) - double(origin)) / double(v.resolution_m) + 0.5;
-      if (!(f >= 0.0)) return int64_t(0);
-      return f >= double(count - 1) ? int64_t(count - 1) : int64_t(f);
-    };
-    const int64_t rx = (v.shape.nx + side - 1) / side, ry = (v.shape.ny + side - 1) / side;
-    const auto key = [&](int64_t i) {
-      const int32_t env = e.env[size_t(i)];
-      if (env < 0 || env >= v.n_envs) return v.n_envs * rx * ry;
-      const Vec3 a = e.a[size_t(i)];
-      return (int64_t(env) * ry + voxel(a.y, v.origin_m.y, v.shape.ny) / side) * rx +
-             voxel(a.x, v.origin_m.x, v.shape.nx) / side;
-    };
-    std::vector<char> seen(size_t(n), 0);
-    int64_t prev = -1;
-    for (int64_t k = 0; k < n; ++k) {
-      const int32_t i = order[size_t(k)];
-      ASSERT_TRUE(i >= 0 && i < n) << "side " << side << ", position " << k;
-      ASSERT_FALSE(seen[size_t(i)]) << "side " << side << ": edge " << i << " twice";
-      seen[size_t(i)] = 1;
-      ASSERT_GE(key(i), prev) << "side " << side << ", position " << k;
-      prev = key(i);
-    }
-    for (int64_t k = n - 2; k < n; ++k) {
-      const int32_t env = e.env[size_t(order[size_t(k)])];
-      EXPECT_TRUE(env < 0 || env >= v.n_envs) << "side " << side << ", position " << k;
-    }
-  }
-#endif
-}
-
 // On CUDA, batches of kLaneMinEdges or more run on lanes that refill (planners/
 // edge_check_lanes.cu): for every round length, and with a thread per edge, on the exact and the
 // bounded march, the CPU's results bit for bit.
@@ -462,17 +399,6 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
       EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
       EXPECT_EQ(r.samples, ref.samples) << what;
     }
-  // the checker's own region order (lane_region_voxels), regions of one voxel to larger than the
-  // grid
-  for (const int32_t voxels : {1, 3, 10, 4096}) {
-    EdgeCheckParams p;
-    p.lane_region_voxels = voxels;
-    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-    const std::string what = "lane_region_voxels " + std::to_string(voxels);
-    EXPECT_EQ(r.free, ref.free) << what;
-    EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
-    EXPECT_EQ(r.samples, ref.samples) << what;
-  }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
@@ -545,11 +471,6 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   for (const int32_t blocks : {-1, 33}) {
     p.lane_resident_blocks = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
-  }
-  p = EdgeCheckParams();
-  for (const int32_t voxels : {-1, 4097}) {
-    p.lane_region_voxels = voxels;
-    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << voxels;
   }
 }
 
