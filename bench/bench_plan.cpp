@@ -40,6 +40,9 @@
 #include "envs/world_batch.h"
 #include "host/device_info.h"
 #include "planners/edge_check.h"
+#if AEROBATCH_WITH_CUDA
+#include "planners/edge_region_order.h"
+#endif
 #include "planners/rrt.h"
 
 using namespace aerobatch;
@@ -114,6 +117,11 @@ struct EdgeBench {
   };
   std::vector<OrderForm> partition_forms;
   double region_sort_ms = 0.0;  // the host's counting sort, for scale (not a GPU figure)
+  // CUDA: the checker's own region order (EdgeCheckParams::lane_region_voxels, its sort and copy
+  // timed with it) on the batch as given; blocks_per_sm holds the cube's side in voxels; and the
+  // sort and copy alone (detail::order_edges_by_region_cuda) at each side
+  std::vector<BlocksForm> region_forms;
+  std::vector<bench::Stats> region_sorts;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -245,6 +253,22 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       time_same(q, form.stats, form.same);
       out.partition_forms.push_back(form);
     }
+#if AEROBATCH_WITH_CUDA
+    for (const int32_t voxels : {6, 10}) {
+      EdgeCheckParams q = p;
+      q.lane_region_voxels = voxels;
+      EdgeBench::BlocksForm form;
+      form.blocks_per_sm = voxels;
+      time_same(q, form.stats, form.same);
+      out.region_forms.push_back(form);
+      const EdgeBatchView view{da.data(), db.data(), denv.data(), n};
+      out.region_sorts.push_back(bench::time_reps(b, reps, [&] {
+        const detail::RegionOrderedEdges sorted =
+            detail::order_edges_by_region_cuda(batch.view(), view, voxels);
+        (void)sorted;
+      }));
+    }
+#endif
   }
   if (b == Backend::kCuda && region_voxels > 0) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -586,6 +610,16 @@ int main(int argc, char** argv) {
           f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
       if (!f.same) rc = 1;
     }
+    for (size_t k = 0; k < r.region_forms.size(); ++k) {
+      const EdgeBench::BlocksForm& f = r.region_forms[k];
+      std::printf(
+          "  lanes on a copy in region order, cubes of %d voxels (lane_region_voxels; sort, copy "
+          "and results put back included): %.3f ms (%.4g edges/s), results the same: %s; the "
+          "sort and copy alone %.3f ms\n",
+          f.blocks_per_sm, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
+          f.same ? "yes" : "NO", r.region_sorts[k].median_ms);
+      if (!f.same) rc = 1;
+    }
     if (r.region_sort_ms > 0)
       std::printf("  (the host's counting sort by world and region: %.0f ms, one thread)\n",
                   r.region_sort_ms);
@@ -637,6 +671,12 @@ int main(int argc, char** argv) {
                                                      {"blocks_per_sm", f.blocks_per_sm},
                                                      {"median_ms", f.stats.median_ms},
                                                      {"same", f.same}});
+    for (size_t k = 0; k < r.region_forms.size(); ++k)
+      edge_json.back()["region_order"].push_back(
+          {{"region_voxels", r.region_forms[k].blocks_per_sm},
+           {"median_ms", r.region_forms[k].stats.median_ms},
+           {"same", r.region_forms[k].same},
+           {"sort_and_copy_median_ms", r.region_sorts[k].median_ms}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});

@@ -26,6 +26,9 @@ void validate(const EdgeCheckParams& p) {
   if (p.lane_resident_blocks < 0 || p.lane_resident_blocks > 32)
     throw InputError("lane_resident_blocks", std::to_string(p.lane_resident_blocks),
                      "0 (as many as fit) .. 32");
+  if (p.lane_region_voxels < 0 || p.lane_region_voxels > 4096)
+    throw InputError("lane_region_voxels", std::to_string(p.lane_region_voxels),
+                     "0 (the batch's order) .. 4096");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
 }
@@ -39,7 +42,8 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
 #if AEROBATCH_WITH_CUDA
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
     detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
-                                   params.lane_resident_blocks, params.lane_partition);
+                                   params.lane_resident_blocks, params.lane_partition,
+                                   params.lane_region_voxels);
     return;
   }
 #endif

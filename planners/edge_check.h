@@ -46,10 +46,20 @@ struct EdgeCheckParams {
   int32_t lane_resident_blocks = 0;
   // CUDA, refilling lanes: each block takes its edges from its own contiguous share of the batch
   // (one counter a block) instead of all from one counter, so that the edges an SM holds at once
-  // neighbour in the batch's order: with a batch ordered in space (each world's edges by region)
-  // they read one part of one world and share the SM's L1. The same results; the shares end
+  // neighbour in the batch's order. For a batch ordered in space (by world, then by a small
+  // region of the grid): its SM reads one part of one world at a time, which its L1 holds; on an
+  // H200 10^8 such edges checked in 7.36 ms against 11.93 with one counter (bench/RESULTS.md,
+  // session 27). For a batch in any other order it is slower (19 to 22 ms: every block samples
+  // its own whole world, more worlds at once than L2 holds). The same results; the shares end
   // unevenly (a block does not help another).
   bool lane_partition = false;
+  // CUDA, refilling lanes: check a copy of the batch reordered by world, then by the cube of
+  // lane_region_voxels voxels a side that holds each edge's first endpoint, each block on its own
+  // share of it (as lane_partition), then put the results back in the batch's order: an SM then
+  // reads one small part of one world at a time, which its L1 holds
+  // (planners/edge_region_order.h). Costs a counting sort and a copy of the batch (41 bytes an
+  // edge of device memory while it runs). 0: the batch's order. The same results, bit for bit.
+  int32_t lane_region_voxels = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

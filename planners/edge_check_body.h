@@ -99,9 +99,10 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 // of the default field compiled for `blocks_per_sm`
 // (EdgeCheckParams::lane_blocks_per_sm), launched as `resident_blocks` blocks an SM where that is
 // not 0 (lane_resident_blocks), each block on its own share of the edges where `partitioned`
-// (lane_partition)
+// (lane_partition), on a copy of the batch in region order where region_voxels > 0
+// (lane_region_voxels: then partitioned; planners/edge_region_order.h)
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int resident_blocks, bool partitioned);
+                            int resident_blocks, bool partitioned, int32_t region_voxels);
 #endif
 
 }  // namespace aerobatch::detail

@@ -14,6 +14,7 @@
 #include "host/device_info.h"
 #include "host/parallel_for.h"
 #include "planners/edge_check_body.h"
+#include "planners/edge_region_order.h"
 
 namespace aerobatch::detail {
 
@@ -71,8 +72,26 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks)
 }  // namespace
 
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int resident_blocks, bool partitioned) {
+                            int resident_blocks, bool partitioned, int32_t region_voxels) {
   if (n <= 0) return;
+  if (region_voxels > 0) {
+    // the lanes on a copy of the batch in region order, each block on its own share of it, their
+    // results then put back in the batch's order
+    const RegionOrderedEdges sorted =
+        order_edges_by_region_cuda(body.worlds, body.edges, region_voxels);
+    const bool bound_samples = body.out.bound_samples != nullptr;
+    Buffer<uint8_t> free(Backend::kCuda, n);
+    Buffer<float> length(Backend::kCuda, n);
+    Buffer<int32_t> samples(Backend::kCuda, n), strides(Backend::kCuda, bound_samples ? n : 0);
+    EdgeBody in_order = body;
+    in_order.edges = sorted.view();
+    in_order.out = EdgeResultView{free.data(), length.data(), samples.data(),
+                                  bound_samples ? strides.data() : nullptr};
+    check_edges_lanes_cuda(in_order, n, steps, blocks_per_sm, resident_blocks, true, 0);
+    scatter_edge_results_cuda(sorted.index, in_order.out, body.out);
+    AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // the copies are freed on return
+    return;
+  }
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kThreads - 1) / kThreads;
   int64_t limit = cuda_grid_size_limit();

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <utility>
 #include <vector>
@@ -16,6 +17,9 @@
 #include "envs/maps/named_maps.h"
 #include "host/error.h"
 #include "planners/edge_check.h"
+#if AEROBATCH_WITH_CUDA
+#include "planners/edge_region_order.h"
+#endif
 #include "planners/edge_trace.h"
 #include "tests/support/backends.h"
 #include "tests/support/dense_edge_check.h"
@@ -345,6 +349,78 @@ TEST(EdgeCheck, ResumedTracesEqualOneRunStraightThrough) {
   EXPECT_GT(worlds_changed, 1000);          // the carried memo crossed worlds, often
 }
 
+// The refilling lanes' region order (lane_region_voxels) is a copy of the batch, permuted so
+// that it is sorted by world, then by the cube of voxels that holds the voxel nearest each first
+// endpoint (clamped to the grid), computed here on the host from the rule alone; out-of-range
+// envs go last. First endpoints include points outside the grid on every side and NaN (the first
+// voxel).
+TEST(EdgeCheck, CudaRegionOrderSortsByWorldAndRegion) {
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
+#if AEROBATCH_WITH_CUDA
+  const Worlds gpu = forest_batch(Backend::kCuda);
+  const EsdfBatchView v = view_of(gpu);
+  EdgeSet e = forest_edges(50000, 17);
+  const float nan = std::nanf("");
+  const std::vector<Vec3> odd = {make_vec3(-5.0f, 3.0f, 1.0f), make_vec3(100.0f, -7.0f, 2.0f),
+                                 make_vec3(20.0f, 1e30f, -4.0f), make_vec3(nan, 12.0f, 3.0f),
+                                 make_vec3(7.0f, nan, nan)};
+  for (size_t k = 0; k < odd.size(); ++k) {
+    e.a.push_back(odd[k]);
+    e.b.push_back(make_vec3(1.0f, 1.0f, 1.0f));
+    e.env.push_back(int32_t(k % 2));
+  }
+  e.env[3] = 7;  // out of range: last
+  e.env[10] = -1;
+  const int64_t n = int64_t(e.a.size());
+  Buffer<Vec3> da = buffer_from_host(Backend::kCuda, e.a),
+               db = buffer_from_host(Backend::kCuda, e.b);
+  Buffer<int32_t> denv = buffer_from_host(Backend::kCuda, e.env);
+  const EdgeBatchView edges{da.data(), db.data(), denv.data(), n};
+  for (const int32_t side : {1, 6, 7, 4096}) {
+    const detail::RegionOrderedEdges sorted = detail::order_edges_by_region_cuda(v, edges, side);
+    const std::vector<int32_t> order = sorted.index.to_host(), env = sorted.env.to_host();
+    const std::vector<Vec3> a = sorted.a.to_host(), b = sorted.b.to_host();
+    ASSERT_EQ(int64_t(order.size()), n);
+    const auto voxel = [&](float p, float origin, int32_t count) {
+      const double f = (double(p) - double(origin)) / double(v.resolution_m) + 0.5;
+      if (!(f >= 0.0)) return int64_t(0);
+      return f >= double(count - 1) ? int64_t(count - 1) : int64_t(f);
+    };
+    const int64_t rx = (v.shape.nx + side - 1) / side, ry = (v.shape.ny + side - 1) / side,
+                  rz = (v.shape.nz + side - 1) / side;
+    const auto key = [&](int64_t i) {
+      const int32_t world = e.env[size_t(i)];
+      if (world < 0 || world >= v.n_envs) return v.n_envs * rx * ry * rz;
+      const Vec3 p = e.a[size_t(i)];
+      return ((int64_t(world) * rz + voxel(p.z, v.origin_m.z, v.shape.nz) / side) * ry +
+              voxel(p.y, v.origin_m.y, v.shape.ny) / side) *
+                 rx +
+             voxel(p.x, v.origin_m.x, v.shape.nx) / side;
+    };
+    std::vector<char> seen(size_t(n), 0);
+    int64_t prev = -1;
+    for (int64_t k = 0; k < n; ++k) {
+      const int32_t i = order[size_t(k)];
+      ASSERT_TRUE(i >= 0 && i < n) << "side " << side << ", position " << k;
+      ASSERT_FALSE(seen[size_t(i)]) << "side " << side << ": edge " << i << " twice";
+      seen[size_t(i)] = 1;
+      const auto same_point = [](Vec3 x, Vec3 y) {  // bit for bit, NaN included
+        return std::memcmp(&x, &y, sizeof(Vec3)) == 0;
+      };
+      ASSERT_TRUE(same_point(a[size_t(k)], e.a[size_t(i)]) &&
+                  same_point(b[size_t(k)], e.b[size_t(i)]) && env[size_t(k)] == e.env[size_t(i)])
+          << "side " << side << ", position " << k << ": not a copy of edge " << i;
+      ASSERT_GE(key(i), prev) << "side " << side << ", position " << k;
+      prev = key(i);
+    }
+    for (int64_t k = n - 2; k < n; ++k) {
+      const int32_t world = e.env[size_t(order[size_t(k)])];
+      EXPECT_TRUE(world < 0 || world >= v.n_envs) << "side " << side << ", position " << k;
+    }
+  }
+#endif
+}
+
 // On CUDA, batches of kLaneMinEdges or more run on lanes that refill (planners/
 // edge_check_lanes.cu): for every round length, and with a thread per edge, on the exact and the
 // bounded march, the CPU's results bit for bit.
@@ -399,6 +475,29 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
       EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
       EXPECT_EQ(r.samples, ref.samples) << what;
     }
+  // the checker's own region order (lane_region_voxels), regions of one voxel to larger than the
+  // grid
+  for (const int32_t voxels : {1, 3, 6, 4096}) {
+    EdgeCheckParams p;
+    p.lane_region_voxels = voxels;
+    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+    const std::string what = "lane_region_voxels " + std::to_string(voxels);
+    EXPECT_EQ(r.free, ref.free) << what;
+    EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
+    EXPECT_EQ(r.samples, ref.samples) << what;
+  }
+  {  // the bounded march's bound strides put back too
+    EdgeCheckParams p;
+    p.bound = cpu_bounds.view();
+    const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
+    p.bound = gpu_bounds.view();
+    p.lane_region_voxels = 6;
+    const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+    EXPECT_EQ(r.free, want.free);
+    EXPECT_EQ(r.free_length_m, want.free_length_m);
+    EXPECT_EQ(r.samples, want.samples);
+    EXPECT_EQ(r.bound_samples, want.bound_samples);
+  }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
   for (const bool thin : {false, true})
@@ -471,6 +570,11 @@ TEST(EdgeCheck, StepBudgetExhaustedIsBlockedAndBadParamsThrow) {
   for (const int32_t blocks : {-1, 33}) {
     p.lane_resident_blocks = blocks;
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << blocks;
+  }
+  p = EdgeCheckParams();
+  for (const int32_t voxels : {-1, 4097}) {
+    p.lane_region_voxels = voxels;
+    EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, p), InputError) << voxels;
   }
 }
 
