@@ -14,9 +14,10 @@
 #   AEROBATCH_SCALING=w1 AEROBATCH_SCALING_SEEDS=0:1000 bash tools/scaling.sh   # shorter
 #
 # Env: AEROBATCH_BIN (default build-dev/aerobatch, else build/aerobatch), OUT (default
-# scaling-out: the table scaling.md, each run's log), AEROBATCH_REPS (3), AEROBATCH_BACKEND
-# (cuda), AEROBATCH_SCALING (sweep,w1), AEROBATCH_SCALING_SEEDS (0:10000),
-# AEROBATCH_SWEEP_FLAGS (--overlap on: the sweep stage's form), AEROBATCH_W1_ENVS (4096).
+# scaling-out: the table scaling.md, each run's logs in scaling_logs.tar.gz), AEROBATCH_REPS
+# (3), AEROBATCH_BACKEND (cuda), AEROBATCH_SCALING (sweep,w1), AEROBATCH_SCALING_SEEDS
+# (0:10000), AEROBATCH_SWEEP_FLAGS (--overlap on: the sweep stage's form), AEROBATCH_W1_ENVS
+# (4096).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 bin=${AEROBATCH_BIN:-}
@@ -135,5 +136,7 @@ for w in ${workloads//,/ }; do
     echo "| $w | $r | $gpus | $med | $min | $speed | $planning | $row_same |" >>"$out/scaling.md"
   done
 done
+# each run's logs in one file (a GPU call returns a few files, not a folder per run)
+(cd "$out" && tar -czf scaling_logs.tar.gz --remove-files -- */ 2>/dev/null)
 cat "$out/scaling.md"
 exit $status
