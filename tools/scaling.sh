@@ -19,7 +19,7 @@
 # (0:10000), AEROBATCH_SWEEP_FLAGS (--overlap on: the sweep stage's form), AEROBATCH_W1_ENVS
 # (4096).
 set -uo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/.." || exit 1
 bin=${AEROBATCH_BIN:-}
 if [ -z "$bin" ]; then
   bin=build-dev/aerobatch
@@ -71,7 +71,7 @@ run_once() {
   rm -rf "$dir" && mkdir -p "$dir"
   local cmd
   if [ "$w" = sweep ]; then
-    # shellcheck disable=SC2206
+    # shellcheck disable=SC2206,SC2054  # $sweep_flags splits into words; the commas are values
     cmd=("$bin" sweep --maps empty,forest_sparse,forest_dense,window --planners rrt,rrtstar,informed
       --seeds "$seeds" --iters 4000 --backend "$backend" $sweep_flags --out "$dir/sweep")
   else
