@@ -5,7 +5,8 @@
 # bit for bit: the sweep's runs by tools/runs_digest.py (which leaves out plan_ms), the render's
 # .npy and .json with cmp. Each run is timed whole (process start to exit, mpirun included: what a
 # user waits for), and the table gives the median of AEROBATCH_REPS runs and the speed-up over
-# one rank; for the sweep also its planning phase as rank 0 reports it ("runs planned now in"). Ranks beyond the GPUs seen share them: on a one-GPU machine R = 2 checks the path
+# one rank; and the phase that scales as the program reports it: the sweep's planning ("runs
+# planned now in", rank 0's) and W1's render (the slowest rank's chunks together). Ranks beyond the GPUs seen share them: on a one-GPU machine R = 2 checks the path
 # (every byte of the outputs), not the scaling.
 #
 #   bash tools/scaling.sh                          # R = 1, 2, 4, 8 up to the GPUs seen (1 and 2
@@ -60,7 +61,7 @@ for r in $ranks; do
   esac
 done
 mkdir -p "$out"
-rm -f "$out"/*-planning.txt
+rm -f "$out"/*-phase.txt
 cores=$(nproc)
 mpi_flags=(--bind-to none)
 [ "$(id -u)" = 0 ] && mpi_flags+=(--allow-run-as-root)
@@ -102,11 +103,11 @@ median() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] 
 
 status=0
 {
-  echo "| workload | ranks | GPUs seen | median s, whole | min s | speed-up | sweep's planning ms (speed-up) | outputs as 1 rank's |"
+  echo "| workload | ranks | GPUs seen | median s, whole | min s | speed-up | planning / render ms (speed-up) | outputs as 1 rank's |"
   echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
 } >"$out/scaling.md"
 for w in ${workloads//,/ }; do
-  base_median="" base_print="" base_planning=""
+  base_median="" base_print="" base_phase=""
   for r in $ranks; do
     times=() row_same=yes
     for ((k = 0; k < reps; ++k)); do
@@ -114,7 +115,11 @@ for w in ${workloads//,/ }; do
       t=$(run_once "$w" "$r" "$dir") || { status=1; continue 2; }
       times+=("$t")
       p=$(fingerprint "$w" "$dir") || { echo "scaling: error: no outputs to compare in $dir" >&2; status=1; continue 2; }
-      [ "$w" = sweep ] && sed -n 's/.* runs planned now in \([0-9.]*\) ms.*/\1/p' "$dir/stdout.txt" >>"$out/$w-r$r-planning.txt"
+      if [ "$w" = sweep ]; then
+        sed -n 's/.* runs planned now in \([0-9.]*\) ms.*/\1/p' "$dir/stdout.txt"
+      else
+        sed -n 's/^  render \([0-9.]*\) ms.*/\1/p' "$dir/stdout.txt"
+      fi >>"$out/$w-r$r-phase.txt"
       echo "$p" >"$dir/fingerprint.txt"
       [ -z "$base_print" ] && base_print=$p
       same=yes
@@ -127,13 +132,10 @@ for w in ${workloads//,/ }; do
     min=$(printf '%s\n' "${times[@]}" | sort -g | head -1)
     [ -z "$base_median" ] && base_median=$med
     speed=$(awk -v a="$base_median" -v b="$med" 'BEGIN { printf "%.2fx", a / b }')
-    planning="-"
-    if [ "$w" = sweep ]; then
-      planning=$(median <"$out/$w-r$r-planning.txt")
-      [ -z "$base_planning" ] && base_planning=$planning
-      planning="$planning ($(awk -v a="$base_planning" -v b="$planning" 'BEGIN { printf "%.2fx", a / b }'))"
-    fi
-    echo "| $w | $r | $gpus | $med | $min | $speed | $planning | $row_same |" >>"$out/scaling.md"
+    phase=$(median <"$out/$w-r$r-phase.txt")
+    [ -z "$base_phase" ] && base_phase=$phase
+    phase="$phase ($(awk -v a="$base_phase" -v b="$phase" 'BEGIN { printf "%.2fx", a / b }'))"
+    echo "| $w | $r | $gpus | $med | $min | $speed | $phase | $row_same |" >>"$out/scaling.md"
   done
 done
 # each run's logs in one file (a GPU call returns a few files, not a folder per run)

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -560,7 +561,7 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         res.data = d_depth.to_host();
         int64_t counts[8] = {0};
         for (uint8_t st : d_status.to_host()) ++counts[st < 8 ? st : 7];
-        nlohmann::json meta = {{"render_ms", ms}, {"status", counts}};
+        nlohmann::json meta = {{"render_ms", ms}, {"rank", ranks.rank()}, {"status", counts}};
         meta["envs"] = nlohmann::json::array();
         for (int64_t e = 0; e < r.count; ++e)
           meta["envs"].push_back({{"index", batch.info()[size_t(e)].index},
@@ -574,14 +575,16 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
     throw_rank_failures(failures, count, partial->stored_envs(), partial->data_path());
 
   // every chunk is stored: the metadata and PNGs of all in env order, the tensor moved into place
-  double render_ms = 0;  // the slowest chunk's
+  // the ranks render at once, each its chunks one after another: the render took the longest
+  // rank's chunks together
+  std::map<int, double> rank_ms;
   int64_t by_status[8] = {0};
   nlohmann::json envs = nlohmann::json::array();
   AtomicFileSet files;
   std::vector<float> depth(static_cast<size_t>(pixels_per_env));
   for (const PartialOutput::Stored& s : partial->stored()) {
     nlohmann::json part = nlohmann::json::parse(s.meta);
-    render_ms = std::fmax(render_ms, part["render_ms"].get<double>());
+    rank_ms[part.value("rank", 0)] += part["render_ms"].get<double>();
     for (int i = 0; i < 8; ++i) by_status[i] += part["status"][size_t(i)].get<int64_t>();
     for (nlohmann::json& e : part["envs"]) envs.push_back(std::move(e));
     for (int64_t e = s.range.first; !a.png.empty() && e < s.range.end(); ++e) {
@@ -609,8 +612,11 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         job->hfov_deg, a.measure.c_str(), mode_note(job->mode).c_str(), ranks.size(),
         ranks.size() == 1 ? "" : "s",
         describe_backend_location(job->backend == Backend::kCuda).c_str());
-    std::printf("  render %.3f ms (the slowest chunk's; %.1f M rays/s; single run)\n", render_ms,
-                rays / (render_ms * 1e3));
+    double render_ms = 0;
+    for (const auto& [rank, ms] : rank_ms) render_ms = std::fmax(render_ms, ms);
+    std::printf(
+        "  render %.3f ms (the slowest rank's chunks together; %.1f M rays/s; single run)\n",
+        render_ms, rays / (render_ms * 1e3));
     print_outcome(by_status, rays, a, shape, count, job->selection.first);
   }
 }
