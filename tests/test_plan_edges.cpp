@@ -381,10 +381,13 @@ TEST(EdgeCheck, CudaRegionOrderSortsByWorldAndRegion) {
     const std::vector<int32_t> order = sorted.index.to_host(), env = sorted.env.to_host();
     const std::vector<Vec3> a = sorted.a.to_host(), b = sorted.b.to_host();
     ASSERT_EQ(int64_t(order.size()), n);
+    // the rule in the device's float arithmetic (no contraction on either side), so that points
+    // a rounding away from a voxel boundary fall on the same side
+    const float inv_resolution = 1.0f / v.resolution_m;
     const auto voxel = [&](float p, float origin, int32_t count) {
-      const double f = (double(p) - double(origin)) / double(v.resolution_m) + 0.5;
-      if (!(f >= 0.0)) return int64_t(0);
-      return f >= double(count - 1) ? int64_t(count - 1) : int64_t(f);
+      const float f = (p - origin) * inv_resolution + 0.5f;
+      if (!(f >= 0.0f)) return int64_t(0);
+      return f >= float(count - 1) ? int64_t(count - 1) : int64_t(f);
     };
     const int64_t rx = (v.shape.nx + side - 1) / side, ry = (v.shape.ny + side - 1) / side,
                   rz = (v.shape.nz + side - 1) / side;
