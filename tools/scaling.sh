@@ -81,8 +81,9 @@ run_once() {
   fi
   local start end
   start=$(date +%s%N)
-  OMP_NUM_THREADS=$threads mpirun -np "$r" --oversubscribe "${mpi_flags[@]}" \
-    -x OMP_NUM_THREADS "${cmd[@]}" >"$dir/stdout.txt" 2>"$dir/stderr.txt"
+  # the timeline (stderr.txt) says where each run's time went, rank by rank
+  OMP_NUM_THREADS=$threads AEROBATCH_TIMELINE=1 mpirun -np "$r" --oversubscribe "${mpi_flags[@]}" \
+    -x OMP_NUM_THREADS -x AEROBATCH_TIMELINE "${cmd[@]}" >"$dir/stdout.txt" 2>"$dir/stderr.txt"
   local rc=$?
   end=$(date +%s%N)
   [ $rc -eq 0 ] || { echo "scaling: error: $w on $r ranks exited $rc ($dir/stderr.txt)" >&2; return 1; }

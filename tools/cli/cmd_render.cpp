@@ -412,10 +412,13 @@ void run_render(const RenderArgs& a) {
   const std::vector<float> given_poses =
       a.poses.empty() ? std::vector<float>() : read_poses(a.poses, count);
 
-  // worlds, poses, one render launch
+  // worlds, poses, one render launch (AEROBATCH_TIMELINE=1 prints when each step ends)
+  timeline("render: inputs checked");
   const WorldBatch batch = WorldBatch::generate(backend, spec, first, count);
+  timeline("render: worlds generated");
   const std::vector<float> poses = a.poses.empty() ? scenario_start_poses(batch) : given_poses;
   const Buffer<float> d_poses = buffer_from_host(backend, poses);
+  timeline("render: poses");
   require_memory(backend,
                  checked_mul(uint64_t(count), uint64_t(pixels_per_env) * 5u, "--count", request),
                  "--count", request);
@@ -425,8 +428,10 @@ void run_render(const RenderArgs& a) {
   outputs.depth_m = d_depth.data();
   outputs.status = d_status.data();
   const double render_ms = render_batch(job, batch, d_poses.data(), first, outputs);
+  timeline("render: rendered");
   const std::vector<float> depth = d_depth.to_host();
   const std::vector<uint8_t> status = d_status.to_host();
+  timeline("render: depth copied to the host");
 
   int64_t by_status[8] = {0};
   for (uint8_t s : status) ++by_status[s < 8 ? s : 7];
@@ -438,6 +443,7 @@ void run_render(const RenderArgs& a) {
   shape.push_back(height);
   shape.push_back(width);
   write_npy(files.temp_path_for(a.out), NpyDtype::kFloat32, shape, depth.data());
+  timeline("render: tensor written");
 
   nlohmann::json envs = nlohmann::json::array();
   for (int64_t e = 0; e < count; ++e)
@@ -459,6 +465,7 @@ void run_render(const RenderArgs& a) {
                 rgb);
     }
   files.commit();
+  timeline("render: files committed");
 
   if (!a.quiet) {
     const double rays = double(count) * double(pixels_per_env);
@@ -540,7 +547,11 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         require_memory(Backend::kCpu, chunk_bytes(r), "--count", chunk_request(r));
         const Backend backend = job->backend;
         const uint64_t first = job->selection.first + uint64_t(r.first);
+        const std::string chunk = "render: rank " + std::to_string(ranks.rank()) + ", " +
+                                  describe_range(r, job->selection.count) + ":";
+        timeline((chunk + " begins").c_str());
         const WorldBatch batch = WorldBatch::generate(backend, job->selection.spec, first, r.count);
+        timeline((chunk + " worlds generated").c_str());
         std::vector<float> poses;
         if (pose_bytes.empty()) {
           poses = scenario_start_poses(batch);
@@ -557,6 +568,7 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
         outputs.depth_m = d_depth.data();
         outputs.status = d_status.data();
         const double ms = render_batch(*job, batch, d_poses.data(), first, outputs);
+        timeline((chunk + " rendered").c_str());
         ShareResult res;
         res.data = d_depth.to_host();
         int64_t counts[8] = {0};
@@ -571,6 +583,7 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
       },
       [&](EnvRange r, const ShareResult& res) { partial->store(r, res.meta, res.data.data()); });
   if (ranks.rank() != 0) return;
+  timeline("render: every chunk stored");
   if (!failures.empty())
     throw_rank_failures(failures, count, partial->stored_envs(), partial->data_path());
 
@@ -601,6 +614,7 @@ void run_render_ranks(const RenderArgs& a, const MpiRanks& ranks) {
   files.adopt(partial->data_path(), a.out);
   files.commit();
   partial->remove();
+  timeline("render: files committed");
 
   if (!a.quiet) {
     const double rays = double(count) * double(pixels_per_env);
