@@ -118,10 +118,14 @@ struct EdgeBench {
   std::vector<OrderForm> partition_forms;
   double region_sort_ms = 0.0;  // the host's counting sort, for scale (not a GPU figure)
   // CUDA: the checker's own region order (EdgeCheckParams::lane_region_voxels, its sort and copy
-  // timed with it) on the batch as given; blocks_per_sm holds the cube's side in voxels; and the
-  // sort and copy alone (detail::order_edges_by_region_cuda) at each side
-  std::vector<BlocksForm> region_forms;
-  std::vector<bench::Stats> region_sorts;
+  // timed with it) on the batch as given, and the sort and copy alone
+  // (detail::order_edges_by_region_cuda)
+  struct RegionForm {
+    int32_t voxels = 0;
+    bench::Stats stats, sort_and_copy;
+    bool same = false;
+  };
+  std::vector<RegionForm> region_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -207,14 +211,25 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   out.free_fraction = f / double(n);
   // another form of the exact checker: its time, and whether its results are the default's bit
   // for bit (the outputs poisoned first)
-  const auto time_same = [&](const EdgeCheckParams& q, bench::Stats& time, bool& same) {
+  // `edges`: the batch, or a copy of it in which edge k is edge order[k] of the batch
+  const auto time_same = [&](const EdgeCheckParams& q, bench::Stats& time, bool& same,
+                             const EdgeBatchView* edges = nullptr,
+                             const std::vector<int64_t>* order = nullptr) {
     dfree.fill_bytes(0xFF);
+    const EdgeBatchView given{da.data(), db.data(), denv.data(), n};
     time = bench::time_reps(b, reps, [&] {
-      check_edges(b, batch.view(), EdgeBatchView{da.data(), db.data(), denv.data(), n},
+      check_edges(b, batch.view(), edges ? *edges : given,
                   EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, q);
     });
-    same = dfree.to_host() == out.results.free && dlen.to_host() == out.results.free_length_m &&
-           dsamples.to_host() == out.results.samples;
+    const std::vector<uint8_t> got_free = dfree.to_host();
+    const std::vector<float> got_len = dlen.to_host();
+    const std::vector<int32_t> got_samples = dsamples.to_host();
+    same = true;
+    for (size_t k = 0; k < size_t(n) && same; ++k) {
+      const size_t i = order ? size_t((*order)[k]) : k;
+      same = got_free[k] == out.results.free[i] && got_len[k] == out.results.free_length_m[i] &&
+             got_samples[k] == out.results.samples[i];
+    }
   };
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
@@ -257,16 +272,16 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     for (const int32_t voxels : {6, 10}) {
       EdgeCheckParams q = p;
       q.lane_region_voxels = voxels;
-      EdgeBench::BlocksForm form;
-      form.blocks_per_sm = voxels;
+      EdgeBench::RegionForm form;
+      form.voxels = voxels;
       time_same(q, form.stats, form.same);
-      out.region_forms.push_back(form);
       const EdgeBatchView view{da.data(), db.data(), denv.data(), n};
-      out.region_sorts.push_back(bench::time_reps(b, reps, [&] {
+      form.sort_and_copy = bench::time_reps(b, reps, [&] {
         const detail::RegionOrderedEdges sorted =
             detail::order_edges_by_region_cuda(batch.view(), view, voxels);
         (void)sorted;
-      }));
+      });
+      out.region_forms.push_back(form);
     }
 #endif
   }
@@ -287,6 +302,7 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     }
     Buffer<Vec3> sa = buffer_from_host(b, sorted.a), sb = buffer_from_host(b, sorted.b);
     Buffer<int32_t> senv = buffer_from_host(b, sorted.env);
+    const EdgeBatchView sorted_view{sa.data(), sb.data(), senv.data(), n};
     const std::string label = "sorted by world and region of " + std::to_string(region_voxels) +
                               " x " + std::to_string(region_voxels) + " x " +
                               (region_z_voxels > 0 ? std::to_string(region_z_voxels) : "all") +
@@ -298,21 +314,7 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       EdgeBench::OrderForm form;
       form.order = label;
       form.blocks_per_sm = blocks;
-      dfree.fill_bytes(0xFF);
-      form.stats = bench::time_reps(b, reps, [&] {
-        check_edges(b, batch.view(), EdgeBatchView{sa.data(), sb.data(), senv.data(), n},
-                    EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, q);
-      });
-      const std::vector<uint8_t> got_free = dfree.to_host();
-      const std::vector<float> got_len = dlen.to_host();
-      const std::vector<int32_t> got_samples = dsamples.to_host();
-      form.same = true;
-      for (size_t k = 0; k < order.size() && form.same; ++k) {
-        const size_t i = size_t(order[k]);
-        form.same = got_free[k] == out.results.free[i] &&
-                    got_len[k] == out.results.free_length_m[i] &&
-                    got_samples[k] == out.results.samples[i];
-      }
+      time_same(q, form.stats, form.same, &sorted_view, &order);
       out.partition_forms.push_back(form);
     }
   }
@@ -610,14 +612,13 @@ int main(int argc, char** argv) {
           f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3), f.same ? "yes" : "NO");
       if (!f.same) rc = 1;
     }
-    for (size_t k = 0; k < r.region_forms.size(); ++k) {
-      const EdgeBench::BlocksForm& f = r.region_forms[k];
+    for (const EdgeBench::RegionForm& f : r.region_forms) {
       std::printf(
           "  lanes on a copy in region order, cubes of %d voxels (lane_region_voxels; sort, copy "
           "and results put back included): %.3f ms (%.4g edges/s), results the same: %s; the "
           "sort and copy alone %.3f ms\n",
-          f.blocks_per_sm, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
-          f.same ? "yes" : "NO", r.region_sorts[k].median_ms);
+          f.voxels, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
+          f.same ? "yes" : "NO", f.sort_and_copy.median_ms);
       if (!f.same) rc = 1;
     }
     if (r.region_sort_ms > 0)
@@ -671,12 +672,12 @@ int main(int argc, char** argv) {
                                                      {"blocks_per_sm", f.blocks_per_sm},
                                                      {"median_ms", f.stats.median_ms},
                                                      {"same", f.same}});
-    for (size_t k = 0; k < r.region_forms.size(); ++k)
+    for (const EdgeBench::RegionForm& f : r.region_forms)
       edge_json.back()["region_order"].push_back(
-          {{"region_voxels", r.region_forms[k].blocks_per_sm},
-           {"median_ms", r.region_forms[k].stats.median_ms},
-           {"same", r.region_forms[k].same},
-           {"sort_and_copy_median_ms", r.region_sorts[k].median_ms}});
+          {{"region_voxels", f.voxels},
+           {"median_ms", f.stats.median_ms},
+           {"same", f.same},
+           {"sort_and_copy_median_ms", f.sort_and_copy.median_ms}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});
