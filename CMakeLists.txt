@@ -116,7 +116,7 @@ set(AEROBATCH_ENVS_SOURCES ${AEROBATCH_ENVS_KERNEL_SOURCES} envs/families/params
   envs/world_export.cpp envs/sensors/camera_pose.cpp envs/maps/named_maps.cpp)
 if(AEROBATCH_WITH_CUDA)
   list(APPEND AEROBATCH_ENVS_SOURCES envs/esdf_slab.cu envs/esdf_cluster.cu envs/esdf_runs.cu
-    envs/sensors/depth_camera_tiled.cu envs/sensors/depth_texture.cu)
+    envs/sensors/depth_camera_tiled.cu envs/sensors/depth_texture.cu envs/esdf_texture.cu)
 endif()
 set_source_files_properties(${AEROBATCH_ENVS_KERNEL_SOURCES} PROPERTIES
   LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
@@ -131,7 +131,7 @@ set(AEROBATCH_PLANNERS_SOURCES ${AEROBATCH_PLANNERS_KERNEL_SOURCES} planners/pla
 set_source_files_properties(${AEROBATCH_PLANNERS_KERNEL_SOURCES} PROPERTIES
   LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
 if(AEROBATCH_WITH_CUDA)
-  list(APPEND AEROBATCH_PLANNERS_SOURCES planners/rrt_warp.cu planners/edge_check_lanes.cu
+  list(APPEND AEROBATCH_PLANNERS_SOURCES planners/rrt_warp.cu planners/edge_check_lanes.cu planners/edge_check_texture.cu
     planners/edge_region_order.cu)
 endif()
 add_library(aerobatch_planners STATIC ${AEROBATCH_PLANNERS_SOURCES})

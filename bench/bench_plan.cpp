@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <stdexcept>
@@ -35,6 +36,7 @@
 #include "bench/lane_lockstep.h"
 #include "envs/cell_bound.h"
 #include "envs/corner_quads.h"
+#include "envs/esdf_texture.h"
 #include "envs/families/params.h"
 #include "envs/maps/named_maps.h"
 #include "envs/world_batch.h"
@@ -126,6 +128,18 @@ struct EdgeBench {
     bool same = false;
   };
   std::vector<RegionForm> region_forms;
+  // CUDA: the fast mode on the worlds' texture atlas (EdgeCheckParams::texture), float and half,
+  // on the batch as given, in the checker's region order and on the host-sorted batch a share a
+  // block: its time, samples an edge, and its verdicts against the exact march's (it is sound,
+  // not bit for bit: tests/test_plan_edges_texture.cpp)
+  struct TextureForm {
+    std::string precision, order;
+    double build_ms = 0.0;
+    bench::Stats stats;
+    double samples_per_edge = 0.0;
+    int64_t now_blocked = 0, now_free = 0;  // exact free now blocked; exact blocked now free
+  };
+  std::vector<TextureForm> texture_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -231,6 +245,31 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
              got_samples[k] == out.results.samples[i];
     }
   };
+  // the fast mode: timed, then its verdicts counted against the default's (through `order` as
+  // time_same)
+  const auto time_texture = [&](const EdgeCheckParams& q, EdgeBench::TextureForm& form,
+                                const EdgeBatchView* edges = nullptr,
+                                const std::vector<int64_t>* order = nullptr) {
+    dfree.fill_bytes(0xFF);
+    const EdgeBatchView given{da.data(), db.data(), denv.data(), n};
+    form.stats = bench::time_reps(b, reps, [&] {
+      check_edges(b, batch.view(), edges ? *edges : given,
+                  EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, q);
+    });
+    const std::vector<uint8_t> got_free = dfree.to_host();
+    const std::vector<int32_t> got_samples = dsamples.to_host();
+    double samples = 0.0;
+    for (size_t k = 0; k < size_t(n); ++k) {
+      const size_t i = order ? size_t((*order)[k]) : k;
+      samples += got_samples[k];
+      form.now_blocked += out.results.free[i] == 1 && got_free[k] == 0;
+      form.now_free += out.results.free[i] == 0 && got_free[k] == 1;
+    }
+    form.samples_per_edge = samples / double(n);
+  };
+#if !AEROBATCH_WITH_CUDA
+  (void)time_texture;  // no atlas without CUDA
+#endif
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
   time_same(plain, out.no_memo, out.no_memo_same);
@@ -285,6 +324,29 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     }
 #endif
   }
+#if AEROBATCH_WITH_CUDA
+  // the texture atlases, kept for the host-sorted rows below
+  std::vector<std::unique_ptr<EsdfTexture>> atlases;
+  if (b == Backend::kCuda) {
+    for (const TexturePrecision prec : {TexturePrecision::kFloat, TexturePrecision::kHalf}) {
+      const auto t0 = std::chrono::steady_clock::now();
+      atlases.push_back(std::make_unique<EsdfTexture>(batch.view(), prec));
+      const double build_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      for (const int32_t voxels : {0, 6}) {
+        EdgeCheckParams q = p;
+        q.texture = atlases.back()->view();
+        q.lane_region_voxels = voxels;
+        EdgeBench::TextureForm form;
+        form.precision = prec == TexturePrecision::kHalf ? "half" : "float";
+        form.order = voxels ? "in the checker's region order, cubes of 6 voxels" : "as given";
+        form.build_ms = build_ms;
+        time_texture(q, form);
+        out.texture_forms.push_back(form);
+      }
+    }
+  }
+#endif
   if (b == Backend::kCuda && region_voxels > 0) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::vector<int64_t> order =
@@ -317,6 +379,19 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       time_same(q, form.stats, form.same, &sorted_view, &order);
       out.partition_forms.push_back(form);
     }
+#if AEROBATCH_WITH_CUDA
+    for (const auto& atlas : atlases) {
+      EdgeCheckParams q = p;
+      q.texture = atlas->view();
+      q.lane_partition = true;
+      q.lane_resident_blocks = 4;
+      EdgeBench::TextureForm form;
+      form.precision = atlas->precision() == TexturePrecision::kHalf ? "half" : "float";
+      form.order = label + ", a share a block, 4 blocks an SM";
+      time_texture(q, form, &sorted_view, &order);
+      out.texture_forms.push_back(form);
+    }
+#endif
   }
   {
     const auto t0 = std::chrono::steady_clock::now();
@@ -624,6 +699,14 @@ int main(int argc, char** argv) {
     if (r.region_sort_ms > 0)
       std::printf("  (the host's counting sort by world and region: %.0f ms, one thread)\n",
                   r.region_sort_ms);
+    for (const EdgeBench::TextureForm& f : r.texture_forms)
+      std::printf(
+          "  fast mode, texture %s (atlas built in %.1f ms), edges %s: %.3f ms (%.4g edges/s), "
+          "%.2f samples an edge; of the exact march's verdicts %lld free now blocked, %lld "
+          "blocked now free\n",
+          f.precision.c_str(), f.build_ms, f.order.c_str(), f.stats.median_ms,
+          double(n) / (f.stats.median_ms * 1e-3), f.samples_per_edge,
+          static_cast<long long>(f.now_blocked), static_cast<long long>(f.now_free));
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");
@@ -678,6 +761,14 @@ int main(int argc, char** argv) {
            {"median_ms", f.stats.median_ms},
            {"same", f.same},
            {"sort_and_copy_median_ms", f.sort_and_copy.median_ms}});
+    for (const EdgeBench::TextureForm& f : r.texture_forms)
+      edge_json.back()["texture_forms"].push_back({{"precision", f.precision},
+                                                   {"order", f.order},
+                                                   {"build_ms", f.build_ms},
+                                                   {"median_ms", f.stats.median_ms},
+                                                   {"samples_per_edge", f.samples_per_edge},
+                                                   {"now_blocked", f.now_blocked},
+                                                   {"now_free", f.now_free}});
     for (const EdgeBench::BlocksForm& f : r.lane_blocks)
       edge_json.back()["lane_blocks"].push_back(
           {{"blocks_per_sm", f.blocks_per_sm}, {"median_ms", f.stats.median_ms}, {"same", f.same}});

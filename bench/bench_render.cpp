@@ -606,11 +606,11 @@ int main(int argc, char** argv) {
       }
 #if AEROBATCH_WITH_CUDA
       // the fast mode: the atlas built once (timed on the host clock), then renders
-      for (const DepthFieldPrecision prec :
-           {DepthFieldPrecision::kFloat, DepthFieldPrecision::kHalf}) {
-        const char* pname = prec == DepthFieldPrecision::kHalf ? "half" : "float";
+      for (const TexturePrecision prec :
+           {TexturePrecision::kFloat, TexturePrecision::kHalf}) {
+        const char* pname = prec == TexturePrecision::kHalf ? "half" : "float";
         const auto t0 = std::chrono::steady_clock::now();
-        const DepthTextureField atlas(f.batch.view(), prec);
+        const EsdfTexture atlas(f.batch.view(), prec);
         const double build_ms =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                 .count();

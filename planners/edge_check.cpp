@@ -31,6 +31,10 @@ void validate(const EdgeCheckParams& p) {
                      "0 (the batch's order) .. 4096");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
+  if (p.texture.texture && (p.bound.code || p.quads.quads))
+    throw InputError("texture", "set", "not with bound or quads (each is a field of its own)");
+  if (p.texture.texture && p.texture.tiles_x < 1)
+    throw InputError("texture.tiles_x", std::to_string(p.texture.tiles_x), ">= 1");
 }
 
 }  // namespace
@@ -38,8 +42,14 @@ void validate(const EdgeCheckParams& p) {
 void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchView& edges,
                  const EdgeResultView& out, const EdgeCheckParams& params) {
   validate(params);
+  if (params.texture.texture && backend != Backend::kCuda)
+    throw InputError("texture", "set", "the cuda backend only (a texture atlas is a CUDA object)");
   const detail::EdgeBody body = detail::edge_body(worlds, edges, out, params);
 #if AEROBATCH_WITH_CUDA
+  if (params.texture.texture) {
+    detail::check_edges_texture_cuda(worlds, edges, out, params);
+    return;
+  }
   if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
     detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
                                    params.lane_resident_blocks, params.lane_partition,

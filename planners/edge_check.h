@@ -12,6 +12,7 @@
 
 #include "host/backend.h"
 #include "host/buffer.h"
+#include "envs/esdf_texture.h"
 #include "kernels/core/vec3.h"
 #include "kernels/esdf/grid.h"
 #include "kernels/trace/cell_bound.h"
@@ -63,6 +64,12 @@ struct EdgeCheckParams {
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;
+  // The fast mode (CUDA only, opt-in): trace the worlds' texture atlas (envs/esdf_texture.h, built
+  // from these worlds), one filtered fetch a sample, lowered by the fetch's error bound (a few
+  // millimetres: envs/esdf_texture_field.cuh). So a free verdict keeps the exact march's guarantee
+  // against the interpolant; verdicts differ from the exact march's on grazing edges, more of
+  // them blocked (bench/RESULTS.md). Always on the refilling lanes; not with bound or quads.
+  EsdfTextureView texture;
   float clearance_m() const { return robot_radius_m + margin_m; }
 };
 

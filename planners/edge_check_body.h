@@ -103,6 +103,11 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 // (lane_region_voxels: then partitioned; planners/edge_region_order.h)
 void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
                             int resident_blocks, bool partitioned, int32_t region_voxels);
+
+// check_edges with params.texture set (planners/edge_check_texture.cu): the lanes on the atlas,
+// every batch size
+void check_edges_texture_cuda(const EsdfBatchView& worlds, const EdgeBatchView& edges,
+                              const EdgeResultView& out, const EdgeCheckParams& params);
 #endif
 
 }  // namespace aerobatch::detail

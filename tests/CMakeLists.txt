@@ -3,8 +3,8 @@ include(GoogleTest)
 
 # tests/support: independent references that share no code with what they check
 add_library(aerobatch_test_support STATIC support/brute_force_edt.cpp
-  support/analytic_scenes.cpp support/dense_edge_check.cpp)
-target_link_libraries(aerobatch_test_support PUBLIC aerobatch::aerobatch)
+  support/analytic_scenes.cpp support/dense_edge_check.cpp support/forest_edges.cpp)
+target_link_libraries(aerobatch_test_support PUBLIC aerobatch::aerobatch GTest::gtest)
 target_include_directories(aerobatch_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 
 # One file, one executable. Tests are host code: they drive the library through its backends, so
@@ -44,6 +44,7 @@ aerobatch_add_cli_test(test_render_cli)
 aerobatch_add_test(test_plan_math cpu)
 aerobatch_add_test(test_plan_maps cpu)
 aerobatch_add_test(test_plan_edges cpu)
+aerobatch_add_test(test_plan_edges_texture cpu)
 aerobatch_add_test(test_plan cpu)
 aerobatch_add_cli_test(test_plan_cli)
 aerobatch_add_cli_test(test_sweep_cli)

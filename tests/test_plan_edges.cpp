@@ -23,101 +23,21 @@
 #include "planners/edge_trace.h"
 #include "tests/support/backends.h"
 #include "tests/support/dense_edge_check.h"
+#include "tests/support/forest_edges.h"
 
 namespace aerobatch {
 namespace {
 
 using testing::DenseGrid;
 
-struct EdgeSet {
-  std::vector<Vec3> a, b;
-  std::vector<int32_t> env;
-};
-
-// Float rounding of the library's float interpolant against the double reference.
-constexpr double kRoundingM = 2e-5;
-
-std::array<double, 3> d3(Vec3 p) { return {double(p.x), double(p.y), double(p.z)}; }
-
-struct Worlds {
-  std::vector<MapWorld> maps;
-  Buffer<float> esdf;  // the maps' fields as one batch (same grid shape required)
-  std::vector<std::vector<float>> host;
-};
-
-// forest_sparse and forest_dense as envs 0 and 1 of one batch
-Worlds forest_batch(Backend b) {
-  Worlds w;
-  w.maps.push_back(build_named_map(b, NamedMap::kForestSparse));
-  w.maps.push_back(build_named_map(b, NamedMap::kForestDense));
-  const int64_t v = w.maps[0].spec.shape.voxels();
-  std::vector<float> all;
-  for (const MapWorld& m : w.maps) {
-    w.host.push_back(m.esdf.to_host());
-    all.insert(all.end(), w.host.back().begin(), w.host.back().end());
-  }
-  w.esdf = buffer_from_host(b, all);
-  (void)v;
-  return w;
-}
-
-EsdfBatchView view_of(const Worlds& w) {
-  EsdfBatchView v = w.maps[0].view();
-  v.distance_m = w.esdf.data();
-  v.n_envs = int64_t(w.maps.size());
-  return v;
-}
-
-EdgeSet forest_edges(int64_t n_random, uint32_t seed) {
-  std::mt19937_64 g(seed);
-  std::uniform_real_distribution<double> ux(0.0, 39.5), uz(0.0, 11.5), ul(0.05, 4.0), un(-1.0, 1.0),
-      uu(0.0, 1.0);
-  EdgeSet e;
-  for (int64_t i = 0; i < n_random; ++i) {
-    const Vec3 a = make_vec3(float(ux(g)), float(ux(g)), float(uz(g)));
-    double dx = un(g), dy = un(g), dz = 0.3 * un(g);
-    const double s = ul(g) / std::sqrt(dx * dx + dy * dy + dz * dz + 1e-12);
-    e.a.push_back(a);
-    e.b.push_back(make_vec3(float(a.x + dx * s), float(a.y + dy * s), float(a.z + dz * s)));
-    e.env.push_back(int32_t(i & 1));
-  }
-  // grazing: horizontal edges passing each cylinder at radius + clearance + delta, |delta| small
-  const double clearance = 0.35;
-  for (int env = 0; env < 2; ++env) {
-    const std::vector<Cylinder> cyl =
-        named_map_cylinders(env == 0 ? NamedMap::kForestSparse : NamedMap::kForestDense);
-    for (const Cylinder& c : cyl)
-      for (int k = 0; k < 200; ++k) {
-        const double ang = 2.0 * M_PI * uu(g);
-        const double delta = (uu(g) - 0.5) * 0.6;  // -0.3 .. 0.3 m about tangency
-        const double off = double(c.radius_m) + clearance + delta;
-        const double px = c.x_m + off * std::cos(ang), py = c.y_m + off * std::sin(ang);
-        const double tx = -std::sin(ang), ty = std::cos(ang);  // tangent direction
-        const double half = 0.2 + 1.8 * uu(g), z = 0.5 + 10.5 * uu(g);
-        const double shift = (uu(g) - 0.5) * half;
-        e.a.push_back(
-            make_vec3(float(px + tx * (shift - half)), float(py + ty * (shift - half)), float(z)));
-        e.b.push_back(
-            make_vec3(float(px + tx * (shift + half)), float(py + ty * (shift + half)), float(z)));
-        e.env.push_back(env);
-      }
-  }
-  return e;
-}
-
-// Every free edge is free under dense sampling; returns the number of free edges.
-int64_t expect_sound(const EdgeSet& e, const EdgeResults& r, const std::vector<DenseGrid>& grids,
-                     double clearance) {
-  int64_t free = 0;
-  for (size_t i = 0; i < e.a.size(); ++i) {
-    if (!r.free[i]) continue;
-    ++free;
-    const double m = testing::dense_min_along(grids[size_t(e.env[i])], d3(e.a[i]), d3(e.b[i]));
-    EXPECT_GE(m, clearance - kRoundingM) << "edge " << i << " certified free, dense min " << m;
-    if (m < clearance - kRoundingM) return free;
-  }
-  return free;
-}
+using testing::d3;
+using testing::EdgeSet;
+using testing::expect_sound;
+using testing::forest_batch;
+using testing::forest_edges;
+using testing::kRoundingM;
+using testing::view_of;
+using testing::Worlds;
 
 TEST(EdgeCheck, SoundOnForestsIncludingGrazing) {
   const Backend b = Backend::kCpu;

@@ -40,7 +40,7 @@ TEST(RenderFast, MatchesTheExactModeOnForestWorlds) {
   c.cameras.push_back(c.cameras[0]);
   c.cameras[1].T_body_camera.rotation = Quat{0.70710678f, 0.0f, 0.0f, 0.70710678f};
   const int64_t rays = n * 2 * 61 * 45;
-  auto render = [&](const DepthTextureField* atlas) {
+  auto render = [&](const EsdfTexture* atlas) {
     Buffer<float> depth(Backend::kCuda, rays);
     Buffer<uint8_t> status(Backend::kCuda, rays);
     depth.fill_bytes(0xFF);
@@ -53,9 +53,9 @@ TEST(RenderFast, MatchesTheExactModeOnForestWorlds) {
     return Image{depth.to_host(), status.to_host()};
   };
   const Image exact = render(nullptr);
-  for (const DepthFieldPrecision p : {DepthFieldPrecision::kFloat, DepthFieldPrecision::kHalf}) {
-    SCOPED_TRACE(p == DepthFieldPrecision::kHalf ? "half" : "float");
-    const DepthTextureField atlas(batch.view(), p);
+  for (const TexturePrecision p : {TexturePrecision::kFloat, TexturePrecision::kHalf}) {
+    SCOPED_TRACE(p == TexturePrecision::kHalf ? "half" : "float");
+    const EsdfTexture atlas(batch.view(), p);
     EXPECT_GE(int64_t(atlas.tiles_x()) * atlas.tiles_y(), n);
     const Image fast = render(&atlas);
     int64_t differs = 0, valid = 0;

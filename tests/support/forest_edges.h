@@ -1,0 +1,48 @@
+// Edge sets and worlds for the edge-check tests: the prototype's two forests as one batch, random
+// and grazing edges over them, and the soundness check of a batch's results against dense
+// sampling (tests/support/dense_edge_check.h).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "envs/maps/named_maps.h"
+#include "host/buffer.h"
+#include "planners/edge_check.h"
+#include "tests/support/dense_edge_check.h"
+
+namespace aerobatch::testing {
+
+struct EdgeSet {
+  std::vector<Vec3> a, b;
+  std::vector<int32_t> env;
+};
+
+// Float rounding of the library's float interpolant against the double reference.
+constexpr double kRoundingM = 2e-5;
+
+inline std::array<double, 3> d3(Vec3 p) { return {double(p.x), double(p.y), double(p.z)}; }
+
+struct Worlds {
+  std::vector<MapWorld> maps;
+  Buffer<float> esdf;  // the maps' fields as one batch (same grid shape required)
+  std::vector<std::vector<float>> host;
+};
+
+// forest_sparse and forest_dense as envs 0 and 1 of one batch
+Worlds forest_batch(Backend b);
+EsdfBatchView view_of(const Worlds& w);
+// the worlds' fields as dense-check grids, env by env
+std::vector<DenseGrid> dense_grids(const Worlds& w);
+
+// n_random random edges (0.05 to 4 m, alternating envs), then 200 grazing edges a cylinder of
+// each forest (horizontal, passing at radius + 0.35 m + delta, |delta| <= 0.3 m)
+EdgeSet forest_edges(int64_t n_random, uint32_t seed);
+
+// Every free edge is free under dense sampling (a gtest failure for the first that is not);
+// returns the number of free edges.
+int64_t expect_sound(const EdgeSet& e, const EdgeResults& r, const std::vector<DenseGrid>& grids,
+                     double clearance);
+
+}  // namespace aerobatch::testing
