@@ -56,9 +56,9 @@ struct EdgeCheckParams {
   bool lane_partition = false;
   // CUDA, refilling lanes: check a copy of the batch reordered by world, then by the cube of
   // lane_region_voxels voxels a side that holds each edge's first endpoint, each block on its own
-  // share of it (as lane_partition), then put the results back in the batch's order: an SM then
-  // reads one small part of one world at a time, which its L1 holds
-  // (planners/edge_region_order.h). Costs a counting sort and a copy of the batch (41 bytes an
+  // share of it (as lane_partition), each result stored to its edge's place in the batch: an SM
+  // then reads one small part of one world at a time, which its L1 holds
+  // (planners/edge_region_order.h). Costs a counting sort and a copy of the batch (32 bytes an
   // edge of device memory while it runs). 0: the batch's order. The same results, bit for bit.
   int32_t lane_region_voxels = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
@@ -66,7 +66,7 @@ struct EdgeCheckParams {
   CornerQuadBatchView quads;
   // The fast mode (CUDA only, opt-in): trace the worlds' texture atlas (envs/esdf_texture.h, built
   // from these worlds), one filtered fetch a sample, lowered by the fetch's error bound (a few
-  // millimetres: envs/esdf_texture_field.cuh). So a free verdict keeps the exact march's guarantee
+  // millimetres: texture_error_bound_m, envs/esdf_texture.h). So a free verdict keeps the exact march's guarantee
   // against the interpolant; verdicts differ from the exact march's on grazing edges, more of
   // them blocked (bench/RESULTS.md). Always on the refilling lanes; not with bound or quads.
   EsdfTextureView texture;

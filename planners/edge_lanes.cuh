@@ -68,6 +68,15 @@ __global__ void __launch_bounds__(kEdgeLaneThreads, kMinBlocks)
   }
 }
 
+// Body on a reordered copy of the batch: edge k of the copy is edge index[k] of the batch, and its
+// result goes there
+template <class Body>
+struct ThroughIndex : Body {
+  const int32_t* index;
+  ThroughIndex(const Body& b, const int32_t* i) : Body(b), index(i) {}
+  __device__ void store(int64_t k, const EdgeCheckResult& r) const { Body::store(index[k], r); }
+};
+
 // How a launch of the lanes is shaped (EdgeCheckParams' lane_* fields)
 struct EdgeLaneLaunch {
   int32_t steps = 2;
@@ -76,31 +85,10 @@ struct EdgeLaneLaunch {
   int32_t region_voxels = 0;  // > 0: on a copy of the batch in region order (then partitioned)
 };
 
-// body over edges [0, n) with edge_lanes_kernel<Body, kMinBlocks>; synchronises before it returns
+// body over edges [0, n) with edge_lanes_kernel<Body, kMinBlocks> in the batch's order;
+// synchronises before it returns
 template <int kMinBlocks, class Body>
-void run_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l) {
-  if (n <= 0) return;
-  if (l.region_voxels > 0) {
-    // the lanes on a copy of the batch in region order, each block on its own share of it, their
-    // results then put back in the batch's order
-    const RegionOrderedEdges sorted =
-        order_edges_by_region_cuda(body.worlds, body.edges, l.region_voxels);
-    const bool bound_samples = body.out.bound_samples != nullptr;
-    Buffer<uint8_t> free(Backend::kCuda, n);
-    Buffer<float> length(Backend::kCuda, n);
-    Buffer<int32_t> samples(Backend::kCuda, n), strides(Backend::kCuda, bound_samples ? n : 0);
-    Body in_order = body;
-    in_order.edges = sorted.view();
-    in_order.out = EdgeResultView{free.data(), length.data(), samples.data(),
-                                  bound_samples ? strides.data() : nullptr};
-    EdgeLaneLaunch shares = l;
-    shares.partitioned = true;
-    shares.region_voxels = 0;
-    run_edge_lanes<kMinBlocks>(in_order, n, shares);
-    scatter_edge_results_cuda(sorted.index, in_order.out, body.out);
-    AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // the copies are freed on return
-    return;
-  }
+void launch_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l) {
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kEdgeLaneThreads - 1) / kEdgeLaneThreads;
   int64_t limit = cuda_grid_size_limit();
@@ -113,6 +101,25 @@ void run_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l) {
       <<<blocks, kEdgeLaneThreads>>>(body, n, next.data(), l.steps, l.partitioned);
   AEROBATCH_CUDA_CHECK_LAUNCH();
   AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
+}
+
+// launch_edge_lanes, or where l.region_voxels > 0 the lanes on a copy of the batch in region
+// order, each block on its own share of it, each result stored straight to its edge's place in
+// the batch's order
+template <int kMinBlocks, class Body>
+void run_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l) {
+  if (n <= 0) return;
+  if (l.region_voxels <= 0) {
+    launch_edge_lanes<kMinBlocks>(body, n, l);
+    return;
+  }
+  const RegionOrderedEdges sorted =
+      order_edges_by_region_cuda(body.worlds, body.edges, l.region_voxels);
+  ThroughIndex<Body> in_order{body, sorted.index.data()};
+  in_order.edges = sorted.view();
+  EdgeLaneLaunch shares = l;
+  shares.partitioned = true;
+  launch_edge_lanes<kMinBlocks>(in_order, n, shares);  // synchronises: the copy is freed after
 }
 
 }  // namespace aerobatch::detail

@@ -56,17 +56,6 @@ __global__ void place_edges_kernel(EdgeBatchView e, RegionKey key, uint32_t* nex
   index[k] = int32_t(i);
 }
 
-__global__ void scatter_results_kernel(const int32_t* index, int64_t n, EdgeResultView sorted,
-                                       EdgeResultView out) {
-  const int64_t k = int64_t(blockIdx.x) * blockDim.x + threadIdx.x;
-  if (k >= n) return;
-  const int64_t i = index[k];
-  out.free[i] = sorted.free[k];
-  out.free_length_m[i] = sorted.free_length_m[k];
-  out.samples[i] = sorted.samples[k];
-  if (out.bound_samples && sorted.bound_samples) out.bound_samples[i] = sorted.bound_samples[k];
-}
-
 unsigned grid_for(int64_t n) { return unsigned((n + kThreads - 1) / kThreads); }
 
 }  // namespace
@@ -104,14 +93,6 @@ RegionOrderedEdges order_edges_by_region_cuda(const EsdfBatchView& worlds,
                                                 r.env.data(), r.index.data());
   AEROBATCH_CUDA_CHECK_LAUNCH();
   return r;
-}
-
-void scatter_edge_results_cuda(const Buffer<int32_t>& index, const EdgeResultView& sorted,
-                               const EdgeResultView& out) {
-  const int64_t n = index.size();
-  if (n == 0) return;
-  scatter_results_kernel<<<grid_for(n), kThreads>>>(index.data(), n, sorted, out);
-  AEROBATCH_CUDA_CHECK_LAUNCH();
 }
 
 }  // namespace aerobatch::detail

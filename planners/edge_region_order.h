@@ -29,8 +29,4 @@ struct RegionOrderedEdges {
 RegionOrderedEdges order_edges_by_region_cuda(const EsdfBatchView& worlds,
                                               const EdgeBatchView& edges, int32_t region_voxels);
 
-// out[index[k]] = sorted[k] for each result array of `out` (bound_samples where both have it).
-void scatter_edge_results_cuda(const Buffer<int32_t>& index, const EdgeResultView& sorted,
-                               const EdgeResultView& out);
-
 }  // namespace aerobatch::detail
