@@ -318,6 +318,22 @@ int main(int argc, char** argv) {
     }
     forms.push_back({sw, rest == "solve"});
   }
+  // the cell-slope stride's images against the exact march's of the same frames
+  const auto slope_error = [&](const std::string& wl_name, const char* where,
+                               const std::vector<float>& exact_depth,
+                               const std::vector<uint8_t>& exact_status, const Bounded& r) {
+    const FastError e = fast_error(exact_depth, exact_status, r.depth, r.status);
+    std::printf(
+        "%s cell slope vs plain stride (%s): status differs on %.4f%% of rays; |depth diff| over "
+        "%lld rays valid in both: mean %.2e m, p99 %.2e m, max %.2e m\n",
+        wl_name.c_str(), where, 100.0 * e.status_differs, static_cast<long long>(e.both_valid),
+        e.mean_abs_m, e.p99_abs_m, e.max_abs_m);
+    out[wl_name][std::string("cell_slope_") + where] = {{"status_differs", e.status_differs},
+                                                        {"both_valid", e.both_valid},
+                                                        {"mean_abs_m", e.mean_abs_m},
+                                                        {"p99_abs_m", e.p99_abs_m},
+                                                        {"max_abs_m", e.max_abs_m}};
+  };
   const auto run_bounded = [&](Frames& f, DepthRenderConfig c, BoundedForm form, DepthKernel kernel,
                                std::string name, const std::string& wl_name,
                                const std::vector<float>& exact_depth,
@@ -462,6 +478,7 @@ int main(int argc, char** argv) {
     std::vector<uint8_t> gpu_status;
     std::vector<uint16_t> gpu_samples;
     std::vector<Bounded> gpu_bounded;  // per switch
+    Bounded gpu_slope;                 // the tiled kernel with the cell-slope stride
     if (gpu && wl.gpu_envs > 0) {
       Frames f(Backend::kCuda, spec, wl.gpu_envs, px);
       f.render(c, DepthKernel::kTiled, true);
@@ -649,6 +666,21 @@ int main(int argc, char** argv) {
           double(f.rays), double(wl.gpu_envs), rs);
       f.render(c, DepthKernel::kPortable, true);
       check_same_as_tiled("tiled_equals_portable", "tiled == portable");
+      {  // the cell-slope stride: fewer samples, other sample points, so depths within the bracket
+        DepthRenderConfig cs = c;
+        cs.cell_slope = true;
+        f.depth.fill_bytes(0xFF);
+        f.status.fill_bytes(0xFF);
+        f.samples.fill_bytes(0xFF);
+        f.render(cs, DepthKernel::kTiled, true);
+        gpu_slope = Bounded{f.depth.to_host(), f.status.to_host(), f.samples.to_host(), {}};
+        const RayStats srs = ray_stats(gpu_slope.status, gpu_slope.samples);
+        const Stats st =
+            time_reps(Backend::kCuda, reps, [&] { f.render(cs, DepthKernel::kTiled, false); });
+        row(wl.name + " gpu tiled, cell slope " + std::to_string(wl.gpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.gpu_envs), srs);
+        slope_error(wl.name, "gpu", gpu_depth, gpu_status, gpu_slope);
+      }
       for (const BoundedForm& form : bounded ? forms : std::vector<BoundedForm>{})
         gpu_bounded.push_back(
             run_bounded(f, c, form, DepthKernel::kTiled,
@@ -701,6 +733,32 @@ int main(int argc, char** argv) {
         std::printf("%s cpu with the memo == without it bitwise: %s\n", wl.name.c_str(),
                     same ? "yes" : "NO");
         if (!same) rc = 1;
+      }
+      {  // the cell-slope stride on the CPU, and the GPU's bits against it
+        DepthRenderConfig cs = c;
+        cs.cell_slope = true;
+        f.render(cs, DepthKernel::kPortable, true);
+        const Bounded cb{f.depth.to_host(), f.status.to_host(), f.samples.to_host(), {}};
+        const Stats st = time_reps(Backend::kCpu, cpu_reps,
+                                   [&] { f.render(cs, DepthKernel::kPortable, false); });
+        row(wl.name + " cpu, cell slope " + std::to_string(wl.cpu_envs) + "x" + size, st,
+            double(f.rays), double(wl.cpu_envs), ray_stats(cb.status, cb.samples));
+        const Lockstep l = tile_lockstep(cb.samples, {}, wl.w, wl.h, c.tile_width);
+        std::printf("%s cell slope lockstep: %.1f steps for the longest ray of a %d x %d tile, "
+                    "%.2fx the mean %.1f\n",
+                    wl.name.c_str(), l.tile_max, c.tile_width, 32 / c.tile_width,
+                    l.tile_max / l.mean, l.mean);
+        slope_error(wl.name, "cpu", cpu_depth, cpu_status, cb);
+        if (!gpu_slope.depth.empty()) {
+          const size_t n = size_t(f.rays);
+          const bool same = same_prefix(cb.depth, gpu_slope.depth, n) &&
+                            same_prefix(cb.status, gpu_slope.status, n) &&
+                            same_prefix(cb.samples, gpu_slope.samples, n);
+          out[wl.name]["cell_slope_gpu_equals_cpu"] = same;
+          std::printf("%s cell slope gpu == cpu bitwise on the first %lld envs: %s\n",
+                      wl.name.c_str(), static_cast<long long>(wl.cpu_envs), same ? "yes" : "NO");
+          if (!same) rc = 1;
+        }
       }
       if (!gpu_depth.empty()) {
         const size_t n = size_t(f.rays);

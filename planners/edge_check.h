@@ -27,6 +27,13 @@ struct EdgeCheckParams {
   // Each trace remembers the last cell it read (EsdfCellMemoField): the same results, bit for bit,
   // with fewer loads. Off only to time the two (bench_plan times both and compares them).
   bool cell_memo = true;
+  // The cell-slope stride (kernels/trace/cell_slope.h): each sample also bounds how fast the
+  // interpolant can fall along the edge inside its cell, from the cell's corner differences, and
+  // the trace strides by that bound inside the cell and by the global one past it. The same
+  // guarantee with fewer samples (2.68 instead of 4.30 an edge on dense forests, CPU count);
+  // verdicts differ from the plain stride's only where a sample lands elsewhere on a grazing
+  // edge. On the exact field, with or without the memo; not with bound, quads or texture.
+  bool cell_slope = false;
   // With the worlds' cell bounds (envs/cell_bound.h): march on the 8-bit bounds while their slack
   // is at least bound_switch_m, the exact field below it. Same guarantee (a bound stride is never
   // longer than the exact one); verdicts and blocking points may differ from the exact march's

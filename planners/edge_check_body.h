@@ -23,6 +23,7 @@ struct EdgeBodyOf {
   float clearance_m;
   int32_t max_steps;
   bool cell_memo;
+  bool cell_slope;
   CellBoundBatchView bound;
   float bound_switch_m;
   CornerQuadBatchView quads;
@@ -47,7 +48,12 @@ struct EdgeBodyOf {
       else
         advance_on(e, q, 0.0f, steps, memo);
     } else if (cell_memo) {
-      advance_memo(e, i, steps, memo);
+      if (cell_slope)
+        advance_memo<AnyGrid, true>(e, i, steps, memo);
+      else
+        advance_memo(e, i, steps, memo);
+    } else if (cell_slope) {
+      advance_on(e, with_cell_slope(field, worlds.resolution_m), 0.0f, steps, memo);
     } else {
       advance_on(e, field, 0.0f, steps, memo);
     }
@@ -55,11 +61,15 @@ struct EdgeBodyOf {
   // advance() for a batch with neither bounds nor corner quads and the memo on (the default),
   // without the other fields' code: the kernel for it needs fewer registers. Form: the worlds'
   // GridForm (a kernel's, from with_grid_form, or AnyGrid).
-  template <class Form = AnyGrid>
+  // kSlope: with the cell-slope stride (cell_slope).
+  template <class Form = AnyGrid, bool kSlope = false>
   AB_HD_INLINE void advance_memo(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
     using Field = EsdfEnvField<Load, Form>;
-    advance_on(e, CellMemoOf<Field>(esdf_env_field<Load, Form>(worlds, edges.env[i])), 0.0f, steps,
-               memo);
+    const CellMemoOf<Field> f(esdf_env_field<Load, Form>(worlds, edges.env[i]));
+    if constexpr (kSlope)
+      advance_on(e, with_cell_slope(f, worlds.resolution_m), 0.0f, steps, memo);
+    else
+      advance_on(e, f, 0.0f, steps, memo);
   }
   AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }
   template <class Field>
@@ -90,8 +100,8 @@ using EdgeBody = EdgeBodyOf<>;
 template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
 EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                                      const EdgeResultView& out, const EdgeCheckParams& p) {
-  return {worlds,           edges,  out, p.clearance_m(), p.max_steps, p.cell_memo, p.bound,
-          p.bound_switch_m, p.quads};
+  return {worlds,      edges,   out,     p.clearance_m(), p.max_steps, p.cell_memo,
+          p.cell_slope, p.bound, p.bound_switch_m, p.quads};
 }
 
 #if AEROBATCH_WITH_CUDA

@@ -14,10 +14,10 @@ namespace {
 // EdgeBody::advance_memo's field only, on fields of the worlds' GridForm (with_grid_form: no
 // branch a sample): every field in one body takes 64 registers, as the memo's alone at 4 blocks
 // an SM does
-template <class Form>
+template <class Form, bool kSlope>
 struct PlainMemoBody : EdgeBody {
   AB_HD_INLINE void advance(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
-    advance_memo<Form>(e, i, steps, memo);
+    advance_memo<Form, kSlope>(e, i, steps, memo);
   }
 };
 
@@ -31,7 +31,12 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
     return;
   }
   with_grid_form(body.worlds, [&](auto form) {
-    const PlainMemoBody<decltype(form)> memo_body{body};
+    using Form = decltype(form);
+    if (body.cell_slope) {  // compiled for the default's 4 blocks an SM only
+      run_edge_lanes<4>(PlainMemoBody<Form, true>{body}, n, l);
+      return;
+    }
+    const PlainMemoBody<Form, false> memo_body{body};
     if (blocks_per_sm == 5)
       run_edge_lanes<5>(memo_body, n, l);
     else if (blocks_per_sm == 6)

@@ -68,16 +68,31 @@ AB_HD_INLINE bool after(Vec3 a, Vec3 b) {
 
 // The field by reference: a field with a memo (CellMemoOf) leaves its state in the caller's object,
 // which the edge checker's refilling lanes carry to the trace's next round.
-template <class Field, bool kBounded = sphere_trace_detail::HasMarchSample<Field>::value>
+template <class Field, bool kBounded = sphere_trace_detail::HasMarchSample<Field>::value,
+          bool kSlope = sphere_trace_detail::HasSlopeSample<Field>::value>
 struct SlackField {
   const Field& field;
   float clearance_m;
   AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
 };
 
+// A cell-slope field's slope is the slack's: the clearance is a constant
+template <class Field>
+struct SlackField<Field, false, true> {
+  const Field& field;
+  float clearance_m;
+  AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }
+  AB_HD_INLINE CellSlopeRay slope_ray(Vec3 dir) const { return field.slope_ray(dir); }
+  AB_HD_INLINE CellSlope slope_sample(Vec3 p, const CellSlopeRay& r) const {
+    CellSlope s = field.slope_sample(p, r);
+    s.value_m = s.value_m - clearance_m;
+    return s;
+  }
+};
+
 // A bounded field's bound minus the clearance is a bound of the slack (kernels/trace/cell_bound.h)
 template <class Field>
-struct SlackField<Field, true> {
+struct SlackField<Field, true, false> {
   const Field& field;
   float clearance_m;
   AB_HD_INLINE float operator()(Vec3 p) const { return field(p) - clearance_m; }

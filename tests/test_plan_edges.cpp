@@ -110,6 +110,82 @@ TEST(EdgeCheck, SoundOnTheWindowsThinWall) {
     }
 }
 
+// The cell-slope stride (EdgeCheckParams::cell_slope): sound against dense sampling on random,
+// grazing and thin-wall edges, with and without the memo (the same bits either way); fewer
+// samples than the plain stride; verdicts the plain stride's on all but a few in 10^3; a function
+// of the unordered pair.
+TEST(EdgeCheck, CellSlopeSoundWithFewerSamples) {
+  const Backend b = Backend::kCpu;
+  const Worlds w = forest_batch(b);
+  const std::vector<DenseGrid> grids = testing::dense_grids(w);
+  const EdgeSet e = forest_edges(80000, 23);
+  const EdgeResults plain = check_edges_host(b, view_of(w), e.a, e.b, e.env, {});
+  EdgeResults first;
+  for (const bool memo : {true, false}) {
+    SCOPED_TRACE(memo ? "memo" : "no memo");
+    EdgeCheckParams p;
+    p.cell_slope = true;
+    p.cell_memo = memo;
+    const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
+    const int64_t free = expect_sound(e, r, grids, p.clearance_m());
+    EXPECT_GT(free, 20000);
+    int64_t grazing_free = 0, differ = 0, samples = 0, plain_samples = 0;
+    for (size_t i = 80000; i < e.a.size(); ++i) grazing_free += r.free[i];
+    EXPECT_GT(grazing_free, 1000);
+    for (size_t i = 0; i < e.a.size(); ++i) {
+      differ += r.free[i] != plain.free[i];
+      samples += r.samples[i];
+      plain_samples += plain.samples[i];
+    }
+    EXPECT_LE(differ, int64_t(e.a.size() / 1000));
+    EXPECT_LT(double(samples), 0.8 * double(plain_samples));
+    std::printf("  cell slope (%s): %.3f samples an edge against %.3f; %lld verdicts differ\n",
+                memo ? "memo" : "no memo", double(samples) / double(e.a.size()),
+                double(plain_samples) / double(e.a.size()), (long long)differ);
+    if (memo) {
+      first = r;
+      continue;
+    }
+    EXPECT_EQ(r.free, first.free);
+    EXPECT_EQ(r.free_length_m, first.free_length_m);
+    EXPECT_EQ(r.samples, first.samples);
+  }
+  // the endpoints swapped: the same verdicts and samples, the free length from the other end
+  EdgeCheckParams p;
+  p.cell_slope = true;
+  const EdgeResults back = check_edges_host(b, view_of(w), e.b, e.a, e.env, p);
+  EXPECT_EQ(back.free, first.free);
+  EXPECT_EQ(back.samples, first.samples);
+  // the window's thin wall, at margins 0 and a quarter voxel
+  const MapWorld win = build_named_map(b, NamedMap::kWindow);
+  const std::vector<float> h = win.esdf.to_host();
+  const std::vector<DenseGrid> wall{DenseGrid{h.data(), 80, 60, 24, 0.5, {0, 0, 0}}};
+  std::mt19937_64 g(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  EdgeSet we;
+  for (int i = 0; i < 40000; ++i) {
+    const double y0 = 11 + 8 * u(g), z0 = 2 + 8 * u(g), half = 0.1 + 1.9 * u(g);
+    we.a.push_back(make_vec3(float(20 - half), float(y0), float(z0)));
+    we.b.push_back(make_vec3(float(20 + half), float(y0 + u(g) - 0.5), float(z0 + u(g) - 0.5)));
+    we.env.push_back(0);
+  }
+  for (const float margin : {0.0f, 0.13f}) {
+    EdgeCheckParams q;
+    q.cell_slope = true;
+    q.margin_m = margin;
+    const EdgeResults r = check_edges_host(b, win.view(), we.a, we.b, we.env, q);
+    const int64_t free = expect_sound(we, r, wall, q.clearance_m());
+    EXPECT_GT(free, 100);
+    EXPECT_LT(free, 39000);
+  }
+  // only on the exact field
+  EdgeCheckParams bad;
+  bad.cell_slope = true;
+  const CellBounds bounds(b, view_of(w), 1.0f / 16.0f);
+  bad.bound = bounds.view();
+  EXPECT_THROW(check_edges_host(b, view_of(w), e.a, e.b, e.env, bad), InputError);
+}
+
 TEST(EdgeCheck, SoundWithMarginAgainstTheVoxelObstacles) {
   // margin 0.26 voxel: a free edge keeps robot radius from every occupied voxel cube
   const Backend b = Backend::kCpu;
@@ -397,6 +473,21 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
       EXPECT_EQ(r.free, ref.free) << what;
       EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
       EXPECT_EQ(r.samples, ref.samples) << what;
+    }
+  // the cell-slope stride, memo on and off, refilling lanes and a thread per edge
+  for (const bool memo : {true, false})
+    for (const int32_t steps : {0, 2}) {
+      EdgeCheckParams p;
+      p.cell_slope = true;
+      p.cell_memo = memo;
+      p.lane_steps = steps;
+      const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
+      const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
+      const std::string what = std::string("cell slope, ") + (memo ? "memo" : "no memo") +
+                               ", lane_steps " + std::to_string(steps);
+      EXPECT_EQ(r.free, want.free) << what;
+      EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
+      EXPECT_EQ(r.samples, want.samples) << what;
     }
   // the checker's own region order (lane_region_voxels), regions of one voxel to larger than the
   // grid

@@ -135,14 +135,16 @@ struct Rendered {
 // cell bounds far from surfaces (envs/cell_bound.h).
 // kBoundedSolve: the bounded march solving for the crossing in the cells that touch an obstacle.
 // kExactQuads: the exact march reading its corners from CornerQuads (the same images, bit for bit)
-enum class March { kExact, kBounded, kBoundedSolve, kExactQuads };
+// kExactSlope: the exact march with the cell-slope stride (DepthRenderConfig::cell_slope)
+enum class March { kExact, kBounded, kBoundedSolve, kExactQuads, kExactSlope };
 constexpr March kMarches[] = {March::kExact, March::kBounded, March::kBoundedSolve,
-                              March::kExactQuads};
+                              March::kExactQuads, March::kExactSlope};
 const char* march_name(March m) {
   switch (m) {
     case March::kExact: return "exact march";
     case March::kBounded: return "bounded march";
     case March::kBoundedSolve: return "bounded march, solved";
+    case March::kExactSlope: return "exact march, cell slope";
     case March::kExactQuads: break;
   }
   return "exact march, corner quads";
@@ -176,6 +178,7 @@ Rendered render_on(Backend b, const std::vector<float>& field, int64_t n_envs, G
   if (march == March::kExactQuads) quads = std::make_unique<CornerQuads>(b, v);
   DepthRenderConfig c = config;
   c.solve_surface_cells = march == March::kBoundedSolve;
+  c.cell_slope = march == March::kExactSlope;
   render_depth(b, v, d_poses.data(), c, first_env, frame,
                DepthOutputs{depth.data(), status.data(), samples.data(), bound_samples.data()},
                kernel, bounds ? bounds->view() : CellBoundBatchView{},

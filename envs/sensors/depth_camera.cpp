@@ -189,6 +189,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
   p.trace.bound_switch_m = config.bound_switch_voxels * resolution_m;
   p.per_ray_lipschitz = config.per_ray_lipschitz;
   p.cell_memo = config.cell_memo;
+  p.cell_slope = config.cell_slope;
   p.tile_width = config.tile_width;
   p.blocks_per_sm = config.blocks_per_sm;
   p.first_env_index = first_env_index;
@@ -204,6 +205,9 @@ void render_depth(Backend backend, const EsdfBatchView& field, const float* pose
       depth_render_params(config, field.resolution_m, first_env_index, frame);
   if (bound.code && !(bound.quantum_m > 0.0f))
     throw std::invalid_argument("render_depth: cell bounds with a quantum <= 0");
+  if (config.cell_slope && (bound.code || quads.quads))
+    throw InputError("cell_slope", "true",
+                     "the exact field only (not with cell bounds or corner quads)");
   params.bound = bound;
   params.quads = quads;
   if (field.n_envs <= 0) return;

@@ -68,6 +68,13 @@ struct DepthRenderConfig {
   // bit, with about half the corner loads on dense-forest W1 rays; off by default since on an H100
   // the march without it is 8 % faster on W1 and 4 % on W2 (bench/RESULTS.md, session 23).
   bool cell_memo = false;
+  // the exact march with the cell-slope stride (kernels/trace/cell_slope.h): each sample also
+  // bounds how fast the interpolant can fall along the ray inside its cell, from the cell's corner
+  // differences, and the march strides by that bound inside the cell and by the global one past
+  // it. The same guarantee with fewer samples; the samples' points differ, so do depths, within
+  // the refinement's bracket (bench/RESULTS.md). The CUDA kernels take it without the memo (the
+  // memo's form goes through the CPU's field). Not with cell bounds or corner quads.
+  bool cell_slope = false;
   // DepthKernel::kLanes: march steps a lane takes between looks for a new ray (1..64). Short
   // rounds follow each ray's own length closely; each round costs a ballot and the field's setup.
   int32_t lane_steps = 2;

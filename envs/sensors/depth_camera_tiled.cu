@@ -60,10 +60,23 @@ struct ExactFieldOf {
   }
 };
 
+// the exact field with the cell-slope stride (DepthRenderConfig::cell_slope)
+template <class Form>
+struct SlopeFieldOf {
+  EsdfBatchView field;
+  __device__ __forceinline__ CellSlopeOf<EsdfEnvField<LdgLoad, Form>> operator()(
+      int64_t env) const {
+    return with_cell_slope(esdf_env_field<LdgLoad, Form>(field, env), field.resolution_m);
+  }
+};
+
+// the exact field's kernels, which take DepthRenderConfig::blocks_per_sm's register budgets
 template <class FieldOf>
 constexpr bool kIsExactFieldOf = false;
 template <class Form>
 constexpr bool kIsExactFieldOf<ExactFieldOf<Form>> = true;
+template <class Form>
+constexpr bool kIsExactFieldOf<SlopeFieldOf<Form>> = true;
 
 template <class Form>
 struct MemoFieldOf {
@@ -227,6 +240,8 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
     go(QuadFieldOf<true>{field, params.quads});
   else if (params.quads.quads)
     go(QuadFieldOf<false>{field, params.quads});
+  else if (params.cell_slope)
+    with_grid_form(field, [&](auto form) { go(SlopeFieldOf<decltype(form)>{field}); });
   else if (params.cell_memo)
     with_grid_form(field, [&](auto form) { go(MemoFieldOf<decltype(form)>{field}); });
   else

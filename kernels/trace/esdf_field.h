@@ -17,12 +17,14 @@
 // and otherwise repeats trilinear.h's operations, in the same order.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 #include "kernels/core/host_device.h"
 #include "kernels/core/sampling.h"
 #include "kernels/esdf/grid.h"
 #include "kernels/esdf/trilinear.h"
+#include "kernels/trace/cell_slope.h"
 
 namespace aerobatch {
 
@@ -181,6 +183,93 @@ struct CellMemoOf {
 template <class Load = PlainLoad>
 using EsdfCellMemoField = CellMemoOf<EsdfEnvField<Load>>;
 
+namespace esdf_field_detail {
+
+AB_HD_INLINE float max4_abs_diff(float a0, float a1, float b0, float b1, float c0, float c1,
+                                 float d0, float d1) {
+  const float x = fabsf(a1 - a0), y = fabsf(b1 - b0), z = fabsf(c1 - c0), w = fabsf(d1 - d0);
+  const float m = x > y ? x : y, n = z > w ? z : w;
+  return m > n ? m : n;
+}
+
+// how far along one axis the ray stays in the cell: to its far face, weight 1 moving up, 0 down;
+// without end along an axis the ray does not move on
+AB_HD_INLINE float axis_exit(float w, float dir, float per_weight_m) {
+  return dir > 0.0f ? (1.0f - w) * per_weight_m : (dir < 0.0f ? w * per_weight_m : INFINITY);
+}
+
+}  // namespace esdf_field_detail
+
+// The cell slope (kernels/trace/cell_slope.h) at a point located in cell k with corners c
+// (blend_corners' order), given the value there. Inside one cell the interpolant's partial
+// derivative along x is a bilinear blend of the cell's four x differences over the resolution, so
+// it is at most the largest of them, and so on for y and z. The rounding of the products and sums is a few ulps: slope is raised and exit_m
+// lowered by 2^-20 of themselves, so neither claims more than the real numbers allow.
+AB_HD_INLINE CellSlope cell_slope(const float* c, const EsdfCell& k, float value_m,
+                                  const CellSlopeRay& r, float inv_resolution) {
+  using esdf_field_detail::axis_exit;
+  using esdf_field_detail::max4_abs_diff;
+  const float gx = max4_abs_diff(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+  const float gy = max4_abs_diff(c[0], c[2], c[1], c[3], c[4], c[6], c[5], c[7]);
+  const float gz = max4_abs_diff(c[0], c[4], c[1], c[5], c[2], c[6], c[3], c[7]);
+  CellSlope s;
+  s.value_m = value_m;
+  s.slope = (r.abs_dir.x * gx + r.abs_dir.y * gy + r.abs_dir.z * gz) * inv_resolution *
+            1.00000095367431641f;  // 1 + 2^-20
+  const float ex = axis_exit(k.wx, r.dir.x, r.per_weight_m.x);
+  const float ey = axis_exit(k.wy, r.dir.y, r.per_weight_m.y);
+  const float ez = axis_exit(k.wz, r.dir.z, r.per_weight_m.z);
+  float e = ex < ey ? ex : ey;
+  e = ez < e ? ez : e;
+  s.exit_m = e * 0.99999904632568359f;  // 1 - 2^-20
+  return s;
+}
+
+// A field that also answers slope_sample (CellSlope at a point): sphere_trace then strides by the
+// cell slope (EdgeCheckParams::cell_slope). The same values as the inner field, bit for bit.
+// Field: EsdfEnvField or CellMemoOf<EsdfEnvField> (any Load and Form).
+template <class Field>
+struct CellSlopeOf {
+  Field field;
+  float inv_resolution;  // of the field's grid (1 / resolution, rounded: only the slope uses it)
+
+  AB_HD_INLINE float operator()(Vec3 p) const { return field(p); }
+  AB_HD_INLINE CellSlopeRay slope_ray(Vec3 dir) const {
+    return cell_slope_ray(dir, resolution_of(field));
+  }
+  AB_HD_INLINE CellSlope slope_sample(Vec3 p, const CellSlopeRay& r) const {
+    return sample(field, p, r);
+  }
+
+ private:
+  template <class F>
+  AB_HD_INLINE static float resolution_of(const F& f) {
+    return f.resolution_m;
+  }
+  template <class F>
+  AB_HD_INLINE static float resolution_of(const CellMemoOf<F>& f) {
+    return f.field.resolution_m;
+  }
+  template <class F>
+  AB_HD_INLINE CellSlope sample(const F& f, Vec3 p, const CellSlopeRay& r) const {
+    const EsdfCell k = f.cell(p);
+    float c[8];
+    f.load_corners(k, c);
+    return cell_slope(c, k, blend_corners(c, k), r, inv_resolution);
+  }
+  template <class F>
+  AB_HD_INLINE CellSlope sample(const CellMemoOf<F>& f, Vec3 p, const CellSlopeRay& r) const {
+    const EsdfCell k = f.field.cell(p);
+    const float v = f.at(k);  // the memo now holds k's corners
+    return cell_slope(f.memo.corners, k, v, r, inv_resolution);
+  }
+};
+
+template <class Field>
+AB_HD_INLINE CellSlopeOf<Field> with_cell_slope(const Field& f, float resolution_m) {
+  return CellSlopeOf<Field>{f, 1.0f / resolution_m};
+}
+
 // A field's memo state, for a caller that carries it from one trace (or round of one) to the
 // next: null for a field without a memo.
 template <class Field>
@@ -190,6 +279,10 @@ AB_HD_INLINE CellMemo* memo_state(Field&) {
 template <class Field>
 AB_HD_INLINE CellMemo* memo_state(CellMemoOf<Field>& f) {
   return &f.memo;
+}
+template <class Field>
+AB_HD_INLINE CellMemo* memo_state(CellSlopeOf<Field>& f) {
+  return memo_state(f.field);
 }
 
 // The scale a batch's fields may fix: kMultiply for a power-of-two resolution, else kDivide.

@@ -43,6 +43,13 @@
 // cell_crossing.h: on the interpolant's zero set, no threshold), or the march goes on past the
 // cell; a solve counts as one sample and one step.
 //
+// Cell-slope fields (kernels/trace/esdf_field.h: a field with slope_sample(p, ray)) report with
+// each sample the largest rate at which the field can fall along the ray inside the sample's cell
+// (slope) and how far the ray stays in it (exit). The stride is then the longest of d / L and
+// d / slope where that ends inside the cell, or exit + (d - slope exit) / L past it: the field is
+// positive on all of it by the same argument, with the cell's bound on the cell's part. One sample
+// a step as before; the points differ, so do the results (never the guarantee).
+//
 // The shape of the loop. Whether a bounded field solves is a property of its type
 // (EsdfBoundedField's kSolve), so that a kernel carries one loop, with only the kind of step it
 // takes; a threshold hit's probes and bisections end the trace and sit after the march's loop.
@@ -55,6 +62,7 @@
 
 #include "kernels/core/host_device.h"
 #include "kernels/core/vec3.h"
+#include "kernels/trace/cell_slope.h"
 #include "kernels/trace/sign_bracket.h"
 
 namespace aerobatch {
@@ -99,6 +107,12 @@ template <class Field>
 struct HasMarchSample<Field, decltype(void(std::declval<const Field&>().march_sample(
                                  Vec3{}, Vec3{}, 0.0f)))> : std::true_type {};
 template <class Field, class = void>
+struct HasSlopeSample : std::false_type {};
+template <class Field>
+struct HasSlopeSample<Field, decltype(void(std::declval<const Field&>().slope_sample(
+                                 Vec3{}, std::declval<const Field&>().slope_ray(Vec3{}))))>
+    : std::true_type {};
+template <class Field, class = void>
 struct HasMarchSolve : std::false_type {};
 template <class Field>
 struct HasMarchSolve<Field, decltype(void(std::declval<const Field&>().march_solve(
@@ -106,6 +120,7 @@ struct HasMarchSolve<Field, decltype(void(std::declval<const Field&>().march_sol
 }  // namespace sphere_trace_detail
 
 AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + dir * t; }
+
 
 namespace sphere_trace_detail {
 
@@ -150,6 +165,15 @@ AB_HD_INLINE float stride_of(float d, bool exact, float bound, float reach, floa
   return stride;
 }
 
+// The stride from a sample d > 0 with its cell's slope bound: the cell's part, then the global
+// bound past the cell's exit (never shorter than d * inv_lipschitz alone)
+AB_HD_INLINE float slope_stride(float d, float slope, float exit_m, float inv_lipschitz) {
+  const float plain = d * inv_lipschitz;
+  const float drop = slope * exit_m;  // the most the field can fall before the exit
+  const float via = d > drop ? exit_m + (d - drop) * inv_lipschitz : d / slope;
+  return via > plain ? via : plain;
+}
+
 // The march. Every way out of the loop is one break, and what the trace found is read after it
 // from the state it left (the step count, the last sample, whether that was exact), so that the
 // loop itself carries no status: a step is a sample, one comparison against the hit level, a
@@ -163,10 +187,15 @@ template <bool kSolve, class Field>
 AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float t_begin,
                                float t_end, const SphereTraceParams& p) {
   constexpr bool kBounded = HasMarchSample<Field>::value;
+  constexpr bool kSlope = HasSlopeSample<Field>::value;
+  static_assert(!(kBounded && kSlope), "a field is bounded or reports its cell slope, not both");
   TraceResult r;
   float t = t_begin;
   Vec3 inv_dir;
   if constexpr (kBounded) inv_dir = make_vec3(1.0f / dir.x, 1.0f / dir.y, 1.0f / dir.z);
+  struct NoSlopeRay {};
+  std::conditional_t<kSlope, CellSlopeRay, NoSlopeRay> slope_ray{};
+  if constexpr (kSlope) slope_ray = field.slope_ray(dir);
   // d < hit_threshold_m or d <= 0 (or NaN) as one comparison: !(d >= hit_at), where hit_at is the
   // threshold, or the least positive float when the threshold is not positive (ftz off: d > 0
   // is d >= 2^-149)
@@ -210,11 +239,20 @@ AB_HD_INLINE TraceResult trace(const Field& field, Vec3 origin, Vec3 dir, float 
         ++r.samples;
       else
         ++r.bound_samples;  // d >= bound_switch_m > 0: a stride, never a hit
+    } else if constexpr (kSlope) {
+      const CellSlope s = field.slope_sample(ray_point(origin, dir, t), slope_ray);
+      d = s.value_m;
+      bound = s.slope;  // the cell's slope and exit, in the bounded field's slots
+      reach = s.exit_m;
     } else {
       d = field(ray_point(origin, dir, t));
     }
     if (exact && !(d >= hit_at)) break;
-    const float t_next = t + stride_of<kBounded>(d, exact, bound, reach, p.inv_lipschitz);
+    float t_next;
+    if constexpr (kSlope)
+      t_next = t + slope_stride(d, bound, reach, p.inv_lipschitz);
+    else
+      t_next = t + stride_of<kBounded>(d, exact, bound, reach, p.inv_lipschitz);
     if (t_next > t_end) break;
     t = t_next;
   }
