@@ -140,6 +140,9 @@ struct EdgeBench {
     int64_t now_blocked = 0, now_free = 0;  // exact free now blocked; exact blocked now free
   };
   std::vector<TextureForm> texture_forms;
+  // the cell-slope stride (EdgeCheckParams::cell_slope), as given and host-sorted (the same
+  // counts as the fast mode's: not bit for bit)
+  std::vector<TextureForm> slope_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -267,9 +270,15 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     }
     form.samples_per_edge = samples / double(n);
   };
-#if !AEROBATCH_WITH_CUDA
-  (void)time_texture;  // no atlas without CUDA
-#endif
+  {  // the cell-slope stride (EdgeCheckParams::cell_slope): fewer samples, other points
+    EdgeCheckParams q = p;
+    q.cell_slope = true;
+    EdgeBench::TextureForm form;
+    form.precision = "-";
+    form.order = "as given";
+    time_texture(q, form);
+    out.slope_forms.push_back(form);
+  }
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
   time_same(plain, out.no_memo, out.no_memo_same);
@@ -380,6 +389,17 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       out.partition_forms.push_back(form);
     }
 #if AEROBATCH_WITH_CUDA
+    {  // the cell-slope stride on the sorted batch, a share a block
+      EdgeCheckParams q = p;
+      q.cell_slope = true;
+      q.lane_partition = true;
+      q.lane_resident_blocks = 4;
+      EdgeBench::TextureForm form;
+      form.precision = "-";
+      form.order = label + ", a share a block, 4 blocks an SM";
+      time_texture(q, form, &sorted_view, &order);
+      out.slope_forms.push_back(form);
+    }
     for (const auto& atlas : atlases) {
       EdgeCheckParams q = p;
       q.texture = atlas->view();
@@ -699,6 +719,13 @@ int main(int argc, char** argv) {
     if (r.region_sort_ms > 0)
       std::printf("  (the host's counting sort by world and region: %.0f ms, one thread)\n",
                   r.region_sort_ms);
+    for (const EdgeBench::TextureForm& f : r.slope_forms)
+      std::printf(
+          "  cell-slope stride, edges %s: %.3f ms (%.4g edges/s), %.2f samples an edge; of the "
+          "plain stride's verdicts %lld free now blocked, %lld blocked now free\n",
+          f.order.c_str(), f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
+          f.samples_per_edge, static_cast<long long>(f.now_blocked),
+          static_cast<long long>(f.now_free));
     for (const EdgeBench::TextureForm& f : r.texture_forms)
       std::printf(
           "  fast mode, texture %s (atlas built in %.1f ms), edges %s: %.3f ms (%.4g edges/s), "
@@ -761,6 +788,12 @@ int main(int argc, char** argv) {
            {"median_ms", f.stats.median_ms},
            {"same", f.same},
            {"sort_and_copy_median_ms", f.sort_and_copy.median_ms}});
+    for (const EdgeBench::TextureForm& f : r.slope_forms)
+      edge_json.back()["cell_slope"].push_back({{"order", f.order},
+                                                {"median_ms", f.stats.median_ms},
+                                                {"samples_per_edge", f.samples_per_edge},
+                                                {"now_blocked", f.now_blocked},
+                                                {"now_free", f.now_free}});
     for (const EdgeBench::TextureForm& f : r.texture_forms)
       edge_json.back()["texture_forms"].push_back({{"precision", f.precision},
                                                    {"order", f.order},

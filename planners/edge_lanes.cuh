@@ -119,6 +119,14 @@ void run_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l) {
   in_order.edges = sorted.view();
   EdgeLaneLaunch shares = l;
   shares.partitioned = true;
+  // a share a resident block: blocks beyond those only start when others end, and their shares,
+  // small then, would be checked far from their neighbours' (bench/RESULTS.md, session 28)
+  if (shares.resident_blocks == 0) {
+    int per_sm = 0;
+    AEROBATCH_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(
+        &per_sm, edge_lanes_kernel<ThroughIndex<Body>, kMinBlocks>, kEdgeLaneThreads, 0));
+    shares.resident_blocks = per_sm > 0 ? per_sm : 1;
+  }
   launch_edge_lanes<kMinBlocks>(in_order, n, shares);  // synchronises: the copy is freed after
 }
 
