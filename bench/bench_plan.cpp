@@ -710,7 +710,8 @@ int main(int argc, char** argv) {
     for (const EdgeBench::RegionForm& f : r.region_forms) {
       std::printf(
           "  lanes on a copy in region order, cubes of %d voxels (lane_region_voxels; sort, copy "
-          "and stores through the index included): %.3f ms (%.4g edges/s), results the same: %s; the "
+          "and stores through the index included): %.3f ms (%.4g edges/s), results the same: %s; "
+          "the "
           "sort and copy alone %.3f ms\n",
           f.voxels, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
           f.same ? "yes" : "NO", f.sort_and_copy.median_ms);

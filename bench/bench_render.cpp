@@ -623,8 +623,7 @@ int main(int argc, char** argv) {
       }
 #if AEROBATCH_WITH_CUDA
       // the fast mode: the atlas built once (timed on the host clock), then renders
-      for (const TexturePrecision prec :
-           {TexturePrecision::kFloat, TexturePrecision::kHalf}) {
+      for (const TexturePrecision prec : {TexturePrecision::kFloat, TexturePrecision::kHalf}) {
         const char* pname = prec == TexturePrecision::kHalf ? "half" : "float";
         const auto t0 = std::chrono::steady_clock::now();
         const EsdfTexture atlas(f.batch.view(), prec);
@@ -744,10 +743,11 @@ int main(int argc, char** argv) {
         row(wl.name + " cpu, cell slope " + std::to_string(wl.cpu_envs) + "x" + size, st,
             double(f.rays), double(wl.cpu_envs), ray_stats(cb.status, cb.samples));
         const Lockstep l = tile_lockstep(cb.samples, {}, wl.w, wl.h, c.tile_width);
-        std::printf("%s cell slope lockstep: %.1f steps for the longest ray of a %d x %d tile, "
-                    "%.2fx the mean %.1f\n",
-                    wl.name.c_str(), l.tile_max, c.tile_width, 32 / c.tile_width,
-                    l.tile_max / l.mean, l.mean);
+        std::printf(
+            "%s cell slope lockstep: %.1f steps for the longest ray of a %d x %d tile, "
+            "%.2fx the mean %.1f\n",
+            wl.name.c_str(), l.tile_max, c.tile_width, 32 / c.tile_width, l.tile_max / l.mean,
+            l.mean);
         slope_error(wl.name, "cpu", cpu_depth, cpu_status, cb);
         if (!gpu_slope.depth.empty()) {
           const size_t n = size_t(f.rays);

@@ -60,9 +60,9 @@ EsdfTexture::EsdfTexture(const EsdfBatchView& field, TexturePrecision precision)
   AEROBATCH_CUDA_CHECK(cudaGetDeviceProperties(&prop, dev));
   const int64_t max_tx = prop.maxTexture3D[0] / s.nx, max_ty = prop.maxTexture3D[1] / s.ny;
   if (s.nz > prop.maxTexture3D[2] || max_tx < 1 || max_ty < 1 || n > max_tx * max_ty)
-    throw InputError("--count", std::to_string(n),
-                     "at most " + std::to_string(max_tx * max_ty) +
-                         " envs of this grid in the texture atlas");
+    throw InputError(
+        "--count", std::to_string(n),
+        "at most " + std::to_string(max_tx * max_ty) + " envs of this grid in the texture atlas");
   int64_t tx = int64_t(std::ceil(std::sqrt(double(n))));
   tx = tx < max_tx ? tx : max_tx;
   int64_t ty = (n + tx - 1) / tx;
@@ -128,8 +128,8 @@ EsdfTexture::~EsdfTexture() {
 
 void EsdfTexture::fetch(const Vec3* points, const int32_t* env, int64_t n, float* out) const {
   if (n <= 0) return;
-  fetch_kernel<<<unsigned((n + 255) / 256), 256>>>(texture_field_of(field_, view()), points, env,
-                                                   n, out);
+  fetch_kernel<<<unsigned((n + 255) / 256), 256>>>(texture_field_of(field_, view()), points, env, n,
+                                                   out);
   AEROBATCH_CUDA_CHECK_LAUNCH();
   AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());
 }

@@ -69,9 +69,13 @@ struct TextureFieldOf {
 
 inline TextureFieldOf texture_field_of(const EsdfBatchView& field, const EsdfTextureView& t) {
   const bool pow2 = esdf_field_detail::is_power_of_two(field.resolution_m);
-  return TextureFieldOf{cudaTextureObject_t(t.texture), t.tiles_x,       field.shape,
-                        field.origin_m,                 field.resolution_m,
-                        pow2 ? 1.0f / field.resolution_m : 0.0f, pow2};
+  return TextureFieldOf{cudaTextureObject_t(t.texture),
+                        t.tiles_x,
+                        field.shape,
+                        field.origin_m,
+                        field.resolution_m,
+                        pow2 ? 1.0f / field.resolution_m : 0.0f,
+                        pow2};
 }
 
 }  // namespace aerobatch

@@ -34,7 +34,8 @@ void validate(const EdgeCheckParams& p) {
   if (p.texture.texture && (p.bound.code || p.quads.quads))
     throw InputError("texture", "set", "not with bound or quads (each is a field of its own)");
   if (p.cell_slope && (p.bound.code || p.quads.quads || p.texture.texture))
-    throw InputError("cell_slope", "true", "the exact field only (not with bound, quads or texture)");
+    throw InputError("cell_slope", "true",
+                     "the exact field only (not with bound, quads or texture)");
   if (p.texture.texture && p.texture.tiles_x < 1)
     throw InputError("texture.tiles_x", std::to_string(p.texture.tiles_x), ">= 1");
 }

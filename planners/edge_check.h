@@ -10,9 +10,9 @@
 #include <cstdint>
 #include <vector>
 
+#include "envs/esdf_texture.h"
 #include "host/backend.h"
 #include "host/buffer.h"
-#include "envs/esdf_texture.h"
 #include "kernels/core/vec3.h"
 #include "kernels/esdf/grid.h"
 #include "kernels/trace/cell_bound.h"
@@ -73,9 +73,10 @@ struct EdgeCheckParams {
   CornerQuadBatchView quads;
   // The fast mode (CUDA only, opt-in): trace the worlds' texture atlas (envs/esdf_texture.h, built
   // from these worlds), one filtered fetch a sample, lowered by the fetch's error bound (a few
-  // millimetres: texture_error_bound_m, envs/esdf_texture.h). So a free verdict keeps the exact march's guarantee
-  // against the interpolant; verdicts differ from the exact march's on grazing edges, more of
-  // them blocked (bench/RESULTS.md). Always on the refilling lanes; not with bound or quads.
+  // millimetres: texture_error_bound_m, envs/esdf_texture.h). So a free verdict keeps the exact
+  // march's guarantee against the interpolant; verdicts differ from the exact march's on grazing
+  // edges, more of them blocked (bench/RESULTS.md). Always on the refilling lanes; not with bound
+  // or quads.
   EsdfTextureView texture;
   float clearance_m() const { return robot_radius_m + margin_m; }
 };

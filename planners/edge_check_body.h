@@ -100,8 +100,8 @@ using EdgeBody = EdgeBodyOf<>;
 template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
 EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                                      const EdgeResultView& out, const EdgeCheckParams& p) {
-  return {worlds,      edges,   out,     p.clearance_m(), p.max_steps, p.cell_memo,
-          p.cell_slope, p.bound, p.bound_switch_m, p.quads};
+  return {worlds,      edges,        out,     p.clearance_m(),  p.max_steps,
+          p.cell_memo, p.cell_slope, p.bound, p.bound_switch_m, p.quads};
 }
 
 #if AEROBATCH_WITH_CUDA

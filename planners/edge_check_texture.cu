@@ -47,18 +47,14 @@ struct TextureEdgeBody {
 
 void check_edges_texture_cuda(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                               const EdgeResultView& out, const EdgeCheckParams& p) {
-  const TextureEdgeBody body{worlds,
-                             edges,
-                             out,
-                             texture_field_of(worlds, p.texture),
-                             p.texture.precision,
-                             p.clearance_m(),
-                             p.max_steps};
+  const TextureEdgeBody body{
+      worlds,          edges,      out, texture_field_of(worlds, p.texture), p.texture.precision,
+      p.clearance_m(), p.max_steps};
   // a lane step of 0 (a thread per edge elsewhere) is one round of the whole budget here
   const int32_t steps = p.lane_steps > 0 ? p.lane_steps : p.max_steps;
-  run_edge_lanes<0>(body, edges.count,
-                    EdgeLaneLaunch{steps, p.lane_resident_blocks, p.lane_partition,
-                                   p.lane_region_voxels});
+  run_edge_lanes<0>(
+      body, edges.count,
+      EdgeLaneLaunch{steps, p.lane_resident_blocks, p.lane_partition, p.lane_region_voxels});
 }
 
 }  // namespace aerobatch::detail

@@ -61,8 +61,9 @@ TEST(EdgeCheck, TextureFetchWithinItsErrorBound) {
   for (int i = 0; i < 1 << 20; ++i) {
     Vec3 p = make_vec3(float(ux(g)), float(ux(g)), float(uz(g)));
     if (i % 8 == 1) p.x = std::round(p.x * 2.0f) * 0.5f;  // on a voxel plane
-    if (i % 8 == 2) p = make_vec3(std::round(p.x * 2) * 0.5f, std::round(p.y * 2) * 0.5f,
-                                  std::round(p.z * 2) * 0.5f);
+    if (i % 8 == 2)
+      p = make_vec3(std::round(p.x * 2) * 0.5f, std::round(p.y * 2) * 0.5f,
+                    std::round(p.z * 2) * 0.5f);
     points.push_back(p);
     env.push_back(int32_t(i & 1));
   }
@@ -90,8 +91,8 @@ TEST(EdgeCheck, TextureFetchWithinItsErrorBound) {
     // by orders of magnitude
     EXPECT_GT(worst_m, 1e-4);
     EXPECT_GT(worst_ratio, 0.1);
-    std::printf("  %s: largest |fetch - exact| %.6f m, %.3f of its bound\n", name_of(prec),
-                worst_m, worst_ratio);
+    std::printf("  %s: largest |fetch - exact| %.6f m, %.3f of its bound\n", name_of(prec), worst_m,
+                worst_ratio);
   }
 }
 
@@ -140,7 +141,8 @@ TEST(EdgeCheck, TextureSameBitsRunToRunAndInRegionOrder) {
   const EsdfTexture atlas(testing::view_of(w), TexturePrecision::kHalf);
   EdgeCheckParams p;
   p.texture = atlas.view();
-  const EdgeResults first = check_edges_host(Backend::kCuda, testing::view_of(w), e.a, e.b, e.env, p);
+  const EdgeResults first =
+      check_edges_host(Backend::kCuda, testing::view_of(w), e.a, e.b, e.env, p);
   struct Variant {
     const char* name;
     int32_t region_voxels, steps;

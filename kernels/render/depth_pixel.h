@@ -237,9 +237,10 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
 
 // One pixel through the field its params name: the bounded march on params.bound's codes where
 // set, else the exact march, its corners from params.quads where set, through the one-cell memo
-// where params.cell_memo, with the cell-slope stride where params.cell_slope. Load, ByteLoad and QuadLoad read the field's floats, the codes and the
-// quads (the portable body's plain loads; the bench's recording ones). The tiled CUDA kernels
-// make the same choice once per launch, a kernel per field type.
+// where params.cell_memo, with the cell-slope stride where params.cell_slope. Load, ByteLoad and
+// QuadLoad read the field's floats, the codes and the quads (the portable body's plain loads; the
+// bench's recording ones). The tiled CUDA kernels make the same choice once per launch, a kernel
+// per field type.
 template <class Load, class ByteLoad = PlainByteLoad, class QuadLoad = PlainQuadLoad>
 AB_HD_INLINE DepthPixel render_depth_pixel_on(const EsdfEnvField<Load>& exact, GridShape shape,
                                               Vec3 box_lo_m, Vec3 box_hi_m,

@@ -203,8 +203,9 @@ AB_HD_INLINE float axis_exit(float w, float dir, float per_weight_m) {
 // The cell slope (kernels/trace/cell_slope.h) at a point located in cell k with corners c
 // (blend_corners' order), given the value there. Inside one cell the interpolant's partial
 // derivative along x is a bilinear blend of the cell's four x differences over the resolution, so
-// it is at most the largest of them, and so on for y and z. The rounding of the products and sums is a few ulps: slope is raised and exit_m
-// lowered by 2^-20 of themselves, so neither claims more than the real numbers allow.
+// it is at most the largest of them, and so on for y and z. The rounding of the products and sums
+// is a few ulps: slope is raised and exit_m lowered by 2^-20 of themselves, so neither claims more
+// than the real numbers allow.
 AB_HD_INLINE CellSlope cell_slope(const float* c, const EsdfCell& k, float value_m,
                                   const CellSlopeRay& r, float inv_resolution) {
   using esdf_field_detail::axis_exit;

@@ -121,7 +121,6 @@ struct HasMarchSolve<Field, decltype(void(std::declval<const Field&>().march_sol
 
 AB_HD_INLINE Vec3 ray_point(Vec3 origin, Vec3 dir, float t) { return origin + dir * t; }
 
-
 namespace sphere_trace_detail {
 
 // A threshold hit at t (the sample there read d): r with the hit on the crossing the probes and

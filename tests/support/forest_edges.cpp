@@ -82,8 +82,11 @@ std::vector<DenseGrid> dense_grids(const Worlds& w) {
   for (size_t i = 0; i < w.host.size(); ++i) {
     const MapWorld& m = w.maps[i];
     const Vec3 o = m.view().origin_m;
-    grids.push_back(DenseGrid{w.host[i].data(), m.spec.shape.nx, m.spec.shape.ny,
-                              m.spec.shape.nz, double(m.view().resolution_m),
+    grids.push_back(DenseGrid{w.host[i].data(),
+                              m.spec.shape.nx,
+                              m.spec.shape.ny,
+                              m.spec.shape.nz,
+                              double(m.view().resolution_m),
                               {double(o.x), double(o.y), double(o.z)}});
   }
   return grids;

@@ -380,9 +380,8 @@ double render_batch(const RenderJob& j, const WorldBatch& batch, const float* po
     return timer.stop_ms();
   }
 #if AEROBATCH_WITH_CUDA
-  const EsdfTexture atlas(batch.view(), j.mode == DepthMode::kFastHalf
-                                                  ? TexturePrecision::kHalf
-                                                  : TexturePrecision::kFloat);
+  const EsdfTexture atlas(batch.view(), j.mode == DepthMode::kFastHalf ? TexturePrecision::kHalf
+                                                                       : TexturePrecision::kFloat);
   timer.start();
   render_depth_fast(atlas, poses_world_body, j.config, first, j.frame, out);
   return timer.stop_ms();
