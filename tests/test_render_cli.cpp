@@ -124,8 +124,10 @@ TEST_F(RenderCli, BadInputIsRefusedWithOneLineNamingTheFlag) {
   expect_error(with(base, {"--bogus", "1"}), "--bogus", false);
   expect_error(with(base, {"--backend", "gpu"}), "--backend");
   expect_error(with(base, {"--march", "coarse"}), "--march");
-  if (cuda_available())
+  if (cuda_available()) {
     expect_error(with(base, {"--march", "bounded", "--fast", "float"}), "--march");
+    expect_error(with(base, {"--march", "cell-slope", "--fast", "half"}), "--march");
+  }
   if (!cuda_available()) expect_error(with(base, {"--backend", "cuda"}), "--backend");
   expect_error(
       {"render", "--family", "tree", "--width", "16", "--height", "12", "--hfov", "90", "--out", x},
@@ -282,6 +284,21 @@ TEST_F(RenderCli, SeveralCamerasFirstSlicesAndExplicitPosesAgree) {
   EXPECT_EQ(bounded_doc["depth_mode"], "bounded");
   EXPECT_EQ(bounded_doc["bounded_march"]["bound_quantum_voxels"], 0.0625);
   EXPECT_EQ(bounded_doc["bounded_march"]["solve_surface_cells"], true);
+  // --march cell-slope: the same images but where a sample lands elsewhere, its mode recorded
+  ASSERT_EQ(run(with(common, {"--count", "3", "--march", "cell-slope", "--out", out("slope.npy")}))
+                .exit_code,
+            0);
+  const std::vector<float> f_slope = floats(read_out(out("slope.npy")));
+  ASSERT_EQ(f_slope.size(), f1.size());
+  int64_t slope_both = 0, slope_close = 0;
+  for (size_t i = 0; i < f1.size(); ++i) {
+    if (f1[i] == 0.0f || f_slope[i] == 0.0f) continue;
+    ++slope_both;
+    slope_close += std::fabs(f_slope[i] - f1[i]) < 1e-4f;
+  }
+  EXPECT_GT(slope_both, int64_t(f1.size() / 2));
+  EXPECT_GE(slope_close, slope_both * 95 / 100);  // near misses pass, as bounded's
+  EXPECT_EQ(nlohmann::json::parse(read_text(out("slope.json")))["depth_mode"], "cell-slope");
   // the default poses, given back explicitly, render the same images
   const nlohmann::json doc = nlohmann::json::parse(read_text(out("one.json")));
   std::vector<float> poses;

@@ -56,14 +56,16 @@ struct RenderArgs {
 
 // --fast: the exact mode (the default) or the CUDA-only fast mode's texel precision
 // (envs/sensors/depth_texture.h); --march bounded: the exact mode marching on the 8-bit cell
-// bounds far from surfaces (envs/cell_bound.h), on either backend.
-enum class DepthMode { kExact, kBounded, kFastFloat, kFastHalf };
+// bounds far from surfaces (envs/cell_bound.h), on either backend; --march cell-slope: the exact
+// mode with the cell-slope stride (DepthRenderConfig::cell_slope), on either backend.
+enum class DepthMode { kExact, kBounded, kCellSlope, kFastFloat, kFastHalf };
 
 const char* depth_mode_name(DepthMode m) {
   switch (m) {
     case DepthMode::kFastFloat: return "fast-float";
     case DepthMode::kFastHalf: return "fast-half";
     case DepthMode::kBounded: return "bounded";
+    case DepthMode::kCellSlope: return "cell-slope";
     default: return "exact";
   }
 }
@@ -71,15 +73,15 @@ const char* depth_mode_name(DepthMode m) {
 // The cell bounds' quantum: 1/16 voxel (3.1 cm at 0.5 m; codes saturate at 15.9 voxels).
 constexpr float kBoundQuantumVoxels = 1.0f / 16.0f;
 
-// --march on top of --fast's mode: bounded only with the exact mode.
+// --march on top of --fast's mode: bounded and cell-slope only with the exact mode.
 DepthMode parse_march(const std::string& text, DepthMode fast_mode) {
-  if (text != "exact" && text != "bounded")
-    throw InputError("--march", quoted(text), "exact or bounded");
+  if (text != "exact" && text != "bounded" && text != "cell-slope")
+    throw InputError("--march", quoted(text), "exact, bounded or cell-slope");
   if (text == "exact") return fast_mode;
   if (fast_mode != DepthMode::kExact)
     throw InputError("--march", quoted(text),
                      "exact with --fast float or half (the fast mode marches on its texture)");
-  return DepthMode::kBounded;
+  return text == "bounded" ? DepthMode::kBounded : DepthMode::kCellSlope;
 }
 
 // ", fast-half" in the summary line; nothing for the exact mode (its line is unchanged)
@@ -295,6 +297,7 @@ RenderJob parse_render(const RenderArgs& a) {
   j.frame = frame;
   j.backend = parse_backend(a.backend);
   j.mode = parse_march(a.march, parse_fast(a.fast, j.backend, a.backend));
+  j.config.cell_slope = j.mode == DepthMode::kCellSlope;
   j.cams = int(config.cameras.size());
   j.pixels_per_env = int64_t(j.cams) * width * height;
   j.request =
@@ -367,7 +370,7 @@ nlohmann::json render_doc(const RenderArgs& a, const RenderJob& j,
 double render_batch(const RenderJob& j, const WorldBatch& batch, const float* poses_world_body,
                     uint64_t first, const DepthOutputs& out) {
   Timer timer(j.backend);
-  if (j.mode == DepthMode::kExact) {
+  if (j.mode == DepthMode::kExact || j.mode == DepthMode::kCellSlope) {
     timer.start();
     render_depth(j.backend, batch.view(), poses_world_body, j.config, first, j.frame, out);
     return timer.stop_ms();
@@ -671,7 +674,10 @@ void add_render_command(CLI::App& app) {
                   "exact (default) or bounded: stride on 8-bit lower bounds of the field through "
                   "cells that touch no obstacle and solve for the crossing in those that do (the "
                   "same guarantee, far fewer field reads; a ray that only grazes a surface within "
-                  "the exact mode's 1/128-voxel threshold passes it), either backend");
+                  "the exact mode's 1/128-voxel threshold passes it), either backend; or "
+                  "cell-slope: strides bounded by each sample's own cell (the same guarantee, "
+                  "about 30 % fewer samples: faster on the CPU, slower on an H100 or H200; "
+                  "bench/RESULTS.md)");
   cmd->add_option("--png", args->png,
                   "write PREFIX_WWWWWW.png per env (W = world index): cameras side by side, near "
                   "red, far blue, no return black");
