@@ -36,6 +36,9 @@ void validate(const EdgeCheckParams& p) {
   if (p.cell_slope && (p.bound.code || p.quads.quads || p.texture.texture))
     throw InputError("cell_slope", "true",
                      "the exact field only (not with bound, quads or texture)");
+  if (p.cell_slope && b != 4)
+    throw InputError("lane_blocks_per_sm", std::to_string(b),
+                     "4 with cell_slope (its kernel is compiled for 4 blocks an SM only)");
   if (p.texture.texture && p.texture.tiles_x < 1)
     throw InputError("texture.tiles_x", std::to_string(p.texture.tiles_x), ">= 1");
 }

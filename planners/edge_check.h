@@ -48,6 +48,7 @@ struct EdgeCheckParams {
   // CUDA, refilling lanes on the exact field with the memo (the default field): the resident
   // blocks of 256 threads an SM the kernel is compiled for, 4, 5, 6 or 8. More blocks cap its
   // registers (64, 48, 40, 32) and hide more latency at the price of spills. The same results.
+  // With cell_slope only 4.
   int32_t lane_blocks_per_sm = 4;
   // CUDA, refilling lanes: launch this many blocks of 256 an SM (fewer warps than fit, each
   // taking edges until none are left); 0: as many as fit. The same results.

@@ -184,6 +184,10 @@ TEST(EdgeCheck, CellSlopeSoundWithFewerSamples) {
   const CellBounds bounds(b, view_of(w), 1.0f / 16.0f);
   bad.bound = bounds.view();
   EXPECT_THROW(check_edges_host(b, view_of(w), e.a, e.b, e.env, bad), InputError);
+  EdgeCheckParams budget;
+  budget.cell_slope = true;
+  budget.lane_blocks_per_sm = 6;
+  EXPECT_THROW(check_edges_host(b, view_of(w), e.a, e.b, e.env, budget), InputError);
 }
 
 TEST(EdgeCheck, SoundWithMarginAgainstTheVoxelObstacles) {
