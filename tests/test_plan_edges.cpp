@@ -1,8 +1,9 @@
 // Batched edge checks: never "free" where dense sampling of the interpolant (1/64 voxel, double,
 // tests/support/dense_edge_check) finds the clearance violated, over >= 1e5 random, grazing and
-// thin-wall edges, for the exact march and for the march on the 8-bit cell bounds; the verdict
-// does not depend on the endpoint order; the batch does not matter; the traces' one-cell memo
-// changes no bit; the bounded march agrees with the exact one on all but a few in 10^4 edges.
+// thin-wall edges, for the exact march, the march on the 8-bit cell bounds and the cell-slope
+// stride; the verdict does not depend on the endpoint order; the batch does not matter; the
+// traces' one-cell memo changes no bit; the bounded march agrees with the exact one on all but a
+// few in 10^4 edges.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -98,11 +99,13 @@ TEST(EdgeCheck, SoundOnTheWindowsThinWall) {
     e.env.push_back(0);
   }
   const CellBounds bounds(b, w.view(), 1.0f / 16.0f);
-  for (bool bounded : {false, true})
+  // the exact march, the bounded one and the exact one with the cell-slope stride
+  for (int form : {0, 1, 2})
     for (float margin : {0.0f, 0.13f}) {
       EdgeCheckParams p;
       p.margin_m = margin;
-      if (bounded) p.bound = bounds.view();
+      if (form == 1) p.bound = bounds.view();
+      p.cell_slope = form == 2;
       const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
       const int64_t free = expect_sound(e, r, grids, p.clearance_m());
       EXPECT_GT(free, 100);
@@ -110,10 +113,10 @@ TEST(EdgeCheck, SoundOnTheWindowsThinWall) {
     }
 }
 
-// The cell-slope stride (EdgeCheckParams::cell_slope): sound against dense sampling on random,
-// grazing and thin-wall edges, with and without the memo (the same bits either way); fewer
-// samples than the plain stride; verdicts the plain stride's on all but a few in 10^3; a function
-// of the unordered pair.
+// The cell-slope stride (EdgeCheckParams::cell_slope): sound against dense sampling on random and
+// grazing edges (the thin wall: SoundOnTheWindowsThinWall), with and without the memo (the same
+// bits either way); fewer samples than the plain stride; verdicts the plain stride's on all but a
+// few in 10^3; a function of the unordered pair.
 TEST(EdgeCheck, CellSlopeSoundWithFewerSamples) {
   const Backend b = Backend::kCpu;
   const Worlds w = forest_batch(b);
@@ -156,28 +159,6 @@ TEST(EdgeCheck, CellSlopeSoundWithFewerSamples) {
   const EdgeResults back = check_edges_host(b, view_of(w), e.b, e.a, e.env, p);
   EXPECT_EQ(back.free, first.free);
   EXPECT_EQ(back.samples, first.samples);
-  // the window's thin wall, at margins 0 and a quarter voxel
-  const MapWorld win = build_named_map(b, NamedMap::kWindow);
-  const std::vector<float> h = win.esdf.to_host();
-  const std::vector<DenseGrid> wall{DenseGrid{h.data(), 80, 60, 24, 0.5, {0, 0, 0}}};
-  std::mt19937_64 g(7);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  EdgeSet we;
-  for (int i = 0; i < 40000; ++i) {
-    const double y0 = 11 + 8 * u(g), z0 = 2 + 8 * u(g), half = 0.1 + 1.9 * u(g);
-    we.a.push_back(make_vec3(float(20 - half), float(y0), float(z0)));
-    we.b.push_back(make_vec3(float(20 + half), float(y0 + u(g) - 0.5), float(z0 + u(g) - 0.5)));
-    we.env.push_back(0);
-  }
-  for (const float margin : {0.0f, 0.13f}) {
-    EdgeCheckParams q;
-    q.cell_slope = true;
-    q.margin_m = margin;
-    const EdgeResults r = check_edges_host(b, win.view(), we.a, we.b, we.env, q);
-    const int64_t free = expect_sound(we, r, wall, q.clearance_m());
-    EXPECT_GT(free, 100);
-    EXPECT_LT(free, 39000);
-  }
   // only on the exact field
   EdgeCheckParams bad;
   bad.cell_slope = true;
