@@ -263,42 +263,32 @@ TEST_F(RenderCli, SeveralCamerasFirstSlicesAndExplicitPosesAgree) {
   EXPECT_TRUE(fs::exists(out("w_000001.png")));
   const std::vector<float> f_first = floats(read_out(out("first.npy")));
   EXPECT_EQ(std::memcmp(f_first.data(), f1.data() + 200, 200 * 4), 0);
-  // --march bounded: the same images to within the refinement's bracket, and its mode recorded
-  ASSERT_EQ(run(with(common, {"--count", "3", "--march", "bounded", "--out", out("bounded.npy")}))
-                .exit_code,
-            0);
-  const std::vector<float> f_bounded = floats(read_out(out("bounded.npy")));
-  ASSERT_EQ(f_bounded.size(), f1.size());
-  // (a hit on the crossing moves within its last bracket; an exact march's threshold hit,
-  // grazing a surface without crossing it, is passed by the bounded march's solve, which may then
-  // hit a surface farther on: tests/test_render.cpp holds both marches to the interpolant)
-  int64_t both = 0, close = 0;
-  for (size_t i = 0; i < f1.size(); ++i) {
-    if (f1[i] == 0.0f || f_bounded[i] == 0.0f) continue;  // a no-return status may differ
-    ++both;
-    close += std::fabs(f_bounded[i] - f1[i]) < 1e-4f;
+  // --march bounded and cell-slope: the same images to within the refinement's bracket, and the
+  // mode recorded. A hit on the crossing moves within its last bracket; an exact march's threshold
+  // hit, grazing a surface without crossing it, is passed by the bounded march's solve or the
+  // slope's longer stride, which may then hit a surface farther on: tests/test_render.cpp holds
+  // every march to the interpolant.
+  for (const std::string march : {"bounded", "cell-slope"}) {
+    SCOPED_TRACE(march);
+    ASSERT_EQ(run(with(common, {"--count", "3", "--march", march, "--out", out(march + ".npy")}))
+                  .exit_code,
+              0);
+    const std::vector<float> f = floats(read_out(out(march + ".npy")));
+    ASSERT_EQ(f.size(), f1.size());
+    int64_t both = 0, close = 0;
+    for (size_t i = 0; i < f1.size(); ++i) {
+      if (f1[i] == 0.0f || f[i] == 0.0f) continue;  // a no-return status may differ
+      ++both;
+      close += std::fabs(f[i] - f1[i]) < 1e-4f;
+    }
+    EXPECT_GT(both, int64_t(f1.size() / 2));
+    EXPECT_GE(close, both * 95 / 100);
+    const nlohmann::json doc = nlohmann::json::parse(read_text(out(march + ".json")));
+    EXPECT_EQ(doc["depth_mode"], march);
+    if (march != "bounded") continue;
+    EXPECT_EQ(doc["bounded_march"]["bound_quantum_voxels"], 0.0625);
+    EXPECT_EQ(doc["bounded_march"]["solve_surface_cells"], true);
   }
-  EXPECT_GT(both, int64_t(f1.size() / 2));
-  EXPECT_GE(close, both * 95 / 100);
-  const nlohmann::json bounded_doc = nlohmann::json::parse(read_text(out("bounded.json")));
-  EXPECT_EQ(bounded_doc["depth_mode"], "bounded");
-  EXPECT_EQ(bounded_doc["bounded_march"]["bound_quantum_voxels"], 0.0625);
-  EXPECT_EQ(bounded_doc["bounded_march"]["solve_surface_cells"], true);
-  // --march cell-slope: the same images but where a sample lands elsewhere, its mode recorded
-  ASSERT_EQ(run(with(common, {"--count", "3", "--march", "cell-slope", "--out", out("slope.npy")}))
-                .exit_code,
-            0);
-  const std::vector<float> f_slope = floats(read_out(out("slope.npy")));
-  ASSERT_EQ(f_slope.size(), f1.size());
-  int64_t slope_both = 0, slope_close = 0;
-  for (size_t i = 0; i < f1.size(); ++i) {
-    if (f1[i] == 0.0f || f_slope[i] == 0.0f) continue;
-    ++slope_both;
-    slope_close += std::fabs(f_slope[i] - f1[i]) < 1e-4f;
-  }
-  EXPECT_GT(slope_both, int64_t(f1.size() / 2));
-  EXPECT_GE(slope_close, slope_both * 95 / 100);  // near misses pass, as bounded's
-  EXPECT_EQ(nlohmann::json::parse(read_text(out("slope.json")))["depth_mode"], "cell-slope");
   // the default poses, given back explicitly, render the same images
   const nlohmann::json doc = nlohmann::json::parse(read_text(out("one.json")));
   std::vector<float> poses;
