@@ -128,21 +128,19 @@ struct EdgeBench {
     bool same = false;
   };
   std::vector<RegionForm> region_forms;
-  // CUDA: the fast mode on the worlds' texture atlas (EdgeCheckParams::texture), float and half,
-  // on the batch as given, in the checker's region order and on the host-sorted batch a share a
-  // block: its time, samples an edge, and its verdicts against the exact march's (it is sound,
-  // not bit for bit: tests/test_plan_edges_texture.cpp)
-  struct TextureForm {
-    std::string precision, order;
-    double build_ms = 0.0;
+  // Forms as sound as the default but not its bits, timed with their samples an edge and their
+  // verdicts against the default's: the cell-slope stride (EdgeCheckParams::cell_slope) on the
+  // batch as given and host-sorted, and on CUDA the fast mode on the worlds' texture atlas
+  // (EdgeCheckParams::texture, float and half; tests/test_plan_edges_texture.cpp) as given, in
+  // the checker's region order and host-sorted
+  struct VerdictForm {
+    std::string form, order;
+    double build_ms = 0.0;  // the atlas's, where the form has one
     bench::Stats stats;
     double samples_per_edge = 0.0;
-    int64_t now_blocked = 0, now_free = 0;  // exact free now blocked; exact blocked now free
+    int64_t now_blocked = 0, now_free = 0;  // default free now blocked; default blocked now free
   };
-  std::vector<TextureForm> texture_forms;
-  // the cell-slope stride (EdgeCheckParams::cell_slope), as given and host-sorted (the same
-  // counts as the fast mode's: not bit for bit)
-  std::vector<TextureForm> slope_forms;
+  std::vector<VerdictForm> verdict_forms;
   // the exact march on corner quads (EdgeCheckParams::quads; 4x the worlds' field memory)
   double quads_build_ms = 0.0;
   bench::Stats quads;
@@ -160,6 +158,12 @@ struct EdgeBench {
   // space within each world (bench/edge_warp_requests.h)
   bench::EdgeOrderRequests warp_requests;
 };
+
+#if AEROBATCH_WITH_CUDA
+std::string texture_name(TexturePrecision p) {
+  return std::string("fast mode, texture ") + (p == TexturePrecision::kHalf ? "half" : "float");
+}
+#endif
 
 // The permutation that orders edges by world, then by the box of the grid (region_voxels along x
 // and y, region_z_voxels along z, 0: the grid's height) that holds the first endpoint (x
@@ -226,59 +230,59 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   for (int32_t k : {1, 2, 4, 8})
     out.lane_lockstep.push_back(bench::simulate_refilling_lanes(out.results.samples, k));
   out.free_fraction = f / double(n);
-  // another form of the exact checker: its time, and whether its results are the default's bit
-  // for bit (the outputs poisoned first)
-  // `edges`: the batch, or a copy of it in which edge k is edge order[k] of the batch
-  const auto time_same = [&](const EdgeCheckParams& q, bench::Stats& time, bool& same,
-                             const EdgeBatchView* edges = nullptr,
-                             const std::vector<int64_t>* order = nullptr) {
+  // another form of the checker: its time, and its results beside the default's, each edge
+  // compared with the default's edge order[k] when `edges` is a copy of the batch in which edge k
+  // is edge order[k] (the outputs poisoned first)
+  struct Compared {
+    bench::Stats stats;
+    bool same = true;  // every verdict, free length and sample count the default's
+    double samples_per_edge = 0.0;
+    int64_t now_blocked = 0, now_free = 0;
+  };
+  const auto run_form = [&](const EdgeCheckParams& q, const EdgeBatchView* edges = nullptr,
+                            const std::vector<int64_t>* order = nullptr) {
     dfree.fill_bytes(0xFF);
     const EdgeBatchView given{da.data(), db.data(), denv.data(), n};
-    time = bench::time_reps(b, reps, [&] {
+    Compared c;
+    c.stats = bench::time_reps(b, reps, [&] {
       check_edges(b, batch.view(), edges ? *edges : given,
                   EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, q);
     });
     const std::vector<uint8_t> got_free = dfree.to_host();
     const std::vector<float> got_len = dlen.to_host();
     const std::vector<int32_t> got_samples = dsamples.to_host();
-    same = true;
-    for (size_t k = 0; k < size_t(n) && same; ++k) {
-      const size_t i = order ? size_t((*order)[k]) : k;
-      same = got_free[k] == out.results.free[i] && got_len[k] == out.results.free_length_m[i] &&
-             got_samples[k] == out.results.samples[i];
-    }
-  };
-  // the fast mode: timed, then its verdicts counted against the default's (through `order` as
-  // time_same)
-  const auto time_texture = [&](const EdgeCheckParams& q, EdgeBench::TextureForm& form,
-                                const EdgeBatchView* edges = nullptr,
-                                const std::vector<int64_t>* order = nullptr) {
-    dfree.fill_bytes(0xFF);
-    const EdgeBatchView given{da.data(), db.data(), denv.data(), n};
-    form.stats = bench::time_reps(b, reps, [&] {
-      check_edges(b, batch.view(), edges ? *edges : given,
-                  EdgeResultView{dfree.data(), dlen.data(), dsamples.data()}, q);
-    });
-    const std::vector<uint8_t> got_free = dfree.to_host();
-    const std::vector<int32_t> got_samples = dsamples.to_host();
     double samples = 0.0;
     for (size_t k = 0; k < size_t(n); ++k) {
       const size_t i = order ? size_t((*order)[k]) : k;
       samples += got_samples[k];
-      form.now_blocked += out.results.free[i] == 1 && got_free[k] == 0;
-      form.now_free += out.results.free[i] == 0 && got_free[k] == 1;
+      c.same = c.same && got_free[k] == out.results.free[i] &&
+               got_len[k] == out.results.free_length_m[i] &&
+               got_samples[k] == out.results.samples[i];
+      c.now_blocked += out.results.free[i] == 1 && got_free[k] == 0;
+      c.now_free += out.results.free[i] == 0 && got_free[k] == 1;
     }
-    form.samples_per_edge = samples / double(n);
+    c.samples_per_edge = samples / double(n);
+    return c;
   };
-  {  // the cell-slope stride (EdgeCheckParams::cell_slope): fewer samples, other points
-    EdgeCheckParams q = p;
-    q.cell_slope = true;
-    EdgeBench::TextureForm form;
-    form.precision = "-";
-    form.order = "as given";
-    time_texture(q, form);
-    out.slope_forms.push_back(form);
-  }
+  // a form that must give the default's bits
+  const auto time_same = [&](const EdgeCheckParams& q, bench::Stats& time, bool& same,
+                             const EdgeBatchView* edges = nullptr,
+                             const std::vector<int64_t>* order = nullptr) {
+    const Compared c = run_form(q, edges, order);
+    time = c.stats;
+    same = c.same;
+  };
+  // a form compared by its verdicts
+  const auto time_verdicts = [&](const EdgeCheckParams& q, std::string form, std::string order_name,
+                                 double build_ms = 0.0, const EdgeBatchView* edges = nullptr,
+                                 const std::vector<int64_t>* order = nullptr) {
+    const Compared c = run_form(q, edges, order);
+    out.verdict_forms.push_back({std::move(form), std::move(order_name), build_ms, c.stats,
+                                 c.samples_per_edge, c.now_blocked, c.now_free});
+  };
+  EdgeCheckParams slope = p;
+  slope.cell_slope = true;
+  time_verdicts(slope, "the cell-slope stride", "as given");
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
   time_same(plain, out.no_memo, out.no_memo_same);
@@ -346,12 +350,9 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
         EdgeCheckParams q = p;
         q.texture = atlases.back()->view();
         q.lane_region_voxels = voxels;
-        EdgeBench::TextureForm form;
-        form.precision = prec == TexturePrecision::kHalf ? "half" : "float";
-        form.order = voxels ? "in the checker's region order, cubes of 6 voxels" : "as given";
-        form.build_ms = build_ms;
-        time_texture(q, form);
-        out.texture_forms.push_back(form);
+        time_verdicts(q, texture_name(prec),
+                      voxels ? "in the checker's region order, cubes of 6 voxels" : "as given",
+                      build_ms);
       }
     }
   }
@@ -388,28 +389,18 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       time_same(q, form.stats, form.same, &sorted_view, &order);
       out.partition_forms.push_back(form);
     }
+    // the sound forms on the sorted batch, a share a block
+    const std::string shares = label + ", a share a block, 4 blocks an SM";
+    EdgeCheckParams sorted_slope = slope;
+    sorted_slope.lane_partition = true;
+    sorted_slope.lane_resident_blocks = 4;
+    time_verdicts(sorted_slope, "the cell-slope stride", shares, 0.0, &sorted_view, &order);
 #if AEROBATCH_WITH_CUDA
-    {  // the cell-slope stride on the sorted batch, a share a block
-      EdgeCheckParams q = p;
-      q.cell_slope = true;
-      q.lane_partition = true;
-      q.lane_resident_blocks = 4;
-      EdgeBench::TextureForm form;
-      form.precision = "-";
-      form.order = label + ", a share a block, 4 blocks an SM";
-      time_texture(q, form, &sorted_view, &order);
-      out.slope_forms.push_back(form);
-    }
     for (const auto& atlas : atlases) {
-      EdgeCheckParams q = p;
+      EdgeCheckParams q = sorted_slope;
+      q.cell_slope = false;
       q.texture = atlas->view();
-      q.lane_partition = true;
-      q.lane_resident_blocks = 4;
-      EdgeBench::TextureForm form;
-      form.precision = atlas->precision() == TexturePrecision::kHalf ? "half" : "float";
-      form.order = label + ", a share a block, 4 blocks an SM";
-      time_texture(q, form, &sorted_view, &order);
-      out.texture_forms.push_back(form);
+      time_verdicts(q, texture_name(atlas->precision()), shares, 0.0, &sorted_view, &order);
     }
 #endif
   }
@@ -711,8 +702,7 @@ int main(int argc, char** argv) {
       std::printf(
           "  lanes on a copy in region order, cubes of %d voxels (lane_region_voxels; sort, copy "
           "and stores through the index included): %.3f ms (%.4g edges/s), results the same: %s; "
-          "the "
-          "sort and copy alone %.3f ms\n",
+          "the sort and copy alone %.3f ms\n",
           f.voxels, f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
           f.same ? "yes" : "NO", f.sort_and_copy.median_ms);
       if (!f.same) rc = 1;
@@ -720,21 +710,17 @@ int main(int argc, char** argv) {
     if (r.region_sort_ms > 0)
       std::printf("  (the host's counting sort by world and region: %.0f ms, one thread)\n",
                   r.region_sort_ms);
-    for (const EdgeBench::TextureForm& f : r.slope_forms)
+    for (const EdgeBench::VerdictForm& f : r.verdict_forms) {
+      char built[48] = "";
+      if (f.build_ms > 0.0)
+        std::snprintf(built, sizeof built, " (atlas built in %.1f ms)", f.build_ms);
       std::printf(
-          "  cell-slope stride, edges %s: %.3f ms (%.4g edges/s), %.2f samples an edge; of the "
-          "plain stride's verdicts %lld free now blocked, %lld blocked now free\n",
-          f.order.c_str(), f.stats.median_ms, double(n) / (f.stats.median_ms * 1e-3),
-          f.samples_per_edge, static_cast<long long>(f.now_blocked),
-          static_cast<long long>(f.now_free));
-    for (const EdgeBench::TextureForm& f : r.texture_forms)
-      std::printf(
-          "  fast mode, texture %s (atlas built in %.1f ms), edges %s: %.3f ms (%.4g edges/s), "
-          "%.2f samples an edge; of the exact march's verdicts %lld free now blocked, %lld "
-          "blocked now free\n",
-          f.precision.c_str(), f.build_ms, f.order.c_str(), f.stats.median_ms,
+          "  %s%s, edges %s: %.3f ms (%.4g edges/s), %.2f samples an edge; of the default's "
+          "verdicts %lld free now blocked, %lld blocked now free\n",
+          f.form.c_str(), built, f.order.c_str(), f.stats.median_ms,
           double(n) / (f.stats.median_ms * 1e-3), f.samples_per_edge,
           static_cast<long long>(f.now_blocked), static_cast<long long>(f.now_free));
+    }
     std::printf("  without the cell memo: %.3f ms (%.4g edges/s), results the same: %s\n",
                 r.no_memo.median_ms, double(n) / (r.no_memo.median_ms * 1e-3),
                 r.no_memo_same ? "yes" : "NO");
@@ -789,14 +775,8 @@ int main(int argc, char** argv) {
            {"median_ms", f.stats.median_ms},
            {"same", f.same},
            {"sort_and_copy_median_ms", f.sort_and_copy.median_ms}});
-    for (const EdgeBench::TextureForm& f : r.slope_forms)
-      edge_json.back()["cell_slope"].push_back({{"order", f.order},
-                                                {"median_ms", f.stats.median_ms},
-                                                {"samples_per_edge", f.samples_per_edge},
-                                                {"now_blocked", f.now_blocked},
-                                                {"now_free", f.now_free}});
-    for (const EdgeBench::TextureForm& f : r.texture_forms)
-      edge_json.back()["texture_forms"].push_back({{"precision", f.precision},
+    for (const EdgeBench::VerdictForm& f : r.verdict_forms)
+      edge_json.back()["verdict_forms"].push_back({{"form", f.form},
                                                    {"order", f.order},
                                                    {"build_ms", f.build_ms},
                                                    {"median_ms", f.stats.median_ms},

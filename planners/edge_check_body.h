@@ -13,6 +13,15 @@
 
 namespace aerobatch::detail {
 
+// Edge i's result into `out` (bound_samples where it has them)
+AB_HD_INLINE void store_edge_result(const EdgeResultView& out, int64_t i,
+                                    const EdgeCheckResult& r) {
+  out.free[i] = r.free ? 1 : 0;
+  out.free_length_m[i] = r.free_length_m;
+  out.samples[i] = r.samples;
+  if (out.bound_samples) out.bound_samples[i] = r.bound_samples;
+}
+
 // Load, ByteLoad: how the field's floats and the bounds' bytes are read (the kernels' plain
 // loads; bench/edge_footprint.h's recording ones).
 template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
@@ -81,10 +90,7 @@ struct EdgeBodyOf {
     if (m) memo = *m;
   }
   AB_HD_INLINE void store(int64_t i, const EdgeCheckResult& r) const {
-    out.free[i] = r.free ? 1 : 0;
-    out.free_length_m[i] = r.free_length_m;
-    out.samples[i] = r.samples;
-    if (out.bound_samples) out.bound_samples[i] = r.bound_samples;
+    store_edge_result(out, i, r);
   }
   // the whole check of edge i in one go: check_edge's result, bit for bit
   AB_HD void operator()(int64_t i) const {

@@ -35,12 +35,7 @@ struct TextureEdgeBody {
     const TextureLowerField f{field_of(edges.env[i]), precision};
     edge_trace_advance(e, f, clearance_m, max_steps, 0.0f, steps);
   }
-  __device__ void store(int64_t i, const EdgeCheckResult& r) const {
-    out.free[i] = r.free ? 1 : 0;
-    out.free_length_m[i] = r.free_length_m;
-    out.samples[i] = r.samples;
-    if (out.bound_samples) out.bound_samples[i] = r.bound_samples;
-  }
+  __device__ void store(int64_t i, const EdgeCheckResult& r) const { store_edge_result(out, i, r); }
 };
 
 }  // namespace
