@@ -283,6 +283,19 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   EdgeCheckParams slope = p;
   slope.cell_slope = true;
   time_verdicts(slope, "the cell-slope stride", "as given");
+  // rounds of independent probes (EdgeCheckParams::probe_points), two rounds a lane's turn (the
+  // lanes' default) and one
+  const auto probes = [&](int32_t points, int32_t lane_steps) {
+    EdgeCheckParams q = p;
+    q.probe_points = points;
+    q.lane_steps = lane_steps;
+    return q;
+  };
+  for (const int32_t points : {2, 3, 4})
+    time_verdicts(probes(points, p.lane_steps), "rounds of " + std::to_string(points) + " probes",
+                  "as given");
+  if (b == Backend::kCuda)
+    time_verdicts(probes(2, 1), "rounds of 2 probes, a round a turn", "as given");
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
   time_same(plain, out.no_memo, out.no_memo_same);
@@ -395,6 +408,13 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     sorted_slope.lane_partition = true;
     sorted_slope.lane_resident_blocks = 4;
     time_verdicts(sorted_slope, "the cell-slope stride", shares, 0.0, &sorted_view, &order);
+    for (const int32_t points : {2, 3}) {
+      EdgeCheckParams q = probes(points, p.lane_steps);
+      q.lane_partition = true;
+      q.lane_resident_blocks = 4;
+      time_verdicts(q, "rounds of " + std::to_string(points) + " probes", shares, 0.0, &sorted_view,
+                    &order);
+    }
 #if AEROBATCH_WITH_CUDA
     for (const auto& atlas : atlases) {
       EdgeCheckParams q = sorted_slope;

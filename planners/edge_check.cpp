@@ -39,6 +39,16 @@ void validate(const EdgeCheckParams& p) {
   if (p.cell_slope && b != 4)
     throw InputError("lane_blocks_per_sm", std::to_string(b),
                      "4 with cell_slope (its kernel is compiled for 4 blocks an SM only)");
+  if (p.probe_points != 0 &&
+      (p.probe_points < kEdgeProbeMinPoints || p.probe_points > kEdgeProbeMaxPoints))
+    throw InputError("probe_points", std::to_string(p.probe_points), "0 (the march), 2, 3 or 4");
+  if (p.probe_points && (p.cell_slope || p.bound.code || p.quads.quads || p.texture.texture))
+    throw InputError(
+        "probe_points", std::to_string(p.probe_points),
+        "0 with cell_slope, bound, quads or texture (the probes read the exact field)");
+  if (p.probe_points && b != 4)
+    throw InputError("lane_blocks_per_sm", std::to_string(b),
+                     "4 with probe_points (its kernel is compiled for 4 blocks an SM only)");
   if (p.texture.texture && p.texture.tiles_x < 1)
     throw InputError("texture.tiles_x", std::to_string(p.texture.tiles_x), ">= 1");
 }
@@ -56,14 +66,27 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
     detail::check_edges_texture_cuda(worlds, edges, out, params);
     return;
   }
-  if (backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges) {
+  const bool lanes =
+      backend == Backend::kCuda && params.lane_steps > 0 && edges.count >= kLaneMinEdges;
+  if (lanes && params.probe_points) {
+    detail::check_edges_probe_cuda(worlds, edges, out, params);
+    return;
+  }
+  if (lanes) {
     detail::check_edges_lanes_cuda(body, edges.count, params.lane_steps, params.lane_blocks_per_sm,
                                    params.lane_resident_blocks, params.lane_partition,
                                    params.lane_region_voxels);
     return;
   }
 #endif
-  parallel_for(backend, edges.count, body);
+  if (params.probe_points == 2)
+    parallel_for(backend, edges.count, detail::edge_probe_body<2>(worlds, edges, out, params));
+  else if (params.probe_points == 3)
+    parallel_for(backend, edges.count, detail::edge_probe_body<3>(worlds, edges, out, params));
+  else if (params.probe_points == 4)
+    parallel_for(backend, edges.count, detail::edge_probe_body<4>(worlds, edges, out, params));
+  else
+    parallel_for(backend, edges.count, body);
   detail::backend_synchronize(backend);
 }
 

@@ -9,6 +9,7 @@
 
 #include "kernels/core/host_device.h"
 #include "planners/edge_check.h"
+#include "planners/edge_probe.h"
 #include "planners/edge_trace.h"
 
 namespace aerobatch::detail {
@@ -110,6 +111,42 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
           p.cell_memo, p.cell_slope, p.bound, p.bound_switch_m, p.quads};
 }
 
+// The per-edge work of check_edges with params.probe_points = P (planners/edge_probe.h), on the
+// exact field of the worlds' GridForm (Form: a kernel's, from with_grid_form, or AnyGrid), without
+// the memo: a round's samples lie in different cells, and their loads should issue together.
+template <int P, class Form = AnyGrid, class Load = PlainLoad>
+struct EdgeProbeBodyOf {
+  EsdfBatchView worlds;
+  EdgeBatchView edges;
+  EdgeResultView out;
+  float clearance_m;
+  int32_t max_steps;
+
+  AB_HD_INLINE EdgeProbeTrace begin(int64_t i) const {
+    return edge_probe_begin(edges.a[i], edges.b[i]);
+  }
+  // up to `rounds` more rounds of edge i's check (the memo is the lanes' and goes unused)
+  AB_HD_INLINE void advance(EdgeProbeTrace& e, int64_t i, int32_t rounds, CellMemo&) const {
+    edge_probe_advance<P>(e, esdf_env_field<Load, Form>(worlds, edges.env[i]), clearance_m,
+                          max_steps, rounds);
+  }
+  AB_HD_INLINE void store(int64_t i, const EdgeCheckResult& r) const {
+    store_edge_result(out, i, r);
+  }
+  AB_HD void operator()(int64_t i) const {
+    EdgeProbeTrace e = begin(i);
+    CellMemo memo;
+    advance(e, i, max_steps, memo);
+    store(i, e.result);
+  }
+};
+
+template <int P, class Form = AnyGrid>
+EdgeProbeBodyOf<P, Form> edge_probe_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
+                                         const EdgeResultView& out, const EdgeCheckParams& p) {
+  return {worlds, edges, out, p.clearance_m(), p.max_steps};
+}
+
 #if AEROBATCH_WITH_CUDA
 // body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round; the kernel
 // of the default field compiled for `blocks_per_sm`
@@ -124,6 +161,11 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int 
 // every batch size
 void check_edges_texture_cuda(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                               const EdgeResultView& out, const EdgeCheckParams& params);
+
+// check_edges with params.probe_points set, batches of kLaneMinEdges or more
+// (planners/edge_check_probe.cu): the lanes on rounds of probes, params.lane_steps rounds at a time
+void check_edges_probe_cuda(const EsdfBatchView& worlds, const EdgeBatchView& edges,
+                            const EdgeResultView& out, const EdgeCheckParams& params);
 #endif
 
 }  // namespace aerobatch::detail

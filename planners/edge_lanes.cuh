@@ -6,9 +6,10 @@
 // samples at the same points as one run straight through, so every result is the one-thread-per-
 // edge kernel's bit for bit, whichever lane took which edge in which order.
 //
-// Body: `EdgeTrace begin(int64_t) const`, `void advance(EdgeTrace&, int64_t, int32_t steps,
-// CellMemo&) const`, `void store(int64_t, const EdgeCheckResult&) const`, and members `worlds`,
-// `edges`, `out` (EsdfBatchView, EdgeBatchView, EdgeResultView) for the region order.
+// Body: `Trace begin(int64_t) const`, `void advance(Trace&, int64_t, int32_t steps, CellMemo&)
+// const`, `void store(int64_t, const EdgeCheckResult&) const`, and members `worlds`, `edges`,
+// `out` (EsdfBatchView, EdgeBatchView, EdgeResultView) for the region order; Trace has `done`
+// and `result` (EdgeTrace of planners/edge_trace.h, EdgeProbeTrace of planners/edge_probe.h).
 #pragma once
 
 #include <cuda_runtime.h>
@@ -41,8 +42,8 @@ __global__ void __launch_bounds__(kEdgeLaneThreads, kMinBlocks)
     n = total * (b + 1) / blocks;
     next += b;
   }
-  int64_t i = -1;  // the lane's edge; -1: wants one; >= n: none left
-  EdgeTrace e;
+  int64_t i = -1;             // the lane's edge; -1: wants one; >= n: none left
+  decltype(body.begin(0)) e;  // the body's trace state (EdgeTrace, EdgeProbeTrace)
   CellMemo memo;  // the lane's, across rounds and edges: a round's first sample often hits it
   for (;;) {
     const unsigned want = __ballot_sync(0xFFFFFFFFu, i < 0);

@@ -5,7 +5,7 @@
 # lanes against a thread per edge) and bench_render, without the planner sweep. Its targets are
 # among tools/device_pack.sh's, so AEROBATCH_PREBUILT=.devbin works here too.
 set -uo pipefail
-export AEROBATCH_BUILD_TARGETS="bench_plan bench_render bench_esdf test_plan_edges test_plan_edges_texture test_render \
+export AEROBATCH_BUILD_TARGETS="bench_plan bench_render bench_esdf test_plan_edges test_plan_edges_texture test_plan_edges_probe test_render \
 test_render_trace test_gpu_equivalence test_worlds"
 export AEROBATCH_SKIP_ESDF=1 AEROBATCH_ESDF_FAMILIES=""
 export AEROBATCH_CTEST_ARGS="-R ^(EdgeCheck|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\."
