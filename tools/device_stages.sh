@@ -77,10 +77,10 @@ for s in "$@"; do
   case "$s" in
     sweep) run_stage sweep 150 AEROBATCH_SWEEP_SEEDS=0:10000 "AEROBATCH_SWEEP_VARIANTS=--overlap on" ;;
     tests) run_stage tests 170 \
-      "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
+      "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|EdgeProbe|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
     edt) run_stage edt 120 "AEROBATCH_CTEST_ARGS=-R ^GpuEquivalence\\." AEROBATCH_EXTRA_BENCHES=bench_esdf:60 \
       "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4 --phases --variants $edt_variants" ;;
-    edges) run_stage edges 150 "AEROBATCH_CTEST_ARGS=-R ^Edge(Check|Probe)\\." AEROBATCH_EXTRA_BENCHES=bench_plan:130 \
+    edges) run_stage edges 260 "AEROBATCH_CTEST_ARGS=-R ^Edge(Check|Probe)\\." AEROBATCH_EXTRA_BENCHES=bench_plan:230 \
       "AEROBATCH_ARGS_bench_plan=$edges_args" ;;
     plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
     knear) run_stage knear 100 AEROBATCH_EXTRA_BENCHES=bench_plan:90 \
