@@ -296,6 +296,11 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
                   "as given");
   if (b == Backend::kCuda)
     time_verdicts(probes(2, 1), "rounds of 2 probes, a round a turn", "as given");
+  for (const int32_t points : {2, 3}) {
+    EdgeCheckParams q = probes(points, p.lane_steps);
+    q.cell_memo = false;
+    time_verdicts(q, "rounds of " + std::to_string(points) + " probes, no memo", "as given");
+  }
   EdgeCheckParams plain = p;
   plain.cell_memo = false;
   time_same(plain, out.no_memo, out.no_memo_same);

@@ -79,12 +79,10 @@ void check_edges(Backend backend, const EsdfBatchView& worlds, const EdgeBatchVi
     return;
   }
 #endif
-  if (params.probe_points == 2)
-    parallel_for(backend, edges.count, detail::edge_probe_body<2>(worlds, edges, out, params));
-  else if (params.probe_points == 3)
-    parallel_for(backend, edges.count, detail::edge_probe_body<3>(worlds, edges, out, params));
-  else if (params.probe_points == 4)
-    parallel_for(backend, edges.count, detail::edge_probe_body<4>(worlds, edges, out, params));
+  if (params.probe_points)
+    detail::with_edge_probe_body(worlds, edges, out, params, [&](const auto& probe) {
+      parallel_for(backend, edges.count, probe);
+    });
   else
     parallel_for(backend, edges.count, body);
   detail::backend_synchronize(backend);

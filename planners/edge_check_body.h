@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "kernels/core/host_device.h"
 #include "planners/edge_check.h"
@@ -112,9 +113,10 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 }
 
 // The per-edge work of check_edges with params.probe_points = P (planners/edge_probe.h), on the
-// exact field of the worlds' GridForm (Form: a kernel's, from with_grid_form, or AnyGrid), without
-// the memo: a round's samples lie in different cells, and their loads should issue together.
-template <int P, class Form = AnyGrid, class Load = PlainLoad>
+// exact field of the worlds' GridForm (Form: a kernel's, from with_grid_form, or AnyGrid), through
+// the one-cell memo where kMemo (params.cell_memo): a round's samples read it in turn, the h sample
+// first, so that points of one cell load it once, and the lanes carry it from round to round.
+template <int P, class Form = AnyGrid, bool kMemo = true, class Load = PlainLoad>
 struct EdgeProbeBodyOf {
   EsdfBatchView worlds;
   EdgeBatchView edges;
@@ -125,10 +127,17 @@ struct EdgeProbeBodyOf {
   AB_HD_INLINE EdgeProbeTrace begin(int64_t i) const {
     return edge_probe_begin(edges.a[i], edges.b[i]);
   }
-  // up to `rounds` more rounds of edge i's check (the memo is the lanes' and goes unused)
-  AB_HD_INLINE void advance(EdgeProbeTrace& e, int64_t i, int32_t rounds, CellMemo&) const {
-    edge_probe_advance<P>(e, esdf_env_field<Load, Form>(worlds, edges.env[i]), clearance_m,
-                          max_steps, rounds);
+  // up to `rounds` more rounds of edge i's check; `memo` as for EdgeBodyOf::advance
+  AB_HD_INLINE void advance(EdgeProbeTrace& e, int64_t i, int32_t rounds, CellMemo& memo) const {
+    using Field = EsdfEnvField<Load, Form>;
+    const Field f = esdf_env_field<Load, Form>(worlds, edges.env[i]);
+    if constexpr (kMemo) {
+      const CellMemoOf<Field> m(f, memo);
+      edge_probe_advance<P>(e, m, clearance_m, max_steps, rounds);
+      memo = m.memo;
+    } else {
+      edge_probe_advance<P>(e, f, clearance_m, max_steps, rounds);
+    }
   }
   AB_HD_INLINE void store(int64_t i, const EdgeCheckResult& r) const {
     store_edge_result(out, i, r);
@@ -141,10 +150,31 @@ struct EdgeProbeBodyOf {
   }
 };
 
-template <int P, class Form = AnyGrid>
-EdgeProbeBodyOf<P, Form> edge_probe_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
-                                         const EdgeResultView& out, const EdgeCheckParams& p) {
+template <int P, class Form = AnyGrid, bool kMemo = true>
+EdgeProbeBodyOf<P, Form, kMemo> edge_probe_body(const EsdfBatchView& worlds,
+                                                const EdgeBatchView& edges,
+                                                const EdgeResultView& out,
+                                                const EdgeCheckParams& p) {
   return {worlds, edges, out, p.clearance_m(), p.max_steps};
+}
+
+// f(body) with the probe body of params (probe_points, cell_memo) on fields of Form
+template <class Form = AnyGrid, class F>
+void with_edge_probe_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
+                          const EdgeResultView& out, const EdgeCheckParams& p, F&& f) {
+  const auto pick = [&](auto memo) {
+    constexpr bool kMemo = decltype(memo)::value;
+    if (p.probe_points == 2)
+      f(edge_probe_body<2, Form, kMemo>(worlds, edges, out, p));
+    else if (p.probe_points == 3)
+      f(edge_probe_body<3, Form, kMemo>(worlds, edges, out, p));
+    else
+      f(edge_probe_body<4, Form, kMemo>(worlds, edges, out, p));
+  };
+  if (p.cell_memo)
+    pick(std::true_type{});
+  else
+    pick(std::false_type{});
 }
 
 #if AEROBATCH_WITH_CUDA

@@ -16,13 +16,9 @@ void check_edges_probe_cuda(const EsdfBatchView& worlds, const EdgeBatchView& ed
   l.partitioned = params.lane_partition;
   l.region_voxels = params.lane_region_voxels;
   with_grid_form(worlds, [&](auto form) {
-    using Form = decltype(form);
-    if (params.probe_points == 2)
-      run_edge_lanes<4>(edge_probe_body<2, Form>(worlds, edges, out, params), edges.count, l);
-    else if (params.probe_points == 3)
-      run_edge_lanes<4>(edge_probe_body<3, Form>(worlds, edges, out, params), edges.count, l);
-    else
-      run_edge_lanes<4>(edge_probe_body<4, Form>(worlds, edges, out, params), edges.count, l);
+    with_edge_probe_body<decltype(form)>(worlds, edges, out, params, [&](const auto& body) {
+      run_edge_lanes<4>(body, edges.count, l);
+    });
   });
 }
 

@@ -147,6 +147,12 @@ TEST(EdgeProbe, DirectionIndependentAndBatchIndependent) {
         ASSERT_NEAR(fwd.free_length_m[i] + rev.free_length_m[i], len, 1e-5f) << i;
       }
     }
+    EdgeCheckParams plain = p;  // without the memo: the same bits
+    plain.cell_memo = false;
+    const EdgeResults no_memo = check_edges_host(Backend::kCpu, view_of(w), e.a, e.b, e.env, plain);
+    EXPECT_EQ(no_memo.free, fwd.free);
+    EXPECT_EQ(no_memo.free_length_m, fwd.free_length_m);
+    EXPECT_EQ(no_memo.samples, fwd.samples);
     for (size_t i = 0; i < e.a.size(); i += 499) {  // one edge alone: its answer in the batch
       const EdgeResults one =
           check_edges_host(Backend::kCpu, view_of(w), {e.a[i]}, {e.b[i]}, {e.env[i]}, p);
@@ -210,16 +216,18 @@ TEST(EdgeProbe, CudaLanesEqualTheCpu) {
   for (const int32_t points : {2, 3, 4}) {
     EdgeCheckParams p = probes(points);
     const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
-    for (const int32_t steps : {0, 1, 2, 7}) {
-      p.lane_steps = steps;
+    for (const int32_t steps : {0, 1, 2, 7, -1}) {
+      p.lane_steps = steps < 0 ? 2 : steps;
+      p.cell_memo = steps >= 0;  // -1: the lanes without the memo
       const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-      const std::string what =
-          "probe_points " + std::to_string(points) + ", lane_steps " + std::to_string(steps);
+      const std::string what = "probe_points " + std::to_string(points) + ", lane_steps " +
+                               std::to_string(steps) + (p.cell_memo ? "" : ", no memo");
       EXPECT_EQ(r.free, want.free) << what;
       EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
       EXPECT_EQ(r.samples, want.samples) << what;
     }
     p.lane_steps = 2;
+    p.cell_memo = true;
     p.lane_partition = true;
     const EdgeResults part = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
     EXPECT_EQ(part.free, want.free) << "partitioned, probe_points " << points;
