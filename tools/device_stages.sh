@@ -21,7 +21,8 @@
 # and racecheck on test_gpu_equivalence; racecheck runs past its limit there), sanitize_edt (both
 # on GpuEquivalence.SignedEdtSmallBatchForSanitizers: the EDT's cluster forms, two worlds a
 # shape), sanitize_render (both on the CUDA render and edge-check tests: the depth kernels of every
-# field and the edge lanes against the CPU), profile (Nsight Compute, --set full, on one launch each
+# field and the edge lanes against the CPU), sanitize_edges (both on the CUDA edge-check and probe
+# tests alone), profile (Nsight Compute, --set full, on one launch each
 # of the warp planner, the edge checker, the tiled depth kernel and the EDT's default plane-runs
 # kernel: what bounds each), sources (the same on the EDT's and the depth kernel's launch alone, with each SASS
 # instruction's execution count and stall samples, ncu_*_sass.csv, and each CUDA source line's,
@@ -31,7 +32,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || { echo "usage: device_stages.sh STAGE..." >&2; exit 2; }
-stages="sweep tests edt baseline edges plan knear render esdf sanitize sanitize_edt sanitize_render profile sources edt_sources"
+stages="sweep tests edt baseline edges plan knear render esdf sanitize sanitize_edt sanitize_render sanitize_edges profile sources edt_sources"
 for s in "$@"; do
   case " $stages " in *" $s "*) ;; *)
     echo "device_stages: error: unknown stage '$s' (allowed: $stages)" >&2
@@ -121,6 +122,8 @@ for s in "$@"; do
       AEROBATCH_SANITIZE=test_gpu_equivalence:GpuEquivalence.SignedEdtSmallBatchForSanitizers ;;
     sanitize_render) run_stage sanitize_render 200 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=90 \
       "AEROBATCH_SANITIZE=test_render:Render.Cuda* test_plan_edges:EdgeCheck.Cuda*" ;;
+    sanitize_edges) run_stage sanitize_edges 200 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=90 \
+      "AEROBATCH_SANITIZE=test_plan_edges:EdgeCheck.Cuda* test_plan_edges_probe:EdgeProbe.Cuda*" ;;
     profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
     sources) run_stage sources 300 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
       "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|plane_runs_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;
