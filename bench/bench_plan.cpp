@@ -285,15 +285,19 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
   time_verdicts(slope, "the cell-slope stride", "as given");
   // rounds of independent probes (EdgeCheckParams::probe_points), two rounds a lane's turn (the
   // lanes' default) and one
-  const auto probes = [&](int32_t points, int32_t lane_steps) {
+  const auto probes = [&](int32_t points, int32_t lane_steps, bool with_slope = false) {
     EdgeCheckParams q = p;
     q.probe_points = points;
     q.lane_steps = lane_steps;
+    q.cell_slope = with_slope;
     return q;
   };
-  for (const int32_t points : {2, 3, 4})
-    time_verdicts(probes(points, p.lane_steps), "rounds of " + std::to_string(points) + " probes",
-                  "as given");
+  for (const int32_t points : {2, 3})
+    for (const bool on_first : {false, true})
+      time_verdicts(probes(points, p.lane_steps, on_first),
+                    "rounds of " + std::to_string(points) + " probes" +
+                        (on_first ? ", the cell slope on the first" : ""),
+                    "as given");
   if (b == Backend::kCuda)
     time_verdicts(probes(2, 1), "rounds of 2 probes, a round a turn", "as given");
   for (const int32_t points : {2, 3}) {
@@ -413,12 +417,13 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     sorted_slope.lane_partition = true;
     sorted_slope.lane_resident_blocks = 4;
     time_verdicts(sorted_slope, "the cell-slope stride", shares, 0.0, &sorted_view, &order);
-    for (const int32_t points : {2, 3}) {
-      EdgeCheckParams q = probes(points, p.lane_steps);
+    for (const bool on_first : {false, true}) {
+      EdgeCheckParams q = probes(2, p.lane_steps, on_first);
       q.lane_partition = true;
       q.lane_resident_blocks = 4;
-      time_verdicts(q, "rounds of " + std::to_string(points) + " probes", shares, 0.0, &sorted_view,
-                    &order);
+      time_verdicts(
+          q, std::string("rounds of 2 probes") + (on_first ? ", the cell slope on the first" : ""),
+          shares, 0.0, &sorted_view, &order);
     }
 #if AEROBATCH_WITH_CUDA
     for (const auto& atlas : atlases) {

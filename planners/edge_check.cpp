@@ -41,11 +41,10 @@ void validate(const EdgeCheckParams& p) {
                      "4 with cell_slope (its kernel is compiled for 4 blocks an SM only)");
   if (p.probe_points != 0 &&
       (p.probe_points < kEdgeProbeMinPoints || p.probe_points > kEdgeProbeMaxPoints))
-    throw InputError("probe_points", std::to_string(p.probe_points), "0 (the march), 2, 3 or 4");
-  if (p.probe_points && (p.cell_slope || p.bound.code || p.quads.quads || p.texture.texture))
-    throw InputError(
-        "probe_points", std::to_string(p.probe_points),
-        "0 with cell_slope, bound, quads or texture (the probes read the exact field)");
+    throw InputError("probe_points", std::to_string(p.probe_points), "0 (the march), 2 or 3");
+  if (p.probe_points && (p.bound.code || p.quads.quads || p.texture.texture))
+    throw InputError("probe_points", std::to_string(p.probe_points),
+                     "0 with bound, quads or texture (the probes read the exact field)");
   if (p.probe_points && b != 4)
     throw InputError("lane_blocks_per_sm", std::to_string(b),
                      "4 with probe_points (its kernel is compiled for 4 blocks an SM only)");

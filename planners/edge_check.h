@@ -34,13 +34,14 @@ struct EdgeCheckParams {
   // verdicts differ from the plain stride's only where a sample lands elsewhere on a grazing
   // edge. On the exact field, with or without the memo; not with bound, quads or texture.
   bool cell_slope = false;
-  // Rounds of independent samples (planners/edge_probe.h): 2, 3 or 4 a round, whose loads wait
+  // Rounds of independent samples (planners/edge_probe.h): 2 or 3 a round, whose loads wait
   // together, instead of the march's chain of one sample after another; 0: the march. The same
   // guarantee for a free verdict, in fewer dependent rounds (1.98 instead of 4.30 an edge with 2,
   // dense forests, CPU count); the verdict comes first, so a blocked edge's free_length_m is a
   // certified prefix, not the distance to the obstacle (edge_probe.h). Verdicts differ from the
   // march's only on grazing edges. On the exact field, through the memo where cell_memo (the same
-  // bits either way); not with cell_slope, bound, quads or texture; lane_blocks_per_sm 4 only.
+  // bits either way), with the cell slope on each round's first sample where cell_slope; not with
+  // bound, quads or texture; lane_blocks_per_sm 4 only.
   int32_t probe_points = 0;
   // With the worlds' cell bounds (envs/cell_bound.h): march on the 8-bit bounds while their slack
   // is at least bound_switch_m, the exact field below it. Same guarantee (a bound stride is never

@@ -115,8 +115,10 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 // The per-edge work of check_edges with params.probe_points = P (planners/edge_probe.h), on the
 // exact field of the worlds' GridForm (Form: a kernel's, from with_grid_form, or AnyGrid), through
 // the one-cell memo where kMemo (params.cell_memo): a round's samples read it in turn, the h sample
-// first, so that points of one cell load it once, and the lanes carry it from round to round.
-template <int P, class Form = AnyGrid, bool kMemo = true, class Load = PlainLoad>
+// first, so that points of one cell load it once, and the lanes carry it from round to round;
+// with the cell slope on the h sample where kSlope (params.cell_slope).
+template <int P, class Form = AnyGrid, bool kMemo = true, bool kSlope = false,
+          class Load = PlainLoad>
 struct EdgeProbeBodyOf {
   EsdfBatchView worlds;
   EdgeBatchView edges;
@@ -133,8 +135,15 @@ struct EdgeProbeBodyOf {
     const Field f = esdf_env_field<Load, Form>(worlds, edges.env[i]);
     if constexpr (kMemo) {
       const CellMemoOf<Field> m(f, memo);
-      edge_probe_advance<P>(e, m, clearance_m, max_steps, rounds);
+      if constexpr (kSlope)
+        edge_probe_advance<P>(e, with_cell_slope(m, worlds.resolution_m), clearance_m, max_steps,
+                              rounds);
+      else
+        edge_probe_advance<P>(e, m, clearance_m, max_steps, rounds);
       memo = m.memo;
+    } else if constexpr (kSlope) {
+      edge_probe_advance<P>(e, with_cell_slope(f, worlds.resolution_m), clearance_m, max_steps,
+                            rounds);
     } else {
       edge_probe_advance<P>(e, f, clearance_m, max_steps, rounds);
     }
@@ -150,31 +159,31 @@ struct EdgeProbeBodyOf {
   }
 };
 
-template <int P, class Form = AnyGrid, bool kMemo = true>
-EdgeProbeBodyOf<P, Form, kMemo> edge_probe_body(const EsdfBatchView& worlds,
-                                                const EdgeBatchView& edges,
-                                                const EdgeResultView& out,
-                                                const EdgeCheckParams& p) {
+template <int P, class Form = AnyGrid, bool kMemo = true, bool kSlope = false>
+EdgeProbeBodyOf<P, Form, kMemo, kSlope> edge_probe_body(const EsdfBatchView& worlds,
+                                                        const EdgeBatchView& edges,
+                                                        const EdgeResultView& out,
+                                                        const EdgeCheckParams& p) {
   return {worlds, edges, out, p.clearance_m(), p.max_steps};
 }
 
-// f(body) with the probe body of params (probe_points, cell_memo) on fields of Form
+// f(body) with the probe body of params (probe_points, cell_memo, cell_slope) on fields of Form
 template <class Form = AnyGrid, class F>
 void with_edge_probe_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                           const EdgeResultView& out, const EdgeCheckParams& p, F&& f) {
-  const auto pick = [&](auto memo) {
-    constexpr bool kMemo = decltype(memo)::value;
+  const auto pick = [&](auto memo, auto slope) {
+    constexpr bool kMemo = decltype(memo)::value, kSlope = decltype(slope)::value;
     if (p.probe_points == 2)
-      f(edge_probe_body<2, Form, kMemo>(worlds, edges, out, p));
-    else if (p.probe_points == 3)
-      f(edge_probe_body<3, Form, kMemo>(worlds, edges, out, p));
+      f(edge_probe_body<2, Form, kMemo, kSlope>(worlds, edges, out, p));
     else
-      f(edge_probe_body<4, Form, kMemo>(worlds, edges, out, p));
+      f(edge_probe_body<3, Form, kMemo, kSlope>(worlds, edges, out, p));
   };
+  using Yes = std::true_type;
+  using No = std::false_type;
   if (p.cell_memo)
-    pick(std::true_type{});
+    p.cell_slope ? pick(Yes{}, Yes{}) : pick(Yes{}, No{});
   else
-    pick(std::false_type{});
+    p.cell_slope ? pick(No{}, Yes{}) : pick(No{}, No{});
 }
 
 #if AEROBATCH_WITH_CUDA

@@ -9,7 +9,8 @@
 // certified stretch past h (the island [g, g2); g = length with none). Then h grows through every
 // stretch that reaches it, and the nearest stretch left past it becomes the island. On 200,000
 // random edges <= 2 m over dense forests (a CPU count, 2026-12-25): 1.98 rounds and 3.97 samples an
-// edge with P = 2, 1.60 and 4.80 with P = 3, against 4.30 and 4.30 for the march.
+// edge with P = 2, 1.60 and 4.80 with P = 3, against 4.30 and 4.30 for the march (4 a round
+// was slower than 3 on either backend: bench/RESULTS.md, session 29).
 //
 // The verdict comes first. Any sample below kEdgeMinSlackM ends the check: blocked, as a march
 // sample there would (the point lies on the edge). Free: h reached the far end. Blocked after the
@@ -20,6 +21,11 @@
 // free_length_m of a blocked edge is the certified prefix h (from the canonical first endpoint,
 // converted to the caller's `a` as in edge_trace.h): all of it is free, but the obstacle may lie
 // anywhere past it, not within 1 mm as after the march. Free edges: the length, as there.
+//
+// With a cell-slope field (kernels/trace/cell_slope.h, EdgeCheckParams::cell_slope) the h sample
+// certifies ahead of h by the cell-slope stride instead (never less): 1.73 rounds and 3.47
+// samples an edge with P = 2 in the count above. The other samples, which certify both ways, keep
+// the plain bound.
 //
 // Direction independence: the rounds run from the canonical first endpoint (edge_trace_begin), so
 // the verdict, the samples and the prefix are functions of the unordered pair. Float rounding: a
@@ -37,7 +43,7 @@ namespace aerobatch {
 
 // The round sizes offered (EdgeCheckParams::probe_points)
 constexpr int32_t kEdgeProbeMinPoints = 2;
-constexpr int32_t kEdgeProbeMaxPoints = 4;
+constexpr int32_t kEdgeProbeMaxPoints = 3;
 
 // One edge's rounds as a resumable state (the CUDA lanes advance it a few rounds at a time, with
 // the same results as one run straight through: each round depends only on h and the island).
@@ -90,8 +96,9 @@ AB_HD_INLINE void finish(EdgeProbeTrace& e, bool free) {
 template <int P, class Field>
 AB_HD_INLINE void edge_probe_advance(EdgeProbeTrace& e, const Field& field, float clearance_m,
                                      int32_t max_steps, int32_t rounds) {
-  static_assert(P >= kEdgeProbeMinPoints && P <= kEdgeProbeMaxPoints, "2 to 4 points a round");
+  static_assert(P >= kEdgeProbeMinPoints && P <= kEdgeProbeMaxPoints, "2 or 3 points a round");
   using namespace edge_probe_detail;
+  constexpr bool kSlope = sphere_trace_detail::HasSlopeSample<Field>::value;
   const edge_trace_detail::SlackField<Field> slack{field, clearance_m};
   EdgeCheckResult& out = e.result;
   if (!(e.length_m > 0.0f)) {  // a point: one sample decides, as in check_edge
@@ -111,7 +118,16 @@ AB_HD_INLINE void edge_probe_advance(EdgeProbeTrace& e, const Field& field, floa
     const float h = e.h_m, span = e.island_lo_m - h;
     float t[P], s[P];
     for (int j = 0; j < P; ++j) t[j] = j == 0 ? h : h + span * fraction<P>(j);
-    for (int j = 0; j < P; ++j) s[j] = slack(e.p0 + e.dir * t[j]);
+    float reach = 0.0f;  // how far past h the h sample certifies, where it has a cell slope
+    if constexpr (kSlope) {
+      const CellSlope c = slack.slope_sample(e.p0 + e.dir * h, slack.slope_ray(e.dir));
+      s[0] = c.value_m;
+      if (s[0] >= kEdgeMinSlackM)
+        reach = sphere_trace_detail::slope_stride(s[0], c.slope, c.exit_m, e.inv_lipschitz);
+    } else {
+      s[0] = slack(e.p0 + e.dir * h);
+    }
+    for (int j = 1; j < P; ++j) s[j] = slack(e.p0 + e.dir * t[j]);
     out.samples += P;
     bool blocked = false;
     for (int j = 0; j < P; ++j) blocked = blocked || !(s[j] >= kEdgeMinSlackM);
@@ -126,6 +142,7 @@ AB_HD_INLINE void edge_probe_advance(EdgeProbeTrace& e, const Field& field, floa
       lo[j] = t[j] - r;
       hi[j] = t[j] + r;
     }
+    if constexpr (kSlope) hi[0] = h + reach;  // never shorter than the plain stretch
     lo[P] = e.island_lo_m;
     hi[P] = e.island_hi_m;
     // h through every stretch that reaches it (P + 1 passes: any chain of them)

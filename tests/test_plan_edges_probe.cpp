@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "envs/cell_bound.h"
@@ -32,9 +33,10 @@ using testing::kRoundingM;
 using testing::view_of;
 using testing::Worlds;
 
-EdgeCheckParams probes(int32_t points) {
+EdgeCheckParams probes(int32_t points, bool slope = false) {
   EdgeCheckParams p;
   p.probe_points = points;
+  p.cell_slope = slope;
   return p;
 }
 
@@ -71,9 +73,10 @@ TEST(EdgeProbe, SoundWithFewerRoundsAndPrefixesFree) {
   const std::vector<DenseGrid> grids = testing::dense_grids(w);
   const EdgeSet e = forest_edges(80000, 29);
   const EdgeResults march = check_edges_host(b, view_of(w), e.a, e.b, e.env, {});
-  for (const int32_t points : {2, 3, 4}) {
-    SCOPED_TRACE("probe_points " + std::to_string(points));
-    const EdgeCheckParams p = probes(points);
+  for (const auto& [points, slope] :
+       std::vector<std::pair<int32_t, bool>>{{2, false}, {3, false}, {2, true}, {3, true}}) {
+    SCOPED_TRACE("probe_points " + std::to_string(points) + (slope ? ", cell slope" : ""));
+    const EdgeCheckParams p = probes(points, slope);
     const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
     const int64_t free = expect_sound(e, r, grids, p.clearance_m());
     EXPECT_GT(free, 20000);
@@ -96,10 +99,10 @@ TEST(EdgeProbe, SoundWithFewerRoundsAndPrefixesFree) {
     EXPECT_LE(differ, int64_t(e.a.size() / 1000));
     EXPECT_GT(expect_prefixes_free(e, r, grids, p.clearance_m()), 2000);
     std::printf(
-        "  probes of %d: %.3f samples an edge against the march's %.3f; %lld verdicts "
+        "  probes of %d%s: %.3f samples an edge against the march's %.3f; %lld verdicts "
         "differ\n",
-        points, double(samples) / double(e.a.size()), double(march_samples) / double(e.a.size()),
-        (long long)differ);
+        points, slope ? " with the cell slope" : "", double(samples) / double(e.a.size()),
+        double(march_samples) / double(e.a.size()), (long long)differ);
   }
 }
 
@@ -119,9 +122,9 @@ TEST(EdgeProbe, SoundOnTheWindowsThinWall) {
     e.b.push_back(make_vec3(float(20 + half), float(y1), float(z1)));
     e.env.push_back(0);
   }
-  for (const int32_t points : {2, 3, 4})
+  for (const int32_t points : {2, 3, -2})  // -2: 2 with the cell slope
     for (const float margin : {0.0f, 0.13f}) {
-      EdgeCheckParams p = probes(points);
+      EdgeCheckParams p = probes(points < 0 ? -points : points, points < 0);
       p.margin_m = margin;
       const EdgeResults r = check_edges_host(b, w.view(), e.a, e.b, e.env, p);
       const int64_t free = expect_sound(e, r, grids, p.clearance_m());
@@ -134,8 +137,8 @@ TEST(EdgeProbe, SoundOnTheWindowsThinWall) {
 TEST(EdgeProbe, DirectionIndependentAndBatchIndependent) {
   const Worlds w = forest_batch(Backend::kCpu);
   const EdgeSet e = forest_edges(20000, 31);
-  for (const int32_t points : {2, 3}) {
-    const EdgeCheckParams p = probes(points);
+  for (const int32_t points : {2, 3, -2}) {  // -2: 2 with the cell slope
+    const EdgeCheckParams p = probes(points < 0 ? -points : points, points < 0);
     const EdgeResults fwd = check_edges_host(Backend::kCpu, view_of(w), e.a, e.b, e.env, p);
     const EdgeResults rev = check_edges_host(Backend::kCpu, view_of(w), e.b, e.a, e.env, p);
     for (size_t i = 0; i < e.a.size(); ++i) {
@@ -163,21 +166,28 @@ TEST(EdgeProbe, DirectionIndependentAndBatchIndependent) {
   }
 }
 
-// Resumed a round at a time (as the CUDA lanes run it): the same result as one run straight through
+// Resumed a round at a time (as the CUDA lanes run it): the same result as one run straight
+// through, with and without the cell slope
+template <class Field>
+void expect_resumed_equal(const Field& f, Vec3 a, Vec3 b, size_t i) {
+  const EdgeCheckResult whole = check_edge_probed<3>(f, a, b, 0.35f, 40);
+  EdgeProbeTrace t = edge_probe_begin(a, b);
+  int32_t calls = 0;
+  while (!t.done && calls < 100) edge_probe_advance<3>(t, f, 0.35f, 40, 1 + calls++ % 2);
+  ASSERT_TRUE(t.done) << i;
+  EXPECT_EQ(t.result.free, whole.free) << i;
+  EXPECT_EQ(t.result.free_length_m, whole.free_length_m) << i;
+  EXPECT_EQ(t.result.samples, whole.samples) << i;
+}
+
 TEST(EdgeProbe, ResumedRoundsEqualOneRunStraightThrough) {
   const Worlds w = forest_batch(Backend::kCpu);
   const EdgeSet e = forest_edges(6000, 37);
   const EsdfBatchView v = view_of(w);
   for (size_t i = 0; i < e.a.size(); ++i) {
     const EsdfEnvField<> f = esdf_env_field(v, e.env[i]);
-    const EdgeCheckResult whole = check_edge_probed<3>(f, e.a[i], e.b[i], 0.35f, 40);
-    EdgeProbeTrace t = edge_probe_begin(e.a[i], e.b[i]);
-    int32_t calls = 0;
-    while (!t.done && calls < 100) edge_probe_advance<3>(t, f, 0.35f, 40, 1 + calls++ % 2);
-    ASSERT_TRUE(t.done) << i;
-    EXPECT_EQ(t.result.free, whole.free) << i;
-    EXPECT_EQ(t.result.free_length_m, whole.free_length_m) << i;
-    EXPECT_EQ(t.result.samples, whole.samples) << i;
+    expect_resumed_equal(f, e.a[i], e.b[i], i);
+    expect_resumed_equal(with_cell_slope(f, v.resolution_m), e.a[i], e.b[i], i);
   }
 }
 
@@ -193,15 +203,12 @@ TEST(EdgeProbe, StepBudgetHoldsAndBadParamsThrow) {
   EXPECT_EQ(r.free[0], 0);
   EXPECT_EQ(r.samples[0], 4);
   EXPECT_GT(r.free_length_m[0], 0.5f);  // what the two rounds certified
-  for (const int32_t points : {-1, 1, 5}) {
+  for (const int32_t points : {-1, 1, 4}) {
     EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, probes(points)), InputError)
         << points;
   }
   const CellBounds bounds(b, w.view(), 1.0f / 16.0f);
   EdgeCheckParams bad = probes(2);
-  bad.cell_slope = true;
-  EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, bad), InputError);
-  bad = probes(2);
   bad.bound = bounds.view();
   EXPECT_THROW(check_edges_host(b, w.view(), {a}, {c}, {0}, bad), InputError);
   bad = probes(2);
@@ -213,8 +220,8 @@ TEST(EdgeProbe, CudaLanesEqualTheCpu) {
   if (!cuda_available()) GTEST_SKIP() << "no CUDA device";
   const EdgeSet e = forest_edges(kLaneMinEdges + 12345, 41);
   const Worlds cpu = forest_batch(Backend::kCpu), gpu = forest_batch(Backend::kCuda);
-  for (const int32_t points : {2, 3, 4}) {
-    EdgeCheckParams p = probes(points);
+  for (const int32_t points : {2, 3, -2, -3}) {  // negative: with the cell slope
+    EdgeCheckParams p = probes(points < 0 ? -points : points, points < 0);
     const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
     for (const int32_t steps : {0, 1, 2, 7, -1}) {
       p.lane_steps = steps < 0 ? 2 : steps;
