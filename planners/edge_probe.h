@@ -102,10 +102,7 @@ AB_HD_INLINE void edge_probe_advance(EdgeProbeTrace& e, const Field& field, floa
   const edge_trace_detail::SlackField<Field> slack{field, clearance_m};
   EdgeCheckResult& out = e.result;
   if (!(e.length_m > 0.0f)) {  // a point: one sample decides, as in check_edge
-    const float s = slack(e.p0);
-    out.samples = 1;
-    out.free = s >= kEdgeMinSlackM;
-    out.free_length_m = 0.0f;
+    out = edge_trace_detail::point_result(slack(e.p0));
     e.done = true;
     return;
   }

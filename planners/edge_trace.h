@@ -106,6 +106,15 @@ struct SlackField<Field, true, false> {
   }
 };
 
+// The result for an edge of length 0 whose one sample read slack s
+AB_HD_INLINE EdgeCheckResult point_result(float s) {
+  EdgeCheckResult r;
+  r.samples = 1;
+  r.free = s >= kEdgeMinSlackM;
+  r.free_length_m = 0.0f;
+  return r;
+}
+
 }  // namespace edge_trace_detail
 
 // One edge's trace as a resumable state. check_edge runs it to its end in one go; the CUDA edge
@@ -143,11 +152,8 @@ AB_HD_INLINE void edge_trace_advance(EdgeTrace& e, const Field& field, float cle
                                      int32_t max_steps, float bound_switch_m, int32_t steps) {
   const edge_trace_detail::SlackField<Field> slack{field, clearance_m};
   EdgeCheckResult& out = e.result;
-  if (!(e.length_m > 0.0f)) {
-    const float s = slack(e.p0);
-    out.samples = 1;
-    out.free = s >= kEdgeMinSlackM;
-    out.free_length_m = 0.0f;
+  if (!(e.length_m > 0.0f)) {  // a point: one sample decides
+    out = edge_trace_detail::point_result(slack(e.p0));
     e.done = true;
     return;
   }

@@ -132,19 +132,13 @@ TEST(EdgeCheck, CellSlopeSoundWithFewerSamples) {
     const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
     const int64_t free = expect_sound(e, r, grids, p.clearance_m());
     EXPECT_GT(free, 20000);
-    int64_t grazing_free = 0, differ = 0, samples = 0, plain_samples = 0;
-    for (size_t i = 80000; i < e.a.size(); ++i) grazing_free += r.free[i];
-    EXPECT_GT(grazing_free, 1000);
-    for (size_t i = 0; i < e.a.size(); ++i) {
-      differ += r.free[i] != plain.free[i];
-      samples += r.samples[i];
-      plain_samples += plain.samples[i];
-    }
-    EXPECT_LE(differ, int64_t(e.a.size() / 1000));
-    EXPECT_LT(double(samples), 0.8 * double(plain_samples));
+    const testing::VerdictComparison c = testing::compare_verdicts(r, plain, 80000);
+    EXPECT_GT(c.grazing_free, 1000);
+    EXPECT_LE(c.differ, int64_t(e.a.size() / 1000));
+    EXPECT_LT(double(c.samples), 0.8 * double(c.ref_samples));
     std::printf("  cell slope (%s): %.3f samples an edge against %.3f; %lld verdicts differ\n",
-                memo ? "memo" : "no memo", double(samples) / double(e.a.size()),
-                double(plain_samples) / double(e.a.size()), (long long)differ);
+                memo ? "memo" : "no memo", double(c.samples) / double(e.a.size()),
+                double(c.ref_samples) / double(e.a.size()), (long long)c.differ);
     if (memo) {
       first = r;
       continue;

@@ -80,15 +80,12 @@ TEST(EdgeProbe, SoundWithFewerRoundsAndPrefixesFree) {
     const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, p);
     const int64_t free = expect_sound(e, r, grids, p.clearance_m());
     EXPECT_GT(free, 20000);
-    int64_t grazing_free = 0, differ = 0, samples = 0, march_samples = 0;
-    for (size_t i = 80000; i < e.a.size(); ++i) grazing_free += r.free[i];
-    EXPECT_GT(grazing_free, 1000);
+    const testing::VerdictComparison c = testing::compare_verdicts(r, march, 80000);
+    EXPECT_GT(c.grazing_free, 1000);
+    EXPECT_LE(c.differ, int64_t(e.a.size() / 1000));
+    // a free edge's length is the whole edge; every count a whole number of rounds (or the one
+    // sample of a point)
     for (size_t i = 0; i < e.a.size(); ++i) {
-      differ += r.free[i] != march.free[i];
-      samples += r.samples[i];
-      march_samples += march.samples[i];
-      // a free edge's length is the whole edge; every count a whole number of rounds (or the one
-      // sample of a point)
       if (r.free[i]) {
         EXPECT_EQ(r.free_length_m[i], length_of(e.a[i], e.b[i])) << i;
       }
@@ -96,13 +93,12 @@ TEST(EdgeProbe, SoundWithFewerRoundsAndPrefixesFree) {
         EXPECT_EQ(r.samples[i] % points, 0) << i;
       }
     }
-    EXPECT_LE(differ, int64_t(e.a.size() / 1000));
     EXPECT_GT(expect_prefixes_free(e, r, grids, p.clearance_m()), 2000);
     std::printf(
         "  probes of %d%s: %.3f samples an edge against the march's %.3f; %lld verdicts "
         "differ\n",
-        points, slope ? " with the cell slope" : "", double(samples) / double(e.a.size()),
-        double(march_samples) / double(e.a.size()), (long long)differ);
+        points, slope ? " with the cell slope" : "", double(c.samples) / double(e.a.size()),
+        double(c.ref_samples) / double(e.a.size()), (long long)c.differ);
   }
 }
 

@@ -92,4 +92,15 @@ std::vector<DenseGrid> dense_grids(const Worlds& w) {
   return grids;
 }
 
+VerdictComparison compare_verdicts(const EdgeResults& r, const EdgeResults& ref, size_t n_random) {
+  VerdictComparison c;
+  for (size_t i = 0; i < r.free.size(); ++i) {
+    if (i >= n_random) c.grazing_free += r.free[i];
+    c.differ += r.free[i] != ref.free[i];
+    c.samples += r.samples[i];
+    c.ref_samples += ref.samples[i];
+  }
+  return c;
+}
+
 }  // namespace aerobatch::testing

@@ -45,4 +45,13 @@ EdgeSet forest_edges(int64_t n_random, uint32_t seed);
 int64_t expect_sound(const EdgeSet& e, const EdgeResults& r, const std::vector<DenseGrid>& grids,
                      double clearance);
 
+// A sound form's results r beside the reference form's `ref` on the same edges (forest_edges:
+// the first n_random random, the rest grazing)
+struct VerdictComparison {
+  int64_t grazing_free = 0;  // free grazing edges in r
+  int64_t differ = 0;        // verdicts that differ from ref's
+  int64_t samples = 0, ref_samples = 0;
+};
+VerdictComparison compare_verdicts(const EdgeResults& r, const EdgeResults& ref, size_t n_random);
+
 }  // namespace aerobatch::testing
