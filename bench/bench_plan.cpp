@@ -293,10 +293,10 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     return q;
   };
   for (const int32_t points : {2, 3})
-    for (const bool on_first : {false, true})
-      time_verdicts(probes(points, p.lane_steps, on_first),
+    for (const bool with_slope_too : {false, true})
+      time_verdicts(probes(points, p.lane_steps, with_slope_too),
                     "rounds of " + std::to_string(points) + " probes" +
-                        (on_first ? ", the cell slope on the first" : ""),
+                        (with_slope_too ? ", with the cell slope" : ""),
                     "as given");
   if (b == Backend::kCuda)
     time_verdicts(probes(2, 1), "rounds of 2 probes, a round a turn", "as given");
@@ -417,12 +417,12 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     sorted_slope.lane_partition = true;
     sorted_slope.lane_resident_blocks = 4;
     time_verdicts(sorted_slope, "the cell-slope stride", shares, 0.0, &sorted_view, &order);
-    for (const bool on_first : {false, true}) {
-      EdgeCheckParams q = probes(2, p.lane_steps, on_first);
+    for (const bool with_slope_too : {false, true}) {
+      EdgeCheckParams q = probes(2, p.lane_steps, with_slope_too);
       q.lane_partition = true;
       q.lane_resident_blocks = 4;
       time_verdicts(
-          q, std::string("rounds of 2 probes") + (on_first ? ", the cell slope on the first" : ""),
+          q, std::string("rounds of 2 probes") + (with_slope_too ? ", with the cell slope" : ""),
           shares, 0.0, &sorted_view, &order);
     }
 #if AEROBATCH_WITH_CUDA

@@ -40,7 +40,7 @@ struct EdgeCheckParams {
   // dense forests, CPU count); the verdict comes first, so a blocked edge's free_length_m is a
   // certified prefix, not the distance to the obstacle (edge_probe.h). Verdicts differ from the
   // march's only on grazing edges. On the exact field, through the memo where cell_memo (the same
-  // bits either way), with the cell slope on each round's first sample where cell_slope; not with
+  // bits either way), each sample striding ahead by the cell slope where cell_slope; not with
   // bound, quads or texture; lane_blocks_per_sm 4 only.
   int32_t probe_points = 0;
   // With the worlds' cell bounds (envs/cell_bound.h): march on the 8-bit bounds while their slack

@@ -22,10 +22,10 @@
 // converted to the caller's `a` as in edge_trace.h): all of it is free, but the obstacle may lie
 // anywhere past it, not within 1 mm as after the march. Free edges: the length, as there.
 //
-// With a cell-slope field (kernels/trace/cell_slope.h, EdgeCheckParams::cell_slope) the h sample
-// certifies ahead of h by the cell-slope stride instead (never less): 1.73 rounds and 3.47
-// samples an edge with P = 2 in the count above. The other samples, which certify both ways, keep
-// the plain bound.
+// With a cell-slope field (kernels/trace/cell_slope.h, EdgeCheckParams::cell_slope) every sample
+// certifies ahead of it by the cell-slope stride instead (never less; behind it by the plain
+// bound): 1.57 rounds, 3.15 samples and 2.33 cells loaded an edge with P = 2 through the memo in
+// the count above (the slope on the h sample alone: 1.73, 3.47, 2.43).
 //
 // Direction independence: the rounds run from the canonical first endpoint (edge_trace_begin), so
 // the verdict, the samples and the prefix are functions of the unordered pair. Float rounding: a
@@ -115,16 +115,21 @@ AB_HD_INLINE void edge_probe_advance(EdgeProbeTrace& e, const Field& field, floa
     const float h = e.h_m, span = e.island_lo_m - h;
     float t[P], s[P];
     for (int j = 0; j < P; ++j) t[j] = j == 0 ? h : h + span * fraction<P>(j);
-    float reach = 0.0f;  // how far past h the h sample certifies, where it has a cell slope
-    if constexpr (kSlope) {
-      const CellSlope c = slack.slope_sample(e.p0 + e.dir * h, slack.slope_ray(e.dir));
-      s[0] = c.value_m;
-      if (s[0] >= kEdgeMinSlackM)
-        reach = sphere_trace_detail::slope_stride(s[0], c.slope, c.exit_m, e.inv_lipschitz);
-    } else {
-      s[0] = slack(e.p0 + e.dir * h);
+    // how far ahead of t[j] its sample certifies: by the cell-slope stride where the field has one
+    float ahead[P];
+    for (int j = 0; j < P; ++j) {
+      const Vec3 at = e.p0 + e.dir * t[j];
+      if constexpr (kSlope) {
+        const CellSlope c = slack.slope_sample(at, slack.slope_ray(e.dir));
+        s[j] = c.value_m;
+        ahead[j] = s[j] >= kEdgeMinSlackM
+                       ? sphere_trace_detail::slope_stride(s[j], c.slope, c.exit_m, e.inv_lipschitz)
+                       : 0.0f;
+      } else {
+        s[j] = slack(at);
+        ahead[j] = s[j] * e.inv_lipschitz;
+      }
     }
-    for (int j = 1; j < P; ++j) s[j] = slack(e.p0 + e.dir * t[j]);
     out.samples += P;
     bool blocked = false;
     for (int j = 0; j < P; ++j) blocked = blocked || !(s[j] >= kEdgeMinSlackM);
@@ -135,11 +140,9 @@ AB_HD_INLINE void edge_probe_advance(EdgeProbeTrace& e, const Field& field, floa
     // the certified stretches, the island last
     float lo[P + 1], hi[P + 1];
     for (int j = 0; j < P; ++j) {
-      const float r = s[j] * e.inv_lipschitz;
-      lo[j] = t[j] - r;
-      hi[j] = t[j] + r;
+      lo[j] = t[j] - s[j] * e.inv_lipschitz;
+      hi[j] = t[j] + ahead[j];
     }
-    if constexpr (kSlope) hi[0] = h + reach;  // never shorter than the plain stretch
     lo[P] = e.island_lo_m;
     hi[P] = e.island_hi_m;
     // h through every stretch that reaches it (P + 1 passes: any chain of them)
