@@ -83,21 +83,10 @@ TEST(EdgeCheck, SoundOnForestsIncludingGrazing) {
 
 TEST(EdgeCheck, SoundOnTheWindowsThinWall) {
   const Backend b = Backend::kCpu;
-  const MapWorld w = build_named_map(b, NamedMap::kWindow);
-  const std::vector<float> h = w.esdf.to_host();
-  const std::vector<DenseGrid> grids{DenseGrid{h.data(), 80, 60, 24, 0.5, {0, 0, 0}}};
-  std::mt19937_64 g(5);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  EdgeSet e;
-  for (int i = 0; i < 40000; ++i) {
-    // crossing x = 20 near the window's rim: y in 11..19, z in 2..10
-    const double y0 = 11 + 8 * u(g), z0 = 2 + 8 * u(g), y1 = y0 + (u(g) - 0.5),
-                 z1 = z0 + (u(g) - 0.5);
-    const double half = 0.1 + 1.9 * u(g);
-    e.a.push_back(make_vec3(float(20 - half), float(y0), float(z0)));
-    e.b.push_back(make_vec3(float(20 + half), float(y1), float(z1)));
-    e.env.push_back(0);
-  }
+  const testing::WindowMap wm = testing::window_map(b);
+  const MapWorld& w = wm.map;
+  const std::vector<DenseGrid> grids = wm.grids();
+  const EdgeSet e = testing::window_wall_edges(40000, 5);
   const CellBounds bounds(b, w.view(), 1.0f / 16.0f);
   // the exact march, the bounded one and the exact one with the cell-slope stride
   for (int form : {0, 1, 2})
@@ -493,20 +482,11 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
   }
   // every grid form the kernel fixes per launch (with_grid_form): the same floats at a resolution
   // that is not a power of two, and read as grids one voxel along x
-  for (const bool thin : {false, true})
-    for (const float res : {view_of(cpu).resolution_m, 0.3f}) {
-      EsdfBatchView vc = view_of(cpu), vg = view_of(gpu);
-      for (EsdfBatchView* v : {&vc, &vg}) {
-        v->resolution_m = res;
-        if (thin) v->shape = GridShape{1, v->shape.ny * v->shape.nx, v->shape.nz};
-      }
-      const EdgeResults want = check_edges_host(Backend::kCpu, vc, e.a, e.b, e.env, {});
-      const EdgeResults r = check_edges_host(Backend::kCuda, vg, e.a, e.b, e.env, {});
-      const std::string what = std::string(thin ? "nx 1" : "wide") + ", res " + std::to_string(res);
-      EXPECT_EQ(r.free, want.free) << what;
-      EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
-      EXPECT_EQ(r.samples, want.samples) << what;
-    }
+  for (const testing::GridFormViews& f : testing::grid_form_views(view_of(cpu), view_of(gpu))) {
+    const EdgeResults want = check_edges_host(Backend::kCpu, f.cpu, e.a, e.b, e.env, {});
+    const EdgeResults r = check_edges_host(Backend::kCuda, f.gpu, e.a, e.b, e.env, {});
+    testing::expect_same_results(r, want, f.name);
+  }
 }
 
 // The exact march reading its corners from corner quads (EdgeCheckParams::quads) gives every

@@ -104,20 +104,10 @@ TEST(EdgeProbe, SoundWithFewerRoundsAndPrefixesFree) {
 
 TEST(EdgeProbe, SoundOnTheWindowsThinWall) {
   const Backend b = Backend::kCpu;
-  const MapWorld w = build_named_map(b, NamedMap::kWindow);
-  const std::vector<float> h = w.esdf.to_host();
-  const std::vector<DenseGrid> grids{DenseGrid{h.data(), 80, 60, 24, 0.5, {0, 0, 0}}};
-  std::mt19937_64 g(7);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  EdgeSet e;
-  for (int i = 0; i < 40000; ++i) {  // crossing the wall x = 20 near the window's rim
-    const double y0 = 11 + 8 * u(g), z0 = 2 + 8 * u(g), y1 = y0 + (u(g) - 0.5),
-                 z1 = z0 + (u(g) - 0.5);
-    const double half = 0.1 + 1.9 * u(g);
-    e.a.push_back(make_vec3(float(20 - half), float(y0), float(z0)));
-    e.b.push_back(make_vec3(float(20 + half), float(y1), float(z1)));
-    e.env.push_back(0);
-  }
+  const testing::WindowMap wm = testing::window_map(b);
+  const MapWorld& w = wm.map;
+  const std::vector<DenseGrid> grids = wm.grids();
+  const EdgeSet e = testing::window_wall_edges(40000, 7);
   for (const int32_t points : {2, 3, -2})  // -2: 2 with the cell slope
     for (const float margin : {0.0f, 0.13f}) {
       EdgeCheckParams p = probes(points < 0 ? -points : points, points < 0);
@@ -149,9 +139,7 @@ TEST(EdgeProbe, DirectionIndependentAndBatchIndependent) {
     EdgeCheckParams plain = p;  // without the memo: the same bits
     plain.cell_memo = false;
     const EdgeResults no_memo = check_edges_host(Backend::kCpu, view_of(w), e.a, e.b, e.env, plain);
-    EXPECT_EQ(no_memo.free, fwd.free);
-    EXPECT_EQ(no_memo.free_length_m, fwd.free_length_m);
-    EXPECT_EQ(no_memo.samples, fwd.samples);
+    testing::expect_same_results(no_memo, fwd, "without the memo");
     for (size_t i = 0; i < e.a.size(); i += 499) {  // one edge alone: its answer in the batch
       const EdgeResults one =
           check_edges_host(Backend::kCpu, view_of(w), {e.a[i]}, {e.b[i]}, {e.env[i]}, p);
@@ -225,9 +213,7 @@ TEST(EdgeProbe, CudaLanesEqualTheCpu) {
       const EdgeResults r = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
       const std::string what = "probe_points " + std::to_string(points) + ", lane_steps " +
                                std::to_string(steps) + (p.cell_memo ? "" : ", no memo");
-      EXPECT_EQ(r.free, want.free) << what;
-      EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
-      EXPECT_EQ(r.samples, want.samples) << what;
+      testing::expect_same_results(r, want, what);
     }
     p.lane_steps = 2;
     p.cell_memo = true;
@@ -238,20 +224,11 @@ TEST(EdgeProbe, CudaLanesEqualTheCpu) {
   }
   // every grid form the kernel fixes per launch: a resolution that is not a power of two, and
   // grids read as one voxel along x
-  for (const bool thin : {false, true})
-    for (const float res : {view_of(cpu).resolution_m, 0.3f}) {
-      EsdfBatchView vc = view_of(cpu), vg = view_of(gpu);
-      for (EsdfBatchView* v : {&vc, &vg}) {
-        v->resolution_m = res;
-        if (thin) v->shape = GridShape{1, v->shape.ny * v->shape.nx, v->shape.nz};
-      }
-      const EdgeResults want = check_edges_host(Backend::kCpu, vc, e.a, e.b, e.env, probes(2));
-      const EdgeResults r = check_edges_host(Backend::kCuda, vg, e.a, e.b, e.env, probes(2));
-      const std::string what = std::string(thin ? "nx 1" : "wide") + ", res " + std::to_string(res);
-      EXPECT_EQ(r.free, want.free) << what;
-      EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
-      EXPECT_EQ(r.samples, want.samples) << what;
-    }
+  for (const testing::GridFormViews& f : testing::grid_form_views(view_of(cpu), view_of(gpu))) {
+    const EdgeResults want = check_edges_host(Backend::kCpu, f.cpu, e.a, e.b, e.env, probes(2));
+    const EdgeResults r = check_edges_host(Backend::kCuda, f.gpu, e.a, e.b, e.env, probes(2));
+    testing::expect_same_results(r, want, f.name);
+  }
 }
 
 }  // namespace

@@ -27,6 +27,52 @@ EsdfBatchView view_of(const Worlds& w) {
   return v;
 }
 
+std::vector<GridFormViews> grid_form_views(const EsdfBatchView& cpu, const EsdfBatchView& gpu) {
+  std::vector<GridFormViews> out;
+  for (const bool thin : {false, true})
+    for (const float res : {cpu.resolution_m, 0.3f}) {
+      GridFormViews f{std::string(thin ? "nx 1" : "wide") + ", res " + std::to_string(res), cpu,
+                      gpu};
+      for (EsdfBatchView* v : {&f.cpu, &f.gpu}) {
+        v->resolution_m = res;
+        if (thin) v->shape = GridShape{1, v->shape.ny * v->shape.nx, v->shape.nz};
+      }
+      out.push_back(f);
+    }
+  return out;
+}
+
+void expect_same_results(const EdgeResults& r, const EdgeResults& want, const std::string& what) {
+  EXPECT_EQ(r.free, want.free) << what;
+  EXPECT_EQ(r.free_length_m, want.free_length_m) << what;
+  EXPECT_EQ(r.samples, want.samples) << what;
+}
+
+EdgeSet window_wall_edges(int n, uint32_t seed) {
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  EdgeSet e;
+  for (int i = 0; i < n; ++i) {
+    const double y0 = 11 + 8 * u(g), z0 = 2 + 8 * u(g), y1 = y0 + (u(g) - 0.5),
+                 z1 = z0 + (u(g) - 0.5);
+    const double half = 0.1 + 1.9 * u(g);
+    e.a.push_back(make_vec3(float(20 - half), float(y0), float(z0)));
+    e.b.push_back(make_vec3(float(20 + half), float(y1), float(z1)));
+    e.env.push_back(0);
+  }
+  return e;
+}
+
+WindowMap window_map(Backend b) {
+  WindowMap w{build_named_map(b, NamedMap::kWindow), {}};
+  w.host = w.map.esdf.to_host();
+  return w;
+}
+
+std::vector<DenseGrid> WindowMap::grids() const {
+  return {DenseGrid{host.data(), 80, 60, 24, 0.5, {0, 0, 0}}};
+}
+
 EdgeSet forest_edges(int64_t n_random, uint32_t seed) {
   std::mt19937_64 g(seed);
   std::uniform_real_distribution<double> ux(0.0, 39.5), uz(0.0, 11.5), ul(0.05, 4.0), un(-1.0, 1.0),

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "envs/maps/named_maps.h"
@@ -39,6 +40,29 @@ std::vector<DenseGrid> dense_grids(const Worlds& w);
 // n_random random edges (0.05 to 4 m, alternating envs), then 200 grazing edges a cylinder of
 // each forest (horizontal, passing at radius + 0.35 m + delta, |delta| <= 0.3 m)
 EdgeSet forest_edges(int64_t n_random, uint32_t seed);
+
+// n edges through the window map's wall (x = 20) near the window's rim: y in 11..19, z in 2..10,
+// half-lengths 0.1 to 2 m on each side; env 0 of the window map
+EdgeSet window_wall_edges(int n, uint32_t seed);
+// The window map and its field on the host
+struct WindowMap {
+  MapWorld map;
+  std::vector<float> host;
+  // the field as a dense-check grid, reading `host` (valid while this object is)
+  std::vector<DenseGrid> grids() const;
+};
+WindowMap window_map(Backend b);
+
+// Views of the same worlds at every grid form a kernel fixes per launch (with_grid_form): the
+// resolution as given and 0.3 m (not a power of two), each also read as grids one voxel along x
+struct GridFormViews {
+  std::string name;
+  EsdfBatchView cpu, gpu;
+};
+std::vector<GridFormViews> grid_form_views(const EsdfBatchView& cpu, const EsdfBatchView& gpu);
+
+// r's verdicts, free lengths and sample counts are want's (a gtest failure naming `what` if not)
+void expect_same_results(const EdgeResults& r, const EdgeResults& want, const std::string& what);
 
 // Every free edge is free under dense sampling (a gtest failure for the first that is not);
 // returns the number of free edges.
