@@ -116,7 +116,7 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 // exact field of the worlds' GridForm (Form: a kernel's, from with_grid_form, or AnyGrid), through
 // the one-cell memo where kMemo (params.cell_memo): a round's samples read it in turn, the h sample
 // first, so that points of one cell load it once, and the lanes carry it from round to round;
-// with the cell slope on the h sample where kSlope (params.cell_slope).
+// each sample striding ahead by the cell slope where kSlope (params.cell_slope).
 template <int P, class Form = AnyGrid, bool kMemo = true, bool kSlope = false,
           class Load = PlainLoad>
 struct EdgeProbeBodyOf {

@@ -2,7 +2,7 @@
 // planners/edge_probe.h) on the CUDA lanes that refill (planners/edge_lanes.cuh): each lane
 // advances its edge params.lane_steps rounds at a time, each round's P samples loaded together. The
 // same results as the one-thread-per-edge body on either backend, bit for bit
-// (tests/test_plan_edges.cpp).
+// (tests/test_plan_edges_probe.cpp).
 #include "planners/edge_check_body.h"
 #include "planners/edge_lanes.cuh"
 
