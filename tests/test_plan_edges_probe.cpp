@@ -219,8 +219,7 @@ TEST(EdgeProbe, CudaLanesEqualTheCpu) {
     p.cell_memo = true;
     p.lane_partition = true;
     const EdgeResults part = check_edges_host(Backend::kCuda, view_of(gpu), e.a, e.b, e.env, p);
-    EXPECT_EQ(part.free, want.free) << "partitioned, probe_points " << points;
-    EXPECT_EQ(part.samples, want.samples) << "partitioned, probe_points " << points;
+    testing::expect_same_results(part, want, "partitioned, probe_points " + std::to_string(points));
   }
   // every grid form the kernel fixes per launch: a resolution that is not a power of two, and
   // grids read as one voxel along x

@@ -70,7 +70,14 @@ WindowMap window_map(Backend b) {
 }
 
 std::vector<DenseGrid> WindowMap::grids() const {
-  return {DenseGrid{host.data(), 80, 60, 24, 0.5, {0, 0, 0}}};
+  const GridShape& n = map.spec.shape;
+  const Vec3 o = map.view().origin_m;
+  return {DenseGrid{host.data(),
+                    n.nx,
+                    n.ny,
+                    n.nz,
+                    double(map.view().resolution_m),
+                    {double(o.x), double(o.y), double(o.z)}}};
 }
 
 EdgeSet forest_edges(int64_t n_random, uint32_t seed) {
