@@ -69,7 +69,8 @@ struct EdgeCheckParams {
   // H200 10^8 such edges checked in 7.36 ms against 11.93 with one counter (bench/RESULTS.md,
   // session 27). For a batch in any other order it is slower (19 to 22 ms: every block samples
   // its own whole world, more worlds at once than L2 holds). The same results; the shares end
-  // unevenly (a block does not help another).
+  // unevenly (a block does not help another). With lane_resident_blocks 0: a share a block
+  // resident at once.
   bool lane_partition = false;
   // CUDA, refilling lanes: check a copy of the batch reordered by world, then by the cube of
   // lane_region_voxels voxels a side that holds each edge's first endpoint, each block on its own
@@ -78,6 +79,13 @@ struct EdgeCheckParams {
   // (planners/edge_region_order.h). Costs a counting sort and a copy of the batch (32 bytes an
   // edge of device memory while it runs). 0: the batch's order. The same results, bit for bit.
   int32_t lane_region_voxels = 0;
+  // CUDA, refilling lanes: take the edges in the order of the batch's chunks of this many edges
+  // (2048, 4096 or 8192), each sorted on its own by world, then by the 8 x 8-voxel column that
+  // holds the first endpoint (planners/edge_chunk_order.h), so that the edges a warp holds, and
+  // with lane_partition those a block holds, neighbour in space. Costs one sorting pass over the
+  // batch (a chunk a block, in shared memory) and 4 bytes an edge of device memory while it runs.
+  // 0: the batch's order. Not with lane_region_voxels. The same results, bit for bit.
+  int32_t lane_sort_chunk = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

@@ -187,14 +187,9 @@ void with_edge_probe_body(const EsdfBatchView& worlds, const EdgeBatchView& edge
 }
 
 #if AEROBATCH_WITH_CUDA
-// body over edges [0, n) on the CUDA device, lanes refilled, `steps` steps a round; the kernel
-// of the default field compiled for `blocks_per_sm`
-// (EdgeCheckParams::lane_blocks_per_sm), launched as `resident_blocks` blocks an SM where that is
-// not 0 (lane_resident_blocks), each block on its own share of the edges where `partitioned`
-// (lane_partition), on a copy of the batch in region order where region_voxels > 0
-// (lane_region_voxels: then partitioned; planners/edge_region_order.h)
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int resident_blocks, bool partitioned, int32_t region_voxels);
+// body over edges [0, n) on the CUDA device, lanes refilled as params' lane_* fields say; the
+// kernel of the default field compiled for params.lane_blocks_per_sm
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, const EdgeCheckParams& params);
 
 // check_edges with params.texture set (planners/edge_check_texture.cu): the lanes on the atlas,
 // every batch size

@@ -23,9 +23,9 @@ struct PlainMemoBody : EdgeBody {
 
 }  // namespace
 
-void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, int32_t steps, int blocks_per_sm,
-                            int resident_blocks, bool partitioned, int32_t region_voxels) {
-  const EdgeLaneLaunch l{steps, resident_blocks, partitioned, region_voxels};
+void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, const EdgeCheckParams& params) {
+  const EdgeLaneLaunch l = edge_lane_launch(params);
+  const int32_t blocks_per_sm = params.lane_blocks_per_sm;
   if (!body.plain_memo()) {
     run_edge_lanes<0>(body, n, l);
     return;

@@ -10,11 +10,7 @@ namespace aerobatch::detail {
 
 void check_edges_probe_cuda(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                             const EdgeResultView& out, const EdgeCheckParams& params) {
-  EdgeLaneLaunch l;
-  l.steps = params.lane_steps;
-  l.resident_blocks = params.lane_resident_blocks;
-  l.partitioned = params.lane_partition;
-  l.region_voxels = params.lane_region_voxels;
+  const EdgeLaneLaunch l = edge_lane_launch(params);
   with_grid_form(worlds, [&](auto form) {
     with_edge_probe_body<decltype(form)>(worlds, edges, out, params, [&](const auto& body) {
       run_edge_lanes<4>(body, edges.count, l);

@@ -46,10 +46,9 @@ void check_edges_texture_cuda(const EsdfBatchView& worlds, const EdgeBatchView& 
       worlds,          edges,      out, texture_field_of(worlds, p.texture), p.texture.precision,
       p.clearance_m(), p.max_steps};
   // a lane step of 0 (a thread per edge elsewhere) is one round of the whole budget here
-  const int32_t steps = p.lane_steps > 0 ? p.lane_steps : p.max_steps;
-  run_edge_lanes<0>(
-      body, edges.count,
-      EdgeLaneLaunch{steps, p.lane_resident_blocks, p.lane_partition, p.lane_region_voxels});
+  EdgeLaneLaunch l = edge_lane_launch(p);
+  if (l.steps == 0) l.steps = p.max_steps;
+  run_edge_lanes<0>(body, edges.count, l);
 }
 
 }  // namespace aerobatch::detail

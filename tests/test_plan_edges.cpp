@@ -427,8 +427,8 @@ TEST(EdgeCheck, CudaRefillingLanesEqualTheCpu) {
     EXPECT_EQ(r.free_length_m, ref.free_length_m) << what;
     EXPECT_EQ(r.samples, ref.samples) << what;
   }
-  // each block on its own share of the batch (lane_partition), as many blocks as fit and one an
-  // SM (a share of many edges a lane); the plain kernel (no memo) takes the same path
+  // each block on its own share of the batch (lane_partition), a share a resident block and one
+  // an SM (a share of many edges a lane); the plain kernel (no memo) takes the same path
   for (const int32_t blocks : {0, 1})
     for (const bool memo : {true, false}) {
       EdgeCheckParams p;
