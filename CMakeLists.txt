@@ -132,8 +132,7 @@ set_source_files_properties(${AEROBATCH_PLANNERS_KERNEL_SOURCES} PROPERTIES
   LANGUAGE ${AEROBATCH_KERNEL_LANGUAGE})
 if(AEROBATCH_WITH_CUDA)
   list(APPEND AEROBATCH_PLANNERS_SOURCES planners/rrt_warp.cu planners/edge_check_lanes.cu
-    planners/edge_check_texture.cu planners/edge_check_probe.cu planners/edge_region_order.cu
-    planners/edge_chunk_order.cu)
+    planners/edge_check_texture.cu planners/edge_check_probe.cu planners/edge_region_order.cu)
 endif()
 add_library(aerobatch_planners STATIC ${AEROBATCH_PLANNERS_SOURCES})
 target_link_libraries(aerobatch_planners PUBLIC aerobatch_envs aerobatch_host)

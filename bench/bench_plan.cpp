@@ -43,7 +43,6 @@
 #include "host/device_info.h"
 #include "planners/edge_check.h"
 #if AEROBATCH_WITH_CUDA
-#include "planners/edge_chunk_order.h"
 #include "planners/edge_region_order.h"
 #endif
 #include "planners/rrt.h"
@@ -129,12 +128,6 @@ struct EdgeBench {
     bool same = false;
   };
   std::vector<RegionForm> region_forms;
-  // CUDA: the sort of the batch's chunks alone (detail::order_edges_in_chunks_cuda), by chunk size
-  struct ChunkSort {
-    int32_t chunk = 0;
-    bench::Stats stats;
-  };
-  std::vector<ChunkSort> chunk_sorts;
   // Forms as sound as the default but not its bits, timed with their samples an edge and their
   // verdicts against the default's: the cell-slope stride (EdgeCheckParams::cell_slope) on the
   // batch as given and host-sorted, and on CUDA the fast mode on the worlds' texture atlas
@@ -364,42 +357,6 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       });
       out.region_forms.push_back(form);
     }
-    // the lanes in the order of the batch's chunks, each sorted in shared memory
-    // (EdgeCheckParams::lane_sort_chunk, its sort timed with it), one counter or a share a block;
-    // and the sort alone
-    for (const int32_t chunk : {2048, 4096, 8192}) {
-      for (const int blocks : {0, 4}) {
-        EdgeCheckParams q = p;
-        q.lane_sort_chunk = chunk;
-        q.lane_partition = blocks > 0;
-        q.lane_resident_blocks = blocks;
-        EdgeBench::OrderForm form;
-        form.order = "as given, in chunks of " + std::to_string(chunk) + " sorted";
-        form.blocks_per_sm = blocks;
-        time_same(q, form.stats, form.same);
-        out.partition_forms.push_back(form);
-      }
-      const EdgeBatchView view{da.data(), db.data(), denv.data(), n};
-      out.chunk_sorts.push_back({chunk, bench::time_reps(b, reps, [&] {
-                                   const Buffer<int32_t> order = detail::order_edges_in_chunks_cuda(
-                                       batch.view(), view, chunk);
-                                   (void)order;
-                                 })});
-    }
-    // the sound forms in that order
-    const std::string chunks = "as given, in chunks of 4096 sorted, a share a block";
-    const auto in_chunks = [](EdgeCheckParams q) {
-      q.lane_sort_chunk = 4096;
-      q.lane_partition = true;
-      q.lane_resident_blocks = 4;
-      return q;
-    };
-    time_verdicts(in_chunks(slope), "the cell-slope stride", chunks);
-    for (const bool with_slope_too : {false, true})
-      time_verdicts(
-          in_chunks(probes(2, p.lane_steps, with_slope_too)),
-          std::string("rounds of 2 probes") + (with_slope_too ? ", with the cell slope" : ""),
-          chunks);
 #endif
   }
 #if AEROBATCH_WITH_CUDA
@@ -780,9 +737,6 @@ int main(int argc, char** argv) {
           f.same ? "yes" : "NO", f.sort_and_copy.median_ms);
       if (!f.same) rc = 1;
     }
-    for (const EdgeBench::ChunkSort& c : r.chunk_sorts)
-      std::printf("  the sort of the batch's chunks of %d (lane_sort_chunk) alone: %.3f ms\n",
-                  c.chunk, c.stats.median_ms);
     if (r.region_sort_ms > 0)
       std::printf("  (the host's counting sort by world and region: %.0f ms, one thread)\n",
                   r.region_sort_ms);
@@ -851,9 +805,6 @@ int main(int argc, char** argv) {
            {"median_ms", f.stats.median_ms},
            {"same", f.same},
            {"sort_and_copy_median_ms", f.sort_and_copy.median_ms}});
-    for (const EdgeBench::ChunkSort& c : r.chunk_sorts)
-      edge_json.back()["chunk_sorts"].push_back(
-          {{"chunk", c.chunk}, {"median_ms", c.stats.median_ms}});
     for (const EdgeBench::VerdictForm& f : r.verdict_forms)
       edge_json.back()["verdict_forms"].push_back({{"form", f.form},
                                                    {"order", f.order},

@@ -5,7 +5,6 @@
 #include "host/error.h"
 #include "host/parallel_for.h"
 #include "planners/edge_check_body.h"
-#include "planners/edge_chunk_order.h"
 
 namespace aerobatch {
 
@@ -30,12 +29,6 @@ void validate(const EdgeCheckParams& p) {
   if (p.lane_region_voxels < 0 || p.lane_region_voxels > 4096)
     throw InputError("lane_region_voxels", std::to_string(p.lane_region_voxels),
                      "0 (the batch's order) .. 4096");
-  if (p.lane_sort_chunk != 0 && !detail::is_lane_sort_chunk(p.lane_sort_chunk))
-    throw InputError("lane_sort_chunk", std::to_string(p.lane_sort_chunk),
-                     "0 (the batch's order), 2048, 4096 or 8192");
-  if (p.lane_sort_chunk != 0 && p.lane_region_voxels != 0)
-    throw InputError("lane_sort_chunk", std::to_string(p.lane_sort_chunk),
-                     "0 with lane_region_voxels (each is an order of its own)");
   if (p.bound.code && !(p.bound.quantum_m > 0.0f))
     throw InputError("bound.quantum", number_text(p.bound.quantum_m), "> 0 metres");
   if (p.texture.texture && (p.bound.code || p.quads.quads))

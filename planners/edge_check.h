@@ -79,13 +79,6 @@ struct EdgeCheckParams {
   // (planners/edge_region_order.h). Costs a counting sort and a copy of the batch (32 bytes an
   // edge of device memory while it runs). 0: the batch's order. The same results, bit for bit.
   int32_t lane_region_voxels = 0;
-  // CUDA, refilling lanes: take the edges in the order of the batch's chunks of this many edges
-  // (2048, 4096 or 8192), each sorted on its own by world, then by the 8 x 8-voxel column that
-  // holds the first endpoint (planners/edge_chunk_order.h), so that the edges a warp holds, and
-  // with lane_partition those a block holds, neighbour in space. Costs one sorting pass over the
-  // batch (a chunk a block, in shared memory) and 4 bytes an edge of device memory while it runs.
-  // 0: the batch's order. Not with lane_region_voxels. The same results, bit for bit.
-  int32_t lane_sort_chunk = 0;
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;

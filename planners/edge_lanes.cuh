@@ -20,7 +20,6 @@
 #include "host/cuda_check.h"
 #include "host/device_info.h"
 #include "host/parallel_for.h"
-#include "planners/edge_chunk_order.h"
 #include "planners/edge_region_order.h"
 #include "planners/edge_trace.h"
 
@@ -32,7 +31,7 @@ constexpr int kEdgeLaneThreads = 256;
 template <class Body, int kMinBlocks>
 __global__ void __launch_bounds__(kEdgeLaneThreads, kMinBlocks)
     edge_lanes_kernel(Body body, int64_t n, unsigned long long* next, int32_t steps,
-                      bool partitioned, const int32_t* order) {
+                      bool partitioned) {
   const unsigned lane = threadIdx.x & 31u;
   // partitioned: the block takes the edges of its own contiguous share [lo, n) through its own
   // counter, so that an SM's lanes hold edges that neighbour in the batch (and share its L1)
@@ -43,25 +42,22 @@ __global__ void __launch_bounds__(kEdgeLaneThreads, kMinBlocks)
     n = total * (b + 1) / blocks;
     next += b;
   }
-  // the lane's edge; -1: wants one; -2: none left. The k-th edge taken is edge k of the batch, or
-  // order[k] where there is an order (planners/edge_chunk_order.h)
-  int64_t i = -1;
+  int64_t i = -1;             // the lane's edge; -1: wants one; >= n: none left
   decltype(body.begin(0)) e;  // the body's trace state (EdgeTrace, EdgeProbeTrace)
   CellMemo memo;  // the lane's, across rounds and edges: a round's first sample often hits it
   for (;;) {
-    const unsigned want = __ballot_sync(0xFFFFFFFFu, i == -1);
+    const unsigned want = __ballot_sync(0xFFFFFFFFu, i < 0);
     if (want) {  // one atomic per warp for all its lanes that want an edge
       const int leader = __ffs(int(want)) - 1;
       unsigned long long base = 0;
       if (int(lane) == leader) base = atomicAdd(next, (unsigned long long)__popc(int(want)));
       base = __shfl_sync(0xFFFFFFFFu, base, leader);
-      if (i == -1) {
-        const int64_t k = lo + int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
-        i = k < n ? (order ? int64_t(order[k]) : k) : -2;
-        if (i >= 0) e = body.begin(i);
+      if (i < 0) {
+        i = lo + int64_t(base) + __popc(int(want & ((1u << lane) - 1u)));
+        if (i < n) e = body.begin(i);
       }
     }
-    const bool busy = i >= 0;
+    const bool busy = i < n;
     if (!__any_sync(0xFFFFFFFFu, busy)) return;
     if (busy) {
       body.advance(e, i, steps, memo);
@@ -88,20 +84,17 @@ struct EdgeLaneLaunch {
   int resident_blocks = 0;  // blocks an SM; 0: as many as the grid limit allows
   bool partitioned = false;
   int32_t region_voxels = 0;  // > 0: on a copy of the batch in region order (then partitioned)
-  int32_t sort_chunk = 0;     // > 0: in the order of chunks this long sorted
 };
 
 // The launch params' lane_* fields ask for
 inline EdgeLaneLaunch edge_lane_launch(const EdgeCheckParams& p) {
-  return {p.lane_steps, p.lane_resident_blocks, p.lane_partition, p.lane_region_voxels,
-          p.lane_sort_chunk};
+  return {p.lane_steps, p.lane_resident_blocks, p.lane_partition, p.lane_region_voxels};
 }
 
-// body over edges [0, n) with edge_lanes_kernel<Body, kMinBlocks>, the k-th edge taken edge k, or
-// order[k] where order is given; synchronises before it returns
+// body over edges [0, n) with edge_lanes_kernel<Body, kMinBlocks> in the batch's order;
+// synchronises before it returns
 template <int kMinBlocks, class Body>
-void launch_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l,
-                       const int32_t* order = nullptr) {
+void launch_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l) {
   // resident warps take edges until none are left; more blocks than fit only start late
   const int64_t blocks_needed = (n + kEdgeLaneThreads - 1) / kEdgeLaneThreads;
   int64_t limit = cuda_grid_size_limit();
@@ -120,32 +113,28 @@ void launch_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l,
   Buffer<unsigned long long> next(Backend::kCuda, l.partitioned ? blocks : 1);
   next.fill_bytes(0);
   edge_lanes_kernel<Body, kMinBlocks>
-      <<<blocks, kEdgeLaneThreads>>>(body, n, next.data(), l.steps, l.partitioned, order);
+      <<<blocks, kEdgeLaneThreads>>>(body, n, next.data(), l.steps, l.partitioned);
   AEROBATCH_CUDA_CHECK_LAUNCH();
   AEROBATCH_CUDA_CHECK(cudaDeviceSynchronize());  // `next` is freed on return
 }
 
-// launch_edge_lanes in the batch's order; or where l.region_voxels > 0, on a copy of the batch in
-// region order, each block on its own share of it, each result stored straight to its edge's
-// place in the batch's order; or where l.sort_chunk > 0, through the order of the batch's chunks
-// sorted (planners/edge_chunk_order.h)
+// launch_edge_lanes, or where l.region_voxels > 0 the lanes on a copy of the batch in region
+// order, each block on its own share of it, each result stored straight to its edge's place in
+// the batch's order
 template <int kMinBlocks, class Body>
 void run_edge_lanes(const Body& body, int64_t n, const EdgeLaneLaunch& l) {
   if (n <= 0) return;
-  if (l.region_voxels > 0) {
-    const RegionOrderedEdges sorted =
-        order_edges_by_region_cuda(body.worlds, body.edges, l.region_voxels);
-    ThroughIndex<Body> in_order{body, sorted.index.data()};
-    in_order.edges = sorted.view();
-    EdgeLaneLaunch shares = l;
-    shares.partitioned = true;
-    launch_edge_lanes<kMinBlocks>(in_order, n, shares);  // synchronises: the copy is freed after
-  } else if (l.sort_chunk > 0) {
-    const Buffer<int32_t> order = order_edges_in_chunks_cuda(body.worlds, body.edges, l.sort_chunk);
-    launch_edge_lanes<kMinBlocks>(body, n, l, order.data());
-  } else {
+  if (l.region_voxels <= 0) {
     launch_edge_lanes<kMinBlocks>(body, n, l);
+    return;
   }
+  const RegionOrderedEdges sorted =
+      order_edges_by_region_cuda(body.worlds, body.edges, l.region_voxels);
+  ThroughIndex<Body> in_order{body, sorted.index.data()};
+  in_order.edges = sorted.view();
+  EdgeLaneLaunch shares = l;
+  shares.partitioned = true;
+  launch_edge_lanes<kMinBlocks>(in_order, n, shares);  // synchronises: the copy is freed after
 }
 
 }  // namespace aerobatch::detail
