@@ -111,7 +111,7 @@ endif()
 
 # envs/: worlds, the batched EDT and field queries. Sources that launch kernels compile as CUDA.
 set(AEROBATCH_ENVS_KERNEL_SOURCES envs/esdf.cpp envs/esdf_plane_runs_cpu.cpp envs/field_query.cpp envs/world_batch.cpp envs/cell_bound.cpp
-  envs/corner_quads.cpp envs/sensors/depth_camera.cpp)
+  envs/corner_quads.cpp envs/esdf_bricks.cpp envs/sensors/depth_camera.cpp)
 set(AEROBATCH_ENVS_SOURCES ${AEROBATCH_ENVS_KERNEL_SOURCES} envs/families/params.cpp
   envs/world_export.cpp envs/sensors/camera_pose.cpp envs/maps/named_maps.cpp)
 if(AEROBATCH_WITH_CUDA)

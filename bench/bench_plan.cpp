@@ -36,6 +36,7 @@
 #include "bench/lane_lockstep.h"
 #include "envs/cell_bound.h"
 #include "envs/corner_quads.h"
+#include "envs/esdf_bricks.h"
 #include "envs/esdf_texture.h"
 #include "envs/families/params.h"
 #include "envs/maps/named_maps.h"
@@ -145,6 +146,10 @@ struct EdgeBench {
   double quads_build_ms = 0.0;
   bench::Stats quads;
   bool quads_same = false;
+  // the exact march on the worlds' bricks (EdgeCheckParams::bricks; the field's memory again)
+  double bricks_build_ms = 0.0;
+  bench::Stats bricks;
+  bool bricks_same = false;
   // the march on the 8-bit cell bounds (EdgeCheckParams::bound): its time, the field samples and
   // bound strides it takes, where its verdicts differ from the exact march's, and its results
   double bounds_build_ms = 0.0;
@@ -317,6 +322,19 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     qp.quads = quads.view();
     time_same(qp, out.quads, out.quads_same);
   }
+  // the worlds' bricks, kept for the host-sorted rows below
+  const auto t_bricks = std::chrono::steady_clock::now();
+  const EsdfBricks bricks(b, batch.view());
+  out.bricks_build_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_bricks)
+          .count();
+  {
+    EdgeCheckParams q = p;
+    q.bricks = bricks.view();
+    time_same(q, out.bricks, out.bricks_same);
+    q.cell_slope = true;
+    time_verdicts(q, "the cell-slope stride on bricks", "as given");
+  }
   if (b == Backend::kCuda) {
     EdgeCheckParams one = p;
     one.lane_steps = 0;
@@ -416,6 +434,19 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     EdgeCheckParams sorted_slope = slope;
     sorted_slope.lane_partition = true;
     sorted_slope.lane_resident_blocks = 4;
+    {  // the march on bricks there: the default's bits, then the slope's verdicts
+      EdgeCheckParams q = p;
+      q.lane_partition = true;
+      q.lane_resident_blocks = 4;
+      q.bricks = bricks.view();
+      EdgeBench::OrderForm form;
+      form.order = label + ", on bricks";
+      form.blocks_per_sm = 4;
+      time_same(q, form.stats, form.same, &sorted_view, &order);
+      out.partition_forms.push_back(form);
+      q.cell_slope = true;
+      time_verdicts(q, "the cell-slope stride on bricks", shares, 0.0, &sorted_view, &order);
+    }
     time_verdicts(sorted_slope, "the cell-slope stride", shares, 0.0, &sorted_view, &order);
     for (const bool with_slope_too : {false, true}) {
       EdgeCheckParams q = probes(2, p.lane_steps, with_slope_too);
@@ -760,6 +791,10 @@ int main(int argc, char** argv) {
         r.quads_build_ms, r.quads.median_ms, double(n) / (r.quads.median_ms * 1e-3),
         r.quads_same ? "yes" : "NO");
     if (!r.quads_same) rc = 1;
+    std::printf("  on bricks (built in %.1f ms): %.3f ms (%.4g edges/s), results the same: %s\n",
+                r.bricks_build_ms, r.bricks.median_ms, double(n) / (r.bricks.median_ms * 1e-3),
+                r.bricks_same ? "yes" : "NO");
+    if (!r.bricks_same) rc = 1;
     std::printf(
         "  bounded march: %.3f ms (%.4g edges/s), %.2f field samples and %.2f bound strides an "
         "edge; verdicts differ from the exact march on %lld edges; bounds built in %.1f ms\n",
@@ -786,6 +821,9 @@ int main(int argc, char** argv) {
                          {"quads_build_ms", r.quads_build_ms},
                          {"quads_median_ms", r.quads.median_ms},
                          {"quads_same", r.quads_same},
+                         {"bricks_build_ms", r.bricks_build_ms},
+                         {"bricks_median_ms", r.bricks.median_ms},
+                         {"bricks_same", r.bricks_same},
                          {"bounded_median_ms", r.bounded.median_ms},
                          {"bounded_samples_per_edge", r.bounded_samples_per_edge},
                          {"bounded_strides_per_edge", r.bounded_strides_per_edge},

@@ -48,6 +48,13 @@ void validate(const EdgeCheckParams& p) {
   if (p.probe_points && b != 4)
     throw InputError("lane_blocks_per_sm", std::to_string(b),
                      "4 with probe_points (its kernel is compiled for 4 blocks an SM only)");
+  if (p.bricks.bricks && (p.bound.code || p.quads.quads || p.texture.texture || p.probe_points))
+    throw InputError("bricks", "set",
+                     "not with bound, quads, texture or probe_points (each reads a field of its "
+                     "own)");
+  if (p.bricks.bricks && b != 4)
+    throw InputError("lane_blocks_per_sm", std::to_string(b),
+                     "4 with bricks (their kernel is compiled for 4 blocks an SM only)");
   if (p.texture.texture && p.texture.tiles_x < 1)
     throw InputError("texture.tiles_x", std::to_string(p.texture.tiles_x), ">= 1");
 }

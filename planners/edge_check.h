@@ -16,6 +16,7 @@
 #include "kernels/core/vec3.h"
 #include "kernels/esdf/grid.h"
 #include "kernels/trace/cell_bound.h"
+#include "kernels/trace/esdf_brick_field.h"
 #include "kernels/trace/esdf_corner_quads.h"
 
 namespace aerobatch {
@@ -82,6 +83,11 @@ struct EdgeCheckParams {
   // With the worlds' corner quads (envs/corner_quads.h) and no bounds: the exact march reads a
   // sample's corners as two 16-byte loads instead of eight floats. The same results, bit for bit.
   CornerQuadBatchView quads;
+  // With the worlds' bricks (envs/esdf_bricks.h, built from these worlds) and neither bounds nor
+  // quads: the exact march reads a cell's corners from the bricks, where they lie in fewer
+  // sectors and lines. The same results, bit for bit, with or without the memo or the cell slope;
+  // not with probe_points; lane_blocks_per_sm 4 only.
+  EsdfBrickBatchView bricks;
   // The fast mode (CUDA only, opt-in): trace the worlds' texture atlas (envs/esdf_texture.h, built
   // from these worlds), one filtered fetch a sample, lowered by the fetch's error bound (a few
   // millimetres: texture_error_bound_m, envs/esdf_texture.h). So a free verdict keeps the exact

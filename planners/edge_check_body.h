@@ -9,6 +9,7 @@
 #include <type_traits>
 
 #include "kernels/core/host_device.h"
+#include "kernels/trace/esdf_brick_field.h"
 #include "planners/edge_check.h"
 #include "planners/edge_probe.h"
 #include "planners/edge_trace.h"
@@ -38,6 +39,7 @@ struct EdgeBodyOf {
   CellBoundBatchView bound;
   float bound_switch_m;
   CornerQuadBatchView quads;
+  EsdfBrickBatchView bricks;
 
   AB_HD_INLINE EdgeTrace begin(int64_t i) const { return edge_trace_begin(edges.a[i], edges.b[i]); }
   // up to `steps` more steps of edge i's trace, through the field its params name; `memo` is the
@@ -59,10 +61,18 @@ struct EdgeBodyOf {
       else
         advance_on(e, q, 0.0f, steps, memo);
     } else if (cell_memo) {
-      if (cell_slope)
-        advance_memo<AnyGrid, true>(e, i, steps, memo);
+      if (bricks.bricks)
+        cell_slope ? advance_memo<AnyGrid, true, true>(e, i, steps, memo)
+                   : advance_memo<AnyGrid, false, true>(e, i, steps, memo);
       else
-        advance_memo(e, i, steps, memo);
+        cell_slope ? advance_memo<AnyGrid, true>(e, i, steps, memo)
+                   : advance_memo(e, i, steps, memo);
+    } else if (bricks.bricks) {
+      const EsdfBrickField<Load> f = esdf_brick_field(field, bricks, env);
+      if (cell_slope)
+        advance_on(e, with_cell_slope(f, worlds.resolution_m), 0.0f, steps, memo);
+      else
+        advance_on(e, f, 0.0f, steps, memo);
     } else if (cell_slope) {
       advance_on(e, with_cell_slope(field, worlds.resolution_m), 0.0f, steps, memo);
     } else {
@@ -72,16 +82,27 @@ struct EdgeBodyOf {
   // advance() for a batch with neither bounds nor corner quads and the memo on (the default),
   // without the other fields' code: the kernel for it needs fewer registers. Form: the worlds'
   // GridForm (a kernel's, from with_grid_form, or AnyGrid).
-  // kSlope: with the cell-slope stride (cell_slope).
-  template <class Form = AnyGrid, bool kSlope = false>
+  // kSlope: with the cell-slope stride (cell_slope). kBricks: on the worlds' bricks (bricks).
+  template <class Form = AnyGrid, bool kSlope = false, bool kBricks = false>
   AB_HD_INLINE void advance_memo(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
+    const int32_t env = edges.env[i];
     using Field = EsdfEnvField<Load, Form>;
-    const CellMemoOf<Field> f(esdf_env_field<Load, Form>(worlds, edges.env[i]));
-    if constexpr (kSlope)
-      advance_on(e, with_cell_slope(f, worlds.resolution_m), 0.0f, steps, memo);
-    else
-      advance_on(e, f, 0.0f, steps, memo);
+    const Field flat = esdf_env_field<Load, Form>(worlds, env);
+    if constexpr (kBricks) {
+      const CellMemoOf<EsdfBrickField<Load, Form>> f(esdf_brick_field(flat, bricks, env));
+      if constexpr (kSlope)
+        advance_on(e, with_cell_slope(f, worlds.resolution_m), 0.0f, steps, memo);
+      else
+        advance_on(e, f, 0.0f, steps, memo);
+    } else {
+      const CellMemoOf<Field> f(flat);
+      if constexpr (kSlope)
+        advance_on(e, with_cell_slope(f, worlds.resolution_m), 0.0f, steps, memo);
+      else
+        advance_on(e, f, 0.0f, steps, memo);
+    }
   }
+  // the default field or its bricks, through the memo: advance_memo's
   AB_HD_INLINE bool plain_memo() const { return !bound.code && !quads.quads && cell_memo; }
   template <class Field>
   AB_HD_INLINE void advance_on(EdgeTrace& e, Field f, float switch_m, int32_t steps,
@@ -108,8 +129,9 @@ using EdgeBody = EdgeBodyOf<>;
 template <class Load = PlainLoad, class ByteLoad = PlainByteLoad>
 EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                                      const EdgeResultView& out, const EdgeCheckParams& p) {
-  return {worlds,      edges,        out,     p.clearance_m(),  p.max_steps,
-          p.cell_memo, p.cell_slope, p.bound, p.bound_switch_m, p.quads};
+  return {worlds,           edges,       out,          p.clearance_m(),
+          p.max_steps,      p.cell_memo, p.cell_slope, p.bound,
+          p.bound_switch_m, p.quads,     p.bricks};
 }
 
 // The per-edge work of check_edges with params.probe_points = P (planners/edge_probe.h), on the

@@ -14,10 +14,10 @@ namespace {
 // EdgeBody::advance_memo's field only, on fields of the worlds' GridForm (with_grid_form: no
 // branch a sample): every field in one body takes 64 registers, as the memo's alone at 4 blocks
 // an SM does
-template <class Form, bool kSlope>
+template <class Form, bool kSlope, bool kBricks = false>
 struct PlainMemoBody : EdgeBody {
   AB_HD_INLINE void advance(EdgeTrace& e, int64_t i, int32_t steps, CellMemo& memo) const {
-    advance_memo<Form, kSlope>(e, i, steps, memo);
+    advance_memo<Form, kSlope, kBricks>(e, i, steps, memo);
   }
 };
 
@@ -32,6 +32,13 @@ void check_edges_lanes_cuda(const EdgeBody& body, int64_t n, const EdgeCheckPara
   }
   with_grid_form(body.worlds, [&](auto form) {
     using Form = decltype(form);
+    if (body.bricks.bricks) {  // compiled for the default's 4 blocks an SM only
+      if (body.cell_slope)
+        run_edge_lanes<4>(PlainMemoBody<Form, true, true>{body}, n, l);
+      else
+        run_edge_lanes<4>(PlainMemoBody<Form, false, true>{body}, n, l);
+      return;
+    }
     if (body.cell_slope) {  // compiled for the default's 4 blocks an SM only
       run_edge_lanes<4>(PlainMemoBody<Form, true>{body}, n, l);
       return;

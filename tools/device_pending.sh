@@ -9,10 +9,10 @@
 # AEROBATCH_PREBUILT=.devbin after tools/device_pack.sh here (.devbin carried: no build there).
 set -uo pipefail
 export AEROBATCH_BUILD_TARGETS="aerobatch_cli bench_plan bench_render bench_esdf test_plan \
-test_plan_grid test_plan_events test_plan_edges test_plan_edges_texture test_plan_edges_probe test_render test_render_fast test_render_trace \
+test_plan_grid test_plan_events test_plan_edges test_plan_edges_texture test_plan_edges_probe test_esdf_bricks test_render test_render_fast test_render_trace \
 test_render_cli test_gpu_equivalence test_worlds"
 export AEROBATCH_SKIP_ESDF=1 AEROBATCH_ESDF_FAMILIES=""
-export AEROBATCH_CTEST_ARGS="-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|EdgeProbe|Render|RenderTrace|RenderCli|GpuEquivalence|Worlds|Families/WorldsPerFamily)\."
+export AEROBATCH_CTEST_ARGS="-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|EdgeProbe|EsdfBricks|Render|RenderTrace|RenderCli|GpuEquivalence|Worlds|Families/WorldsPerFamily)\."
 export AEROBATCH_EXTRA_BENCHES="bench_plan:170 bench_render:110 bench_esdf:45"
 export AEROBATCH_ARGS_bench_render="--reps 10"
 export AEROBATCH_ARGS_bench_esdf="--reps 5 --cpu-count 4"

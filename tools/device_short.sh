@@ -5,10 +5,10 @@
 # lanes against a thread per edge) and bench_render, without the planner sweep. Its targets are
 # among tools/device_pack.sh's, so AEROBATCH_PREBUILT=.devbin works here too.
 set -uo pipefail
-export AEROBATCH_BUILD_TARGETS="bench_plan bench_render bench_esdf test_plan_edges test_plan_edges_texture test_plan_edges_probe test_render \
+export AEROBATCH_BUILD_TARGETS="bench_plan bench_render bench_esdf test_plan_edges test_plan_edges_texture test_plan_edges_probe test_esdf_bricks test_render \
 test_render_trace test_gpu_equivalence test_worlds"
 export AEROBATCH_SKIP_ESDF=1 AEROBATCH_ESDF_FAMILIES=""
-export AEROBATCH_CTEST_ARGS="-R ^(EdgeCheck|EdgeProbe|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\."
+export AEROBATCH_CTEST_ARGS="-R ^(EdgeCheck|EdgeProbe|EsdfBricks|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\."
 export AEROBATCH_EXTRA_BENCHES="bench_esdf:45 bench_plan:60 bench_render:110"
 export AEROBATCH_ARGS_bench_render="--reps 10"
 export AEROBATCH_ARGS_bench_esdf="--reps 5 --cpu-count 4"

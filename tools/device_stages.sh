@@ -81,7 +81,7 @@ for s in "$@"; do
       "AEROBATCH_CTEST_ARGS=-R ^(PlanReproducibility|PlanEvents|NodeGrid|EdgeCheck|EdgeProbe|Render|RenderTrace|GpuEquivalence|Worlds|Families/WorldsPerFamily)\." ;;
     edt) run_stage edt 120 "AEROBATCH_CTEST_ARGS=-R ^GpuEquivalence\\." AEROBATCH_EXTRA_BENCHES=bench_esdf:60 \
       "AEROBATCH_ARGS_bench_esdf=--reps 5 --cpu-count 4 --phases --variants $edt_variants" ;;
-    edges) run_stage edges 260 "AEROBATCH_CTEST_ARGS=-R ^Edge(Check|Probe)\\." AEROBATCH_EXTRA_BENCHES=bench_plan:230 \
+    edges) run_stage edges 260 "AEROBATCH_CTEST_ARGS=-R ^(Edge(Check|Probe)|EsdfBricks)\\." AEROBATCH_EXTRA_BENCHES=bench_plan:230 \
       "AEROBATCH_ARGS_bench_plan=$edges_args" ;;
     plan) run_stage plan 210 AEROBATCH_EXTRA_BENCHES=bench_plan:200 "AEROBATCH_ARGS_bench_plan=$plan_args" ;;
     knear) run_stage knear 100 AEROBATCH_EXTRA_BENCHES=bench_plan:90 \
@@ -123,7 +123,7 @@ for s in "$@"; do
     sanitize_render) run_stage sanitize_render 200 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=90 \
       "AEROBATCH_SANITIZE=test_render:Render.Cuda* test_plan_edges:EdgeCheck.Cuda*" ;;
     sanitize_edges) run_stage sanitize_edges 200 AEROBATCH_SKIP_SANITIZER= AEROBATCH_SANITIZE_TIMEOUT=90 \
-      "AEROBATCH_SANITIZE=test_plan_edges:EdgeCheck.Cuda* test_plan_edges_probe:EdgeProbe.Cuda*" ;;
+      "AEROBATCH_SANITIZE=test_plan_edges:EdgeCheck.Cuda* test_plan_edges_probe:EdgeProbe.Cuda* test_esdf_bricks:EsdfBricks.*" ;;
     profile) run_stage profile 420 AEROBATCH_NCU_TIMEOUT=100 "AEROBATCH_NCU=$ncu_entries" ;;
     sources) run_stage sources 300 AEROBATCH_NCU_TIMEOUT=140 AEROBATCH_NCU_SOURCE=1 \
       "AEROBATCH_NCU=bench_esdf|--reps 1 --cpu-count 1|plane_runs_edt_kernel|1;bench_render|--reps 1 --cpu-count 1 --w2-cpu-envs 0|depth_tiled_kernel|1" ;;

@@ -103,16 +103,18 @@ struct EsdfEnvField {
   bool resolution_pow2 = false;
   Vec3 origin_m;
 
-  AB_HD_INLINE EsdfCell cell(Vec3 p) const {
+  // the point's bracketing voxels and weights along each axis (trilinear.h's rule)
+  AB_HD_INLINE void locate_axes(Vec3 p, trilinear_detail::Axis& ax, trilinear_detail::Axis& ay,
+                                trilinear_detail::Axis& az) const {
     using esdf_field_detail::locate;
-    using trilinear_detail::Axis;
     constexpr GridScale kScale = Form::scale;
-    const Axis ax =
-        locate<kScale>(p.x, origin_m.x, resolution_m, inv_resolution, resolution_pow2, shape.nx);
-    const Axis ay =
-        locate<kScale>(p.y, origin_m.y, resolution_m, inv_resolution, resolution_pow2, shape.ny);
-    const Axis az =
-        locate<kScale>(p.z, origin_m.z, resolution_m, inv_resolution, resolution_pow2, shape.nz);
+    ax = locate<kScale>(p.x, origin_m.x, resolution_m, inv_resolution, resolution_pow2, shape.nx);
+    ay = locate<kScale>(p.y, origin_m.y, resolution_m, inv_resolution, resolution_pow2, shape.ny);
+    az = locate<kScale>(p.z, origin_m.z, resolution_m, inv_resolution, resolution_pow2, shape.nz);
+  }
+  AB_HD_INLINE EsdfCell cell(Vec3 p) const {
+    trilinear_detail::Axis ax, ay, az;
+    locate_axes(p, ax, ay, az);
     const int64_t row = int64_t(shape.nx);
     const int64_t plane = row * shape.ny;
     EsdfCell k;
