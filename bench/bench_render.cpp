@@ -33,7 +33,6 @@
 #include "bench/render_warp_requests.h"
 #include "envs/cell_bound.h"
 #include "envs/corner_quads.h"
-#include "envs/esdf_bricks.h"
 #include "envs/families/params.h"
 #include "envs/sensors/camera_pose.h"
 #include "envs/sensors/depth_camera.h"
@@ -72,8 +71,7 @@ struct Frames {
         rays(count * pixels_per_env) {}
 
   void render(const DepthRenderConfig& c, DepthKernel kernel, bool with_stats,
-              const CellBoundBatchView& bound = {}, const CornerQuadBatchView& quads = {},
-              const EsdfBrickBatchView& bricks = {}) {
+              const CellBoundBatchView& bound = {}, const CornerQuadBatchView& quads = {}) {
     DepthOutputs out;
     out.depth_m = depth.data();
     if (with_stats) {  // a render that is checked: poisoned first, so a pixel left out shows
@@ -85,8 +83,7 @@ struct Frames {
       out.bound_samples = bound_samples.data();
       bound_samples.fill_bytes(0);  // the exact march writes none
     }
-    render_depth(batch.backend(), batch.view(), poses.data(), c, 0, 0, out, kernel, bound, quads,
-                 bricks);
+    render_depth(batch.backend(), batch.view(), poses.data(), c, 0, 0, out, kernel, bound, quads);
   }
 };
 
@@ -623,32 +620,6 @@ int main(int argc, char** argv) {
             double(f.rays), double(wl.gpu_envs), rs);
         f.render(c, DepthKernel::kLanes, true, {}, quads.view());
         check_same_as_tiled("lanes_quads_equals_tiled", "lanes on corner quads == tiled");
-      }
-      // the exact march on the field's bricks (envs/esdf_bricks.h: the field's memory again,
-      // built once and timed on the host clock), with and without the memo: same bits
-      {
-        const auto t0 = std::chrono::steady_clock::now();
-        const EsdfBricks bricks(Backend::kCuda, f.batch.view());
-        const double build_ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                .count();
-        std::printf("%s bricks: %.1f MB built in %.1f ms\n", wl.name.c_str(),
-                    double(bricks.floats().bytes()) / 1e6, build_ms);
-        out[wl.name]["bricks"] = {{"bytes", bricks.floats().bytes()}, {"build_ms", build_ms}};
-        for (const bool memo : {false, true}) {
-          DepthRenderConfig cb = c;
-          cb.cell_memo = memo;
-          const Stats st = time_reps(Backend::kCuda, reps, [&] {
-            f.render(cb, DepthKernel::kTiled, false, {}, {}, bricks.view());
-          });
-          row(wl.name + " gpu tiled, bricks" + (memo ? ", memo" : "") + " " +
-                  std::to_string(wl.gpu_envs) + "x" + size,
-              st, double(f.rays), double(wl.gpu_envs), rs);
-          f.render(cb, DepthKernel::kTiled, true, {}, {}, bricks.view());
-          check_same_as_tiled(
-              memo ? "bricks_memo_equals_tiled" : "bricks_equals_tiled",
-              memo ? "tiled on bricks with the memo == tiled" : "tiled on bricks == tiled");
-        }
       }
 #if AEROBATCH_WITH_CUDA
       // the fast mode: the atlas built once (timed on the host clock), then renders

@@ -3,7 +3,7 @@
 // 4 x 4 x 2 block in one 128-byte line (checked voxel by voxel against those rules, not the
 // layout's formulas); the brick field's value at any point, inside the grid or out, NaN included,
 // is the float field's bit for bit, on grids of every shape and on either backend; the edge
-// checker and the depth renderer on bricks give the float field's results bit for bit.
+// checker on bricks gives the float field's verdicts, free lengths and sample counts bit for bit.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,10 +14,6 @@
 #include <vector>
 
 #include "envs/esdf_bricks.h"
-#include "envs/families/world_spec.h"
-#include "envs/sensors/camera_pose.h"
-#include "envs/sensors/depth_camera.h"
-#include "envs/world_batch.h"
 #include "host/error.h"
 #include "kernels/trace/esdf_brick_field.h"
 #include "kernels/trace/esdf_field.h"
@@ -143,67 +139,6 @@ TEST(EsdfBricks, EdgeChecksOnBricksChangeNoResult) {
         }
     }
   }
-}
-
-// Depth on bricks: the float field's images bit for bit (depth, status and samples), with and
-// without the memo, on every backend and every kernel there (CUDA: tiled, chunked, lanes)
-TEST(EsdfBricks, DepthOnBricksChangesNoPixel) {
-  WorldSpec spec;
-  spec.family = Family::kForest;
-  spec.seed = 5;
-  validate_world_spec(spec);
-  const int64_t n = 6;
-  DepthRenderConfig c = single_camera_config(pinhole_from_hfov(61, 45, 90.0), 0.0f, 20.0f);
-  const int64_t rays = n * 61 * 45;
-  struct Image {
-    std::vector<float> depth;
-    std::vector<uint8_t> status;
-    std::vector<uint16_t> samples;
-  };
-  const auto render = [&](Backend b, const WorldBatch& batch, const Buffer<float>& poses,
-                          DepthKernel kernel, bool memo, const EsdfBrickBatchView& bricks) {
-    Buffer<float> depth(b, rays);
-    Buffer<uint8_t> status(b, rays);
-    Buffer<uint16_t> samples(b, rays);
-    depth.fill_bytes(0xFF);
-    status.fill_bytes(0xFF);
-    samples.fill_bytes(0xFF);
-    DepthRenderConfig cm = c;
-    cm.cell_memo = memo;
-    render_depth(b, batch.view(), poses.data(), cm, 0, 0,
-                 DepthOutputs{depth.data(), status.data(), samples.data()}, kernel, {}, {}, bricks);
-    return Image{depth.to_host(), status.to_host(), samples.to_host()};
-  };
-  const WorldBatch cpu = WorldBatch::generate(Backend::kCpu, spec, 0, n);
-  const Buffer<float> cpu_poses = buffer_from_host(Backend::kCpu, scenario_start_poses(cpu));
-  const Image want = render(Backend::kCpu, cpu, cpu_poses, DepthKernel::kPortable, false, {});
-  for (const Backend b : testing::backends_under_test()) {
-    const WorldBatch batch = WorldBatch::generate(b, spec, 0, n);
-    const Buffer<float> poses = buffer_from_host(b, scenario_start_poses(batch));
-    const EsdfBricks bricks(b, batch.view());
-    std::vector<DepthKernel> kernels = {DepthKernel::kPortable};
-    if (b == Backend::kCuda)
-      kernels = {DepthKernel::kTiled, DepthKernel::kChunked, DepthKernel::kLanes};
-    for (const DepthKernel kernel : kernels)
-      for (const bool memo : {false, true}) {
-        const Image got = render(b, batch, poses, kernel, memo, bricks.view());
-        const std::string what = std::string(backend_name(b)) + ", kernel " +
-                                 std::to_string(int(kernel)) + (memo ? ", memo" : "");
-        EXPECT_EQ(std::memcmp(got.depth.data(), want.depth.data(), size_t(rays) * sizeof(float)), 0)
-            << what;
-        EXPECT_EQ(got.status, want.status) << what;
-        EXPECT_EQ(got.samples, want.samples) << what;
-      }
-  }
-  // bricks with another field are refused
-  const EsdfBricks bricks(Backend::kCpu, cpu.view());
-  DepthRenderConfig slope = c;
-  slope.cell_slope = true;
-  Buffer<float> depth(Backend::kCpu, rays);
-  EXPECT_THROW(render_depth(Backend::kCpu, cpu.view(), cpu_poses.data(), slope, 0, 0,
-                            DepthOutputs{depth.data(), nullptr, nullptr}, DepthKernel::kPortable,
-                            {}, {}, bricks.view()),
-               InputError);
 }
 
 TEST(EsdfBricks, EdgeChecksRefuseBricksWithOtherFields) {

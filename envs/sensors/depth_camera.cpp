@@ -200,7 +200,7 @@ DepthRenderParams depth_render_params(const DepthRenderConfig& config, float res
 void render_depth(Backend backend, const EsdfBatchView& field, const float* poses_world_body,
                   const DepthRenderConfig& config, uint64_t first_env_index, uint32_t frame,
                   const DepthOutputs& out, DepthKernel kernel, const CellBoundBatchView& bound,
-                  const CornerQuadBatchView& quads, const EsdfBrickBatchView& bricks) {
+                  const CornerQuadBatchView& quads) {
   DepthRenderParams params =
       depth_render_params(config, field.resolution_m, first_env_index, frame);
   if (bound.code && !(bound.quantum_m > 0.0f))
@@ -208,13 +208,8 @@ void render_depth(Backend backend, const EsdfBatchView& field, const float* pose
   if (config.cell_slope && (bound.code || quads.quads))
     throw InputError("cell_slope", "true",
                      "the exact field only (not with cell bounds or corner quads)");
-  if (bricks.bricks && (bound.code || quads.quads || config.cell_slope))
-    throw InputError("bricks", "set",
-                     "the exact march's plain stride only (not with cell bounds, corner quads or "
-                     "cell_slope)");
   params.bound = bound;
   params.quads = quads;
-  params.bricks = bricks;
   if (field.n_envs <= 0) return;
   if (!out.depth_m || !poses_world_body || !field.distance_m)
     throw std::invalid_argument("render_depth: null field, poses or depth output");

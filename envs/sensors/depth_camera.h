@@ -141,14 +141,11 @@ enum class DepthKernel {
 // refinement (not bit for bit), except where the exact march stops at a threshold hit on a
 // grazed surface that the solve passes. GPU == CPU bit for bit either way. With `quads` (the
 // field's CornerQuads, envs/corner_quads.h) and no `bound`, the exact march reads each sample's
-// corners as two 16-byte quads instead of eight floats: the same images bit for bit. With
-// `bricks` (the field's EsdfBricks, envs/esdf_bricks.h) and neither `bound`, `quads` nor
-// config.cell_slope, it reads them from the bricks, in fewer lines: the same images bit for bit.
+// corners as two 16-byte quads instead of eight floats: the same images bit for bit.
 void render_depth(Backend backend, const EsdfBatchView& field, const float* poses_world_body,
                   const DepthRenderConfig& config, uint64_t first_env_index, uint32_t frame,
                   const DepthOutputs& out, DepthKernel kernel = DepthKernel::kAuto,
-                  const CellBoundBatchView& bound = {}, const CornerQuadBatchView& quads = {},
-                  const EsdfBrickBatchView& bricks = {});
+                  const CellBoundBatchView& bound = {}, const CornerQuadBatchView& quads = {});
 
 // The same for a WorldBatch: allocates the (N, cameras, H, W) tensor on the batch's backend
 // (poses on that backend too, N * 7 floats) and keys the noise by each world's index.

@@ -86,23 +86,6 @@ struct MemoFieldOf {
   }
 };
 
-// the exact field read from the worlds' bricks (envs/esdf_bricks.h), through the memo where kMemo
-template <class Form, bool kMemo>
-struct BrickFieldOf {
-  EsdfBatchView field;
-  EsdfBrickBatchView bricks;
-  using Brick = EsdfBrickField<LdgLoad, Form>;
-  __device__ __forceinline__ auto operator()(int64_t env) const {
-    const Brick b = esdf_brick_field(esdf_env_field<LdgLoad, Form>(field, env), bricks, env);
-    if constexpr (kMemo)
-      return CellMemoOf<Brick>(b);
-    else
-      return b;
-  }
-};
-template <class Form>
-constexpr bool kIsExactFieldOf<BrickFieldOf<Form, false>> = true;
-
 template <bool kSolve>
 struct BoundedFieldOf {
   EsdfBatchView field;
@@ -128,11 +111,11 @@ struct QuadFieldOf {
   }
 };
 
-// FieldOf: ExactFieldOf, MemoFieldOf, QuadFieldOf, BrickFieldOf or BoundedFieldOf, one kernel each
-// (the memo's and the bounded march's extra state would otherwise set the registers of all; the
-// bounded march that solves and the one that does not have different loops). kMinBlocks: compiled
-// for at least that many resident blocks an SM, which gives ptxas a register budget of 65536 / (128
-// kMinBlocks); 0: ptxas's own choice (DepthRenderConfig::blocks_per_sm).
+// FieldOf: ExactFieldOf, MemoFieldOf, QuadFieldOf or BoundedFieldOf, one kernel each (the memo's
+// and the bounded march's extra state would otherwise set the registers of all; the bounded
+// march that solves and the one that does not have different loops).
+// kMinBlocks: compiled for at least that many resident blocks an SM, which gives ptxas a register
+// budget of 65536 / (128 kMinBlocks); 0: ptxas's own choice (DepthRenderConfig::blocks_per_sm).
 template <class FieldOf, int kMinBlocks = 0>
 __global__ void __launch_bounds__(32 * kWarpsPerBlock, kMinBlocks)
     depth_tiled_kernel(FieldOf field_of, Vec3 box_lo_m, Vec3 box_hi_m,
@@ -257,14 +240,6 @@ void render_depth_tiled_cuda(const EsdfBatchView& field, const float* poses_worl
     go(QuadFieldOf<true>{field, params.quads});
   else if (params.quads.quads)
     go(QuadFieldOf<false>{field, params.quads});
-  else if (params.bricks.bricks && params.cell_memo)
-    with_grid_form(field, [&](auto form) {
-      go(BrickFieldOf<decltype(form), true>{field, params.bricks});
-    });
-  else if (params.bricks.bricks)
-    with_grid_form(field, [&](auto form) {
-      go(BrickFieldOf<decltype(form), false>{field, params.bricks});
-    });
   else if (params.cell_slope)
     with_grid_form(field, [&](auto form) { go(SlopeFieldOf<decltype(form)>{field}); });
   else if (params.cell_memo)

@@ -26,7 +26,6 @@
 #include "kernels/render/pinhole.h"
 #include "kernels/render/rigid_transform.h"
 #include "kernels/trace/cell_bound.h"
-#include "kernels/trace/esdf_brick_field.h"
 #include "kernels/trace/esdf_corner_quads.h"
 #include "kernels/trace/ray_box.h"
 #include "kernels/trace/sphere_trace.h"
@@ -74,7 +73,6 @@ struct DepthRenderParams {
   bool cell_memo = false;     // exact march: consecutive samples in one cell load its corners once
   bool cell_slope = false;    // exact march: the cell-slope stride (kernels/trace/cell_slope.h)
   CornerQuadBatchView quads;  // set: the exact march reads each sample's corners as two quads
-  EsdfBrickBatchView bricks;  // set: the exact march reads each sample's corners from bricks
   int32_t tile_width = 4;     // CUDA kernels: a warp's tile is tile_width x (32 / tile_width)
   int32_t blocks_per_sm = 9;  // CUDA tiled kernel: compiled for this many blocks an SM (0: any)
 };
@@ -238,11 +236,11 @@ AB_HD_INLINE DepthPixel render_depth_pixel(const Field& field, Vec3 box_lo_m, Ve
 }
 
 // One pixel through the field its params name: the bounded march on params.bound's codes where
-// set, else the exact march, its corners from params.quads or params.bricks where set, through the
-// one-cell memo where params.cell_memo, with the cell-slope stride where params.cell_slope. Load,
-// ByteLoad and QuadLoad read the field's floats, the codes and the quads (the portable body's plain
-// loads; the bench's recording ones). The tiled CUDA kernels make the same choice once per launch,
-// a kernel per field type.
+// set, else the exact march, its corners from params.quads where set, through the one-cell memo
+// where params.cell_memo, with the cell-slope stride where params.cell_slope. Load, ByteLoad and
+// QuadLoad read the field's floats, the codes and the quads (the portable body's plain loads; the
+// bench's recording ones). The tiled CUDA kernels make the same choice once per launch, a kernel
+// per field type.
 template <class Load, class ByteLoad = PlainByteLoad, class QuadLoad = PlainQuadLoad>
 AB_HD_INLINE DepthPixel render_depth_pixel_on(const EsdfEnvField<Load>& exact, GridShape shape,
                                               Vec3 box_lo_m, Vec3 box_hi_m,
@@ -264,13 +262,6 @@ AB_HD_INLINE DepthPixel render_depth_pixel_on(const EsdfEnvField<Load>& exact, G
       return render_depth_pixel(CellMemoOf<EsdfCornerQuadField<QuadLoad, Load>>(q), box_lo_m,
                                 box_hi_m, T_world_body, p, env, cam, u, v);
     return render_depth_pixel(q, box_lo_m, box_hi_m, T_world_body, p, env, cam, u, v);
-  }
-  if (p.bricks.bricks) {
-    const EsdfBrickField<Load> f = esdf_brick_field(exact, p.bricks, env);
-    if (p.cell_memo)
-      return render_depth_pixel(CellMemoOf<EsdfBrickField<Load>>(f), box_lo_m, box_hi_m,
-                                T_world_body, p, env, cam, u, v);
-    return render_depth_pixel(f, box_lo_m, box_hi_m, T_world_body, p, env, cam, u, v);
   }
   if (p.cell_slope && p.cell_memo)
     return render_depth_pixel(with_cell_slope(EsdfCellMemoField<Load>(exact), exact.resolution_m),

@@ -1,11 +1,13 @@
 // An env's field for the exact march with its voxels in bricks: each 32-byte sector holds a 2 x 2 x
-// 2 block of voxels and each 128-byte line a 4 x 4 x 2 block, so a cell's eight corners lie in one
-// line at least 3 times in 4 (when it does not straddle a line's x, y or z face) and in 1.5 lines
-// on average, where the float field's rows put them in four lines (one a row and plane). The
-// same floats, blended the same way: every value is bit for bit EsdfEnvField's. Random edges of
-// up to 2 m over dense forests touch 4.8 sectors and 3.1 lines an edge this way against 6.7 and
-// 6.0 (a CPU count, bench/RESULTS.md session 30). The same memory as the field (each axis padded
-// to the brick); envs/esdf_bricks.h builds it.
+// 2 block of voxels and each 128-byte line a 4 x 4 x 2 block, so a cell's eight corners lie in 2.3
+// lines on average (one when the cell straddles no face of a line: 9 cells in 32), where the
+// float field's rows put them in four, one a row and plane. The same floats, blended the same
+// way: every value is bit for bit EsdfEnvField's. Random edges of up to 2 m over dense forests
+// touch 4.8 sectors and 3.1 lines an edge this way against 6.7 and 6.0 (a CPU count), and the
+// edge checker, bound by L2, runs 1.13x (the march) to 1.16x (the cell slope) faster on an H100;
+// the depth march, bound by issue, ran 1.39x slower for the index arithmetic, so it is not
+// offered there (bench/RESULTS.md, session 30). The same memory as the field (x and y padded to 4
+// voxels, z to 2); envs/esdf_bricks.h builds it.
 //
 // The layout is separable: voxel (x, y, z) lies at bx(x) + by(y) + bz(z), so a cell's corners are
 // its base plus {0, dx} x {0, dy} x {0, dz}, as in EsdfEnvField, with steps that depend on the
