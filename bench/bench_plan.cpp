@@ -334,6 +334,14 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
     time_same(q, out.bricks, out.bricks_same);
     q.cell_slope = true;
     time_verdicts(q, "the cell-slope stride on bricks", "as given");
+    for (const bool with_slope_too : {false, true}) {
+      EdgeCheckParams r = probes(2, p.lane_steps, with_slope_too);
+      r.bricks = bricks.view();
+      time_verdicts(r,
+                    std::string("rounds of 2 probes") +
+                        (with_slope_too ? ", with the cell slope" : "") + " on bricks",
+                    "as given");
+    }
   }
   if (b == Backend::kCuda) {
     EdgeCheckParams one = p;
@@ -446,6 +454,11 @@ EdgeBench bench_edges(Backend b, const WorldSpec& spec, int64_t worlds, const Ed
       out.partition_forms.push_back(form);
       q.cell_slope = true;
       time_verdicts(q, "the cell-slope stride on bricks", shares, 0.0, &sorted_view, &order);
+      EdgeCheckParams r = probes(2, p.lane_steps);
+      r.lane_partition = true;
+      r.lane_resident_blocks = 4;
+      r.bricks = bricks.view();
+      time_verdicts(r, "rounds of 2 probes on bricks", shares, 0.0, &sorted_view, &order);
     }
     time_verdicts(sorted_slope, "the cell-slope stride", shares, 0.0, &sorted_view, &order);
     for (const bool with_slope_too : {false, true}) {

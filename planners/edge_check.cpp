@@ -48,10 +48,11 @@ void validate(const EdgeCheckParams& p) {
   if (p.probe_points && b != 4)
     throw InputError("lane_blocks_per_sm", std::to_string(b),
                      "4 with probe_points (its kernel is compiled for 4 blocks an SM only)");
-  if (p.bricks.bricks && (p.bound.code || p.quads.quads || p.texture.texture || p.probe_points))
+  if (p.bricks.bricks && (p.bound.code || p.quads.quads || p.texture.texture))
     throw InputError("bricks", "set",
-                     "not with bound, quads, texture or probe_points (each reads a field of its "
-                     "own)");
+                     "not with bound, quads or texture (each reads a field of its own)");
+  if (p.bricks.bricks && p.probe_points && !p.cell_memo)
+    throw InputError("cell_memo", "false", "true with bricks and probe_points");
   if (p.bricks.bricks && b != 4)
     throw InputError("lane_blocks_per_sm", std::to_string(b),
                      "4 with bricks (their kernel is compiled for 4 blocks an SM only)");

@@ -85,8 +85,8 @@ struct EdgeCheckParams {
   CornerQuadBatchView quads;
   // With the worlds' bricks (envs/esdf_bricks.h, built from these worlds) and neither bounds nor
   // quads: the exact march reads a cell's corners from the bricks, where they lie in fewer
-  // sectors and lines. The same results, bit for bit, with or without the memo or the cell slope;
-  // not with probe_points; lane_blocks_per_sm 4 only.
+  // sectors and lines. The same results, bit for bit, with or without the memo or the cell slope,
+  // and with probe_points (through the memo); lane_blocks_per_sm 4 only.
   EsdfBrickBatchView bricks;
   // The fast mode (CUDA only, opt-in): trace the worlds' texture atlas (envs/esdf_texture.h, built
   // from these worlds), one filtered fetch a sample, lowered by the fetch's error bound (a few

@@ -138,8 +138,9 @@ EdgeBodyOf<Load, ByteLoad> edge_body(const EsdfBatchView& worlds, const EdgeBatc
 // exact field of the worlds' GridForm (Form: a kernel's, from with_grid_form, or AnyGrid), through
 // the one-cell memo where kMemo (params.cell_memo): a round's samples read it in turn, the h sample
 // first, so that points of one cell load it once, and the lanes carry it from round to round;
-// each sample striding ahead by the cell slope where kSlope (params.cell_slope).
-template <int P, class Form = AnyGrid, bool kMemo = true, bool kSlope = false,
+// each sample striding ahead by the cell slope where kSlope (params.cell_slope); the corners read
+// from the worlds' bricks where kBricks (params.bricks, with the memo).
+template <int P, class Form = AnyGrid, bool kMemo = true, bool kSlope = false, bool kBricks = false,
           class Load = PlainLoad>
 struct EdgeProbeBodyOf {
   EsdfBatchView worlds;
@@ -147,14 +148,23 @@ struct EdgeProbeBodyOf {
   EdgeResultView out;
   float clearance_m;
   int32_t max_steps;
+  EsdfBrickBatchView bricks;
 
   AB_HD_INLINE EdgeProbeTrace begin(int64_t i) const {
     return edge_probe_begin(edges.a[i], edges.b[i]);
   }
   // up to `rounds` more rounds of edge i's check; `memo` as for EdgeBodyOf::advance
   AB_HD_INLINE void advance(EdgeProbeTrace& e, int64_t i, int32_t rounds, CellMemo& memo) const {
-    using Field = EsdfEnvField<Load, Form>;
-    const Field f = esdf_env_field<Load, Form>(worlds, edges.env[i]);
+    const int32_t env = edges.env[i];
+    const EsdfEnvField<Load, Form> flat = esdf_env_field<Load, Form>(worlds, env);
+    if constexpr (kBricks)
+      advance_on(e, esdf_brick_field(flat, bricks, env), rounds, memo);
+    else
+      advance_on(e, flat, rounds, memo);
+  }
+  template <class Field>
+  AB_HD_INLINE void advance_on(EdgeProbeTrace& e, const Field& f, int32_t rounds,
+                               CellMemo& memo) const {
     if constexpr (kMemo) {
       const CellMemoOf<Field> m(f, memo);
       if constexpr (kSlope)
@@ -181,31 +191,35 @@ struct EdgeProbeBodyOf {
   }
 };
 
-template <int P, class Form = AnyGrid, bool kMemo = true, bool kSlope = false>
-EdgeProbeBodyOf<P, Form, kMemo, kSlope> edge_probe_body(const EsdfBatchView& worlds,
-                                                        const EdgeBatchView& edges,
-                                                        const EdgeResultView& out,
-                                                        const EdgeCheckParams& p) {
-  return {worlds, edges, out, p.clearance_m(), p.max_steps};
+template <int P, class Form = AnyGrid, bool kMemo = true, bool kSlope = false, bool kBricks = false>
+EdgeProbeBodyOf<P, Form, kMemo, kSlope, kBricks> edge_probe_body(const EsdfBatchView& worlds,
+                                                                 const EdgeBatchView& edges,
+                                                                 const EdgeResultView& out,
+                                                                 const EdgeCheckParams& p) {
+  return {worlds, edges, out, p.clearance_m(), p.max_steps, p.bricks};
 }
 
-// f(body) with the probe body of params (probe_points, cell_memo, cell_slope) on fields of Form
+// f(body) with the probe body of params (probe_points, cell_memo, cell_slope, bricks) on fields
+// of Form
 template <class Form = AnyGrid, class F>
 void with_edge_probe_body(const EsdfBatchView& worlds, const EdgeBatchView& edges,
                           const EdgeResultView& out, const EdgeCheckParams& p, F&& f) {
-  const auto pick = [&](auto memo, auto slope) {
-    constexpr bool kMemo = decltype(memo)::value, kSlope = decltype(slope)::value;
+  const auto pick = [&](auto memo, auto slope, auto on_bricks) {
+    constexpr bool kMemo = decltype(memo)::value, kSlope = decltype(slope)::value,
+                   kBricks = decltype(on_bricks)::value;
     if (p.probe_points == 2)
-      f(edge_probe_body<2, Form, kMemo, kSlope>(worlds, edges, out, p));
+      f(edge_probe_body<2, Form, kMemo, kSlope, kBricks>(worlds, edges, out, p));
     else
-      f(edge_probe_body<3, Form, kMemo, kSlope>(worlds, edges, out, p));
+      f(edge_probe_body<3, Form, kMemo, kSlope, kBricks>(worlds, edges, out, p));
   };
   using Yes = std::true_type;
   using No = std::false_type;
-  if (p.cell_memo)
-    p.cell_slope ? pick(Yes{}, Yes{}) : pick(Yes{}, No{});
+  if (p.bricks.bricks)  // with the memo only (check_edges refuses the rest)
+    p.cell_slope ? pick(Yes{}, Yes{}, Yes{}) : pick(Yes{}, No{}, Yes{});
+  else if (p.cell_memo)
+    p.cell_slope ? pick(Yes{}, Yes{}, No{}) : pick(Yes{}, No{}, No{});
   else
-    p.cell_slope ? pick(No{}, Yes{}) : pick(No{}, No{});
+    p.cell_slope ? pick(No{}, Yes{}, No{}) : pick(No{}, No{}, No{});
 }
 
 #if AEROBATCH_WITH_CUDA

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "envs/corner_quads.h"
 #include "envs/esdf_bricks.h"
 #include "host/error.h"
 #include "kernels/trace/esdf_brick_field.h"
@@ -113,48 +114,58 @@ TEST(EsdfBricks, BrickFieldEqualsTheFloatFieldEverywhere) {
 }
 
 // The edge checker on bricks gives the float field's results bit for bit: the march through the
-// memo and without it, with and without the cell slope, on every backend, and on CUDA a thread per
-// edge and refilling lanes alike; at a resolution that is not a power of two too
+// memo and without it, with and without the cell slope, and the rounds of probes through the memo,
+// on every backend, and on CUDA a thread per edge and refilling lanes alike
 TEST(EsdfBricks, EdgeChecksOnBricksChangeNoResult) {
   const EdgeSet e = forest_edges(kLaneMinEdges + 4321, 13);
   const Worlds cpu = forest_batch(Backend::kCpu);
-  for (const bool slope : {false, true}) {
-    EdgeCheckParams p;
-    p.cell_slope = slope;
-    const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
-    for (const Backend b : testing::backends_under_test()) {
-      const Worlds w = forest_batch(b);
-      const EsdfBricks bricks(b, view_of(w));
-      for (const bool memo : {true, false})
-        for (const int32_t steps : {0, 2}) {
-          EdgeCheckParams q = p;
-          q.bricks = bricks.view();
-          q.cell_memo = memo;
-          q.lane_steps = steps;
-          const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, q);
-          testing::expect_same_results(r, want,
-                                       std::string(backend_name(b)) + (slope ? ", slope" : "") +
-                                           (memo ? ", memo" : ", plain") + ", lane_steps " +
-                                           std::to_string(steps));
-        }
+  for (const int32_t points : {0, 2, 3})  // the march, rounds of 2 and 3 probes
+    for (const bool slope : {false, true}) {
+      EdgeCheckParams p;
+      p.cell_slope = slope;
+      p.probe_points = points;
+      const EdgeResults want = check_edges_host(Backend::kCpu, view_of(cpu), e.a, e.b, e.env, p);
+      for (const Backend b : testing::backends_under_test()) {
+        const Worlds w = forest_batch(b);
+        const EsdfBricks bricks(b, view_of(w));
+        for (const bool memo : {true, false})
+          for (const int32_t steps : {0, 2}) {
+            if (points && !memo) continue;  // the probes read bricks through the memo only
+            EdgeCheckParams q = p;
+            q.bricks = bricks.view();
+            q.cell_memo = memo;
+            q.lane_steps = steps;
+            const EdgeResults r = check_edges_host(b, view_of(w), e.a, e.b, e.env, q);
+            testing::expect_same_results(r, want,
+                                         std::string(backend_name(b)) + ", probe_points " +
+                                             std::to_string(points) + (slope ? ", slope" : "") +
+                                             (memo ? ", memo" : ", plain") + ", lane_steps " +
+                                             std::to_string(steps));
+          }
+      }
     }
-  }
 }
 
 TEST(EsdfBricks, EdgeChecksRefuseBricksWithOtherFields) {
   const Worlds w = forest_batch(Backend::kCpu);
   const EsdfBricks bricks(Backend::kCpu, view_of(w));
   const EdgeSet e = forest_edges(10, 3);
+  const CornerQuads quads(Backend::kCpu, view_of(w));
   EdgeCheckParams p;
   p.bricks = bricks.view();
-  p.probe_points = 2;
+  p.quads = quads.view();
   try {
     check_edges_host(Backend::kCpu, view_of(w), e.a, e.b, e.env, p);
-    ADD_FAILURE() << "bricks with probe_points were accepted";
+    ADD_FAILURE() << "bricks with quads were accepted";
   } catch (const InputError& err) {
     EXPECT_EQ(err.field(), "bricks");
   }
+  p.quads = {};
+  p.probe_points = 2;
+  p.cell_memo = false;
+  EXPECT_THROW(check_edges_host(Backend::kCpu, view_of(w), e.a, e.b, e.env, p), InputError);
   p.probe_points = 0;
+  p.cell_memo = true;
   p.lane_blocks_per_sm = 5;
   EXPECT_THROW(check_edges_host(Backend::kCpu, view_of(w), e.a, e.b, e.env, p), InputError);
 }
