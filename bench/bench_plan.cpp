@@ -889,6 +889,11 @@ int main(int argc, char** argv) {
           static_cast<long long>(fp.worlds), fp.float_bytes_per_edge, fp.code_bytes_per_edge,
           fp.sectors_per_edge, fp.sectors_per_world * 32.0 / 1024.0, static_cast<long long>(edges),
           past_l1_gb, dram_mb);
+      std::printf(
+          "    its corners: %.2f lines an edge in the field's rows; in bricks %.2f sectors and "
+          "%.2f "
+          "lines an edge\n",
+          fp.lines_per_edge, fp.brick_sectors_per_edge, fp.brick_lines_per_edge);
       out[std::string("edge_footprint_") + (bnd ? "bounded_" : "exact_") + order] = {
           {"edges_replayed", fp.edges},
           {"worlds_replayed", fp.worlds},
@@ -896,6 +901,9 @@ int main(int argc, char** argv) {
           {"requested_code_bytes_per_edge", fp.code_bytes_per_edge},
           {"sectors_per_edge_alone", fp.sectors_per_edge},
           {"sectors_per_world", fp.sectors_per_world},
+          {"lines_per_edge_alone", fp.lines_per_edge},
+          {"brick_sectors_per_edge_alone", fp.brick_sectors_per_edge},
+          {"brick_lines_per_edge_alone", fp.brick_lines_per_edge},
           {"gpu_edges_past_l1_gb", past_l1_gb},
           {"gpu_worlds_mb", dram_mb}};
     }
